@@ -1,0 +1,106 @@
+"""Malformed parameter files give one ConfigError naming file, key and expectation."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from uuv_casadi.errors import ConfigError
+from uuv_casadi.model.mothership import load_mothership
+from uuv_casadi.model.params import load_vehicle
+
+from .conftest import MOTHERSHIP_FILE, VEHICLE_FILE
+
+
+def _write_variant(tmp_path, mutate, source=VEHICLE_FILE):
+    data = yaml.safe_load(source.read_text())
+    mutate(data)
+    path = tmp_path / "variant.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def _set(path: str, value):
+    def mutate(data):
+        *parents, leaf = path.split(".")
+        node = data
+        for key in parents:
+            node = node[int(key)] if key.isdigit() else node[key]
+        node[int(leaf) if leaf.isdigit() else leaf] = value
+
+    return mutate
+
+
+def _drop_last_thruster(data):
+    data["thrusters"]["units"].pop()
+
+
+CASES = [
+    (_set("rigid_body.colour", "red"), r"rigid_body\.colour: unknown key"),
+    (_set("rigid_body.mass_kg", -3.0), r"rigid_body\.mass_kg: expected a positive mass"),
+    (_set("rigid_body.mass_kg", "heavy"), r"rigid_body\.mass_kg: expected a number"),
+    (_set("rigid_body.inertia_kg_m2", [460, 0, 1800]), r"inertia_kg_m2: expected three positive"),
+    (_set("rigid_body.inertia_kg_m2", [460, 1400]), r"inertia_kg_m2: expected a list of 3"),
+    (_set("added_mass.X_udot", 5000.0), r"added_mass: the mass matrix .* not positive definite"),
+    (_set("thrusters.units.0.direction", [1.0, 1.0, 0.0]), r"units\[0\]\.direction: .*unit"),
+    (_set("thrusters.lag.a0", -0.5), r"thrusters\.lag\.a0: expected a0 > 0"),
+    (_drop_last_thruster, r"thrusters\.units: the layout cannot produce all five"),
+    (lambda d: d["hydrostatics"].pop("net_buoyancy_N"), r"net_buoyancy_N: missing required key"),
+]
+
+
+@pytest.mark.parametrize(("mutate", "message"), CASES)
+def test_bad_vehicle_file_names_file_key_and_expectation(tmp_path, mutate, message):
+    path = _write_variant(tmp_path, mutate)
+    with pytest.raises(ConfigError, match=message) as info:
+        load_vehicle(path)
+    assert str(info.value).startswith(str(path))
+    assert "\n" not in str(info.value)
+
+
+def test_bad_mothership_file(tmp_path):
+    path = _write_variant(tmp_path, _set("fork.opening_angle_deg", 200), MOTHERSHIP_FILE)
+    with pytest.raises(ConfigError, match=r"fork\.opening_angle_deg: expected an angle"):
+        load_mothership(path)
+
+
+def test_malformed_yaml_and_missing_file(tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("rigid_body: [1, 2\n")
+    with pytest.raises(ConfigError, match="malformed YAML"):
+        load_vehicle(path)
+    with pytest.raises(ConfigError, match="cannot read file"):
+        load_vehicle(tmp_path / "absent.yaml")
+
+
+def test_cli_prints_one_line_and_exits_2(tmp_path):
+    path = _write_variant(tmp_path, _set("rigid_body.mass_kg", -1.0))
+    proc = subprocess.run(
+        [sys.executable, "-m", "uuv_casadi.cli", "model", "show", str(path)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "rigid_body.mass_kg" in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_cli_model_show_json(tmp_path):
+    import json
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "uuv_casadi.cli", "model", "show", str(VEHICLE_FILE), "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    info = json.loads(proc.stdout)
+    assert {"mass_matrix_diag", "max_speed", "lag"} <= set(info)
+    # 1440 kg + 217 kg of surge added mass (paper Table 1).
+    assert info["mass_matrix_diag"][0] == pytest.approx(1657.0)
+    assert info["lag"]["dc_gain"] == pytest.approx(0.56 / 0.57)

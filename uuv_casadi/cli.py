@@ -1,0 +1,66 @@
+"""The ``uuv-casadi`` command line. User errors print one line and exit with code 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from uuv_casadi.errors import UserError
+
+
+def _cmd_model_show(args: argparse.Namespace) -> int:
+    from uuv_casadi.model.params import load_vehicle
+    from uuv_casadi.model.summary import summary
+
+    info = summary(load_vehicle(args.file))
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"vehicle {info['name']}: W = {info['weight_N']:.1f} N, B = {info['buoyancy_N']:.1f} N")
+    diag = ", ".join(f"{v:.0f}" for v in info["mass_matrix_diag"])
+    print(f"  mass matrix diagonal [kg, kg m^2]: {diag}")
+    for dof, force in info["max_generalised_force"].items():
+        print(f"  max {dof}: {force:8.1f}", end="")
+    print("  [N, N m]")
+    speeds = ", ".join(f"{k} {v:.3f}" for k, v in info["max_speed"].items())
+    print(f"  steady top speed at full thrust [m/s, rad/s]: {speeds}")
+    print(f"  free ascent speed (net buoyancy only): {info['free_ascent_speed_m_s']:.3f} m/s")
+    period = info["pitch_restoring_period_s"]
+    print(f"  pitch restoring period: {period:.1f} s" if period else "  no pitch restoring")
+    lag = info["lag"]
+    print(
+        f"  rpm lag: omega_n = {lag['natural_frequency_rad_s']:.3f} rad/s, "
+        f"zeta = {lag['damping_ratio']:.3f}, DC gain = {lag['dc_gain']:.3f}, "
+        f"2 % settling = {lag['settling_time_2pct_s']:.1f} s"
+    )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="uuv-casadi", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    model = sub.add_parser("model", help="inspect vehicle parameter files")
+    model_sub = model.add_subparsers(dest="model_command", required=True)
+    show = model_sub.add_parser("show", help="parameters and derived quantities")
+    show.add_argument("file", help="vehicle parameter YAML, e.g. models/han2025_uuv.yaml")
+    show.add_argument("--json", action="store_true", help="print JSON instead of text")
+    show.set_defaults(handler=_cmd_model_show)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except UserError as exc:
+        print(f"uuv-casadi: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("uuv-casadi: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""ZOH / FOH discretisation of the (frozen) quasi-LPV model."""

@@ -1,0 +1,1 @@
+"""Symbolic CasADi models: vehicle, thrusters, currents, mother ship."""

@@ -1,0 +1,52 @@
+"""Mother-ship geometry (``models/mothership.yaml``): fork, light array, USBL transponder."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from uuv_casadi.config import from_mapping, load_yaml, require
+from uuv_casadi.model.params import Vec3
+
+
+@dataclass(frozen=True)
+class Fork:
+    """The Y-shaped docking fork: root position [m], mouth height [m], opening angle [deg]."""
+
+    position_m: Vec3
+    entry_height_m: float
+    opening_angle_deg: float
+
+    def __post_init__(self) -> None:
+        require(self.entry_height_m >= 0, "entry_height_m", "expected a height >= 0")
+        require(
+            0 < self.opening_angle_deg < 180,
+            "opening_angle_deg",
+            f"expected an angle in (0, 180), got {self.opening_angle_deg}",
+        )
+
+    @property
+    def opening_angle_rad(self) -> float:
+        return math.radians(self.opening_angle_deg)
+
+
+@dataclass(frozen=True)
+class MothershipParams:
+    """The mother ship's size and the docking hardware on its deck (body frame, from its CG)."""
+
+    name: str
+    length_m: float
+    diameter_m: float
+    fork: Fork
+    light_array_m: Vec3
+    usbl_transponder_m: Vec3
+
+    def __post_init__(self) -> None:
+        require(self.length_m > 0, "length_m", "expected a positive length")
+        require(self.diameter_m > 0, "diameter_m", "expected a positive diameter")
+
+
+def load_mothership(path: str | Path) -> MothershipParams:
+    """Load and validate a mother-ship parameter file."""
+    return from_mapping(MothershipParams, load_yaml(path), str(path))

@@ -1,0 +1,67 @@
+"""The simulation plant: 6-DOF vehicle + per-thruster saturation, rpm lag and thrust map.
+
+State (24): [nu (6); eta (6); rpm (n_thr); rpm_dot (n_thr)]; input: commanded thrust per
+thruster T_cmd [N]; parameter: NED current [m/s]. The command is saturated at
+max_thrust_N, mapped to a commanded rpm, lagged by G(s), mapped back to thrust and
+allocated: tau = B T (`uuv_casadi.model.thrusters`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from uuv_casadi.model.dynamics import vehicle_rhs
+from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.thrusters import (
+    allocation_matrix,
+    lag_state_space,
+    rpm_to_thrust,
+    saturate,
+    thrust_to_rpm,
+)
+
+
+@dataclass(frozen=True)
+class PlantModel:
+    """CasADi Functions of the plant; build once with `build_plant`."""
+
+    rhs: ca.Function  # (x[24], T_cmd[n], current[3]) -> x_dot[24]
+    thrust: ca.Function  # (x[24]) -> actual thrust per thruster [N]
+    n_thrusters: int
+
+    @property
+    def n_states(self) -> int:
+        return 12 + 2 * self.n_thrusters
+
+
+def build_plant(params: VehicleParams) -> PlantModel:
+    """Build the plant's right-hand side as one SX Function."""
+    thr = params.thrusters
+    n = len(thr.units)
+    x = ca.SX.sym("x", 12 + 2 * n)
+    t_cmd = ca.SX.sym("T_cmd", n)
+    current = ca.SX.sym("current", 3)
+    rpm, rpm_dot = x[12 : 12 + n], x[12 + n :]
+    a_lag, b_lag, _ = lag_state_space(thr.lag)
+    rpm_cmd = thrust_to_rpm(thr, saturate(t_cmd, thr.max_thrust_N))
+    rpm_ddot = a_lag[1, 0] * rpm + a_lag[1, 1] * rpm_dot + b_lag[1, 0] * rpm_cmd
+    thrust = rpm_to_thrust(thr, rpm)
+    tau = ca.mtimes(ca.DM(allocation_matrix(thr)), thrust)
+    x_dot = ca.vertcat(vehicle_rhs(params, x[0:12], tau, current), rpm_dot, rpm_ddot)
+    return PlantModel(
+        rhs=ca.Function(
+            "plant_rhs", [x, t_cmd, current], [x_dot], ["x", "T_cmd", "current"], ["x_dot"]
+        ),
+        thrust=ca.Function("plant_thrust", [x], [thrust], ["x"], ["thrust"]),
+        n_thrusters=n,
+    )
+
+
+def steady_rpm_state(params: VehicleParams, thrust: np.ndarray) -> np.ndarray:
+    """Lag states [rpm; rpm_dot] at rest for a constant actual thrust per thruster [N]."""
+    k = params.thrusters.thrust_coefficient
+    rpm = np.sign(thrust) * np.sqrt(np.abs(thrust) / k)
+    return np.concatenate([rpm, np.zeros_like(rpm)])

@@ -1,0 +1,68 @@
+"""Derived quantities of a vehicle parameter set (for ``uuv-casadi model show``)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from uuv_casadi.model.dynamics import FORCE_NAMES, mass_matrix
+from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.thrusters import CONTROLLED_DOFS, allocation_pinv
+
+
+def max_generalised_force(params: VehicleParams) -> dict[str, float]:
+    """Largest |tau_j| [N, N m] per controlled DOF, others zero, through the allocation."""
+    pinv = allocation_pinv(params.thrusters)
+    limit = params.thrusters.max_thrust_N
+    return {
+        FORCE_NAMES[dof]: float(limit / np.abs(pinv[:, j]).max())
+        for j, dof in enumerate(CONTROLLED_DOFS)
+    }
+
+
+def steady_speed(linear: float, quadratic: float, force: float) -> float:
+    """Positive root of |quadratic| s^2 + |linear| s = force: the steady speed under `force`."""
+    lin, quad = abs(linear), abs(quadratic)
+    if quad == 0:
+        return force / lin
+    return (-lin + math.sqrt(lin**2 + 4 * quad * force)) / (2 * quad)
+
+
+def summary(params: VehicleParams) -> dict[str, Any]:
+    """Parameters and derived quantities: mass diagonal, top speeds, restoring period, lag."""
+    lin = params.linear_damping.vector()
+    quad = params.quadratic_damping.vector()
+    forces = max_generalised_force(params)
+    speed_names = {"X": "u", "Y": "v", "Z": "w", "M": "q", "N": "r"}
+    max_speed = {
+        speed_names[name]: steady_speed(
+            lin[FORCE_NAMES.index(name)], quad[FORCE_NAMES.index(name)], f
+        )
+        for name, f in forces.items()
+    }
+    m = mass_matrix(params)
+    pitch_stiffness = params.buoyancy_N * params.hydrostatics.gm_longitudinal_m
+    lag = params.thrusters.lag
+    wn, zeta = lag.natural_frequency_rad_s, lag.damping_ratio
+    return {
+        "name": params.name,
+        "mass_matrix_diag": [float(v) for v in np.diag(m)],
+        "weight_N": params.weight_N,
+        "buoyancy_N": params.buoyancy_N,
+        "max_generalised_force": forces,
+        "max_speed": max_speed,
+        "free_ascent_speed_m_s": steady_speed(lin[2], quad[2], params.hydrostatics.net_buoyancy_N),
+        "pitch_restoring_period_s": (
+            2 * math.pi * math.sqrt(m[4, 4] / pitch_stiffness) if pitch_stiffness > 0 else None
+        ),
+        "lag": {
+            "natural_frequency_rad_s": wn,
+            "damping_ratio": zeta,
+            "dc_gain": lag.dc_gain,
+            "settling_time_2pct_s": 4.0 / (zeta * wn),
+        },
+        "thrusters": [u.name for u in params.thrusters.units],
+        "max_thrust_N": params.thrusters.max_thrust_N,
+    }

@@ -1,0 +1,1 @@
+"""Quasi-LPV scheduling of the controller model."""

@@ -1,0 +1,97 @@
+"""The controller's prediction model and its quasi-LPV form x_dot = A(p) x + B(p) U + a(p).
+
+Controller state (PAPER.md §2, plus the lag): chi = [u, v, w, q, r, x, y, z, theta, psi]
+and, with the lag, the lagged generalised forces tau (5) and their rates (5), 20 states.
+Input U: the commanded generalised forces [tau_u, tau_v, tau_w, tau_q, tau_r].
+
+A(p), B(p) and a(p) come by *function substitution*: the model is written once in
+factored form (`uuv_casadi.model.dynamics.factored_rhs`), affine in the state for a
+fixed scheduling parameter p, so A = d f/d x, B = d f/d U and a = f(0, 0, p) are exact:
+A(p) p + B(p) U + a(p) = f(p, U). The restoring-term factorisation is selected by
+`Restoring` (the paper's divide-by-u variant or the singularity-free sinc one).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from uuv_casadi.model.dynamics import Restoring, reduced_factored_rhs
+from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.thrusters import lag_state_space
+
+POSE_NAMES = ("x", "y", "z", "theta", "psi")
+VELOCITY_NAMES = ("u", "v", "w", "q", "r")
+INPUT_NAMES = ("tau_u", "tau_v", "tau_w", "tau_q", "tau_r")
+#: Index of each pose output inside the controller state.
+POSE_INDEX = (5, 6, 7, 8, 9)
+
+
+@dataclass(frozen=True)
+class ControllerModel:
+    """Symbolic controller model and its QLPV matrices, as CasADi Functions of p."""
+
+    f: ca.Function  # (x, U) -> x_dot, nonlinear
+    a_matrix: ca.Function  # (p) -> A(p)
+    b_matrix: ca.Function  # (p) -> B(p)
+    affine: ca.Function  # (p) -> a(p)
+    n_states: int
+    with_lag: bool
+    restoring: Restoring
+
+    n_inputs: int = 5
+
+    @property
+    def output_matrix(self) -> np.ndarray:
+        """C with y = C x = [x, y, z, theta, psi]."""
+        c = np.zeros((5, self.n_states))
+        c[range(5), POSE_INDEX] = 1.0
+        return c
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        names = VELOCITY_NAMES + POSE_NAMES
+        if self.with_lag:
+            names += tuple(f"lag_{n}" for n in INPUT_NAMES)
+            names += tuple(f"lag_{n}_dot" for n in INPUT_NAMES)
+        return names
+
+
+def build_controller_model(
+    params: VehicleParams,
+    restoring: Restoring = Restoring.SINC,
+    with_lag: bool = True,
+) -> ControllerModel:
+    """Build the reduced 5-DOF model (optionally with the lag on tau) and its QLPV form.
+
+    The prediction model has no current: the incremental (delta) formulation treats it as
+    a disturbance that is constant over a step.
+    """
+    n = 20 if with_lag else 10
+    x = ca.SX.sym("x", n)
+    p = ca.SX.sym("p", n)
+    u_cmd = ca.SX.sym("U", 5)
+    if with_lag:
+        a_lag, b_lag, _ = lag_state_space(params.thrusters.lag)
+        tau, tau_dot = x[10:15], x[15:20]
+        tau_ddot = a_lag[1, 0] * tau + a_lag[1, 1] * tau_dot + b_lag[1, 0] * u_cmd
+        body = reduced_factored_rhs(params, x[0:10], tau, p[0:10], None, restoring)
+        factored = ca.vertcat(body, tau_dot, tau_ddot)
+    else:
+        factored = reduced_factored_rhs(params, x, u_cmd, p, None, restoring)
+    a_sym = ca.jacobian(factored, x)
+    b_sym = ca.jacobian(factored, u_cmd)
+    aff_sym = ca.substitute(factored, ca.vertcat(x, u_cmd), ca.DM.zeros(n + 5, 1))
+    assert not ca.depends_on(a_sym, x) and not ca.depends_on(b_sym, ca.vertcat(x, u_cmd))
+    nonlinear = ca.substitute(factored, p, x)
+    return ControllerModel(
+        f=ca.Function("controller_f", [x, u_cmd], [nonlinear], ["x", "U"], ["x_dot"]),
+        a_matrix=ca.Function("qlpv_A", [p], [a_sym], ["p"], ["A"]),
+        b_matrix=ca.Function("qlpv_B", [p], [b_sym], ["p"], ["B"]),
+        affine=ca.Function("qlpv_a", [p], [aff_sym], ["p"], ["a"]),
+        n_states=n,
+        with_lag=with_lag,
+        restoring=restoring,
+    )
