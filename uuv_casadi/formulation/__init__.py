@@ -1,0 +1,1 @@
+"""The per-phase incremental QLPV-MPC problem: specification and Opti/QP formulation."""

@@ -1,0 +1,140 @@
+"""Per-phase MPC specification (`PhaseSpec`) and the controller section of a scenario YAML."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+from uuv_casadi.config import require
+from uuv_casadi.discretisation.hold import Hold, Method
+from uuv_casadi.model.dynamics import Restoring
+
+
+class Scheduling(str, Enum):
+    """FROZEN: A(p), B(p) at the measured state for the whole horizon (the paper).
+    TRAJECTORY: re-scheduled at every step along the previous solution's prediction."""
+
+    FROZEN = "frozen"
+    TRAJECTORY = "trajectory"
+
+
+class QpSolver(str, Enum):
+    """DAQP: dense active-set on the condensed QP (links the wheel's libdaqpstat.a).
+    QRQP: CasADi's own active-set solver, generated C with nothing to link."""
+
+    DAQP = "daqp"
+    QRQP = "qrqp"
+
+
+@dataclass(frozen=True)
+class ConstraintSpec:
+    """Constraint set of one phase. `None` switches a constraint off.
+
+    thrust: hard per-thruster saturation |T_i| <= max_thrust_N over every move.
+    Soft (shared slack per family, so the QP is always feasible):
+    depth_margin_m: depth <= depth_limit - margin over the horizon (stay above the ship);
+    pitch_max_deg: |theta| <= pitch_max; heading_error_max_deg: |psi - psi_ms| <= max;
+    cone_half_angle_deg: the docking-fork cone, in the mother ship's frame, with its apex
+    `cone_apex_offset_m` ahead of the docking point (PAPER.md §7, apex moved ahead so the
+    docking point itself lies strictly inside).
+    """
+
+    thrust: bool = True
+    depth_margin_m: float | None = 0.0
+    pitch_max_deg: float | None = 5.0
+    heading_error_max_deg: float | None = None
+    cone_half_angle_deg: float | None = None
+    cone_apex_offset_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("pitch_max_deg", "heading_error_max_deg", "cone_half_angle_deg"):
+            value = getattr(self, name)
+            require(
+                value is None or 0 < value < 90, name, f"expected an angle in (0, 90), got {value}"
+            )
+        require(self.cone_apex_offset_m >= 0, "cone_apex_offset_m", "expected a distance >= 0")
+
+    @property
+    def soft_families(self) -> tuple[str, ...]:
+        """Names of the softened constraint families, in slack-vector order."""
+        names = []
+        if self.depth_margin_m is not None:
+            names.append("depth")
+        if self.pitch_max_deg is not None:
+            names.append("pitch")
+        if self.heading_error_max_deg is not None:
+            names.append("heading")
+        if self.cone_half_angle_deg is not None:
+            names.append("cone")
+        return tuple(names)
+
+
+@dataclass(frozen=True)
+class PhaseSpec:
+    """One docking phase's MPC: step, hold, horizon Np, moves Nc, weights, constraints, solver.
+
+    Cost: sum_k (y_k - r_k)' W (y_k - r_k) + move_weight |dU|^2 + slack_weight |eps|^2
+    + slack_linear_weight sum(eps), y = [x, y, z, theta, psi] [m, rad], dU [N, N m].
+    """
+
+    dt: float
+    hold: Hold
+    discretisation: Method = Method.SERIES
+    horizon: int = 30
+    moves: int = 4
+    output_weights: tuple[float, float, float, float, float] = (1.0, 1.0, 1.0, 10.0, 50.0)
+    move_weight: float = 0.0007
+    slack_weight: float = 0.01
+    slack_linear_weight: float = 0.0
+    scheduling: Scheduling = Scheduling.FROZEN
+    solver: QpSolver = QpSolver.DAQP
+    exact_substeps: int = 8
+    constraints: ConstraintSpec = field(default_factory=ConstraintSpec)
+
+    def __post_init__(self) -> None:
+        require(self.dt > 0 and math.isfinite(self.dt), "dt", f"expected dt > 0 s, got {self.dt}")
+        require(self.horizon >= 1, "horizon", f"expected Np >= 1, got {self.horizon}")
+        require(
+            1 <= self.moves <= self.horizon,
+            "moves",
+            f"expected 1 <= Nc <= Np = {self.horizon}, got Nc = {self.moves}",
+        )
+        require(all(w >= 0 for w in self.output_weights), "output_weights", "expected >= 0")
+        require(
+            self.move_weight > 0,
+            "move_weight",
+            "expected r_w > 0 (it makes the condensed Hessian positive definite)",
+        )
+        require(self.slack_weight > 0, "slack_weight", "expected rho > 0")
+        require(self.slack_linear_weight >= 0, "slack_linear_weight", "expected >= 0")
+        require(self.exact_substeps >= 1, "exact_substeps", "expected >= 1")
+
+
+@dataclass(frozen=True)
+class MpcConfig:
+    """The MPC: prediction model and one `PhaseSpec` per docking phase.
+
+    model: 'improved' = the paper's proposed model (thruster lag + QLPV restoring terms,
+    factored as `restoring`); 'traditional' = no lag, restoring terms dropped.
+    """
+
+    model: str = "improved"
+    restoring: Restoring = Restoring.SINC
+    phases: dict[str, PhaseSpec] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        require(
+            self.model in ("improved", "traditional"),
+            "model",
+            f"expected 'improved' or 'traditional', got {self.model!r}",
+        )
+        require(len(self.phases) > 0, "phases", "expected at least one phase")
+
+    @property
+    def with_lag(self) -> bool:
+        return self.model == "improved"
+
+    @property
+    def restoring_variant(self) -> Restoring:
+        return self.restoring if self.model == "improved" else Restoring.NONE

@@ -1,0 +1,226 @@
+"""Relative-pose Kalman filter fusing USBL and optical fixes, with innovation gating.
+
+Two decoupled constant-velocity (white-acceleration) filters: the relative position
+[px, py, pz, vx, vy, vz] (earth frame, m and m/s; mother-ship point minus UUV) and the
+relative heading [psi_ms - psi_uuv, its rate] (rad, rad/s). The heading filter starts with
+the first fix that carries a heading (optical). Gating rejects a fix whose Mahalanobis
+innovation distance exceeds gate_sigma; the paper's filter (gating=False) takes every fix,
+which is how a misidentified light array pulled its estimate off in the failed sea trial.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uuv_casadi.config import require
+from uuv_casadi.guidance.sensors import RelativeFix, wrap_angle
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Filter tuning.
+
+    gate_sigma: a fix is rejected when sqrt(y' S^-1 y) > gate_sigma, y the innovation
+    (position, plus heading when both fix and filter have one) and S its covariance.
+    process_noise_acc (m/s^2) and heading_process_noise_acc (rad/s^2): white-acceleration
+    spectral densities. min_confidence: optical fixes below it are ignored, not counted.
+    reacquire_after: after this many consecutive rejected fixes the next one failing the gate
+    re-initialises the filter instead. The tradeoff: a real jump (a biased USBL estimate
+    meeting the first optical fixes, a diverged prediction after a long gap) is accepted after
+    reacquire_after + 1 fixes (1.2 s at 5 Hz with the default 5), but an outlier event that
+    lasts longer than that is adopted as the truth. Choose it above the longest expected
+    misidentification (outlier_duration_s * optical rate) when that matters more.
+    heading_sigma_rad: heading noise used when `update` is not given one.
+    init_*: 1-sigma of the states a fix does not measure, when the filter (re)starts.
+    """
+
+    gating: bool = True
+    gate_sigma: float = 4.0
+    process_noise_acc: float = 0.02
+    min_confidence: float = 0.3
+    reacquire_after: int = 5
+    heading_process_noise_acc: float = math.radians(0.05)
+    heading_sigma_rad: float = math.radians(0.3)
+    init_vel_sigma_m_s: float = 0.5
+    init_heading_rate_sigma_rad_s: float = math.radians(1.0)
+
+    def __post_init__(self) -> None:
+        require(self.gate_sigma > 0, "gate_sigma", "expected a positive gate")
+        require(self.process_noise_acc >= 0, "process_noise_acc", "expected a noise >= 0")
+        require(0 <= self.min_confidence <= 1, "min_confidence", "expected a value in [0, 1]")
+        require(self.reacquire_after >= 1, "reacquire_after", "expected an integer >= 1")
+        require(self.heading_process_noise_acc >= 0, "heading_process_noise_acc", "expected >= 0")
+        require(self.heading_sigma_rad > 0, "heading_sigma_rad", "expected a positive noise")
+        require(self.init_vel_sigma_m_s > 0, "init_vel_sigma_m_s", "expected a positive sigma")
+        require(
+            self.init_heading_rate_sigma_rad_s > 0,
+            "init_heading_rate_sigma_rad_s",
+            "expected a positive sigma",
+        )
+
+
+def _cv_model(dt: float, n_axes: int, acc_noise: float) -> tuple[np.ndarray, np.ndarray]:
+    """F and Q of n_axes decoupled constant-velocity axes, state [positions, velocities]."""
+    eye = np.eye(n_axes)
+    f = np.block([[eye, dt * eye], [np.zeros((n_axes, n_axes)), eye]])
+    q = acc_noise**2 * np.block(
+        [[dt**3 / 3.0 * eye, dt**2 / 2.0 * eye], [dt**2 / 2.0 * eye, dt * eye]]
+    )
+    return f, q
+
+
+class RelativePoseEstimator:
+    """Constant-velocity Kalman filter on the mother ship's pose relative to the UUV.
+
+    Call `update(fix, sigma)` with each fix (sigma: the fix's 1-sigma position noise per axis,
+    m, e.g. `UsblSensor.sigma_m(fix)`); it predicts to fix.t first. Call `predict(t)` before
+    reading the estimate at a time without a fix. The first fix initialises the filter.
+    Counters: n_accepted (including the first), n_rejected (failed the gate, not used) and
+    n_reacquired (re-initialisations); ignored low-confidence fixes are in none of them.
+    """
+
+    def __init__(self, config: EstimatorConfig | None = None) -> None:
+        self.config = EstimatorConfig() if config is None else config
+        self._t: float | None = None
+        self._x = np.zeros(6)
+        self._p = np.zeros((6, 6))
+        self._h: np.ndarray | None = None
+        self._ph = np.zeros((2, 2))
+        self._last_fix_time: float | None = None
+        self._consecutive_rejected = 0
+        self.n_accepted = 0
+        self.n_rejected = 0
+        self.n_reacquired = 0
+
+    @property
+    def initialised(self) -> bool:
+        return self._t is not None
+
+    @property
+    def rel_pos(self) -> np.ndarray:
+        """Relative position, earth frame (m)."""
+        self._require_initialised()
+        return self._x[:3].copy()
+
+    @property
+    def rel_vel(self) -> np.ndarray:
+        """Rate of the relative position, earth frame (m/s)."""
+        self._require_initialised()
+        return self._x[3:].copy()
+
+    @property
+    def rel_heading(self) -> float | None:
+        """psi_ms - psi_uuv (rad, [-pi, pi)), None until a fix with a heading arrived."""
+        return None if self._h is None else float(self._h[0])
+
+    @property
+    def rel_heading_rate(self) -> float | None:
+        """Rate of the relative heading (rad/s), None until a heading fix arrived."""
+        return None if self._h is None else float(self._h[1])
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """6x6 covariance of [px, py, pz, vx, vy, vz] (m^2, m^2/s, m^2/s^2)."""
+        self._require_initialised()
+        return self._p.copy()
+
+    @property
+    def heading_covariance(self) -> np.ndarray | None:
+        """2x2 covariance of [heading, heading rate], None until a heading fix arrived."""
+        return None if self._h is None else self._ph.copy()
+
+    @property
+    def last_fix_time(self) -> float | None:
+        """Time (s) of the last fix that was used (accepted or re-initialised on)."""
+        return self._last_fix_time
+
+    def predict(self, t: float) -> None:
+        """Propagate the estimate to time t (s); a time not after the filter's is a no-op."""
+        if self._t is None or t <= self._t:
+            return
+        dt = t - self._t
+        f, q = _cv_model(dt, 3, self.config.process_noise_acc)
+        self._x = f @ self._x
+        self._p = f @ self._p @ f.T + q
+        if self._h is not None:
+            fh, qh = _cv_model(dt, 1, self.config.heading_process_noise_acc)
+            self._h = fh @ self._h
+            self._h[0] = wrap_angle(self._h[0])
+            self._ph = fh @ self._ph @ fh.T + qh
+        self._t = t
+
+    def update(self, fix: RelativeFix, sigma: float, heading_sigma: float | None = None) -> bool:
+        """Fuse one fix (position noise `sigma`, m; heading noise in rad, default from the
+        config). Returns True if the fix was used, False if ignored or rejected."""
+        cfg = self.config
+        if fix.source == "optical" and fix.confidence < cfg.min_confidence:
+            return False
+        hs = cfg.heading_sigma_rad if heading_sigma is None else heading_sigma
+        z = np.asarray(fix.rel_pos, dtype=float)
+        if self._t is None:
+            self._restart(fix, z, sigma, hs)
+            self.n_accepted += 1
+            return True
+        self.predict(fix.t)
+        r = sigma**2 * np.eye(3)
+        y = z - self._x[:3]
+        s = self._p[:3, :3] + r
+        d2 = float(y @ np.linalg.solve(s, y))
+        use_heading = fix.rel_heading is not None and self._h is not None
+        if use_heading:
+            yh = wrap_angle(fix.rel_heading - self._h[0])
+            sh = self._ph[0, 0] + hs**2
+            d2 += yh**2 / sh
+        if cfg.gating and d2 > cfg.gate_sigma**2:
+            if self._consecutive_rejected >= cfg.reacquire_after:
+                self._restart(fix, z, sigma, hs)
+                self.n_reacquired += 1
+                return True
+            self._consecutive_rejected += 1
+            self.n_rejected += 1
+            return False
+        k = self._p[:, :3] @ np.linalg.inv(s)
+        self._x = self._x + k @ y
+        self._p = _joseph(self._p, k, r)
+        if use_heading:
+            kh = self._ph[:, 0] / sh
+            self._h = self._h + kh * yh
+            self._h[0] = wrap_angle(self._h[0])
+            self._ph = _joseph(self._ph, kh[:, None], np.array([[hs**2]]))
+        elif fix.rel_heading is not None:
+            self._start_heading(fix.rel_heading, hs)
+        self._consecutive_rejected = 0
+        self._last_fix_time = fix.t
+        self.n_accepted += 1
+        return True
+
+    def _restart(self, fix: RelativeFix, z: np.ndarray, sigma: float, hs: float) -> None:
+        """(Re)start on one fix; a velocity estimate already held is kept, its variance reset."""
+        self._t = fix.t if self._t is None else max(self._t, fix.t)
+        self._x = np.concatenate([z, self._x[3:]])
+        vel_var = self.config.init_vel_sigma_m_s**2
+        self._p = np.diag([sigma**2] * 3 + [vel_var] * 3)
+        if fix.rel_heading is not None:
+            self._start_heading(fix.rel_heading, hs)
+        self._consecutive_rejected = 0
+        self._last_fix_time = fix.t
+
+    def _start_heading(self, heading: float, hs: float) -> None:
+        rate = 0.0 if self._h is None else float(self._h[1])
+        self._h = np.array([wrap_angle(heading), rate])
+        self._ph = np.diag([hs**2, self.config.init_heading_rate_sigma_rad_s**2])
+
+    def _require_initialised(self) -> None:
+        if self._t is None:
+            raise RuntimeError("the estimator has no fix yet; check `initialised` first")
+
+
+def _joseph(p: np.ndarray, k: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Joseph-form covariance update for a measurement of the first k.shape[1] states."""
+    h = np.zeros((k.shape[1], p.shape[0]))
+    h[:, : k.shape[1]] = np.eye(k.shape[1])
+    a = np.eye(p.shape[0]) - k @ h
+    return a @ p @ a.T + k @ r @ k.T

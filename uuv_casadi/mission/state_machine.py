@@ -1,0 +1,278 @@
+"""The segmented docking strategy (paper §1) as an explicit state machine.
+
+Stage 1 (LONG_RANGE, USBL) closes in behind and above the mother ship; stage 2 (optical)
+aligns above the fork (APPROACH), then descends in phases against the mother ship's heave:
+HOVER (hold depth) while it ascends, FOLLOW while it descends, PRESS_DOWN once the rod tip
+is below the final threshold, until DOCKED. FAILED and DOCKED are absorbing.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+from uuv_casadi.config import require
+
+
+class Stage(enum.Enum):
+    LONG_RANGE = "long_range"
+    APPROACH = "approach"
+    HOVER = "hover"
+    FOLLOW = "follow"
+    PRESS_DOWN = "press_down"
+    DOCKED = "docked"
+    FAILED = "failed"
+
+
+TERMINAL_STAGES = frozenset({Stage.DOCKED, Stage.FAILED})
+_DESCENT_EVENTS = {Stage.HOVER: "hover", Stage.FOLLOW: "follow", Stage.PRESS_DOWN: "press_down"}
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """Thresholds of the docking strategy (m, s, m/s).
+
+    switch_xy_threshold_m bounds |longitudinal| and |lateral| error for the stage-1 -> 2
+    switch; align_tolerance_m bounds the horizontal error norm needed to descend or press;
+    success_xy_m bounds |longitudinal| and |lateral| error for DOCKED (paper's criterion).
+    press_hysteresis_m: PRESS_DOWN is kept until the height exceeds final_threshold_m by it.
+    long_range_offset_m: vertical offset above the docking point tracked in stage 1 (not
+    given by the paper; the paper's start is ~7 m above the mother ship).
+    """
+
+    optical_confident_time_s: float = 3.0
+    switch_xy_threshold_m: float = 3.0
+    min_confidence: float = 0.5
+    hover_offset_m: float = 2.0
+    descent_band_m: float = 2.5
+    final_threshold_m: float = 0.6
+    align_tolerance_m: float = 0.5
+    ms_vertical_speed_deadband_m_s: float = 0.005
+    success_xy_m: float = 0.5
+    t_max_s: float = 1500.0
+    guidance_loss_limit_s: float = 20.0
+    descent_rate_m_s: float = 0.05
+    press_offset_m: float = -0.2
+    press_hysteresis_m: float = 0.2
+    long_range_offset_m: float = 5.0
+
+    def __post_init__(self) -> None:
+        require(
+            0 < self.final_threshold_m < self.descent_band_m,
+            "final_threshold_m",
+            "expected 0 < final_threshold_m < descent_band_m",
+        )
+        require(self.descent_rate_m_s > 0, "descent_rate_m_s", "expected a positive rate")
+        require(self.guidance_loss_limit_s > 0, "guidance_loss_limit_s", "expected > 0 s")
+        require(self.press_offset_m <= 0, "press_offset_m", "expected an offset <= 0")
+        require(self.press_hysteresis_m >= 0, "press_hysteresis_m", "expected >= 0")
+        require(
+            self.ms_vertical_speed_deadband_m_s >= 0,
+            "ms_vertical_speed_deadband_m_s",
+            "expected >= 0",
+        )
+
+
+@dataclass(frozen=True)
+class MissionObservation:
+    """What the mission logic sees at one instant (from the estimator and the simulator).
+
+    rel_xy_error_m: (longitudinal, lateral) error of the rod tip w.r.t. the fork in the mother
+    ship frame (m). rel_height_m: rod tip height above the fork entry (m, positive above).
+    ms_vertical_speed_m_s: mother ship depth rate (m/s, positive descending).
+    optical_confidence: 0 without an optical fix. time_since_fix_s: since any used fix (s).
+    """
+
+    rel_xy_error_m: tuple[float, float]
+    rel_height_m: float
+    ms_vertical_speed_m_s: float
+    optical_confidence: float
+    time_since_fix_s: float
+    rod_in_fork: bool = False
+    hull_collision: bool = False
+
+    @property
+    def horizontal_error_m(self) -> float:
+        return math.hypot(*self.rel_xy_error_m)
+
+
+@dataclass(frozen=True)
+class MissionEvent:
+    """One log entry: kind in {'stage_change', 'hover', 'follow', 'press_down', 'docked',
+    'failed'}; detail holds e.g. from/to/reason or the failure cause."""
+
+    t: float
+    kind: str
+    detail: dict[str, object] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """Vertical reference for the controller: track `vertical_offset_m` (m above the docking
+    point) or, with hold_depth, hold the absolute depth it had when the flag was raised."""
+
+    vertical_offset_m: float | None
+    hold_depth: bool = False
+
+
+class MissionStateMachine:
+    """Call `update(t, obs)` once per control step; read `stage`, `phase`, `setpoint`."""
+
+    def __init__(self, config: MissionConfig | None = None) -> None:
+        self.config = MissionConfig() if config is None else config
+        self._stage = Stage.LONG_RANGE
+        self._phase = "long"
+        self._events: list[MissionEvent] = []
+        self._t: float | None = None
+        self._confident_since: float | None = None
+        self._lost_since: float | None = None
+        self._heave_decision: Stage | None = None
+        self._offset: float | None = self.config.long_range_offset_m
+        self._failure_cause: str | None = None
+
+    @property
+    def stage(self) -> Stage:
+        return self._stage
+
+    @property
+    def phase(self) -> str:
+        """'long' in LONG_RANGE, 'short' in stage 2; a terminal stage keeps the last phase."""
+        return self._phase
+
+    @property
+    def events(self) -> list[MissionEvent]:
+        return list(self._events)
+
+    @property
+    def failure_cause(self) -> str | None:
+        """'timeout', 'collision' or 'guidance_lost' once FAILED, else None."""
+        return self._failure_cause
+
+    @property
+    def setpoint(self) -> Setpoint:
+        """LONG_RANGE: long_range_offset; APPROACH: ramps down at descent_rate to hover_offset;
+        HOVER / FAILED: hold depth; FOLLOW: from the height at entry, down at descent_rate
+        (floor 0, PRESS_DOWN takes over below final_threshold); PRESS_DOWN / DOCKED:
+        press_offset."""
+        if self._stage in (Stage.HOVER, Stage.FAILED):
+            return Setpoint(vertical_offset_m=None, hold_depth=True)
+        return Setpoint(vertical_offset_m=self._offset, hold_depth=False)
+
+    @property
+    def vertical_offset_m(self) -> float | None:
+        return self.setpoint.vertical_offset_m
+
+    def update(self, t: float, obs: MissionObservation) -> Stage:
+        """Advance the mission to time t (s) with observation obs; return the new stage."""
+        dt = 0.0 if self._t is None else max(0.0, t - self._t)
+        self._t = t
+        if self._stage in TERMINAL_STAGES:
+            return self._stage
+        cfg = self.config
+        err_x, err_y = obs.rel_xy_error_m
+        if obs.hull_collision:
+            return self._fail(t, "collision", obs)
+        if obs.rod_in_fork and abs(err_x) < cfg.success_xy_m and abs(err_y) < cfg.success_xy_m:
+            self._goto(t, Stage.DOCKED, "rod_in_fork", obs)
+            self._log(t, "docked", xy_error_m=obs.rel_xy_error_m)
+            return self._stage
+        if t > cfg.t_max_s:
+            return self._fail(t, "timeout", obs)
+        if obs.time_since_fix_s > cfg.guidance_loss_limit_s:
+            return self._fail(t, "guidance_lost", obs)
+        self._track_confidence(t, obs.optical_confidence)
+        before = self._stage
+        if self._stage is Stage.LONG_RANGE:
+            self._long_range(t, obs)
+        elif self._lost_since is not None and t - self._lost_since > cfg.guidance_loss_limit_s / 2:
+            # Half the failure limit: time left to re-acquire the lights under USBL guidance.
+            self._goto(t, Stage.LONG_RANGE, "optical_lost", obs)
+        else:
+            self._stage_two(t, obs)
+        if self._stage is before:
+            self._ramp(dt)
+        return self._stage
+
+    def _track_confidence(self, t: float, confidence: float) -> None:
+        if confidence >= self.config.min_confidence:
+            self._lost_since = None
+            self._confident_since = t if self._confident_since is None else self._confident_since
+        else:
+            self._confident_since = None
+            self._lost_since = t if self._lost_since is None else self._lost_since
+
+    def _long_range(self, t: float, obs: MissionObservation) -> None:
+        cfg = self.config
+        confident = (
+            self._confident_since is not None
+            and t - self._confident_since >= cfg.optical_confident_time_s
+        )
+        near = all(abs(e) < cfg.switch_xy_threshold_m for e in obs.rel_xy_error_m)
+        if confident and near:
+            self._goto(t, Stage.APPROACH, "optical_acquired", obs)
+
+    def _stage_two(self, t: float, obs: MissionObservation) -> None:
+        """Above the band: APPROACH. In it: HOVER while misaligned; PRESS_DOWN when aligned
+        below the final threshold; else the last heave decision (HOVER if the mother ship
+        was last seen ascending beyond the deadband, FOLLOW if descending), kept while its
+        speed is inside the deadband; FOLLOW before any decision (a steady ship is safe)."""
+        cfg = self.config
+        h, vz = obs.rel_height_m, obs.ms_vertical_speed_m_s
+        aligned = obs.horizontal_error_m < cfg.align_tolerance_m
+        pressing = self._stage is Stage.PRESS_DOWN
+        if vz < -cfg.ms_vertical_speed_deadband_m_s:
+            self._heave_decision = Stage.HOVER
+        elif vz > cfg.ms_vertical_speed_deadband_m_s:
+            self._heave_decision = Stage.FOLLOW
+        if h > cfg.descent_band_m:
+            target, reason = Stage.APPROACH, "above_band"
+        elif not aligned:
+            target, reason = Stage.HOVER, "misaligned"
+        elif h < cfg.final_threshold_m + (cfg.press_hysteresis_m if pressing else 0.0):
+            target, reason = Stage.PRESS_DOWN, "below_final_threshold"
+        elif self._heave_decision is Stage.HOVER:
+            target, reason = Stage.HOVER, "ms_ascending"
+        else:
+            target, reason = Stage.FOLLOW, "ms_descending_or_steady"
+        if target is not self._stage:
+            self._goto(t, target, reason, obs)
+
+    def _goto(self, t: float, stage: Stage, reason: str, obs: MissionObservation) -> None:
+        cfg = self.config
+        self._log(t, "stage_change", **{"from": self._stage, "to": stage, "reason": reason})
+        self._stage = stage
+        if stage not in TERMINAL_STAGES:
+            self._phase = "long" if stage is Stage.LONG_RANGE else "short"
+        if stage is Stage.LONG_RANGE:
+            self._offset = cfg.long_range_offset_m
+        elif stage is Stage.APPROACH:
+            self._offset = max(obs.rel_height_m, cfg.hover_offset_m)
+        elif stage is Stage.FOLLOW:
+            self._offset = max(obs.rel_height_m, 0.0)
+        elif stage in (Stage.PRESS_DOWN, Stage.DOCKED):
+            self._offset = cfg.press_offset_m
+        if stage in _DESCENT_EVENTS:
+            self._log(
+                t,
+                _DESCENT_EVENTS[stage],
+                reason=reason,
+                rel_height_m=obs.rel_height_m,
+                ms_vertical_speed_m_s=obs.ms_vertical_speed_m_s,
+            )
+
+    def _ramp(self, dt: float) -> None:
+        """Lower the tracked offset at descent_rate toward the current stage's floor."""
+        floors = {Stage.APPROACH: self.config.hover_offset_m, Stage.FOLLOW: 0.0}
+        floor = floors.get(self._stage)
+        if floor is not None and self._offset is not None:
+            self._offset = max(floor, self._offset - self.config.descent_rate_m_s * dt)
+
+    def _fail(self, t: float, cause: str, obs: MissionObservation) -> Stage:
+        self._goto(t, Stage.FAILED, cause, obs)
+        self._failure_cause = cause
+        self._log(t, "failed", cause=cause)
+        return self._stage
+
+    def _log(self, t: float, kind: str, **detail: object) -> None:
+        self._events.append(MissionEvent(t, kind, dict(detail)))

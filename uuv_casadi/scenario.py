@@ -1,0 +1,55 @@
+"""The scenario file (``configs/*.yaml``): which vehicle, which mother ship, which MPC.
+
+Paths inside a scenario are relative to the scenario file. Loaded and validated once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from uuv_casadi.config import from_mapping, load_yaml
+from uuv_casadi.formulation.phase import MpcConfig
+from uuv_casadi.model.mothership import MothershipParams, load_mothership
+from uuv_casadi.model.params import VehicleParams, load_vehicle
+
+
+@dataclass(frozen=True)
+class ScenarioFile:
+    """The raw scenario mapping, typed."""
+
+    vehicle: str
+    mothership: str
+    mpc: MpcConfig
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A loaded scenario: the file's settings plus the parameter files it names."""
+
+    path: Path
+    settings: ScenarioFile
+    vehicle: VehicleParams
+    mothership: MothershipParams
+    vehicle_path: Path
+    mothership_path: Path
+
+    @property
+    def mpc(self) -> MpcConfig:
+        return self.settings.mpc
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load a scenario YAML and the vehicle / mother-ship files it refers to."""
+    path = Path(path)
+    settings = from_mapping(ScenarioFile, load_yaml(path), str(path))
+    vehicle_path = (path.parent / settings.vehicle).resolve()
+    mothership_path = (path.parent / settings.mothership).resolve()
+    return Scenario(
+        path=path,
+        settings=settings,
+        vehicle=load_vehicle(vehicle_path),
+        mothership=load_mothership(mothership_path),
+        vehicle_path=vehicle_path,
+        mothership_path=mothership_path,
+    )
