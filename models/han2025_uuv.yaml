@@ -21,8 +21,8 @@ added_mass:                             # [kg, kg m^2]
   Y_vdot: -1700                         # paper Table 1 ("1,700" with its minus restored, PAPER.md §3)
   Z_wdot: -1700                         # paper Table 1 (as Y_vdot)
   K_pdot: -30                           # assumed: thin-walled round hull, small roll added inertia
-  M_qdot: -2500                         # assumed: ~70 % of slender-body strip theory, Y_vdot L^2 / 12
-  N_rdot: -2500                         # assumed: as M_qdot (axisymmetric hull)
+  M_qdot: -3500                         # assumed: slender-body strip theory, Y_vdot L^2 / 12 = 3540
+  N_rdot: -3500                         # assumed: as M_qdot (axisymmetric hull)
 
 linear_damping:                         # [N s/m, N m s/rad]
   X_u: -400                             # assumed: with X_uu, top surge speed ~2.6 m/s (5 kn) at 1200 N

@@ -76,6 +76,8 @@ class PhaseSpec:
 
     Cost: sum_k (y_k - r_k)' W (y_k - r_k) + move_weight |dU|^2 + slack_weight |eps|^2
     + slack_linear_weight sum(eps), y = [x, y, z, theta, psi] [m, rad], dU [N, N m].
+    Output constraints are imposed every `constraint_stride`-th prediction step (and at
+    the last); the thrust limits on every move.
     """
 
     dt: float
@@ -90,6 +92,7 @@ class PhaseSpec:
     scheduling: Scheduling = Scheduling.FROZEN
     solver: QpSolver = QpSolver.DAQP
     exact_substeps: int = 8
+    constraint_stride: int = 1
     constraints: ConstraintSpec = field(default_factory=ConstraintSpec)
 
     def __post_init__(self) -> None:
@@ -109,6 +112,11 @@ class PhaseSpec:
         require(self.slack_weight > 0, "slack_weight", "expected rho > 0")
         require(self.slack_linear_weight >= 0, "slack_linear_weight", "expected >= 0")
         require(self.exact_substeps >= 1, "exact_substeps", "expected >= 1")
+        require(
+            1 <= self.constraint_stride <= self.horizon,
+            "constraint_stride",
+            f"expected 1 <= stride <= Np = {self.horizon}, got {self.constraint_stride}",
+        )
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,13 @@ command, for FOH the end of the last ramp. The plan is v_j = u_end + sum_{i<=j} 
 ZOH applies u[k+j] = v_j. FOH applies the ramp u[k] = u_end -> u[k+1] = v_0, and the
 predictor's U1 = S U0 shift structure is the u[j+1] term above.
 
+Two formulations of the same problem. The production one condenses the prediction
+(`condensed_prediction`: vec(Y) = free + Theta vec(dU)) and hands the explicit dense QP
+(H, g, A) to CasADi's conic interface (DAQP or qrqp): building H and A by hand is 2-3x
+cheaper per step than letting `casadi.Opti` derive them by AD. The reference one
+(`backend='ipopt'`) is written with `casadi.Opti` on the *uncondensed* one-step recursion
+and solved by IPOPT, so agreement between the two also checks the condensing.
+
 Function signature (all dense, column-major):
     step(x[n], x_prev[n], u_start[5], u_end[5], ref[5 x Np], depth_limit[1 x Np],
          psi_ms, du_guess[5 x Nc])
@@ -52,6 +59,29 @@ class StepProblem:
     max_thrust_N: float
 
 
+@dataclass
+class _Symbols:
+    """The step function's symbolic inputs and the quantities both formulations share."""
+
+    x: ca.MX
+    x_prev: ca.MX
+    u_start: ca.MX
+    u_end: ca.MX
+    ref: ca.MX
+    depth_limit: ca.MX
+    psi_ms: ca.MX
+    du_guess: ca.MX
+    disc: object = None
+    offset: ca.MX | None = None
+
+    @property
+    def inputs(self) -> list:
+        return [
+            self.x, self.x_prev, self.u_start, self.u_end, self.ref, self.depth_limit,
+            self.psi_ms, self.du_guess,
+        ]  # fmt: skip
+
+
 def build_step_function(
     name: str,
     model: ControllerModel,
@@ -60,121 +90,269 @@ def build_step_function(
     max_thrust_N: float,
     backend: str = "qp",
 ) -> tuple[ca.Function, StepProblem]:
-    """Formulate one phase with `casadi.Opti`; backend 'qp' (phase.solver) or 'ipopt'."""
-    n, m, horizon, moves = model.n_states, model.n_inputs, phase.horizon, phase.moves
-    cons = phase.constraints
-    opti = ca.Opti() if backend == "ipopt" else ca.Opti("conic")
-    x = opti.parameter(n)
-    x_prev = opti.parameter(n)
-    u_start = opti.parameter(m)
-    u_end = opti.parameter(m)
-    ref = opti.parameter(5, horizon)
-    depth_limit = opti.parameter(1, horizon)
-    psi_ms = opti.parameter()
-    du = opti.variable(m, moves)
-    families = cons.soft_families
-    slack = opti.variable(len(families)) if families else ca.MX.zeros(0, 1)
+    """One phase's step Function; backend 'qp' (condensed, phase.solver) or 'ipopt'."""
+    problem = StepProblem(
+        model.n_states,
+        model.n_inputs,
+        phase.horizon,
+        phase.moves,
+        phase.constraints.soft_families,
+        np.asarray(allocation_pinv),
+        max_thrust_N,
+    )
+    build = _reference_formulation if backend == "ipopt" else _condensed_formulation
+    fn = build(name, model, phase, problem)
+    return fn, problem
 
-    disc = discretise(
-        model.a_matrix(x),
-        model.b_matrix(x),
+
+def _symbols(model: ControllerModel, phase: PhaseSpec, opti: ca.Opti | None = None) -> _Symbols:
+    n, m, horizon, moves = model.n_states, model.n_inputs, phase.horizon, phase.moves
+    if opti is None:
+        sym = _Symbols(
+            ca.MX.sym("x", n), ca.MX.sym("x_prev", n), ca.MX.sym("u_start", m),
+            ca.MX.sym("u_end", m), ca.MX.sym("ref", 5, horizon),
+            ca.MX.sym("depth_limit", 1, horizon), ca.MX.sym("psi_ms"),
+            ca.MX.sym("du_guess", m, moves),
+        )  # fmt: skip
+    else:
+        sym = _Symbols(
+            opti.parameter(n), opti.parameter(n), opti.parameter(m), opti.parameter(m),
+            opti.parameter(5, horizon), opti.parameter(1, horizon), opti.parameter(),
+            opti.variable(m, moves),
+        )  # fmt: skip
+    sym.disc = discretise(
+        model.a_matrix(sym.x),
+        model.b_matrix(sym.x),
         phase.dt,
         phase.hold,
         phase.discretisation,
         phase.exact_substeps,
     )
-    offset = x - disc.A @ x_prev - disc.B0 @ u_start - disc.B1 @ u_end
-    plan = [u_end]
-    for j in range(moves):
-        plan.append(plan[-1] + du[:, j])
-    plan = plan[1:]
+    d = sym.disc
+    sym.offset = sym.x - d.A @ sym.x_prev - d.B0 @ sym.u_start - d.B1 @ sym.u_end
+    return sym
 
-    def applied(j: int):
-        """Input at the start of prediction interval j (ZOH: the held value)."""
-        if phase.hold is Hold.FOH:
-            return u_end if j == 0 else plan[min(j - 1, moves - 1)]
-        return plan[min(j, moves - 1)]
 
-    states = []
-    state = x
-    for j in range(horizon):
-        state = disc.A @ state + disc.B0 @ applied(j) + offset
-        if phase.hold is Hold.FOH:
-            state = state + disc.B1 @ plan[min(j, moves - 1)]
-        states.append(state)
-    x_pred = ca.horzcat(*states)
+def _plan_matrix(moves: int) -> ca.DM:
+    """dU (m x Nc) @ this = cumulative moves, so the plan is u_end + dU @ triu(1)."""
+    return ca.DM(np.triu(np.ones((moves, moves))))
+
+
+def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) -> ca.Function:
+    m, horizon, moves = model.n_inputs, phase.horizon, phase.moves
+    n_du = m * moves
+    families = problem.soft_families
+    sym = _symbols(model, phase)
+    free, theta = condensed_prediction(
+        sym.disc, model.output_matrix, sym.x, sym.offset, sym.u_end, horizon, moves
+    )
+    weights = ca.repmat(ca.DM(phase.output_weights), horizon, 1)
+    weighted = theta.T * ca.repmat(weights.T, n_du, 1)
+    hess = 2 * (weighted @ theta) + 2 * phase.move_weight * ca.DM.eye(n_du)
+    grad = 2 * weighted @ (free - ca.vec(sym.ref))
+
+    rows, lower, upper = [], [], []
+    if phase.constraints.thrust:
+        pinv_plan = ca.DM(np.kron(_plan_matrix(moves).full().T, problem.allocation_pinv))
+        held = ca.repmat(ca.DM(problem.allocation_pinv) @ sym.u_end, moves, 1)
+        rows.append(ca.horzcat(pinv_plan, ca.DM.zeros(pinv_plan.shape[0], len(families))))
+        lower.append(-max_thrust(problem) - held)
+        upper.append(max_thrust(problem) - held)
+    steps = constrained_steps(phase)
+    free_y = ca.reshape(free, 5, horizon)[:, steps]
+    theta_y = ca.horzcat(*[ca.reshape(theta[:, k], 5, horizon)[:, steps] for k in range(n_du)])
+    ref_sel, limit_sel = sym.ref[:, steps], sym.depth_limit[:, steps]
+    for i, fam in enumerate(families):
+        base = _soft_rows(fam, free_y, phase, sym.psi_ms, ref_sel, limit_sel)
+        linear = _soft_rows(fam, theta_y, phase, sym.psi_ms)
+        base = ca.vertcat(*[ca.vec(g) for g in base])
+        linear = ca.vertcat(*[ca.reshape(g, len(steps), n_du) for g in linear])
+        indicator = ca.DM.zeros(base.shape[0], len(families))
+        indicator[:, i] = -1
+        rows.append(ca.horzcat(linear, indicator))
+        lower.append(-ca.inf * ca.DM.ones(base.shape[0]))
+        upper.append(-base)
+    n_z = n_du + len(families)
+    h_full = ca.diagcat(hess, 2 * phase.slack_weight * ca.DM.eye(len(families)))
+    g_full = ca.vertcat(grad, phase.slack_linear_weight * ca.DM.ones(len(families)))
+    a_full = ca.vertcat(*rows) if rows else ca.DM.zeros(0, n_z)
+    lba = ca.vertcat(*lower) if lower else ca.DM.zeros(0)
+    uba = ca.vertcat(*upper) if upper else ca.DM.zeros(0)
+    lbx = ca.vertcat(-ca.inf * ca.DM.ones(n_du), ca.DM.zeros(len(families)))
+    ubx = ca.inf * ca.DM.ones(n_z)
+
+    qp = ca.conic(
+        f"{name}_qp",
+        phase.solver.value,
+        {"h": ca.Sparsity.dense(n_z, n_z), "a": ca.Sparsity.dense(a_full.shape[0], n_z)},
+        _solver_options(phase),
+    )
+    x0 = ca.vertcat(ca.vec(sym.du_guess), ca.DM.zeros(len(families)))
+    sol = qp(
+        h=ca.densify(h_full),
+        g=g_full,
+        a=ca.densify(a_full),
+        lba=lba,
+        uba=uba,
+        lbx=lbx,
+        ubx=ubx,
+        x0=x0,
+    )
+    z = sol["x"]
+    du = ca.reshape(z[:n_du], m, moves)
+    slack = z[n_du:]
+    y_pred = ca.reshape(free + theta @ z[:n_du], 5, horizon)
+    violation = ca.vertcat(a_full @ z - uba, lba - a_full @ z, lbx - z, ca.DM(-1.0))
+    residual = ca.fmax(ca.mmax(ca.if_else(violation == -ca.inf, -1.0, violation)), 0)
+    x_pred = _rollout(sym.disc, sym.x, sym.offset, sym.u_end, du, horizon, moves)
+    return ca.Function(
+        name, sym.inputs, [du, y_pred, x_pred, slack, residual], list(STEP_INPUTS),
+        list(STEP_OUTPUTS),
+    )  # fmt: skip
+
+
+def max_thrust(problem: StepProblem) -> ca.DM:
+    return problem.max_thrust_N * ca.DM.ones(problem.allocation_pinv.shape[0] * problem.moves)
+
+
+def _solver_options(phase: PhaseSpec) -> dict:
+    if phase.solver is QpSolver.DAQP:
+        return {"error_on_fail": False, "print_time": False}
+    return {
+        "error_on_fail": False,
+        "print_iter": False,
+        "print_header": False,
+        "print_info": False,
+        "print_time": False,
+        "max_iter": 200,
+    }
+
+
+def _reference_formulation(name, model, phase: PhaseSpec, problem: StepProblem) -> ca.Function:
+    """IPOPT on the uncondensed prediction (the one-step recursion), written with Opti."""
+    horizon, moves = phase.horizon, phase.moves
+    families = problem.soft_families
+    opti = ca.Opti()
+    sym = _symbols(model, phase, opti)
+    du = sym.du_guess
+    slack = opti.variable(len(families)) if families else ca.MX.zeros(0, 1)
+    x_pred = _rollout(sym.disc, sym.x, sym.offset, sym.u_end, du, horizon, moves)
     y_pred = x_pred[list(POSE_INDEX), :]
-
-    weights = ca.DM(phase.output_weights)
-    err = y_pred - ref
-    cost = ca.sum2(ca.sum1(weights * err**2))
+    err = y_pred - sym.ref
+    cost = ca.sum2(ca.sum1(ca.DM(phase.output_weights) * err**2))
     cost += phase.move_weight * ca.sumsqr(du)
     if families:
         cost += phase.slack_weight * ca.sumsqr(slack) + phase.slack_linear_weight * ca.sum1(slack)
     opti.minimize(cost)
-
-    rows_hard, rows_soft = [], []
-    if cons.thrust:
-        pinv = ca.DM(allocation_pinv)
-        thrust = ca.vec(ca.horzcat(*[pinv @ v for v in plan]))
-        opti.subject_to(opti.bounded(-max_thrust_N, thrust, max_thrust_N))
-        rows_hard += [thrust - max_thrust_N, -thrust - max_thrust_N]
+    rows = []
+    if phase.constraints.thrust:
+        plan = sym.u_end @ ca.DM.ones(1, moves) + du @ _plan_matrix(moves)
+        thrust = ca.vec(ca.DM(problem.allocation_pinv) @ plan)
+        opti.subject_to(opti.bounded(-problem.max_thrust_N, thrust, problem.max_thrust_N))
+        rows += [thrust - problem.max_thrust_N, -thrust - problem.max_thrust_N]
     for i, fam in enumerate(families):
-        for g in _soft_rows(fam, y_pred, ref, depth_limit, psi_ms, phase):
-            opti.subject_to(g <= slack[i])
-            rows_soft.append(g - slack[i])
+        steps = constrained_steps(phase)
+        rows_y = _soft_rows(
+            fam, y_pred[:, steps], phase, sym.psi_ms, sym.ref[:, steps], sym.depth_limit[:, steps]
+        )
+        for g in rows_y:
+            opti.subject_to(ca.vec(g) <= slack[i])
+            rows.append(ca.vec(g) - slack[i])
         opti.subject_to(slack[i] >= 0)
-        rows_hard.append(-slack[i])
-
-    if backend == "ipopt":
-        opti.solver(
-            "ipopt",
-            {"print_time": False},
-            {"print_level": 0, "tol": 1e-12, "acceptable_tol": 1e-12, "max_iter": 500},
-        )
-    elif phase.solver is QpSolver.DAQP:
-        opti.solver("daqp", {"error_on_fail": False, "print_time": False})
-    else:
-        opti.solver(
-            "qrqp",
-            {
-                "error_on_fail": False,
-                "print_iter": False,
-                "print_header": False,
-                "print_info": False,
-                "print_time": False,
-                "max_iter": 200,
-            },
-        )
-
-    residual = ca.mmax(ca.vertcat(*[ca.vec(r) for r in rows_hard + rows_soft], ca.DM(-1.0)))
-    du_guess = du  # Opti: a decision variable as input is its initial guess
-    fn = opti.to_function(
-        name,
-        [x, x_prev, u_start, u_end, ref, depth_limit, psi_ms, du_guess],
-        [du, y_pred, x_pred, slack if families else ca.MX.zeros(0, 1), ca.fmax(residual, 0)],
-        list(STEP_INPUTS),
-        list(STEP_OUTPUTS),
+        rows.append(-slack[i])
+    opti.solver(
+        "ipopt",
+        {"print_time": False},
+        {"print_level": 0, "sb": "yes", "tol": 1e-12, "acceptable_tol": 1e-12, "max_iter": 500},
     )
-    problem = StepProblem(n, m, horizon, moves, families, np.asarray(allocation_pinv), max_thrust_N)
-    return fn, problem
+    residual = ca.fmax(ca.mmax(ca.vertcat(*rows, ca.DM(-1.0))), 0)
+    return opti.to_function(
+        name, sym.inputs, [du, y_pred, x_pred, slack, residual], list(STEP_INPUTS),
+        list(STEP_OUTPUTS),
+    )  # fmt: skip
 
 
-def _soft_rows(fam: str, y_pred, ref, depth_limit, psi_ms, phase: PhaseSpec) -> list:
-    """Linear row vectors g of one soft family; the constraint is g <= slack."""
+def condensed_prediction(disc, c_out, x, offset, u_end, horizon: int, moves: int):
+    """Condensed prediction vec(Y) = free + Theta vec(dU) (PAPER.md §6).
+
+    With G_l = C A^l, P_l = G_l B0, P'_l = G_l B1 and the cumulative sums Q_s = sum_{l<s} P_l,
+    Q'_s = sum_{l<s} P'_l, S_j = sum_{l<j} G_l, the output at step j (1..Np) is
+        y_j = G_j x + S_j (d + (B0 + B1) u_end) + sum_k Theta_jk dU_k,
+        Theta_jk = Q_{j-k} (ZOH),   Theta_jk = Q_{j-k-1} + Q'_{j-k} (FOH, the U1 = S U0 shift),
+    with Q_s = 0 for s <= 0. Only 5 x n products are formed, never powers of A.
+    """
+    m = disc.B0.shape[1]
+    foh = disc.hold is Hold.FOH
+    g = [ca.DM(c_out)]
+    for _ in range(horizon):
+        g.append(g[-1] @ disc.A)
+    zero_block = ca.DM.zeros(5, m)
+    q0, q1, s_cum = [zero_block], [zero_block], [ca.DM.zeros(*g[0].shape)]
+    for ell in range(horizon):
+        q0.append(q0[-1] + g[ell] @ disc.B0)
+        if foh:
+            q1.append(q1[-1] + g[ell] @ disc.B1)
+        s_cum.append(s_cum[-1] + g[ell])
+    drive = offset + (disc.B0 + disc.B1) @ u_end
+    free = ca.vertcat(*[g[j] @ x + s_cum[j] @ drive for j in range(1, horizon + 1)])
+
+    def block(j: int, k: int):
+        lag = j - k
+        out = q0[lag - 1] if foh and lag >= 1 else (q0[lag] if lag >= 1 else None)
+        if foh and lag >= 1:
+            out = out + q1[lag]
+        return zero_block if out is None else out
+
+    theta = ca.vertcat(
+        *[ca.horzcat(*[block(j, k) for k in range(moves)]) for j in range(1, horizon + 1)]
+    )
+    return free, theta
+
+
+def _rollout(disc, x, offset, u_end, du, horizon: int, moves: int):
+    """Predicted states x_1..x_Np (n x Np) for given moves, by the one-step recursion."""
+    plan = [u_end]
+    for k in range(moves):
+        plan.append(plan[-1] + du[:, k])
+    foh = disc.hold is Hold.FOH
+    states, state = [], x
+    for j in range(horizon):
+        if foh:
+            u0, u1 = plan[min(j, moves)], plan[min(j + 1, moves)]
+            state = disc.A @ state + disc.B0 @ u0 + disc.B1 @ u1 + offset
+        else:
+            state = disc.A @ state + disc.B0 @ plan[min(j + 1, moves)] + offset
+        states.append(state)
+    return ca.horzcat(*states)
+
+
+def constrained_steps(phase: PhaseSpec) -> list[int]:
+    """Horizon indices (0-based) where output constraints are imposed: every
+    `constraint_stride`-th step, always including the last one."""
+    stride = phase.constraint_stride
+    return list(range(phase.horizon - 1, -1, -stride))[::-1]
+
+
+def _soft_rows(fam: str, y, phase: PhaseSpec, psi_ms, ref=None, depth_limit=None) -> list:
+    """Row vectors g of one soft family (g <= slack), affine in the outputs y.
+
+    With `ref` and `depth_limit` None, only the part linear in y (the constant terms
+    dropped), so that it can be applied to the columns of Theta.
+    """
     cons = phase.constraints
+    affine = ref is not None
     if fam == "depth":
-        return [y_pred[2, :] - (depth_limit - cons.depth_margin_m)]
-    if fam == "pitch":
-        bound = math.radians(cons.pitch_max_deg)
-        return [y_pred[3, :] - bound, -y_pred[3, :] - bound]
-    if fam == "heading":
-        bound = math.radians(cons.heading_error_max_deg)
-        err = y_pred[4, :] - psi_ms
+        return [y[2, :] - (depth_limit - cons.depth_margin_m) if affine else y[2, :]]
+    if fam in ("pitch", "heading"):
+        row, limit_deg = (
+            (3, cons.pitch_max_deg) if fam == "pitch" else (4, cons.heading_error_max_deg)
+        )
+        err = y[row, :] - (psi_ms if affine and fam == "heading" else 0)
+        bound = math.radians(limit_deg) if affine else 0
         return [err - bound, -err - bound]
-    dx, dy = y_pred[0, :] - ref[0, :], y_pred[1, :] - ref[1, :]
+    dx, dy = (y[0, :] - ref[0, :], y[1, :] - ref[1, :]) if affine else (y[0, :], y[1, :])
     c, s = ca.cos(psi_ms), ca.sin(psi_ms)
     x_rel, y_rel = c * dx + s * dy, -s * dx + c * dy
-    gap = cons.cone_apex_offset_m - x_rel
+    gap = (cons.cone_apex_offset_m if affine else 0) - x_rel
     slope = math.tan(math.radians(cons.cone_half_angle_deg))
     return [-gap, y_rel - slope * gap, -y_rel - slope * gap]

@@ -1,0 +1,81 @@
+"""Run figures: every plot writes a valid, non-blank PNG; missing optional columns are skipped."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.image import imread
+
+from uuv_casadi.plots import (
+    plot_comparison,
+    plot_run,
+    plot_solve_time,
+    plot_thrust,
+    plot_tracking,
+    plot_trajectory_3d,
+)
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def synthetic_run(seed: int = 0, full: bool = True) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, 200.0, 0.5)
+    ts: dict[str, np.ndarray] = {"t": t}
+    ms = {"x": 5 + 0.0082 * t, "y": 5 + 0.0082 * t, "z": 12 - np.sin(0.008 * t + 300)}
+    ms["psi"] = np.radians(0.23 * t)
+    approach = np.exp(-t / 40.0)
+    for axis, offset in zip(("x", "y", "z", "psi"), (-5.0, -5.0, -6.0, 0.3), strict=True):
+        ts[f"ref_{axis}"] = ms[axis] + (-1.0 if axis == "z" else 0.0)
+        ts[axis] = ts[f"ref_{axis}"] + offset * approach
+        if full:
+            ts[f"ms_{axis}"] = ms[axis]
+            ts[f"est_{axis}"] = ts[axis] + rng.normal(0.0, 0.05, t.size)
+    if full:
+        ts["phase"] = np.where(t < 120.0, "long", "short")
+        ts["solve_ms"] = np.where(t % 1.0 < 0.25, 5.0 + rng.random(t.size), np.nan)
+        for k in range(1, 7):
+            ts[f"T{k}"] = np.clip(800.0 * approach * np.cos(0.1 * k * t), -600.0, 600.0)
+    return ts
+
+
+def assert_png(path: Path) -> None:
+    data = path.read_bytes()
+    assert data[:8] == PNG_SIGNATURE
+    assert len(data) > 10_000
+    image = imread(path)
+    assert image.shape[0] > 300 and image.shape[1] > 600
+    assert float(np.std(image[..., :3])) > 0.01  # something was drawn
+
+
+def test_all_single_run_plots_write_valid_pngs(tmp_path):
+    out = tmp_path / "run"  # created on demand
+    paths = plot_run(synthetic_run(), out, max_thrust_N=600.0)
+    names = ["tracking.png", "trajectory_3d.png", "thrust.png", "solve_time.png"]
+    assert [p.name for p in paths] == names
+    for path in paths:
+        assert path.parent == out
+        assert_png(path)
+
+
+def test_comparison_plot_overlays_runs(tmp_path):
+    runs = {"PID": synthetic_run(1), "MPC": synthetic_run(2), "new MPC": synthetic_run(3)}
+    (path,) = plot_comparison(runs, tmp_path)
+    assert path.name == "comparison_tracking.png"
+    assert_png(path)
+
+
+def test_missing_optional_columns_are_skipped(tmp_path):
+    ts = synthetic_run(full=False)  # no estimate, mother ship, phase, thrust or solve times
+    assert [p.name for p in plot_tracking(ts, tmp_path)] == ["tracking.png"]
+    assert [p.name for p in plot_trajectory_3d(ts, tmp_path)] == ["trajectory_3d.png"]
+    assert plot_thrust(ts, tmp_path, 600.0, ("T1", "T2")) == []
+    assert plot_solve_time(ts, tmp_path) == []
+    ts["solve_ms"] = np.full_like(ts["t"], np.nan)  # a PID run: no solves at all
+    assert plot_solve_time(ts, tmp_path) == []
+    assert plot_comparison({"bad": {"t": ts["t"]}}, tmp_path) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tracking.png", "trajectory_3d.png"]
+    ts["T3"] = np.zeros_like(ts["t"])
+    (thrust,) = plot_thrust(ts, tmp_path, 600.0, ("T3",))
+    assert_png(thrust)

@@ -1,0 +1,1 @@
+"""Code generation: per-phase step Functions -> C sources, compiled libraries, exports."""

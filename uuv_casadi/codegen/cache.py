@@ -1,0 +1,59 @@
+"""Content-hashed build folders for compiled solvers.
+
+The key hashes the phase's specification, the vehicle parameters, the MPC model settings,
+the package and CasADi versions and the compile flags: equal keys mean equal generated
+code. Each folder holds the generated C, the shared object and a manifest recording the
+SHA-256 of the C source; a folder whose files disagree with its manifest is stale.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+
+import uuv_casadi
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, enum.Enum):
+        return value.value
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in sorted(value.items())}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def content_key(*parts: Any) -> str:
+    """SHA-256 (hex, 16 chars) of the canonical JSON of `parts` plus the tool versions."""
+    payload = {
+        "parts": [_plain(p) for p in parts],
+        "uuv_casadi": uuv_casadi.__version__,
+        "casadi": ca.__version__,
+    }
+    text = json.dumps(payload, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def build_root() -> Path:
+    """$UUV_CASADI_BUILD_DIR, else build/solvers in a source checkout, else ~/.cache/uuv_casadi."""
+    env = os.environ.get("UUV_CASADI_BUILD_DIR")
+    if env:
+        return Path(env)
+    checkout = Path(__file__).resolve().parents[2]
+    if (checkout / "pyproject.toml").is_file():
+        return checkout / "build" / "solvers"
+    return Path.home() / ".cache" / "uuv_casadi"

@@ -1,0 +1,1 @@
+"""Controllers: the per-phase MPC and the paper's PID baseline."""

@@ -1,0 +1,211 @@
+"""The per-phase MPC controller: holds every phase's solver, swaps them, never raises.
+
+Per control period it: appends its internal lag estimate to the measured state, calls the
+current phase's step Function (in-process CasADi, IPOPT or compiled C: same signature),
+checks the answer (finite, constraint residual below tolerance), applies the first move,
+and propagates the lag estimate with the applied input.
+
+Phase swap (`set_phase`): the sampling period and horizon change. The previous plan is
+resampled onto the new grid as the warm start, the last state difference is rescaled to
+the new period (the incremental model needs x[k-1] one *new* period ago), and the first
+input after the swap is u_end + du[:, 0] of the new solution: no jump beyond what the new
+solution asks for.
+
+Solver failure: the controller applies the next move of the previous plan, flags the step
+and counts it (`failures`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from uuv_casadi.discretisation.hold import Hold, discretise
+from uuv_casadi.formulation.solvers import PhaseSolver
+from uuv_casadi.model.params import RpmLag
+from uuv_casadi.model.thrusters import lag_state_space
+
+RESIDUAL_TOLERANCE = 1e-4  # [N, m, rad]: a solution violating its constraints by more fails
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """The command for the next period: ZOH holds tau_start; FOH ramps tau_start -> tau_end."""
+
+    tau_start: np.ndarray
+    tau_end: np.ndarray
+    dt: float
+    hold: Hold
+    phase: str
+    ok: bool
+    residual: float
+    slack: np.ndarray
+    solve_ms: float
+    y_pred: np.ndarray
+    inputs: tuple = field(repr=False, default=())
+
+
+class MpcController:
+    """Incremental QLPV-MPC over named phases (`PhaseSolver`s with equal state dimensions)."""
+
+    def __init__(
+        self,
+        solvers: dict[str, PhaseSolver],
+        lag: RpmLag | None,
+        initial_phase: str,
+        tau0: np.ndarray | None = None,
+    ) -> None:
+        if initial_phase not in solvers:
+            raise ValueError(f"unknown phase {initial_phase!r}; have {sorted(solvers)}")
+        self.solvers = solvers
+        self.with_lag = lag is not None
+        self._lag = (
+            {name: _lag_discrete(lag, s.spec.dt, s.spec.hold) for name, s in solvers.items()}
+            if lag
+            else {}
+        )
+        self.phase = initial_phase
+        self.steps = 0
+        self.failures = 0
+        tau0 = np.zeros(5) if tau0 is None else np.asarray(tau0, dtype=float)
+        self._u_start = tau0.copy()
+        self._u_end = tau0.copy()
+        self._lag_state = np.concatenate([tau0 * (lag.dc_gain if lag else 1.0), np.zeros(5)])
+        self._x_prev: np.ndarray | None = None
+        self._plan: np.ndarray | None = None  # moves of the last successful solution
+        self._plan_age = 0
+        self._pending_swap: str | None = None
+
+    @property
+    def solver(self) -> PhaseSolver:
+        return self.solvers[self.phase]
+
+    @property
+    def dt(self) -> float:
+        return self.solver.spec.dt
+
+    @property
+    def horizon(self) -> int:
+        return self.solver.spec.horizon
+
+    def set_phase(self, name: str) -> None:
+        """Swap to phase `name` at the next `step` (no-op if already there)."""
+        if name not in self.solvers:
+            raise ValueError(f"unknown phase {name!r}; have {sorted(self.solvers)}")
+        if name != self.phase:
+            self._pending_swap = name
+
+    def full_state(self, x10: np.ndarray) -> np.ndarray:
+        """The controller state: measured [u, v, w, q, r, x, y, z, theta, psi] + lag estimate."""
+        return np.concatenate([x10, self._lag_state]) if self.with_lag else np.asarray(x10)
+
+    def step(
+        self, x10: np.ndarray, ref: np.ndarray, depth_limit: np.ndarray, psi_ms: float
+    ) -> ControlOutput:
+        """One control period. ref: 5 x Np pose targets at t + dt .. t + Np dt."""
+        if self._pending_swap is not None:
+            self._swap(self._pending_swap, x10)
+        x = self.full_state(np.asarray(x10, dtype=float))
+        x_prev = x if self._x_prev is None else self._x_prev
+        spec = self.solver.spec
+        guess = self._warm_start(spec.moves)
+        limit = np.reshape(depth_limit, (1, -1))
+        inputs = (
+            x, x_prev, self._u_start, self._u_end, np.asarray(ref), limit, float(psi_ms), guess,
+        )  # fmt: skip
+        started = time.perf_counter()
+        try:
+            out = self.solver.function(*inputs)
+            du, y_pred, _, slack, residual = (np.array(o) for o in out)
+        except RuntimeError:
+            du = y_pred = slack = residual = np.array(np.nan)
+        solve_ms = (time.perf_counter() - started) * 1e3
+        residual = float(residual)
+        ok = bool(
+            np.all(np.isfinite(du)) and np.isfinite(residual) and residual <= RESIDUAL_TOLERANCE
+        )
+        if ok:
+            self._plan, self._plan_age = du, 0
+            move = du[:, 0]
+        else:
+            self.failures += 1
+            move = self._fallback_move()
+            y_pred = np.full((5, spec.horizon), np.nan)
+        self.steps += 1
+        u_new = self._u_end + move
+        tau_start = self._u_end.copy() if spec.hold is Hold.FOH else u_new
+        self._advance_lag(tau_start, u_new)
+        self._x_prev = x
+        self._u_start, self._u_end = tau_start, u_new
+        return ControlOutput(
+            tau_start=tau_start, tau_end=u_new.copy(), dt=spec.dt, hold=spec.hold,
+            phase=self.phase, ok=ok, residual=residual, slack=np.ravel(slack), solve_ms=solve_ms,
+            y_pred=y_pred, inputs=inputs,
+        )  # fmt: skip
+
+    def _warm_start(self, moves: int) -> np.ndarray:
+        """The previous plan shifted by the moves already applied, zero-padded."""
+        guess = np.zeros((5, moves))
+        if self._plan is not None:
+            rest = self._plan[:, 1 + self._plan_age :]
+            k = min(moves, rest.shape[1])
+            guess[:, :k] = rest[:, :k]
+        return guess
+
+    def _fallback_move(self) -> np.ndarray:
+        """Next move of the previous plan (zero once the plan is used up)."""
+        if self._plan is None:
+            return np.zeros(5)
+        self._plan_age += 1
+        if self._plan_age >= self._plan.shape[1]:
+            return np.zeros(5)
+        return self._plan[:, self._plan_age]
+
+    def _advance_lag(self, tau_start: np.ndarray, tau_end: np.ndarray) -> None:
+        if not self.with_lag:
+            return
+        a, b0, b1 = self._lag[self.phase]
+        state = self._lag_state.reshape(2, 5)
+        self._lag_state = (a @ state + np.outer(b0, tau_start) + np.outer(b1, tau_end)).ravel()
+
+    def _swap(self, name: str, x10: np.ndarray) -> None:
+        old, new = self.solvers[self.phase].spec, self.solvers[name].spec
+        ratio = new.dt / old.dt
+        if self._x_prev is not None:
+            x = self.full_state(np.asarray(x10, dtype=float))
+            self._x_prev = x - (x - self._x_prev) * ratio
+        if new.hold is Hold.ZOH:
+            self._u_start = self._u_end.copy()
+        else:
+            self._u_start = self._u_end - (self._u_end - self._u_start) * ratio
+        if self._plan is not None:
+            self._plan = resample_moves(
+                self._plan[:, 1 + self._plan_age :], old.dt, new.dt, new.moves
+            )
+            self._plan = np.hstack([np.zeros((5, 1)), self._plan])  # slot 0 = "already applied"
+            self._plan_age = 0
+        self.phase = name
+        self._pending_swap = None
+
+
+def resample_moves(moves: np.ndarray, dt_old: float, dt_new: float, n_new: int) -> np.ndarray:
+    """Resample future input moves from period dt_old onto dt_new (n_new moves).
+
+    The moves define a piecewise-constant cumulative input U(t) (relative to now) with steps
+    at t = j dt_old; the new moves are the increments of U sampled at t = j dt_new.
+    """
+    cumulative = np.concatenate([np.zeros((5, 1)), np.cumsum(moves, axis=1)], axis=1)
+    old_times = np.arange(cumulative.shape[1]) * dt_old
+    new_times = np.arange(n_new + 1) * dt_new
+    index = np.clip(np.searchsorted(old_times, new_times, side="right") - 1, 0, None)
+    sampled = cumulative[:, index]
+    return np.diff(sampled, axis=1)
+
+
+def _lag_discrete(lag: RpmLag, dt: float, hold: Hold) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact discretisation of one lag channel [y, y_dot]: x+ = A x + b0 u_k + b1 u_k+1."""
+    a, b, _ = lag_state_space(lag)
+    d = discretise(a, b, dt, hold, "exact")
+    return d.A, d.B0[:, 0], d.B1[:, 0]

@@ -1,0 +1,143 @@
+"""The paper's PID baseline (Han et al. 2025, §5.1; PAPER.md §8): five decoupled loops.
+
+Discrete interpretation (a documented default, not stated by the paper). Called once every
+control period dt, each loop computes
+
+    u_k = P e_k + I sum_{j<=k} e_j + D (e_k - e_{k-1}),
+
+with a plain sum (not multiplied by dt) and a first difference (not divided by dt). The
+paper's D gains only make physical sense this way: D (e_k - e_{k-1}) ~ (D dt) e_dot, so the
+continuous derivative gain is D dt (x: 4000 * 0.1 = 400 N s/m on the 1657 kg surge mass
+m - X_udot with P = 80 N/m gives a damping ratio of 0.55; read as D e_dot it would be 5.5),
+and the continuous integral gain is I / dt. There is no derivative kick: e_{-1} = e_0.
+
+Errors are reference minus pose in the earth frame, e = [x, y, z, theta, psi]_ref - eta. The
+horizontal error is rotated into the body frame by the heading psi (surge, sway); the depth
+error drives heave (body z ~ earth z at small pitch); the pitch error drives tau_q and the
+heading error, wrapped to [-pi, pi), drives tau_r. The integral and difference act on these
+body-axis errors. Signs (NED, Fossen): positive tau_w pushes down and increases the depth z,
+positive tau_q is nose-up and increases theta, positive tau_r increases psi, so positive gains
+on ref - pose are stabilising.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from uuv_casadi.config import require
+from uuv_casadi.guidance.sensors import wrap_angle
+
+AXES = ("x", "y", "z", "theta", "psi")
+
+
+@dataclass(frozen=True)
+class PidGains:
+    """Discrete gains of one loop: p [N/m or N m/rad], i and d per step (see module docstring)."""
+
+    p: float
+    i: float
+    d: float
+
+    def __post_init__(self) -> None:
+        for name in ("p", "i", "d"):
+            value = getattr(self, name)
+            require(math.isfinite(value) and value >= 0, name, f"expected a gain >= 0, got {value}")
+
+    def continuous(self, dt: float) -> tuple[float, float, float]:
+        """Equivalent continuous (Kp, Ki, Kd) at control period dt (s): (P, I / dt, D dt)."""
+        return self.p, self.i / dt, self.d * dt
+
+
+@dataclass(frozen=True)
+class PidConfig:
+    """PID baseline: control period dt (s) and the paper's gains per axis (PAPER.md §8).
+
+    `integral_limit` (N or N m) clamps each integral term |I sum e| (anti-windup; None: off).
+    `max_force` optionally clips [tau_u, tau_v, tau_w, tau_q, tau_r] to +-max_force
+    (N, N m); the thruster saturation itself is the plant's.
+
+    Caveat: on a pure inertia J the first-difference D loop is stable only while D dt^2 / J
+    is small enough; with the paper's theta / psi gains at dt = 0.1 s the linear loop needs
+    J > ~4530 kg m^2 (~4380 with 2000 N m s/rad damping), more than this vehicle's
+    I_y - M_qdot = 3900 and I_z - N_rdot = 4300 (models/han2025_uuv.yaml). Unsaturated, those
+    two loops oscillate at the Nyquist rate; in closed loop the plant's lag and saturation
+    bound them.
+    """
+
+    dt: float = 0.1
+    x: PidGains = PidGains(80.0, 0.001, 4000.0)
+    y: PidGains = PidGains(180.0, 0.001, 2000.0)
+    z: PidGains = PidGains(100.0, 0.001, 10000.0)
+    theta: PidGains = PidGains(100000.0, 8.0, 800000.0)
+    psi: PidGains = PidGains(100000.0, 4.5, 800000.0)
+    integral_limit: float | None = None
+    max_force: tuple[float, float, float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        require(self.dt > 0 and math.isfinite(self.dt), "dt", "expected a positive period (s)")
+        if self.integral_limit is not None:
+            require(self.integral_limit > 0, "integral_limit", "expected a positive limit")
+        if self.max_force is not None:
+            require(all(f > 0 for f in self.max_force), "max_force", "expected limits > 0")
+
+    def gain_vectors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(P, I, D) as 5-vectors in the order x, y, z, theta, psi."""
+        gains = [getattr(self, axis) for axis in AXES]
+        p, i, d = (np.array([getattr(g, k) for g in gains]) for k in ("p", "i", "d"))
+        return p, i, d
+
+
+def tracking_error(
+    pose: Sequence[float] | np.ndarray, ref: Sequence[float] | np.ndarray
+) -> np.ndarray:
+    """Body-axis errors [e_u, e_v, e_z, e_theta, e_psi] (m, rad) of pose eta (6) vs ref (5).
+
+    e_u, e_v = R(psi)^T [x_ref - x, y_ref - y]; e_z = z_ref - z; e_theta = theta_ref - theta;
+    e_psi = wrap(psi_ref - psi) in [-pi, pi).
+    """
+    eta, r = np.asarray(pose, dtype=float), np.asarray(ref, dtype=float)
+    if eta.shape != (6,) or r.shape != (5,):
+        raise ValueError(f"expected pose (6,) and ref (5,), got {eta.shape} and {r.shape}")
+    ex, ey = r[0] - eta[0], r[1] - eta[1]
+    c, s = math.cos(eta[5]), math.sin(eta[5])
+    return np.array(
+        [c * ex + s * ey, -s * ex + c * ey, r[2] - eta[2], r[3] - eta[4], wrap_angle(r[4] - eta[5])]
+    )
+
+
+class PidController:
+    """Five discrete PID loops -> [tau_u, tau_v, tau_w, tau_q, tau_r] (N, N m).
+
+    Call `step` once every `config.dt` seconds; `reset` forgets the sum and last error.
+    """
+
+    def __init__(self, config: PidConfig) -> None:
+        self.config = config
+        self._p, self._i, self._d = config.gain_vectors()
+        self._sum = np.zeros(5)
+        self._prev: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._sum = np.zeros(5)
+        self._prev = None
+
+    def step(self, pose_est: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        """tau (5) for the estimated pose eta (6, m and rad) and ref [x, y, z, theta, psi] (5)."""
+        e = tracking_error(pose_est, ref)
+        diff = e - (e if self._prev is None else self._prev)
+        diff[4] = wrap_angle(diff[4])
+        self._prev = e
+        self._sum = self._sum + e
+        limit = self.config.integral_limit
+        if limit is not None:
+            bound = np.divide(limit, self._i, out=np.full(5, np.inf), where=self._i > 0)
+            self._sum = np.clip(self._sum, -bound, bound)
+        tau = self._p * e + self._i * self._sum + self._d * diff
+        if self.config.max_force is not None:
+            bound = np.asarray(self.config.max_force, dtype=float)
+            tau = np.clip(tau, -bound, bound)
+        return tau

@@ -1,0 +1,170 @@
+"""Metrics of one docking run, as written to ``metrics.json`` (compare PAPER.md §9, Table 2).
+
+The errors are the earth-frame x, y, depth and heading differences UUV minus reference (the
+docking point plus the approach offset), the heading error wrapped to [-pi, pi).
+
+* convergence time: the first time after which |error| stays within the band (0.5 m for
+  x, y, z; 2 deg for psi) for the rest of the run, on the run's clock (column ``t``),
+  linearly interpolated between the last sample outside and the first inside; ``t[0]`` if
+  the error never leaves the band, None if it is outside at the last sample.
+* overshoot: the largest |error| from the first sample inside the band on (for psi, which
+  starts at zero error, the largest heading error of the run); None if never inside.
+* terminal error: the RMS error over the window before docking contact (or before the last
+  sample if the run never docks), time-weighted (trapezoidal), so mixed step sizes count
+  by duration.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uuv_casadi.config import require
+
+AXES = ("x", "y", "z", "psi")
+REQUIRED = ("t", *AXES, *(f"ref_{a}" for a in AXES), "solve_ms", "constraint_violation")
+
+
+@dataclass(frozen=True)
+class MetricBands:
+    """Convergence bands (m, deg) and the terminal-error window (s)."""
+
+    position_m: float = 0.5
+    heading_deg: float = 2.0
+    terminal_window_s: float = 30.0
+
+    def __post_init__(self) -> None:
+        require(self.position_m > 0, "position_m", "expected a positive band (m)")
+        require(self.heading_deg > 0, "heading_deg", "expected a positive band (deg)")
+        require(self.terminal_window_s > 0, "terminal_window_s", "expected a positive window")
+
+    def band(self, axis: str) -> float:
+        """The band for `axis` in the error's own unit (m, or rad for psi)."""
+        return math.radians(self.heading_deg) if axis == "psi" else self.position_m
+
+
+def wrap(angle: np.ndarray) -> np.ndarray:
+    """Wrap angles (rad) to [-pi, pi)."""
+    return np.mod(np.asarray(angle, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+
+
+def tracking_errors(ts: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """UUV-minus-reference errors per axis: x, y, z (m), psi (rad, wrapped)."""
+    errors = {a: np.asarray(ts[a], float) - np.asarray(ts[f"ref_{a}"], float) for a in AXES}
+    errors["psi"] = wrap(errors["psi"])
+    return errors
+
+
+def convergence_time(t: np.ndarray, error: np.ndarray, band: float) -> float | None:
+    """First time after which |error| <= band until the end (s); None if it never settles."""
+    size = np.abs(error)
+    outside = np.flatnonzero(size > band)
+    if outside.size == 0:
+        return float(t[0])
+    k = int(outside[-1])
+    if k == len(t) - 1:
+        return None
+    fraction = (size[k] - band) / (size[k] - size[k + 1])
+    return float(t[k] + fraction * (t[k + 1] - t[k]))
+
+
+def overshoot(error: np.ndarray, band: float) -> float | None:
+    """Largest |error| from its first entry into the band on; None if it never enters."""
+    size = np.abs(error)
+    inside = np.flatnonzero(size <= band)
+    return None if inside.size == 0 else float(size[inside[0] :].max())
+
+
+def terminal_rms(t: np.ndarray, error: np.ndarray, end_s: float, window_s: float) -> float:
+    """Time-weighted RMS of `error` over [end_s - window_s, end_s]."""
+    mask = (t >= end_s - window_s) & (t <= end_s)
+    tw, ew = t[mask], np.asarray(error)[mask]
+    if tw.size == 0:
+        raise ValueError(f"no samples in the terminal window ending at t = {end_s} s")
+    if tw.size == 1 or tw[-1] == tw[0]:
+        return float(np.sqrt(np.mean(ew**2)))
+    square = ew**2
+    integral = np.sum(0.5 * (square[1:] + square[:-1]) * np.diff(tw))
+    return float(np.sqrt(integral / (tw[-1] - tw[0])))
+
+
+def _number(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def _solve_stats(solve_ms: np.ndarray) -> dict[str, float | None]:
+    done = solve_ms[np.isfinite(solve_ms)]
+    if done.size == 0:
+        return {"median": None, "p99": None, "max": None}
+    return {
+        "median": float(np.median(done)),
+        "p99": float(np.percentile(done, 99.0)),
+        "max": float(done.max()),
+    }
+
+
+def compute_metrics(
+    ts: Mapping[str, np.ndarray],
+    *,
+    success: bool,
+    failure_cause: str | None,
+    docking_time_s: float | None,
+    phase_switch_time_s: float | None,
+    wall_time_s: float,
+    bands: MetricBands = MetricBands(),
+) -> dict[str, Any]:
+    """The metrics of one run as plain, JSON-serialisable Python values (None for null).
+
+    `ts` holds equal-length columns: t (s), x, y, z (m), psi (rad) of the UUV truth, the
+    same with a ``ref_`` prefix, solve_ms (NaN where no solve happened) and
+    constraint_violation (>= 0). Besides the issue's keys, x/z overshoot and z terminal
+    error are included.
+    """
+    missing = [c for c in REQUIRED if c not in ts]
+    if missing:
+        raise ValueError(f"timeseries lacks column(s) {', '.join(missing)}")
+    t = np.asarray(ts["t"], dtype=float)
+    if t.ndim != 1 or t.size == 0 or any(np.shape(ts[c]) != t.shape for c in REQUIRED):
+        raise ValueError("timeseries columns must be non-empty 1-D arrays of equal length")
+    errors = tracking_errors(ts)
+    end_s = t[-1] if docking_time_s is None else docking_time_s
+    scale = {a: (math.degrees(1.0) if a == "psi" else 1.0) for a in AXES}
+    unit = {a: ("psi_deg" if a == "psi" else f"{a}_m") for a in AXES}
+    window = bands.terminal_window_s
+    violation = np.asarray(ts["constraint_violation"], dtype=float)
+    violation = violation[np.isfinite(violation)]
+    return {
+        "success": bool(success),
+        "failure_cause": failure_cause,
+        "docking_time_s": _number(docking_time_s),
+        "phase_switch_time_s": _number(phase_switch_time_s),
+        "overshoot": {
+            unit[a]: _number(_scaled(overshoot(errors[a], bands.band(a)), scale[a])) for a in AXES
+        },
+        "convergence_time_s": {
+            a: _number(convergence_time(t, errors[a], bands.band(a))) for a in AXES
+        },
+        "terminal_error": {
+            unit[a]: _number(scale[a] * terminal_rms(t, errors[a], end_s, window)) for a in AXES
+        },
+        "max_constraint_violation": float(violation.max()) if violation.size else 0.0,
+        "solve_time_ms": _solve_stats(np.asarray(ts["solve_ms"], dtype=float)),
+        "wall_time_s": float(wall_time_s),
+    }
+
+
+def _scaled(value: float | None, scale: float) -> float | None:
+    return None if value is None else value * scale
+
+
+def write_metrics(path: str | Path, metrics: Mapping[str, Any]) -> Path:
+    """Write `metrics` as indented JSON (strict: no NaN) to `path`; return the path."""
+    path = Path(path)
+    path.write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n")
+    return path

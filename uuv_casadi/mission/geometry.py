@@ -1,0 +1,61 @@
+"""Docking geometry: where the UUV's CG must be for its rod tip to reach the fork.
+
+The fork's mouth is `entry_height_m` above the fork root on the mother ship's deck; the
+rod tip is `rod_tip_m` below/around the UUV's CG. With both vehicles level and the UUV on
+the mother ship's heading, the CG target for a vertical offset h above the mouth is
+    p_cg = p_ms + Rz(psi_ms) (fork_xy - rod_xy),   z_cg = z_ms + fork_z - entry - rod_z - h.
+The depth limit keeps the rod tip above the deck: z_cg <= z_ms + fork_z - rod_z.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uuv_casadi.model.mothership import MothershipParams
+from uuv_casadi.model.params import VehicleParams
+
+
+def _rotate_xy(psi: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    c, s = np.cos(psi), np.sin(psi)
+    return np.stack([c * xy[0] - s * xy[1], s * xy[0] + c * xy[1]], axis=-1)
+
+
+def docking_reference(
+    ms_poses: np.ndarray,
+    mothership: MothershipParams,
+    vehicle: VehicleParams,
+    vertical_offset_m: float | np.ndarray = 0.0,
+) -> np.ndarray:
+    """CG pose targets [x, y, z, theta = 0, psi = psi_ms] (N x 5) for mother-ship poses (N x 6)."""
+    ms = np.atleast_2d(ms_poses)
+    fork = np.asarray(mothership.fork.position_m)
+    rod = np.asarray(vehicle.docking.rod_tip_m)
+    xy = ms[:, :2] + _rotate_xy(ms[:, 5], fork[:2] - rod[:2])
+    z = ms[:, 2] + fork[2] - mothership.fork.entry_height_m - rod[2] - vertical_offset_m
+    return np.column_stack([xy, z, np.zeros(len(ms)), ms[:, 5]])
+
+
+def depth_limit(
+    ms_poses: np.ndarray, mothership: MothershipParams, vehicle: VehicleParams
+) -> np.ndarray:
+    """Largest CG depth [m] with the rod tip still above the deck (N,)."""
+    ms = np.atleast_2d(ms_poses)
+    return ms[:, 2] + mothership.fork.position_m[2] - vehicle.docking.rod_tip_m[2]
+
+
+def rod_tip_relative(
+    uuv_eta: np.ndarray,
+    ms_eta: np.ndarray,
+    mothership: MothershipParams,
+    vehicle: VehicleParams,
+) -> np.ndarray:
+    """Rod tip minus fork mouth, in the mother ship's level frame [forward, starboard, down]."""
+    from uuv_casadi.guidance.sensors import body_point_earth
+
+    tip = body_point_earth(uuv_eta, vehicle.docking.rod_tip_m)
+    fork = np.asarray(mothership.fork.position_m, dtype=float).copy()
+    fork[2] -= mothership.fork.entry_height_m
+    mouth = body_point_earth(ms_eta, fork)
+    d = tip - mouth
+    c, s = np.cos(ms_eta[5]), np.sin(ms_eta[5])
+    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])

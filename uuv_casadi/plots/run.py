@@ -1,0 +1,184 @@
+"""PNG figures of docking runs, drawn on `matplotlib.figure.Figure` objects (no pyplot state).
+
+Every function takes a timeseries mapping (column name -> 1-D array, time ``t`` in s,
+positions in m, angles in rad), writes its PNG into `out_dir` (created if needed) and returns
+the written paths. Optional columns that are missing are skipped; a figure with nothing to
+show is not written. Headings are drawn unwrapped, in degrees; depth axes point down.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from uuv_casadi.metrics.docking import tracking_errors
+
+Timeseries = Mapping[str, np.ndarray]
+_AXES = (("x", "longitudinal x [m]"), ("y", "lateral y [m]"), ("z", "depth z [m]"))
+_SERIES = (("", "UUV truth", "-"), ("est_", "UUV estimate", ":"), ("ref_", "reference", "--"))
+DPI = 120
+
+
+def _column(ts: Timeseries, name: str, heading: bool = False) -> np.ndarray | None:
+    if name not in ts:
+        return None
+    values = np.asarray(ts[name], dtype=float)
+    return np.degrees(np.unwrap(values)) if heading else values
+
+
+def _save(fig: Figure, out_dir: str | Path, name: str) -> list[Path]:
+    path = Path(out_dir)
+    path.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path / name, dpi=DPI)
+    return [path / name]
+
+
+def _phase_spans(ts: Timeseries, phase: str = "short") -> list[tuple[float, float]]:
+    """(start, end) times (s) of the runs of samples whose ``phase`` equals `phase`."""
+    if "phase" not in ts:
+        return []
+    t, on = np.asarray(ts["t"], float), np.asarray(ts["phase"]).astype(str) == phase
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
+    return [(t[a], t[min(b, len(t) - 1)]) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def _switch_times(ts: Timeseries) -> np.ndarray:
+    if "phase" not in ts:
+        return np.array([])
+    phase = np.asarray(ts["phase"]).astype(str)
+    return np.asarray(ts["t"], float)[1:][phase[1:] != phase[:-1]]
+
+
+def _mark_switches(ax: Axes, ts: Timeseries) -> None:
+    for k, t_switch in enumerate(_switch_times(ts)):
+        ax.axvline(
+            t_switch, color="grey", lw=0.8, ls="-.", label="phase switch" if k == 0 else None
+        )
+
+
+def plot_tracking(ts: Timeseries, out_dir: str | Path) -> list[Path]:
+    """``tracking.png``: x, y, depth, heading of UUV truth, estimate, reference, mother ship."""
+    fig = Figure(figsize=(10, 9), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    t = np.asarray(ts["t"], dtype=float)
+    panels = (*_AXES, ("psi", "heading psi [deg]"))
+    for ax, (axis, label) in zip(axes, panels, strict=True):
+        heading = axis == "psi"
+        for prefix, name, style in (*_SERIES, ("ms_", "mother ship", "-")):
+            values = _column(ts, prefix + axis, heading)
+            if values is not None:
+                ax.plot(t, values, ls=style, lw=1.0, label=name)
+        _mark_switches(ax, ts)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[2].invert_yaxis()
+    axes[0].legend(loc="best", fontsize="small")
+    axes[-1].set_xlabel("time [s]")
+    return _save(fig, out_dir, "tracking.png")
+
+
+def plot_trajectory_3d(ts: Timeseries, out_dir: str | Path) -> list[Path]:
+    """``trajectory_3d.png``: both vehicles' paths in NED, depth axis pointing down."""
+    fig = Figure(figsize=(8, 7), layout="constrained")
+    ax = fig.add_subplot(projection="3d")
+    for prefix, name in (("", "UUV"), ("ms_", "mother ship")):
+        xyz = [_column(ts, prefix + a) for a in ("x", "y", "z")]
+        if any(c is None for c in xyz):
+            continue
+        (line,) = ax.plot(*xyz, lw=1.2, label=name)
+        ax.scatter(*(c[:1] for c in xyz), color=line.get_color(), marker="o")
+    ax.set_xlabel("x north [m]")
+    ax.set_ylabel("y east [m]")
+    ax.set_zlabel("depth [m]")
+    ax.invert_zaxis()
+    ax.legend(loc="best")
+    return _save(fig, out_dir, "trajectory_3d.png")
+
+
+def plot_thrust(
+    ts: Timeseries,
+    out_dir: str | Path,
+    max_thrust_N: float = 600.0,
+    names: Sequence[str] = ("T1", "T2", "T3", "T4", "T5", "T6"),
+) -> list[Path]:
+    """``thrust.png``: each thruster's force (N, columns `names`) with the +-limit lines."""
+    present = [n for n in names if n in ts]
+    if not present:
+        return []
+    rows = (len(present) + 1) // 2
+    fig = Figure(figsize=(10, 2.2 * rows + 0.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, 2, sharex=True, sharey=True, squeeze=False)).ravel()
+    t = np.asarray(ts["t"], dtype=float)
+    for ax, name in zip(axes, present, strict=False):
+        ax.plot(t, np.asarray(ts[name], dtype=float), lw=0.8)
+        for limit in (max_thrust_N, -max_thrust_N):
+            ax.axhline(limit, color="red", ls="--", lw=0.8)
+        _mark_switches(ax, ts)
+        ax.set_ylabel(f"{name} [N]")
+        ax.grid(alpha=0.3)
+    for ax in axes[len(present) :]:
+        ax.set_visible(False)
+    for ax in axes[-2:]:
+        ax.set_xlabel("time [s]")
+    return _save(fig, out_dir, "thrust.png")
+
+
+def plot_solve_time(ts: Timeseries, out_dir: str | Path) -> list[Path]:
+    """``solve_time.png``: solver time per step (ms), the close-range phase shaded."""
+    solve = _column(ts, "solve_ms")
+    if solve is None or not np.any(np.isfinite(solve)):
+        return []
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(np.asarray(ts["t"], dtype=float), solve, ".", ms=2, label="solve time")
+    for k, (start, end) in enumerate(_phase_spans(ts)):
+        ax.axvspan(
+            start, end, color="tab:orange", alpha=0.15, label="close range" if k == 0 else None
+        )
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("solve time [ms]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best")
+    return _save(fig, out_dir, "solve_time.png")
+
+
+def plot_comparison(runs: Mapping[str, Timeseries], out_dir: str | Path) -> list[Path]:
+    """``comparison_tracking.png``: x, y, z (m) and psi (deg) errors of several runs overlaid."""
+    needed = ("t", "x", "y", "z", "psi", "ref_x", "ref_y", "ref_z", "ref_psi")
+    usable = {label: ts for label, ts in runs.items() if all(c in ts for c in needed)}
+    if not usable:
+        return []
+    fig = Figure(figsize=(10, 9), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    units = ("x error [m]", "y error [m]", "depth error [m]", "heading error [deg]")
+    for label, ts in usable.items():
+        errors = tracking_errors(ts)
+        errors["psi"] = np.degrees(errors["psi"])
+        for ax, axis in zip(axes, ("x", "y", "z", "psi"), strict=True):
+            ax.plot(np.asarray(ts["t"], dtype=float), errors[axis], lw=1.0, label=label)
+    for ax, unit in zip(axes, units, strict=True):
+        ax.axhline(0.0, color="black", lw=0.5)
+        ax.set_ylabel(unit)
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best")
+    axes[-1].set_xlabel("time [s]")
+    return _save(fig, out_dir, "comparison_tracking.png")
+
+
+def plot_run(
+    ts: Timeseries,
+    out_dir: str | Path,
+    max_thrust_N: float = 600.0,
+    names: Sequence[str] = ("T1", "T2", "T3", "T4", "T5", "T6"),
+) -> list[Path]:
+    """All single-run figures: tracking, 3-D trajectory, thrust and solve time."""
+    return [
+        *plot_tracking(ts, out_dir),
+        *plot_trajectory_3d(ts, out_dir),
+        *plot_thrust(ts, out_dir, max_thrust_N, names),
+        *plot_solve_time(ts, out_dir),
+    ]

@@ -1,0 +1,1 @@
+"""Simulation: the mother ship's motion and the closed-loop docking run."""
