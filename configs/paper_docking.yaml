@@ -28,7 +28,11 @@ mpc:
       dt: 0.1              # paper: t_s = 0.1 s
       hold: zoh            # paper: zero-order hold in the short phase
       discretisation: series
-      horizon: 30
+      # Deviation from the paper's Np = 30: 30 x 0.1 s = 3 s is shorter than the thruster
+      # lag's 7 s settling, and the closed loop diverged in yaw in our tracking run
+      # (scripts/horizon_study.py); 60 steps (6 s) track to millimetres.
+      horizon: 60
+      constraint_stride: 3 # output constraints every 0.3 s (and at the horizon's end)
       moves: 4
       output_weights: [1.0, 1.0, 1.0, 10.0, 50.0]
       move_weight: 0.0007

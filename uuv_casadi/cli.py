@@ -38,6 +38,51 @@ def _cmd_model_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_codegen(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from uuv_casadi.bench import recorded_inputs
+    from uuv_casadi.codegen.compiled import solver_key
+    from uuv_casadi.codegen.export import export_phase, write_example_input
+    from uuv_casadi.formulation.solvers import build_phase_solvers
+    from uuv_casadi.scenario import load_scenario
+
+    scenario = load_scenario(args.config)
+    solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
+    recorded = recorded_inputs(scenario, solvers)
+    out = Path(args.out)
+    for phase, solver in solvers.items():
+        key = solver_key(scenario.vehicle, scenario.mpc, phase)
+        exported = export_phase(solver, out / phase, args.config, key)
+        write_example_input(exported.folder, recorded[phase][:20])
+        sizes = exported.sizes
+        print(
+            f"{exported.folder}: {solver.symbol} (sz_w = {sizes['sz_w'] * 8} B, "
+            f"sz_iw = {sizes['sz_iw'] * 8} B); build with `make -C {exported.folder}`"
+        )
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from uuv_casadi.bench import BACKENDS, format_table, run_bench, write_json
+    from uuv_casadi.scenario import load_scenario
+
+    backends = BACKENDS if args.backend == "all" else (args.backend,)
+    if args.steps is not None and args.steps < 1:
+        raise UserError(f"--steps: expected a positive number of steps, got {args.steps}")
+    scenario = load_scenario(args.config)
+    doc = run_bench(
+        scenario, backends, args.steps, progress=lambda s: print(f"  timed {s}", file=sys.stderr)
+    )
+    print(format_table(doc))
+    if args.json:
+        write_json(doc, Path(args.json))
+        print(f"wrote {args.json}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uuv-casadi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -47,6 +92,18 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("file", help="vehicle parameter YAML, e.g. models/han2025_uuv.yaml")
     show.add_argument("--json", action="store_true", help="print JSON instead of text")
     show.set_defaults(handler=_cmd_model_show)
+
+    codegen = sub.add_parser("codegen", help="export each phase's MPC step as C")
+    codegen.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
+    codegen.add_argument("--out", required=True, help="output folder; one subfolder per phase")
+    codegen.set_defaults(handler=_cmd_codegen)
+
+    bench = sub.add_parser("bench", help="per-step solve time per phase and backend")
+    bench.add_argument("config", nargs="?", default="configs/paper_docking.yaml")
+    bench.add_argument("--backend", choices=["c", "casadi", "ipopt", "all"], default="all")
+    bench.add_argument("--steps", type=int, default=None, help="recorded steps per phase")
+    bench.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    bench.set_defaults(handler=_cmd_bench)
     return parser
 
 

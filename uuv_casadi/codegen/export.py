@@ -35,7 +35,6 @@ INPUT_MEANING = {
 OUTPUT_MEANING = {
     "du": "input moves; apply u_end + du[:, 0]",
     "y_pred": "predicted pose at steps 1..Np",
-    "x_pred": "predicted controller state at steps 1..Np",
     "slack": "slack of each soft constraint family",
     "residual": "largest constraint violation of the returned point (check it)",
 }
@@ -152,11 +151,16 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
     return ExportedPhase(solver.phase, folder, sizes)
 
 
-def write_example_input(folder: Path, values: list[np.ndarray]) -> Path:
-    """Write the inputs of one recorded step (signature order, column-major) for main.c."""
-    path = folder / "example_input.txt"
-    flat = [np.asarray(v, dtype=float).ravel(order="F") for v in values]
-    path.write_text("\n".join(" ".join(f"{x:.17g}" for x in f) for f in flat) + "\n")
+def write_example_input(
+    folder: Path, records: list[tuple], name: str = "example_input.txt"
+) -> Path:
+    """Write recorded step inputs (one record per step: signature order, column-major)."""
+    path = folder / name
+    lines = []
+    for record in records:
+        flat = [np.asarray(v, dtype=float).ravel(order="F") for v in record]
+        lines.append(" ".join(f"{x:.17g}" for f in flat for x in f))
+    path.write_text("\n".join(lines) + "\n")
     return path
 
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uuv_casadi.discretisation.hold import Hold, discretise
+from uuv_casadi.formulation.phase import PhaseSpec
 from uuv_casadi.formulation.solvers import PhaseSolver
 from uuv_casadi.model.params import RpmLag
 from uuv_casadi.model.thrusters import lag_state_space
@@ -83,6 +84,11 @@ class MpcController:
         return self.solvers[self.phase]
 
     @property
+    def next_spec(self) -> PhaseSpec:
+        """The spec the next `step` uses (the pending phase after a `set_phase`)."""
+        return self.solvers[self._pending_swap or self.phase].spec
+
+    @property
     def dt(self) -> float:
         return self.solver.spec.dt
 
@@ -118,11 +124,11 @@ class MpcController:
         started = time.perf_counter()
         try:
             out = self.solver.function(*inputs)
-            du, y_pred, _, slack, residual = (np.array(o) for o in out)
+            du, y_pred, slack, residual = (np.array(o) for o in out)
         except RuntimeError:
             du = y_pred = slack = residual = np.array(np.nan)
         solve_ms = (time.perf_counter() - started) * 1e3
-        residual = float(residual)
+        residual = float(np.ravel(residual)[0]) if np.size(residual) else float("nan")
         ok = bool(
             np.all(np.isfinite(du)) and np.isfinite(residual) and residual <= RESIDUAL_TOLERANCE
         )
@@ -193,15 +199,15 @@ class MpcController:
 def resample_moves(moves: np.ndarray, dt_old: float, dt_new: float, n_new: int) -> np.ndarray:
     """Resample future input moves from period dt_old onto dt_new (n_new moves).
 
-    The moves define a piecewise-constant cumulative input U(t) (relative to now) with steps
-    at t = j dt_old; the new moves are the increments of U sampled at t = j dt_new.
+    moves[:, m] is applied at tau = m dt_old from now, so the cumulative input change is
+    U(tau) = sum_{m <= tau / dt_old} moves[:, m]; new move j is U(j dt_new) - U((j-1) dt_new).
     """
-    cumulative = np.concatenate([np.zeros((5, 1)), np.cumsum(moves, axis=1)], axis=1)
-    old_times = np.arange(cumulative.shape[1]) * dt_old
-    new_times = np.arange(n_new + 1) * dt_new
-    index = np.clip(np.searchsorted(old_times, new_times, side="right") - 1, 0, None)
-    sampled = cumulative[:, index]
-    return np.diff(sampled, axis=1)
+    if moves.shape[1] == 0:
+        return np.zeros((moves.shape[0], n_new))
+    csum = np.cumsum(moves, axis=1)
+    index = np.floor(np.arange(n_new) * dt_new / dt_old + 1e-9).astype(int)
+    sampled = csum[:, np.minimum(index, moves.shape[1] - 1)]
+    return np.diff(np.hstack([np.zeros((moves.shape[0], 1)), sampled]), axis=1)
 
 
 def _lag_discrete(lag: RpmLag, dt: float, hold: Hold) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

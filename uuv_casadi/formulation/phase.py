@@ -13,10 +13,12 @@ from uuv_casadi.model.dynamics import Restoring
 
 class Scheduling(str, Enum):
     """FROZEN: A(p), B(p) at the measured state for the whole horizon (the paper).
-    TRAJECTORY: re-scheduled at every step along the previous solution's prediction."""
+
+    Re-scheduling along the previous prediction ('trajectory') is not implemented: it needs
+    one discretisation per prediction step and an O(Np^2) condensing.
+    """
 
     FROZEN = "frozen"
-    TRAJECTORY = "trajectory"
 
 
 class QpSolver(str, Enum):

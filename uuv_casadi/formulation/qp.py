@@ -24,7 +24,7 @@ and solved by IPOPT, so agreement between the two also checks the condensing.
 Function signature (all dense, column-major):
     step(x[n], x_prev[n], u_start[5], u_end[5], ref[5 x Np], depth_limit[1 x Np],
          psi_ms, du_guess[5 x Nc])
-      -> (du[5 x Nc], y_pred[5 x Np], x_pred[n x Np], slack[n_soft], residual)
+      -> (du[5 x Nc], y_pred[5 x Np], slack[n_soft], residual)
 `u_start` is the input at the start of the last interval (ZOH: = u_end). `residual` is
 the largest constraint violation of the returned point (hard rows, and soft rows net of
 their slack): the caller checks it rather than trusting a solver's status flag.
@@ -43,7 +43,7 @@ from uuv_casadi.formulation.phase import PhaseSpec, QpSolver
 from uuv_casadi.scheduling.qlpv import POSE_INDEX, ControllerModel
 
 STEP_INPUTS = ("x", "x_prev", "u_start", "u_end", "ref", "depth_limit", "psi_ms", "du_guess")
-STEP_OUTPUTS = ("du", "y_pred", "x_pred", "slack", "residual")
+STEP_OUTPUTS = ("du", "y_pred", "slack", "residual")
 
 
 @dataclass(frozen=True)
@@ -146,8 +146,8 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     free, theta = condensed_prediction(
         sym.disc, model.output_matrix, sym.x, sym.offset, sym.u_end, horizon, moves
     )
-    weights = ca.repmat(ca.DM(phase.output_weights), horizon, 1)
-    weighted = theta.T * ca.repmat(weights.T, n_du, 1)
+    weights = ca.diag(ca.repmat(ca.DM(phase.output_weights), horizon, 1))  # sparse
+    weighted = (weights @ theta).T
     hess = 2 * (weighted @ theta) + 2 * phase.move_weight * ca.DM.eye(n_du)
     grad = 2 * weighted @ (free - ca.vec(sym.ref))
 
@@ -204,9 +204,8 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     y_pred = ca.reshape(free + theta @ z[:n_du], 5, horizon)
     violation = ca.vertcat(a_full @ z - uba, lba - a_full @ z, lbx - z, ca.DM(-1.0))
     residual = ca.fmax(ca.mmax(ca.if_else(violation == -ca.inf, -1.0, violation)), 0)
-    x_pred = _rollout(sym.disc, sym.x, sym.offset, sym.u_end, du, horizon, moves)
     return ca.Function(
-        name, sym.inputs, [du, y_pred, x_pred, slack, residual], list(STEP_INPUTS),
+        name, sym.inputs, [du, y_pred, slack, residual], list(STEP_INPUTS),
         list(STEP_OUTPUTS),
     )  # fmt: skip
 
@@ -267,7 +266,7 @@ def _reference_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     )
     residual = ca.fmax(ca.mmax(ca.vertcat(*rows, ca.DM(-1.0))), 0)
     return opti.to_function(
-        name, sym.inputs, [du, y_pred, x_pred, slack, residual], list(STEP_INPUTS),
+        name, sym.inputs, [du, y_pred, slack, residual], list(STEP_INPUTS),
         list(STEP_OUTPUTS),
     )  # fmt: skip
 

@@ -1,0 +1,177 @@
+"""Generated C: compiled == in-process to 1e-9, the export builds warning-free and runs
+valgrind-clean, and toolchain problems give one clear line."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from uuv_casadi.codegen.compiled import MANIFEST, compiled_solver
+from uuv_casadi.codegen.compiler import CodegenError
+from uuv_casadi.codegen.example import make, run_example
+from uuv_casadi.codegen.export import export_phase, write_example_input
+from uuv_casadi.formulation.solvers import build_phase_solvers
+from uuv_casadi.scenario import load_scenario
+from uuv_casadi.simulation.tracking import tracking_run
+
+from .conftest import ROOT
+
+PAPER = ROOT / "configs" / "paper_docking.yaml"
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(PAPER)
+
+
+@pytest.fixture(scope="module")
+def solvers(scenario):
+    return build_phase_solvers(scenario.vehicle, scenario.mpc)
+
+
+@pytest.fixture(scope="module")
+def record(scenario, solvers):
+    return tracking_run(scenario, solvers, duration_s=12.0, switch_time_s=6.0)
+
+
+@pytest.fixture(scope="module")
+def build_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("solvers")
+
+
+@pytest.fixture(scope="module")
+def compiled(scenario, solvers, build_dir):
+    return {
+        p: compiled_solver(s, scenario.vehicle, scenario.mpc, root=build_dir)
+        for p, s in solvers.items()
+    }
+
+
+@pytest.mark.parametrize("phase", ["long", "short"])
+def test_compiled_equals_in_process(solvers, compiled, record, phase):
+    steps = record.phase_inputs(phase)
+    for step in steps[:: max(1, len(steps) // 8)]:
+        ours = [np.array(o) for o in solvers[phase].function(*step)]
+        theirs = [np.array(o) for o in compiled[phase].function(*step)]
+        for a, b in zip(ours, theirs, strict=True):
+            np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-9)
+
+
+def test_cache_is_reused_and_stale_cache_is_reported(scenario, solvers, compiled, build_dir):
+    folders = sorted(p for p in build_dir.iterdir() if p.is_dir())
+    assert len(folders) == 2 and all((f / MANIFEST).is_file() for f in folders)
+    again = compiled_solver(solvers["long"], scenario.vehicle, scenario.mpc, root=build_dir)
+    assert sorted(p for p in build_dir.iterdir() if p.is_dir()) == folders
+    assert again.backend == "c"
+    library = next(folders[0].glob("*.so"))
+    data = library.read_bytes()
+    library.unlink()  # a new inode: the loaded copy stays mapped
+    library.write_bytes(data + b"\0")  # a cached library that disagrees with its manifest
+    phase = "long" if "long" in folders[0].name else "short"
+    with pytest.raises(CodegenError, match=r"stale or corrupt solver cache .* delete that folder"):
+        compiled_solver(solvers[phase], scenario.vehicle, scenario.mpc, root=build_dir)
+
+
+def test_missing_compiler_is_one_clear_line(scenario, solvers, tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", "no-such-cc-anywhere")
+    with pytest.raises(
+        CodegenError, match=r"no C compiler: 'no-such-cc-anywhere' from the CC variable"
+    ):
+        compiled_solver(solvers["long"], scenario.vehicle, scenario.mpc, root=tmp_path)
+
+
+def test_failed_compile_names_the_log(scenario, solvers, tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", "false")
+    with pytest.raises(CodegenError, match=r"failed \(exit 1\); see .*\.build\.log") as info:
+        compiled_solver(solvers["long"], scenario.vehicle, scenario.mpc, root=tmp_path)
+    log = str(info.value).rsplit("see ", 1)[1]
+    assert (tmp_path / log.rsplit("/", 1)[1]).is_file()
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
+def test_export_builds_warning_free_and_runs(solvers, record, tmp_path):
+    solver = solvers["short"]
+    exported = export_phase(solver, tmp_path / "short", str(PAPER), "test")
+    steps = record.phase_inputs("short")[:5]
+    write_example_input(exported.folder, steps)
+    make(exported.folder)  # -std=c99 -O2 -Wall -Wextra -Werror
+    for name in ("libuuv_short_step.a", "libuuv_short_step.so", "uuv_short_step_example"):
+        assert (exported.folder / name).is_file()
+    ldd = subprocess.run(
+        ["ldd", str(exported.folder / "libuuv_short_step.so")], capture_output=True, text=True
+    )
+    deps = {line.split()[0] for line in ldd.stdout.splitlines() if "=>" in line}
+    assert deps <= {"libm.so.6", "libc.so.6"}, deps
+    timing = run_example(exported.folder, solver.symbol, exported.folder / "example_input.txt")
+    assert timing.records == 5
+    out = subprocess.run(
+        [str(exported.folder / "uuv_short_step_example"), "example_input.txt"],
+        cwd=exported.folder,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    du0 = np.array(out.split("du0:")[1].split("\n")[0].split(), dtype=float)
+    expected = np.array(solver.function(*steps[-1])[0])[:, 0]
+    np.testing.assert_allclose(du0, expected, rtol=1e-7, atol=1e-9)
+    readme = (exported.folder / "README.md").read_text()
+    assert "sz_w" in readme and "without malloc" in readme
+    if shutil.which("valgrind"):
+        proc = subprocess.run(
+            ["valgrind", "--error-exitcode=9", "--leak-check=full", "--errors-for-leak-kinds=all",
+             "./uuv_short_step_example", "example_input.txt"],
+            cwd=exported.folder, capture_output=True, text=True, check=False,
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        assert "ERROR SUMMARY: 0 errors" in proc.stderr
+
+
+def test_cli_codegen_and_bench_json(tmp_path, monkeypatch):
+    monkeypatch.setenv("UUV_CASADI_BUILD_DIR", str(tmp_path / "build"))
+    out = tmp_path / "export"
+    subprocess.run(
+        [sys.executable, "-m", "uuv_casadi.cli", "codegen", str(PAPER), "--out", str(out)],
+        check=True, capture_output=True, text=True,
+    )  # fmt: skip
+    assert (out / "long" / "Makefile").is_file() and (out / "short" / "main.c").is_file()
+    doc_path = tmp_path / "bench.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "uuv_casadi.cli", "bench", str(PAPER), "--steps", "10",
+         "--json", str(doc_path)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(doc_path.read_text())
+    assert set(doc) == {"machine", "results", "pure_c"}
+    keys = {
+        "phase",
+        "backend",
+        "median_ms",
+        "p90_ms",
+        "p99_ms",
+        "max_ms",
+        "mean_iterations",
+        "steps",
+    }
+    assert {(r["phase"], r["backend"]) for r in doc["results"]} == {
+        (p, b) for p in ("long", "short") for b in ("c", "casadi", "ipopt")
+    }
+    assert all(keys <= set(r) for r in doc["results"])
+    assert {r["phase"] for r in doc["pure_c"]} == {"long", "short"}
+
+
+def test_cli_codegen_bad_config_is_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(PAPER.read_text().replace("dt: 0.25", "dt: -0.25"))
+    proc = subprocess.run(
+        [sys.executable, "-m", "uuv_casadi.cli", "codegen", str(bad), "--out", str(tmp_path)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "mpc.phases.long.dt" in proc.stderr

@@ -1,0 +1,174 @@
+"""The per-phase MPC: QP vs IPOPT on recorded states, phase swap, failure fallback."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from uuv_casadi.controller.mpc import MpcController, resample_moves
+from uuv_casadi.errors import ConfigError
+from uuv_casadi.formulation.solvers import build_phase_solvers
+from uuv_casadi.scenario import load_scenario
+from uuv_casadi.simulation.tracking import controller_state, tracking_run
+
+from .conftest import ROOT
+
+PAPER = ROOT / "configs" / "paper_docking.yaml"
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(PAPER)
+
+
+@pytest.fixture(scope="module")
+def qp_solvers(scenario):
+    return build_phase_solvers(scenario.vehicle, scenario.mpc)
+
+
+@pytest.fixture(scope="module")
+def record(scenario, qp_solvers):
+    """40 s of closed-loop tracking from rest: 20 s long phase, then short."""
+    return tracking_run(scenario, qp_solvers, duration_s=40.0, switch_time_s=20.0)
+
+
+def _sample(record, phase, count):
+    steps = record.phase_inputs(phase)
+    return [steps[i] for i in np.linspace(0, len(steps) - 1, count).astype(int)]
+
+
+@pytest.mark.parametrize("phase", ["long", "short"])
+def test_qp_agrees_with_ipopt_on_recorded_states(scenario, qp_solvers, record, phase):
+    """The condensed QP (DAQP) and IPOPT on the uncondensed recursion: same minimiser."""
+    ipopt = build_phase_solvers(scenario.vehicle, scenario.mpc, backend="ipopt")[phase]
+    active = 0
+    for step in _sample(record, phase, 6):
+        qp_out = [np.array(o) for o in qp_solvers[phase].function(*step)]
+        ip_out = [np.array(o) for o in ipopt.function(*step)]
+        du_qp, du_ip = qp_out[0], ip_out[0]
+        scale = max(np.abs(du_ip).max(), 1.0)
+        np.testing.assert_allclose(du_qp, du_ip, rtol=0, atol=1e-6 * scale)
+        np.testing.assert_allclose(qp_out[1], ip_out[1], rtol=0, atol=1e-6 * scale)
+        assert qp_out[3].item() <= 1e-6
+        thrust = np.abs(
+            qp_solvers[phase].problem.allocation_pinv
+            @ (step[3][:, None] + np.cumsum(du_qp, axis=1))
+        )
+        active += int(np.isclose(thrust.max(), 600.0, atol=1e-3))
+    if phase == "long":
+        assert active >= 1  # the start from rest saturates thrusters: constraints are exercised
+
+
+def test_tracking_run_converges_and_stays_feasible(record):
+    errors = np.array(record.poses) - np.array(record.refs)
+    assert all(record.ok)
+    assert np.abs(errors[-50:, :3]).max() < 0.5  # within 0.5 m after 40 s from 7 m away
+
+
+def test_phase_swap_is_continuous(scenario, qp_solvers, record):
+    """The first input after the swap = the last input + the new solution's first move,
+    and that move is small while tracking (no jump from a cold start)."""
+    t = np.array(record.times)
+    taus = np.array(record.tau)
+    k = int(np.searchsorted(t, 20.0))
+    assert record.phases[k - 1] == "long" and record.phases[k] == "short"
+    jump = np.abs(taus[k] - taus[k - 1])
+    typical = np.abs(np.diff(taus[k - 20 : k], axis=0)).max(axis=0)
+    assert np.all(jump <= np.maximum(3 * typical, 5.0)), (jump, typical)
+
+
+def test_swap_resamples_the_plan_as_warm_start(scenario, qp_solvers):
+    controller = MpcController(qp_solvers, scenario.vehicle.thrusters.lag, "long")
+    controller._plan = np.array([[0.0, 10.0, 20.0, 30.0]] * 5)
+    controller._x_prev = np.zeros(20)
+    controller.set_phase("short")
+    controller._swap("short", np.zeros(10))
+    # long moves still to come: +10 at 0 s, +20 at 0.25 s, +30 at 0.5 s from now;
+    # on the 0.1 s grid: +10 at 0, nothing at 0.1 and 0.2, +20 at 0.3 (0.25 <= 0.3).
+    np.testing.assert_allclose(controller._warm_start(4)[0], [10.0, 0.0, 0.0, 20.0])
+    assert controller.dt == pytest.approx(0.1) and controller.horizon == 60
+
+
+def test_resample_moves_preserves_the_cumulative_input():
+    moves = np.tile([1.0, 2.0, 3.0, 4.0], (5, 1))
+    same = resample_moves(moves, 0.25, 0.25, 4)
+    np.testing.assert_allclose(same, moves)
+    finer = resample_moves(moves, 0.2, 0.1, 8)
+    np.testing.assert_allclose(np.cumsum(finer, axis=1)[0], [1, 1, 3, 3, 6, 6, 10, 10])
+
+
+def test_solver_failure_falls_back_to_previous_plan(scenario, qp_solvers, record):
+    controller = MpcController(qp_solvers, scenario.vehicle.thrusters.lag, "long")
+    step = record.phase_inputs("long")[5]
+    x10 = step[0][:10]
+    ref, limit, psi = step[4], step[5], step[6]
+    first = controller.step(x10, ref, limit, psi)
+    assert first.ok
+    plan = controller._plan.copy()
+    bad = x10.copy()
+    bad[0] = np.nan
+    second = controller.step(bad, ref, limit, psi)
+    assert not second.ok and controller.failures == 1
+    np.testing.assert_allclose(second.tau_end - first.tau_end, plan[:, 1])
+    third = controller.step(bad, ref, limit, psi)
+    np.testing.assert_allclose(third.tau_end - second.tau_end, plan[:, 2])
+    assert controller.failures == 2
+
+
+def test_controller_state_selects_reduced_states():
+    x = np.arange(24.0)
+    np.testing.assert_array_equal(controller_state(x), [0, 1, 2, 4, 5, 6, 7, 8, 10, 11])
+
+
+def _variant(tmp_path, edit):
+    import yaml
+
+    data = yaml.safe_load(PAPER.read_text())
+    edit(data)
+    data["vehicle"] = str(ROOT / "models" / "han2025_uuv.yaml")
+    data["mothership"] = str(ROOT / "models" / "mothership.yaml")
+    path = tmp_path / "scenario.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            lambda d: d["mpc"]["phases"]["long"].update(dt=-0.25),
+            r"mpc\.phases\.long\.dt: expected dt > 0",
+        ),
+        (
+            lambda d: d["mpc"]["phases"]["short"].update(moves=80),
+            r"phases\.short\.moves: expected 1 <= Nc <= Np",
+        ),
+        (
+            lambda d: d["mpc"]["phases"]["long"].update(hold="soh"),
+            r"phases\.long\.hold: expected one of",
+        ),
+        (
+            lambda d: d["mpc"]["phases"]["long"].update(move_weight=0),
+            r"move_weight: expected r_w > 0",
+        ),
+        (
+            lambda d: d["mpc"].update(model="fancy"),
+            r"mpc\.model: expected 'improved' or 'traditional'",
+        ),
+        (
+            lambda d: d["mpc"]["phases"]["long"]["constraints"].update(pitch_max_deg=95),
+            r"pitch_max_deg: expected an angle",
+        ),
+    ],
+)
+def test_bad_phase_spec(tmp_path, edit, message):
+    with pytest.raises(ConfigError, match=message):
+        load_scenario(_variant(tmp_path, edit))
+
+
+def test_traditional_model_builds_ten_state_solvers(scenario):
+    mpc = dataclasses.replace(scenario.mpc, model="traditional")
+    solvers = build_phase_solvers(scenario.vehicle, mpc)
+    assert solvers["long"].problem.n_states == 10

@@ -1,0 +1,187 @@
+"""`uuv-casadi bench`: per-step solve time of every phase and backend on recorded states.
+
+A closed-loop tracking run (`uuv_casadi.simulation.tracking`, PAPER.md §8 mother ship,
+started from rest) is recorded once per content hash; its step-function inputs are then
+replayed through each backend in this process, on the same states:
+  c       the generated C, compiled and loaded with casadi.external (the default backend)
+  casadi  the same Function evaluated by CasADi's virtual machine
+  ipopt   the reference formulation (uncondensed, Opti + IPOPT)
+and through the exported example program (pure C, no Python call overhead).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from uuv_casadi.codegen.cache import build_root, content_key
+from uuv_casadi.codegen.compiled import compiled_solver, solver_key
+from uuv_casadi.codegen.example import make, run_example
+from uuv_casadi.codegen.export import export_phase, write_example_input
+from uuv_casadi.formulation.solvers import PhaseSolver, build_phase_solvers
+from uuv_casadi.scenario import Scenario
+from uuv_casadi.simulation.tracking import tracking_run
+
+BACKENDS = ("c", "casadi", "ipopt")
+RECORD_DURATION_S = 240.0
+RECORD_SWITCH_S = 120.0
+
+
+def machine_info() -> dict[str, Any]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "casadi": ca.__version__,
+    }
+
+
+def recorded_inputs(scenario: Scenario, solvers: dict[str, PhaseSolver]) -> dict[str, list[tuple]]:
+    """Step-function inputs per phase from the recorded tracking run (cached on disk)."""
+    key = content_key(
+        "record", RECORD_DURATION_S, RECORD_SWITCH_S,
+        *(solver_key(scenario.vehicle, scenario.mpc, p) for p in solvers),
+    )  # fmt: skip
+    path = build_root() / f"record-{key}.npz"
+    if path.is_file():
+        data = np.load(path)
+        return {
+            phase: [
+                tuple(data[f"{phase}_{i}"][k] for i in range(8))
+                for k in range(data[f"{phase}_0"].shape[0])
+            ]
+            for phase in solvers
+        }
+    record = tracking_run(scenario, solvers, RECORD_DURATION_S, RECORD_SWITCH_S)
+    per_phase = {p: record.phase_inputs(p) for p in solvers}
+    arrays = {
+        f"{phase}_{i}": np.array([np.asarray(step[i], dtype=float) for step in steps])
+        for phase, steps in per_phase.items()
+        for i in range(8)
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, **arrays)
+    return per_phase
+
+
+def time_backend(solver: PhaseSolver, steps: list[tuple]) -> dict[str, Any]:
+    """Per-step wall time [ms] of `solver` over recorded `steps`, and QP iterations if known."""
+    times, iterations = [], []
+    solver.function(*steps[0])  # load / warm the code
+    for step in steps:
+        t0 = time.perf_counter()
+        solver.function(*step)
+        times.append((time.perf_counter() - t0) * 1e3)
+        try:
+            count = solver.function.stats().get("iter_count", -1)
+        except RuntimeError:
+            count = -1
+        if count is not None and count >= 0:
+            iterations.append(count)
+    t = np.array(times)
+    return {
+        "phase": solver.phase,
+        "backend": solver.backend,
+        "steps": len(steps),
+        "median_ms": float(np.median(t)),
+        "p90_ms": float(np.percentile(t, 90)),
+        "p99_ms": float(np.percentile(t, 99)),
+        "max_ms": float(t.max()),
+        "mean_iterations": float(np.mean(iterations)) if iterations else None,
+        "realtime_margin": float(solver.spec.dt * 1e3 / np.percentile(t, 99)),
+    }
+
+
+def run_bench(
+    scenario: Scenario, backends: tuple[str, ...], steps: int | None, progress=None
+) -> dict[str, Any]:
+    """Run the benchmark; returns the JSON document of `uuv-casadi bench --json`."""
+    qp = build_phase_solvers(scenario.vehicle, scenario.mpc)
+    recorded = recorded_inputs(scenario, qp)
+    candidates: dict[str, dict[str, PhaseSolver]] = {}
+    if "c" in backends:
+        candidates["c"] = {
+            p: compiled_solver(s, scenario.vehicle, scenario.mpc) for p, s in qp.items()
+        }
+    if "casadi" in backends:
+        candidates["casadi"] = {
+            p: PhaseSolver(p, s.spec, s.function, s.problem, "casadi") for p, s in qp.items()
+        }
+    if "ipopt" in backends:
+        candidates["ipopt"] = build_phase_solvers(scenario.vehicle, scenario.mpc, backend="ipopt")
+    results = []
+    for phase, phase_steps in recorded.items():
+        n = len(phase_steps) if steps is None else min(steps, len(phase_steps))
+        for backend, solvers in candidates.items():
+            use = phase_steps[: min(n, 200)] if backend == "ipopt" else phase_steps[:n]
+            results.append(time_backend(solvers[phase], use))
+            if progress:
+                progress(f"{phase}/{backend}")
+    by_phase_c = {r["phase"]: r["median_ms"] for r in results if r["backend"] == "c"}
+    for r in results:
+        base = by_phase_c.get(r["phase"])
+        r["ratio_to_c"] = r["median_ms"] / base if base else None
+    pure_c = []
+    if "c" in backends:
+        for phase, solver in qp.items():
+            key = solver_key(scenario.vehicle, scenario.mpc, phase)
+            folder = build_root() / f"bench-{solver.symbol}-{key}"
+            export_phase(solver, folder, str(scenario.path), key)
+            n = len(recorded[phase]) if steps is None else min(steps, len(recorded[phase]))
+            records = write_example_input(folder, recorded[phase][:n], "records.txt")
+            make(folder)
+            timing = run_example(folder, solver.symbol, records, reps=1)
+            pure_c.append(
+                {
+                    "phase": phase,
+                    "median_ms": timing.median_ms,
+                    "p99_ms": timing.p99_ms,
+                    "max_ms": timing.max_ms,
+                    "steps": timing.calls,
+                }
+            )
+    return {"machine": machine_info(), "results": results, "pure_c": pure_c}
+
+
+def format_table(doc: dict[str, Any]) -> str:
+    info = doc["machine"]
+    lines = [
+        f"machine: {info['cpu']} ({info['cores']} cores), casadi {info['casadi']}",
+        f"{'phase':6} {'backend':7} {'steps':>5} {'median':>8} {'p90':>8} {'p99':>8} {'max':>8} "
+        f"{'iter':>5} {'dt/p99':>7} {'x c':>7}   [ms]",
+    ]
+    for r in doc["results"]:
+        it = "-" if r["mean_iterations"] is None else f"{r['mean_iterations']:.1f}"
+        ratio = "-" if r["ratio_to_c"] is None else f"{r['ratio_to_c']:.1f}"
+        lines.append(
+            f"{r['phase']:6} {r['backend']:7} {r['steps']:5d} {r['median_ms']:8.3f} "
+            f"{r['p90_ms']:8.3f} {r['p99_ms']:8.3f} {r['max_ms']:8.3f} {it:>5} "
+            f"{r['realtime_margin']:7.0f} {ratio:>7}"
+        )
+    for r in doc["pure_c"]:
+        lines.append(
+            f"{r['phase']:6} {'pure C':7} {r['steps']:5d} {r['median_ms']:8.3f} {'':>8} "
+            f"{r['p99_ms']:8.3f} {r['max_ms']:8.3f}   (exported example program, no Python)"
+        )
+    return "\n".join(lines)
+
+
+def write_json(doc: dict[str, Any], path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=2))

@@ -1,0 +1,62 @@
+"""Build an export folder with `make` and run its example program on recorded inputs."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+from uuv_casadi.codegen.compiler import CodegenError, find_compiler
+
+_TIMING = re.compile(
+    r"timing: records=(\d+) calls=(\d+) median_ms=([\d.eE+-]+) p99_ms=([\d.eE+-]+) "
+    r"max_ms=([\d.eE+-]+)"
+)
+
+
+@dataclass(frozen=True)
+class PureCTiming:
+    records: int
+    calls: int
+    median_ms: float
+    p99_ms: float
+    max_ms: float
+
+
+def make(folder: Path, target: str = "all") -> None:
+    """Run `make` in an export folder; the output goes to folder/make.log."""
+    make_bin = shutil.which("make")
+    if make_bin is None:
+        raise CodegenError("`make` is not on PATH; install make to build the exported example")
+    env = dict(os.environ, CC=find_compiler())
+    log = folder / "make.log"
+    with log.open("w") as handle:
+        proc = subprocess.run(
+            [make_bin, "-C", str(folder), target],
+            stdout=handle,
+            stderr=subprocess.STDOUT,
+            env=env,
+            check=False,
+        )
+    if proc.returncode != 0:
+        raise CodegenError(
+            f"`make {target}` in {folder} failed (exit {proc.returncode}); see {log}"
+        )
+
+
+def run_example(folder: Path, symbol: str, records: Path, reps: int = 1) -> PureCTiming:
+    """Run ``<symbol>_example records reps`` and parse its timing line."""
+    exe = folder / f"{symbol}_example"
+    proc = subprocess.run(
+        [str(exe), str(records), str(reps)], capture_output=True, text=True, check=False
+    )
+    match = _TIMING.search(proc.stdout)
+    if proc.returncode != 0 or match is None:
+        raise CodegenError(
+            f"{exe} failed (exit {proc.returncode}): {(proc.stderr or proc.stdout).strip()[:200]}"
+        )
+    records_n, calls, median, p99, worst = match.groups()
+    return PureCTiming(int(records_n), int(calls), float(median), float(p99), float(worst))
