@@ -25,6 +25,8 @@ from uuv_casadi.codegen.cache import build_root, content_key
 from uuv_casadi.codegen.compiled import compiled_solver, solver_key
 from uuv_casadi.codegen.example import make, run_example
 from uuv_casadi.codegen.export import export_phase, write_example_input
+from uuv_casadi.controller.mpc import RESIDUAL_TOLERANCE
+from uuv_casadi.formulation.qp import STEP_OUTPUTS
 from uuv_casadi.formulation.solvers import PhaseSolver, build_phase_solvers
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.tracking import tracking_run
@@ -82,12 +84,15 @@ def recorded_inputs(scenario: Scenario, solvers: dict[str, PhaseSolver]) -> dict
 
 def time_backend(solver: PhaseSolver, steps: list[tuple]) -> dict[str, Any]:
     """Per-step wall time [ms] of `solver` over recorded `steps`, and QP iterations if known."""
-    times, iterations = [], []
+    times, iterations, failures = [], [], 0
     solver.function(*steps[0])  # load / warm the code
     for step in steps:
         t0 = time.perf_counter()
-        solver.function(*step)
+        out = solver.function(*step)
         times.append((time.perf_counter() - t0) * 1e3)
+        residual = float(np.ravel(np.array(out[STEP_OUTPUTS.index("residual")]))[0])
+        if not (np.all(np.isfinite(np.array(out[0]))) and residual <= RESIDUAL_TOLERANCE):
+            failures += 1
         try:
             count = solver.function.stats().get("iter_count", -1)
         except RuntimeError:
@@ -105,6 +110,7 @@ def time_backend(solver: PhaseSolver, steps: list[tuple]) -> dict[str, Any]:
         "max_ms": float(t.max()),
         "mean_iterations": float(np.mean(iterations)) if iterations else None,
         "realtime_margin": float(solver.spec.dt * 1e3 / np.percentile(t, 99)),
+        "failures": failures,
     }
 
 
@@ -164,7 +170,7 @@ def format_table(doc: dict[str, Any]) -> str:
     lines = [
         f"machine: {info['cpu']} ({info['cores']} cores), casadi {info['casadi']}",
         f"{'phase':6} {'backend':7} {'steps':>5} {'median':>8} {'p90':>8} {'p99':>8} {'max':>8} "
-        f"{'iter':>5} {'dt/p99':>7} {'x c':>7}   [ms]",
+        f"{'iter':>5} {'dt/p99':>7} {'x c':>7} {'fail':>5}   [ms]",
     ]
     for r in doc["results"]:
         it = "-" if r["mean_iterations"] is None else f"{r['mean_iterations']:.1f}"
@@ -172,7 +178,7 @@ def format_table(doc: dict[str, Any]) -> str:
         lines.append(
             f"{r['phase']:6} {r['backend']:7} {r['steps']:5d} {r['median_ms']:8.3f} "
             f"{r['p90_ms']:8.3f} {r['p99_ms']:8.3f} {r['max_ms']:8.3f} {it:>5} "
-            f"{r['realtime_margin']:7.0f} {ratio:>7}"
+            f"{r['realtime_margin']:7.0f} {ratio:>7} {r['failures']:5d}"
         )
     for r in doc["pure_c"]:
         lines.append(

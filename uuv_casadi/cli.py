@@ -67,12 +67,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from uuv_casadi.bench import BACKENDS, format_table, run_bench, write_json
-    from uuv_casadi.scenario import load_scenario
+    from uuv_casadi.formulation.phase import QpSolver
+    from uuv_casadi.scenario import load_scenario, with_qp_solver
 
     backends = BACKENDS if args.backend == "all" else (args.backend,)
     if args.steps is not None and args.steps < 1:
         raise UserError(f"--steps: expected a positive number of steps, got {args.steps}")
     scenario = load_scenario(args.config)
+    if args.qp_solver:
+        scenario = with_qp_solver(scenario, QpSolver(args.qp_solver))
     doc = run_bench(
         scenario, backends, args.steps, progress=lambda s: print(f"  timed {s}", file=sys.stderr)
     )
@@ -103,6 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--backend", choices=["c", "casadi", "ipopt", "all"], default="all")
     bench.add_argument("--steps", type=int, default=None, help="recorded steps per phase")
     bench.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    bench.add_argument(
+        "--qp-solver", choices=["daqp", "qrqp"], help="override every phase's QP solver"
+    )
     bench.set_defaults(handler=_cmd_bench)
     return parser
 

@@ -5,11 +5,12 @@ Paths inside a scenario are relative to the scenario file. Loaded and validated 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
 from uuv_casadi.config import from_mapping, load_yaml
-from uuv_casadi.formulation.phase import MpcConfig
+from uuv_casadi.formulation.phase import MpcConfig, QpSolver
 from uuv_casadi.model.mothership import MothershipParams, load_mothership
 from uuv_casadi.model.params import VehicleParams, load_vehicle
 
@@ -37,6 +38,15 @@ class Scenario:
     @property
     def mpc(self) -> MpcConfig:
         return self.settings.mpc
+
+
+def with_qp_solver(scenario: Scenario, solver: QpSolver) -> Scenario:
+    """The same scenario with every MPC phase using `solver`."""
+    phases = {
+        name: dataclasses.replace(spec, solver=solver) for name, spec in scenario.mpc.phases.items()
+    }
+    mpc = dataclasses.replace(scenario.mpc, phases=phases)
+    return dataclasses.replace(scenario, settings=dataclasses.replace(scenario.settings, mpc=mpc))
 
 
 def load_scenario(path: str | Path) -> Scenario:
