@@ -61,4 +61,5 @@ thrusters:
 
 docking:
   rod_tip_m: [0.0, 0.0, 0.8]            # assumed: belly rod, 0.5 m below the 0.3 m hull radius
-  camera_m: [1.0, 0.0, 0.3]             # assumed: downward camera ahead of the rod
+  camera_m: [0.5, 0.0, 0.3]             # assumed: downward camera 0.5 m ahead of the rod, so it
+                                        # looks straight down at the light array when docked

@@ -8,5 +8,5 @@ fork:
   position_m: [0.0, 0.0, -1.1]          # assumed: fork root on the deck, amidships (deck = -radius)
   entry_height_m: 0.5                   # assumed: the fork's mouth is 0.5 m above the deck
   opening_angle_deg: 90                 # paper §5.1: theta_c = 90 deg
-light_array_m: [-1.5, 0.0, -1.1]        # assumed: guidance lights on the deck behind the fork
+light_array_m: [0.5, 0.0, -1.1]         # assumed: guidance lights on the deck just ahead of the fork
 usbl_transponder_m: [0.0, 0.0, -1.1]    # assumed: on the deck next to the fork

@@ -164,7 +164,7 @@ def test_pitched_camera_sees_a_point_below_off_axis(pitch_deg: float, visible: b
 
 
 def test_optical_confidence_and_heading() -> None:
-    cfg = OpticalConfig(noise_m=0.0, heading_noise_rad=0.0)
+    cfg = OpticalConfig(noise_m=0.0, heading_noise_deg=0.0)
     sensor = OpticalSensor(cfg, np.random.default_rng(10))
     a, r = math.radians(20.0), 7.5
     ms = eta(r * math.sin(a), 0.0, r * math.cos(a), psi=3.0)
@@ -225,7 +225,7 @@ def test_optical_noise_statistics() -> None:
 
 
 def test_misidentification_events_offset_fixes_with_high_confidence() -> None:
-    cfg = OpticalConfig(noise_m=0.0, heading_noise_rad=0.0, outlier_rate_hz=0.05)
+    cfg = OpticalConfig(noise_m=0.0, heading_noise_deg=0.0, outlier_rate_hz=0.05)
     sensor = OpticalSensor(cfg, np.random.default_rng(12))
     ms = eta(0.5, 0.0, 6.0)
     fixes = [sensor.step(k * 0.1, eta(0, 0, 0), ms) for k in range(4000)]
@@ -282,7 +282,7 @@ def test_navigation_noise_statistics() -> None:
     ("cls", "kwargs"),
     [
         (UsblConfig, {"dropout_prob": 1.0}),
-        (OpticalConfig, {"half_angle_rad": 2.0}),
+        (OpticalConfig, {"half_angle_deg": 120.0}),
         (NavConfig, {"depth_noise_m": -0.1}),
         (EstimatorConfig, {"reacquire_after": 0}),
     ],

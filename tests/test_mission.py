@@ -137,8 +137,12 @@ def test_press_down_below_the_final_threshold() -> None:
     sm.update(4.0, obs(h=2.0, vz=0.01))
     assert sm.update(5.0, obs(h=0.59, vz=-0.02)) is Stage.PRESS_DOWN
     assert sm.events[-1].kind == "press_down"
-    assert sm.setpoint == Setpoint(CFG.press_offset_m, hold_depth=False)
+    # the offset starts at the height of entry and ramps down at descent_rate ...
+    assert sm.setpoint == Setpoint(0.59, hold_depth=False)
     assert sm.update(6.0, obs(h=0.75, vz=0.0)) is Stage.PRESS_DOWN  # hysteresis
+    assert sm.vertical_offset_m == pytest.approx(0.59 - CFG.descent_rate_m_s)
+    sm.update(6.0 + 100.0, obs(h=0.5, vz=0.0))
+    assert sm.vertical_offset_m == pytest.approx(CFG.press_offset_m)  # ... to press_offset
     assert sm.update(7.0, obs(h=0.85, vz=-0.02)) is Stage.HOVER
 
 

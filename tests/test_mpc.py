@@ -39,12 +39,21 @@ def _sample(record, phase, count):
     return [steps[i] for i in np.linspace(0, len(steps) - 1, count).astype(int)]
 
 
+def _with_far_reference(step, shift_m=20.0):
+    """A recorded step with the reference moved away: saturates thrusters, tilts the plan."""
+    ref = np.array(step[4], dtype=float)
+    ref[0] += shift_m
+    ref[1] -= shift_m
+    return (*step[:4], ref, *step[5:])
+
+
 @pytest.mark.parametrize("phase", ["long", "short"])
 def test_qp_agrees_with_ipopt_on_recorded_states(scenario, qp_solvers, record, phase):
     """The condensed QP (DAQP) and IPOPT on the uncondensed recursion: same minimiser."""
     ipopt = build_phase_solvers(scenario.vehicle, scenario.mpc, backend="ipopt")[phase]
-    active = 0
-    for step in _sample(record, phase, 6):
+    steps = _sample(record, phase, 5)
+    steps.append(_with_far_reference(steps[-1]))
+    for k, step in enumerate(steps):
         qp_out = [np.array(o) for o in qp_solvers[phase].function(*step)]
         ip_out = [np.array(o) for o in ipopt.function(*step)]
         du_qp, du_ip = qp_out[0], ip_out[0]
@@ -52,13 +61,11 @@ def test_qp_agrees_with_ipopt_on_recorded_states(scenario, qp_solvers, record, p
         np.testing.assert_allclose(du_qp, du_ip, rtol=0, atol=1e-6 * scale)
         np.testing.assert_allclose(qp_out[1], ip_out[1], rtol=0, atol=1e-6 * scale)
         assert qp_out[3].item() <= 1e-6
-        thrust = np.abs(
-            qp_solvers[phase].problem.allocation_pinv
-            @ (step[3][:, None] + np.cumsum(du_qp, axis=1))
-        )
-        active += int(np.isclose(thrust.max(), 600.0, atol=1e-3))
-    if phase == "long":
-        assert active >= 1  # the start from rest saturates thrusters: constraints are exercised
+        plan = step[3][:, None] + np.cumsum(du_qp, axis=1)
+        thrust = np.abs(qp_solvers[phase].problem.allocation_pinv @ plan)
+        assert thrust.max() <= 600.0 + 1e-6
+        if k == len(steps) - 1:  # the far reference: the hard thrust limit is active
+            assert thrust.max() == pytest.approx(600.0, abs=1e-4)
 
 
 def test_tracking_run_converges_and_stays_feasible(record):
@@ -68,15 +75,20 @@ def test_tracking_run_converges_and_stays_feasible(record):
 
 
 def test_phase_swap_is_continuous(scenario, qp_solvers, record):
-    """The first input after the swap = the last input + the new solution's first move,
-    and that move is small while tracking (no jump from a cold start)."""
+    """The first input after the swap = the last input + the new solution's first move (no
+    restart from zero), the warm start is the resampled plan, and the move is small."""
+    from uuv_casadi.model.summary import max_generalised_force
+
     t = np.array(record.times)
-    taus = np.array(record.tau)
     k = int(np.searchsorted(t, 20.0))
     assert record.phases[k - 1] == "long" and record.phases[k] == "short"
-    jump = np.abs(taus[k] - taus[k - 1])
-    typical = np.abs(np.diff(taus[k - 20 : k], axis=0)).max(axis=0)
-    assert np.all(jump <= np.maximum(3 * typical, 5.0)), (jump, typical)
+    step = record.inputs[k]
+    np.testing.assert_allclose(step[3], record.tau[k - 1])  # u_end = the last command
+    assert np.abs(step[7]).max() > 0  # warm start: the resampled previous plan, not zeros
+    du0 = np.array(qp_solvers["short"].function(*step)[0])[:, 0]
+    np.testing.assert_allclose(record.tau[k], record.tau[k - 1] + du0, atol=1e-9)
+    limits = np.array(list(max_generalised_force(scenario.vehicle).values()))
+    assert np.all(np.abs(du0) <= 0.05 * limits), du0 / limits
 
 
 def test_swap_resamples_the_plan_as_warm_start(scenario, qp_solvers):

@@ -44,11 +44,14 @@ def _random_state(rng, with_lag, u=None):
     return x
 
 
-def _qlpv(model, x, u_cmd):
+STILL = np.zeros(3)
+
+
+def _qlpv(model, x, u_cmd, current=STILL):
     return (
-        np.array(model.a_matrix(x)) @ x
+        np.array(model.a_matrix(x, current)) @ x
         + np.array(model.b_matrix(x)) @ u_cmd
-        + np.array(model.affine(x)).ravel()
+        + np.array(model.affine(x, current)).ravel()
     )
 
 
@@ -78,7 +81,7 @@ def test_paper_variant_is_exact_away_from_u_zero(vehicle, models, seed, speed, n
 @settings(max_examples=40, deadline=None)
 def test_paper_variant_stays_finite_below_its_guard(vehicle, models, u):
     x = _random_state(np.random.default_rng(1), True, u)
-    a = np.array(models[(Restoring.PAPER, True)].a_matrix(x))
+    a = np.array(models[(Restoring.PAPER, True)].a_matrix(x, STILL))
     assert np.all(np.isfinite(a))
     # the restoring entries are bounded by |g| / guard
     assert np.abs(a[:, 0]).max() < 1e3
@@ -90,7 +93,7 @@ def test_jacobians_match_central_differences(vehicle, models):
     x = _random_state(rng, True)
     u_cmd = rng.normal(0, 500, 5)
     xs, us = ca.SX.sym("x", model.n_states), ca.SX.sym("u", 5)
-    f = model.f(xs, us)
+    f = model.f(xs, us, STILL)
     jx = np.array(ca.Function("jx", [xs, us], [ca.jacobian(f, xs)])(x, u_cmd))
     ju = np.array(ca.Function("ju", [xs, us], [ca.jacobian(f, us)])(x, u_cmd))
     h = 1e-6
@@ -101,9 +104,9 @@ def test_jacobians_match_central_differences(vehicle, models):
             e = np.zeros(n)
             e[i] = scale
             if shift == "x":
-                plus, minus = model.f(x + e, u_cmd), model.f(x - e, u_cmd)
+                plus, minus = model.f(x + e, u_cmd, STILL), model.f(x - e, u_cmd, STILL)
             else:
-                plus, minus = model.f(x, u_cmd + e), model.f(x, u_cmd - e)
+                plus, minus = model.f(x, u_cmd + e, STILL), model.f(x, u_cmd - e, STILL)
             numeric[:, i] = (np.array(plus) - np.array(minus)).ravel() / (2 * scale)
         np.testing.assert_allclose(jac, numeric, rtol=1e-6, atol=1e-8)
 
@@ -113,5 +116,28 @@ def test_traditional_model_has_no_lag_and_no_restoring(vehicle):
     assert model.n_states == 10
     x = np.zeros(10)
     x[8] = 0.2  # pitched, at rest: no restoring moment in this model
-    np.testing.assert_allclose(np.array(model.affine(x)).ravel(), 0, atol=1e-15)
-    np.testing.assert_allclose(np.array(model.a_matrix(x))[:5, 8], 0, atol=1e-15)
+    np.testing.assert_allclose(np.array(model.affine(x, STILL)).ravel(), 0, atol=1e-15)
+    np.testing.assert_allclose(np.array(model.a_matrix(x, STILL))[:5, 8], 0, atol=1e-15)
+
+
+@given(st.integers(0, 10**6), st.floats(0.0, 6.3), st.floats(0.0, 1.0))
+@settings(max_examples=40, deadline=None)
+def test_qlpv_with_a_current_equals_the_6dof_model(vehicle, models, seed, direction, speed):
+    """With a current, A(p, c) p + B U + a(p, c) = the 6-DOF model's rows at roll = 0."""
+    from uuv_casadi.model.dynamics import (
+        REDUCED_STATES,
+        embed_reduced_forces,
+        embed_reduced_state,
+        vehicle_rhs,
+    )
+
+    rng = np.random.default_rng(seed)
+    x = _random_state(rng, False)
+    u_cmd = rng.normal(0, 500, 5)
+    current = speed * np.array([np.cos(direction), np.sin(direction), 0.0])
+    full = vehicle_rhs(
+        vehicle, embed_reduced_state(ca.DM(x)), embed_reduced_forces(ca.DM(u_cmd)), ca.DM(current)
+    )
+    truth = np.array(ca.DM(full)).ravel()[list(REDUCED_STATES)]
+    model = models[(Restoring.SINC, False)]
+    np.testing.assert_allclose(_qlpv(model, x, u_cmd, current), truth, rtol=1e-10, atol=1e-10)

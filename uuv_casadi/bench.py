@@ -26,7 +26,7 @@ from uuv_casadi.codegen.compiled import compiled_solver, solver_key
 from uuv_casadi.codegen.example import make, run_example
 from uuv_casadi.codegen.export import export_phase, write_example_input
 from uuv_casadi.controller.mpc import RESIDUAL_TOLERANCE
-from uuv_casadi.formulation.qp import STEP_OUTPUTS
+from uuv_casadi.formulation.qp import STEP_INPUTS, STEP_OUTPUTS
 from uuv_casadi.formulation.solvers import PhaseSolver, build_phase_solvers
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.tracking import tracking_run
@@ -65,7 +65,7 @@ def recorded_inputs(scenario: Scenario, solvers: dict[str, PhaseSolver]) -> dict
         data = np.load(path)
         return {
             phase: [
-                tuple(data[f"{phase}_{i}"][k] for i in range(8))
+                tuple(data[f"{phase}_{i}"][k] for i in range(len(STEP_INPUTS)))
                 for k in range(data[f"{phase}_0"].shape[0])
             ]
             for phase in solvers
@@ -75,7 +75,7 @@ def recorded_inputs(scenario: Scenario, solvers: dict[str, PhaseSolver]) -> dict
     arrays = {
         f"{phase}_{i}": np.array([np.asarray(step[i], dtype=float) for step in steps])
         for phase, steps in per_phase.items()
-        for i in range(8)
+        for i in range(len(STEP_INPUTS))
     }
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez(path, **arrays)

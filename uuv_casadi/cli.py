@@ -86,6 +86,50 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _load_for_run(args: argparse.Namespace):
+    from uuv_casadi.scenario import CONTROLLERS, load_scenario
+
+    scenario = load_scenario(args.config)
+    names = getattr(args, "controllers", None)
+    names = (
+        names.split(",") if names else [args.controller or scenario.settings.controllers.default]
+    )
+    for name in names:
+        if name not in CONTROLLERS:
+            raise UserError(
+                f"--controller: unknown controller {name!r}; expected one of {', '.join(CONTROLLERS)}"
+            )
+        if name == "nmpc":
+            raise UserError("controller 'nmpc' is not implemented yet (see README)")
+    return scenario, names
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from uuv_casadi.runner import run_to_dir
+
+    scenario, names = _load_for_run(args)
+    out = Path(args.out or f"runs/{Path(args.config).stem}-{names[0]}")
+    result, metrics = run_to_dir(scenario, names[0], out, args.seed, progress=not args.quiet)
+    verdict = "docked" if metrics.get("success") else f"not docked ({metrics.get('failure_cause')})"
+    print(f"{names[0]}: {verdict} after {metrics.get('simulated_s', 0):.1f} s; wrote {out}/")
+    return 130 if result.interrupted else 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from uuv_casadi.runner import compare_to_dir
+
+    scenario, names = _load_for_run(args)
+    out = Path(args.out or f"runs/{Path(args.config).stem}-compare")
+    compare_to_dir(scenario, names, out, args.seed, progress=not args.quiet)
+    print((out / "comparison.md").read_text(), end="")
+    print(f"wrote {out}/comparison.md, comparison.json")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uuv-casadi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -100,6 +144,22 @@ def build_parser() -> argparse.ArgumentParser:
     codegen.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
     codegen.add_argument("--out", required=True, help="output folder; one subfolder per phase")
     codegen.set_defaults(handler=_cmd_codegen)
+
+    run = sub.add_parser("run", help="simulate one docking mission")
+    run.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
+    run.add_argument("--controller", help="pid, mpc or qlpv_mpc (default: the config's)")
+    run.add_argument("--seed", type=int, default=None, help="random seed (default: the config's)")
+    run.add_argument("--out", help="output folder (default: runs/<config>-<controller>)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(handler=_cmd_run)
+
+    compare = sub.add_parser("compare", help="run several controllers on the same seed")
+    compare.add_argument("config")
+    compare.add_argument("--controllers", default="pid,mpc,qlpv_mpc")
+    compare.add_argument("--seed", type=int, default=None)
+    compare.add_argument("--out", help="output folder (default: runs/<config>-compare)")
+    compare.add_argument("--quiet", action="store_true")
+    compare.set_defaults(handler=_cmd_compare)
 
     bench = sub.add_parser("bench", help="per-step solve time per phase and backend")
     bench.add_argument("config", nargs="?", default="configs/paper_docking.yaml")

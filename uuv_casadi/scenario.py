@@ -1,27 +1,130 @@
-"""The scenario file (``configs/*.yaml``): which vehicle, which mother ship, which MPC.
+"""The scenario file (``configs/*.yaml``): vehicles, MPC, simulation, sensors, mission.
 
-Paths inside a scenario are relative to the scenario file. Loaded and validated once.
+Paths inside a scenario are relative to the scenario file. Loaded and validated once; every
+section but `vehicle`, `mothership` and `mpc` has defaults (PAPER.md §8).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from uuv_casadi.config import from_mapping, load_yaml
+from uuv_casadi.config import from_mapping, load_yaml, require
+from uuv_casadi.controller.pid import PidConfig
+from uuv_casadi.errors import ConfigError
 from uuv_casadi.formulation.phase import MpcConfig, QpSolver
+from uuv_casadi.guidance.estimator import EstimatorConfig
+from uuv_casadi.guidance.sensors import NavConfig, OpticalConfig, UsblConfig
+from uuv_casadi.mission.state_machine import MissionConfig
+from uuv_casadi.model.current import CurrentConfig
 from uuv_casadi.model.mothership import MothershipParams, load_mothership
-from uuv_casadi.model.params import VehicleParams, load_vehicle
+from uuv_casadi.model.params import Vec3, VehicleParams, load_vehicle
+from uuv_casadi.simulation.mothership_motion import MothershipMotionConfig, PrescribedMotion
+
+CONTROLLERS = ("pid", "mpc", "qlpv_mpc", "nmpc")
+
+
+@dataclass(frozen=True)
+class InitialPose:
+    """Start pose: NED position [m] (depth positive down) and heading [deg]; at rest."""
+
+    position_m: Vec3 = (0.0, 0.0, 6.0)
+    heading_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Time, plant integration, start, current and mother-ship motion.
+
+    plant_step_s: RK4 step of the plant (independent of the controller's).
+    sensor_tick_s: sensors and estimator run on this grid; controller periods must be
+    whole multiples of it.
+    """
+
+    duration_s: float = 1200.0
+    plant_step_s: float = 0.02
+    sensor_tick_s: float = 0.05
+    seed: int = 0
+    uuv_start: InitialPose = field(default_factory=InitialPose)
+    current: CurrentConfig = field(default_factory=lambda: CurrentConfig(45.0, 0.5))
+    mothership_motion: MothershipMotionConfig = field(
+        default_factory=lambda: MothershipMotionConfig(
+            kind="prescribed", prescribed=PrescribedMotion()
+        )
+    )
+
+    def __post_init__(self) -> None:
+        require(
+            self.duration_s > 0,
+            "duration_s",
+            f"expected a positive duration, got {self.duration_s}",
+        )
+        require(
+            self.plant_step_s > 0,
+            "plant_step_s",
+            f"expected a positive step, got {self.plant_step_s}",
+        )
+        require(
+            self.sensor_tick_s > 0,
+            "sensor_tick_s",
+            f"expected a positive tick, got {self.sensor_tick_s}",
+        )
+
+
+@dataclass(frozen=True)
+class SensorSettings:
+    usbl: UsblConfig = field(default_factory=UsblConfig)
+    optical: OpticalConfig = field(default_factory=OpticalConfig)
+    navigation: NavConfig = field(default_factory=NavConfig)
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Which controller `uuv-casadi run` uses by default, and the baselines' settings.
+
+    qlpv_backend: 'c' (generated C, compiled on demand) or 'casadi' (in-process).
+    mpc: the traditional MPC (fixed step, no lag, no restoring-term treatment).
+    rpm_feedback: the MPC's lag states are the measured forces (thruster rpm feedback) rather
+    than its open-loop lag model (beyond the paper; false = the paper).
+    current_estimate: the MPCs' prediction models get the current measured by the DVL
+    (bottom track minus water track: white noise current_noise_m_s per axis, low-passed with
+    time constant current_filter_s); false = the paper's still-water prediction model.
+    """
+
+    default: str = "qlpv_mpc"
+    qlpv_backend: str = "c"
+    rpm_feedback: bool = True
+    current_estimate: bool = True
+    current_noise_m_s: float = 0.02
+    current_filter_s: float = 20.0
+    pid: PidConfig = field(default_factory=PidConfig)
+    mpc: MpcConfig | None = None
+
+    def __post_init__(self) -> None:
+        require(
+            self.default in CONTROLLERS,
+            "default",
+            f"expected one of {', '.join(CONTROLLERS)}, got {self.default!r}",
+        )
+        require(self.qlpv_backend in ("c", "casadi"), "qlpv_backend", "expected 'c' or 'casadi'")
+        require(self.current_noise_m_s >= 0, "current_noise_m_s", "expected a noise >= 0")
+        require(self.current_filter_s > 0, "current_filter_s", "expected a positive time")
 
 
 @dataclass(frozen=True)
 class ScenarioFile:
-    """The raw scenario mapping, typed."""
+    """The scenario mapping, typed."""
 
     vehicle: str
     mothership: str
     mpc: MpcConfig
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    sensors: SensorSettings = field(default_factory=SensorSettings)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    mission: MissionConfig = field(default_factory=MissionConfig)
+    controllers: ControllerSettings = field(default_factory=ControllerSettings)
 
 
 @dataclass(frozen=True)
@@ -49,10 +152,43 @@ def with_qp_solver(scenario: Scenario, solver: QpSolver) -> Scenario:
     return dataclasses.replace(scenario, settings=dataclasses.replace(scenario.settings, mpc=mpc))
 
 
+def _check_phases(source: str, key: str, mpc: MpcConfig, tick: float) -> None:
+    for name in ("long", "short"):
+        if name not in mpc.phases:
+            raise ConfigError(
+                source,
+                f"{key}.phases",
+                f"expected a '{name}' phase (the mission uses long and short)",
+            )
+    for name, spec in mpc.phases.items():
+        if name not in ("long", "short"):
+            raise ConfigError(
+                source,
+                f"{key}.phases.{name}",
+                "unknown phase (the mission knows 'long' and 'short')",
+            )
+        ratio = spec.dt / tick
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ConfigError(
+                source, f"{key}.phases.{name}.dt",
+                f"expected a whole multiple of simulation.sensor_tick_s = {tick} s, got {spec.dt}",
+            )  # fmt: skip
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Load a scenario YAML and the vehicle / mother-ship files it refers to."""
     path = Path(path)
-    settings = from_mapping(ScenarioFile, load_yaml(path), str(path))
+    source = str(path)
+    settings = from_mapping(ScenarioFile, load_yaml(path), source)
+    tick = settings.simulation.sensor_tick_s
+    _check_phases(source, "mpc", settings.mpc, tick)
+    if settings.controllers.mpc is not None:
+        _check_phases(source, "controllers.mpc", settings.controllers.mpc, tick)
+    pid_ratio = settings.controllers.pid.dt / tick
+    if abs(pid_ratio - round(pid_ratio)) > 1e-9 or pid_ratio < 1 - 1e-9:
+        raise ConfigError(source, "controllers.pid.dt", f"expected a whole multiple of {tick} s")
+    if not math.isfinite(settings.simulation.duration_s):
+        raise ConfigError(source, "simulation.duration_s", "expected a finite duration")
     vehicle_path = (path.parent / settings.vehicle).resolve()
     mothership_path = (path.parent / settings.mothership).resolve()
     return Scenario(

@@ -31,12 +31,16 @@ INPUT_MEANING = {
     "depth_limit": "largest allowed depth at steps 1..Np [m] (the mother ship's deck)",
     "psi_ms": "mother ship heading [rad]",
     "du_guess": "warm start for the moves (the previous plan, shifted)",
+    "d_prev": "the previous step's output d (zeros on the first step)",
+    "d_gain": "low-pass gain g in (0, 1] on the one-step residual (1 on the first step)",
+    "current": "estimated current, NED [m/s] (zeros: the paper's still-water model)",
 }
 OUTPUT_MEANING = {
     "du": "input moves; apply u_end + du[:, 0]",
     "y_pred": "predicted pose at steps 1..Np",
     "slack": "slack of each soft constraint family",
     "residual": "largest constraint violation of the returned point (check it)",
+    "d": "filtered one-step residual; pass it back as d_prev next step",
 }
 
 

@@ -7,7 +7,8 @@ and propagates the lag estimate with the applied input.
 
 Phase swap (`set_phase`): the sampling period and horizon change. The previous plan is
 resampled onto the new grid as the warm start, the last state difference is rescaled to
-the new period (the incremental model needs x[k-1] one *new* period ago), and the first
+the new period (the incremental model needs x[k-1] one *new* period ago), as is the
+filtered one-step residual d, and the first
 input after the swap is u_end + du[:, 0] of the new solution: no jump beyond what the new
 solution asks for.
 
@@ -78,6 +79,7 @@ class MpcController:
         self._plan: np.ndarray | None = None  # moves of the last successful solution
         self._plan_age = 0
         self._pending_swap: str | None = None
+        self._d: np.ndarray | None = None  # filtered one-step residual of the last solve
 
     @property
     def solver(self) -> PhaseSolver:
@@ -108,9 +110,23 @@ class MpcController:
         return np.concatenate([x10, self._lag_state]) if self.with_lag else np.asarray(x10)
 
     def step(
-        self, x10: np.ndarray, ref: np.ndarray, depth_limit: np.ndarray, psi_ms: float
+        self,
+        x10: np.ndarray,
+        ref: np.ndarray,
+        depth_limit: np.ndarray,
+        psi_ms: float,
+        lag_measured: np.ndarray | None = None,
+        current: np.ndarray | None = None,
     ) -> ControlOutput:
-        """One control period. ref: 5 x Np pose targets at t + dt .. t + Np dt."""
+        """One control period. ref: 5 x Np pose targets at t + dt .. t + Np dt.
+
+        lag_measured: the actual generalised forces and their rates [tau (5); tau_dot (5)]
+        from the thrusters' rpm feedback; without it the controller uses its own lag model
+        driven by its commands (open loop, blind to the quadratic thrust-rpm map).
+        current: estimated NED current [m/s] for the prediction model (None: still water).
+        """
+        if lag_measured is not None and self.with_lag:
+            self._lag_state = np.asarray(lag_measured, dtype=float)
         if self._pending_swap is not None:
             self._swap(self._pending_swap, x10)
         x = self.full_state(np.asarray(x10, dtype=float))
@@ -118,15 +134,18 @@ class MpcController:
         spec = self.solver.spec
         guess = self._warm_start(spec.moves)
         limit = np.reshape(depth_limit, (1, -1))
+        d_prev = np.zeros_like(x) if self._d is None else self._d
+        gain = 1.0 if self._d is None else spec.disturbance_gain
         inputs = (
             x, x_prev, self._u_start, self._u_end, np.asarray(ref), limit, float(psi_ms), guess,
+            d_prev, gain, np.zeros(3) if current is None else np.asarray(current, dtype=float),
         )  # fmt: skip
         started = time.perf_counter()
         try:
             out = self.solver.function(*inputs)
-            du, y_pred, slack, residual = (np.array(o) for o in out)
+            du, y_pred, slack, residual, d = (np.array(o) for o in out)
         except RuntimeError:
-            du = y_pred = slack = residual = np.array(np.nan)
+            du = y_pred = slack = residual = d = np.array(np.nan)
         solve_ms = (time.perf_counter() - started) * 1e3
         residual = float(np.ravel(residual)[0]) if np.size(residual) else float("nan")
         ok = bool(
@@ -134,6 +153,7 @@ class MpcController:
         )
         if ok:
             self._plan, self._plan_age = du, 0
+            self._d = np.ravel(d)
             move = du[:, 0]
         else:
             self.failures += 1
@@ -194,6 +214,8 @@ class MpcController:
             self._plan_age = 0
         self.phase = name
         self._pending_swap = None
+        if self._d is not None:  # a per-step residual: rescale to the new period
+            self._d = self._d * ratio
 
 
 def resample_moves(moves: np.ndarray, dt_old: float, dt_new: float, n_new: int) -> np.ndarray:

@@ -62,10 +62,9 @@ class PidConfig:
 
     Caveat: on a pure inertia J the first-difference D loop is stable only while D dt^2 / J
     is small enough; with the paper's theta / psi gains at dt = 0.1 s the linear loop needs
-    J > ~4530 kg m^2 (~4380 with 2000 N m s/rad damping), more than this vehicle's
-    I_y - M_qdot = 3900 and I_z - N_rdot = 4300 (models/han2025_uuv.yaml). Unsaturated, those
-    two loops oscillate at the Nyquist rate; in closed loop the plant's lag and saturation
-    bound them.
+    J > ~4530 kg m^2 (~4380 with 2000 N m s/rad damping). The assumed added inertias of
+    models/han2025_uuv.yaml (strip theory) give I_y - M_qdot = 4900 and I_z - N_rdot = 5300,
+    inside that margin; a lighter vehicle would oscillate at the Nyquist rate.
     """
 
     dt: float = 0.1

@@ -79,7 +79,8 @@ class PhaseSpec:
     Cost: sum_k (y_k - r_k)' W (y_k - r_k) + move_weight |dU|^2 + slack_weight |eps|^2
     + slack_linear_weight sum(eps), y = [x, y, z, theta, psi] [m, rad], dU [N, N m].
     Output constraints are imposed every `constraint_stride`-th prediction step (and at
-    the last); the thrust limits on every move.
+    the last); the thrust limits on every move. `disturbance_gain` g in (0, 1] low-passes the
+    incremental model's one-step residual (1 = the paper; see formulation/qp.py).
     """
 
     dt: float
@@ -95,6 +96,7 @@ class PhaseSpec:
     solver: QpSolver = QpSolver.DAQP
     exact_substeps: int = 8
     constraint_stride: int = 1
+    disturbance_gain: float = 1.0
     constraints: ConstraintSpec = field(default_factory=ConstraintSpec)
 
     def __post_init__(self) -> None:
@@ -114,6 +116,11 @@ class PhaseSpec:
         require(self.slack_weight > 0, "slack_weight", "expected rho > 0")
         require(self.slack_linear_weight >= 0, "slack_linear_weight", "expected >= 0")
         require(self.exact_substeps >= 1, "exact_substeps", "expected >= 1")
+        require(
+            0 < self.disturbance_gain <= 1,
+            "disturbance_gain",
+            f"expected a gain in (0, 1], got {self.disturbance_gain}",
+        )
         require(
             1 <= self.constraint_stride <= self.horizon,
             "constraint_stride",

@@ -6,7 +6,10 @@ x+ = A x + B0 u[k] + B1 u[k+1], the incremental model
 is written here in its equivalent absolute form
     x[j+1] = A x[j] + B0 u[j] + B1 u[j+1] + d,  d = x[k] - A x[k-1] - B0 u[k-1] - B1 u[k],
 so everything constant over a step (the affine term a(p), the current, model offsets)
-cancels, as in the paper. The decision variables are Nc moves dU plus one slack per soft
+cancels, as in the paper. Beyond the paper, the one-step residual d can be low-pass
+filtered, d = g d_raw + (1 - g) d_prev with gain g = `d_gain` in (0, 1] (g = 1 is the
+paper's model): measurement noise enters d_raw directly and, through the prediction, grows
+with the horizon, so a filtered d keeps offset-free tracking with far less noise. The decision variables are Nc moves dU plus one slack per soft
 constraint family; after Nc moves the input is held (dU = 0).
 
 Input timing. `u_end` is the input value the plant holds at t_k: for ZOH the last applied
@@ -23,8 +26,8 @@ and solved by IPOPT, so agreement between the two also checks the condensing.
 
 Function signature (all dense, column-major):
     step(x[n], x_prev[n], u_start[5], u_end[5], ref[5 x Np], depth_limit[1 x Np],
-         psi_ms, du_guess[5 x Nc])
-      -> (du[5 x Nc], y_pred[5 x Np], slack[n_soft], residual)
+         psi_ms, du_guess[5 x Nc], d_prev[n], d_gain, current[3])
+      -> (du[5 x Nc], y_pred[5 x Np], slack[n_soft], residual, d[n])
 `u_start` is the input at the start of the last interval (ZOH: = u_end). `residual` is
 the largest constraint violation of the returned point (hard rows, and soft rows net of
 their slack): the caller checks it rather than trusting a solver's status flag.
@@ -42,8 +45,11 @@ from uuv_casadi.discretisation.hold import Hold, discretise
 from uuv_casadi.formulation.phase import PhaseSpec, QpSolver
 from uuv_casadi.scheduling.qlpv import POSE_INDEX, ControllerModel
 
-STEP_INPUTS = ("x", "x_prev", "u_start", "u_end", "ref", "depth_limit", "psi_ms", "du_guess")
-STEP_OUTPUTS = ("du", "y_pred", "slack", "residual")
+STEP_INPUTS = (
+    "x", "x_prev", "u_start", "u_end", "ref", "depth_limit", "psi_ms", "du_guess", "d_prev",
+    "d_gain", "current",
+)  # fmt: skip
+STEP_OUTPUTS = ("du", "y_pred", "slack", "residual", "d")
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,9 @@ class _Symbols:
     depth_limit: ca.MX
     psi_ms: ca.MX
     du_guess: ca.MX
+    d_prev: ca.MX
+    d_gain: ca.MX
+    current: ca.MX
     disc: object = None
     offset: ca.MX | None = None
 
@@ -78,7 +87,7 @@ class _Symbols:
     def inputs(self) -> list:
         return [
             self.x, self.x_prev, self.u_start, self.u_end, self.ref, self.depth_limit,
-            self.psi_ms, self.du_guess,
+            self.psi_ms, self.du_guess, self.d_prev, self.d_gain, self.current,
         ]  # fmt: skip
 
 
@@ -112,16 +121,17 @@ def _symbols(model: ControllerModel, phase: PhaseSpec, opti: ca.Opti | None = No
             ca.MX.sym("x", n), ca.MX.sym("x_prev", n), ca.MX.sym("u_start", m),
             ca.MX.sym("u_end", m), ca.MX.sym("ref", 5, horizon),
             ca.MX.sym("depth_limit", 1, horizon), ca.MX.sym("psi_ms"),
-            ca.MX.sym("du_guess", m, moves),
+            ca.MX.sym("du_guess", m, moves), ca.MX.sym("d_prev", n), ca.MX.sym("d_gain"),
+            ca.MX.sym("current", 3),
         )  # fmt: skip
     else:
         sym = _Symbols(
             opti.parameter(n), opti.parameter(n), opti.parameter(m), opti.parameter(m),
             opti.parameter(5, horizon), opti.parameter(1, horizon), opti.parameter(),
-            opti.variable(m, moves),
+            opti.variable(m, moves), opti.parameter(n), opti.parameter(), opti.parameter(3),
         )  # fmt: skip
     sym.disc = discretise(
-        model.a_matrix(sym.x),
+        model.a_matrix(sym.x, sym.current),
         model.b_matrix(sym.x),
         phase.dt,
         phase.hold,
@@ -129,7 +139,8 @@ def _symbols(model: ControllerModel, phase: PhaseSpec, opti: ca.Opti | None = No
         phase.exact_substeps,
     )
     d = sym.disc
-    sym.offset = sym.x - d.A @ sym.x_prev - d.B0 @ sym.u_start - d.B1 @ sym.u_end
+    raw = sym.x - d.A @ sym.x_prev - d.B0 @ sym.u_start - d.B1 @ sym.u_end
+    sym.offset = sym.d_gain * raw + (1 - sym.d_gain) * sym.d_prev
     return sym
 
 
@@ -205,7 +216,7 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     violation = ca.vertcat(a_full @ z - uba, lba - a_full @ z, lbx - z, ca.DM(-1.0))
     residual = ca.fmax(ca.mmax(ca.if_else(violation == -ca.inf, -1.0, violation)), 0)
     return ca.Function(
-        name, sym.inputs, [du, y_pred, slack, residual], list(STEP_INPUTS),
+        name, sym.inputs, [du, y_pred, slack, residual, sym.offset], list(STEP_INPUTS),
         list(STEP_OUTPUTS),
     )  # fmt: skip
 
@@ -266,7 +277,7 @@ def _reference_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     )
     residual = ca.fmax(ca.mmax(ca.vertcat(*rows, ca.DM(-1.0))), 0)
     return opti.to_function(
-        name, sym.inputs, [du, y_pred, slack, residual], list(STEP_INPUTS),
+        name, sym.inputs, [du, y_pred, slack, residual, sym.offset], list(STEP_INPUTS),
         list(STEP_OUTPUTS),
     )  # fmt: skip
 

@@ -175,22 +175,30 @@ class OpticalConfig:
     """Downward camera seeing the mother ship's light array; misidentifications are Poisson."""
 
     rate_hz: float = 5.0
-    half_angle_rad: float = math.radians(40.0)
+    half_angle_deg: float = 40.0
     max_range_m: float = 15.0
     noise_m: float = 0.03
-    heading_noise_rad: float = math.radians(0.3)
+    heading_noise_deg: float = 0.3
     outlier_rate_hz: float = 0.0
     outlier_size_m: float = 3.0
     outlier_duration_s: float = 2.0
 
     def __post_init__(self) -> None:
         require(self.rate_hz > 0, "rate_hz", "expected a positive rate")
-        require(0 < self.half_angle_rad < math.pi / 2, "half_angle_rad", "expected (0, pi/2) rad")
+        require(0 < self.half_angle_deg < 90, "half_angle_deg", "expected an angle in (0, 90) deg")
         require(self.max_range_m > 0, "max_range_m", "expected a positive range")
         require(self.noise_m >= 0, "noise_m", "expected a noise >= 0")
-        require(self.heading_noise_rad >= 0, "heading_noise_rad", "expected a noise >= 0")
+        require(self.heading_noise_deg >= 0, "heading_noise_deg", "expected a noise >= 0")
         require(self.outlier_rate_hz >= 0, "outlier_rate_hz", "expected a rate >= 0")
         require(self.outlier_duration_s > 0, "outlier_duration_s", "expected a duration > 0")
+
+    @property
+    def half_angle_rad(self) -> float:
+        return math.radians(self.half_angle_deg)
+
+    @property
+    def heading_noise_rad(self) -> float:
+        return math.radians(self.heading_noise_deg)
 
 
 class OpticalSensor:
@@ -287,9 +295,9 @@ class NavConfig:
 
     position_noise_m: float = 0.05
     depth_noise_m: float = 0.02
-    attitude_noise_rad: float = math.radians(0.1)
+    attitude_noise_deg: float = 0.1
     velocity_noise_m_s: float = 0.01
-    rate_noise_rad_s: float = math.radians(0.05)
+    rate_noise_deg_s: float = 0.05
 
     def __post_init__(self) -> None:
         for name, value in vars(self).items():
@@ -297,8 +305,8 @@ class NavConfig:
 
     def sigmas(self) -> np.ndarray:
         """1-sigma per component of [x, y, z, phi, theta, psi, u, v, w, p, q, r]."""
-        pos, att = self.position_noise_m, self.attitude_noise_rad
-        vel, rate = self.velocity_noise_m_s, self.rate_noise_rad_s
+        pos, att = self.position_noise_m, math.radians(self.attitude_noise_deg)
+        vel, rate = self.velocity_noise_m_s, math.radians(self.rate_noise_deg_s)
         return np.array([pos, pos, self.depth_noise_m, att, att, att, vel, vel, vel] + [rate] * 3)
 
 

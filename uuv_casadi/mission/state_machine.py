@@ -39,6 +39,10 @@ class MissionConfig:
     press_hysteresis_m: PRESS_DOWN is kept until the height exceeds final_threshold_m by it.
     long_range_offset_m: vertical offset above the docking point tracked in stage 1 (not
     given by the paper; the paper's start is ~7 m above the mother ship).
+    approach_speed_m_s, approach_time_constant_s: reference governor of the simulation: the
+    reference closes the initial gap to the docking point at most this fast, the last
+    speed * time_constant metres exponentially (None: a step, as in the paper).
+    PRESS_DOWN lowers the offset to press_offset_m at descent_rate_m_s, like FOLLOW.
     """
 
     optical_confident_time_s: float = 3.0
@@ -56,6 +60,8 @@ class MissionConfig:
     press_offset_m: float = -0.2
     press_hysteresis_m: float = 0.2
     long_range_offset_m: float = 5.0
+    approach_speed_m_s: float | None = 0.3
+    approach_time_constant_s: float = 10.0
 
     def __post_init__(self) -> None:
         require(
@@ -67,6 +73,12 @@ class MissionConfig:
         require(self.guidance_loss_limit_s > 0, "guidance_loss_limit_s", "expected > 0 s")
         require(self.press_offset_m <= 0, "press_offset_m", "expected an offset <= 0")
         require(self.press_hysteresis_m >= 0, "press_hysteresis_m", "expected >= 0")
+        require(
+            self.approach_speed_m_s is None or self.approach_speed_m_s > 0,
+            "approach_speed_m_s",
+            "expected a positive speed or null",
+        )
+        require(self.approach_time_constant_s > 0, "approach_time_constant_s", "expected > 0 s")
         require(
             self.ms_vertical_speed_deadband_m_s >= 0,
             "ms_vertical_speed_deadband_m_s",
@@ -153,8 +165,8 @@ class MissionStateMachine:
     def setpoint(self) -> Setpoint:
         """LONG_RANGE: long_range_offset; APPROACH: ramps down at descent_rate to hover_offset;
         HOVER / FAILED: hold depth; FOLLOW: from the height at entry, down at descent_rate
-        (floor 0, PRESS_DOWN takes over below final_threshold); PRESS_DOWN / DOCKED:
-        press_offset."""
+        (floor 0, PRESS_DOWN takes over below final_threshold); PRESS_DOWN: down at
+        descent_rate to press_offset; DOCKED: press_offset."""
         if self._stage in (Stage.HOVER, Stage.FAILED):
             return Setpoint(vertical_offset_m=None, hold_depth=True)
         return Setpoint(vertical_offset_m=self._offset, hold_depth=False)
@@ -250,7 +262,9 @@ class MissionStateMachine:
             self._offset = max(obs.rel_height_m, cfg.hover_offset_m)
         elif stage is Stage.FOLLOW:
             self._offset = max(obs.rel_height_m, 0.0)
-        elif stage in (Stage.PRESS_DOWN, Stage.DOCKED):
+        elif stage is Stage.PRESS_DOWN:
+            self._offset = max(min(obs.rel_height_m, cfg.final_threshold_m), cfg.press_offset_m)
+        elif stage is Stage.DOCKED:
             self._offset = cfg.press_offset_m
         if stage in _DESCENT_EVENTS:
             self._log(
@@ -263,7 +277,11 @@ class MissionStateMachine:
 
     def _ramp(self, dt: float) -> None:
         """Lower the tracked offset at descent_rate toward the current stage's floor."""
-        floors = {Stage.APPROACH: self.config.hover_offset_m, Stage.FOLLOW: 0.0}
+        floors = {
+            Stage.APPROACH: self.config.hover_offset_m,
+            Stage.FOLLOW: 0.0,
+            Stage.PRESS_DOWN: self.config.press_offset_m,
+        }
         floor = floors.get(self._stage)
         if floor is not None and self._offset is not None:
             self._offset = max(floor, self._offset - self.config.descent_rate_m_s * dt)

@@ -16,6 +16,7 @@ import numpy as np
 from uuv_casadi.model.dynamics import vehicle_rhs
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import (
+    CONTROLLED_DOFS,
     allocation_matrix,
     lag_state_space,
     rpm_to_thrust,
@@ -30,6 +31,7 @@ class PlantModel:
 
     rhs: ca.Function  # (x[24], T_cmd[n], current[3]) -> x_dot[24]
     thrust: ca.Function  # (x[24]) -> actual thrust per thruster [N]
+    forces: ca.Function  # (x[24]) -> controlled [tau (5); tau_dot (5)] from rpm feedback
     n_thrusters: int
 
     @property
@@ -51,11 +53,15 @@ def build_plant(params: VehicleParams) -> PlantModel:
     thrust = rpm_to_thrust(thr, rpm)
     tau = ca.mtimes(ca.DM(allocation_matrix(thr)), thrust)
     x_dot = ca.vertcat(vehicle_rhs(params, x[0:12], tau, current), rpm_dot, rpm_ddot)
+    controlled = ca.DM(allocation_matrix(thr)[list(CONTROLLED_DOFS), :])
+    thrust_dot = 2 * thr.thrust_coefficient * ca.fabs(rpm) * rpm_dot
+    forces = ca.vertcat(ca.mtimes(controlled, thrust), ca.mtimes(controlled, thrust_dot))
     return PlantModel(
         rhs=ca.Function(
             "plant_rhs", [x, t_cmd, current], [x_dot], ["x", "T_cmd", "current"], ["x_dot"]
         ),
         thrust=ca.Function("plant_thrust", [x], [thrust], ["x"], ["thrust"]),
+        forces=ca.Function("plant_forces", [x], [forces], ["x"], ["tau_and_rate"]),
         n_thrusters=n,
     )
 

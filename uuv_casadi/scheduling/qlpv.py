@@ -33,10 +33,10 @@ POSE_INDEX = (5, 6, 7, 8, 9)
 class ControllerModel:
     """Symbolic controller model and its QLPV matrices, as CasADi Functions of p."""
 
-    f: ca.Function  # (x, U) -> x_dot, nonlinear
-    a_matrix: ca.Function  # (p) -> A(p)
+    f: ca.Function  # (x, U, current) -> x_dot, nonlinear
+    a_matrix: ca.Function  # (p, current) -> A(p)
     b_matrix: ca.Function  # (p) -> B(p)
-    affine: ca.Function  # (p) -> a(p)
+    affine: ca.Function  # (p, current) -> a(p)
     n_states: int
     with_lag: bool
     restoring: Restoring
@@ -66,31 +66,36 @@ def build_controller_model(
 ) -> ControllerModel:
     """Build the reduced 5-DOF model (optionally with the lag on tau) and its QLPV form.
 
-    The prediction model has no current: the incremental (delta) formulation treats it as
-    a disturbance that is constant over a step.
+    The current (NED, m/s) is a parameter of A and a: the hydrodynamic terms act on the
+    velocity relative to the water (Munk moment, damping), which the incremental (delta)
+    formulation alone only sees as a disturbance that is constant over a step. Pass zeros
+    for the paper's still-water model.
     """
     n = 20 if with_lag else 10
     x = ca.SX.sym("x", n)
     p = ca.SX.sym("p", n)
     u_cmd = ca.SX.sym("U", 5)
+    current = ca.SX.sym("current", 3)
     if with_lag:
         a_lag, b_lag, _ = lag_state_space(params.thrusters.lag)
         tau, tau_dot = x[10:15], x[15:20]
         tau_ddot = a_lag[1, 0] * tau + a_lag[1, 1] * tau_dot + b_lag[1, 0] * u_cmd
-        body = reduced_factored_rhs(params, x[0:10], tau, p[0:10], None, restoring)
+        body = reduced_factored_rhs(params, x[0:10], tau, p[0:10], current, restoring)
         factored = ca.vertcat(body, tau_dot, tau_ddot)
     else:
-        factored = reduced_factored_rhs(params, x, u_cmd, p, None, restoring)
+        factored = reduced_factored_rhs(params, x, u_cmd, p, current, restoring)
     a_sym = ca.jacobian(factored, x)
     b_sym = ca.jacobian(factored, u_cmd)
     aff_sym = ca.substitute(factored, ca.vertcat(x, u_cmd), ca.DM.zeros(n + 5, 1))
     assert not ca.depends_on(a_sym, x) and not ca.depends_on(b_sym, ca.vertcat(x, u_cmd))
     nonlinear = ca.substitute(factored, p, x)
     return ControllerModel(
-        f=ca.Function("controller_f", [x, u_cmd], [nonlinear], ["x", "U"], ["x_dot"]),
-        a_matrix=ca.Function("qlpv_A", [p], [a_sym], ["p"], ["A"]),
+        f=ca.Function(
+            "controller_f", [x, u_cmd, current], [nonlinear], ["x", "U", "current"], ["x_dot"]
+        ),
+        a_matrix=ca.Function("qlpv_A", [p, current], [a_sym], ["p", "current"], ["A"]),
         b_matrix=ca.Function("qlpv_B", [p], [b_sym], ["p"], ["B"]),
-        affine=ca.Function("qlpv_a", [p], [aff_sym], ["p"], ["a"]),
+        affine=ca.Function("qlpv_a", [p, current], [aff_sym], ["p", "current"], ["a"]),
         n_states=n,
         with_lag=with_lag,
         restoring=restoring,

@@ -24,8 +24,9 @@ class PlantIntegrator:
         self.max_step_s = max_step_s
         self._integrators: dict[int, ca.Function] = {}
 
-    def _integrator(self, substeps: int) -> ca.Function:
-        if substeps not in self._integrators:
+    def _integrator(self, substeps: int, outputs: int = 1) -> ca.Function:
+        key = (substeps, outputs)
+        if key not in self._integrators:
             n, k = self.plant.n_states, self.plant.n_thrusters
             x = ca.MX.sym("x", n)
             p = ca.MX.sym("p", 2 * k + 4)  # T_start, T_end, current, dt
@@ -33,15 +34,16 @@ class PlantIntegrator:
             t_start, t_end, current, dt = p[:k], p[k : 2 * k], p[2 * k : 2 * k + 3], p[-1]
             thrust = t_start + s * (t_end - t_start)
             ode = dt * self.plant.rhs(x, thrust, current)
-            self._integrators[substeps] = ca.integrator(
+            grid = [(i + 1) / outputs for i in range(outputs)]
+            self._integrators[key] = ca.integrator(
                 "plant_step",
                 "rk",
                 {"x": x, "p": p, "t": s, "ode": ode},
                 0.0,
-                1.0,
-                {"number_of_finite_elements": substeps},
+                grid,
+                {"number_of_finite_elements": max(1, substeps // outputs)},
             )
-        return self._integrators[substeps]
+        return self._integrators[key]
 
     def advance(
         self,
@@ -52,6 +54,18 @@ class PlantIntegrator:
         dt: float,
     ) -> np.ndarray:
         """State after dt [s] with the command ramping thrust_start -> thrust_end [N]."""
-        substeps = max(1, math.ceil(dt / self.max_step_s - 1e-9))
+        return self.advance_grid(x, thrust_start, thrust_end, current_ned, dt, 1)[:, -1]
+
+    def advance_grid(
+        self,
+        x: np.ndarray,
+        thrust_start: np.ndarray,
+        thrust_end: np.ndarray,
+        current_ned: np.ndarray,
+        dt: float,
+        outputs: int,
+    ) -> np.ndarray:
+        """States at t + dt k / outputs, k = 1..outputs (n x outputs), in one CasADi call."""
+        per_output = max(1, math.ceil(dt / outputs / self.max_step_s - 1e-9))
         p = np.concatenate([thrust_start, thrust_end, current_ned, [dt]])
-        return np.array(self._integrator(substeps)(x0=x, p=p)["xf"]).ravel()
+        return np.array(self._integrator(per_output * outputs, outputs)(x0=x, p=p)["xf"])

@@ -1,0 +1,190 @@
+"""`uuv-casadi run` and `compare`: fly the mission, stream results to a folder, plot.
+
+Written to the output folder: timeseries.csv (streamed row by row, so an interrupted run
+leaves a readable file), events.json, metrics.json and the PNG figures.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from uuv_casadi.metrics.docking import compute_metrics, write_metrics
+from uuv_casadi.plots.run import plot_comparison, plot_run
+from uuv_casadi.scenario import Scenario
+from uuv_casadi.simulation.controllers import build_controller
+from uuv_casadi.simulation.mission import COLUMNS, MissionResult, run_mission
+
+METRIC_ROWS = (
+    ("terminal error x [m]", ("terminal_error", "x_m")),
+    ("terminal error y [m]", ("terminal_error", "y_m")),
+    ("terminal error psi [deg]", ("terminal_error", "psi_deg")),
+    ("overshoot y [m]", ("overshoot", "y_m")),
+    ("overshoot psi [deg]", ("overshoot", "psi_deg")),
+    ("convergence x [s]", ("convergence_time_s", "x")),
+    ("convergence y [s]", ("convergence_time_s", "y")),
+    ("convergence z [s]", ("convergence_time_s", "z")),
+    ("convergence psi [s]", ("convergence_time_s", "psi")),
+    ("docking time [s]", ("docking_time_s",)),
+    ("phase switch [s]", ("phase_switch_time_s",)),
+    ("solve time median [ms]", ("solve_time_ms", "median")),
+    ("solve time p99 [ms]", ("solve_time_ms", "p99")),
+    ("wall time [s]", ("wall_time_s",)),
+)
+PAPER_NEW_MPC = {  # PAPER.md §9, Table 2, "new MPC"
+    "terminal error x [m]": 0.30,
+    "terminal error y [m]": 0.12,
+    "terminal error psi [deg]": 0.2,
+    "overshoot y [m]": 0.41,
+    "overshoot psi [deg]": 7.3,
+    "convergence x [s]": 40,
+    "convergence y [s]": 83,
+    "convergence z [s]": 60,
+    "convergence psi [s]": 80,
+}
+
+
+class _CsvStream:
+    """timeseries.csv, one row per control step, flushed every few rows."""
+
+    def __init__(self, path: Path) -> None:
+        self._file = path.open("w", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=COLUMNS)
+        self._writer.writeheader()
+        self._rows = 0
+
+    def __call__(self, row: dict) -> None:
+        self._writer.writerow({k: _fmt(v) for k, v in row.items()})
+        self._rows += 1
+        if self._rows % 200 == 0:
+            self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def _fmt(value: Any) -> Any:
+    if isinstance(value, float):
+        return f"{value:.9g}"
+    return value
+
+
+def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]:
+    """metrics.json: the issue's keys plus output-constraint and estimator figures."""
+    ts = result.timeseries()
+    if not ts:
+        return {"success": False, "failure_cause": result.failure_cause, "steps": 0}
+    metrics = compute_metrics(
+        ts,
+        success=result.success,
+        failure_cause=result.failure_cause,
+        docking_time_s=result.docking_time_s,
+        phase_switch_time_s=result.phase_switch_time_s,
+        wall_time_s=result.wall_time_s,
+    )
+    pitch_max = math.radians(scenario.mpc.phases["short"].constraints.pitch_max_deg or 90.0)
+    metrics["output_constraint_violation"] = {
+        "depth_m": float(np.max(ts["depth_violation_m"])),
+        "pitch_deg": float(math.degrees(max(0.0, np.max(np.abs(ts["theta"])) - pitch_max))),
+        "max_slack": float(np.max(ts["slack"])),
+    }
+    metrics["controller"] = result.controller
+    metrics["seed"] = result.seed
+    metrics["solver_failures"] = int(result.solver_failures)
+    metrics["estimator"] = result.estimator
+    metrics["steps"] = len(result.rows)
+    metrics["simulated_s"] = float(ts["t"][-1])
+    metrics["interrupted"] = result.interrupted
+    return metrics
+
+
+def run_to_dir(
+    scenario: Scenario,
+    controller_name: str,
+    out_dir: Path,
+    seed: int | None = None,
+    progress: bool = True,
+    plots: bool = True,
+) -> tuple[MissionResult, dict[str, Any]]:
+    """Fly one mission and write its files into out_dir."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    controller = build_controller(scenario, controller_name)
+    duration = scenario.settings.simulation.duration_s
+    stream = _CsvStream(out_dir / "timeseries.csv")
+    bar = tqdm(total=round(duration), unit="s", desc=controller_name, disable=not progress)
+    shown = [0]
+
+    def advance(t: float) -> None:
+        step = min(round(t), round(duration)) - shown[0]
+        if step > 0:
+            bar.update(step)
+            shown[0] += step
+
+    try:
+        result = run_mission(scenario, controller, controller_name, seed, stream, advance)
+    finally:
+        stream.close()
+        bar.close()
+    metrics = mission_metrics(scenario, result)
+    (out_dir / "events.json").write_text(json.dumps(result.events, indent=2) + "\n")
+    write_metrics(out_dir / "metrics.json", metrics)
+    if plots and result.rows:
+        plot_run(result.timeseries(), out_dir, scenario.vehicle.thrusters.max_thrust_N)
+    return result, metrics
+
+
+def _lookup(metrics: dict, path: tuple[str, ...]) -> Any:
+    value: Any = metrics
+    for key in path:
+        value = value.get(key) if isinstance(value, dict) else None
+    return value
+
+
+def comparison_table(all_metrics: dict[str, dict[str, Any]]) -> str:
+    """A Table-2-style Markdown table, with the paper's "new MPC" column for reference."""
+    names = list(all_metrics)
+    lines = [
+        "| metric | " + " | ".join(names) + " | paper new MPC |",
+        "| --- |" + " --- |" * (len(names) + 1),
+    ]
+    lines.append(
+        "| docked | "
+        + " | ".join(
+            "yes" if m.get("success") else f"no ({m.get('failure_cause')})"
+            for m in all_metrics.values()
+        )
+        + " | yes |"
+    )
+    for label, path in METRIC_ROWS:
+        cells = []
+        for m in all_metrics.values():
+            value = _lookup(m, path)
+            cells.append("-" if value is None else f"{value:.3g}")
+        paper = PAPER_NEW_MPC.get(label)
+        lines.append(
+            f"| {label} | " + " | ".join(cells) + f" | {'-' if paper is None else paper} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def compare_to_dir(
+    scenario: Scenario, controllers: list[str], out_dir: Path, seed: int | None, progress: bool
+) -> dict[str, dict[str, Any]]:
+    """Run each controller on the same seed into out_dir/<name>/, then the comparison."""
+    all_metrics, series = {}, {}
+    for name in controllers:
+        result, metrics = run_to_dir(scenario, name, out_dir / name, seed, progress)
+        all_metrics[name] = metrics
+        if result.rows:
+            series[name] = result.timeseries()
+    (out_dir / "comparison.json").write_text(json.dumps(all_metrics, indent=2) + "\n")
+    (out_dir / "comparison.md").write_text(comparison_table(all_metrics))
+    if series:
+        plot_comparison(series, out_dir)
+    return all_metrics
