@@ -47,10 +47,7 @@ def build_dir(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def compiled(scenario, solvers, build_dir):
-    return {
-        p: compiled_solver(s, scenario.vehicle, scenario.mpc, root=build_dir)
-        for p, s in solvers.items()
-    }
+    return {p: compiled_solver(s, root=build_dir) for p, s in solvers.items()}
 
 
 @pytest.mark.parametrize("phase", ["long", "short"])
@@ -66,7 +63,7 @@ def test_compiled_equals_in_process(solvers, compiled, record, phase):
 def test_cache_is_reused_and_stale_cache_is_reported(scenario, solvers, compiled, build_dir):
     folders = sorted(p for p in build_dir.iterdir() if p.is_dir())
     assert len(folders) == 2 and all((f / MANIFEST).is_file() for f in folders)
-    again = compiled_solver(solvers["long"], scenario.vehicle, scenario.mpc, root=build_dir)
+    again = compiled_solver(solvers["long"], root=build_dir)
     assert sorted(p for p in build_dir.iterdir() if p.is_dir()) == folders
     assert again.backend == "c"
     library = next(folders[0].glob("*.so"))
@@ -75,7 +72,7 @@ def test_cache_is_reused_and_stale_cache_is_reported(scenario, solvers, compiled
     library.write_bytes(data + b"\0")  # a cached library that disagrees with its manifest
     phase = "long" if "long" in folders[0].name else "short"
     with pytest.raises(CodegenError, match=r"stale or corrupt solver cache .* delete that folder"):
-        compiled_solver(solvers[phase], scenario.vehicle, scenario.mpc, root=build_dir)
+        compiled_solver(solvers[phase], root=build_dir)
 
 
 def test_missing_compiler_is_one_clear_line(scenario, solvers, tmp_path, monkeypatch):
@@ -83,13 +80,13 @@ def test_missing_compiler_is_one_clear_line(scenario, solvers, tmp_path, monkeyp
     with pytest.raises(
         CodegenError, match=r"no C compiler: 'no-such-cc-anywhere' from the CC variable"
     ):
-        compiled_solver(solvers["long"], scenario.vehicle, scenario.mpc, root=tmp_path)
+        compiled_solver(solvers["long"], root=tmp_path)
 
 
 def test_failed_compile_names_the_log(scenario, solvers, tmp_path, monkeypatch):
     monkeypatch.setenv("CC", "false")
     with pytest.raises(CodegenError, match=r"failed \(exit 1\); see .*\.build\.log") as info:
-        compiled_solver(solvers["long"], scenario.vehicle, scenario.mpc, root=tmp_path)
+        compiled_solver(solvers["long"], root=tmp_path)
     log = str(info.value).rsplit("see ", 1)[1]
     assert (tmp_path / log.rsplit("/", 1)[1]).is_file()
 

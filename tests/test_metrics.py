@@ -121,3 +121,15 @@ def test_bad_timeseries_is_rejected():
         metrics(ts)
     with pytest.raises(ValueError, match="expected a positive band"):
         MetricBands(position_m=0.0)
+
+
+def test_overshoot_past_target_is_the_far_side_excursion() -> None:
+    from uuv_casadi.metrics.docking import overshoot_past_target
+
+    t = np.linspace(0.0, 10.0, 1001)
+    approach = -3.0 * np.exp(-t)  # settles from below without crossing
+    assert overshoot_past_target(approach) == 0.0
+    ringing = -3.0 * np.exp(-0.3 * t) * np.cos(2.0 * t)  # crosses, first peak above zero
+    peaks = ringing[ringing > 0]
+    assert overshoot_past_target(ringing) == pytest.approx(peaks.max())
+    assert overshoot_past_target(np.array([0.0, 0.2, -0.5])) == pytest.approx(0.5)

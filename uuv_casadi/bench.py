@@ -58,7 +58,7 @@ def recorded_inputs(scenario: Scenario, solvers: dict[str, PhaseSolver]) -> dict
     """Step-function inputs per phase from the recorded tracking run (cached on disk)."""
     key = content_key(
         "record", RECORD_DURATION_S, RECORD_SWITCH_S,
-        *(solver_key(scenario.vehicle, scenario.mpc, p) for p in solvers),
+        *(solver_key(s) for s in solvers.values()),
     )  # fmt: skip
     path = build_root() / f"record-{key}.npz"
     if path.is_file():
@@ -122,9 +122,7 @@ def run_bench(
     recorded = recorded_inputs(scenario, qp)
     candidates: dict[str, dict[str, PhaseSolver]] = {}
     if "c" in backends:
-        candidates["c"] = {
-            p: compiled_solver(s, scenario.vehicle, scenario.mpc) for p, s in qp.items()
-        }
+        candidates["c"] = {p: compiled_solver(s) for p, s in qp.items()}
     if "casadi" in backends:
         candidates["casadi"] = {
             p: PhaseSolver(p, s.spec, s.function, s.problem, "casadi") for p, s in qp.items()
@@ -146,7 +144,7 @@ def run_bench(
     pure_c = []
     if "c" in backends:
         for phase, solver in qp.items():
-            key = solver_key(scenario.vehicle, scenario.mpc, phase)
+            key = solver_key(solver)
             folder = build_root() / f"bench-{solver.symbol}-{key}"
             export_phase(solver, folder, str(scenario.path), key)
             n = len(recorded[phase]) if steps is None else min(steps, len(recorded[phase]))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 
@@ -52,7 +53,7 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     recorded = recorded_inputs(scenario, solvers)
     out = Path(args.out)
     for phase, solver in solvers.items():
-        key = solver_key(scenario.vehicle, scenario.mpc, phase)
+        key = solver_key(solver)
         exported = export_phase(solver, out / phase, args.config, key)
         write_example_input(exported.folder, recorded[phase][:20])
         sizes = exported.sizes
@@ -97,7 +98,8 @@ def _load_for_run(args: argparse.Namespace):
     for name in names:
         if name not in CONTROLLERS:
             raise UserError(
-                f"--controller: unknown controller {name!r}; expected one of {', '.join(CONTROLLERS)}"
+                f"--controller: unknown controller {name!r}; "
+                f"expected one of {', '.join(CONTROLLERS)}"
             )
         if name == "nmpc":
             raise UserError("controller 'nmpc' is not implemented yet (see README)")
@@ -183,6 +185,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("uuv-casadi: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug, not bad input: one line unless debugging
+        if os.environ.get("UUV_CASADI_DEBUG"):
+            raise
+        print(
+            f"uuv-casadi: internal error: {type(exc).__name__}: {str(exc).splitlines()[0][:200]}"
+            " (set UUV_CASADI_DEBUG=1 for the traceback)",
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":

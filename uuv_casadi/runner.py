@@ -27,6 +27,8 @@ METRIC_ROWS = (
     ("terminal error psi [deg]", ("terminal_error", "psi_deg")),
     ("overshoot y [m]", ("overshoot", "y_m")),
     ("overshoot psi [deg]", ("overshoot", "psi_deg")),
+    ("overshoot past target y [m]", ("overshoot_past_target", "y_m")),
+    ("overshoot past target psi [deg]", ("overshoot_past_target", "psi_deg")),
     ("convergence x [s]", ("convergence_time_s", "x")),
     ("convergence y [s]", ("convergence_time_s", "y")),
     ("convergence z [s]", ("convergence_time_s", "z")),
@@ -90,9 +92,9 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
     )
     pitch_max = math.radians(scenario.mpc.phases["short"].constraints.pitch_max_deg or 90.0)
     metrics["output_constraint_violation"] = {
-        "depth_m": float(np.max(ts["depth_violation_m"])),
-        "pitch_deg": float(math.degrees(max(0.0, np.max(np.abs(ts["theta"])) - pitch_max))),
-        "max_slack": float(np.max(ts["slack"])),
+        "depth_m": _finite_max(ts["depth_violation_m"]),
+        "pitch_deg": _finite_max(np.degrees(np.maximum(0.0, np.abs(ts["theta"]) - pitch_max))),
+        "max_slack": _finite_max(ts["slack"]),
     }
     metrics["controller"] = result.controller
     metrics["seed"] = result.seed
@@ -102,6 +104,12 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
     metrics["simulated_s"] = float(ts["t"][-1])
     metrics["interrupted"] = result.interrupted
     return metrics
+
+
+def _finite_max(values: np.ndarray) -> float | None:
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    return float(finite.max()) if finite.size else None
 
 
 def run_to_dir(

@@ -1,5 +1,9 @@
 """Compile the phase solvers on demand into the content-hashed cache and load them back.
 
+The cache key is the SHA-256 of the generated C source (a function of the scenario's MPC
+section, the vehicle model, the package's code and the CasADi version), the compile flags
+and the compiler: any change to any of them gives a new folder, so a cached library can
+never be out of date with the code (generating the C takes ~25 ms; compiling, seconds).
 The compiled Function keeps the in-process one's signature (`casadi.external`), so the
 controller and the benchmark do not know which backend they hold.
 """
@@ -15,30 +19,36 @@ from pathlib import Path
 import casadi as ca
 
 from uuv_casadi.codegen.cache import build_root, content_key, file_sha256
-from uuv_casadi.codegen.compiler import WARNING_FLAGS, CodegenError, compile_shared
+from uuv_casadi.codegen.compiler import (
+    WARNING_FLAGS,
+    CodegenError,
+    compile_shared,
+    find_compiler,
+)
 from uuv_casadi.codegen.generate import write_c_sources
-from uuv_casadi.formulation.phase import MpcConfig
 from uuv_casadi.formulation.solvers import PhaseSolver
-from uuv_casadi.model.params import VehicleParams
 
 MANIFEST = "manifest.json"
 
 
-def solver_key(vehicle: VehicleParams, mpc: MpcConfig, phase: str) -> str:
-    """Content hash of everything that determines one phase's generated code."""
-    spec = mpc.phases[phase]
-    return content_key(phase, spec, mpc.model, mpc.restoring, vehicle, WARNING_FLAGS)
+def solver_key(solver: PhaseSolver) -> str:
+    """Content hash of a phase solver's whole expression graph (CasADi serialisation)."""
+    return content_key(solver.function.serialize())
 
 
-def compiled_solver(
-    solver: PhaseSolver, vehicle: VehicleParams, mpc: MpcConfig, root: Path | None = None
-) -> PhaseSolver:
+def compiled_solver(solver: PhaseSolver, root: Path | None = None) -> PhaseSolver:
     """The compiled C version of an in-process `PhaseSolver`, built once per content hash."""
     root = root or build_root()
-    key = solver_key(vehicle, mpc, solver.phase)
-    folder = root / f"{solver.symbol}-{key}"
-    if not (folder / MANIFEST).is_file():
-        _build(solver, folder, key)
+    root.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{solver.symbol}.", dir=root))
+    try:
+        source, _ = write_c_sources(solver.function, staging)
+        key = content_key(file_sha256(source), WARNING_FLAGS, find_compiler())
+        folder = root / f"{solver.symbol}-{key}"
+        if not (folder / MANIFEST).is_file():
+            _build(solver, staging, folder, key)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     library = _verified_library(folder, solver.symbol)
     try:
         function = ca.external(solver.symbol, str(library))
@@ -50,11 +60,10 @@ def compiled_solver(
     return PhaseSolver(solver.phase, solver.spec, function, solver.problem, "c")
 
 
-def _build(solver: PhaseSolver, folder: Path, key: str) -> None:
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+def _build(solver: PhaseSolver, staging: Path, folder: Path, key: str) -> None:
+    """Compile the generated source in `staging` and move the folder into place atomically."""
     try:
-        source, _ = write_c_sources(solver.function, staging)
+        source = staging / f"{solver.symbol}.c"
         library = staging / f"lib{solver.symbol}.so"
         compile_shared(source, library, solver.spec.solver, staging / "build.log")
         manifest = {
@@ -74,8 +83,6 @@ def _build(solver: PhaseSolver, folder: Path, key: str) -> None:
         if (staging / "build.log").is_file():
             shutil.copy(staging / "build.log", log)
         raise CodegenError(str(exc).replace(str(staging / "build.log"), str(log))) from None
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
 
 
 def _verified_library(folder: Path, symbol: str) -> Path:

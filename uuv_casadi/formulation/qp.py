@@ -9,7 +9,8 @@ so everything constant over a step (the affine term a(p), the current, model off
 cancels, as in the paper. Beyond the paper, the one-step residual d can be low-pass
 filtered, d = g d_raw + (1 - g) d_prev with gain g = `d_gain` in (0, 1] (g = 1 is the
 paper's model): measurement noise enters d_raw directly and, through the prediction, grows
-with the horizon, so a filtered d keeps offset-free tracking with far less noise. The decision variables are Nc moves dU plus one slack per soft
+with the horizon, so a filtered d keeps offset-free tracking with far less noise.
+The decision variables are Nc moves dU plus one slack per soft
 constraint family; after Nc moves the input is held (dU = 0).
 
 Input timing. `u_end` is the input value the plant holds at t_k: for ZOH the last applied

@@ -9,6 +9,8 @@ docking point plus the approach offset), the heading error wrapped to [-pi, pi).
   the error never leaves the band, None if it is outside at the last sample.
 * overshoot: the largest |error| from the first sample inside the band on (for psi, which
   starts at zero error, the largest heading error of the run); None if never inside.
+* overshoot past target (an extra key): the classic measure, the largest excursion beyond
+  the reference on the far side of the initial error (0 without a crossing).
 * terminal error: the RMS error over the window before docking contact (or before the last
   sample if the run never docks), time-weighted (trapezoidal), so mixed step sizes count
   by duration.
@@ -81,6 +83,18 @@ def overshoot(error: np.ndarray, band: float) -> float | None:
     return None if inside.size == 0 else float(size[inside[0] :].max())
 
 
+def overshoot_past_target(error: np.ndarray) -> float:
+    """Classic overshoot: the largest excursion beyond zero error on the side opposite to the
+    initial error, after the error first changes sign (0 if it never crosses). Unlike
+    `overshoot`, an approach from outside the band that settles without crossing scores 0."""
+    error = np.asarray(error, dtype=float)
+    start = np.sign(error[0])
+    if start == 0:
+        return float(np.abs(error).max())
+    crossed = np.flatnonzero(np.sign(error) == -start)
+    return 0.0 if crossed.size == 0 else float((-start * error[crossed[0] :]).max())
+
+
 def terminal_rms(t: np.ndarray, error: np.ndarray, end_s: float, window_s: float) -> float:
     """Time-weighted RMS of `error` over [end_s - window_s, end_s]."""
     mask = (t >= end_s - window_s) & (t <= end_s)
@@ -146,6 +160,9 @@ def compute_metrics(
         "phase_switch_time_s": _number(phase_switch_time_s),
         "overshoot": {
             unit[a]: _number(_scaled(overshoot(errors[a], bands.band(a)), scale[a])) for a in AXES
+        },
+        "overshoot_past_target": {
+            unit[a]: _number(scale[a] * overshoot_past_target(errors[a])) for a in AXES
         },
         "convergence_time_s": {
             a: _number(convergence_time(t, errors[a], bands.band(a))) for a in AXES

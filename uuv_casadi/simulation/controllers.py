@@ -90,7 +90,7 @@ def build_controller(scenario: Scenario, name: str, backend: str | None = None):
     backend = backend or scenario.settings.controllers.qlpv_backend
     solvers = build_phase_solvers(scenario.vehicle, mpc)
     if backend == "c":
-        solvers = {p: compiled_solver(s, scenario.vehicle, mpc) for p, s in solvers.items()}
+        solvers = {p: compiled_solver(s) for p, s in solvers.items()}
     lag = scenario.vehicle.thrusters.lag if mpc.with_lag else None
     return MpcController(solvers, lag, "long")
 

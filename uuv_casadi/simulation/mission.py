@@ -235,6 +235,9 @@ def run_mission(
                 _sense(t_k, x_k, motion.pose(t_k), usbl, optical, estimate, own)
             x = states[:, -1]
             t += out.dt
+            if not np.all(np.isfinite(x)):
+                result.failure_cause = "diverged"
+                break
             current_ned = current.step(out.dt)
             if current_est is not None:  # DVL: bottom track - water track, low-passed
                 measured = current_ned + streams[4].normal(0.0, ctrl_cfg.current_noise_m_s, 3)
@@ -250,8 +253,10 @@ def run_mission(
         for e in machine.events
     ]
     result.success = machine.stage is Stage.DOCKED
-    result.failure_cause = machine.failure_cause or (
-        None if result.success else ("interrupted" if result.interrupted else "not_docked")
+    result.failure_cause = (
+        machine.failure_cause
+        or result.failure_cause
+        or (None if result.success else ("interrupted" if result.interrupted else "not_docked"))
     )
     result.docking_time_s = t if result.success else None
     result.solver_failures = getattr(controller, "failures", 0)
@@ -362,13 +367,16 @@ def _row(t, machine, x, own, ms_true, ms_pred, ref, out, plant, scenario, setpoi
         **dict(zip(("u", "v", "w", "p", "q", "r"), x[0:6], strict=True)),
         "est_x": own[0], "est_y": own[1], "est_z": own[2], "est_theta": own[4], "est_psi": own[5],
         "ms_x": ms_true[0], "ms_y": ms_true[1], "ms_z": ms_true[2], "ms_psi": ms_true[5],
-        "est_ms_x": ms_est[0], "est_ms_y": ms_est[1], "est_ms_z": ms_est[2], "est_ms_psi": ms_est[5],
+        "est_ms_x": ms_est[0], "est_ms_y": ms_est[1], "est_ms_z": ms_est[2],
+        "est_ms_psi": ms_est[5],
         "ref_x": ref_true[0], "ref_y": ref_true[1], "ref_z": ref_true[2], "ref_psi": ref_true[4],
         **dict(zip(("tau_u", "tau_v", "tau_w", "tau_q", "tau_r"), out.tau_end, strict=True)),
         **{f"T{i + 1}": thrust[i] for i in range(len(thrust))},
         "slack": float(np.max(out.slack)) if np.size(out.slack) else 0.0,
         "solve_ms": out.solve_ms, "solver_ok": out.ok,
-        "constraint_violation": float(max(0.0, np.abs(commanded).max() - vehicle.thrusters.max_thrust_N)),
+        "constraint_violation": float(
+            max(0.0, np.abs(commanded).max() - vehicle.thrusters.max_thrust_N)
+        ),
         "depth_violation_m": float(max(0.0, x[8] - limit_true)),
         "rel_x_m": rel_true[0], "rel_y_m": rel_true[1], "rel_height_m": -rel_true[2],
         "optical_confidence": estimate.last_optical_confidence,

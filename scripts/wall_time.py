@@ -1,0 +1,39 @@
+"""Wall time of a full-length (1200 s) qlpv_mpc run of the paper scenario.
+
+The mission's success criterion is disabled (rod never counted in the fork), so the run
+simulates the whole duration instead of ending at docking.
+
+    python scripts/wall_time.py [configs/paper_docking.yaml]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+
+from uuv_casadi.scenario import load_scenario
+from uuv_casadi.simulation.controllers import build_controller
+from uuv_casadi.simulation.mission import run_mission
+
+
+def main(path: str = "configs/paper_docking.yaml") -> None:
+    scenario = load_scenario(path)
+    mission = dataclasses.replace(scenario.settings.mission, success_xy_m=0.0)
+    scenario = dataclasses.replace(
+        scenario, settings=dataclasses.replace(scenario.settings, mission=mission)
+    )
+    controller = build_controller(scenario, "qlpv_mpc")  # compiles (cached) before timing
+    started = time.perf_counter()
+    result = run_mission(scenario, controller, "qlpv_mpc")
+    wall = time.perf_counter() - started
+    simulated = result.rows[-1]["t"] if result.rows else 0.0
+    print(
+        f"simulated {simulated:.0f} s in {wall:.1f} s wall time "
+        f"({simulated / wall:.0f}x real time), {len(result.rows)} control steps, "
+        f"outcome: {result.failure_cause or 'docked'}"
+    )
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])

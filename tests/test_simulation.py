@@ -1,0 +1,155 @@
+"""The docking mission end to end: a short run docks, runs are reproducible, an interrupted
+run leaves readable files, and bad input stops before any simulation with one line."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from uuv_casadi.mission.state_machine import MissionConfig
+from uuv_casadi.runner import run_to_dir
+from uuv_casadi.scenario import InitialPose, load_scenario
+from uuv_casadi.simulation.controllers import build_controller
+from uuv_casadi.simulation.mission import run_mission
+from uuv_casadi.simulation.mothership_motion import MothershipMotionConfig, PrescribedMotion
+
+from .conftest import ROOT
+
+PAPER = ROOT / "configs" / "paper_docking.yaml"
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def short_scenario():
+    """The paper scenario shortened: the UUV starts 2 m above the fork of a mother ship that
+    drifts and sinks slowly, so a docking takes about a minute of simulated time."""
+    scenario = load_scenario(PAPER)
+    cfg = scenario.settings
+    motion = MothershipMotionConfig(
+        kind="prescribed",
+        prescribed=PrescribedMotion(x="5 + 0.01*t", y="5", z="13 + 0.002*t", psi="radians(0.1*t)"),
+    )
+    sim = dataclasses.replace(
+        cfg.simulation,
+        duration_s=150.0,
+        uuv_start=InitialPose(position_m=(5.0, 5.0, 8.6), heading_deg=0.0),
+        mothership_motion=motion,
+    )
+    mission = MissionConfig(long_range_offset_m=2.0, hover_offset_m=1.5, descent_rate_m_s=0.1)
+    controllers = dataclasses.replace(cfg.controllers, qlpv_backend="casadi")
+    settings = dataclasses.replace(cfg, simulation=sim, mission=mission, controllers=controllers)
+    return dataclasses.replace(scenario, settings=settings)
+
+
+def test_short_mission_docks(short_scenario):
+    result = run_mission(short_scenario, build_controller(short_scenario, "qlpv_mpc"), "qlpv_mpc")
+    assert result.success, (result.failure_cause, result.events[-3:])
+    kinds = [e["kind"] for e in result.events]
+    assert kinds[0] == "stage_change" and result.events[0]["to"] == "approach"
+    assert "press_down" in kinds and kinds[-1] == "docked"
+    last = result.rows[-1]
+    assert abs(last["rel_x_m"]) < 0.5 and abs(last["rel_y_m"]) < 0.5
+    assert result.solver_failures == 0
+    assert max(row["constraint_violation"] for row in result.rows) < 1e-6  # hard limits hold
+    phases = {row["phase"] for row in result.rows}
+    assert phases == {"long", "short"}
+
+
+def test_runs_are_reproducible_from_the_seed(short_scenario):
+    scenario = dataclasses.replace(
+        short_scenario,
+        settings=dataclasses.replace(
+            short_scenario.settings,
+            simulation=dataclasses.replace(short_scenario.settings.simulation, duration_s=8.0),
+        ),
+    )
+    runs = [
+        run_mission(scenario, build_controller(scenario, "pid"), "pid", seed=s) for s in (3, 3, 4)
+    ]
+    a, b, c = (np.array([row["y"] for row in r.rows]) for r in runs)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_interrupted_run_keeps_readable_files(short_scenario, tmp_path, monkeypatch):
+    import uuv_casadi.runner as runner
+
+    real = runner.build_controller
+
+    def flaky(scenario, name, backend=None):
+        controller = real(scenario, name, backend)
+        step, calls = controller.step, [0]
+
+        def interrupting(*args, **kwargs):
+            calls[0] += 1
+            if calls[0] > 50:
+                raise KeyboardInterrupt
+            return step(*args, **kwargs)
+
+        controller.step = interrupting
+        return controller
+
+    monkeypatch.setattr(runner, "build_controller", flaky)
+    result, metrics = run_to_dir(short_scenario, "pid", tmp_path, progress=False, plots=False)
+    assert result.interrupted and metrics["interrupted"]
+    rows = list(csv.DictReader((tmp_path / "timeseries.csv").open()))
+    assert len(rows) == 50 and float(rows[-1]["t"]) > 0
+    assert json.loads((tmp_path / "metrics.json").read_text())["failure_cause"] == "interrupted"
+
+
+def _cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "uuv_casadi.cli", *args], capture_output=True, text=True, check=False
+    )
+
+
+def _variant(tmp_path, edit):
+    data = yaml.safe_load(PAPER.read_text())
+    edit(data)
+    data["vehicle"] = str(ROOT / "models" / "han2025_uuv.yaml")
+    data["mothership"] = str(ROOT / "models" / "mothership.yaml")
+    path = tmp_path / "scenario.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda d: d["simulation"]["mothership_motion"]["prescribed"].update(z="12 - sin(t"),
+         r"mothership_motion\.prescribed\.z"),
+        (lambda d: d["simulation"]["mothership_motion"]["prescribed"].update(x="__import__('os')"),
+         r"mothership_motion\.prescribed\.x: .*not allowed"),
+        (lambda d: d["mpc"]["phases"].update(medium=d["mpc"]["phases"]["short"]),
+         r"mpc\.phases\.medium: unknown phase"),
+        (lambda d: d["mpc"]["phases"]["short"].update(dt=0.0),
+         r"mpc\.phases\.short\.dt: expected dt > 0"),
+        (lambda d: d["mpc"]["phases"]["short"].update(moves=61),
+         r"moves: expected 1 <= Nc <= Np"),
+        (lambda d: d["controllers"].update(default="lqr"),
+         r"controllers\.default: expected one of"),
+        (lambda d: d["simulation"].update(duration_s=-5), r"simulation\.duration_s"),
+    ],
+)  # fmt: skip
+def test_bad_scenario_is_one_line_before_any_simulation(tmp_path, edit, message):
+    proc = _cli("run", str(_variant(tmp_path, edit)), "--out", str(tmp_path / "out"), "--quiet")
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    import re
+
+    assert re.search(message, lines[0]), lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_unknown_controller_is_one_line(tmp_path):
+    proc = _cli("run", str(PAPER), "--controller", "lqr", "--out", str(tmp_path / "o"))
+    assert proc.returncode == 2 and "unknown controller 'lqr'" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
