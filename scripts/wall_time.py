@@ -1,7 +1,7 @@
 """Wall time of a full-length (1200 s) qlpv_mpc run of the paper scenario.
 
-The mission's success criterion is disabled (rod never counted in the fork), so the run
-simulates the whole duration instead of ending at docking.
+The approach height is raised above the descent band (hover_offset_m = 5 m), so the UUV
+tracks the mother ship for the whole duration instead of docking after ~430 s.
 
     python scripts/wall_time.py [configs/paper_docking.yaml]
 """
@@ -19,7 +19,7 @@ from uuv_casadi.simulation.mission import run_mission
 
 def main(path: str = "configs/paper_docking.yaml") -> None:
     scenario = load_scenario(path)
-    mission = dataclasses.replace(scenario.settings.mission, success_xy_m=0.0)
+    mission = dataclasses.replace(scenario.settings.mission, hover_offset_m=5.0)
     scenario = dataclasses.replace(
         scenario, settings=dataclasses.replace(scenario.settings, mission=mission)
     )

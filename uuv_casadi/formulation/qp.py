@@ -155,13 +155,13 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     n_du = m * moves
     families = problem.soft_families
     sym = _symbols(model, phase)
-    free, theta = condensed_prediction(
+    free, theta, toeplitz = condensed_prediction(
         sym.disc, model.output_matrix, sym.x, sym.offset, sym.u_end, horizon, moves
     )
     weights = ca.diag(ca.repmat(ca.DM(phase.output_weights), horizon, 1))  # sparse
-    weighted = (weights @ theta).T
-    hess = 2 * (weighted @ theta) + 2 * phase.move_weight * ca.DM.eye(n_du)
-    grad = 2 * weighted @ (free - ca.vec(sym.ref))
+    hess = 2 * toeplitz_hessian(toeplitz, phase.output_weights, horizon, moves)
+    hess = hess + 2 * phase.move_weight * ca.DM.eye(n_du)
+    grad = 2 * theta.T @ (weights @ (free - ca.vec(sym.ref)))
 
     rows, lower, upper = [], [], []
     if phase.constraints.thrust:
@@ -307,17 +307,35 @@ def condensed_prediction(disc, c_out, x, offset, u_end, horizon: int, moves: int
     drive = offset + (disc.B0 + disc.B1) @ u_end
     free = ca.vertcat(*[g[j] @ x + s_cum[j] @ drive for j in range(1, horizon + 1)])
 
+    # Theta is block-Toeplitz: Theta_jk = R_{j-k}, R_0 = 0.
+    toeplitz = [zero_block] + [(q0[s - 1] + q1[s]) if foh else q0[s] for s in range(1, horizon + 1)]
+
     def block(j: int, k: int):
-        lag = j - k
-        out = q0[lag - 1] if foh and lag >= 1 else (q0[lag] if lag >= 1 else None)
-        if foh and lag >= 1:
-            out = out + q1[lag]
-        return zero_block if out is None else out
+        return toeplitz[j - k] if j > k else zero_block
 
     theta = ca.vertcat(
         *[ca.horzcat(*[block(j, k) for k in range(moves)]) for j in range(1, horizon + 1)]
     )
-    return free, theta
+    return free, theta, toeplitz
+
+
+def toeplitz_hessian(toeplitz: list, weights, horizon: int, moves: int):
+    """Theta' W Theta from the Toeplitz blocks, O(Np Nc) 5x5 products instead of a dense
+    (5 Nc x 5 Np) (5 Np x 5 Nc) product: H_{k,k+d} = sum_{s=d+1}^{Np-k} R_s' W R_{s-d}."""
+    w = ca.diag(ca.DM(weights))
+    weighted = [w @ r for r in toeplitz]
+    blocks = [[None] * moves for _ in range(moves)]
+    for lag in range(moves):
+        partial = [None] * (horizon + 1)
+        acc = ca.DM.zeros(5, 5)
+        for s in range(lag + 1, horizon + 1):
+            acc = acc + toeplitz[s].T @ weighted[s - lag]
+            partial[s] = acc
+        for k in range(moves - lag):
+            h = partial[horizon - k]
+            blocks[k][k + lag] = h
+            blocks[k + lag][k] = h.T
+    return ca.vertcat(*[ca.horzcat(*row) for row in blocks])
 
 
 def _rollout(disc, x, offset, u_end, du, horizon: int, moves: int):

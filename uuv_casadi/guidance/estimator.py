@@ -10,6 +10,7 @@ which is how a misidentified light array pulled its estimate off in the failed s
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -62,13 +63,18 @@ class EstimatorConfig:
         )
 
 
+@functools.lru_cache(maxsize=64)
 def _cv_model(dt: float, n_axes: int, acc_noise: float) -> tuple[np.ndarray, np.ndarray]:
-    """F and Q of n_axes decoupled constant-velocity axes, state [positions, velocities]."""
+    """F and Q of n_axes decoupled constant-velocity axes, state [positions, velocities].
+
+    Cached: the simulation predicts over the same few steps again and again (read-only)."""
     eye = np.eye(n_axes)
     f = np.block([[eye, dt * eye], [np.zeros((n_axes, n_axes)), eye]])
     q = acc_noise**2 * np.block(
         [[dt**3 / 3.0 * eye, dt**2 / 2.0 * eye], [dt**2 / 2.0 * eye, dt * eye]]
     )
+    f.flags.writeable = False
+    q.flags.writeable = False
     return f, q
 
 

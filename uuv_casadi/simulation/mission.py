@@ -218,8 +218,8 @@ def run_mission(
             )
             thrust_start, thrust_end = pinv @ out.tau_start, pinv @ out.tau_end
             row = _row(
-                t, machine, x, own, ms_true, ms_pred, ref, out, plant, scenario, setpoint,
-                hold_depth, rel_true, estimate,
+                t, machine, x, own, ms_true, ms_pred, out, plant, scenario, setpoint,
+                hold_depth, rel_true, estimate, pinv,
             )  # fmt: skip
             result.rows.append(row)
             if on_row:
@@ -349,15 +349,14 @@ def _blind_observation(t: float) -> MissionObservation:
     return MissionObservation((math.inf, math.inf), math.inf, 0.0, 0.0, t)
 
 
-def _row(t, machine, x, own, ms_true, ms_pred, ref, out, plant, scenario, setpoint,
-         hold_depth, rel_true, estimate) -> dict:  # fmt: skip
+def _row(t, machine, x, own, ms_true, ms_pred, out, plant, scenario, setpoint,
+         hold_depth, rel_true, estimate, pinv) -> dict:  # fmt: skip
     vehicle, ms_params = scenario.vehicle, scenario.mothership
     offset = setpoint.vertical_offset_m or 0.0
     ref_true = docking_reference(ms_true[None, :], ms_params, vehicle, offset)[0]
     if hold_depth is not None:
         ref_true[2] = hold_depth
     thrust = np.array(plant.thrust(x)).ravel()
-    pinv = allocation_pinv(vehicle.thrusters)
     commanded = pinv @ out.tau_end
     limit_true = depth_limit(ms_true[None, :], ms_params, vehicle)[0]
     ms_est = ms_pred[0] if ms_pred is not None else np.full(6, np.nan)
