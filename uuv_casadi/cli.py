@@ -132,6 +132,27 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_steptest(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from uuv_casadi.config import from_mapping, load_yaml
+    from uuv_casadi.model.params import load_vehicle
+    from uuv_casadi.simulation.step_test import StepTestFile, format_step_test, run_step_test
+
+    path = Path(args.config)
+    settings = from_mapping(StepTestFile, load_yaml(path), str(path))
+    vehicle = load_vehicle((path.parent / settings.vehicle).resolve())
+    result = run_step_test(vehicle, settings.step_test)
+    out = Path(args.out or f"runs/{path.stem}")
+    out.mkdir(parents=True, exist_ok=True)
+    table = format_step_test(result)
+    (out / "step_test.md").write_text(table)
+    (out / "step_test.json").write_text(json.dumps(result, indent=2) + "\n")
+    print(table, end="")
+    print(f"wrote {out}/step_test.md, step_test.json")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uuv-casadi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -162,6 +183,11 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--out", help="output folder (default: runs/<config>-compare)")
     compare.add_argument("--quiet", action="store_true")
     compare.set_defaults(handler=_cmd_compare)
+
+    step = sub.add_parser("steptest", help="4-DOF step test: prediction error per model variant")
+    step.add_argument("config", nargs="?", default="configs/step_test.yaml")
+    step.add_argument("--out", help="output folder (default: runs/<config>)")
+    step.set_defaults(handler=_cmd_steptest)
 
     bench = sub.add_parser("bench", help="per-step solve time per phase and backend")
     bench.add_argument("config", nargs="?", default="configs/paper_docking.yaml")
