@@ -15,24 +15,16 @@ from uuv_casadi.codegen.compiled import MANIFEST, compiled_solver
 from uuv_casadi.codegen.compiler import CodegenError
 from uuv_casadi.codegen.example import make, run_example
 from uuv_casadi.codegen.export import export_phase, write_example_input
-from uuv_casadi.formulation.solvers import build_phase_solvers
-from uuv_casadi.scenario import load_scenario
 from uuv_casadi.simulation.tracking import tracking_run
 
-from .conftest import ROOT
+from .conftest import PAPER
 
-PAPER = ROOT / "configs" / "paper_docking.yaml"
 pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def scenario():
-    return load_scenario(PAPER)
-
-
-@pytest.fixture(scope="module")
-def solvers(scenario):
-    return build_phase_solvers(scenario.vehicle, scenario.mpc)
+def solvers(qp_solvers):
+    return qp_solvers
 
 
 @pytest.fixture(scope="module")

@@ -13,19 +13,7 @@ from uuv_casadi.formulation.solvers import build_phase_solvers
 from uuv_casadi.scenario import load_scenario
 from uuv_casadi.simulation.tracking import controller_state, tracking_run
 
-from .conftest import ROOT
-
-PAPER = ROOT / "configs" / "paper_docking.yaml"
-
-
-@pytest.fixture(scope="module")
-def scenario():
-    return load_scenario(PAPER)
-
-
-@pytest.fixture(scope="module")
-def qp_solvers(scenario):
-    return build_phase_solvers(scenario.vehicle, scenario.mpc)
+from .conftest import scenario_variant
 
 
 @pytest.fixture(scope="module")
@@ -134,18 +122,6 @@ def test_controller_state_selects_reduced_states():
     np.testing.assert_array_equal(controller_state(x), [0, 1, 2, 4, 5, 6, 7, 8, 10, 11])
 
 
-def _variant(tmp_path, edit):
-    import yaml
-
-    data = yaml.safe_load(PAPER.read_text())
-    edit(data)
-    data["vehicle"] = str(ROOT / "models" / "han2025_uuv.yaml")
-    data["mothership"] = str(ROOT / "models" / "mothership.yaml")
-    path = tmp_path / "scenario.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
-
-
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
@@ -177,7 +153,7 @@ def _variant(tmp_path, edit):
 )
 def test_bad_phase_spec(tmp_path, edit, message):
     with pytest.raises(ConfigError, match=message):
-        load_scenario(_variant(tmp_path, edit))
+        load_scenario(scenario_variant(tmp_path, edit))
 
 
 def test_traditional_model_builds_ten_state_solvers(scenario):

@@ -11,7 +11,6 @@ import sys
 
 import numpy as np
 import pytest
-import yaml
 
 from uuv_casadi.mission.state_machine import MissionConfig
 from uuv_casadi.runner import run_to_dir
@@ -20,9 +19,8 @@ from uuv_casadi.simulation.controllers import build_controller
 from uuv_casadi.simulation.mission import run_mission
 from uuv_casadi.simulation.mothership_motion import MothershipMotionConfig, PrescribedMotion
 
-from .conftest import ROOT
+from .conftest import PAPER, scenario_variant
 
-PAPER = ROOT / "configs" / "paper_docking.yaml"
 pytestmark = pytest.mark.slow
 
 
@@ -110,16 +108,6 @@ def _cli(*args):
     )
 
 
-def _variant(tmp_path, edit):
-    data = yaml.safe_load(PAPER.read_text())
-    edit(data)
-    data["vehicle"] = str(ROOT / "models" / "han2025_uuv.yaml")
-    data["mothership"] = str(ROOT / "models" / "mothership.yaml")
-    path = tmp_path / "scenario.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
-
-
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
@@ -139,7 +127,9 @@ def _variant(tmp_path, edit):
     ],
 )  # fmt: skip
 def test_bad_scenario_is_one_line_before_any_simulation(tmp_path, edit, message):
-    proc = _cli("run", str(_variant(tmp_path, edit)), "--out", str(tmp_path / "out"), "--quiet")
+    proc = _cli(
+        "run", str(scenario_variant(tmp_path, edit)), "--out", str(tmp_path / "out"), "--quiet"
+    )
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr
