@@ -160,3 +160,19 @@ def test_traditional_model_builds_ten_state_solvers(scenario):
     mpc = dataclasses.replace(scenario.mpc, model="traditional")
     solvers = build_phase_solvers(scenario.vehicle, mpc)
     assert solvers["long"].problem.n_states == 10
+
+
+def test_nmpc_plans_toward_the_reference(scenario, record):
+    """The nonlinear MPC (IPOPT on RK4 of the nonlinear model): a feasible plan that ends
+    closer to the reference than it starts, and first moves of the same sign as the QP's."""
+    nmpc = build_phase_solvers(scenario.vehicle, scenario.mpc, backend="nmpc")["long"]
+    qp = build_phase_solvers(scenario.vehicle, scenario.mpc)["long"]
+    step = _with_far_reference(record.phase_inputs("long")[10], shift_m=3.0)
+    du, y_pred, _, residual, _ = (np.array(o) for o in nmpc.function(*step))
+    assert residual.item() <= 1e-4 and np.all(np.isfinite(du))
+    start_error = np.linalg.norm(step[0][5:7] - step[4][:2, -1])
+    end_error = np.linalg.norm(y_pred[:2, -1] - step[4][:2, -1])
+    assert end_error < 0.5 * start_error
+    du_qp = np.array(qp.function(*step)[0])
+    big = np.abs(du_qp[:, 0]) > 20.0
+    assert np.all(np.sign(du[big, 0]) == np.sign(du_qp[big, 0]))

@@ -101,8 +101,6 @@ def _load_for_run(args: argparse.Namespace):
                 f"--controller: unknown controller {name!r}; "
                 f"expected one of {', '.join(CONTROLLERS)}"
             )
-        if name == "nmpc":
-            raise UserError("controller 'nmpc' is not implemented yet (see README)")
     return scenario, names
 
 

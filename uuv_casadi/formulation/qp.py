@@ -100,7 +100,8 @@ def build_step_function(
     max_thrust_N: float,
     backend: str = "qp",
 ) -> tuple[ca.Function, StepProblem]:
-    """One phase's step Function; backend 'qp' (condensed, phase.solver) or 'ipopt'."""
+    """One phase's step Function: backend 'qp' (condensed, phase.solver), 'ipopt' (the
+    uncondensed reference) or 'nmpc' (the nonlinear model, IPOPT)."""
     problem = StepProblem(
         model.n_states,
         model.n_inputs,
@@ -110,7 +111,10 @@ def build_step_function(
         np.asarray(allocation_pinv),
         max_thrust_N,
     )
-    build = _reference_formulation if backend == "ipopt" else _condensed_formulation
+    build = {
+        "ipopt": _reference_formulation,
+        "nmpc": _nonlinear_formulation,
+    }.get(backend, _condensed_formulation)
     fn = build(name, model, phase, problem)
     return fn, problem
 
@@ -241,13 +245,54 @@ def _solver_options(phase: PhaseSpec) -> dict:
 
 def _reference_formulation(name, model, phase: PhaseSpec, problem: StepProblem) -> ca.Function:
     """IPOPT on the uncondensed prediction (the one-step recursion), written with Opti."""
+    return _opti_formulation(name, model, phase, problem, nonlinear=False)
+
+
+def _nonlinear_formulation(name, model, phase: PhaseSpec, problem: StepProblem) -> ca.Function:
+    """NMPC: the same cost, constraints and move blocking on the nonlinear model (RK4 per
+    step, the input held or ramped as the phase's hold says), solved by IPOPT. The one-step
+    residual of the nonlinear model plays the role of the incremental offset."""
+    return _opti_formulation(name, model, phase, problem, nonlinear=True)
+
+
+def _rk4_step(model, x, u0, u1, dt: float, current):
+    """One RK4 step of x_dot = f(x, u(t)) with u linear from u0 to u1 over dt."""
+    mid = (u0 + u1) / 2
+    k1 = model.f(x, u0, current)
+    k2 = model.f(x + dt / 2 * k1, mid, current)
+    k3 = model.f(x + dt / 2 * k2, mid, current)
+    k4 = model.f(x + dt * k3, u1, current)
+    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def _opti_formulation(name, model, phase, problem, nonlinear: bool) -> ca.Function:
     horizon, moves = phase.horizon, phase.moves
     families = problem.soft_families
     opti = ca.Opti()
     sym = _symbols(model, phase, opti)
     du = sym.du_guess
     slack = opti.variable(len(families)) if families else ca.MX.zeros(0, 1)
-    x_pred = _rollout(sym.disc, sym.x, sym.offset, sym.u_end, du, horizon, moves)
+    if nonlinear:
+        foh = phase.hold is Hold.FOH
+        u_prev_end = sym.u_end if foh else sym.u_start
+        raw = sym.x - _rk4_step(model, sym.x_prev, sym.u_start, u_prev_end, phase.dt, sym.current)
+        sym.offset = sym.d_gain * raw + (1 - sym.d_gain) * sym.d_prev
+        plan = [sym.u_end]
+        for k in range(moves):
+            plan.append(plan[-1] + du[:, k])
+        states, state = [], sym.x
+        for j in range(horizon):
+            if foh:
+                u0, u1 = plan[min(j, moves)], plan[min(j + 1, moves)]
+            else:
+                u0 = u1 = plan[min(j + 1, moves)]
+            state = _rk4_step(model, state, u0, u1, phase.dt, sym.current) + sym.offset
+            states.append(state)
+        x_pred = ca.horzcat(*states)
+        tolerances = {"tol": 1e-6, "acceptable_tol": 1e-4, "max_iter": 100}
+    else:
+        x_pred = _rollout(sym.disc, sym.x, sym.offset, sym.u_end, du, horizon, moves)
+        tolerances = {"tol": 1e-12, "acceptable_tol": 1e-12, "max_iter": 500}
     y_pred = x_pred[list(POSE_INDEX), :]
     err = y_pred - sym.ref
     cost = ca.sum2(ca.sum1(ca.DM(phase.output_weights) * err**2))
@@ -257,12 +302,12 @@ def _reference_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     opti.minimize(cost)
     rows = []
     if phase.constraints.thrust:
-        plan = sym.u_end @ ca.DM.ones(1, moves) + du @ _plan_matrix(moves)
-        thrust = ca.vec(ca.DM(problem.allocation_pinv) @ plan)
+        plan_m = sym.u_end @ ca.DM.ones(1, moves) + du @ _plan_matrix(moves)
+        thrust = ca.vec(ca.DM(problem.allocation_pinv) @ plan_m)
         opti.subject_to(opti.bounded(-problem.max_thrust_N, thrust, problem.max_thrust_N))
         rows += [thrust - problem.max_thrust_N, -thrust - problem.max_thrust_N]
+    steps = constrained_steps(phase)
     for i, fam in enumerate(families):
-        steps = constrained_steps(phase)
         rows_y = _soft_rows(
             fam, y_pred[:, steps], phase, sym.psi_ms, sym.ref[:, steps], sym.depth_limit[:, steps]
         )
@@ -271,11 +316,7 @@ def _reference_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
             rows.append(ca.vec(g) - slack[i])
         opti.subject_to(slack[i] >= 0)
         rows.append(-slack[i])
-    opti.solver(
-        "ipopt",
-        {"print_time": False},
-        {"print_level": 0, "sb": "yes", "tol": 1e-12, "acceptable_tol": 1e-12, "max_iter": 500},
-    )
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", **tolerances})
     residual = ca.fmax(ca.mmax(ca.vertcat(*rows, ca.DM(-1.0))), 0)
     return opti.to_function(
         name, sym.inputs, [du, y_pred, slack, residual, sym.offset], list(STEP_INPUTS),

@@ -6,6 +6,8 @@ not know which one it holds.
   pid       the paper's PID (controller/pid.py), on the first reference column
   mpc       traditional MPC: fixed 0.1 s ZOH step, no lag, no restoring-term treatment
   qlpv_mpc  the proposed per-phase QLPV-MPC, generated C by default
+  nmpc      the same phases, cost and constraints on the nonlinear model, IPOPT (slow: a
+            reference upper bound)
 """
 
 from __future__ import annotations
@@ -85,7 +87,9 @@ def build_controller(scenario: Scenario, name: str, backend: str | None = None):
     if name == "pid":
         return PidAdapter(scenario)
     if name == "nmpc":
-        raise UserError("controller 'nmpc' is not implemented yet (see README)")
+        mpc = scenario.mpc
+        solvers = build_phase_solvers(scenario.vehicle, mpc, backend="nmpc")
+        return MpcController(solvers, scenario.vehicle.thrusters.lag, "long")
     mpc = scenario.mpc if name == "qlpv_mpc" else traditional_mpc_config(scenario)
     backend = backend or scenario.settings.controllers.qlpv_backend
     solvers = build_phase_solvers(scenario.vehicle, mpc)
