@@ -152,9 +152,7 @@ def run_mission(
     x[6:9] = start.position_m
     x[11] = math.radians(start.heading_deg)
     t = 0.0
-    hold_depth: float | None = None
-    gap: np.ndarray | None = None  # reference governor: reference minus docking target [m]
-    approach_speed = cfg.mission.approach_speed_m_s
+    reference = _Reference(scenario)
     tick = sim.sensor_tick_s
     started = time.perf_counter()
     own = _own_navigation(nav, x)
@@ -167,11 +165,8 @@ def run_mission(
                 obs, rel_true = _observe(scenario, x, ms_true, own, estimate, t)
                 stage = machine.update(t, obs)
             else:
-                stage, obs, rel_true = (
-                    machine.stage,
-                    None,
-                    rod_tip_relative(_eta(x), ms_true, ms_params, vehicle),
-                )
+                stage = machine.stage
+                rel_true = rod_tip_relative(_eta(x), ms_true, ms_params, vehicle)
                 if t > cfg.mission.guidance_loss_limit_s:
                     stage = machine.update(t, _blind_observation(t))
             if stage in TERMINAL_STAGES or t >= sim.duration_s - 1e-9:
@@ -182,32 +177,7 @@ def run_mission(
             spec = controller.next_spec
             times = t + spec.dt * np.arange(1, spec.horizon + 1)
             setpoint = machine.setpoint
-            if setpoint.hold_depth:
-                hold_depth = own[2] if hold_depth is None else hold_depth
-            else:
-                hold_depth = None
-            if estimate.filter.initialised:
-                ms_pred = estimate.pose_at(t, times, own[5])
-                offset = setpoint.vertical_offset_m or 0.0
-                ref = docking_reference(ms_pred, ms_params, vehicle, offset).T
-                if hold_depth is not None:
-                    ref[2, :] = hold_depth
-                if approach_speed is not None:
-                    if gap is None:
-                        target_now = docking_reference(
-                            estimate.pose_at(t, np.array([t]), own[5]), ms_params, vehicle, offset
-                        )[0, :3]
-                        gap = own[:3] - target_now
-                    tc = cfg.mission.approach_time_constant_s
-                    ref[:3] += governed_gap(gap, approach_speed, times - t, tc)
-                    gap = governed_gap(gap, approach_speed, np.array([spec.dt]), tc)[:, 0]
-                limit = depth_limit(ms_pred, ms_params, vehicle)
-            else:  # no guidance yet: hold position
-                ref = np.tile(
-                    np.array([own[0], own[1], own[2], 0.0, own[5]])[:, None], (1, spec.horizon)
-                )
-                limit = np.full(spec.horizon, np.inf)
-                ms_pred = None
+            ref, limit, ms_pred = reference.build(t, times, setpoint, own, estimate)
             ref[4] = own[5] + np.angle(np.exp(1j * (ref[4] - own[5])))
             x10 = np.array(
                 [own[6], own[7], own[8], own[10], own[11], own[0], own[1], own[2], own[4], own[5]]
@@ -219,7 +189,7 @@ def run_mission(
             thrust_start, thrust_end = pinv @ out.tau_start, pinv @ out.tau_end
             row = _row(
                 t, machine, x, own, ms_true, ms_pred, out, plant, scenario, setpoint,
-                hold_depth, rel_true, estimate, pinv,
+                reference.hold_depth, rel_true, estimate, pinv,
             )  # fmt: skip
             result.rows.append(row)
             if on_row:
@@ -267,6 +237,43 @@ def run_mission(
         "reacquired": f.n_reacquired,
     }
     return result
+
+
+class _Reference:
+    """The controller's reference over the horizon: the predicted docking point plus the
+    mission's setpoint, with the depth hold (HOVER) and the approach governor."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.hold_depth: float | None = None
+        self._gap: np.ndarray | None = None  # governed reference minus docking target [m]
+
+    def build(self, t: float, times: np.ndarray, setpoint, own: np.ndarray, estimate):
+        """(ref 5 x N, depth limit N, predicted mother-ship poses or None)."""
+        vehicle, ms_params = self.scenario.vehicle, self.scenario.mothership
+        mission = self.scenario.settings.mission
+        if setpoint.hold_depth:
+            self.hold_depth = own[2] if self.hold_depth is None else self.hold_depth
+        else:
+            self.hold_depth = None
+        if not estimate.filter.initialised:  # no guidance yet: hold position
+            hold = np.array([own[0], own[1], own[2], 0.0, own[5]])
+            ref = np.tile(hold[:, None], (1, len(times)))
+            return ref, np.full(len(times), np.inf), None
+        ms_pred = estimate.pose_at(t, times, own[5])
+        offset = setpoint.vertical_offset_m or 0.0
+        ref = docking_reference(ms_pred, ms_params, vehicle, offset).T
+        if self.hold_depth is not None:
+            ref[2, :] = self.hold_depth
+        speed = mission.approach_speed_m_s
+        if speed is not None:
+            if self._gap is None:
+                now = estimate.pose_at(t, np.array([t]), own[5])
+                self._gap = own[:3] - docking_reference(now, ms_params, vehicle, offset)[0, :3]
+            tc = mission.approach_time_constant_s
+            ref[:3] += governed_gap(self._gap, speed, times - t, tc)
+            self._gap = governed_gap(self._gap, speed, times[:1] - t, tc)[:, 0]
+        return ref, depth_limit(ms_pred, ms_params, vehicle), ms_pred
 
 
 def governed_gap(
