@@ -99,11 +99,10 @@ class MpcController:
         return self.solver.spec.horizon
 
     def set_phase(self, name: str) -> None:
-        """Swap to phase `name` at the next `step` (no-op if already there)."""
+        """Swap to phase `name` at the next `step` (cancels a pending swap if already there)."""
         if name not in self.solvers:
             raise ValueError(f"unknown phase {name!r}; have {sorted(self.solvers)}")
-        if name != self.phase:
-            self._pending_swap = name
+        self._pending_swap = name if name != self.phase else None
 
     def full_state(self, x10: np.ndarray) -> np.ndarray:
         """The controller state: measured [u, v, w, q, r, x, y, z, theta, psi] + lag estimate."""
