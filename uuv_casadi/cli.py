@@ -8,6 +8,7 @@ import os
 import sys
 from collections.abc import Sequence
 
+from uuv_casadi.campaign.cli import add_parser as add_montecarlo_parser
 from uuv_casadi.errors import UserError
 
 
@@ -110,8 +111,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from uuv_casadi.runner import run_to_dir
 
     scenario, names = _load_for_run(args)
-    out = Path(args.out or f"runs/{Path(args.config).stem}-{names[0]}")
-    result, metrics = run_to_dir(scenario, names[0], out, args.seed, progress=not args.quiet)
+    seed = args.seed
+    stem = Path(args.config).stem
+    if args.trial is not None:
+        from uuv_casadi.campaign.trials import replay_scenario
+
+        if args.trial < 0:
+            raise UserError(f"--trial: expected a trial index >= 0, got {args.trial}")
+        scenario, seed = replay_scenario(scenario, args.trial, args.seed)
+        stem = f"{stem}-trial{args.trial}"
+    out = Path(args.out or f"runs/{stem}-{names[0]}")
+    result, metrics = run_to_dir(scenario, names[0], out, seed, progress=not args.quiet)
     verdict = "docked" if metrics.get("success") else f"not docked ({metrics.get('failure_cause')})"
     print(f"{names[0]}: {verdict} after {metrics.get('simulated_s', 0):.1f} s; wrote {out}/")
     return 130 if result.interrupted else 0
@@ -170,6 +180,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
     run.add_argument("--controller", help="pid, mpc or qlpv_mpc (default: the config's)")
     run.add_argument("--seed", type=int, default=None, help="random seed (default: the config's)")
+    run.add_argument(
+        "--trial", type=int, default=None,
+        help="replay campaign trial I of the config's campaign section (--seed: campaign seed)",
+    )  # fmt: skip
     run.add_argument("--out", help="output folder (default: runs/<config>-<controller>)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=_cmd_run)
@@ -196,6 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--qp-solver", choices=["daqp", "qrqp"], help="override every phase's QP solver"
     )
     bench.set_defaults(handler=_cmd_bench)
+    add_montecarlo_parser(sub)
     return parser
 
 

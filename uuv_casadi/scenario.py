@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from uuv_casadi.campaign.config import CampaignConfig
 from uuv_casadi.config import from_mapping, load_yaml, require
 from uuv_casadi.controller.pid import PidConfig
 from uuv_casadi.errors import ConfigError
@@ -125,6 +126,7 @@ class ScenarioFile:
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     mission: MissionConfig = field(default_factory=MissionConfig)
     controllers: ControllerSettings = field(default_factory=ControllerSettings)
+    campaign: CampaignConfig | None = None
 
 
 @dataclass(frozen=True)

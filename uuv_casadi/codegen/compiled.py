@@ -40,7 +40,9 @@ def compiled_solver(solver: PhaseSolver, root: Path | None = None) -> PhaseSolve
     """The compiled C version of an in-process `PhaseSolver`, built once per content hash."""
     root = root or build_root()
     root.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{solver.symbol}.", dir=root))
+    staging = Path(
+        tempfile.mkdtemp(prefix=f".{solver.symbol}-", dir=root)
+    )  # "-": CasADi rejects a path containing "<symbol>.c"
     try:
         source, _ = write_c_sources(solver.function, staging)
         key = content_key(file_sha256(source), WARNING_FLAGS, find_compiler())

@@ -1,0 +1,133 @@
+# Monte Carlo campaign over the paper's 20 sea-trial currents (Han et al. 2025, Table 3;
+# PAPER.md §9) with faults on: optical misidentification events and USBL dropouts.
+#   uuv-casadi montecarlo configs/montecarlo_table3.yaml --controllers qlpv_mpc,pid
+# The scenario is configs/paper_docking.yaml's, unchanged; the campaign: section at the end
+# says what varies per trial. Paths are relative to this file. SI units; degrees where a
+# key says _deg, knots where it says _kn.
+vehicle: ../models/han2025_uuv.yaml
+mothership: ../models/mothership.yaml
+
+# The proposed per-phase QLPV-MPC (PAPER.md §6-§7).
+mpc:
+  model: improved          # thruster lag + QLPV restoring terms (the paper's "improved model")
+  restoring: sinc          # singularity-free factorisation; 'paper' = divide by u (guarded)
+  phases:
+    long:                  # stage 1, acoustic guidance
+      dt: 0.25             # paper: t_l = 0.25 s
+      hold: foh            # paper: first-order hold in the long phase
+      discretisation: series   # paper's truncated series; 'exact' = matrix exponential (slower)
+      # Deviation from the paper's Np = 30 (7.5 s): with the thruster lag's 7 s settling the
+      # braking at the end of the approach overshot (y 1.2 m, heading 10 deg in our runs);
+      # 60 steps (15 s) plan the deceleration (scripts/horizon_study.py for the short phase).
+      horizon: 60
+      moves: 4             # paper: Nc = 4
+      output_weights: [1.0, 1.0, 1.0, 10.0, 50.0]   # x, y, z [1/m^2], theta, psi [1/rad^2]; assumed
+      move_weight: 0.0007  # paper: r_w
+      slack_weight: 0.01   # paper: rho
+      slack_linear_weight: 10.0   # assumed: an exact-penalty term so soft limits hold when they can
+      scheduling: frozen   # paper: A(p), B(p) at the measured state over the horizon
+      disturbance_gain: 0.1   # beyond the paper (1.0): low-pass the one-step residual, see README
+      solver: daqp
+      constraints:
+        thrust: true       # paper: |T_i| <= tau_max = 600 N (hard here)
+        depth_margin_m: 0.0   # stay above the depth limit the mission passes in
+        pitch_max_deg: 5   # paper: theta_max = 5 deg
+    short:                 # stage 2, optical guidance
+      dt: 0.1              # paper: t_s = 0.1 s
+      hold: zoh            # paper: zero-order hold in the short phase
+      discretisation: series
+      # Deviation from the paper's Np = 30: 30 x 0.1 s = 3 s is shorter than the thruster
+      # lag's 7 s settling, and the closed loop diverged in yaw in our tracking run
+      # (scripts/horizon_study.py); 60 steps (6 s) track to millimetres.
+      horizon: 60
+      constraint_stride: 3 # output constraints every 0.3 s (and at the horizon's end)
+      moves: 4
+      output_weights: [1.0, 1.0, 1.0, 10.0, 50.0]
+      move_weight: 0.0007
+      slack_weight: 0.01
+      slack_linear_weight: 10.0
+      scheduling: frozen
+      disturbance_gain: 0.1
+      solver: daqp
+      constraints:
+        thrust: true
+        depth_margin_m: 0.0
+        pitch_max_deg: 5   # paper: theta_max = 5 deg
+        heading_error_max_deg: 5   # paper: psi_e_max = 5 deg (camera field of view)
+        cone_half_angle_deg: 45    # paper: theta_c = 90 deg opening angle
+        cone_apex_offset_m: 1.0    # assumed: apex 1 m ahead of the docking point
+
+# The simulated mission (PAPER.md §8). Defaults not given by the paper are marked "assumed".
+simulation:
+  duration_s: 1200           # paper: 1200 s simulated
+  plant_step_s: 0.02         # assumed: RK4 step of the 6-DOF plant with per-thruster lag
+  sensor_tick_s: 0.05        # sensors and estimator run every 50 ms
+  seed: 0
+  uuv_start: {position_m: [0.0, 0.0, 6.0], heading_deg: 0.0}   # paper: at rest, 6 m depth
+  current: {direction_deg: 45, speed_kn: 0.5}   # paper: 0.5 kn "downstream" (assumed 45 deg:
+                                                # the mother ship's direction of travel)
+  mothership_motion:
+    kind: prescribed         # PAPER.md §8, signs restored; psi in radians via radians()
+    prescribed:
+      x: "5 + 0.0082*t + 0.000006*t**2"
+      y: "5 + 0.0082*t + 0.000006*t**2"
+      z: "12 - sin(0.008*t + 300)"      # depth [m]: 13 m at t = 0 (sin(300 rad) = -0.9998)
+      psi: "radians(0.23*t)"
+
+sensors:                     # assumed values throughout; the paper gives only the rates
+  usbl: {rate_hz: 1.0, noise_base_m: 0.1, noise_per_m: 0.005, dropout_prob: 0.05}
+  optical: {rate_hz: 5.0, max_range_m: 15.0, noise_m: 0.03,   # 40 deg half-angle (default)
+            outlier_rate_hz: 0.0}
+  navigation: {position_noise_m: 0.02, depth_noise_m: 0.01, velocity_noise_m_s: 0.005,
+               attitude_noise_deg: 0.02, rate_noise_deg_s: 0.01}   # INS/DVL-grade, white
+
+estimator:
+  gating: true               # false reproduces the paper (no outlier rejection)
+  gate_sigma: 4.0
+  process_noise_acc: 0.002   # assumed: the mother ship accelerates slowly (m/s^2)
+  reacquire_after: 15        # > the longest misidentification (2 s at 5 Hz)
+
+mission:                     # other thresholds: uuv_casadi/mission/state_machine.py defaults
+  switch_xy_threshold_m: 1.0 # assumed: switch to close range within 1 m (paper: "thresholds")
+  approach_speed_m_s: 0.2    # beyond the paper: reference governor on the initial approach
+
+controllers:
+  default: qlpv_mpc
+  qlpv_backend: c            # generated C, compiled on demand into build/solvers
+  pid:                       # the paper's gains (controller/pid.py defaults), discrete D
+    dt: 0.1
+    # the vehicle's largest force / moment per DOF through the allocation (uuv-casadi model
+    # show), so that saturation keeps the commanded direction instead of clipping thrusters
+    max_force: [1200, 1110, 1105, 2100, 2220]
+    integral_limit: 500      # assumed anti-windup [N, N m]
+
+# What varies per trial. Ranges [lo, hi] are drawn uniformly per trial ([v, v] fixes v);
+# a key left out keeps the scenario's value above. uuv_casadi/campaign/config.py documents
+# every key.
+campaign:
+  seed: 2025                   # campaign seed: trial i is drawn from SeedSequence([2025, i])
+  trials_per_condition: 10     # 10 x 20 Table 3 conditions = 200 trials (--trials overrides)
+  current:
+    # The 20 sea-trial currents (PAPER.md §9); trial i flies condition i mod 20. Direction
+    # convention: the current flows *towards* direction_deg, clockwise from north (assumed:
+    # the paper does not say whether its directions are "towards" or "from").
+    set: table3
+  mothership_heave:            # depth = mean_depth_m - A sin(2 pi t / T + phase) [m]
+    mean_depth_m: 12.0         # paper: 12 m
+    amplitude_m: [0.5, 1.5]    # A [m]; paper: 1 m
+    period_s: [600.0, 1000.0]  # T [s]; paper: 2 pi / 0.008 = 785 s
+    phase_rad: [0.0, 6.2832]   # [rad]; paper: 300 rad; here any phase of the heave at t = 0
+  uuv_start_offset:            # added to simulation.uuv_start (0, 0, 6 m, heading 0 deg)
+    x_m: [-3.0, 3.0]           # north offset [m]
+    y_m: [-3.0, 3.0]           # east offset [m]
+    depth_m: [-1.0, 1.0]       # depth offset [m], positive deeper
+    heading_deg: [-30.0, 30.0] # heading offset [deg]
+  noise_scale:                 # factors on the sensors' noise levels above
+    usbl: [0.5, 2.0]           # noise_base_m and noise_per_m
+    optical: [0.5, 2.0]        # noise_m and heading_noise_deg
+    navigation: [0.5, 2.0]     # every INS/DVL/depth noise
+  usbl_dropout_prob: [0.05, 0.3]   # probability that a 1 Hz USBL fix is lost (scenario: 0.05)
+  optical_faults:              # misidentified light arrays (the paper's failed sea trial)
+    rate_hz: [0.005, 0.02]     # Poisson rate of events [1/s]: one per 50-200 s of camera view
+    size_m: [1.0, 4.0]         # horizontal offset of the wrong array [m]
+    duration_s: [0.5, 2.0]     # [s]; below estimator.reacquire_after / 5 Hz = 3 s

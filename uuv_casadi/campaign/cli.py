@@ -1,0 +1,71 @@
+"""``uuv-casadi montecarlo``: run a campaign and print its summary table."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from uuv_casadi.errors import UserError
+
+
+def _cmd_montecarlo(args: argparse.Namespace) -> int:
+    from uuv_casadi.campaign.runner import run_campaign
+    from uuv_casadi.campaign.summary import summary_markdown
+
+    names = None
+    if args.controllers is not None:
+        names = [n.strip() for n in args.controllers.split(",") if n.strip()]
+        if not names:
+            raise UserError("--controllers: expected a comma-separated list, e.g. pid,qlpv_mpc")
+    elif args.controller is not None:
+        names = [args.controller]
+    summary = run_campaign(
+        args.config,
+        trials=args.trials,
+        controllers=names,
+        out_dir=args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        progress=not args.quiet,
+        seed=args.seed,
+    )
+    print(summary_markdown(summary), end="")
+    out = args.out or f"runs/{Path(args.config).stem}-montecarlo"
+    print(f"wrote {out}/trials.csv, summary.json, summary.md")
+    return 0
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``montecarlo`` on the CLI's subparsers; returns its parser."""
+    mc = subparsers.add_parser(
+        "montecarlo",
+        help="Monte Carlo docking campaign over the config's campaign: section, on Dask",
+        description=(
+            "Run every (controller, trial) of the scenario's campaign: section on a Dask "
+            "LocalCluster (or an existing scheduler), streaming one row per trial to "
+            "OUT/trials.csv; then OUT/summary.json, summary.md and figures."
+        ),
+    )
+    mc.add_argument("config", help="scenario YAML with a campaign: section")
+    mc.add_argument(
+        "--trials", type=int, default=None, help="number of trials (default: the campaign's)"
+    )
+    which = mc.add_mutually_exclusive_group()
+    which.add_argument("--controller", help="pid, mpc or qlpv_mpc (default: the config's)")
+    which.add_argument("--controllers", help="several, side by side, e.g. pid,qlpv_mpc")
+    mc.add_argument("--seed", type=int, default=None, help="campaign seed (default: the config's)")
+    mc.add_argument("--out", help="output folder (default: runs/<config>-montecarlo)")
+    where = mc.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: one per core)"
+    )
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786"
+    )
+    mc.add_argument(
+        "--resume", action="store_true", help="complete OUT's campaign; finished trials stay"
+    )
+    mc.add_argument("--quiet", action="store_true", help="no progress bar")
+    mc.set_defaults(handler=_cmd_montecarlo)
+    return mc

@@ -1,0 +1,167 @@
+"""Campaign figures (PNG; `matplotlib.figure.Figure` objects, no pyplot state).
+
+- campaign_polar.png: per controller, success rate and median terminal error against the
+  current's direction (compass: north up, clockwise; the towards-direction) and speed (the
+  radius, kn); trials with the same current share one marker, sized by their count.
+- terminal_error_hist.png: terminal errors x, y [m] and psi [deg] of the successful trials.
+- failed_trajectories.png: the failed trials' rod tip relative to the fork (top view, and
+  height above the fork against time).
+A figure with nothing to show is not written.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+DPI = 120
+MAX_TRAJECTORIES = 30  # per controller in failed_trajectories.png
+
+
+def _number(value: Any) -> float:
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    return float(value) if ok else math.nan
+
+
+def _groups(rows: Sequence[dict[str, Any]]) -> dict[tuple[float, float], list[dict[str, Any]]]:
+    groups: dict[tuple[float, float], list[dict[str, Any]]] = {}
+    for r in rows:
+        direction, speed = (
+            _number(r.get("current_direction_deg")),
+            _number(r.get("current_speed_kn")),
+        )
+        if r.get("error") or not (math.isfinite(direction) and math.isfinite(speed)):
+            continue
+        groups.setdefault((round(direction, 3), round(speed, 4)), []).append(r)
+    return groups
+
+
+def _median_xy_error(rows: Sequence[dict[str, Any]]) -> float:
+    """Median horizontal terminal error [m] of the successful rows (NaN without any)."""
+    errors = [
+        math.hypot(_number(r.get("terminal_error_x_m")), _number(r.get("terminal_error_y_m")))
+        for r in rows
+        if r.get("success") is True
+    ]
+    errors = [e for e in errors if math.isfinite(e)]
+    return float(np.median(errors)) if errors else math.nan
+
+
+def _compass(ax) -> None:
+    ax.set_theta_zero_location("N")
+    ax.set_theta_direction(-1)
+    ax.set_rlabel_position(135)
+
+
+def plot_polar(
+    rows: Sequence[dict[str, Any]], controllers: Sequence[str], out_dir: Path
+) -> list[Path]:
+    """campaign_polar.png: success rate and median terminal error vs current."""
+    per = {c: _groups([r for r in rows if r.get("controller") == c]) for c in controllers}
+    per = {c: g for c, g in per.items() if g}
+    if not per:
+        return []
+    fig = Figure(figsize=(4.2 * len(per), 8.0), layout="constrained")
+    for col, (name, groups) in enumerate(per.items()):
+        keys = list(groups)
+        theta = np.radians([k[0] for k in keys])
+        radius = np.array([k[1] for k in keys])
+        counts = np.array([len(groups[k]) for k in keys])
+        rate = np.array([np.mean([r.get("success") is True for r in groups[k]]) for k in keys])
+        error = np.array([_median_xy_error(groups[k]) for k in keys])
+        size = 20.0 + 60.0 * counts / counts.max()
+        ax = fig.add_subplot(2, len(per), col + 1, projection="polar")
+        _compass(ax)
+        sc = ax.scatter(
+            theta, radius, c=rate, s=size, cmap="RdYlGn", vmin=0.0, vmax=1.0, edgecolors="k"
+        )
+        ax.set_rlim(0.0, 1.15 * float(radius.max()) or 1.0)
+        ax.set_title(f"{name}: success rate (radius: speed [kn])", fontsize=10)
+        fig.colorbar(sc, ax=ax, shrink=0.7, label="success rate")
+        ax = fig.add_subplot(2, len(per), len(per) + col + 1, projection="polar")
+        _compass(ax)
+        shown = np.isfinite(error)
+        if np.any(shown):
+            sc = ax.scatter(
+                theta[shown],
+                radius[shown],
+                c=error[shown],
+                s=size[shown],
+                cmap="viridis",
+                edgecolors="k",
+            )
+            fig.colorbar(sc, ax=ax, shrink=0.7, label="median terminal |xy| error [m]")
+        ax.scatter(theta[~shown], radius[~shown], marker="x", color="red", label="no success")
+        ax.set_rlim(0.0, 1.15 * float(radius.max()) or 1.0)
+        ax.set_title(f"{name}: terminal error", fontsize=10)
+    path = out_dir / "campaign_polar.png"
+    fig.savefig(path, dpi=DPI)
+    return [path]
+
+
+def plot_terminal_histograms(
+    rows: Sequence[dict[str, Any]], controllers: Sequence[str], out_dir: Path
+) -> list[Path]:
+    """terminal_error_hist.png: histograms of the successful trials' terminal errors."""
+    panels = (
+        ("terminal_error_x_m", "terminal error x [m]"),
+        ("terminal_error_y_m", "terminal error y [m]"),
+        ("terminal_error_psi_deg", "terminal error psi [deg]"),
+    )
+    docked = {
+        c: [r for r in rows if r.get("controller") == c and r.get("success") is True]
+        for c in controllers
+    }
+    if not any(docked.values()):
+        return []
+    fig = Figure(figsize=(12.0, 3.6), layout="constrained")
+    for k, (key, label) in enumerate(panels):
+        ax = fig.add_subplot(1, len(panels), k + 1)
+        values = {c: np.array([_number(r.get(key)) for r in rs]) for c, rs in docked.items()}
+        values = {c: v[np.isfinite(v)] for c, v in values.items()}
+        finite = [v for v in values.values() if v.size]
+        if not finite:
+            continue
+        bins = np.histogram_bin_edges(np.concatenate(finite), bins=30)
+        for name, v in values.items():
+            if v.size:
+                ax.hist(v, bins=bins, alpha=0.55, label=f"{name} ({v.size})")
+        ax.set_xlabel(label)
+        ax.set_ylabel("trials")
+        ax.legend(fontsize=8)
+    path = out_dir / "terminal_error_hist.png"
+    fig.savefig(path, dpi=DPI)
+    return [path]
+
+
+def plot_failed_trajectories(
+    trajectories: Mapping[str, Sequence[tuple[int, dict[str, list[float]]]]], out_dir: Path
+) -> list[Path]:
+    """failed_trajectories.png: per controller, (trial, trajectory) of failed trials."""
+    shown = {c: list(t)[:MAX_TRAJECTORIES] for c, t in trajectories.items() if t}
+    if not shown:
+        return []
+    fig = Figure(figsize=(10.0, 4.0 * len(shown)), layout="constrained")
+    for row, (name, items) in enumerate(shown.items()):
+        top = fig.add_subplot(len(shown), 2, 2 * row + 1)
+        side = fig.add_subplot(len(shown), 2, 2 * row + 2)
+        for trial, traj in items:
+            top.plot(traj["rel_y_m"], traj["rel_x_m"], lw=0.8, label=f"trial {trial}")
+            side.plot(traj["t"], traj["rel_height_m"], lw=0.8)
+        top.plot([0.0], [0.0], "k+", ms=12)
+        top.set_xlabel("lateral error y [m]")
+        top.set_ylabel("longitudinal error x [m]")
+        top.set_title(f"{name}: failed trials, rod tip relative to the fork", fontsize=10)
+        side.axhline(0.0, color="k", lw=0.6)
+        side.set_xlabel("t [s]")
+        side.set_ylabel("height above the fork [m]")
+        if len(items) <= 10:
+            top.legend(fontsize=7)
+    path = out_dir / "failed_trajectories.png"
+    fig.savefig(path, dpi=DPI)
+    return [path]

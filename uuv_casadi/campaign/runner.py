@@ -1,0 +1,354 @@
+"""Run a campaign on Dask, streaming one row per trial to ``trials.csv``, then summarise.
+
+Written to the output folder:
+- campaign.json: the campaign's fingerprint (a resume must match it) and settings;
+- trials.csv: one row per (controller, trial), appended and fsync'ed as each trial
+  finishes, so a killed worker, a killed campaign or Ctrl-C loses at most the trials in
+  flight; ``resume=True`` runs only the (controller, trial) pairs not in it (a row with an
+  ``error`` counts as done);
+- failed/<controller>-<trial>.json: the trajectory of each failed trial;
+- summary.json, summary.md and the figures of `uuv_casadi.campaign.plots`.
+
+Scheduling: a `distributed.LocalCluster` of single-threaded worker processes (one per core
+by default), or an existing scheduler by address. A task ships only the config path, the
+trial index, the controller name and the campaign seed; each worker loads the scenario
+itself. The generated MPC solvers are compiled once, in this process, before anything is
+submitted; workers load them from the shared content-hashed cache (build/solvers or
+$UUV_CASADI_BUILD_DIR, which is passed on to the workers when set). Workers on other
+machines need the config, the model files and (to compile nothing) the cache on a shared
+file system at the same paths.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import dataclasses
+import json
+import logging
+import os
+import uuid
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from uuv_casadi.campaign.config import CampaignConfig
+from uuv_casadi.campaign.plots import plot_failed_trajectories, plot_polar, plot_terminal_histograms
+from uuv_casadi.campaign.summary import summarise, summary_markdown
+from uuv_casadi.campaign.trials import RESULT_FIELDS, run_trial, trial_parameters
+from uuv_casadi.codegen.cache import content_key
+from uuv_casadi.errors import UserError
+from uuv_casadi.scenario import CONTROLLERS, Scenario, load_scenario
+from uuv_casadi.simulation.controllers import build_controller
+
+RUNNABLE = tuple(c for c in CONTROLLERS if c != "nmpc")
+TRIALS_CSV = "trials.csv"
+
+
+def trial_columns(campaign: CampaignConfig) -> list[str]:
+    """The trials.csv header: trial, controller, the varied parameters, the results."""
+    params = [k for k in trial_parameters(campaign, 0) if k != "trial"]
+    return ["trial", "controller", *params, *RESULT_FIELDS]
+
+
+def _cell(value: Any) -> Any:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return f"{value:.10g}"
+    return value
+
+
+def _parse(text: str) -> Any:
+    if text == "":
+        return None
+    if text in ("True", "False"):
+        return text == "True"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            continue
+    return text
+
+
+class TrialLog:
+    """trials.csv: append a row durably (flush + fsync), read the rows back typed."""
+
+    def __init__(self, path: Path, columns: Sequence[str]) -> None:
+        self.path = path
+        self.columns = list(columns)
+
+    def read(self) -> list[dict[str, Any]]:
+        """The complete rows on disk (a partly written last line is dropped from the file)."""
+        if not self.path.is_file():
+            return []
+        self._drop_partial_line()
+        with self.path.open(newline="") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            if header is None:
+                return []
+            if header != self.columns:
+                raise UserError(
+                    f"{self.path}: its columns differ from this campaign's (another campaign "
+                    "section wrote it); choose another --out"
+                )
+            return [
+                {k: _parse(v) for k, v in zip(header, line, strict=True)}
+                for line in reader
+                if len(line) == len(header)
+            ]
+
+    def _drop_partial_line(self) -> None:
+        data = self.path.read_bytes()
+        if data and not data.endswith(b"\n"):
+            with self.path.open("r+b") as f:
+                f.truncate(data.rfind(b"\n") + 1)
+
+    @contextlib.contextmanager
+    def appender(self) -> Iterator[Any]:
+        """A function appending one row dict; the header is written to a new file."""
+        new = not self.path.is_file() or self.path.stat().st_size == 0
+        with self.path.open("a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=self.columns, extrasaction="ignore")
+            if new:
+                writer.writeheader()
+
+            def append(row: dict[str, Any]) -> None:
+                writer.writerow({k: _cell(row.get(k)) for k in self.columns})
+                f.flush()
+                os.fsync(f.fileno())
+
+            yield append
+
+
+def _fingerprint(scenario: Scenario, campaign: CampaignConfig) -> str:
+    """Hash of everything a trial's result depends on (the trial count excluded)."""
+    counted = dataclasses.replace(campaign, trials=None, trials_per_condition=None)
+    settings = dataclasses.replace(scenario.settings, campaign=counted)
+    return content_key(settings, scenario.vehicle, scenario.mothership)
+
+
+def _check_fingerprint(out_dir: Path, config: Path, fingerprint: str, resume: bool) -> None:
+    meta_path = out_dir / "campaign.json"
+    if resume and meta_path.is_file():
+        try:
+            recorded = json.loads(meta_path.read_text()).get("fingerprint")
+        except (OSError, ValueError, AttributeError):
+            recorded = None
+        if recorded != fingerprint:
+            raise UserError(
+                f"{meta_path}: that campaign differs from {config} (another scenario, campaign "
+                "section or seed); resume with the same ones or choose another --out"
+            )
+    elif not resume and (out_dir / TRIALS_CSV).is_file():
+        raise UserError(
+            f"{out_dir / TRIALS_CSV} exists; pass --resume to complete that campaign "
+            "or choose another --out"
+        )
+
+
+def prepare_solvers(scenario: Scenario, controllers: Sequence[str]) -> None:
+    """Build (compile, for the C backend) each MPC controller's solvers once, here, so that
+    the workers only load them from the shared cache."""
+    for name in controllers:
+        if name in ("mpc", "qlpv_mpc"):
+            build_controller(scenario, name)
+
+
+@contextlib.contextmanager
+def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
+    import distributed
+
+    if scheduler:
+        try:
+            client = distributed.Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError, ValueError) as exc:  # refused, timed out, malformed
+            raise UserError(f"--scheduler: cannot connect to {scheduler} ({exc})") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = distributed.LocalCluster(
+        n_workers=workers or os.cpu_count() or 1,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=":0",  # a free port: campaigns may run side by side
+        silence_logs=logging.ERROR,
+    )
+    client = distributed.Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def _error_row(campaign: CampaignConfig, name: str, index: int, exc: BaseException) -> dict:
+    text = str(exc).strip().splitlines()
+    row: dict[str, Any] = {"controller": name, **trial_parameters(campaign, index)}
+    row.update({f: None for f in RESULT_FIELDS})
+    row["success"] = False
+    row["error"] = f"{type(exc).__name__}: {text[0] if text else ''}"[:300]
+    return row
+
+
+def _postfix(counts: dict[str, list[int]]) -> str:
+    parts = []
+    for name, (k, n) in counts.items():
+        parts.append(f"{name} {k}/{n}" + (f" {100 * k / n:.1f}%" if n else ""))
+    return ", ".join(parts)
+
+
+def run_campaign(
+    config_path: str | Path,
+    trials: int | None = None,
+    controllers: Sequence[str] | None = None,
+    out_dir: str | Path | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    seed: int | None = None,
+) -> dict[str, Any]:
+    """Run (or, with `resume`, complete) the campaign of the scenario at `config_path`.
+
+    trials: trial count (default: the campaign section's). controllers: names (default: the
+    scenario's default controller); every controller flies the same trials. out_dir:
+    default runs/<config stem>-montecarlo. workers: LocalCluster size (default: one per
+    core); scheduler: address of an existing Dask scheduler instead. seed: overrides the
+    campaign seed. Returns summary.json's content.
+    """
+    config = Path(config_path).resolve()
+    scenario = load_scenario(config)  # a malformed file fails here, before anything runs
+    campaign = scenario.settings.campaign
+    if campaign is None:
+        raise UserError(f"{config_path}: no campaign: section (see configs/montecarlo_table3.yaml)")
+    if seed is not None:
+        if seed < 0:
+            raise UserError(f"--seed: expected a seed >= 0, got {seed}")
+        campaign = dataclasses.replace(campaign, seed=seed)
+    count = trials if trials is not None else campaign.total_trials
+    if count is None:
+        raise UserError(
+            "--trials: required (the campaign section gives neither trials nor "
+            "trials_per_condition)"
+        )
+    if count < 1:
+        raise UserError(f"--trials: expected a positive number of trials, got {count}")
+    if workers is not None and workers < 1:
+        raise UserError(f"--workers: expected a positive number of workers, got {workers}")
+    names = list(controllers or [scenario.settings.controllers.default])
+    for name in names:
+        if name not in RUNNABLE:
+            raise UserError(
+                f"--controller: unknown controller {name!r}; expected one of {', '.join(RUNNABLE)}"
+            )
+    if len(set(names)) != len(names):
+        raise UserError(f"--controllers: a controller is named twice in {','.join(names)}")
+    out = Path(out_dir) if out_dir is not None else Path("runs") / f"{config.stem}-montecarlo"
+    fingerprint = _fingerprint(scenario, campaign)
+    _check_fingerprint(out, config, fingerprint, resume)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {
+        "config": str(config),
+        "fingerprint": fingerprint,
+        "seed": campaign.seed,
+        "trials": count,
+        "controllers": names,
+        "campaign": json.loads(json.dumps(dataclasses.asdict(campaign))),
+    }
+    (out / "campaign.json").write_text(json.dumps(meta, indent=2) + "\n")
+    log = TrialLog(out / TRIALS_CSV, trial_columns(campaign))
+    done = {(r["controller"], r["trial"]) for r in log.read()}
+    pending = [(n, i) for i in range(count) for n in names if (n, i) not in done]
+    if pending:
+        _run_pending(scenario, campaign, pending, log, out, workers, scheduler, progress, count)
+    rows = [r for r in log.read() if r["controller"] in names and 0 <= r["trial"] < count]
+    summary = summarise(rows, names, meta)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    (out / "summary.md").write_text(summary_markdown(summary))
+    plot_polar(rows, names, out)
+    plot_terminal_histograms(rows, names, out)
+    plot_failed_trajectories(_failed_trajectories(out, rows, names), out)
+    return summary
+
+
+def _run_pending(
+    scenario: Scenario,
+    campaign: CampaignConfig,
+    pending: list[tuple[str, int]],
+    log: TrialLog,
+    out: Path,
+    workers: int | None,
+    scheduler: str | None,
+    progress: bool,
+    count: int,
+) -> None:
+    import distributed
+
+    config = scenario.path.resolve()
+    counts = {n: [0, 0] for n in dict.fromkeys(n for n, _ in pending)}
+    for r in log.read():
+        if r["controller"] in counts and 0 <= r["trial"] < count and not r.get("error"):
+            counts[r["controller"]][0] += int(r.get("success") is True)
+            counts[r["controller"]][1] += 1
+    failed_dir = out / "failed"
+    build_dir = os.environ.get("UUV_CASADI_BUILD_DIR")
+    token = uuid.uuid4().hex[:8]
+    done_before = len(counts) * count - len(pending)
+    with _client(workers, scheduler) as client, log.appender() as append:
+        prepare_solvers(scenario, list(counts))  # connected first: a bad address fails fast
+        futures = {
+            client.submit(
+                run_trial, str(config), index, name, campaign.seed, build_dir,
+                key=f"trial-{name}-{index}-{token}", pure=False, retries=1,
+            ): (name, index)
+            for name, index in pending
+        }  # fmt: skip
+        bar = tqdm(
+            total=len(counts) * count, initial=done_before, unit="trial", desc="montecarlo",
+            disable=not progress, dynamic_ncols=True,
+        )  # fmt: skip
+        try:
+            for future in distributed.as_completed(list(futures)):
+                name, index = futures.pop(future)
+                try:
+                    row = future.result()
+                except Exception as exc:  # the task died (e.g. its worker, twice)
+                    row = _error_row(campaign, name, index, exc)
+                future.release()
+                trajectory = row.pop("trajectory", None)
+                append(row)
+                if trajectory is not None:
+                    failed_dir.mkdir(exist_ok=True)
+                    path = failed_dir / f"{name}-{index}.json"
+                    path.write_text(json.dumps({"trial": index, "controller": name, **trajectory}))
+                if not row.get("error"):
+                    counts[name][0] += int(row.get("success") is True)
+                    counts[name][1] += 1
+                bar.set_postfix_str(_postfix(counts), refresh=False)
+                bar.update(1)
+        finally:
+            bar.close()
+            if futures:
+                client.cancel(list(futures))
+
+
+def _failed_trajectories(
+    out: Path, rows: Sequence[dict[str, Any]], names: Sequence[str]
+) -> dict[str, list[tuple[int, dict[str, list[float]]]]]:
+    found: dict[str, list[tuple[int, dict[str, list[float]]]]] = {n: [] for n in names}
+    for r in rows:
+        if r.get("success") is True or r.get("error"):
+            continue
+        path = out / "failed" / f"{r['controller']}-{r['trial']}.json"
+        try:
+            found[r["controller"]].append((int(r["trial"]), json.loads(path.read_text())))
+        except (OSError, ValueError):
+            continue
+    return found

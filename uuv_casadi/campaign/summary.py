@@ -1,0 +1,227 @@
+"""Campaign statistics: success rates with Wilson intervals, failure causes, error and
+solve-time statistics per controller, and the same as a Markdown table.
+
+Rows are the campaign's trial rows (`uuv_casadi.campaign.trials.run_trial`). A row with an
+``error`` (the trial raised) is counted apart: success rates are over the trials that ran.
+Terminal-error and docking-time statistics are over the successful trials (the terminal
+error of a failed trial is where it stopped, not a docking accuracy).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+Z_95 = 1.959963984540054  # standard normal quantile 0.975
+PAPER_SEA_TRIALS = (19, 20)  # PAPER.md §9: 19 successes in 20 sea trials
+TERMINAL = (("x_m", "terminal_error_x_m"), ("y_m", "terminal_error_y_m"))
+TERMINAL_ALL = (*TERMINAL, ("psi_deg", "terminal_error_psi_deg"))
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
+    """Wilson score interval (lo, hi) of a binomial proportion; (0, 1) without trials.
+
+    centre = (p + z^2 / 2n) / (1 + z^2 / n), half-width = z / (1 + z^2 / n) *
+    sqrt(p (1 - p) / n + z^2 / 4n^2), p = successes / n (Wilson 1927).
+    """
+    if not 0 <= successes <= trials:
+        raise ValueError(f"expected 0 <= successes <= trials, got {successes} of {trials}")
+    if trials == 0:
+        return 0.0, 1.0
+    n, p, z2 = float(trials), successes / trials, z * z
+    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
+    half = z / (1 + z2 / n) * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _stats(values: Iterable[Any]) -> dict[str, float | int | None]:
+    """n, median, p95, max of the finite numbers in `values` (None when there are none)."""
+    finite = np.array([float(v) for v in values if _is_number(v)], dtype=float)
+    finite = finite[np.isfinite(finite)]
+    if finite.size == 0:
+        return {"n": 0, "median": None, "p95": None, "max": None}
+    return {
+        "n": int(finite.size),
+        "median": float(np.median(finite)),
+        "p95": float(np.percentile(finite, 95.0)),
+        "max": float(finite.max()),
+    }
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _controller_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    errors = [r for r in rows if r.get("error")]
+    ran = [r for r in rows if not r.get("error")]
+    docked = [r for r in ran if r.get("success") is True]
+    failed = [r for r in ran if r.get("success") is not True]
+    lo, hi = wilson_interval(len(docked), len(ran))
+    causes = Counter(str(r.get("failure_cause") or "not_docked") for r in failed)
+    terminal = {unit: _stats(r.get(key) for r in docked) for unit, key in TERMINAL_ALL}
+    terminal["xy_m"] = _stats(
+        math.hypot(r["terminal_error_x_m"], r["terminal_error_y_m"])
+        for r in docked
+        if _is_number(r.get("terminal_error_x_m")) and _is_number(r.get("terminal_error_y_m"))
+    )
+    walls = [float(r["wall_time_s"]) for r in rows if _is_number(r.get("wall_time_s"))]
+    return {
+        "trials": len(ran),
+        "successes": len(docked),
+        "success_rate": len(docked) / len(ran) if ran else None,
+        "wilson_95": [lo, hi],
+        "failures_by_cause": dict(sorted(causes.items())),
+        "failed_trials": sorted(int(r["trial"]) for r in failed),
+        "errors": len(errors),
+        "error_messages": dict(Counter(str(r["error"]) for r in errors).most_common(5)),
+        "terminal_error": terminal,
+        "docking_time_s": _stats(r.get("docking_time_s") for r in docked),
+        "solve_time_ms": {
+            "median": _stats(r.get("solve_ms_median") for r in ran),
+            "p99": _stats(r.get("solve_ms_p99") for r in ran),
+        },
+        "solver_failures": int(sum(r.get("solver_failures") or 0 for r in ran)),
+        "wall_time_s": {
+            "total": float(sum(walls)),
+            "per_trial_median": float(np.median(walls)) if walls else None,
+        },
+    }
+
+
+def _by_condition(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Successes / trials per current condition (named current sets only)."""
+    table: dict[int, dict[str, Any]] = {}
+    for r in rows:
+        if r.get("error") or not _is_number(r.get("condition")):
+            continue
+        entry = table.setdefault(
+            int(r["condition"]),
+            {
+                "direction_deg": r.get("current_direction_deg"),
+                "speed_kn": r.get("current_speed_kn"),
+                "trials": 0,
+                "successes": 0,
+            },
+        )
+        entry["trials"] += 1
+        entry["successes"] += int(r.get("success") is True)
+    return {str(k): table[k] for k in sorted(table)}
+
+
+def summarise(
+    rows: Sequence[dict[str, Any]], controllers: Sequence[str], meta: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """summary.json: per controller (in the given order) trials, successes, success rate and
+    Wilson 95 % interval, failures by cause, terminal-error, docking-time and solve-time
+    statistics, and successes per current condition; `meta` is copied under ``campaign``."""
+    per = {name: [r for r in rows if r.get("controller") == name] for name in controllers}
+    k, n = PAPER_SEA_TRIALS
+    return {
+        "campaign": dict(meta or {}),
+        "controllers": {name: _controller_summary(rs) for name, rs in per.items()},
+        "by_condition": {name: _by_condition(rs) for name, rs in per.items()},
+        "paper_sea_trials": {
+            "trials": n,
+            "successes": k,
+            "success_rate": k / n,
+            "wilson_95": list(wilson_interval(k, n)),
+        },
+    }
+
+
+def _fmt(value: Any, digits: int = 3) -> str:
+    return "-" if value is None else f"{value:.{digits}g}"
+
+
+def _triple(stats: dict[str, Any]) -> str:
+    return " / ".join(_fmt(stats[k]) for k in ("median", "p95", "max"))
+
+
+def _rate(entry: dict[str, Any]) -> str:
+    if not entry["trials"]:
+        return "-"
+    lo, hi = entry["wilson_95"]
+    return f"{100 * entry['success_rate']:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]"
+
+
+def _causes(entry: dict[str, Any]) -> str:
+    return ", ".join(f"{k} {v}" for k, v in entry["failures_by_cause"].items()) or "-"
+
+
+def summary_markdown(summary: dict[str, Any]) -> str:
+    """summary.md: the controllers side by side, then successes per current condition."""
+    per = summary["controllers"]
+    names = list(per)
+    paper = summary["paper_sea_trials"]
+    rows: list[tuple[str, list[str], str]] = [
+        ("trials", [str(per[c]["trials"]) for c in names], str(paper["trials"])),
+        ("successes", [str(per[c]["successes"]) for c in names], str(paper["successes"])),
+        ("success rate [Wilson 95 %]", [_rate(per[c]) for c in names], _rate(paper)),
+        ("failures by cause", [_causes(per[c]) for c in names], "misidentified light array 1"),
+        ("errors (trial raised)", [str(per[c]["errors"]) for c in names], "-"),
+    ]
+    for unit, label in (
+        ("x_m", "terminal error x [m]"),
+        ("y_m", "terminal error y [m]"),
+        ("psi_deg", "terminal error psi [deg]"),
+    ):
+        rows.append(
+            (
+                f"{label} median / p95 / max",
+                [_triple(per[c]["terminal_error"][unit]) for c in names],
+                "-",
+            )
+        )
+    rows += [
+        (
+            "docking time [s] median / p95 / max",
+            [_triple(per[c]["docking_time_s"]) for c in names],
+            "-",
+        ),
+        (
+            "solve time [ms] median / p99 (medians over trials)",
+            [
+                f"{_fmt(per[c]['solve_time_ms']['median']['median'])} / "
+                f"{_fmt(per[c]['solve_time_ms']['p99']['median'])}"
+                for c in names
+            ],
+            "-",
+        ),
+        (
+            "wall time per trial [s] (median)",
+            [_fmt(per[c]["wall_time_s"]["per_trial_median"]) for c in names],
+            "-",
+        ),
+    ]
+    lines = [
+        "| | " + " | ".join(names) + " | paper sea trials |",
+        "| --- |" + " --- |" * (len(names) + 1),
+        *(f"| {label} | " + " | ".join(cells) + f" | {ref} |" for label, cells, ref in rows),
+    ]
+    conditions = summary.get("by_condition", {})
+    keys = sorted({k for table in conditions.values() for k in table}, key=int)
+    if keys:
+        lines += [
+            "",
+            "Successes per current condition (direction: the current flows towards it, "
+            "clockwise from north):",
+            "",
+            "| condition | direction [deg] | speed [kn] | " + " | ".join(names) + " |",
+            "| --- | --- | --- |" + " --- |" * len(names),
+        ]
+        for key in keys:
+            first = next(t[key] for t in conditions.values() if key in t)
+            cells = []
+            for name in names:
+                entry = conditions.get(name, {}).get(key)
+                cells.append("-" if entry is None else f"{entry['successes']}/{entry['trials']}")
+            lines.append(
+                f"| {int(key) + 1} | {_fmt(first['direction_deg'], 4)} | "
+                f"{_fmt(first['speed_kn'], 3)} | " + " | ".join(cells) + " |"
+            )
+    return "\n".join(lines) + "\n"

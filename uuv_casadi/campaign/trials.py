@@ -1,0 +1,254 @@
+"""One campaign trial: its parameters, its scenario, and a run that never raises.
+
+A trial is reproducible from (campaign seed, trial index) alone: its parameters come from
+``numpy.random.default_rng(SeedSequence([seed, index]))``, whichever worker runs it and in
+whichever order. The generator first draws the mission seed, then one uniform number per
+sampled quantity in the fixed order of `_SLOTS`, whether that quantity is varied or not, so
+varying one more quantity leaves the others' values unchanged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+from typing import Any
+
+import numpy as np
+
+from uuv_casadi.campaign.config import CampaignConfig, Range
+from uuv_casadi.errors import UserError
+from uuv_casadi.runner import mission_metrics
+from uuv_casadi.scenario import Scenario, load_scenario
+from uuv_casadi.simulation.controllers import build_controller
+from uuv_casadi.simulation.mission import MissionResult, run_mission
+from uuv_casadi.simulation.mothership_motion import MothershipMotionConfig
+
+# (parameter name, campaign section, key in the section): the fixed order of the uniforms.
+_SLOTS: tuple[tuple[str, str, str], ...] = (
+    ("current_direction_deg", "current", "direction_deg"),
+    ("current_speed_kn", "current", "speed_kn"),
+    ("heave_amplitude_m", "mothership_heave", "amplitude_m"),
+    ("heave_period_s", "mothership_heave", "period_s"),
+    ("heave_phase_rad", "mothership_heave", "phase_rad"),
+    ("start_dx_m", "uuv_start_offset", "x_m"),
+    ("start_dy_m", "uuv_start_offset", "y_m"),
+    ("start_ddepth_m", "uuv_start_offset", "depth_m"),
+    ("start_dheading_deg", "uuv_start_offset", "heading_deg"),
+    ("usbl_noise_scale", "noise_scale", "usbl"),
+    ("optical_noise_scale", "noise_scale", "optical"),
+    ("nav_noise_scale", "noise_scale", "navigation"),
+    ("usbl_dropout_prob", "", "usbl_dropout_prob"),
+    ("optical_fault_rate_hz", "optical_faults", "rate_hz"),
+    ("optical_fault_size_m", "optical_faults", "size_m"),
+    ("optical_fault_duration_s", "optical_faults", "duration_s"),
+)
+MAX_SEED = 2**31 - 1
+TRAJECTORY_POINTS = 400  # samples kept of a failed trial's trajectory
+RESULT_FIELDS = (
+    "success", "failure_cause", "docking_time_s", "phase_switch_time_s",
+    "terminal_error_x_m", "terminal_error_y_m", "terminal_error_psi_deg",
+    "overshoot_y_m", "overshoot_psi_deg",
+    "solve_ms_median", "solve_ms_p99", "solver_failures",
+    "fixes_rejected", "simulated_s", "wall_time_s", "error",
+)  # fmt: skip
+
+
+def _range(campaign: CampaignConfig, section: str, key: str) -> Range | None:
+    owner = campaign if not section else getattr(campaign, section)
+    return None if owner is None else getattr(owner, key)
+
+
+def trial_parameters(campaign: CampaignConfig, index: int) -> dict[str, Any]:
+    """The plain (JSON-safe) parameters of trial `index`: only the quantities the campaign
+    varies, plus ``trial``, ``mission_seed`` and, for a named current set, ``condition``
+    (the index into the set)."""
+    if index < 0:
+        raise ValueError(f"expected a trial index >= 0, got {index}")
+    rng = np.random.default_rng(np.random.SeedSequence([campaign.seed, index]))
+    params: dict[str, Any] = {"trial": int(index), "mission_seed": int(rng.integers(MAX_SEED))}
+    uniforms = rng.random(len(_SLOTS))
+    conditions = None if campaign.current is None else campaign.current.conditions
+    if conditions is not None:
+        condition = index % len(conditions)
+        direction, speed = conditions[condition]
+        params.update(condition=condition, current_direction_deg=direction, current_speed_kn=speed)
+    for (name, section, key), u in zip(_SLOTS, uniforms, strict=True):
+        bounds = _range(campaign, section, key)
+        if bounds is None or name in params:
+            continue
+        lo, hi = bounds
+        params[name] = float(lo + u * (hi - lo))
+    if "current_direction_deg" in params:
+        params["current_direction_deg"] = float(params["current_direction_deg"]) % 360.0
+    if campaign.mothership_heave is not None:
+        params["heave_mean_depth_m"] = float(campaign.mothership_heave.mean_depth_m)
+    return params
+
+
+def trial_scenario(scenario: Scenario, params: dict[str, Any]) -> tuple[Scenario, int]:
+    """(the scenario with the trial's settings applied, the trial's mission seed).
+
+    The parameters are those of `trial_parameters`; a key left out keeps the scenario's
+    value.
+    """
+    settings = scenario.settings
+    sim, sensors = settings.simulation, settings.sensors
+    replace = dataclasses.replace
+    if "current_direction_deg" in params:
+        sim = replace(
+            sim,
+            current=replace(
+                sim.current,
+                direction_deg=float(params["current_direction_deg"]),
+                speed_kn=float(params["current_speed_kn"]),
+            ),
+        )
+    if "heave_amplitude_m" in params:
+        sim = replace(sim, mothership_motion=_heave(sim.mothership_motion, params))
+    start = sim.uuv_start
+    position = list(start.position_m)
+    for axis, name in enumerate(("start_dx_m", "start_dy_m", "start_ddepth_m")):
+        position[axis] += float(params.get(name, 0.0))
+    heading = start.heading_deg + float(params.get("start_dheading_deg", 0.0))
+    sim = replace(sim, uuv_start=replace(start, position_m=tuple(position), heading_deg=heading))
+    usbl, optical, nav = sensors.usbl, sensors.optical, sensors.navigation
+    if "usbl_noise_scale" in params:
+        k = float(params["usbl_noise_scale"])
+        usbl = replace(usbl, noise_base_m=k * usbl.noise_base_m, noise_per_m=k * usbl.noise_per_m)
+    if "usbl_dropout_prob" in params:
+        usbl = replace(usbl, dropout_prob=float(params["usbl_dropout_prob"]))
+    if "optical_noise_scale" in params:
+        k = float(params["optical_noise_scale"])
+        optical = replace(
+            optical, noise_m=k * optical.noise_m, heading_noise_deg=k * optical.heading_noise_deg
+        )
+    faults = {
+        "optical_fault_rate_hz": "outlier_rate_hz",
+        "optical_fault_size_m": "outlier_size_m",
+        "optical_fault_duration_s": "outlier_duration_s",
+    }
+    optical = replace(optical, **{f: float(params[p]) for p, f in faults.items() if p in params})
+    if "nav_noise_scale" in params:
+        k = float(params["nav_noise_scale"])
+        nav = replace(nav, **{f.name: k * getattr(nav, f.name) for f in dataclasses.fields(nav)})
+    sensors = replace(sensors, usbl=usbl, optical=optical, navigation=nav)
+    settings = replace(settings, simulation=sim, sensors=sensors)
+    return replace(scenario, settings=settings), int(params["mission_seed"])
+
+
+def _heave(motion: MothershipMotionConfig, params: dict[str, Any]) -> MothershipMotionConfig:
+    """The mother-ship motion with the trial's heave law."""
+    mean = float(params.get("heave_mean_depth_m", 12.0))
+    amplitude = float(params["heave_amplitude_m"])
+    period = float(params["heave_period_s"])
+    phase = float(params["heave_phase_rad"])
+    if motion.kind == "drifting":  # z = mean + A sin(...): the same law with phase + pi
+        drifting = dataclasses.replace(
+            motion.drifting,
+            mean_depth_m=mean,
+            amplitude_m=amplitude,
+            period_s=period,
+            phase_rad=math.fmod(phase + math.pi, 2.0 * math.pi),
+        )
+        return dataclasses.replace(motion, drifting=drifting)
+    z = f"{mean!r} - {amplitude!r}*sin(2*pi*t/{period!r} + {phase!r})"
+    return dataclasses.replace(motion, prescribed=dataclasses.replace(motion.prescribed, z=z))
+
+
+def replay_scenario(
+    scenario: Scenario, index: int, seed: int | None = None
+) -> tuple[Scenario, int]:
+    """(scenario, mission seed) of campaign trial `index`; `seed` overrides the campaign's.
+
+    For ``uuv-casadi run CONFIG --trial I``: the same mission a campaign flies as trial I.
+    """
+    campaign = scenario.settings.campaign
+    if campaign is None:
+        raise UserError(f"{scenario.path}: no campaign: section (needed for a trial)")
+    if seed is not None:
+        campaign = dataclasses.replace(campaign, seed=seed)
+    return trial_scenario(scenario, trial_parameters(campaign, index))
+
+
+def run_trial(
+    config_path: str,
+    index: int,
+    controller: str,
+    seed: int | None = None,
+    build_dir: str | None = None,
+) -> dict[str, Any]:
+    """Fly campaign trial `index` of the scenario at `config_path` with `controller`.
+
+    Returns a flat, JSON-safe row: ``trial``, ``controller``, the trial's parameters, then
+    `RESULT_FIELDS` (terminal errors in m and deg, solve times in ms, times in s). A failed
+    trial also carries ``trajectory`` (the rod tip relative to the fork: t, rel_x_m,
+    rel_y_m, rel_height_m, at most TRAJECTORY_POINTS samples). Never raises: an exception
+    becomes a row whose ``error`` is its one-line message. `seed` overrides the campaign
+    seed; `build_dir` sets $UUV_CASADI_BUILD_DIR (the solver cache) in this process.
+    """
+    row: dict[str, Any] = {"trial": int(index), "controller": controller}
+    started = time.perf_counter()
+    try:
+        if build_dir:
+            os.environ["UUV_CASADI_BUILD_DIR"] = build_dir
+        base = load_scenario(config_path)
+        campaign = base.settings.campaign
+        if campaign is None:
+            raise ValueError(f"{config_path}: no campaign: section")
+        if seed is not None:
+            campaign = dataclasses.replace(campaign, seed=seed)
+        params = trial_parameters(campaign, index)
+        row.update(params)
+        scenario, mission_seed = trial_scenario(base, params)
+        flown = build_controller(scenario, controller)
+        result = run_mission(scenario, flown, controller, mission_seed)
+        metrics = mission_metrics(scenario, result)
+    except Exception as exc:  # recorded, never raised: one trial must not stop a campaign
+        text = str(exc).strip().splitlines()
+        row.update({f: None for f in RESULT_FIELDS})
+        row["success"] = False
+        row["wall_time_s"] = time.perf_counter() - started
+        row["error"] = f"{type(exc).__name__}: {text[0] if text else ''}"[:300]
+        return row
+    row.update(_result_fields(metrics, result))
+    if not result.success and result.rows:
+        row["trajectory"] = _trajectory(result)
+    return row
+
+
+def _get(metrics: dict, *path: str) -> Any:
+    value: Any = metrics
+    for key in path:
+        value = value.get(key) if isinstance(value, dict) else None
+    return value
+
+
+def _result_fields(metrics: dict, result: MissionResult) -> dict[str, Any]:
+    return {
+        "success": bool(metrics.get("success")),
+        "failure_cause": metrics.get("failure_cause"),
+        "docking_time_s": metrics.get("docking_time_s"),
+        "phase_switch_time_s": metrics.get("phase_switch_time_s"),
+        "terminal_error_x_m": _get(metrics, "terminal_error", "x_m"),
+        "terminal_error_y_m": _get(metrics, "terminal_error", "y_m"),
+        "terminal_error_psi_deg": _get(metrics, "terminal_error", "psi_deg"),
+        "overshoot_y_m": _get(metrics, "overshoot", "y_m"),
+        "overshoot_psi_deg": _get(metrics, "overshoot", "psi_deg"),
+        "solve_ms_median": _get(metrics, "solve_time_ms", "median"),
+        "solve_ms_p99": _get(metrics, "solve_time_ms", "p99"),
+        "solver_failures": int(result.solver_failures),
+        "fixes_rejected": int(result.estimator.get("rejected", 0)),
+        "simulated_s": metrics.get("simulated_s"),
+        "wall_time_s": float(result.wall_time_s),
+        "error": None,
+    }
+
+
+def _trajectory(result: MissionResult) -> dict[str, list[float]]:
+    ts = result.timeseries()
+    n = len(ts["t"])
+    keep = np.unique(np.linspace(0, n - 1, min(n, TRAJECTORY_POINTS)).round().astype(int))
+    names = ("t", "rel_x_m", "rel_y_m", "rel_height_m")
+    return {name: [round(float(v), 4) for v in np.asarray(ts[name], float)[keep]] for name in names}
