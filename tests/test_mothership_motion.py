@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from uuv_casadi.config import from_mapping
 from uuv_casadi.errors import ConfigError
-from uuv_casadi.simulation.mothership_motion import (
+from uuv_casadi.model.mothership_motion import (
     DriftingMotion,
     MothershipMotionConfig,
     MothershipTrajectory,

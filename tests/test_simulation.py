@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from uuv_casadi.mission.state_machine import MissionConfig
+from uuv_casadi.model.mothership_motion import MothershipMotionConfig, PrescribedMotion
 from uuv_casadi.runner import run_to_dir
 from uuv_casadi.scenario import InitialPose, load_scenario
 from uuv_casadi.simulation.controllers import build_controller
 from uuv_casadi.simulation.mission import run_mission
-from uuv_casadi.simulation.mothership_motion import MothershipMotionConfig, PrescribedMotion
 
 from .conftest import PAPER, scenario_variant
 

@@ -21,8 +21,8 @@ from uuv_casadi.guidance.sensors import NavConfig, OpticalConfig, UsblConfig
 from uuv_casadi.mission.state_machine import MissionConfig
 from uuv_casadi.model.current import CurrentConfig
 from uuv_casadi.model.mothership import MothershipParams, load_mothership
+from uuv_casadi.model.mothership_motion import MothershipMotionConfig, PrescribedMotion
 from uuv_casadi.model.params import Vec3, VehicleParams, load_vehicle
-from uuv_casadi.simulation.mothership_motion import MothershipMotionConfig, PrescribedMotion
 
 CONTROLLERS = ("pid", "mpc", "qlpv_mpc", "nmpc")
 

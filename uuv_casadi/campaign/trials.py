@@ -19,11 +19,11 @@ import numpy as np
 
 from uuv_casadi.campaign.config import CampaignConfig, Range
 from uuv_casadi.errors import UserError
+from uuv_casadi.model.mothership_motion import MothershipMotionConfig
 from uuv_casadi.runner import mission_metrics
 from uuv_casadi.scenario import Scenario, load_scenario
 from uuv_casadi.simulation.controllers import build_controller
 from uuv_casadi.simulation.mission import MissionResult, run_mission
-from uuv_casadi.simulation.mothership_motion import MothershipMotionConfig
 
 # (parameter name, campaign section, key in the section): the fixed order of the uniforms.
 _SLOTS: tuple[tuple[str, str, str], ...] = (

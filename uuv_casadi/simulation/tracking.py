@@ -16,10 +16,10 @@ from uuv_casadi.controller.mpc import MpcController
 from uuv_casadi.formulation.solvers import PhaseSolver
 from uuv_casadi.mission.geometry import depth_limit, docking_reference
 from uuv_casadi.model.current import CurrentConfig
+from uuv_casadi.model.mothership_motion import MothershipTrajectory, PrescribedMotion
 from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scenario import Scenario
-from uuv_casadi.simulation.mothership_motion import MothershipTrajectory, PrescribedMotion
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 
 UUV_START = np.array([0.0, 0.0, 6.0, 0.0, 0.0, 0.0])  # PAPER.md §8: at rest, 6 m depth
