@@ -18,7 +18,6 @@ import numpy as np
 import uuv_casadi
 from uuv_casadi.codegen.compiler import CodegenError, casadi_dir, solver_library
 from uuv_casadi.codegen.generate import work_sizes, write_c_sources
-from uuv_casadi.formulation.phase import QpSolver
 from uuv_casadi.formulation.qp import STEP_INPUTS, STEP_OUTPUTS
 from uuv_casadi.formulation.solvers import PhaseSolver
 
@@ -166,7 +165,3 @@ def write_example_input(
         lines.append(" ".join(f"{x:.17g}" for f in flat for x in f))
     path.write_text("\n".join(lines) + "\n")
     return path
-
-
-def uses_library(solver: QpSolver) -> bool:
-    return solver_library(solver).needs_library

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
-import numpy as np
 
 from uuv_casadi.model.dynamics import vehicle_rhs
 from uuv_casadi.model.params import VehicleParams
@@ -64,10 +63,3 @@ def build_plant(params: VehicleParams) -> PlantModel:
         forces=ca.Function("plant_forces", [x], [forces], ["x"], ["tau_and_rate"]),
         n_thrusters=n,
     )
-
-
-def steady_rpm_state(params: VehicleParams, thrust: np.ndarray) -> np.ndarray:
-    """Lag states [rpm; rpm_dot] at rest for a constant actual thrust per thruster [N]."""
-    k = params.thrusters.thrust_coefficient
-    rpm = np.sign(thrust) * np.sqrt(np.abs(thrust) / k)
-    return np.concatenate([rpm, np.zeros_like(rpm)])

@@ -12,7 +12,6 @@ not know which one it holds.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -97,9 +96,3 @@ def build_controller(scenario: Scenario, name: str, backend: str | None = None):
         solvers = {p: compiled_solver(s) for p, s in solvers.items()}
     lag = scenario.vehicle.thrusters.lag if mpc.with_lag else None
     return MpcController(solvers, lag, "long")
-
-
-def with_mpc(scenario: Scenario, mpc: MpcConfig) -> Scenario:
-    """The scenario with a different proposed-MPC configuration."""
-    settings = dataclasses.replace(scenario.settings, mpc=mpc)
-    return dataclasses.replace(scenario, settings=settings)
