@@ -13,8 +13,8 @@ import sys
 import time
 
 from uuv_casadi.scenario import load_scenario
-from uuv_casadi.simulation.controllers import build_controller
-from uuv_casadi.simulation.mission import run_mission
+from uuv_casadi.simulation.mission_loop import run_mission
+from uuv_casadi.simulation.registry import build_controller
 
 
 def main(path: str = "configs/paper_docking.yaml") -> None:

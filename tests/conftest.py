@@ -9,7 +9,8 @@ import yaml
 
 from uuv_casadi.formulation.solvers import build_phase_solvers
 from uuv_casadi.model.mothership import load_mothership
-from uuv_casadi.model.params import VehicleParams, load_vehicle
+from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.vehicle import load_vehicle
 from uuv_casadi.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -20,18 +20,18 @@ import numpy as np
 import pytest
 import yaml
 
-from uuv_casadi.campaign.config import TABLE3_CURRENTS, CampaignConfig, CurrentSampling
-from uuv_casadi.campaign.config import OpticalFaultSampling as Faults
 from uuv_casadi.campaign.plots import plot_polar, plot_terminal_histograms
 from uuv_casadi.campaign.runner import TrialLog, run_campaign
 from uuv_casadi.campaign.summary import summarise, summary_markdown, wilson_interval
 from uuv_casadi.campaign.trials import replay_scenario, run_trial, trial_parameters, trial_scenario
 from uuv_casadi.cli import main
 from uuv_casadi.errors import ConfigError, UserError
-from uuv_casadi.runner import mission_metrics
+from uuv_casadi.reporting import mission_metrics
 from uuv_casadi.scenario import load_scenario
-from uuv_casadi.simulation.controllers import build_controller
-from uuv_casadi.simulation.mission import run_mission
+from uuv_casadi.scenario.sampling import TABLE3_CURRENTS, CampaignConfig, CurrentSampling
+from uuv_casadi.scenario.sampling import OpticalFaultSampling as Faults
+from uuv_casadi.simulation.mission_loop import run_mission
+from uuv_casadi.simulation.registry import build_controller
 
 from .conftest import ROOT
 

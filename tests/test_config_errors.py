@@ -10,7 +10,7 @@ import yaml
 
 from uuv_casadi.errors import ConfigError
 from uuv_casadi.model.mothership import load_mothership
-from uuv_casadi.model.params import load_vehicle
+from uuv_casadi.model.vehicle import load_vehicle
 
 from .conftest import MOTHERSHIP_FILE, VEHICLE_FILE
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy import signal
 from scipy.linalg import expm
 
-from uuv_casadi.discretisation.hold import discretise
+from uuv_casadi.discretisation.hold import Hold, Method, discretise
 
 
 def _random_system(seed: int, kind: str):
@@ -37,13 +37,13 @@ def test_exact_zoh_and_foh_match_scipy(seed, kind, dt):
     a, b = _random_system(seed, kind)
     c, d = np.eye(a.shape[0]), np.zeros_like(b)
     ad, bd, *_ = signal.cont2discrete((a, b, c, d), dt, "zoh")
-    zoh = discretise(a, b, dt, "zoh", "exact")
+    zoh = discretise(a, b, dt, Hold.ZOH, Method.EXACT)
     np.testing.assert_allclose(zoh.A, ad, atol=1e-10)
     np.testing.assert_allclose(zoh.B0, bd, atol=1e-10)
     np.testing.assert_allclose(zoh.B1, 0)
     # scipy's FOH state is xi = x - B1 u (see uuv_casadi.discretisation.hold).
     ad, bd, _, dd, _ = signal.cont2discrete((a, b, c, d), dt, "foh")
-    foh = discretise(a, b, dt, "foh", "exact")
+    foh = discretise(a, b, dt, Hold.FOH, Method.EXACT)
     np.testing.assert_allclose(foh.A, ad, atol=1e-10)
     np.testing.assert_allclose(foh.B0 + foh.A @ foh.B1, bd, atol=1e-10)
     np.testing.assert_allclose(c @ foh.B1, dd, atol=1e-10)
@@ -59,11 +59,11 @@ def test_foh_is_exact_for_a_ramp_input():
     big[:n, :n], big[:n, n : n + m], big[n : n + m, n + m :] = a, b, np.eye(m) / dt
     x0 = np.arange(n, dtype=float)
     z = expm(big * dt) @ np.concatenate([x0, u0, u1 - u0])
-    foh = discretise(a, b, dt, "foh", "exact")
+    foh = discretise(a, b, dt, Hold.FOH, Method.EXACT)
     np.testing.assert_allclose(foh.A @ x0 + foh.B0 @ u0 + foh.B1 @ u1, z[:n], atol=1e-11)
 
 
-@pytest.mark.parametrize(("hold", "order"), [("zoh", 2), ("foh", 3)])
+@pytest.mark.parametrize(("hold", "order"), [(Hold.ZOH, 2), (Hold.FOH, 3)])
 def test_series_one_step_error_order(hold, order):
     a, b = _random_system(11, "stable")
     n, m = b.shape
@@ -72,10 +72,10 @@ def test_series_one_step_error_order(hold, order):
     errors = []
     for dt in (0.04, 0.02, 0.01):
         u0, u1 = np.ones(m), np.ones(m) + u_rate * dt
-        if hold == "zoh":
+        if hold is Hold.ZOH:
             u1 = u0
-        exact = discretise(a, b, dt, hold, "exact")
-        series = discretise(a, b, dt, hold, "series")
+        exact = discretise(a, b, dt, hold, Method.EXACT)
+        series = discretise(a, b, dt, hold, Method.SERIES)
         step = [d.A @ x0 + d.B0 @ u0 + d.B1 @ u1 for d in (exact, series)]
         errors.append(np.linalg.norm(step[0] - step[1]))
     ratios = np.array(errors[:-1]) / np.array(errors[1:])
@@ -84,4 +84,4 @@ def test_series_one_step_error_order(hold, order):
 
 def test_bad_step_is_rejected():
     with pytest.raises(ValueError, match="dt must be positive"):
-        discretise(np.eye(2), np.ones((2, 1)), -0.1, "zoh", "exact")
+        discretise(np.eye(2), np.ones((2, 1)), -0.1, Hold.ZOH, Method.EXACT)

@@ -65,7 +65,7 @@ def test_tracking_run_converges_and_stays_feasible(record):
 def test_phase_swap_is_continuous(scenario, qp_solvers, record):
     """The first input after the swap = the last input + the new solution's first move (no
     restart from zero), the warm start is the resampled plan, and the move is small."""
-    from uuv_casadi.model.summary import max_generalised_force
+    from uuv_casadi.model.derived import max_generalised_force
 
     t = np.array(record.times)
     k = int(np.searchsorted(t, 20.0))

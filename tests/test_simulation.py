@@ -14,10 +14,10 @@ import pytest
 
 from uuv_casadi.mission.state_machine import MissionConfig
 from uuv_casadi.model.mothership_motion import MothershipMotionConfig, PrescribedMotion
-from uuv_casadi.runner import run_to_dir
+from uuv_casadi.reporting import run_to_dir
 from uuv_casadi.scenario import InitialPose, load_scenario
-from uuv_casadi.simulation.controllers import build_controller
-from uuv_casadi.simulation.mission import run_mission
+from uuv_casadi.simulation.mission_loop import run_mission
+from uuv_casadi.simulation.registry import build_controller
 
 from .conftest import PAPER, scenario_variant
 
@@ -77,7 +77,7 @@ def test_runs_are_reproducible_from_the_seed(short_scenario):
 
 
 def test_interrupted_run_keeps_readable_files(short_scenario, tmp_path, monkeypatch):
-    import uuv_casadi.runner as runner
+    import uuv_casadi.reporting as runner
 
     real = runner.build_controller
 

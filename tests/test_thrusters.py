@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import signal
 
-from uuv_casadi.discretisation.hold import discretise
+from uuv_casadi.discretisation.hold import Hold, Method, discretise
 from uuv_casadi.model.thrusters import (
     CONTROLLED_DOFS,
     allocation_matrix,
@@ -54,7 +54,7 @@ def test_lag_step_response_matches_scipy(vehicle):
     dt = 0.05
     t = np.arange(0, 20, dt)
     _, expected = signal.step(signal.TransferFunction([lag.gain], [1, lag.a1, lag.a0]), T=t)
-    d = discretise(a, b, dt, "zoh", "exact")
+    d = discretise(a, b, dt, Hold.ZOH, Method.EXACT)
     x = np.zeros(2)
     response = []
     for _ in t:

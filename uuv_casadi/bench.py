@@ -26,12 +26,19 @@ from uuv_casadi.codegen.compiled import compiled_solver, solver_key
 from uuv_casadi.codegen.example import make, run_example
 from uuv_casadi.codegen.export import export_phase, write_example_input
 from uuv_casadi.controller.mpc import RESIDUAL_TOLERANCE
-from uuv_casadi.formulation.qp import STEP_INPUTS, STEP_OUTPUTS
-from uuv_casadi.formulation.solvers import PhaseSolver, build_phase_solvers
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.qp import Formulation
+from uuv_casadi.formulation.signature import STEP_INPUTS, StepInputs, call_step
+from uuv_casadi.formulation.solvers import Execution, PhaseSolver, build_phase_solvers
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.tracking import tracking_run
 
-BACKENDS = ("c", "casadi", "ipopt")
+#: The backends `--backend` names: (how the step is formulated, where it runs).
+BACKENDS = {
+    "c": (Formulation.CONDENSED_QP, Execution.C),
+    "casadi": (Formulation.CONDENSED_QP, Execution.CASADI),
+    "ipopt": (Formulation.IPOPT_REFERENCE, Execution.CASADI),
+}
 RECORD_DURATION_S = 240.0
 RECORD_SWITCH_S = 120.0
 
@@ -54,44 +61,49 @@ def machine_info() -> dict[str, Any]:
     }
 
 
-def recorded_inputs(scenario: Scenario, solvers: dict[str, PhaseSolver]) -> dict[str, list[tuple]]:
+def recorded_inputs(
+    scenario: Scenario, solvers: dict[Phase, PhaseSolver]
+) -> dict[Phase, list[StepInputs]]:
     """Step-function inputs per phase from the recorded tracking run (cached on disk)."""
     key = content_key(
-        "record", RECORD_DURATION_S, RECORD_SWITCH_S,
+        "record-by-name", RECORD_DURATION_S, RECORD_SWITCH_S,
         *(solver_key(s) for s in solvers.values()),
     )  # fmt: skip
     path = build_root() / f"record-{key}.npz"
     if path.is_file():
-        data = np.load(path)
+        with np.load(path) as data:  # each array decompressed once, then indexed
+            arrays = {name: np.array(data[name]) for name in data.files}
         return {
             phase: [
-                tuple(data[f"{phase}_{i}"][k] for i in range(len(STEP_INPUTS)))
-                for k in range(data[f"{phase}_0"].shape[0])
+                StepInputs(**{name: arrays[f"{phase.value}_{name}"][k] for name in STEP_INPUTS})
+                for k in range(arrays[f"{phase.value}_x"].shape[0])
             ]
             for phase in solvers
         }
     record = tracking_run(scenario, solvers, RECORD_DURATION_S, RECORD_SWITCH_S)
     per_phase = {p: record.phase_inputs(p) for p in solvers}
     arrays = {
-        f"{phase}_{i}": np.array([np.asarray(step[i], dtype=float) for step in steps])
+        f"{phase.value}_{name}": np.array(
+            [np.asarray(getattr(step, name), dtype=float) for step in steps]
+        )
         for phase, steps in per_phase.items()
-        for i in range(len(STEP_INPUTS))
+        for name in STEP_INPUTS
     }
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez(path, **arrays)
     return per_phase
 
 
-def time_backend(solver: PhaseSolver, steps: list[tuple]) -> dict[str, Any]:
+def time_backend(solver: PhaseSolver, steps: list[StepInputs]) -> dict[str, Any]:
     """Per-step wall time [ms] of `solver` over recorded `steps`, and QP iterations if known."""
     times, iterations, failures = [], [], 0
-    solver.function(*steps[0])  # load / warm the code
+    call_step(solver.function, steps[0])  # load / warm the code
     for step in steps:
         t0 = time.perf_counter()
-        out = solver.function(*step)
+        out = call_step(solver.function, step)
         times.append((time.perf_counter() - t0) * 1e3)
-        residual = float(np.ravel(np.array(out[STEP_OUTPUTS.index("residual")]))[0])
-        if not (np.all(np.isfinite(np.array(out[0]))) and residual <= RESIDUAL_TOLERANCE):
+        residual = float(np.ravel(out.residual)[0])
+        if not (np.all(np.isfinite(out.du)) and residual <= RESIDUAL_TOLERANCE):
             failures += 1
         try:
             count = solver.function.stats().get("iter_count", -1)
@@ -101,8 +113,8 @@ def time_backend(solver: PhaseSolver, steps: list[tuple]) -> dict[str, Any]:
             iterations.append(count)
     t = np.array(times)
     return {
-        "phase": solver.phase,
-        "backend": solver.backend,
+        "phase": solver.phase.value,
+        "backend": solver.label,
         "steps": len(steps),
         "median_ms": float(np.median(t)),
         "p90_ms": float(np.percentile(t, 90)),
@@ -120,15 +132,16 @@ def run_bench(
     """Run the benchmark; returns the JSON document of `uuv-casadi bench --json`."""
     qp = build_phase_solvers(scenario.vehicle, scenario.mpc)
     recorded = recorded_inputs(scenario, qp)
-    candidates: dict[str, dict[str, PhaseSolver]] = {}
-    if "c" in backends:
-        candidates["c"] = {p: compiled_solver(s) for p, s in qp.items()}
-    if "casadi" in backends:
-        candidates["casadi"] = {
-            p: PhaseSolver(p, s.spec, s.function, s.problem, "casadi") for p, s in qp.items()
-        }
-    if "ipopt" in backends:
-        candidates["ipopt"] = build_phase_solvers(scenario.vehicle, scenario.mpc, backend="ipopt")
+    candidates: dict[str, dict[Phase, PhaseSolver]] = {}
+    for name in backends:
+        formulation, execution = BACKENDS[name]
+        if formulation is Formulation.CONDENSED_QP:
+            solvers = qp
+        else:
+            solvers = build_phase_solvers(scenario.vehicle, scenario.mpc, formulation)
+        if execution is Execution.C:
+            solvers = {p: compiled_solver(s) for p, s in solvers.items()}
+        candidates[name] = solvers
     results = []
     for phase, phase_steps in recorded.items():
         n = len(phase_steps) if steps is None else min(steps, len(phase_steps))
@@ -153,7 +166,7 @@ def run_bench(
             timing = run_example(folder, solver.symbol, records, reps=1)
             pure_c.append(
                 {
-                    "phase": phase,
+                    "phase": phase.value,
                     "median_ms": timing.median_ms,
                     "p99_ms": timing.p99_ms,
                     "max_ms": timing.max_ms,

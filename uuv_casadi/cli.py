@@ -8,13 +8,13 @@ import os
 import sys
 from collections.abc import Sequence
 
-from uuv_casadi.campaign.cli import add_parser as add_montecarlo_parser
+from uuv_casadi.campaign.command import add_parser as add_montecarlo_parser
 from uuv_casadi.errors import UserError
 
 
 def _cmd_model_show(args: argparse.Namespace) -> int:
-    from uuv_casadi.model.params import load_vehicle
-    from uuv_casadi.model.summary import summary
+    from uuv_casadi.model.derived import summary
+    from uuv_casadi.model.vehicle import load_vehicle
 
     info = summary(load_vehicle(args.file))
     if args.json:
@@ -43,20 +43,18 @@ def _cmd_model_show(args: argparse.Namespace) -> int:
 def _cmd_codegen(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from uuv_casadi.bench import recorded_inputs
     from uuv_casadi.codegen.compiled import solver_key
-    from uuv_casadi.codegen.export import export_phase, write_example_input
+    from uuv_casadi.codegen.export import example_inputs, export_phase, write_example_input
     from uuv_casadi.formulation.solvers import build_phase_solvers
     from uuv_casadi.scenario import load_scenario
 
     scenario = load_scenario(args.config)
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
-    recorded = recorded_inputs(scenario, solvers)
     out = Path(args.out)
     for phase, solver in solvers.items():
         key = solver_key(solver)
-        exported = export_phase(solver, out / phase, args.config, key)
-        write_example_input(exported.folder, recorded[phase][:20])
+        exported = export_phase(solver, out / phase.value, args.config, key)
+        write_example_input(exported.folder, example_inputs(solver))
         sizes = exported.sizes
         print(
             f"{exported.folder}: {solver.symbol} (sz_w = {sizes['sz_w'] * 8} B, "
@@ -72,7 +70,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from uuv_casadi.formulation.phase import QpSolver
     from uuv_casadi.scenario import load_scenario, with_qp_solver
 
-    backends = BACKENDS if args.backend == "all" else (args.backend,)
+    if args.backend not in (*BACKENDS, "all"):
+        raise UserError(
+            f"--backend: expected one of {', '.join(BACKENDS)} or all, got {args.backend!r}"
+        )
+    backends = tuple(BACKENDS) if args.backend == "all" else (args.backend,)
     if args.steps is not None and args.steps < 1:
         raise UserError(f"--steps: expected a positive number of steps, got {args.steps}")
     scenario = load_scenario(args.config)
@@ -89,26 +91,26 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _load_for_run(args: argparse.Namespace):
-    from uuv_casadi.scenario import CONTROLLERS, load_scenario
+    from uuv_casadi.controller.interface import ControllerKind
+    from uuv_casadi.scenario import load_scenario
 
     scenario = load_scenario(args.config)
     names = getattr(args, "controllers", None)
-    names = (
-        names.split(",") if names else [args.controller or scenario.settings.controllers.default]
-    )
+    default = scenario.settings.controllers.default.value
+    names = names.split(",") if names else [args.controller or default]
+    known = [k.value for k in ControllerKind]
     for name in names:
-        if name not in CONTROLLERS:
+        if name not in known:
             raise UserError(
-                f"--controller: unknown controller {name!r}; "
-                f"expected one of {', '.join(CONTROLLERS)}"
+                f"--controller: unknown controller {name!r}; expected one of {', '.join(known)}"
             )
-    return scenario, names
+    return scenario, [ControllerKind(name) for name in names]
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from uuv_casadi.runner import run_to_dir
+    from uuv_casadi.reporting import run_to_dir
 
     scenario, names = _load_for_run(args)
     seed = args.seed
@@ -120,17 +122,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
             raise UserError(f"--trial: expected a trial index >= 0, got {args.trial}")
         scenario, seed = replay_scenario(scenario, args.trial, args.seed)
         stem = f"{stem}-trial{args.trial}"
-    out = Path(args.out or f"runs/{stem}-{names[0]}")
+    out = Path(args.out or f"runs/{stem}-{names[0].value}")
     result, metrics = run_to_dir(scenario, names[0], out, seed, progress=not args.quiet)
     verdict = "docked" if metrics.get("success") else f"not docked ({metrics.get('failure_cause')})"
-    print(f"{names[0]}: {verdict} after {metrics.get('simulated_s', 0):.1f} s; wrote {out}/")
+    print(f"{names[0].value}: {verdict} after {metrics.get('simulated_s', 0):.1f} s; wrote {out}/")
     return 130 if result.interrupted else 0
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from uuv_casadi.runner import compare_to_dir
+    from uuv_casadi.reporting import compare_to_dir
 
     scenario, names = _load_for_run(args)
     out = Path(args.out or f"runs/{Path(args.config).stem}-compare")
@@ -144,8 +146,8 @@ def _cmd_steptest(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from uuv_casadi.config import from_mapping, load_yaml
-    from uuv_casadi.model.params import load_vehicle
-    from uuv_casadi.simulation.step_test import StepTestFile, format_step_test, run_step_test
+    from uuv_casadi.model.vehicle import load_vehicle
+    from uuv_casadi.simulation.step_response import StepTestFile, format_step_test, run_step_test
 
     path = Path(args.config)
     settings = from_mapping(StepTestFile, load_yaml(path), str(path))
@@ -178,7 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="simulate one docking mission")
     run.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
-    run.add_argument("--controller", help="pid, mpc or qlpv_mpc (default: the config's)")
+    run.add_argument("--controller", help="pid, mpc, qlpv_mpc or nmpc (default: the config's)")
     run.add_argument("--seed", type=int, default=None, help="random seed (default: the config's)")
     run.add_argument(
         "--trial", type=int, default=None,
@@ -203,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="per-step solve time per phase and backend")
     bench.add_argument("config", nargs="?", default="configs/paper_docking.yaml")
-    bench.add_argument("--backend", choices=["c", "casadi", "ipopt", "all"], default="all")
+    bench.add_argument("--backend", default="all", help="c, casadi, ipopt or all")
     bench.add_argument("--steps", type=int, default=None, help="recorded steps per phase")
     bench.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     bench.add_argument(

@@ -116,7 +116,9 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
         if not isinstance(value, dict):
             raise ConfigError(source, key, f"expected a mapping, got {_describe(value)}")
         return {
-            str(k): _convert(args[1], v, source, f"{key}.{k}" if key else str(k))
+            _dict_key(args[0], k, source, f"{key}.{k}" if key else str(k)): _convert(
+                args[1], v, source, f"{key}.{k}" if key else str(k)
+            )
             for k, v in value.items()
         }
     if tp is float:
@@ -136,6 +138,17 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
             raise ConfigError(source, key, f"expected a string, got {_describe(value)}")
         return value
     raise TypeError(f"unsupported field type {tp!r} at {key}")  # a programming error
+
+
+def _dict_key(tp: Any, value: Any, source: str, key: str) -> Any:
+    """A mapping's key: a string, or a member of an enum (an unknown one is a ConfigError)."""
+    if isinstance(tp, type) and issubclass(tp, enum.Enum):
+        try:
+            return tp(value)
+        except ValueError:
+            choices = ", ".join(repr(m.value) for m in tp)
+            raise ConfigError(source, key, f"unknown key (expected one of {choices})") from None
+    return str(value)
 
 
 def _convert_dataclass(cls: Any, value: Any, source: str, key: str) -> Any:

@@ -34,16 +34,17 @@ from typing import Any
 
 from tqdm import tqdm
 
-from uuv_casadi.campaign.config import CampaignConfig
 from uuv_casadi.campaign.plots import plot_failed_trajectories, plot_polar, plot_terminal_histograms
 from uuv_casadi.campaign.summary import summarise, summary_markdown
 from uuv_casadi.campaign.trials import RESULT_FIELDS, run_trial, trial_parameters
 from uuv_casadi.codegen.cache import content_key
+from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.errors import UserError
-from uuv_casadi.scenario import CONTROLLERS, Scenario, load_scenario
-from uuv_casadi.simulation.controllers import build_controller
+from uuv_casadi.scenario import Scenario, load_scenario
+from uuv_casadi.scenario.sampling import CampaignConfig
+from uuv_casadi.simulation.registry import build_controller
 
-RUNNABLE = tuple(c for c in CONTROLLERS if c != "nmpc")
+RUNNABLE = tuple(k.value for k in ControllerKind if k is not ControllerKind.NMPC)
 TRIALS_CSV = "trials.csv"
 
 
@@ -155,8 +156,8 @@ def prepare_solvers(scenario: Scenario, controllers: Sequence[str]) -> None:
     """Build (compile, for the C backend) each MPC controller's solvers once, here, so that
     the workers only load them from the shared cache."""
     for name in controllers:
-        if name in ("mpc", "qlpv_mpc"):
-            build_controller(scenario, name)
+        if ControllerKind(name) in (ControllerKind.MPC, ControllerKind.QLPV_MPC):
+            build_controller(scenario, ControllerKind(name))
 
 
 @contextlib.contextmanager
@@ -242,7 +243,7 @@ def run_campaign(
         raise UserError(f"--trials: expected a positive number of trials, got {count}")
     if workers is not None and workers < 1:
         raise UserError(f"--workers: expected a positive number of workers, got {workers}")
-    names = list(controllers or [scenario.settings.controllers.default])
+    names = list(controllers or [scenario.settings.controllers.default.value])
     for name in names:
         if name not in RUNNABLE:
             raise UserError(

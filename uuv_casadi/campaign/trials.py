@@ -17,13 +17,14 @@ from typing import Any
 
 import numpy as np
 
-from uuv_casadi.campaign.config import CampaignConfig, Range
 from uuv_casadi.errors import UserError
 from uuv_casadi.model.mothership_motion import MothershipMotionConfig
-from uuv_casadi.runner import mission_metrics
+from uuv_casadi.reporting import mission_metrics
 from uuv_casadi.scenario import Scenario, load_scenario
-from uuv_casadi.simulation.controllers import build_controller
-from uuv_casadi.simulation.mission import MissionResult, run_mission
+from uuv_casadi.scenario.sampling import CampaignConfig, Range
+from uuv_casadi.simulation.log import MissionResult
+from uuv_casadi.simulation.mission_loop import run_mission
+from uuv_casadi.simulation.registry import build_controller
 
 # (parameter name, campaign section, key in the section): the fixed order of the uniforms.
 _SLOTS: tuple[tuple[str, str, str], ...] = (

@@ -5,7 +5,7 @@ section, the vehicle model, the package's code and the CasADi version), the comp
 and the compiler: any change to any of them gives a new folder, so a cached library can
 never be out of date with the code (generating the C takes ~25 ms; compiling, seconds).
 The compiled Function keeps the in-process one's signature (`casadi.external`), so the
-controller and the benchmark do not know which backend they hold.
+controller and the benchmark do not know where their step runs.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from uuv_casadi.codegen.compiler import (
     find_compiler,
 )
 from uuv_casadi.codegen.generate import write_c_sources
-from uuv_casadi.formulation.solvers import PhaseSolver
+from uuv_casadi.formulation.solvers import Execution, PhaseSolver
 
 MANIFEST = "manifest.json"
 
@@ -59,7 +59,7 @@ def compiled_solver(solver: PhaseSolver, root: Path | None = None) -> PhaseSolve
             f"cannot load {library} ({str(exc).splitlines()[0][:120]}); "
             f"delete {folder} to rebuild it"
         ) from None
-    return PhaseSolver(solver.phase, solver.spec, function, solver.problem, "c")
+    return solver.running(Execution.C, function)
 
 
 def _build(solver: PhaseSolver, staging: Path, folder: Path, key: str) -> None:

@@ -18,29 +18,19 @@ import numpy as np
 import uuv_casadi
 from uuv_casadi.codegen.compiler import CodegenError, casadi_dir, solver_library
 from uuv_casadi.codegen.generate import work_sizes, write_c_sources
-from uuv_casadi.formulation.qp import STEP_INPUTS, STEP_OUTPUTS
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.signature import (
+    INPUT_MEANING,
+    OUTPUT_MEANING,
+    STEP_INPUTS,
+    STEP_OUTPUTS,
+    StepInputs,
+)
 from uuv_casadi.formulation.solvers import PhaseSolver
+from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS, POSE_NAMES, StateLayout
 
-INPUT_MEANING = {
-    "x": "estimated controller state (velocities, pose, lag states) now",
-    "x_prev": "the same one control period ago",
-    "u_start": "commanded [tau_u, tau_v, tau_w, tau_q, tau_r] at the start of the last period",
-    "u_end": "commanded forces held now (ZOH: = u_start; FOH: end of the last ramp)",
-    "ref": "reference pose [x, y, z, theta, psi] at steps 1..Np [m, rad]",
-    "depth_limit": "largest allowed depth at steps 1..Np [m] (the mother ship's deck)",
-    "psi_ms": "mother ship heading [rad]",
-    "du_guess": "warm start for the moves (the previous plan, shifted)",
-    "d_prev": "the previous step's output d (zeros on the first step)",
-    "d_gain": "low-pass gain g in (0, 1] on the one-step residual (1 on the first step)",
-    "current": "estimated current, NED [m/s] (zeros: the paper's still-water model)",
-}
-OUTPUT_MEANING = {
-    "du": "input moves; apply u_end + du[:, 0]",
-    "y_pred": "predicted pose at steps 1..Np",
-    "slack": "slack of each soft constraint family",
-    "residual": "largest constraint violation of the returned point (check it)",
-    "d": "filtered one-step residual; pass it back as d_prev next step",
-}
+#: Records in the export's example input.
+EXAMPLE_STEPS = 20
 
 
 class _Template(string.Template):
@@ -64,7 +54,7 @@ def _render(name: str, values: dict) -> str:
 
 @dataclass(frozen=True)
 class ExportedPhase:
-    phase: str
+    phase: Phase
     folder: Path
     sizes: dict[str, int]
 
@@ -109,7 +99,7 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
     out_nnz = [fn.sparsity_out(i).nnz() for i in range(fn.n_out())]
     values = {
         "symbol": solver.symbol,
-        "phase": solver.phase,
+        "phase": solver.phase.value,
         "needs_note": needs_note,
         "solver_vars": solver_vars,
         "sz_arg": sizes["sz_arg"],
@@ -154,14 +144,48 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
     return ExportedPhase(solver.phase, folder, sizes)
 
 
+def example_inputs(solver: PhaseSolver, count: int = EXAMPLE_STEPS) -> list[StepInputs]:
+    """A short deterministic set of step inputs, no simulation needed: the UUV at rest at
+    6 m depth, heading 0, asked to reach a target 0.5-4 m ahead, abeam and below it, with
+    a heading change of up to 0.2 rad, the deck 6 m below the target, in a 0.5 kn current
+    (NED [0.18, 0.18, 0] m/s)."""
+    problem, spec = solver.problem, solver.spec
+    layout, pose = problem.layout, StateLayout(POSE_NAMES)
+    horizon, moves = spec.horizon, spec.moves
+    records = []
+    for k in range(count):
+        share = (k + 1) / count
+        x = np.zeros(layout.size)
+        x[layout.position] = (0.0, 0.0, 6.0)
+        target = np.zeros(N_OUTPUTS)
+        target[pose.position] = (4.0 * share, 2.0 * share - 1.0, 6.0 + 1.5 * share)
+        target[pose["psi"]] = 0.2 * share
+        records.append(
+            StepInputs(
+                x=x,
+                x_prev=x,
+                u_start=np.zeros(N_INPUTS),
+                u_end=np.zeros(N_INPUTS),
+                ref=np.tile(target[:, None], (1, horizon)),
+                depth_limit=np.full((1, horizon), target[pose["z"]] + 6.0),
+                psi_ms=float(target[pose["psi"]]),
+                du_guess=np.zeros((N_INPUTS, moves)),
+                d_prev=np.zeros(layout.size),
+                d_gain=1.0,
+                current=np.array([0.18, 0.18, 0.0]),
+            )
+        )
+    return records
+
+
 def write_example_input(
-    folder: Path, records: list[tuple], name: str = "example_input.txt"
+    folder: Path, records: list[StepInputs], name: str = "example_input.txt"
 ) -> Path:
-    """Write recorded step inputs (one record per step: signature order, column-major)."""
+    """Write step inputs (one record per line: signature order, column-major)."""
     path = folder / name
     lines = []
     for record in records:
-        flat = [np.asarray(v, dtype=float).ravel(order="F") for v in record]
+        flat = [np.asarray(v, dtype=float).ravel(order="F") for v in record.values()]
         lines.append(" ".join(f"{x:.17g}" for f in flat for x in f))
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -1,7 +1,8 @@
 """The per-phase MPC controller: holds every phase's solver, swaps them, never raises.
 
-Per control period it: appends its internal lag estimate to the measured state, calls the
-current phase's step Function (in-process CasADi, IPOPT or compiled C: same signature),
+Per control period it: appends its lag estimate (or the measured lag) to the measured
+state, calls the current phase's step Function (in-process CasADi, IPOPT or compiled C:
+one signature, `formulation.signature`),
 checks the answer (finite, constraint residual below tolerance), applies the first move,
 and propagates the lag estimate with the applied input.
 
@@ -19,44 +20,29 @@ and counts it (`failures`).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from uuv_casadi.discretisation.hold import Hold, discretise
-from uuv_casadi.formulation.phase import PhaseSpec
+from uuv_casadi.controller.interface import Command, Measurement, Reference, StepSpec
+from uuv_casadi.discretisation.hold import Hold, Method, discretise
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.signature import StepInputs, StepOutputs, call_step
 from uuv_casadi.formulation.solvers import PhaseSolver
+from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS
 from uuv_casadi.model.params import RpmLag
 from uuv_casadi.model.thrusters import lag_state_space
 
 RESIDUAL_TOLERANCE = 1e-4  # [N, m, rad]: a solution violating its constraints by more fails
 
 
-@dataclass(frozen=True)
-class ControlOutput:
-    """The command for the next period: ZOH holds tau_start; FOH ramps tau_start -> tau_end."""
-
-    tau_start: np.ndarray
-    tau_end: np.ndarray
-    dt: float
-    hold: Hold
-    phase: str
-    ok: bool
-    residual: float
-    slack: np.ndarray
-    solve_ms: float
-    y_pred: np.ndarray
-    inputs: tuple = field(repr=False, default=())
-
-
 class MpcController:
-    """Incremental QLPV-MPC over named phases (`PhaseSolver`s with equal state dimensions)."""
+    """Incremental QLPV-MPC over the docking phases (`PhaseSolver`s of equal state size)."""
 
     def __init__(
         self,
-        solvers: dict[str, PhaseSolver],
+        solvers: dict[Phase, PhaseSolver],
         lag: RpmLag | None,
-        initial_phase: str,
+        initial_phase: Phase = Phase.LONG,
         tau0: np.ndarray | None = None,
     ) -> None:
         if initial_phase not in solvers:
@@ -70,11 +56,12 @@ class MpcController:
         )
         self.phase = initial_phase
         self.steps = 0
-        self.failures = 0
-        tau0 = np.zeros(5) if tau0 is None else np.asarray(tau0, dtype=float)
+        self._failures = 0
+        tau0 = np.zeros(N_INPUTS) if tau0 is None else np.asarray(tau0, dtype=float)
         self._u_start = tau0.copy()
         self._u_end = tau0.copy()
-        self._lag_state = np.concatenate([tau0 * (lag.dc_gain if lag else 1.0), np.zeros(5)])
+        lag_gain = lag.dc_gain if lag else 1.0
+        self._lag_state = np.concatenate([tau0 * lag_gain, np.zeros(N_INPUTS)])
         self._x_prev: np.ndarray | None = None
         self._plan: np.ndarray | None = None  # moves of the last successful solution
         self._plan_age = 0
@@ -86,66 +73,70 @@ class MpcController:
         return self.solvers[self.phase]
 
     @property
-    def next_spec(self) -> PhaseSpec:
-        """The spec the next `step` uses (the pending phase after a `set_phase`)."""
-        return self.solvers[self._pending_swap or self.phase].spec
+    def failures(self) -> int:
+        """Steps whose solve failed (non-finite or constraint-violating) and fell back."""
+        return self._failures
 
     @property
-    def dt(self) -> float:
-        return self.solver.spec.dt
+    def next_spec(self) -> StepSpec:
+        """The grid the next `step` uses (the pending phase's after a `set_phase`)."""
+        spec = self.solvers[self._pending_swap or self.phase].spec
+        return StepSpec(spec.dt, spec.horizon, spec.hold)
 
     @property
-    def horizon(self) -> int:
-        return self.solver.spec.horizon
+    def plan(self) -> np.ndarray | None:
+        """The moves still to come of the last successful plan (5 x k), or None."""
+        if self._plan is None:
+            return None
+        return self._plan[:, 1 + self._plan_age :].copy()
 
-    def set_phase(self, name: str) -> None:
-        """Swap to phase `name` at the next `step` (cancels a pending swap if already there)."""
-        if name not in self.solvers:
-            raise ValueError(f"unknown phase {name!r}; have {sorted(self.solvers)}")
-        self._pending_swap = name if name != self.phase else None
+    def set_phase(self, phase: Phase) -> None:
+        """Swap to `phase` at the next `step` (cancels a pending swap if already there)."""
+        if phase not in self.solvers:
+            raise ValueError(f"unknown phase {phase!r}; have {sorted(self.solvers)}")
+        self._pending_swap = phase if phase != self.phase else None
 
-    def full_state(self, x10: np.ndarray) -> np.ndarray:
-        """The controller state: measured [u, v, w, q, r, x, y, z, theta, psi] + lag estimate."""
-        return np.concatenate([x10, self._lag_state]) if self.with_lag else np.asarray(x10)
+    def full_state(self, state: np.ndarray) -> np.ndarray:
+        """The MPC's state: the measured `CONTROLLER` state + the lag estimate."""
+        return np.concatenate([state, self._lag_state]) if self.with_lag else np.asarray(state)
 
-    def step(
-        self,
-        x10: np.ndarray,
-        ref: np.ndarray,
-        depth_limit: np.ndarray,
-        psi_ms: float,
-        lag_measured: np.ndarray | None = None,
-        current: np.ndarray | None = None,
-    ) -> ControlOutput:
-        """One control period. ref: 5 x Np pose targets at t + dt .. t + Np dt.
+    def step(self, measurement: Measurement, reference: Reference) -> Command:
+        """One control period on `reference` (targets at t + dt .. t + Np dt).
 
-        lag_measured: the actual generalised forces and their rates [tau (5); tau_dot (5)]
-        from the thrusters' rpm feedback; without it the controller uses its own lag model
-        driven by its commands (open loop, blind to the quadratic thrust-rpm map).
-        current: estimated NED current [m/s] for the prediction model (None: still water).
+        With `measurement.lag` (rpm feedback) the lag states are measured; without it the
+        controller runs its own lag model on its commands (open loop, blind to the
+        quadratic thrust-rpm map). `measurement.current` enters the prediction model.
         """
-        if lag_measured is not None and self.with_lag:
-            self._lag_state = np.asarray(lag_measured, dtype=float)
+        state = np.asarray(measurement.state, dtype=float)
+        if measurement.lag is not None and self.with_lag:
+            self._lag_state = np.asarray(measurement.lag, dtype=float)
         if self._pending_swap is not None:
-            self._swap(self._pending_swap, x10)
-        x = self.full_state(np.asarray(x10, dtype=float))
+            self._swap(self._pending_swap, state)
+        x = self.full_state(state)
         x_prev = x if self._x_prev is None else self._x_prev
         spec = self.solver.spec
-        guess = self._warm_start(spec.moves)
-        limit = np.reshape(depth_limit, (1, -1))
-        d_prev = np.zeros_like(x) if self._d is None else self._d
-        gain = 1.0 if self._d is None else spec.disturbance_gain
-        inputs = (
-            x, x_prev, self._u_start, self._u_end, np.asarray(ref), limit, float(psi_ms), guess,
-            d_prev, gain, np.zeros(3) if current is None else np.asarray(current, dtype=float),
-        )  # fmt: skip
+        current = measurement.current
+        inputs = StepInputs(
+            x=x,
+            x_prev=x_prev,
+            u_start=self._u_start,
+            u_end=self._u_end,
+            ref=np.asarray(reference.pose),
+            depth_limit=np.reshape(reference.depth_limit, (1, -1)),
+            psi_ms=float(reference.psi_ms),
+            du_guess=self._warm_start(spec.moves),
+            d_prev=np.zeros_like(x) if self._d is None else self._d,
+            d_gain=1.0 if self._d is None else spec.disturbance_gain,
+            current=np.zeros(3) if current is None else np.asarray(current, dtype=float),
+        )
         started = time.perf_counter()
         try:
-            out = self.solver.function(*inputs)
-            du, y_pred, slack, residual, d = (np.array(o) for o in out)
+            out = call_step(self.solver.function, inputs)
         except RuntimeError:
-            du = y_pred = slack = residual = d = np.array(np.nan)
+            nan = np.array(np.nan)
+            out = StepOutputs(nan, nan, nan, nan, nan)
         solve_ms = (time.perf_counter() - started) * 1e3
+        du, y_pred, slack, residual, d = out.values()
         residual = float(np.ravel(residual)[0]) if np.size(residual) else float("nan")
         ok = bool(
             np.all(np.isfinite(du)) and np.isfinite(residual) and residual <= RESIDUAL_TOLERANCE
@@ -155,16 +146,16 @@ class MpcController:
             self._d = np.ravel(d)
             move = du[:, 0]
         else:
-            self.failures += 1
+            self._failures += 1
             move = self._fallback_move()
-            y_pred = np.full((5, spec.horizon), np.nan)
+            y_pred = np.full((N_OUTPUTS, spec.horizon), np.nan)
         self.steps += 1
         u_new = self._u_end + move
         tau_start = self._u_end.copy() if spec.hold is Hold.FOH else u_new
         self._advance_lag(tau_start, u_new)
         self._x_prev = x
         self._u_start, self._u_end = tau_start, u_new
-        return ControlOutput(
+        return Command(
             tau_start=tau_start, tau_end=u_new.copy(), dt=spec.dt, hold=spec.hold,
             phase=self.phase, ok=ok, residual=residual, slack=np.ravel(slack), solve_ms=solve_ms,
             y_pred=y_pred, inputs=inputs,
@@ -172,7 +163,7 @@ class MpcController:
 
     def _warm_start(self, moves: int) -> np.ndarray:
         """The previous plan shifted by the moves already applied, zero-padded."""
-        guess = np.zeros((5, moves))
+        guess = np.zeros((N_INPUTS, moves))
         if self._plan is not None:
             rest = self._plan[:, 1 + self._plan_age :]
             k = min(moves, rest.shape[1])
@@ -182,24 +173,24 @@ class MpcController:
     def _fallback_move(self) -> np.ndarray:
         """Next move of the previous plan (zero once the plan is used up)."""
         if self._plan is None:
-            return np.zeros(5)
+            return np.zeros(N_INPUTS)
         self._plan_age += 1
         if self._plan_age >= self._plan.shape[1]:
-            return np.zeros(5)
+            return np.zeros(N_INPUTS)
         return self._plan[:, self._plan_age]
 
     def _advance_lag(self, tau_start: np.ndarray, tau_end: np.ndarray) -> None:
         if not self.with_lag:
             return
         a, b0, b1 = self._lag[self.phase]
-        state = self._lag_state.reshape(2, 5)
+        state = self._lag_state.reshape(2, N_INPUTS)
         self._lag_state = (a @ state + np.outer(b0, tau_start) + np.outer(b1, tau_end)).ravel()
 
-    def _swap(self, name: str, x10: np.ndarray) -> None:
+    def _swap(self, name: Phase, state: np.ndarray) -> None:
         old, new = self.solvers[self.phase].spec, self.solvers[name].spec
         ratio = new.dt / old.dt
         if self._x_prev is not None:
-            x = self.full_state(np.asarray(x10, dtype=float))
+            x = self.full_state(state)
             self._x_prev = x - (x - self._x_prev) * ratio
         if new.hold is Hold.ZOH:
             self._u_start = self._u_end.copy()
@@ -209,7 +200,9 @@ class MpcController:
             self._plan = resample_moves(
                 self._plan[:, 1 + self._plan_age :], old.dt, new.dt, new.moves
             )
-            self._plan = np.hstack([np.zeros((5, 1)), self._plan])  # slot 0 = "already applied"
+            self._plan = np.hstack(
+                [np.zeros((N_INPUTS, 1)), self._plan]
+            )  # slot 0 = "already applied"
             self._plan_age = 0
         self.phase = name
         self._pending_swap = None
@@ -234,5 +227,5 @@ def resample_moves(moves: np.ndarray, dt_old: float, dt_new: float, n_new: int) 
 def _lag_discrete(lag: RpmLag, dt: float, hold: Hold) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Exact discretisation of one lag channel [y, y_dot]: x+ = A x + b0 u_k + b1 u_k+1."""
     a, b, _ = lag_state_space(lag)
-    d = discretise(a, b, dt, hold, "exact")
+    d = discretise(a, b, dt, hold, Method.EXACT)
     return d.A, d.B0[:, 0], d.B1[:, 0]

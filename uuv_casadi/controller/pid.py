@@ -23,13 +23,18 @@ on ref - pose are stabilising.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from uuv_casadi.config import require
-from uuv_casadi.guidance.sensors import wrap_angle
+from uuv_casadi.controller.interface import Command, Measurement, Reference, StepSpec
+from uuv_casadi.discretisation.hold import Hold
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.frames import earth_to_heading_xy, wrap_angle
+from uuv_casadi.model.layout import N_INPUTS
 
 AXES = ("x", "y", "z", "theta", "psi")
 
@@ -101,11 +106,8 @@ def tracking_error(
     eta, r = np.asarray(pose, dtype=float), np.asarray(ref, dtype=float)
     if eta.shape != (6,) or r.shape != (5,):
         raise ValueError(f"expected pose (6,) and ref (5,), got {eta.shape} and {r.shape}")
-    ex, ey = r[0] - eta[0], r[1] - eta[1]
-    c, s = math.cos(eta[5]), math.sin(eta[5])
-    return np.array(
-        [c * ex + s * ey, -s * ex + c * ey, r[2] - eta[2], r[3] - eta[4], wrap_angle(r[4] - eta[5])]
-    )
+    e_u, e_v = earth_to_heading_xy(eta[5], r[0] - eta[0], r[1] - eta[1])
+    return np.array([e_u, e_v, r[2] - eta[2], r[3] - eta[4], wrap_angle(r[4] - eta[5])])
 
 
 class PidController:
@@ -117,11 +119,11 @@ class PidController:
     def __init__(self, config: PidConfig) -> None:
         self.config = config
         self._p, self._i, self._d = config.gain_vectors()
-        self._sum = np.zeros(5)
+        self._sum = np.zeros(N_INPUTS)
         self._prev: np.ndarray | None = None
 
     def reset(self) -> None:
-        self._sum = np.zeros(5)
+        self._sum = np.zeros(N_INPUTS)
         self._prev = None
 
     def step(self, pose_est: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -133,10 +135,43 @@ class PidController:
         self._sum = self._sum + e
         limit = self.config.integral_limit
         if limit is not None:
-            bound = np.divide(limit, self._i, out=np.full(5, np.inf), where=self._i > 0)
+            bound = np.divide(limit, self._i, out=np.full(N_INPUTS, np.inf), where=self._i > 0)
             self._sum = np.clip(self._sum, -bound, bound)
         tau = self._p * e + self._i * self._sum + self._d * diff
         if self.config.max_force is not None:
             bound = np.asarray(self.config.max_force, dtype=float)
             tau = np.clip(tau, -bound, bound)
         return tau
+
+
+class PidBaseline:
+    """The PID as a mission `Controller`: one fixed period, no phases, no solver.
+
+    It acts on the first reference column with the measured level pose; the phase it is
+    given is only reported back (the PID has one set of gains)."""
+
+    def __init__(self, config: PidConfig) -> None:
+        self.pid = PidController(config)
+        self._spec = StepSpec(config.dt, 1, Hold.ZOH)
+        self.phase = Phase.LONG
+
+    @property
+    def next_spec(self) -> StepSpec:
+        return self._spec
+
+    @property
+    def failures(self) -> int:
+        return 0
+
+    def set_phase(self, phase: Phase) -> None:
+        self.phase = phase
+
+    def step(self, measurement: Measurement, reference: Reference) -> Command:
+        started = time.perf_counter()
+        tau = self.pid.step(measurement.eta, reference.pose[:, 0])
+        solve_ms = (time.perf_counter() - started) * 1e3
+        return Command(
+            tau_start=tau, tau_end=tau, dt=self._spec.dt, hold=Hold.ZOH, phase=self.phase,
+            ok=True, residual=0.0, slack=np.zeros(0), solve_ms=solve_ms,
+            y_pred=reference.pose[:, :1],
+        )  # fmt: skip

@@ -34,11 +34,15 @@ import numpy as np
 
 
 class Hold(str, Enum):
+    """How the input moves between samples: held (ZOH) or ramped linearly (FOH)."""
+
     ZOH = "zoh"
     FOH = "foh"
 
 
 class Method(str, Enum):
+    """EXACT: the augmented matrix exponential; SERIES: the paper's truncated series."""
+
     EXACT = "exact"
     SERIES = "series"
 
@@ -55,10 +59,11 @@ class DiscreteModel:
 
 
 def discretise(
-    a_cont, b_cont, dt: float, hold: Hold | str, method: Method | str, substeps: int = 8
+    a_cont, b_cont, dt: float, hold: Hold, method: Method, substeps: int = 8
 ) -> DiscreteModel:
     """Discretise x_dot = A x + B u with step dt [s] (A, B: DM/numpy or SX/MX)."""
-    hold, method = Hold(hold), Method(method)
+    if not isinstance(hold, Hold) or not isinstance(method, Method):
+        raise TypeError(f"expected a Hold and a Method, got {hold!r} and {method!r}")
     if not dt > 0:
         raise ValueError(f"dt must be positive, got {dt}")
     numeric = isinstance(a_cont, np.ndarray | ca.DM) and isinstance(b_cont, np.ndarray | ca.DM)

@@ -11,6 +11,22 @@ from uuv_casadi.discretisation.hold import Hold, Method
 from uuv_casadi.model.dynamics import Restoring
 
 
+class Phase(str, Enum):
+    """The docking phases, each with its own MPC: LONG (stage 1, acoustic guidance) and
+    SHORT (stage 2, optical guidance)."""
+
+    LONG = "long"
+    SHORT = "short"
+
+
+class PredictionModel(str, Enum):
+    """IMPROVED: the paper's proposed model (thruster lag + QLPV restoring terms);
+    TRADITIONAL: no lag, restoring terms dropped."""
+
+    IMPROVED = "improved"
+    TRADITIONAL = "traditional"
+
+
 class Scheduling(str, Enum):
     """FROZEN: A(p), B(p) at the measured state for the whole horizon (the paper).
 
@@ -34,7 +50,8 @@ class ConstraintSpec:
     """Constraint set of one phase. `None` switches a constraint off.
 
     thrust: hard per-thruster saturation |T_i| <= max_thrust_N over every move.
-    Soft (shared slack per family, so the QP is always feasible):
+    Soft (shared slack per family, so the QP is always feasible; the families are
+    `formulation.soft_constraints`):
     depth_margin_m: depth <= depth_limit - margin over the horizon (stay above the ship);
     pitch_max_deg: |theta| <= pitch_max; heading_error_max_deg: |psi - psi_ms| <= max;
     cone_half_angle_deg: the docking-fork cone, in the mother ship's frame, with its apex
@@ -56,20 +73,6 @@ class ConstraintSpec:
                 value is None or 0 < value < 90, name, f"expected an angle in (0, 90), got {value}"
             )
         require(self.cone_apex_offset_m >= 0, "cone_apex_offset_m", "expected a distance >= 0")
-
-    @property
-    def soft_families(self) -> tuple[str, ...]:
-        """Names of the softened constraint families, in slack-vector order."""
-        names = []
-        if self.depth_margin_m is not None:
-            names.append("depth")
-        if self.pitch_max_deg is not None:
-            names.append("pitch")
-        if self.heading_error_max_deg is not None:
-            names.append("heading")
-        if self.cone_half_angle_deg is not None:
-            names.append("cone")
-        return tuple(names)
 
 
 @dataclass(frozen=True)
@@ -130,28 +133,20 @@ class PhaseSpec:
 
 @dataclass(frozen=True)
 class MpcConfig:
-    """The MPC: prediction model and one `PhaseSpec` per docking phase.
+    """The MPC: prediction model (the improved one's restoring terms factored as
+    `restoring`) and one `PhaseSpec` per docking phase."""
 
-    model: 'improved' = the paper's proposed model (thruster lag + QLPV restoring terms,
-    factored as `restoring`); 'traditional' = no lag, restoring terms dropped.
-    """
-
-    model: str = "improved"
+    model: PredictionModel = PredictionModel.IMPROVED
     restoring: Restoring = Restoring.SINC
-    phases: dict[str, PhaseSpec] = field(default_factory=dict)
+    phases: dict[Phase, PhaseSpec] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        require(
-            self.model in ("improved", "traditional"),
-            "model",
-            f"expected 'improved' or 'traditional', got {self.model!r}",
-        )
         require(len(self.phases) > 0, "phases", "expected at least one phase")
 
     @property
     def with_lag(self) -> bool:
-        return self.model == "improved"
+        return self.model is PredictionModel.IMPROVED
 
     @property
     def restoring_variant(self) -> Restoring:
-        return self.restoring if self.model == "improved" else Restoring.NONE
+        return self.restoring if self.model is PredictionModel.IMPROVED else Restoring.NONE

@@ -25,10 +25,7 @@ cheaper per step than letting `casadi.Opti` derive them by AD. The reference one
 (`backend='ipopt'`) is written with `casadi.Opti` on the *uncondensed* one-step recursion
 and solved by IPOPT, so agreement between the two also checks the condensing.
 
-Function signature (all dense, column-major):
-    step(x[n], x_prev[n], u_start[5], u_end[5], ref[5 x Np], depth_limit[1 x Np],
-         psi_ms, du_guess[5 x Nc], d_prev[n], d_gain, current[3])
-      -> (du[5 x Nc], y_pred[5 x Np], slack[n_soft], residual, d[n])
+The Function's signature is `formulation.signature` (`StepInputs` -> `StepOutputs`).
 `u_start` is the input at the start of the last interval (ZOH: = u_end). `residual` is
 the largest constraint violation of the returned point (hard rows, and soft rows net of
 their slack): the caller checks it rather than trusting a solver's status flag.
@@ -36,60 +33,63 @@ their slack): the caller checks it rather than trusting a solver's status flag.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from enum import Enum
 
 import casadi as ca
 import numpy as np
 
-from uuv_casadi.discretisation.hold import Hold, discretise
+from uuv_casadi.discretisation.hold import DiscreteModel, Hold, discretise
 from uuv_casadi.formulation.phase import PhaseSpec, QpSolver
-from uuv_casadi.scheduling.qlpv import POSE_INDEX, ControllerModel
+from uuv_casadi.formulation.signature import StepInputs, StepOutputs, step_function
+from uuv_casadi.formulation.soft_constraints import (
+    RowContext,
+    SoftFamily,
+    active_families,
+    soft_rows,
+)
+from uuv_casadi.model.layout import N_OUTPUTS, StateLayout
+from uuv_casadi.scheduling.qlpv import ControllerModel
 
-STEP_INPUTS = (
-    "x", "x_prev", "u_start", "u_end", "ref", "depth_limit", "psi_ms", "du_guess", "d_prev",
-    "d_gain", "current",
-)  # fmt: skip
-STEP_OUTPUTS = ("du", "y_pred", "slack", "residual", "d")
+
+class Formulation(str, Enum):
+    """How a phase's step is posed and solved.
+
+    CONDENSED_QP: the condensed QP, solved by the phase's QP solver (the production one);
+    IPOPT_REFERENCE: the same problem uncondensed, written with Opti, solved by IPOPT;
+    NMPC: the same cost and constraints on the nonlinear model, IPOPT.
+    """
+
+    CONDENSED_QP = "qp"
+    IPOPT_REFERENCE = "ipopt"
+    NMPC = "nmpc"
 
 
 @dataclass(frozen=True)
 class StepProblem:
-    """Dimensions and the hard limits the formulation was built with."""
+    """Dimensions, the state layout and the hard limits the formulation was built with."""
 
-    n_states: int
+    layout: StateLayout
     n_inputs: int
     horizon: int
     moves: int
-    soft_families: tuple[str, ...]
+    soft_families: tuple[SoftFamily, ...]
     allocation_pinv: np.ndarray
     max_thrust_N: float
 
-
-@dataclass
-class _Symbols:
-    """The step function's symbolic inputs and the quantities both formulations share."""
-
-    x: ca.MX
-    x_prev: ca.MX
-    u_start: ca.MX
-    u_end: ca.MX
-    ref: ca.MX
-    depth_limit: ca.MX
-    psi_ms: ca.MX
-    du_guess: ca.MX
-    d_prev: ca.MX
-    d_gain: ca.MX
-    current: ca.MX
-    disc: object = None
-    offset: ca.MX | None = None
-
     @property
-    def inputs(self) -> list:
-        return [
-            self.x, self.x_prev, self.u_start, self.u_end, self.ref, self.depth_limit,
-            self.psi_ms, self.du_guess, self.d_prev, self.d_gain, self.current,
-        ]  # fmt: skip
+    def n_states(self) -> int:
+        return self.layout.size
+
+
+@dataclass(frozen=True)
+class _Symbols:
+    """The step's symbolic inputs, the discretised model at p = x and the filtered
+    one-step residual d, which every formulation shares."""
+
+    inputs: StepInputs[ca.MX]
+    disc: DiscreteModel
+    offset: ca.MX
 
 
 def build_step_function(
@@ -98,55 +98,54 @@ def build_step_function(
     phase: PhaseSpec,
     allocation_pinv: np.ndarray,
     max_thrust_N: float,
-    backend: str = "qp",
+    formulation: Formulation = Formulation.CONDENSED_QP,
 ) -> tuple[ca.Function, StepProblem]:
-    """One phase's step Function: backend 'qp' (condensed, phase.solver), 'ipopt' (the
-    uncondensed reference) or 'nmpc' (the nonlinear model, IPOPT)."""
+    """One phase's step Function, posed as `formulation` says."""
     problem = StepProblem(
-        model.n_states,
+        model.layout,
         model.n_inputs,
         phase.horizon,
         phase.moves,
-        phase.constraints.soft_families,
+        active_families(phase.constraints),
         np.asarray(allocation_pinv),
         max_thrust_N,
     )
     build = {
-        "ipopt": _reference_formulation,
-        "nmpc": _nonlinear_formulation,
-    }.get(backend, _condensed_formulation)
+        Formulation.CONDENSED_QP: _condensed_formulation,
+        Formulation.IPOPT_REFERENCE: _reference_formulation,
+        Formulation.NMPC: _nonlinear_formulation,
+    }[Formulation(formulation)]
     fn = build(name, model, phase, problem)
     return fn, problem
 
 
 def _symbols(model: ControllerModel, phase: PhaseSpec, opti: ca.Opti | None = None) -> _Symbols:
     n, m, horizon, moves = model.n_states, model.n_inputs, phase.horizon, phase.moves
+    shapes = {
+        "x": (n, 1), "x_prev": (n, 1), "u_start": (m, 1), "u_end": (m, 1),
+        "ref": (N_OUTPUTS, horizon), "depth_limit": (1, horizon), "psi_ms": (1, 1),
+        "du_guess": (m, moves), "d_prev": (n, 1), "d_gain": (1, 1), "current": (3, 1),
+    }  # fmt: skip
     if opti is None:
-        sym = _Symbols(
-            ca.MX.sym("x", n), ca.MX.sym("x_prev", n), ca.MX.sym("u_start", m),
-            ca.MX.sym("u_end", m), ca.MX.sym("ref", 5, horizon),
-            ca.MX.sym("depth_limit", 1, horizon), ca.MX.sym("psi_ms"),
-            ca.MX.sym("du_guess", m, moves), ca.MX.sym("d_prev", n), ca.MX.sym("d_gain"),
-            ca.MX.sym("current", 3),
-        )  # fmt: skip
-    else:
-        sym = _Symbols(
-            opti.parameter(n), opti.parameter(n), opti.parameter(m), opti.parameter(m),
-            opti.parameter(5, horizon), opti.parameter(1, horizon), opti.parameter(),
-            opti.variable(m, moves), opti.parameter(n), opti.parameter(), opti.parameter(3),
-        )  # fmt: skip
-    sym.disc = discretise(
-        model.a_matrix(sym.x, sym.current),
-        model.b_matrix(sym.x),
+        inputs = StepInputs(**{k: ca.MX.sym(k, *shape) for k, shape in shapes.items()})
+    else:  # the moves are Opti's decision variables; their guess is the initial point
+        inputs = StepInputs(
+            **{
+                k: opti.variable(*shape) if k == "du_guess" else opti.parameter(*shape)
+                for k, shape in shapes.items()
+            }
+        )
+    disc = discretise(
+        model.a_matrix(inputs.x, inputs.current),
+        model.b_matrix(inputs.x),
         phase.dt,
         phase.hold,
         phase.discretisation,
         phase.exact_substeps,
     )
-    d = sym.disc
-    raw = sym.x - d.A @ sym.x_prev - d.B0 @ sym.u_start - d.B1 @ sym.u_end
-    sym.offset = sym.d_gain * raw + (1 - sym.d_gain) * sym.d_prev
-    return sym
+    raw = inputs.x - disc.A @ inputs.x_prev - disc.B0 @ inputs.u_start - disc.B1 @ inputs.u_end
+    offset = inputs.d_gain * raw + (1 - inputs.d_gain) * inputs.d_prev
+    return _Symbols(inputs, disc, offset)
 
 
 def _plan_matrix(moves: int) -> ca.DM:
@@ -159,28 +158,32 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     n_du = m * moves
     families = problem.soft_families
     sym = _symbols(model, phase)
+    inp = sym.inputs
     free, theta, toeplitz = condensed_prediction(
-        sym.disc, model.output_matrix, sym.x, sym.offset, sym.u_end, horizon, moves
+        sym.disc, model.output_matrix, inp.x, sym.offset, inp.u_end, horizon, moves
     )
     weights = ca.diag(ca.repmat(ca.DM(phase.output_weights), horizon, 1))  # sparse
     hess = 2 * toeplitz_hessian(toeplitz, phase.output_weights, horizon, moves)
     hess = hess + 2 * phase.move_weight * ca.DM.eye(n_du)
-    grad = 2 * theta.T @ (weights @ (free - ca.vec(sym.ref)))
+    grad = 2 * theta.T @ (weights @ (free - ca.vec(inp.ref)))
 
     rows, lower, upper = [], [], []
     if phase.constraints.thrust:
         pinv_plan = ca.DM(np.kron(_plan_matrix(moves).full().T, problem.allocation_pinv))
-        held = ca.repmat(ca.DM(problem.allocation_pinv) @ sym.u_end, moves, 1)
+        held = ca.repmat(ca.DM(problem.allocation_pinv) @ inp.u_end, moves, 1)
         rows.append(ca.horzcat(pinv_plan, ca.DM.zeros(pinv_plan.shape[0], len(families))))
         lower.append(-max_thrust(problem) - held)
         upper.append(max_thrust(problem) - held)
     steps = constrained_steps(phase)
-    free_y = ca.reshape(free, 5, horizon)[:, steps]
-    theta_y = ca.horzcat(*[ca.reshape(theta[:, k], 5, horizon)[:, steps] for k in range(n_du)])
-    ref_sel, limit_sel = sym.ref[:, steps], sym.depth_limit[:, steps]
+    free_y = ca.reshape(free, N_OUTPUTS, horizon)[:, steps]
+    theta_y = ca.horzcat(
+        *[ca.reshape(theta[:, k], N_OUTPUTS, horizon)[:, steps] for k in range(n_du)]
+    )
+    affine = RowContext(phase.constraints, inp.psi_ms, inp.ref[:, steps], inp.depth_limit[:, steps])
+    linear_only = RowContext(phase.constraints, inp.psi_ms)
     for i, fam in enumerate(families):
-        base = _soft_rows(fam, free_y, phase, sym.psi_ms, ref_sel, limit_sel)
-        linear = _soft_rows(fam, theta_y, phase, sym.psi_ms)
+        base = soft_rows(fam, free_y, affine)
+        linear = soft_rows(fam, theta_y, linear_only)
         base = ca.vertcat(*[ca.vec(g) for g in base])
         linear = ca.vertcat(*[ca.reshape(g, len(steps), n_du) for g in linear])
         indicator = ca.DM.zeros(base.shape[0], len(families))
@@ -203,7 +206,7 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
         {"h": ca.Sparsity.dense(n_z, n_z), "a": ca.Sparsity.dense(a_full.shape[0], n_z)},
         _solver_options(phase),
     )
-    x0 = ca.vertcat(ca.vec(sym.du_guess), ca.DM.zeros(len(families)))
+    x0 = ca.vertcat(ca.vec(inp.du_guess), ca.DM.zeros(len(families)))
     sol = qp(
         h=ca.densify(h_full),
         g=g_full,
@@ -217,13 +220,10 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     z = sol["x"]
     du = ca.reshape(z[:n_du], m, moves)
     slack = z[n_du:]
-    y_pred = ca.reshape(free + theta @ z[:n_du], 5, horizon)
+    y_pred = ca.reshape(free + theta @ z[:n_du], N_OUTPUTS, horizon)
     violation = ca.vertcat(a_full @ z - uba, lba - a_full @ z, lbx - z, ca.DM(-1.0))
     residual = ca.fmax(ca.mmax(ca.if_else(violation == -ca.inf, -1.0, violation)), 0)
-    return ca.Function(
-        name, sym.inputs, [du, y_pred, slack, residual, sym.offset], list(STEP_INPUTS),
-        list(STEP_OUTPUTS),
-    )  # fmt: skip
+    return step_function(name, inp, StepOutputs(du, y_pred, slack, residual, sym.offset))
 
 
 def max_thrust(problem: StepProblem) -> ca.DM:
@@ -270,31 +270,33 @@ def _opti_formulation(name, model, phase, problem, nonlinear: bool) -> ca.Functi
     families = problem.soft_families
     opti = ca.Opti()
     sym = _symbols(model, phase, opti)
-    du = sym.du_guess
+    inp = sym.inputs
+    offset = sym.offset
+    du = inp.du_guess
     slack = opti.variable(len(families)) if families else ca.MX.zeros(0, 1)
     if nonlinear:
         foh = phase.hold is Hold.FOH
-        u_prev_end = sym.u_end if foh else sym.u_start
-        raw = sym.x - _rk4_step(model, sym.x_prev, sym.u_start, u_prev_end, phase.dt, sym.current)
-        sym.offset = sym.d_gain * raw + (1 - sym.d_gain) * sym.d_prev
-        plan = [sym.u_end]
+        u_prev_end = inp.u_end if foh else inp.u_start
+        raw = inp.x - _rk4_step(model, inp.x_prev, inp.u_start, u_prev_end, phase.dt, inp.current)
+        offset = inp.d_gain * raw + (1 - inp.d_gain) * inp.d_prev
+        plan = [inp.u_end]
         for k in range(moves):
             plan.append(plan[-1] + du[:, k])
-        states, state = [], sym.x
+        states, state = [], inp.x
         for j in range(horizon):
             if foh:
                 u0, u1 = plan[min(j, moves)], plan[min(j + 1, moves)]
             else:
                 u0 = u1 = plan[min(j + 1, moves)]
-            state = _rk4_step(model, state, u0, u1, phase.dt, sym.current) + sym.offset
+            state = _rk4_step(model, state, u0, u1, phase.dt, inp.current) + offset
             states.append(state)
         x_pred = ca.horzcat(*states)
         tolerances = {"tol": 1e-6, "acceptable_tol": 1e-4, "max_iter": 100}
     else:
-        x_pred = _rollout(sym.disc, sym.x, sym.offset, sym.u_end, du, horizon, moves)
+        x_pred = _rollout(sym.disc, inp.x, offset, inp.u_end, du, horizon, moves)
         tolerances = {"tol": 1e-12, "acceptable_tol": 1e-12, "max_iter": 500}
-    y_pred = x_pred[list(POSE_INDEX), :]
-    err = y_pred - sym.ref
+    y_pred = x_pred[[int(i) for i in model.layout.pose], :]
+    err = y_pred - inp.ref
     cost = ca.sum2(ca.sum1(ca.DM(phase.output_weights) * err**2))
     cost += phase.move_weight * ca.sumsqr(du)
     if families:
@@ -302,15 +304,16 @@ def _opti_formulation(name, model, phase, problem, nonlinear: bool) -> ca.Functi
     opti.minimize(cost)
     rows = []
     if phase.constraints.thrust:
-        plan_m = sym.u_end @ ca.DM.ones(1, moves) + du @ _plan_matrix(moves)
+        plan_m = inp.u_end @ ca.DM.ones(1, moves) + du @ _plan_matrix(moves)
         thrust = ca.vec(ca.DM(problem.allocation_pinv) @ plan_m)
         opti.subject_to(opti.bounded(-problem.max_thrust_N, thrust, problem.max_thrust_N))
         rows += [thrust - problem.max_thrust_N, -thrust - problem.max_thrust_N]
     steps = constrained_steps(phase)
     for i, fam in enumerate(families):
-        rows_y = _soft_rows(
-            fam, y_pred[:, steps], phase, sym.psi_ms, sym.ref[:, steps], sym.depth_limit[:, steps]
+        context = RowContext(
+            phase.constraints, inp.psi_ms, inp.ref[:, steps], inp.depth_limit[:, steps]
         )
+        rows_y = soft_rows(fam, y_pred[:, steps], context)
         for g in rows_y:
             opti.subject_to(ca.vec(g) <= slack[i])
             rows.append(ca.vec(g) - slack[i])
@@ -318,10 +321,7 @@ def _opti_formulation(name, model, phase, problem, nonlinear: bool) -> ca.Functi
         rows.append(-slack[i])
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", **tolerances})
     residual = ca.fmax(ca.mmax(ca.vertcat(*rows, ca.DM(-1.0))), 0)
-    return opti.to_function(
-        name, sym.inputs, [du, y_pred, slack, residual, sym.offset], list(STEP_INPUTS),
-        list(STEP_OUTPUTS),
-    )  # fmt: skip
+    return step_function(name, inp, StepOutputs(du, y_pred, slack, residual, offset), opti)
 
 
 def condensed_prediction(disc, c_out, x, offset, u_end, horizon: int, moves: int):
@@ -338,7 +338,7 @@ def condensed_prediction(disc, c_out, x, offset, u_end, horizon: int, moves: int
     g = [ca.DM(c_out)]
     for _ in range(horizon):
         g.append(g[-1] @ disc.A)
-    zero_block = ca.DM.zeros(5, m)
+    zero_block = ca.DM.zeros(N_OUTPUTS, m)
     q0, q1, s_cum = [zero_block], [zero_block], [ca.DM.zeros(*g[0].shape)]
     for ell in range(horizon):
         q0.append(q0[-1] + g[ell] @ disc.B0)
@@ -368,7 +368,7 @@ def toeplitz_hessian(toeplitz: list, weights, horizon: int, moves: int):
     blocks = [[None] * moves for _ in range(moves)]
     for lag in range(moves):
         partial = [None] * (horizon + 1)
-        acc = ca.DM.zeros(5, 5)
+        acc = ca.DM.zeros(N_OUTPUTS, N_OUTPUTS)
         for s in range(lag + 1, horizon + 1):
             acc = acc + toeplitz[s].T @ weighted[s - lag]
             partial[s] = acc
@@ -401,28 +401,3 @@ def constrained_steps(phase: PhaseSpec) -> list[int]:
     `constraint_stride`-th step, always including the last one."""
     stride = phase.constraint_stride
     return list(range(phase.horizon - 1, -1, -stride))[::-1]
-
-
-def _soft_rows(fam: str, y, phase: PhaseSpec, psi_ms, ref=None, depth_limit=None) -> list:
-    """Row vectors g of one soft family (g <= slack), affine in the outputs y.
-
-    With `ref` and `depth_limit` None, only the part linear in y (the constant terms
-    dropped), so that it can be applied to the columns of Theta.
-    """
-    cons = phase.constraints
-    affine = ref is not None
-    if fam == "depth":
-        return [y[2, :] - (depth_limit - cons.depth_margin_m) if affine else y[2, :]]
-    if fam in ("pitch", "heading"):
-        row, limit_deg = (
-            (3, cons.pitch_max_deg) if fam == "pitch" else (4, cons.heading_error_max_deg)
-        )
-        err = y[row, :] - (psi_ms if affine and fam == "heading" else 0)
-        bound = math.radians(limit_deg) if affine else 0
-        return [err - bound, -err - bound]
-    dx, dy = (y[0, :] - ref[0, :], y[1, :] - ref[1, :]) if affine else (y[0, :], y[1, :])
-    c, s = ca.cos(psi_ms), ca.sin(psi_ms)
-    x_rel, y_rel = c * dx + s * dy, -s * dx + c * dy
-    gap = (cons.cone_apex_offset_m if affine else 0) - x_rel
-    slope = math.tan(math.radians(cons.cone_half_angle_deg))
-    return [-gap, y_rel - slope * gap, -y_rel - slope * gap]

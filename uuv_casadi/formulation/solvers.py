@@ -2,51 +2,76 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from enum import Enum
 
 import casadi as ca
 
-from uuv_casadi.formulation.phase import MpcConfig, PhaseSpec
-from uuv_casadi.formulation.qp import StepProblem, build_step_function
+from uuv_casadi.formulation.phase import MpcConfig, Phase, PhaseSpec
+from uuv_casadi.formulation.qp import Formulation, StepProblem, build_step_function
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scheduling.qlpv import ControllerModel, build_controller_model
 
 
+class Execution(str, Enum):
+    """Where a step Function runs: CasADi's in-process virtual machine, or generated C
+    compiled and loaded back (`codegen.compiled`)."""
+
+    CASADI = "casadi"
+    C = "c"
+
+
 @dataclass(frozen=True)
 class PhaseSolver:
-    """One phase's step Function (in-process CasADi, IPOPT reference, or compiled C)."""
+    """One phase's step Function, how it was formulated and where it runs."""
 
-    phase: str
+    phase: Phase
     spec: PhaseSpec
     function: ca.Function
     problem: StepProblem
-    backend: str
+    formulation: Formulation
+    execution: Execution = Execution.CASADI
 
     @property
     def symbol(self) -> str:
         """C symbol of the step function; unique per phase so both link into one binary."""
         return self.function.name()
 
+    @property
+    def label(self) -> str:
+        """The benchmark's name for it: 'c', 'casadi' (the condensed QP), 'ipopt', 'nmpc'."""
+        if self.formulation is Formulation.CONDENSED_QP:
+            return self.execution.value
+        return self.formulation.value
 
-def symbol_name(phase: str, backend: str = "qp") -> str:
-    return f"uuv_{phase}_step" if backend == "qp" else f"uuv_{phase}_step_{backend}"
+    def running(self, execution: Execution, function: ca.Function | None = None) -> PhaseSolver:
+        """The same solver marked as running on `execution` (with its loaded `function`)."""
+        return dataclasses.replace(
+            self, execution=execution, function=self.function if function is None else function
+        )
+
+
+def symbol_name(phase: Phase, formulation: Formulation = Formulation.CONDENSED_QP) -> str:
+    suffix = "" if formulation is Formulation.CONDENSED_QP else f"_{formulation.value}"
+    return f"uuv_{phase.value}_step{suffix}"
 
 
 def build_phase_solvers(
     vehicle: VehicleParams,
     mpc: MpcConfig,
-    backend: str = "qp",
+    formulation: Formulation = Formulation.CONDENSED_QP,
     model: ControllerModel | None = None,
-) -> dict[str, PhaseSolver]:
-    """Formulate every phase; backend 'qp' (the phase's QP solver) or 'ipopt' (reference)."""
+) -> dict[Phase, PhaseSolver]:
+    """Formulate every phase of `mpc` (in-process CasADi Functions)."""
     model = model or build_controller_model(vehicle, mpc.restoring_variant, mpc.with_lag)
     pinv = allocation_pinv(vehicle.thrusters)
     limit = vehicle.thrusters.max_thrust_N
     solvers = {}
     for phase, spec in mpc.phases.items():
         fn, problem = build_step_function(
-            symbol_name(phase, backend), model, spec, pinv, limit, backend
+            symbol_name(phase, formulation), model, spec, pinv, limit, formulation
         )
-        solvers[phase] = PhaseSolver(phase, spec, fn, problem, backend)
+        solvers[phase] = PhaseSolver(phase, spec, fn, problem, formulation)
     return solvers

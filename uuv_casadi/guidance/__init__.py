@@ -1,6 +1,9 @@
-"""Guidance: simulated USBL / optical / navigation sensors and the relative-pose estimator."""
+"""Guidance: simulated USBL / optical / navigation sensors, the pose filter, the
+earth-frame mother-ship tracker and the DVL current estimate."""
 
-from uuv_casadi.guidance.estimator import EstimatorConfig, RelativePoseEstimator
+from uuv_casadi.guidance.current_estimator import CurrentEstimator
+from uuv_casadi.guidance.mothership_tracker import MothershipTracker
+from uuv_casadi.guidance.pose_filter import EstimatorConfig, FixSource, PoseFilter, PositionFix
 from uuv_casadi.guidance.sensors import (
     NavConfig,
     NavigationSensor,
@@ -9,22 +12,20 @@ from uuv_casadi.guidance.sensors import (
     RelativeFix,
     UsblConfig,
     UsblSensor,
-    body_point_earth,
-    rotation_matrix,
-    wrap_angle,
 )
 
 __all__ = [
+    "CurrentEstimator",
     "EstimatorConfig",
+    "FixSource",
+    "MothershipTracker",
     "NavConfig",
     "NavigationSensor",
     "OpticalConfig",
     "OpticalSensor",
+    "PoseFilter",
+    "PositionFix",
     "RelativeFix",
-    "RelativePoseEstimator",
     "UsblConfig",
     "UsblSensor",
-    "body_point_earth",
-    "rotation_matrix",
-    "wrap_angle",
 ]

@@ -10,40 +10,13 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
 from uuv_casadi.config import require
-
-Vector = Sequence[float] | np.ndarray
-
-
-def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
-    """R_b^n: body-to-NED rotation for zyx Euler angles in rad (Fossen 2011, eq. 2.18)."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
-    return np.array(
-        [
-            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
-            [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
-            [-st, ct * sf, ct * cf],
-        ]
-    )
-
-
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle in rad to [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def body_point_earth(eta: Vector, offset_body: Vector) -> np.ndarray:
-    """Earth-frame position (m) of a point fixed at `offset_body` (m) in the body of pose eta."""
-    eta = np.asarray(eta, dtype=float)
-    return eta[:3] + rotation_matrix(eta[3], eta[4], eta[5]) @ np.asarray(offset_body, float)
+from uuv_casadi.frames import Vector, body_point_earth, rotation_matrix, wrap_angle
+from uuv_casadi.guidance.pose_filter import FixSource, PositionFix
 
 
 @dataclass(frozen=True)
@@ -58,11 +31,17 @@ class RelativeFix:
     """
 
     t: float
-    source: Literal["usbl", "optical"]
+    source: FixSource
     rel_pos: np.ndarray
     rel_heading: float | None
     confidence: float
     outlier: bool = False
+
+    def in_earth_frame(self, own_eta: Vector) -> PositionFix:
+        """The mother ship's point and heading in the earth frame, given own pose eta."""
+        heading = None if self.rel_heading is None else wrap_angle(self.rel_heading + own_eta[5])
+        position = np.asarray(self.rel_pos) + np.asarray(own_eta)[:3]
+        return PositionFix(self.t, self.source, position, heading, self.confidence)
 
 
 class _RateClock:
@@ -157,7 +136,9 @@ class UsblSensor:
             return None
         rel = self._delayed(t - range_m / self.config.sound_speed_m_s)
         rel = rel + self._rng.normal(0.0, self.config.sigma_m(range_m), 3)
-        return RelativeFix(t=t, source="usbl", rel_pos=rel, rel_heading=None, confidence=1.0)
+        return RelativeFix(
+            t=t, source=FixSource.USBL, rel_pos=rel, rel_heading=None, confidence=1.0
+        )
 
     def _record(self, t: float, rel: np.ndarray) -> None:
         self._history.append((t, rel))
@@ -268,7 +249,7 @@ class OpticalSensor:
             rel = rel + self._event_offset
         heading = wrap_angle(ms_eta[5] - uuv_eta[5] + self._rng.normal(0.0, cfg.heading_noise_rad))
         confidence = (1.0 - angle / cfg.half_angle_rad) * (1.0 - 0.5 * range_m / cfg.max_range_m)
-        return RelativeFix(t, "optical", rel, heading, confidence, outlier)
+        return RelativeFix(t, FixSource.OPTICAL, rel, heading, confidence, outlier)
 
     def _in_event(self, t: float) -> bool:
         """Advance the misidentification process to t; True while an event is active."""

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from uuv_casadi.config import require
+from uuv_casadi.frames import wrap_angle
 
 AXES = ("x", "y", "z", "psi")
 REQUIRED = ("t", *AXES, *(f"ref_{a}" for a in AXES), "solve_ms", "constraint_violation")
@@ -51,15 +52,10 @@ class MetricBands:
         return math.radians(self.heading_deg) if axis == "psi" else self.position_m
 
 
-def wrap(angle: np.ndarray) -> np.ndarray:
-    """Wrap angles (rad) to [-pi, pi)."""
-    return np.mod(np.asarray(angle, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
-
-
 def tracking_errors(ts: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """UUV-minus-reference errors per axis: x, y, z (m), psi (rad, wrapped)."""
     errors = {a: np.asarray(ts[a], float) - np.asarray(ts[f"ref_{a}"], float) for a in AXES}
-    errors["psi"] = wrap(errors["psi"])
+    errors["psi"] = np.atleast_1d(wrap_angle(errors["psi"]))
     return errors
 
 

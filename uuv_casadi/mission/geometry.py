@@ -11,13 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from uuv_casadi.frames import body_point_earth, earth_to_heading_xy, heading_to_earth_xy
 from uuv_casadi.model.mothership import MothershipParams
 from uuv_casadi.model.params import VehicleParams
-
-
-def _rotate_xy(psi: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    c, s = np.cos(psi), np.sin(psi)
-    return np.stack([c * xy[0] - s * xy[1], s * xy[0] + c * xy[1]], axis=-1)
 
 
 def docking_reference(
@@ -30,7 +26,7 @@ def docking_reference(
     ms = np.atleast_2d(ms_poses)
     fork = np.asarray(mothership.fork.position_m)
     rod = np.asarray(vehicle.docking.rod_tip_m)
-    xy = ms[:, :2] + _rotate_xy(ms[:, 5], fork[:2] - rod[:2])
+    xy = ms[:, :2] + heading_to_earth_xy(ms[:, 5], fork[:2] - rod[:2])
     z = ms[:, 2] + fork[2] - mothership.fork.entry_height_m - rod[2] - vertical_offset_m
     return np.column_stack([xy, z, np.zeros(len(ms)), ms[:, 5]])
 
@@ -50,12 +46,9 @@ def rod_tip_relative(
     vehicle: VehicleParams,
 ) -> np.ndarray:
     """Rod tip minus fork mouth, in the mother ship's level frame [forward, starboard, down]."""
-    from uuv_casadi.guidance.sensors import body_point_earth
-
     tip = body_point_earth(uuv_eta, vehicle.docking.rod_tip_m)
     fork = np.asarray(mothership.fork.position_m, dtype=float).copy()
     fork[2] -= mothership.fork.entry_height_m
     mouth = body_point_earth(ms_eta, fork)
     d = tip - mouth
-    c, s = np.cos(ms_eta[5]), np.sin(ms_eta[5])
-    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+    return np.array([*earth_to_heading_xy(ms_eta[5], d[0], d[1]), d[2]])

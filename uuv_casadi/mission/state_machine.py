@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 from uuv_casadi.config import require
+from uuv_casadi.formulation.phase import Phase
 
 
 class Stage(enum.Enum):
@@ -134,7 +135,7 @@ class MissionStateMachine:
     def __init__(self, config: MissionConfig | None = None) -> None:
         self.config = MissionConfig() if config is None else config
         self._stage = Stage.LONG_RANGE
-        self._phase = "long"
+        self._phase = Phase.LONG
         self._events: list[MissionEvent] = []
         self._t: float | None = None
         self._confident_since: float | None = None
@@ -148,8 +149,8 @@ class MissionStateMachine:
         return self._stage
 
     @property
-    def phase(self) -> str:
-        """'long' in LONG_RANGE, 'short' in stage 2; a terminal stage keeps the last phase."""
+    def phase(self) -> Phase:
+        """LONG in LONG_RANGE, SHORT in stage 2; a terminal stage keeps the last phase."""
         return self._phase
 
     @property
@@ -255,7 +256,7 @@ class MissionStateMachine:
         self._log(t, "stage_change", **{"from": self._stage, "to": stage, "reason": reason})
         self._stage = stage
         if stage not in TERMINAL_STAGES:
-            self._phase = "long" if stage is Stage.LONG_RANGE else "short"
+            self._phase = Phase.LONG if stage is Stage.LONG_RANGE else Phase.SHORT
         if stage is Stage.LONG_RANGE:
             self._offset = cfg.long_range_offset_m
         elif stage is Stage.APPROACH:

@@ -13,7 +13,7 @@ f(x, tau) = factored_rhs(x, tau, p=x); the quasi-LPV matrices of
 `uuv_casadi.scheduling` are its Jacobians in x and tau. The plant, the reduced
 5-DOF controller model and the QLPV model therefore share one set of equations.
 
-State x = [u, v, w, p, q, r, x, y, z, phi, theta, psi] (nu first, as in the paper).
+State x = [nu; eta] (`model.layout.RIGID_BODY`, nu first, as in the paper).
 """
 
 from __future__ import annotations
@@ -24,14 +24,16 @@ import casadi as ca
 import numpy as np
 
 from uuv_casadi.model.kinematics import kinematics_matrix, rotation_matrix, skew
+from uuv_casadi.model.layout import (
+    CONTROLLED_DOFS,
+    ETA_NAMES,
+    NU_NAMES,
+    REDUCED_STATES,
+    RIGID_BODY,
+)
 from uuv_casadi.model.params import VehicleParams
 
-STATE_NAMES = ("u", "v", "w", "p", "q", "r", "x", "y", "z", "phi", "theta", "psi")
-FORCE_NAMES = ("X", "Y", "Z", "K", "M", "N")
-
-#: Indices of the reduced (roll-free) 5-DOF model inside the 6-DOF state/force vectors.
-REDUCED_STATES = (0, 1, 2, 4, 5, 6, 7, 8, 10, 11)
-REDUCED_FORCES = (0, 1, 2, 4, 5)
+_NU, _ETA = RIGID_BODY.span(NU_NAMES), RIGID_BODY.span(ETA_NAMES)
 
 
 class Restoring(str, Enum):
@@ -91,16 +93,10 @@ def sinc(a):
     return ca.if_else(ca.fabs(a) < 1e-4, 1 - a**2 / 6, ca.sin(a) / a)
 
 
-def restoring_forces(params: VehicleParams, eta):
-    """g(eta): restoring forces and moments of a submerged body, CB above CG.
-
-    g = [(W-B) s_th, -(W-B) c_th s_phi, -(W-B) c_th c_phi,
-         B GM_T c_th s_phi, B GM_L s_th, 0]  (Fossen eq. 4.6 with r_b = [0, 0, -GM]).
-    """
-    return _restoring_factored(params, eta, eta, None, None, Restoring.SINC)
-
-
 def _restoring_factored(params: VehicleParams, eta, eta_p, nu, nu_p, variant: Restoring):
+    """g(eta), CB above CG (Fossen eq. 4.6 with r_b = [0, 0, -GM]):
+    g = [(W-B) s_th, -(W-B) c_th s_phi, -(W-B) c_th c_phi, B GM_T c_th s_phi, B GM_L s_th, 0],
+    factored at the scheduling pose eta_p as `variant` says."""
     if variant is Restoring.NONE:
         return ca.DM.zeros(6, 1)
     hs = params.hydrostatics
@@ -139,8 +135,8 @@ def factored_rhs(
     x, p: 12-vectors [nu; eta]; tau: 6-vector [N, N m] of generalised forces;
     current_ned: 3-vector current velocity in NED [m/s] (None = still water).
     """
-    nu, eta = x[0:6], x[6:12]
-    nu_p, eta_p = p[0:6], p[6:12]
+    nu, eta = x[_NU], x[_ETA]
+    nu_p, eta_p = p[_NU], p[_ETA]
     if current_ned is None:
         current_ned = ca.DM.zeros(3, 1)
     rot_p = rotation_matrix(eta_p[3], eta_p[4], eta_p[5])
@@ -164,14 +160,20 @@ def vehicle_rhs(params: VehicleParams, x, tau, current_ned=None):
     return factored_rhs(params, x, tau, x, current_ned, Restoring.SINC)
 
 
+def _embed(values, positions: tuple[int, ...], size: int):
+    """A `size`-vector holding values[i] at positions[i] and zeros elsewhere."""
+    where = {int(k): i for i, k in enumerate(positions)}
+    return ca.vertcat(*[values[where[k]] if k in where else 0 for k in range(size)])
+
+
 def embed_reduced_state(x5):
-    """[u, v, w, q, r, x, y, z, theta, psi] -> 12-state with p = phi = 0."""
-    return ca.vertcat(x5[0:3], 0, x5[3:8], 0, x5[8:10])
+    """CONTROLLER state [u, v, w, q, r, x, y, z, theta, psi] -> [nu; eta] with p = phi = 0."""
+    return _embed(x5, REDUCED_STATES, RIGID_BODY.size)
 
 
 def embed_reduced_forces(tau5):
     """[tau_u, tau_v, tau_w, tau_q, tau_r] -> 6-vector with K = 0."""
-    return ca.vertcat(tau5[0:3], 0, tau5[3:5])
+    return _embed(tau5, CONTROLLED_DOFS, 6)
 
 
 def reduced_factored_rhs(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,10 +24,6 @@ class Fork:
             "opening_angle_deg",
             f"expected an angle in (0, 180), got {self.opening_angle_deg}",
         )
-
-    @property
-    def opening_angle_rad(self) -> float:
-        return math.radians(self.opening_angle_deg)
 
 
 @dataclass(frozen=True)

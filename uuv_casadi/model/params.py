@@ -1,4 +1,4 @@
-"""Vehicle parameters (``models/*.yaml``), validated once into frozen dataclasses.
+"""Vehicle parameters (``models/*.yaml``) as frozen dataclasses (loaded by `model.vehicle`).
 
 Sign conventions are Fossen's (SNAME): added-mass and damping derivatives are
 negative numbers, e.g. X_udot = -217 kg means an added mass of +217 kg in surge.
@@ -7,11 +7,10 @@ negative numbers, e.g. X_udot = -217 kg means an added mass of +217 kg in surge.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from uuv_casadi.config import from_mapping, load_yaml, require
+from uuv_casadi.config import require
 
 Vec3 = tuple[float, float, float]
 
@@ -180,23 +179,6 @@ class VehicleParams:
     thrusters: Thrusters
     docking: DockingHardware
 
-    def __post_init__(self) -> None:
-        from uuv_casadi.model.dynamics import mass_matrix
-        from uuv_casadi.model.thrusters import CONTROLLED_DOFS, allocation_matrix
-
-        eig = np.linalg.eigvalsh(mass_matrix(self))
-        require(
-            eig.min() > 0,
-            "added_mass",
-            f"the mass matrix M_RB + M_A is not positive definite (min eigenvalue {eig.min():g})",
-        )
-        rank = np.linalg.matrix_rank(allocation_matrix(self.thrusters)[CONTROLLED_DOFS, :])
-        require(
-            rank == len(CONTROLLED_DOFS),
-            "thrusters.units",
-            f"the layout cannot produce all five controlled forces/moments (rank {rank} < 5)",
-        )
-
     @property
     def weight_N(self) -> float:
         return self.rigid_body.mass_kg * self.hydrostatics.gravity_m_s2
@@ -204,8 +186,3 @@ class VehicleParams:
     @property
     def buoyancy_N(self) -> float:
         return self.weight_N + self.hydrostatics.net_buoyancy_N
-
-
-def load_vehicle(path: str | Path) -> VehicleParams:
-    """Load and validate a vehicle parameter file."""
-    return from_mapping(VehicleParams, load_yaml(path), str(path))

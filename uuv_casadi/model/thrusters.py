@@ -15,10 +15,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from uuv_casadi.model.layout import CONTROLLED_DOFS
 from uuv_casadi.model.params import RpmLag, Thrusters
-
-#: Rows of the 6-DOF force vector the controller commands: X, Y, Z, M, N.
-CONTROLLED_DOFS = (0, 1, 2, 4, 5)
 
 
 def allocation_matrix(thrusters: Thrusters) -> np.ndarray:

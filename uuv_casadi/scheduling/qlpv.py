@@ -19,14 +19,17 @@ import casadi as ca
 import numpy as np
 
 from uuv_casadi.model.dynamics import Restoring, reduced_factored_rhs
+from uuv_casadi.model.layout import (
+    CONTROLLER,
+    LAG_NAMES,
+    LAG_RATE_NAMES,
+    N_INPUTS,
+    N_OUTPUTS,
+    StateLayout,
+    controller_layout,
+)
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import lag_state_space
-
-POSE_NAMES = ("x", "y", "z", "theta", "psi")
-VELOCITY_NAMES = ("u", "v", "w", "q", "r")
-INPUT_NAMES = ("tau_u", "tau_v", "tau_w", "tau_q", "tau_r")
-#: Index of each pose output inside the controller state.
-POSE_INDEX = (5, 6, 7, 8, 9)
 
 
 @dataclass(frozen=True)
@@ -37,26 +40,22 @@ class ControllerModel:
     a_matrix: ca.Function  # (p, current) -> A(p)
     b_matrix: ca.Function  # (p) -> B(p)
     affine: ca.Function  # (p, current) -> a(p)
-    n_states: int
+    layout: StateLayout
     with_lag: bool
     restoring: Restoring
 
-    n_inputs: int = 5
+    n_inputs: int = N_INPUTS
+
+    @property
+    def n_states(self) -> int:
+        return self.layout.size
 
     @property
     def output_matrix(self) -> np.ndarray:
         """C with y = C x = [x, y, z, theta, psi]."""
-        c = np.zeros((5, self.n_states))
-        c[range(5), POSE_INDEX] = 1.0
+        c = np.zeros((N_OUTPUTS, self.n_states))
+        c[range(N_OUTPUTS), self.layout.pose] = 1.0
         return c
-
-    @property
-    def state_names(self) -> tuple[str, ...]:
-        names = VELOCITY_NAMES + POSE_NAMES
-        if self.with_lag:
-            names += tuple(f"lag_{n}" for n in INPUT_NAMES)
-            names += tuple(f"lag_{n}_dot" for n in INPUT_NAMES)
-        return names
 
 
 def build_controller_model(
@@ -71,22 +70,24 @@ def build_controller_model(
     formulation alone only sees as a disturbance that is constant over a step. Pass zeros
     for the paper's still-water model.
     """
-    n = 20 if with_lag else 10
+    layout = controller_layout(with_lag)
+    n = layout.size
     x = ca.SX.sym("x", n)
     p = ca.SX.sym("p", n)
-    u_cmd = ca.SX.sym("U", 5)
+    u_cmd = ca.SX.sym("U", N_INPUTS)
     current = ca.SX.sym("current", 3)
     if with_lag:
         a_lag, b_lag, _ = lag_state_space(params.thrusters.lag)
-        tau, tau_dot = x[10:15], x[15:20]
+        body_span = layout.span(CONTROLLER.names)
+        tau, tau_dot = x[layout.span(LAG_NAMES)], x[layout.span(LAG_RATE_NAMES)]
         tau_ddot = a_lag[1, 0] * tau + a_lag[1, 1] * tau_dot + b_lag[1, 0] * u_cmd
-        body = reduced_factored_rhs(params, x[0:10], tau, p[0:10], current, restoring)
+        body = reduced_factored_rhs(params, x[body_span], tau, p[body_span], current, restoring)
         factored = ca.vertcat(body, tau_dot, tau_ddot)
     else:
         factored = reduced_factored_rhs(params, x, u_cmd, p, current, restoring)
     a_sym = ca.jacobian(factored, x)
     b_sym = ca.jacobian(factored, u_cmd)
-    aff_sym = ca.substitute(factored, ca.vertcat(x, u_cmd), ca.DM.zeros(n + 5, 1))
+    aff_sym = ca.substitute(factored, ca.vertcat(x, u_cmd), ca.DM.zeros(n + N_INPUTS, 1))
     assert not ca.depends_on(a_sym, x) and not ca.depends_on(b_sym, ca.vertcat(x, u_cmd))
     nonlinear = ca.substitute(factored, p, x)
     return ControllerModel(
@@ -96,7 +97,7 @@ def build_controller_model(
         a_matrix=ca.Function("qlpv_A", [p, current], [a_sym], ["p", "current"], ["A"]),
         b_matrix=ca.Function("qlpv_B", [p], [b_sym], ["p"], ["B"]),
         affine=ca.Function("qlpv_a", [p, current], [aff_sym], ["p", "current"], ["a"]),
-        n_states=n,
+        layout=layout,
         with_lag=with_lag,
         restoring=restoring,
     )

@@ -1,1 +1,1 @@
-"""Simulation: the mother ship's motion and the closed-loop docking run."""
+"""Simulation: the closed-loop docking mission, the true-state tracking run, the step test."""

@@ -3,7 +3,7 @@
 No sensors and no mission logic: the UUV starts at rest and tracks the docking point plus a
 fixed vertical offset, in the `long` phase until `switch_time_s`, then in `short`. Used to
 record the states the benchmark replays and to test the controller end to end. The full
-docking mission (guidance, estimator, phased descent) is `uuv_casadi.simulation.mission`.
+docking mission (guidance, estimator, phased descent) is `uuv_casadi.simulation.mission_loop`.
 """
 
 from __future__ import annotations
@@ -12,17 +12,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from uuv_casadi.controller.interface import Measurement, Reference
 from uuv_casadi.controller.mpc import MpcController
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.signature import StepInputs
 from uuv_casadi.formulation.solvers import PhaseSolver
 from uuv_casadi.mission.geometry import depth_limit, docking_reference
 from uuv_casadi.model.current import CurrentConfig
+from uuv_casadi.model.layout import CONTROLLER
 from uuv_casadi.model.mothership_motion import MothershipTrajectory, PrescribedMotion
 from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 
-UUV_START = np.array([0.0, 0.0, 6.0, 0.0, 0.0, 0.0])  # PAPER.md §8: at rest, 6 m depth
+UUV_START_POSITION_M = (0.0, 0.0, 6.0)  # PAPER.md §8: at rest, 6 m depth, heading 0
 
 
 @dataclass
@@ -30,20 +34,15 @@ class TrackingRecord:
     """What a tracking run saw: per step the time, phase, step-function inputs and result."""
 
     times: list[float] = field(default_factory=list)
-    phases: list[str] = field(default_factory=list)
-    inputs: list[tuple] = field(default_factory=list)
+    phases: list[Phase] = field(default_factory=list)
+    inputs: list[StepInputs] = field(default_factory=list)
     poses: list[np.ndarray] = field(default_factory=list)
     refs: list[np.ndarray] = field(default_factory=list)
     tau: list[np.ndarray] = field(default_factory=list)
     ok: list[bool] = field(default_factory=list)
 
-    def phase_inputs(self, phase: str) -> list[tuple]:
+    def phase_inputs(self, phase: Phase) -> list[StepInputs]:
         return [inp for inp, p in zip(self.inputs, self.phases, strict=True) if p == phase]
-
-
-def controller_state(x_plant: np.ndarray) -> np.ndarray:
-    """[u, v, w, q, r, x, y, z, theta, psi] from the plant state [nu; eta; lag]."""
-    return x_plant[[0, 1, 2, 4, 5, 6, 7, 8, 10, 11]]
 
 
 def horizon_reference(
@@ -54,19 +53,18 @@ def horizon_reference(
     horizon: int,
     psi_now: float,
     vertical_offset_m: float,
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """(ref 5 x Np, depth limit, psi_ms) at t + dt .. t + Np dt; psi unwrapped near psi_now."""
+) -> Reference:
+    """The true docking point + offset at t + dt .. t + Np dt; psi unwrapped near psi_now."""
     times = t + dt * np.arange(1, horizon + 1)
     ms = motion.poses(times)
-    ref = docking_reference(ms, scenario.mothership, scenario.vehicle, vertical_offset_m).T
-    ref[4] = psi_now + np.angle(np.exp(1j * (ref[4] - psi_now)))
-    psi_ms = float(ref[4, 0])
-    return ref, depth_limit(ms, scenario.mothership, scenario.vehicle), psi_ms
+    pose = docking_reference(ms, scenario.mothership, scenario.vehicle, vertical_offset_m).T
+    limit = depth_limit(ms, scenario.mothership, scenario.vehicle)
+    return Reference.around(pose, limit, psi_now)
 
 
 def tracking_run(
     scenario: Scenario,
-    solvers: dict[str, PhaseSolver],
+    solvers: dict[Phase, PhaseSolver],
     duration_s: float = 240.0,
     switch_time_s: float = 120.0,
     vertical_offset_m: float = 2.0,
@@ -78,28 +76,31 @@ def tracking_run(
     motion = motion or PrescribedMotion().trajectory()
     vehicle = scenario.vehicle
     plant = build_plant(vehicle)
+    layout = plant.layout
     integrator = PlantIntegrator(plant)
     pinv = allocation_pinv(vehicle.thrusters)
     lag = vehicle.thrusters.lag if scenario.mpc.with_lag else None
-    controller = MpcController(solvers, lag, "long" if "long" in solvers else next(iter(solvers)))
-    x = np.concatenate([np.zeros(6), UUV_START, np.zeros(2 * plant.n_thrusters)])
+    first = Phase.LONG if Phase.LONG in solvers else next(iter(solvers))
+    controller = MpcController(solvers, lag, first)
+    x = np.zeros(plant.n_states)
+    x[layout.position] = UUV_START_POSITION_M
     record = TrackingRecord()
     t = 0.0
     current_ned = current.velocity_ned()
     while t < duration_s - 1e-9:
-        if t >= switch_time_s and "short" in solvers:
-            controller.set_phase("short")
-        x10 = controller_state(x)
+        if t >= switch_time_s and Phase.SHORT in solvers:
+            controller.set_phase(Phase.SHORT)
+        measurement = Measurement(x[layout.controller])
         spec = controller.next_spec
-        ref, limit, psi_ms = horizon_reference(
-            scenario, motion, t, spec.dt, spec.horizon, x10[9], vertical_offset_m
+        reference = horizon_reference(
+            scenario, motion, t, spec.dt, spec.horizon, measurement.psi, vertical_offset_m
         )
-        out = controller.step(x10, ref, limit, psi_ms)
+        out = controller.step(measurement, reference)
         record.times.append(t)
         record.phases.append(out.phase)
         record.inputs.append(out.inputs)
-        record.poses.append(x10[5:].copy())
-        record.refs.append(ref[:, 0].copy())
+        record.poses.append(measurement.state[CONTROLLER.pose].copy())
+        record.refs.append(reference.pose[:, 0].copy())
         record.tau.append(out.tau_end.copy())
         record.ok.append(out.ok)
         x = integrator.advance(x, pinv @ out.tau_start, pinv @ out.tau_end, current_ned, out.dt)

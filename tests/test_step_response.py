@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from uuv_casadi.simulation.step_test import StepTestConfig, run_step_test
+from uuv_casadi.simulation.step_response import StepTestConfig, run_step_test
 
 
 def test_improved_model_predicts_better_than_traditional(vehicle):

@@ -1,11 +1,12 @@
-"""Relative-pose Kalman filter fusing USBL and optical fixes, with innovation gating.
+"""A pose Kalman filter fusing USBL and optical fixes, with innovation gating.
 
-Two decoupled constant-velocity (white-acceleration) filters: the relative position
-[px, py, pz, vx, vy, vz] (earth frame, m and m/s; mother-ship point minus UUV) and the
-relative heading [psi_ms - psi_uuv, its rate] (rad, rad/s). The heading filter starts with
-the first fix that carries a heading (optical). Gating rejects a fix whose Mahalanobis
-innovation distance exceeds gate_sigma; the paper's filter (gating=False) takes every fix,
-which is how a misidentified light array pulled its estimate off in the failed sea trial.
+Two decoupled constant-velocity (white-acceleration) filters on one tracked point, in
+whatever frame its fixes are given: the position [px, py, pz, vx, vy, vz] (m, m/s) and the
+heading [psi, its rate] (rad, rad/s). The mission tracks the mother ship in the earth frame
+(`guidance.mothership_tracker`). The heading filter starts with the first fix that carries
+a heading. Gating rejects a fix whose Mahalanobis innovation distance exceeds gate_sigma;
+the paper's filter (gating=False) takes every fix, which is how a misidentified light
+array pulled its estimate off in the failed sea trial.
 """
 
 from __future__ import annotations
@@ -13,11 +14,29 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
 from uuv_casadi.config import require
-from uuv_casadi.guidance.sensors import RelativeFix, wrap_angle
+from uuv_casadi.frames import wrap_angle
+
+
+class FixSource(str, Enum):
+    USBL = "usbl"
+    OPTICAL = "optical"
+
+
+@dataclass(frozen=True)
+class PositionFix:
+    """One fix of the tracked point: delivery time t [s], position [m] and optionally the
+    heading [rad, wrapped] in the filter's frame, and the sensor's confidence in [0, 1]."""
+
+    t: float
+    source: FixSource
+    position_m: np.ndarray
+    heading_rad: float | None
+    confidence: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -78,11 +97,11 @@ def _cv_model(dt: float, n_axes: int, acc_noise: float) -> tuple[np.ndarray, np.
     return f, q
 
 
-class RelativePoseEstimator:
-    """Constant-velocity Kalman filter on the mother ship's pose relative to the UUV.
+class PoseFilter:
+    """Constant-velocity Kalman filter on one point's position and heading.
 
     Call `update(fix, sigma)` with each fix (sigma: the fix's 1-sigma position noise per axis,
-    m, e.g. `UsblSensor.sigma_m(fix)`); it predicts to fix.t first. Call `predict(t)` before
+    m, e.g. `UsblSensor.sigma_m`); it predicts to fix.t first. Call `predict(t)` before
     reading the estimate at a time without a fix. The first fix initialises the filter.
     Counters: n_accepted (including the first), n_rejected (failed the gate, not used) and
     n_reacquired (re-initialisations); ignored low-confidence fixes are in none of them.
@@ -106,25 +125,25 @@ class RelativePoseEstimator:
         return self._t is not None
 
     @property
-    def rel_pos(self) -> np.ndarray:
-        """Relative position, earth frame (m)."""
+    def position(self) -> np.ndarray:
+        """Position (m), in the fixes' frame."""
         self._require_initialised()
         return self._x[:3].copy()
 
     @property
-    def rel_vel(self) -> np.ndarray:
-        """Rate of the relative position, earth frame (m/s)."""
+    def velocity(self) -> np.ndarray:
+        """Rate of the position (m/s)."""
         self._require_initialised()
         return self._x[3:].copy()
 
     @property
-    def rel_heading(self) -> float | None:
-        """psi_ms - psi_uuv (rad, [-pi, pi)), None until a fix with a heading arrived."""
+    def heading(self) -> float | None:
+        """Heading (rad, [-pi, pi)), None until a fix with a heading arrived."""
         return None if self._h is None else float(self._h[0])
 
     @property
-    def rel_heading_rate(self) -> float | None:
-        """Rate of the relative heading (rad/s), None until a heading fix arrived."""
+    def heading_rate(self) -> float | None:
+        """Rate of the heading (rad/s), None until a fix with a heading arrived."""
         return None if self._h is None else float(self._h[1])
 
     @property
@@ -132,11 +151,6 @@ class RelativePoseEstimator:
         """6x6 covariance of [px, py, pz, vx, vy, vz] (m^2, m^2/s, m^2/s^2)."""
         self._require_initialised()
         return self._p.copy()
-
-    @property
-    def heading_covariance(self) -> np.ndarray | None:
-        """2x2 covariance of [heading, heading rate], None until a heading fix arrived."""
-        return None if self._h is None else self._ph.copy()
 
     @property
     def last_fix_time(self) -> float | None:
@@ -158,14 +172,14 @@ class RelativePoseEstimator:
             self._ph = fh @ self._ph @ fh.T + qh
         self._t = t
 
-    def update(self, fix: RelativeFix, sigma: float, heading_sigma: float | None = None) -> bool:
+    def update(self, fix: PositionFix, sigma: float, heading_sigma: float | None = None) -> bool:
         """Fuse one fix (position noise `sigma`, m; heading noise in rad, default from the
         config). Returns True if the fix was used, False if ignored or rejected."""
         cfg = self.config
-        if fix.source == "optical" and fix.confidence < cfg.min_confidence:
+        if fix.source is FixSource.OPTICAL and fix.confidence < cfg.min_confidence:
             return False
         hs = cfg.heading_sigma_rad if heading_sigma is None else heading_sigma
-        z = np.asarray(fix.rel_pos, dtype=float)
+        z = np.asarray(fix.position_m, dtype=float)
         if self._t is None:
             self._restart(fix, z, sigma, hs)
             self.n_accepted += 1
@@ -175,9 +189,9 @@ class RelativePoseEstimator:
         y = z - self._x[:3]
         s = self._p[:3, :3] + r
         d2 = float(y @ np.linalg.solve(s, y))
-        use_heading = fix.rel_heading is not None and self._h is not None
+        use_heading = fix.heading_rad is not None and self._h is not None
         if use_heading:
-            yh = wrap_angle(fix.rel_heading - self._h[0])
+            yh = wrap_angle(fix.heading_rad - self._h[0])
             sh = self._ph[0, 0] + hs**2
             d2 += yh**2 / sh
         if cfg.gating and d2 > cfg.gate_sigma**2:
@@ -196,21 +210,21 @@ class RelativePoseEstimator:
             self._h = self._h + kh * yh
             self._h[0] = wrap_angle(self._h[0])
             self._ph = _joseph(self._ph, kh[:, None], np.array([[hs**2]]))
-        elif fix.rel_heading is not None:
-            self._start_heading(fix.rel_heading, hs)
+        elif fix.heading_rad is not None:
+            self._start_heading(fix.heading_rad, hs)
         self._consecutive_rejected = 0
         self._last_fix_time = fix.t
         self.n_accepted += 1
         return True
 
-    def _restart(self, fix: RelativeFix, z: np.ndarray, sigma: float, hs: float) -> None:
+    def _restart(self, fix: PositionFix, z: np.ndarray, sigma: float, hs: float) -> None:
         """(Re)start on one fix; a velocity estimate already held is kept, its variance reset."""
         self._t = fix.t if self._t is None else max(self._t, fix.t)
         self._x = np.concatenate([z, self._x[3:]])
         vel_var = self.config.init_vel_sigma_m_s**2
         self._p = np.diag([sigma**2] * 3 + [vel_var] * 3)
-        if fix.rel_heading is not None:
-            self._start_heading(fix.rel_heading, hs)
+        if fix.heading_rad is not None:
+            self._start_heading(fix.heading_rad, hs)
         self._consecutive_rejected = 0
         self._last_fix_time = fix.t
 

@@ -19,12 +19,18 @@ import numpy as np
 
 from uuv_casadi.config import require
 from uuv_casadi.controller.pid import PidConfig, PidController, PidGains
-from uuv_casadi.discretisation.hold import discretise
+from uuv_casadi.discretisation.hold import Hold, Method, discretise
 from uuv_casadi.model.dynamics import Restoring
+from uuv_casadi.model.layout import CONTROLLER, POSE_NAMES, RIGID_BODY, StateLayout
 from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scheduling.qlpv import build_controller_model
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
+
+#: The axes the test steps and scores, and where they sit in eta and in the controller state.
+STEPPED = ("x", "y", "z", "psi")
+_IN_CONTROLLER = CONTROLLER.index(STEPPED)
+_IN_OUTPUTS = StateLayout(POSE_NAMES).index(STEPPED)
 
 VARIANTS = {
     "traditional": (Restoring.NONE, False),
@@ -65,25 +71,22 @@ class StepTestConfig:
         require(self.dt > 0, "dt", "expected a positive step")
 
 
-def _controller_state(x: np.ndarray) -> np.ndarray:
-    return x[[0, 1, 2, 4, 5, 6, 7, 8, 10, 11]]
-
-
 def run_step_test(vehicle, config: StepTestConfig) -> dict:
     """Fly the step test; return per-variant RMS prediction errors and the recorded run."""
     plant = build_plant(vehicle)
     integrator = PlantIntegrator(plant)
     pinv = allocation_pinv(vehicle.thrusters)
     pid = PidController(config.pid)
+    layout = plant.layout
     x = np.zeros(plant.n_states)
-    x[6:9] = config.start_m
+    x[layout.position] = config.start_m
     target = np.array(
         [*(np.add(config.start_m, config.step_m)), 0.0, math.radians(config.step_psi_deg)]
     )
     steps = round(config.duration_s / config.dt)
     states, commands, forces = [x.copy()], [], []
     for _ in range(steps):
-        tau = pid.step(x[6:12], target)
+        tau = pid.step(x[layout.eta], target)
         forces.append(np.array(plant.forces(x)).ravel())
         x = integrator.advance(x, pinv @ tau, pinv @ tau, np.zeros(3), config.dt)
         states.append(x.copy())
@@ -99,9 +102,9 @@ def run_step_test(vehicle, config: StepTestConfig) -> dict:
     return {
         "variants": results,
         "horizon_s": config.horizon * config.dt,
-        "final_pose_error": (states[-1][[6, 7, 8, 11]] - target[[0, 1, 2, 4]]).tolist(),
+        "final_pose_error": (states[-1][layout.index(STEPPED)] - target[_IN_OUTPUTS]).tolist(),
         "times": (np.arange(steps + 1) * config.dt).tolist(),
-        "poses": states[:, [6, 7, 8, 11]].tolist(),
+        "poses": states[:, layout.index(STEPPED)].tolist(),
     }
 
 
@@ -115,13 +118,13 @@ def _prediction_errors(vehicle, restoring, with_lag, states, commands, forces, c
         xprev = _full(states[k - 1], forces[k - 1], with_lag)
         a = np.array(model.a_matrix(xk, np.zeros(3)))
         b = np.array(model.b_matrix(xk))
-        disc = discretise(a, b, config.dt, "zoh", "series")
+        disc = discretise(a, b, config.dt, Hold.ZOH, Method.SERIES)
         residual = xk - disc.A @ xprev - disc.B0 @ commands[k - 1]
         pred = xk
         for j in range(config.horizon):
             pred = disc.A @ pred + disc.B0 @ commands[k + j] + residual
-        truth = _controller_state(states[k + config.horizon])
-        errors.append((c @ pred)[[0, 1, 2, 4]] - truth[[5, 6, 7, 9]])
+        truth = states[k + config.horizon][RIGID_BODY.controller]
+        errors.append((c @ pred)[_IN_OUTPUTS] - truth[_IN_CONTROLLER])
     err = np.array(errors)
     rms = np.sqrt(np.mean(err**2, axis=0))
     return {
@@ -134,8 +137,8 @@ def _prediction_errors(vehicle, restoring, with_lag, states, commands, forces, c
 
 
 def _full(x_plant: np.ndarray, forces: np.ndarray, with_lag: bool) -> np.ndarray:
-    x10 = _controller_state(x_plant)
-    return np.concatenate([x10, forces]) if with_lag else x10
+    state = x_plant[RIGID_BODY.controller]
+    return np.concatenate([state, forces]) if with_lag else state
 
 
 @dataclass(frozen=True)

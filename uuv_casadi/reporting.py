@@ -15,11 +15,14 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from uuv_casadi.controller.interface import ControllerKind
+from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.metrics.docking import compute_metrics, write_metrics
 from uuv_casadi.plots.run import plot_comparison, plot_run
 from uuv_casadi.scenario import Scenario
-from uuv_casadi.simulation.controllers import build_controller
-from uuv_casadi.simulation.mission import COLUMNS, MissionResult, run_mission
+from uuv_casadi.simulation.log import COLUMNS, MissionResult
+from uuv_casadi.simulation.mission_loop import run_mission
+from uuv_casadi.simulation.registry import build_controller
 
 METRIC_ROWS = (
     ("terminal error x [m]", ("terminal_error", "x_m")),
@@ -90,7 +93,7 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
         phase_switch_time_s=result.phase_switch_time_s,
         wall_time_s=result.wall_time_s,
     )
-    pitch_max = math.radians(scenario.mpc.phases["short"].constraints.pitch_max_deg or 90.0)
+    pitch_max = math.radians(scenario.mpc.phases[Phase.SHORT].constraints.pitch_max_deg or 90.0)
     metrics["output_constraint_violation"] = {
         "depth_m": _finite_max(ts["depth_violation_m"]),
         "pitch_deg": _finite_max(np.degrees(np.maximum(0.0, np.abs(ts["theta"]) - pitch_max))),
@@ -114,7 +117,7 @@ def _finite_max(values: np.ndarray) -> float | None:
 
 def run_to_dir(
     scenario: Scenario,
-    controller_name: str,
+    kind: ControllerKind,
     out_dir: Path,
     seed: int | None = None,
     progress: bool = True,
@@ -122,10 +125,11 @@ def run_to_dir(
 ) -> tuple[MissionResult, dict[str, Any]]:
     """Fly one mission and write its files into out_dir."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    controller = build_controller(scenario, controller_name)
+    kind = ControllerKind(kind)
+    controller = build_controller(scenario, kind)
     duration = scenario.settings.simulation.duration_s
     stream = _CsvStream(out_dir / "timeseries.csv")
-    bar = tqdm(total=round(duration), unit="s", desc=controller_name, disable=not progress)
+    bar = tqdm(total=round(duration), unit="s", desc=kind.value, disable=not progress)
     shown = [0]
 
     def advance(t: float) -> None:
@@ -135,7 +139,7 @@ def run_to_dir(
             shown[0] += step
 
     try:
-        result = run_mission(scenario, controller, controller_name, seed, stream, advance)
+        result = run_mission(scenario, controller, kind, seed, stream, advance)
     finally:
         stream.close()
         bar.close()
@@ -182,12 +186,17 @@ def comparison_table(all_metrics: dict[str, dict[str, Any]]) -> str:
 
 
 def compare_to_dir(
-    scenario: Scenario, controllers: list[str], out_dir: Path, seed: int | None, progress: bool
+    scenario: Scenario,
+    controllers: list[ControllerKind],
+    out_dir: Path,
+    seed: int | None,
+    progress: bool,
 ) -> dict[str, dict[str, Any]]:
     """Run each controller on the same seed into out_dir/<name>/, then the comparison."""
     all_metrics, series = {}, {}
-    for name in controllers:
-        result, metrics = run_to_dir(scenario, name, out_dir / name, seed, progress)
+    for kind in controllers:
+        name = ControllerKind(kind).value
+        result, metrics = run_to_dir(scenario, kind, out_dir / name, seed, progress)
         all_metrics[name] = metrics
         if result.rows:
             series[name] = result.timeseries()

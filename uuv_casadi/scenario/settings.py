@@ -11,20 +11,21 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uuv_casadi.campaign.config import CampaignConfig
 from uuv_casadi.config import from_mapping, load_yaml, require
+from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.controller.pid import PidConfig
 from uuv_casadi.errors import ConfigError
-from uuv_casadi.formulation.phase import MpcConfig, QpSolver
-from uuv_casadi.guidance.estimator import EstimatorConfig
+from uuv_casadi.formulation.phase import MpcConfig, Phase, QpSolver
+from uuv_casadi.formulation.solvers import Execution
+from uuv_casadi.guidance.pose_filter import EstimatorConfig
 from uuv_casadi.guidance.sensors import NavConfig, OpticalConfig, UsblConfig
 from uuv_casadi.mission.state_machine import MissionConfig
 from uuv_casadi.model.current import CurrentConfig
 from uuv_casadi.model.mothership import MothershipParams, load_mothership
 from uuv_casadi.model.mothership_motion import MothershipMotionConfig, PrescribedMotion
-from uuv_casadi.model.params import Vec3, VehicleParams, load_vehicle
-
-CONTROLLERS = ("pid", "mpc", "qlpv_mpc", "nmpc")
+from uuv_casadi.model.params import Vec3, VehicleParams
+from uuv_casadi.model.vehicle import load_vehicle
+from uuv_casadi.scenario.sampling import CampaignConfig
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,9 @@ class SensorSettings:
 class ControllerSettings:
     """Which controller `uuv-casadi run` uses by default, and the baselines' settings.
 
-    qlpv_backend: 'c' (generated C, compiled on demand) or 'casadi' (in-process).
+    default: the controller `uuv-casadi run` flies without --controller.
+    qlpv_backend: where the MPCs' steps run: 'c' (generated C, compiled on demand) or
+    'casadi' (CasADi's in-process virtual machine).
     mpc: the traditional MPC (fixed step, no lag, no restoring-term treatment).
     rpm_feedback: the MPC's lag states are the measured forces (thruster rpm feedback) rather
     than its open-loop lag model (beyond the paper; false = the paper).
@@ -94,8 +97,8 @@ class ControllerSettings:
     time constant current_filter_s); false = the paper's still-water prediction model.
     """
 
-    default: str = "qlpv_mpc"
-    qlpv_backend: str = "c"
+    default: ControllerKind = ControllerKind.QLPV_MPC
+    qlpv_backend: Execution = Execution.C
     rpm_feedback: bool = True
     current_estimate: bool = True
     current_noise_m_s: float = 0.02
@@ -104,12 +107,6 @@ class ControllerSettings:
     mpc: MpcConfig | None = None
 
     def __post_init__(self) -> None:
-        require(
-            self.default in CONTROLLERS,
-            "default",
-            f"expected one of {', '.join(CONTROLLERS)}, got {self.default!r}",
-        )
-        require(self.qlpv_backend in ("c", "casadi"), "qlpv_backend", "expected 'c' or 'casadi'")
         require(self.current_noise_m_s >= 0, "current_noise_m_s", "expected a noise >= 0")
         require(self.current_filter_s > 0, "current_filter_s", "expected a positive time")
 
@@ -155,24 +152,18 @@ def with_qp_solver(scenario: Scenario, solver: QpSolver) -> Scenario:
 
 
 def _check_phases(source: str, key: str, mpc: MpcConfig, tick: float) -> None:
-    for name in ("long", "short"):
-        if name not in mpc.phases:
+    for phase in Phase:
+        if phase not in mpc.phases:
             raise ConfigError(
                 source,
                 f"{key}.phases",
-                f"expected a '{name}' phase (the mission uses long and short)",
+                f"expected a '{phase.value}' phase (the mission flies every phase)",
             )
-    for name, spec in mpc.phases.items():
-        if name not in ("long", "short"):
-            raise ConfigError(
-                source,
-                f"{key}.phases.{name}",
-                "unknown phase (the mission knows 'long' and 'short')",
-            )
+    for phase, spec in mpc.phases.items():
         ratio = spec.dt / tick
         if abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError(
-                source, f"{key}.phases.{name}.dt",
+                source, f"{key}.phases.{phase.value}.dt",
                 f"expected a whole multiple of simulation.sensor_tick_s = {tick} s, got {spec.dt}",
             )  # fmt: skip
 

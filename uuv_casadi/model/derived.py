@@ -7,9 +7,10 @@ from typing import Any
 
 import numpy as np
 
-from uuv_casadi.model.dynamics import FORCE_NAMES, mass_matrix
+from uuv_casadi.model.dynamics import mass_matrix
+from uuv_casadi.model.layout import CONTROLLED_DOFS, FORCE_NAMES
 from uuv_casadi.model.params import VehicleParams
-from uuv_casadi.model.thrusters import CONTROLLED_DOFS, allocation_pinv
+from uuv_casadi.model.thrusters import allocation_pinv
 
 
 def max_generalised_force(params: VehicleParams) -> dict[str, float]:

@@ -1,0 +1,151 @@
+"""The controller contract: what every controller the mission can fly takes and returns.
+
+A controller is stepped once per control period with a `Measurement` (what the vehicle
+knows of itself) and a `Reference` (what the mission asks of it over the horizon) and
+returns a `Command`. Between steps the mission may `set_phase`; `next_spec` says which
+period and horizon the next step will use, so the mission builds the reference on the
+right grid. `failures` counts steps whose solve failed (and fell back).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Protocol
+
+import numpy as np
+
+from uuv_casadi.discretisation.hold import Hold
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.signature import StepInputs
+from uuv_casadi.frames import unwrap_near
+from uuv_casadi.model.layout import CONTROLLER, ETA_NAMES, NAVIGATION, POSE_NAMES, StateLayout
+
+#: Depth limit passed for "no limit" [m] (a QP row needs a finite bound).
+NO_DEPTH_LIMIT_M = 1e6
+
+_ETA = StateLayout(ETA_NAMES)
+_PSI_ROW = POSE_NAMES.index("psi")
+
+
+class ControllerKind(str, Enum):
+    """The controllers a mission can fly (`simulation.registry` builds them).
+
+    PID: the paper's PID; MPC: the traditional MPC (fixed step, no lag, no restoring
+    terms); QLPV_MPC: the proposed per-phase QLPV-MPC; NMPC: the same phases on the
+    nonlinear model with IPOPT (a slow reference upper bound).
+    """
+
+    PID = "pid"
+    MPC = "mpc"
+    QLPV_MPC = "qlpv_mpc"
+    NMPC = "nmpc"
+
+
+@dataclass(frozen=True)
+class StepSpec:
+    """The grid of a controller's next step: period dt [s], horizon (steps), input hold."""
+
+    dt: float
+    horizon: int
+    hold: Hold
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the controller knows of the vehicle at the control instant.
+
+    state: the `CONTROLLER` layout [u, v, w, q, r, x, y, z, theta, psi] (m/s, rad/s, m, rad);
+    lag: measured [tau (5); tau_dot (5)] from the thrusters' rpm feedback, or None;
+    current: estimated NED current [m/s], or None (still water).
+    """
+
+    state: np.ndarray
+    lag: np.ndarray | None = None
+    current: np.ndarray | None = None
+
+    @classmethod
+    def from_navigation(
+        cls,
+        navigation: np.ndarray,
+        lag: np.ndarray | None = None,
+        current: np.ndarray | None = None,
+    ) -> Measurement:
+        """From own-ship navigation in the `NAVIGATION` layout [eta; nu]."""
+        return cls(np.asarray(navigation)[NAVIGATION.controller], lag, current)
+
+    @property
+    def pose(self) -> np.ndarray:
+        """[x, y, z, theta, psi] (m, rad)."""
+        return self.state[CONTROLLER.pose]
+
+    @property
+    def eta(self) -> np.ndarray:
+        """[x, y, z, phi = 0, theta, psi] (m, rad): the level pose as a 6-DOF eta."""
+        eta = np.zeros(_ETA.size)
+        eta[_ETA.pose] = self.pose
+        return eta
+
+    @property
+    def psi(self) -> float:
+        return float(self.state[CONTROLLER["psi"]])
+
+
+@dataclass(frozen=True)
+class Reference:
+    """What the mission asks over the horizon, at t + dt .. t + Np dt.
+
+    pose: targets [x, y, z, theta, psi] (5 x Np; m, rad), psi within pi of the vehicle's;
+    depth_limit: largest allowed depth (Np,) [m], finite; psi_ms: the mother ship's
+    heading at the first step [rad], on the same branch as pose's psi.
+    """
+
+    pose: np.ndarray
+    depth_limit: np.ndarray
+    psi_ms: float
+
+    @classmethod
+    def around(cls, pose: np.ndarray, depth_limit: np.ndarray, psi_now: float) -> Reference:
+        """A reference whose headings are unwrapped near `psi_now` [rad] (so the heading
+        error never jumps by a turn) and whose missing depth limits become finite."""
+        pose = np.array(pose, dtype=float)
+        pose[_PSI_ROW] = unwrap_near(pose[_PSI_ROW], psi_now)
+        limit = np.minimum(depth_limit, NO_DEPTH_LIMIT_M)
+        return cls(pose, limit, float(pose[_PSI_ROW, 0]))
+
+
+@dataclass(frozen=True)
+class Command:
+    """The command for the next period: ZOH holds tau_start; FOH ramps tau_start -> tau_end.
+
+    tau_*: [tau_u, tau_v, tau_w, tau_q, tau_r] (N, N m); ok: the solve succeeded (else
+    the command is a fallback); residual: its constraint violation; slack: per soft
+    family; y_pred: the predicted pose (5 x Np, NaN on failure); inputs: the step
+    Function's inputs of this step (MPCs only).
+    """
+
+    tau_start: np.ndarray
+    tau_end: np.ndarray
+    dt: float
+    hold: Hold
+    phase: Phase
+    ok: bool
+    residual: float
+    slack: np.ndarray
+    solve_ms: float
+    y_pred: np.ndarray
+    inputs: StepInputs | None = field(repr=False, default=None)
+
+
+class Controller(Protocol):
+    """What the mission loop holds; see the module docstring."""
+
+    @property
+    def next_spec(self) -> StepSpec: ...
+
+    @property
+    def failures(self) -> int: ...
+
+    def set_phase(self, phase: Phase) -> None: ...
+
+    def step(self, measurement: Measurement, reference: Reference) -> Command: ...

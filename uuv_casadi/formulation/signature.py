@@ -1,0 +1,99 @@
+"""The step Function's signature, written once: its inputs and outputs by name.
+
+Every phase's step Function (condensed QP, IPOPT reference, NMPC, compiled C) has these
+inputs and outputs, in this order, with these names; `call_step` is the one place that
+calls one, by name. All arrays are dense and column-major in C.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
+
+import casadi as ca
+import numpy as np
+
+T = TypeVar("T")
+
+INPUT_MEANING = {
+    "x": "estimated controller state (velocities, pose, lag states) now",
+    "x_prev": "the same one control period ago",
+    "u_start": "commanded [tau_u, tau_v, tau_w, tau_q, tau_r] at the start of the last period",
+    "u_end": "commanded forces held now (ZOH: = u_start; FOH: end of the last ramp)",
+    "ref": "reference pose [x, y, z, theta, psi] at steps 1..Np [m, rad]",
+    "depth_limit": "largest allowed depth at steps 1..Np [m] (the mother ship's deck)",
+    "psi_ms": "mother ship heading [rad]",
+    "du_guess": "warm start for the moves (the previous plan, shifted)",
+    "d_prev": "the previous step's output d (zeros on the first step)",
+    "d_gain": "low-pass gain g in (0, 1] on the one-step residual (1 on the first step)",
+    "current": "estimated current, NED [m/s] (zeros: the paper's still-water model)",
+}
+OUTPUT_MEANING = {
+    "du": "input moves; apply u_end + du[:, 0]",
+    "y_pred": "predicted pose at steps 1..Np",
+    "slack": "slack of each soft constraint family",
+    "residual": "largest constraint violation of the returned point (check it)",
+    "d": "filtered one-step residual; pass it back as d_prev next step",
+}
+
+
+@dataclass(frozen=True)
+class StepInputs(Generic[T]):
+    """The step's inputs (numbers for a call, CasADi symbols for the formulation).
+
+    Shapes: x, x_prev, d_prev (n); u_start, u_end (5); ref (5 x Np); depth_limit (1 x Np);
+    psi_ms, d_gain (scalars); du_guess (5 x Nc); current (3). See `INPUT_MEANING`.
+    """
+
+    x: T
+    x_prev: T
+    u_start: T
+    u_end: T
+    ref: T
+    depth_limit: T
+    psi_ms: T
+    du_guess: T
+    d_prev: T
+    d_gain: T
+    current: T
+
+    def values(self) -> list[T]:
+        """The inputs in signature order."""
+        return [getattr(self, name) for name in STEP_INPUTS]
+
+    def as_dict(self) -> dict[str, T]:
+        return {name: getattr(self, name) for name in STEP_INPUTS}
+
+
+@dataclass(frozen=True)
+class StepOutputs(Generic[T]):
+    """The step's outputs: du (5 x Nc), y_pred (5 x Np), slack (n_soft), residual (1), d (n).
+    See `OUTPUT_MEANING`."""
+
+    du: T
+    y_pred: T
+    slack: T
+    residual: T
+    d: T
+
+    def values(self) -> list[T]:
+        return [getattr(self, name) for name in STEP_OUTPUTS]
+
+
+STEP_INPUTS = tuple(f.name for f in dataclasses.fields(StepInputs))
+STEP_OUTPUTS = tuple(f.name for f in dataclasses.fields(StepOutputs))
+
+
+def step_function(
+    name: str, inputs: StepInputs, outputs: StepOutputs, opti: ca.Opti | None = None
+) -> ca.Function:
+    """The CasADi Function (or `Opti.to_function`) with the signature's names and order."""
+    make = ca.Function if opti is None else opti.to_function
+    return make(name, inputs.values(), outputs.values(), list(STEP_INPUTS), list(STEP_OUTPUTS))
+
+
+def call_step(function: ca.Function, inputs: StepInputs[Any]) -> StepOutputs[np.ndarray]:
+    """Evaluate a step Function on numeric inputs, by input name; numpy outputs."""
+    out = function.call({k: ca.DM(np.asarray(v, dtype=float)) for k, v in inputs.as_dict().items()})
+    return StepOutputs(**{name: np.array(out[name]) for name in STEP_OUTPUTS})

@@ -1,0 +1,60 @@
+"""Frames and angles, numerically (numpy): the ground floor every layer may use.
+
+NED earth frame (x north, y east, z down = depth), body frame x forward / y starboard /
+z down, zyx Euler angles eta = [x, y, z, phi, theta, psi] (m, rad). The symbolic (CasADi)
+versions for the models are `uuv_casadi.model.kinematics`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+Vector = Sequence[float] | np.ndarray
+
+
+def wrap_angle(angle):
+    """Wrap angles in rad to [-pi, pi) (a float for a scalar, an array for an array)."""
+    wrapped = np.mod(np.asarray(angle, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+    return float(wrapped) if wrapped.ndim == 0 else wrapped
+
+
+def unwrap_near(angle, near: float):
+    """`angle` (rad) shifted by whole turns to lie within pi of `near` (rad)."""
+    return near + np.angle(np.exp(1j * (np.asarray(angle) - near)))
+
+
+def rotation_matrix(phi: float, theta: float, psi: float) -> np.ndarray:
+    """R_b^n: body-to-NED rotation for zyx Euler angles in rad (Fossen 2011, eq. 2.18)."""
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    return np.array(
+        [
+            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
+            [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
+            [-st, ct * sf, ct * cf],
+        ]
+    )
+
+
+def body_point_earth(eta: Vector, offset_body: Vector) -> np.ndarray:
+    """Earth-frame position (m) of a point fixed at `offset_body` (m) in the body of pose eta."""
+    eta = np.asarray(eta, dtype=float)
+    return eta[:3] + rotation_matrix(eta[3], eta[4], eta[5]) @ np.asarray(offset_body, float)
+
+
+def heading_to_earth_xy(psi, xy: np.ndarray) -> np.ndarray:
+    """Horizontal vectors `xy` (2, ...) of a frame turned by heading psi (rad) into the
+    earth frame: rows [north, east] (..., 2)."""
+    c, s = np.cos(psi), np.sin(psi)
+    return np.stack([c * xy[0] - s * xy[1], s * xy[0] + c * xy[1]], axis=-1)
+
+
+def earth_to_heading_xy(psi: float, dx: float, dy: float) -> tuple[float, float]:
+    """An earth-frame horizontal vector (dx north, dy east) in the frame turned by heading
+    psi (rad): (forward, starboard)."""
+    c, s = math.cos(psi), math.sin(psi)
+    return c * dx + s * dy, -s * dx + c * dy

@@ -1,0 +1,88 @@
+"""The mother ship as the UUV believes it: tracked in the earth frame from relative fixes.
+
+Fixes are relative positions (mother-ship point minus UUV). The tracker maps each into the
+earth frame with the UUV's own navigation and filters it with a constant-velocity model,
+which the mother ship obeys far better than the relative position does while the UUV
+manoeuvres. Its heading comes from optical fixes and, assumed here, from the acoustic link
+(each USBL fix carries the mother ship's reported heading).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from uuv_casadi.frames import wrap_angle
+from uuv_casadi.guidance.pose_filter import EstimatorConfig, PoseFilter
+from uuv_casadi.guidance.sensors import OpticalSensor, RelativeFix, UsblSensor
+
+USBL_HEADING_SIGMA_RAD = math.radians(1.0)  # assumed: reported heading over the acoustic link
+OPTICAL_FRESH_S = 0.5  # an optical fix older than this counts as "no optical guidance"
+
+
+class MothershipTracker:
+    """Earth-frame estimate of the mother ship: position [m], velocity [m/s], heading
+    [rad] and heading rate [rad/s]; the last optical fix's time and confidence."""
+
+    def __init__(self, config: EstimatorConfig) -> None:
+        self.filter = PoseFilter(config)
+        self.last_optical_t = -math.inf
+        self.last_optical_confidence = 0.0
+
+    @property
+    def initialised(self) -> bool:
+        return self.filter.initialised
+
+    def predict(self, t: float) -> None:
+        """Propagate the estimate to time t [s]."""
+        self.filter.predict(t)
+
+    def fuse_usbl(
+        self, fix: RelativeFix, usbl: UsblSensor, own_eta: np.ndarray, reported_heading: float
+    ) -> bool:
+        """Fuse a USBL fix that carries the mother ship's reported heading [rad, earth]."""
+        relative = wrap_angle(reported_heading - own_eta[5])
+        fix = dataclasses.replace(fix, rel_heading=relative)
+        return self.filter.update(
+            fix.in_earth_frame(own_eta), usbl.sigma_m(fix), USBL_HEADING_SIGMA_RAD
+        )
+
+    def fuse_optical(self, fix: RelativeFix, optical: OpticalSensor, own_eta: np.ndarray) -> bool:
+        """Fuse a camera fix; it also counts as optical guidance (time, confidence)."""
+        used = self.filter.update(fix.in_earth_frame(own_eta), optical.sigma_m(fix))
+        self.last_optical_t = fix.t
+        self.last_optical_confidence = fix.confidence
+        return used
+
+    def optical_confidence(self, t: float) -> float:
+        """The last camera fix's confidence while it is fresh (0 without optical guidance)."""
+        return self.last_optical_confidence if t - self.last_optical_t <= OPTICAL_FRESH_S else 0.0
+
+    def time_since_fix(self, t: float) -> float:
+        """Seconds since the last fix the filter used (t itself if none yet)."""
+        last = self.filter.last_fix_time
+        return float(t - last) if last is not None else float(t)
+
+    def vertical_speed(self) -> float:
+        """The mother ship's depth rate [m/s, positive descending]."""
+        return float(self.filter.velocity[2])
+
+    def poses_at(self, t_now: float, times: np.ndarray, fallback_psi: float) -> np.ndarray:
+        """Predicted poses eta (N x 6) at `times` [s] (constant velocity and heading rate);
+        `fallback_psi` [rad] until a heading has been fixed."""
+        f = self.filter
+        tau = times - t_now
+        pos = f.position[None, :] + tau[:, None] * f.velocity[None, :]
+        if f.heading is None:
+            psi = np.full(len(times), fallback_psi)
+        else:
+            psi = f.heading + tau * (f.heading_rate or 0.0)
+        zeros = np.zeros(len(times))
+        return np.column_stack([pos, zeros, zeros, psi])
+
+    def counts(self) -> dict[str, int]:
+        """Fixes accepted, rejected by the gate, and filter re-initialisations."""
+        f = self.filter
+        return {"accepted": f.n_accepted, "rejected": f.n_rejected, "reacquired": f.n_reacquired}

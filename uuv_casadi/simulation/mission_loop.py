@@ -1,0 +1,236 @@
+"""The docking mission, end to end: the closed loop of plant, sensors, tracker, mission
+logic and controller. Controllers act on estimates, never on the truth.
+
+Per control period (the controller's own dt): the mission logic decides on the estimated
+geometry (and the truth only for contact), the controller steps on the navigation estimate
+and the reference built from the tracked mother ship, the row is logged, and the plant
+advances in one CasADi call that returns its state on the sensor grid (`sensor_tick_s`),
+where the sensors see the truth and the tracker fuses their fixes.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from uuv_casadi.controller.interface import Command, Controller, ControllerKind, Measurement
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.guidance.current_estimator import CurrentEstimator
+from uuv_casadi.guidance.mothership_tracker import MothershipTracker
+from uuv_casadi.guidance.sensors import NavigationSensor, OpticalSensor, UsblSensor
+from uuv_casadi.mission.geometry import depth_limit, docking_reference, rod_tip_relative
+from uuv_casadi.mission.observation import blind_observation, observe
+from uuv_casadi.mission.reference import HorizonReference
+from uuv_casadi.mission.state_machine import TERMINAL_STAGES, MissionStateMachine, Stage
+from uuv_casadi.model.current import CurrentProcess
+from uuv_casadi.model.layout import ETA_NAMES, NAVIGATION, POSE_NAMES, StateLayout
+from uuv_casadi.model.plant import build_plant
+from uuv_casadi.model.thrusters import allocation_pinv
+from uuv_casadi.scenario import Scenario
+from uuv_casadi.simulation.log import MissionResult, StepRecord, plain, row
+from uuv_casadi.simulation.plant_integrator import PlantIntegrator
+
+_POSE = StateLayout(POSE_NAMES)
+_PSI = StateLayout(ETA_NAMES)["psi"]
+
+
+class _DockingRun:
+    """The state of one run: the world (plant, current, mother ship, sensors) and the
+    vehicle's software (navigation, tracker, mission logic, reference, controller)."""
+
+    def __init__(self, scenario: Scenario, controller: Controller, seed: int) -> None:
+        cfg = scenario.settings
+        sim = cfg.simulation
+        self.scenario, self.controller = scenario, controller
+        self.vehicle, self.mothership = scenario.vehicle, scenario.mothership
+        streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
+        self.plant = build_plant(self.vehicle)
+        self.layout = self.plant.layout
+        self.integrator = PlantIntegrator(self.plant, sim.plant_step_s)
+        self.pinv = allocation_pinv(self.vehicle.thrusters)
+        self.current = CurrentProcess(sim.current, streams[0])
+        self.current_ned = self.current.velocity()
+        self.motion = sim.mothership_motion.build(sim.current.velocity_ned())
+        self.usbl = UsblSensor(cfg.sensors.usbl, streams[1], self.mothership.usbl_transponder_m)
+        self.optical = OpticalSensor(
+            cfg.sensors.optical, streams[2], self.vehicle.docking.camera_m,
+            self.mothership.light_array_m,
+        )  # fmt: skip
+        self.nav = NavigationSensor(cfg.sensors.navigation, streams[3])
+        self.tracker = MothershipTracker(cfg.estimator)
+        self.machine = MissionStateMachine(cfg.mission)
+        self.reference = HorizonReference(self.vehicle, self.mothership, cfg.mission)
+        ctrl = cfg.controllers
+        self.current_estimator = (
+            CurrentEstimator(
+                self.current_ned, ctrl.current_noise_m_s, ctrl.current_filter_s, streams[4]
+            )
+            if ctrl.current_estimate
+            else None
+        )
+        self.rpm_feedback = ctrl.rpm_feedback
+        start = sim.uuv_start
+        self.x = np.zeros(self.plant.n_states)
+        self.x[self.layout.position] = start.position_m
+        self.x[self.layout["psi"]] = math.radians(start.heading_deg)
+        self.t = 0.0
+        self._to_navigation = self.layout.index(NAVIGATION.names)
+        self.own = self._navigate(self.x)
+        self.rod_tip_true = np.zeros(3)
+        self.ms_predicted: np.ndarray | None = None
+
+    def _eta(self, x: np.ndarray) -> np.ndarray:
+        return x[self.layout.eta]
+
+    def _navigate(self, x: np.ndarray) -> np.ndarray:
+        """INS/DVL/depth estimate in the `NAVIGATION` layout [eta; nu]."""
+        return self.nav.measure(x[self._to_navigation])
+
+    def decide(self) -> Stage:
+        """The mission logic's step on the estimated geometry (contact from the truth)."""
+        t, machine = self.t, self.machine
+        ms_true = self.motion.pose(t)
+        self.rod_tip_true = rod_tip_relative(
+            self._eta(self.x), ms_true, self.mothership, self.vehicle
+        )
+        if self.tracker.initialised:
+            own_eta = self.own[NAVIGATION.eta]
+            obs = observe(
+                t, own_eta, self.tracker, self.rod_tip_true, self.vehicle, self.mothership,
+                self.scenario.settings.mission,
+            )  # fmt: skip
+            return machine.update(t, obs)
+        if t > self.scenario.settings.mission.guidance_loss_limit_s:
+            return machine.update(t, blind_observation(t))
+        return machine.stage
+
+    def control(self) -> Command:
+        """The controller's step in the mission's phase, on the reference over its horizon."""
+        self.controller.set_phase(self.machine.phase)
+        reference, self.ms_predicted = self.reference.build(
+            self.t, self.controller.next_spec, self.machine.setpoint,
+            self.own[NAVIGATION.eta], self.tracker,
+        )  # fmt: skip
+        lag = np.array(self.plant.forces(self.x)).ravel() if self.rpm_feedback else None
+        current = None if self.current_estimator is None else self.current_estimator.estimate
+        measurement = Measurement.from_navigation(self.own, lag, current)
+        return self.controller.step(measurement, reference)
+
+    def record(self, command: Command) -> StepRecord:
+        """What the row of this step shows."""
+        ms_true = self.motion.pose(self.t)
+        offset = self.machine.setpoint.vertical_offset_m or 0.0
+        ref_true = docking_reference(ms_true[None, :], self.mothership, self.vehicle, offset)[0]
+        if self.reference.hold_depth is not None:
+            ref_true[_POSE["z"]] = self.reference.hold_depth
+        commanded = self.pinv @ command.tau_end
+        excess = max(0.0, np.abs(commanded).max() - self.vehicle.thrusters.max_thrust_N)
+        return StepRecord(
+            t=self.t,
+            stage=self.machine.stage,
+            plant=self.x,
+            plant_layout=self.layout,
+            navigation=self.own,
+            mothership_true=ms_true,
+            mothership_estimate=None if self.ms_predicted is None else self.ms_predicted[0],
+            reference_true=ref_true,
+            depth_limit_true=depth_limit(ms_true[None, :], self.mothership, self.vehicle)[0],
+            command=command,
+            thrust=np.array(self.plant.thrust(self.x)).ravel(),
+            thrust_excess=float(excess),
+            rod_tip_true=self.rod_tip_true,
+            optical_confidence=self.tracker.last_optical_confidence,
+        )
+
+    def advance(self, command: Command) -> bool:
+        """Fly the command for its period: the plant in one call, the sensors and the
+        tracker on the sensor grid, then the current. False if the state diverged."""
+        tick = self.scenario.settings.simulation.sensor_tick_s
+        ticks = max(1, round(command.dt / tick))
+        states = self.integrator.advance_grid(
+            self.x, self.pinv @ command.tau_start, self.pinv @ command.tau_end,
+            self.current_ned, command.dt, ticks,
+        )  # fmt: skip
+        for k in range(ticks):
+            t_k = self.t + (k + 1) * command.dt / ticks
+            x_k = states[:, k]
+            self.own = self._navigate(x_k)
+            self._sense(t_k, self._eta(x_k))
+        self.x = states[:, -1]
+        self.t += command.dt
+        if not np.all(np.isfinite(self.x)):
+            return False
+        self.current_ned = self.current.step(command.dt)
+        if self.current_estimator is not None:
+            self.current_estimator.update(self.current_ned, command.dt)
+        return True
+
+    def _sense(self, t: float, eta: np.ndarray) -> None:
+        """The guidance sensors at t see the truth; the tracker fuses what they deliver."""
+        ms_eta = self.motion.pose(t)
+        own_eta = self.own[NAVIGATION.eta]
+        self.tracker.predict(t)
+        fix = self.usbl.step(t, eta, ms_eta)
+        if fix is not None:  # the acoustic link also reports the ship's heading (assumed)
+            self.tracker.fuse_usbl(fix, self.usbl, own_eta, ms_eta[_PSI])
+        fix = self.optical.step(t, eta, ms_eta)
+        if fix is not None:
+            self.tracker.fuse_optical(fix, self.optical, own_eta)
+
+
+def run_mission(
+    scenario: Scenario,
+    controller: Controller,
+    kind: ControllerKind,
+    seed: int | None = None,
+    on_row: Callable[[dict], None] | None = None,
+    on_progress: Callable[[float], None] | None = None,
+) -> MissionResult:
+    """Fly one docking attempt. `on_row` receives each timeseries row as it is produced."""
+    sim = scenario.settings.simulation
+    seed = sim.seed if seed is None else seed
+    run = _DockingRun(scenario, controller, seed)
+    result = MissionResult(controller=ControllerKind(kind).value, seed=seed)
+    started = time.perf_counter()
+    try:
+        while True:
+            stage = run.decide()
+            if stage in TERMINAL_STAGES or run.t >= sim.duration_s - 1e-9:
+                break
+            if result.phase_switch_time_s is None and run.machine.phase is Phase.SHORT:
+                result.phase_switch_time_s = run.t
+            command = run.control()
+            values = row(run.record(command))
+            result.rows.append(values)
+            if on_row:
+                on_row(values)
+            if not run.advance(command):
+                result.failure_cause = "diverged"
+                break
+            if on_progress:
+                on_progress(run.t)
+    except KeyboardInterrupt:
+        result.interrupted = True
+    return _outcome(result, run, started)
+
+
+def _outcome(result: MissionResult, run: _DockingRun, started: float) -> MissionResult:
+    machine = run.machine
+    result.wall_time_s = time.perf_counter() - started
+    result.events = [
+        {"t": e.t, "kind": e.kind, **{k: plain(v) for k, v in e.detail.items()}}
+        for e in machine.events
+    ]
+    result.success = machine.stage is Stage.DOCKED
+    result.failure_cause = (
+        machine.failure_cause
+        or result.failure_cause
+        or (None if result.success else ("interrupted" if result.interrupted else "not_docked"))
+    )
+    result.docking_time_s = run.t if result.success else None
+    result.solver_failures = run.controller.failures
+    result.estimator = run.tracker.counts()
+    return result

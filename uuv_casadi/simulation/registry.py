@@ -1,0 +1,79 @@
+"""The controllers a mission can fly, one builder per `ControllerKind`.
+
+Adding a controller: a `ControllerKind` member (`controller/interface.py`), its class (any
+object with the `Controller` protocol), and one `@register` builder here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from uuv_casadi.codegen.compiled import compiled_solver
+from uuv_casadi.controller.interface import Controller, ControllerKind
+from uuv_casadi.controller.mpc import MpcController
+from uuv_casadi.controller.pid import PidBaseline
+from uuv_casadi.formulation.phase import MpcConfig, Phase, PredictionModel
+from uuv_casadi.formulation.qp import Formulation
+from uuv_casadi.formulation.solvers import Execution, build_phase_solvers
+from uuv_casadi.scenario import Scenario
+
+Builder = Callable[[Scenario, Execution], Controller]
+_BUILDERS: dict[ControllerKind, Builder] = {}
+
+
+def register(kind: ControllerKind) -> Callable[[Builder], Builder]:
+    def decorate(builder: Builder) -> Builder:
+        _BUILDERS[kind] = builder
+        return builder
+
+    return decorate
+
+
+def build_controller(
+    scenario: Scenario, kind: ControllerKind, execution: Execution | None = None
+) -> Controller:
+    """The `kind` controller for this scenario; `execution` overrides where its MPC steps
+    run (default: the scenario's `controllers.qlpv_backend`)."""
+    kind = ControllerKind(kind)
+    return _BUILDERS[kind](scenario, execution or scenario.settings.controllers.qlpv_backend)
+
+
+def traditional_mpc_config(scenario: Scenario) -> MpcConfig:
+    """controllers.mpc if given, else the proposed MPC's short phase for both phases with the
+    traditional model (fixed step, no lag, restoring terms dropped)."""
+    given = scenario.settings.controllers.mpc
+    if given is not None:
+        return given
+    short = scenario.mpc.phases[Phase.SHORT]
+    return MpcConfig(
+        model=PredictionModel.TRADITIONAL, phases={Phase.LONG: short, Phase.SHORT: short}
+    )
+
+
+def _condensed_mpc(scenario: Scenario, mpc: MpcConfig, execution: Execution) -> MpcController:
+    solvers = build_phase_solvers(scenario.vehicle, mpc)
+    if execution is Execution.C:
+        solvers = {phase: compiled_solver(s) for phase, s in solvers.items()}
+    lag = scenario.vehicle.thrusters.lag if mpc.with_lag else None
+    return MpcController(solvers, lag)
+
+
+@register(ControllerKind.PID)
+def _pid(scenario: Scenario, execution: Execution) -> Controller:
+    return PidBaseline(scenario.settings.controllers.pid)
+
+
+@register(ControllerKind.MPC)
+def _traditional(scenario: Scenario, execution: Execution) -> Controller:
+    return _condensed_mpc(scenario, traditional_mpc_config(scenario), execution)
+
+
+@register(ControllerKind.QLPV_MPC)
+def _qlpv(scenario: Scenario, execution: Execution) -> Controller:
+    return _condensed_mpc(scenario, scenario.mpc, execution)
+
+
+@register(ControllerKind.NMPC)
+def _nmpc(scenario: Scenario, execution: Execution) -> Controller:
+    solvers = build_phase_solvers(scenario.vehicle, scenario.mpc, Formulation.NMPC)
+    return MpcController(solvers, scenario.vehicle.thrusters.lag)
