@@ -14,7 +14,15 @@ import pytest
 from uuv_casadi.codegen.compiled import MANIFEST, compiled_solver
 from uuv_casadi.codegen.compiler import CodegenError
 from uuv_casadi.codegen.example import make, run_example
-from uuv_casadi.codegen.export import export_phase, write_example_input
+from uuv_casadi.codegen.export import (
+    EXAMPLE_STEPS,
+    example_inputs,
+    export_phase,
+    write_example_input,
+)
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.signature import STEP_OUTPUTS, call_step
+from uuv_casadi.formulation.solvers import Execution
 from uuv_casadi.simulation.tracking import tracking_run
 
 from .conftest import PAPER
@@ -42,27 +50,29 @@ def compiled(scenario, solvers, build_dir):
     return {p: compiled_solver(s, root=build_dir) for p, s in solvers.items()}
 
 
-@pytest.mark.parametrize("phase", ["long", "short"])
+@pytest.mark.parametrize("phase", list(Phase))
 def test_compiled_equals_in_process(solvers, compiled, record, phase):
     steps = record.phase_inputs(phase)
-    for step in steps[:: max(1, len(steps) // 8)]:
-        ours = [np.array(o) for o in solvers[phase].function(*step)]
-        theirs = [np.array(o) for o in compiled[phase].function(*step)]
-        for a, b in zip(ours, theirs, strict=True):
-            np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-9)
+    for step in steps[:: max(1, len(steps) // 8)] + example_inputs(solvers[phase], 3):
+        ours = call_step(solvers[phase].function, step)
+        theirs = call_step(compiled[phase].function, step)
+        for name in STEP_OUTPUTS:
+            np.testing.assert_allclose(
+                getattr(theirs, name), getattr(ours, name), rtol=1e-9, atol=1e-9
+            )
 
 
 def test_cache_is_reused_and_stale_cache_is_reported(scenario, solvers, compiled, build_dir):
     folders = sorted(p for p in build_dir.iterdir() if p.is_dir())
     assert len(folders) == 2 and all((f / MANIFEST).is_file() for f in folders)
-    again = compiled_solver(solvers["long"], root=build_dir)
+    again = compiled_solver(solvers[Phase.LONG], root=build_dir)
     assert sorted(p for p in build_dir.iterdir() if p.is_dir()) == folders
-    assert again.backend == "c"
+    assert again.execution is Execution.C and again.label == "c"
     library = next(folders[0].glob("*.so"))
     data = library.read_bytes()
     library.unlink()  # a new inode: the loaded copy stays mapped
     library.write_bytes(data + b"\0")  # a cached library that disagrees with its manifest
-    phase = "long" if "long" in folders[0].name else "short"
+    phase = Phase.LONG if "long" in folders[0].name else Phase.SHORT
     with pytest.raises(CodegenError, match=r"stale or corrupt solver cache .* delete that folder"):
         compiled_solver(solvers[phase], root=build_dir)
 
@@ -72,22 +82,22 @@ def test_missing_compiler_is_one_clear_line(scenario, solvers, tmp_path, monkeyp
     with pytest.raises(
         CodegenError, match=r"no C compiler: 'no-such-cc-anywhere' from the CC variable"
     ):
-        compiled_solver(solvers["long"], root=tmp_path)
+        compiled_solver(solvers[Phase.LONG], root=tmp_path)
 
 
 def test_failed_compile_names_the_log(scenario, solvers, tmp_path, monkeypatch):
     monkeypatch.setenv("CC", "false")
     with pytest.raises(CodegenError, match=r"failed \(exit 1\); see .*\.build\.log") as info:
-        compiled_solver(solvers["long"], root=tmp_path)
+        compiled_solver(solvers[Phase.LONG], root=tmp_path)
     log = str(info.value).rsplit("see ", 1)[1]
     assert (tmp_path / log.rsplit("/", 1)[1]).is_file()
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
 def test_export_builds_warning_free_and_runs(solvers, record, tmp_path):
-    solver = solvers["short"]
+    solver = solvers[Phase.SHORT]
     exported = export_phase(solver, tmp_path / "short", str(PAPER), "test")
-    steps = record.phase_inputs("short")[:5]
+    steps = record.phase_inputs(Phase.SHORT)[:5]
     write_example_input(exported.folder, steps)
     make(exported.folder)  # -std=c99 -O2 -Wall -Wextra -Werror
     for name in ("libuuv_short_step.a", "libuuv_short_step.so", "uuv_short_step_example"):
@@ -107,7 +117,7 @@ def test_export_builds_warning_free_and_runs(solvers, record, tmp_path):
         check=True,
     ).stdout
     du0 = np.array(out.split("du0:")[1].split("\n")[0].split(), dtype=float)
-    expected = np.array(solver.function(*steps[-1])[0])[:, 0]
+    expected = call_step(solver.function, steps[-1]).du[:, 0]
     np.testing.assert_allclose(du0, expected, rtol=1e-7, atol=1e-9)
     readme = (exported.folder / "README.md").read_text()
     assert "sz_w" in readme and "without malloc" in readme
@@ -129,6 +139,9 @@ def test_cli_codegen_and_bench_json(tmp_path, monkeypatch):
         check=True, capture_output=True, text=True,
     )  # fmt: skip
     assert (out / "long" / "Makefile").is_file() and (out / "short" / "main.c").is_file()
+    example = (out / "short" / "example_input.txt").read_text().splitlines()
+    assert len(example) == EXAMPLE_STEPS
+    assert not list((tmp_path / "build").glob("record-*"))  # no closed-loop run was needed
     doc_path = tmp_path / "bench.json"
     proc = subprocess.run(
         [sys.executable, "-m", "uuv_casadi.cli", "bench", str(PAPER), "--steps", "10",

@@ -11,17 +11,19 @@ from hypothesis import strategies as st
 from scipy import stats
 from scipy.linalg import solve_discrete_are
 
+from uuv_casadi.frames import rotation_matrix
 from uuv_casadi.guidance import (
     EstimatorConfig,
+    FixSource,
     NavConfig,
     NavigationSensor,
     OpticalConfig,
     OpticalSensor,
+    PoseFilter,
+    PositionFix,
     RelativeFix,
-    RelativePoseEstimator,
     UsblConfig,
     UsblSensor,
-    rotation_matrix,
 )
 
 HALF = math.radians(40.0)
@@ -303,7 +305,7 @@ def truth(t: float) -> np.ndarray:
 
 
 def optical_run(
-    est: RelativePoseEstimator,
+    est: PoseFilter,
     seed: int,
     t_end: float,
     offset_at=lambda t: np.zeros(3),
@@ -316,9 +318,9 @@ def optical_run(
         offset = offset_at(t)
         outlier = bool(np.any(offset != 0))
         z = truth(t) + offset + rng.normal(0, 0.03, 3)
-        fix = RelativeFix(t, "optical", z, 0.2 + rng.normal(0, 0.005), 0.9, outlier)
+        fix = PositionFix(t, FixSource.OPTICAL, z, 0.2 + rng.normal(0, 0.005), 0.9)
         used.append(est.update(fix, 0.03))
-        errors.append(float(np.linalg.norm(est.rel_pos - truth(t))))
+        errors.append(float(np.linalg.norm(est.position - truth(t))))
         flags.append(outlier)
     return errors, flags, used
 
@@ -331,31 +333,31 @@ def event(t0: float, duration: float, offset=DIAGONAL_3M):
 
 
 def test_gating_rejects_a_misidentification_event() -> None:
-    gated = RelativePoseEstimator(EstimatorConfig(reacquire_after=15))
+    gated = PoseFilter(EstimatorConfig(reacquire_after=15))
     errors, flags, used = optical_run(gated, 20, 60.0, event(40.0, 2.0))
     assert sum(flags) == 10
     assert not any(u for u, f in zip(used, flags, strict=True) if f)
     assert max(errors[25:]) < 0.3
     assert gated.n_rejected < 10 + 3
 
-    paper = RelativePoseEstimator(EstimatorConfig(gating=False))
+    paper = PoseFilter(EstimatorConfig(gating=False))
     errors, flags, used = optical_run(paper, 20, 60.0, event(40.0, 2.0))
     assert all(used) and paper.n_rejected == 0
     assert max(e for e, f in zip(errors, flags, strict=True) if f) > 1.0
 
 
 def test_default_reacquire_tradeoff() -> None:
-    short = RelativePoseEstimator()
+    short = PoseFilter()
     errors, _, _ = optical_run(short, 21, 30.0, event(20.0, 1.0))  # 5 fixes: all rejected
     assert max(errors[25:]) < 0.3
-    long = RelativePoseEstimator()
+    long = PoseFilter()
     errors, _, _ = optical_run(long, 21, 30.0, event(20.0, 2.0))  # 10 fixes: 6th adopted
     assert long.n_reacquired >= 1
     assert max(errors) > 2.0
 
 
 def test_reacquisition_after_a_real_jump() -> None:
-    est = RelativePoseEstimator()
+    est = PoseFilter()
     jump = np.array([0.0, 3.0, 0.0])
     optical_run(est, 22, 30.0)
     rejected_before = est.n_rejected
@@ -364,9 +366,9 @@ def test_reacquisition_after_a_real_jump() -> None:
     for k in range(150, 200):
         t = k * 0.2
         z = truth(t) + jump + rng.normal(0, 0.03, 3)
-        accepted.append(est.update(RelativeFix(t, "optical", z, 0.2, 0.9), 0.03))
+        accepted.append(est.update(PositionFix(t, FixSource.OPTICAL, z, 0.2, 0.9), 0.03))
         if k >= 160:
-            assert np.linalg.norm(est.rel_pos - truth(t) - jump) < 0.1
+            assert np.linalg.norm(est.position - truth(t) - jump) < 0.1
     assert accepted[:6] == [False] * 5 + [True]  # 5 rejected, then re-initialised
     assert est.n_reacquired == 1
     assert est.last_fix_time == pytest.approx(199 * 0.2)
@@ -375,7 +377,7 @@ def test_reacquisition_after_a_real_jump() -> None:
 
 def test_covariance_reaches_the_riccati_solution() -> None:
     """Per axis the filter is a 2-state CV filter; its steady state solves the DARE."""
-    est = RelativePoseEstimator()
+    est = PoseFilter()
     optical_run(est, 24, 40.0)
     dt, q = 0.2, 0.02
     f = np.array([[1.0, dt], [0.0, 1.0]])
@@ -390,55 +392,57 @@ def test_covariance_reaches_the_riccati_solution() -> None:
 
 
 def test_velocity_heading_and_prediction_within_their_covariance() -> None:
-    est = RelativePoseEstimator()
+    est = PoseFilter()
     optical_run(est, 24, 40.0)
     vel_sigma = np.sqrt(np.diag(est.covariance)[3:])
-    assert np.all(np.abs(est.rel_vel - V) < 4 * vel_sigma)
+    assert np.all(np.abs(est.velocity - V) < 4 * vel_sigma)
     assert np.all(vel_sigma < 0.025)
-    assert est.rel_heading == pytest.approx(0.2, abs=0.01)
+    assert est.heading == pytest.approx(0.2, abs=0.01)
     t_last = est.last_fix_time
     before = est.covariance
     est.predict(t_last + 10.0)
     pos_sigma = np.sqrt(np.diag(est.covariance)[:3])
-    assert np.all(np.abs(est.rel_pos - truth(t_last + 10.0)) < 4 * pos_sigma)
+    assert np.all(np.abs(est.position - truth(t_last + 10.0)) < 4 * pos_sigma)
     assert np.all(np.diag(est.covariance) > np.diag(before))
 
 
 def test_relative_heading_wraps_through_pi() -> None:
-    est = RelativePoseEstimator()
+    est = PoseFilter()
     rng = np.random.default_rng(25)
     for k in range(100):
         t = k * 0.2
         h_true = math.pi - 0.05 + 0.01 * t
         h = (h_true + rng.normal(0, 0.005) + math.pi) % (2 * math.pi) - math.pi
-        assert est.update(RelativeFix(t, "optical", truth(t), h, 0.9), 0.03)
-        err = (est.rel_heading - h_true + math.pi) % (2 * math.pi) - math.pi
-        assert abs(err) < 0.02 and -math.pi <= est.rel_heading < math.pi
+        assert est.update(PositionFix(t, FixSource.OPTICAL, truth(t), h, 0.9), 0.03)
+        err = (est.heading - h_true + math.pi) % (2 * math.pi) - math.pi
+        assert abs(err) < 0.02 and -math.pi <= est.heading < math.pi
 
 
 def test_usbl_fixes_are_weighted_by_their_sigma() -> None:
-    est = RelativePoseEstimator()
+    est = PoseFilter()
     optical_run(est, 26, 20.0)
     t = est.last_fix_time + 0.1
     est.predict(t)
-    before = est.rel_pos
-    assert est.update(RelativeFix(t, "usbl", before + np.array([1.0, 0.0, 0.0]), None, 1.0), 2.0)
-    assert np.linalg.norm(est.rel_pos - before) < 0.05
-    assert est.rel_heading is not None
+    before = est.position
+    assert est.update(
+        PositionFix(t, FixSource.USBL, before + np.array([1.0, 0.0, 0.0]), None, 1.0), 2.0
+    )
+    assert np.linalg.norm(est.position - before) < 0.05
+    assert est.heading is not None
 
 
 def test_low_confidence_optical_fixes_are_ignored() -> None:
-    est = RelativePoseEstimator()
+    est = PoseFilter()
     assert not est.initialised and est.last_fix_time is None
     with pytest.raises(RuntimeError, match="no fix"):
-        _ = est.rel_pos
-    assert not est.update(RelativeFix(0.0, "optical", P0, 0.0, 0.29), 0.03)
+        _ = est.position
+    assert not est.update(PositionFix(0.0, FixSource.OPTICAL, P0, 0.0, 0.29), 0.03)
     assert (est.n_accepted, est.n_rejected, est.initialised) == (0, 0, False)
-    assert est.update(RelativeFix(0.0, "usbl", P0, None, 1.0), 0.5)
-    assert est.rel_heading is None and est.n_accepted == 1
-    assert not est.update(RelativeFix(1.0, "optical", P0 + 10.0, 0.0, 0.1), 0.03)
+    assert est.update(PositionFix(0.0, FixSource.USBL, P0, None, 1.0), 0.5)
+    assert est.heading is None and est.n_accepted == 1
+    assert not est.update(PositionFix(1.0, FixSource.OPTICAL, P0 + 10.0, 0.0, 0.1), 0.03)
     assert (est.n_accepted, est.n_rejected) == (1, 0)
-    np.testing.assert_allclose(est.rel_pos, P0)
+    np.testing.assert_allclose(est.position, P0)
 
 
 def test_end_to_end_optical_sensor_with_misidentifications() -> None:
@@ -447,16 +451,16 @@ def test_end_to_end_optical_sensor_with_misidentifications() -> None:
     results = {}
     for gating in (True, False):
         sensor = OpticalSensor(cfg, np.random.default_rng(27))
-        est = RelativePoseEstimator(EstimatorConfig(gating=gating, reacquire_after=15))
+        est = PoseFilter(EstimatorConfig(gating=gating, reacquire_after=15))
         worst, outliers = 0.0, 0
         for k in range(3000):
             fix = sensor.step(k * 0.1, eta(0, 0, 0), ms)
             if fix is not None:
-                used = est.update(fix, sensor.sigma_m(fix))
+                used = est.update(fix.in_earth_frame(eta(0, 0, 0)), sensor.sigma_m(fix))
                 outliers += fix.outlier
                 assert not (gating and fix.outlier and used)
                 if k > 50:
-                    worst = max(worst, float(np.linalg.norm(est.rel_pos - ms[:3])))
+                    worst = max(worst, float(np.linalg.norm(est.position - ms[:3])))
         results[gating] = (worst, outliers)
     assert results[True][1] > 0
     assert results[True][0] < 0.3

@@ -6,6 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.mission import (
     TERMINAL_STAGES,
     MissionConfig,
@@ -49,7 +50,7 @@ def transitions(sm: MissionStateMachine) -> list[tuple[Stage, Stage]]:
 
 def test_starts_in_long_range() -> None:
     sm = MissionStateMachine()
-    assert (sm.stage, sm.phase, sm.events) == (Stage.LONG_RANGE, "long", [])
+    assert (sm.stage, sm.phase, sm.events) == (Stage.LONG_RANGE, Phase.LONG, [])
     assert sm.setpoint == Setpoint(CFG.long_range_offset_m, hold_depth=False)
 
 
@@ -58,7 +59,7 @@ def test_switch_needs_confident_optics_for_3_s_and_small_xy_errors() -> None:
     assert sm.update(0.0, obs(xy=(2.9, -2.9))) is Stage.LONG_RANGE
     assert sm.update(2.9, obs(xy=(2.9, -2.9))) is Stage.LONG_RANGE
     assert sm.update(3.0, obs(xy=(2.9, -2.9))) is Stage.APPROACH
-    assert sm.phase == "short"
+    assert sm.phase is Phase.SHORT
     assert sm.events[0].detail == {
         "from": Stage.LONG_RANGE,
         "to": Stage.APPROACH,
@@ -159,7 +160,7 @@ def test_docked_when_the_rod_is_in_the_fork_and_errors_are_small() -> None:
     assert sm.update(5.0, obs(xy=(0.3, 0.6), h=0.0, rod_in_fork=True)) is not Stage.DOCKED
     assert sm.update(6.0, obs(xy=(0.45, -0.45), h=0.0, rod_in_fork=True)) is Stage.DOCKED
     assert sm.events[-1].kind == "docked"
-    assert sm.phase == "short" and sm.failure_cause is None
+    assert sm.phase is Phase.SHORT and sm.failure_cause is None
     n = len(sm.events)
     assert sm.update(7.0, obs(collision=True, since_fix=100.0)) is Stage.DOCKED
     assert len(sm.events) == n
@@ -192,7 +193,7 @@ def test_no_failure_just_inside_the_limits() -> None:
 def test_failure_in_long_range_keeps_phase_long() -> None:
     sm = MissionStateMachine()
     assert sm.update(0.0, obs(since_fix=25.0)) is Stage.FAILED
-    assert sm.phase == "long"
+    assert sm.phase is Phase.LONG
 
 
 def test_losing_the_lights_returns_to_long_range() -> None:
@@ -200,7 +201,7 @@ def test_losing_the_lights_returns_to_long_range() -> None:
     sm.update(10.0, obs(conf=0.2))
     assert sm.update(20.0, obs(conf=0.2)) is Stage.APPROACH  # 10 s = limit / 2: not yet
     assert sm.update(20.1, obs(conf=0.2)) is Stage.LONG_RANGE
-    assert sm.phase == "long" and sm.events[-1].detail["reason"] == "optical_lost"
+    assert sm.phase is Phase.LONG and sm.events[-1].detail["reason"] == "optical_lost"
     assert sm.vertical_offset_m == CFG.long_range_offset_m
 
 
@@ -270,7 +271,7 @@ def test_invariants_over_random_runs(steps) -> None:
         if before_stage in TERMINAL_STAGES:
             assert stage is before_stage and len(sm.events) == n_events
         if stage not in TERMINAL_STAGES:
-            assert sm.phase == ("long" if stage is Stage.LONG_RANGE else "short")
+            assert sm.phase is (Phase.LONG if stage is Stage.LONG_RANGE else Phase.SHORT)
         assert sm.setpoint.hold_depth is (stage in (Stage.HOVER, Stage.FAILED))
         assert (sm.failure_cause is not None) is (stage is Stage.FAILED)
         if stage is before_stage and stage in (Stage.APPROACH, Stage.FOLLOW):

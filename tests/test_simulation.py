@@ -116,7 +116,7 @@ def _cli(*args):
         (lambda d: d["simulation"]["mothership_motion"]["prescribed"].update(x="__import__('os')"),
          r"mothership_motion\.prescribed\.x: .*not allowed"),
         (lambda d: d["mpc"]["phases"].update(medium=d["mpc"]["phases"]["short"]),
-         r"mpc\.phases\.medium: unknown phase"),
+         r"mpc\.phases\.medium: unknown key \(expected one of 'long', 'short'\)"),
         (lambda d: d["mpc"]["phases"]["short"].update(dt=0.0),
          r"mpc\.phases\.short\.dt: expected dt > 0"),
         (lambda d: d["mpc"]["phases"]["short"].update(moves=61),
