@@ -18,6 +18,7 @@ from uuv_casadi.model.mothership_motion import (
     MothershipTrajectory,
     MotionExpression,
     PrescribedMotion,
+    SinusoidalHeave,
 )
 
 ALLOWED = [
@@ -139,6 +140,25 @@ def test_drifting_defaults_copy_the_paper_depth_law():
     times = np.linspace(0.0, 1200.0, 25)
     np.testing.assert_allclose(trajectory.poses(times)[:, 2], paper(times), atol=1e-12)
     np.testing.assert_allclose(trajectory.velocities(times)[:, 2], paper.derivative(times))
+
+
+def test_sinusoidal_heave_is_the_paper_depth_law_in_numbers():
+    """12 - sin(0.008 t + 300) as (mean 12, amplitude 1, period 2 pi / 0.008, phase 300); the
+    rate against central differences of the value."""
+    heave = SinusoidalHeave(12.0, 1.0, 2 * math.pi / 0.008, 300.0)
+    paper = MotionExpression("12 - sin(0.008*t + 300)")
+    times = np.linspace(0.0, 1200.0, 49)
+    np.testing.assert_allclose(heave(times), paper(times), atol=1e-12)
+    h = 1e-3
+    central = (heave(times + h) - heave(times - h)) / (2 * h)
+    np.testing.assert_allclose(heave.derivative(times), central, atol=1e-9)
+    data = {"kind": "prescribed", "prescribed": {"z": {"mean_depth_m": 12.0, "amplitude_m": 1.0,
+            "period_s": 2 * math.pi / 0.008, "phase_rad": 300.0}}}  # fmt: skip
+    config = from_mapping(MothershipMotionConfig, data, "scenario.yaml", "motion")
+    np.testing.assert_allclose(config.build(np.zeros(3)).poses(times)[:, 2], paper(times))
+    bad = {"kind": "prescribed", "prescribed": {"z": {"mean_depth_m": 12.0}}}
+    with pytest.raises(ConfigError, match=r"motion\.prescribed\.z"):
+        from_mapping(MothershipMotionConfig, bad, "scenario.yaml", "motion")
 
 
 def test_config_from_yaml_mapping_names_the_key():

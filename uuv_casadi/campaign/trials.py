@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from uuv_casadi.errors import UserError
-from uuv_casadi.model.mothership_motion import MothershipMotionConfig
+from uuv_casadi.model.mothership_motion import MothershipMotionConfig, SinusoidalHeave
 from uuv_casadi.reporting import mission_metrics
 from uuv_casadi.scenario import Scenario, load_scenario
 from uuv_casadi.scenario.sampling import CampaignConfig, Range
@@ -154,8 +154,8 @@ def _heave(motion: MothershipMotionConfig, params: dict[str, Any]) -> Mothership
             phase_rad=math.fmod(phase + math.pi, 2.0 * math.pi),
         )
         return dataclasses.replace(motion, drifting=drifting)
-    z = f"{mean!r} - {amplitude!r}*sin(2*pi*t/{period!r} + {phase!r})"
-    return dataclasses.replace(motion, prescribed=dataclasses.replace(motion.prescribed, z=z))
+    heave = SinusoidalHeave(mean, amplitude, period, phase)
+    return dataclasses.replace(motion, prescribed=dataclasses.replace(motion.prescribed, z=heave))
 
 
 def replay_scenario(

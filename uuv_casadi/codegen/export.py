@@ -27,7 +27,7 @@ from uuv_casadi.formulation.signature import (
     StepInputs,
 )
 from uuv_casadi.formulation.solvers import PhaseSolver
-from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS, POSE_NAMES, StateLayout
+from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS, POSE
 
 #: Records in the export's example input.
 EXAMPLE_STEPS = 20
@@ -150,7 +150,7 @@ def example_inputs(solver: PhaseSolver, count: int = EXAMPLE_STEPS) -> list[Step
     a heading change of up to 0.2 rad, the deck 6 m below the target, in a 0.5 kn current
     (NED [0.18, 0.18, 0] m/s)."""
     problem, spec = solver.problem, solver.spec
-    layout, pose = problem.layout, StateLayout(POSE_NAMES)
+    layout, pose = problem.layout, POSE
     horizon, moves = spec.horizon, spec.moves
     records = []
     for k in range(count):

@@ -19,13 +19,15 @@ from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.signature import StepInputs
 from uuv_casadi.frames import unwrap_near
-from uuv_casadi.model.layout import CONTROLLER, ETA_NAMES, NAVIGATION, POSE_NAMES, StateLayout
+from uuv_casadi.model.layout import (
+    CONTROLLER,
+    ETA,
+    NAVIGATION,
+    POSE,
+)
 
 #: Depth limit passed for "no limit" [m] (a QP row needs a finite bound).
 NO_DEPTH_LIMIT_M = 1e6
-
-_ETA = StateLayout(ETA_NAMES)
-_PSI_ROW = POSE_NAMES.index("psi")
 
 
 class ControllerKind(str, Enum):
@@ -82,8 +84,8 @@ class Measurement:
     @property
     def eta(self) -> np.ndarray:
         """[x, y, z, phi = 0, theta, psi] (m, rad): the level pose as a 6-DOF eta."""
-        eta = np.zeros(_ETA.size)
-        eta[_ETA.pose] = self.pose
+        eta = np.zeros(ETA.size)
+        eta[ETA.pose] = self.pose
         return eta
 
     @property
@@ -109,9 +111,9 @@ class Reference:
         """A reference whose headings are unwrapped near `psi_now` [rad] (so the heading
         error never jumps by a turn) and whose missing depth limits become finite."""
         pose = np.array(pose, dtype=float)
-        pose[_PSI_ROW] = unwrap_near(pose[_PSI_ROW], psi_now)
+        pose[POSE["psi"]] = unwrap_near(pose[POSE["psi"]], psi_now)
         limit = np.minimum(depth_limit, NO_DEPTH_LIMIT_M)
-        return cls(pose, limit, float(pose[_PSI_ROW, 0]))
+        return cls(pose, limit, float(pose[POSE["psi"], 0]))
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ from uuv_casadi.controller.interface import Command, Measurement, Reference, Ste
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.frames import earth_to_heading_xy, wrap_angle
-from uuv_casadi.model.layout import N_INPUTS
+from uuv_casadi.model.layout import ETA, N_INPUTS, POSE
 
 AXES = ("x", "y", "z", "theta", "psi")
 
@@ -104,10 +104,12 @@ def tracking_error(
     e_psi = wrap(psi_ref - psi) in [-pi, pi).
     """
     eta, r = np.asarray(pose, dtype=float), np.asarray(ref, dtype=float)
-    if eta.shape != (6,) or r.shape != (5,):
+    if eta.shape != (ETA.size,) or r.shape != (POSE.size,):
         raise ValueError(f"expected pose (6,) and ref (5,), got {eta.shape} and {r.shape}")
-    e_u, e_v = earth_to_heading_xy(eta[5], r[0] - eta[0], r[1] - eta[1])
-    return np.array([e_u, e_v, r[2] - eta[2], r[3] - eta[4], wrap_angle(r[4] - eta[5])])
+    error = r - eta[ETA.pose]
+    e_u, e_v = earth_to_heading_xy(eta[ETA["psi"]], error[POSE["x"]], error[POSE["y"]])
+    e_psi = wrap_angle(error[POSE["psi"]])
+    return np.array([e_u, e_v, error[POSE["z"]], error[POSE["theta"]], e_psi])
 
 
 class PidController:

@@ -17,6 +17,7 @@ import numpy as np
 from uuv_casadi.frames import wrap_angle
 from uuv_casadi.guidance.pose_filter import EstimatorConfig, PoseFilter
 from uuv_casadi.guidance.sensors import OpticalSensor, RelativeFix, UsblSensor
+from uuv_casadi.model.layout import ETA
 
 USBL_HEADING_SIGMA_RAD = math.radians(1.0)  # assumed: reported heading over the acoustic link
 OPTICAL_FRESH_S = 0.5  # an optical fix older than this counts as "no optical guidance"
@@ -43,7 +44,7 @@ class MothershipTracker:
         self, fix: RelativeFix, usbl: UsblSensor, own_eta: np.ndarray, reported_heading: float
     ) -> bool:
         """Fuse a USBL fix that carries the mother ship's reported heading [rad, earth]."""
-        relative = wrap_angle(reported_heading - own_eta[5])
+        relative = wrap_angle(reported_heading - own_eta[ETA["psi"]])
         fix = dataclasses.replace(fix, rel_heading=relative)
         return self.filter.update(
             fix.in_earth_frame(own_eta), usbl.sigma_m(fix), USBL_HEADING_SIGMA_RAD

@@ -17,6 +17,7 @@ import numpy as np
 from uuv_casadi.config import require
 from uuv_casadi.frames import Vector, body_point_earth, rotation_matrix, wrap_angle
 from uuv_casadi.guidance.pose_filter import FixSource, PositionFix
+from uuv_casadi.model.layout import ETA
 
 
 @dataclass(frozen=True)
@@ -39,8 +40,10 @@ class RelativeFix:
 
     def in_earth_frame(self, own_eta: Vector) -> PositionFix:
         """The mother ship's point and heading in the earth frame, given own pose eta."""
-        heading = None if self.rel_heading is None else wrap_angle(self.rel_heading + own_eta[5])
-        position = np.asarray(self.rel_pos) + np.asarray(own_eta)[:3]
+        heading = (
+            None if self.rel_heading is None else wrap_angle(self.rel_heading + own_eta[ETA["psi"]])
+        )
+        position = np.asarray(self.rel_pos) + np.asarray(own_eta)[ETA.position]
         return PositionFix(self.t, self.source, position, heading, self.confidence)
 
 
@@ -125,12 +128,12 @@ class UsblSensor:
         """
         uuv_eta = np.asarray(uuv_eta, dtype=float)
         point = np.asarray(ms_eta if ms_point_earth is None else ms_point_earth, float)[:3]
-        self._record(t, point - uuv_eta[:3])
+        self._record(t, point - uuv_eta[ETA.position])
         if not self._clock.due(t):
             return None
         transponder = body_point_earth(ms_eta, self._offset)
-        range_m = float(np.linalg.norm(transponder - uuv_eta[:3]))
-        if uuv_eta[2] >= transponder[2] or range_m > self.config.max_range_m:
+        range_m = float(np.linalg.norm(transponder - uuv_eta[ETA.position]))
+        if uuv_eta[ETA["z"]] >= transponder[2] or range_m > self.config.max_range_m:
             return None
         if self._rng.random() < self.config.dropout_prob:
             return None
@@ -217,7 +220,7 @@ class OpticalSensor:
         """(angle off the optical axis in rad, range in m) from the camera to the lights."""
         uuv_eta = np.asarray(uuv_eta, dtype=float)
         to_lights = body_point_earth(ms_eta, self._target) - body_point_earth(uuv_eta, self._camera)
-        in_body = rotation_matrix(uuv_eta[3], uuv_eta[4], uuv_eta[5]).T @ to_lights
+        in_body = rotation_matrix(*uuv_eta[ETA.index(("phi", "theta", "psi"))]).T @ to_lights
         range_m = float(np.linalg.norm(in_body))
         if range_m == 0.0:
             return 0.0, 0.0
@@ -243,11 +246,15 @@ class OpticalSensor:
             return None
         uuv_eta = np.asarray(uuv_eta, dtype=float)
         ms_eta = np.asarray(ms_eta, dtype=float)
-        point = ms_eta[:3] if ms_point_earth is None else np.asarray(ms_point_earth, float)
-        rel = point - uuv_eta[:3] + self._rng.normal(0.0, cfg.noise_m, 3)
+        point = (
+            ms_eta[ETA.position] if ms_point_earth is None else np.asarray(ms_point_earth, float)
+        )
+        rel = point - uuv_eta[ETA.position] + self._rng.normal(0.0, cfg.noise_m, 3)
         if outlier:
             rel = rel + self._event_offset
-        heading = wrap_angle(ms_eta[5] - uuv_eta[5] + self._rng.normal(0.0, cfg.heading_noise_rad))
+        heading = wrap_angle(
+            ms_eta[ETA["psi"]] - uuv_eta[ETA["psi"]] + self._rng.normal(0.0, cfg.heading_noise_rad)
+        )
         confidence = (1.0 - angle / cfg.half_angle_rad) * (1.0 - 0.5 * range_m / cfg.max_range_m)
         return RelativeFix(t, FixSource.OPTICAL, rel, heading, confidence, outlier)
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from uuv_casadi.frames import body_point_earth, earth_to_heading_xy, heading_to_earth_xy
+from uuv_casadi.model.layout import ETA
 from uuv_casadi.model.mothership import MothershipParams
 from uuv_casadi.model.params import VehicleParams
 
@@ -26,9 +27,10 @@ def docking_reference(
     ms = np.atleast_2d(ms_poses)
     fork = np.asarray(mothership.fork.position_m)
     rod = np.asarray(vehicle.docking.rod_tip_m)
-    xy = ms[:, :2] + heading_to_earth_xy(ms[:, 5], fork[:2] - rod[:2])
-    z = ms[:, 2] + fork[2] - mothership.fork.entry_height_m - rod[2] - vertical_offset_m
-    return np.column_stack([xy, z, np.zeros(len(ms)), ms[:, 5]])
+    psi = ms[:, ETA["psi"]]
+    xy = ms[:, ETA.index(("x", "y"))] + heading_to_earth_xy(psi, fork[:2] - rod[:2])
+    z = ms[:, ETA["z"]] + fork[2] - mothership.fork.entry_height_m - rod[2] - vertical_offset_m
+    return np.column_stack([xy, z, np.zeros(len(ms)), psi])
 
 
 def depth_limit(
@@ -36,7 +38,7 @@ def depth_limit(
 ) -> np.ndarray:
     """Largest CG depth [m] with the rod tip still above the deck (N,)."""
     ms = np.atleast_2d(ms_poses)
-    return ms[:, 2] + mothership.fork.position_m[2] - vehicle.docking.rod_tip_m[2]
+    return ms[:, ETA["z"]] + mothership.fork.position_m[2] - vehicle.docking.rod_tip_m[2]
 
 
 def rod_tip_relative(
@@ -51,4 +53,4 @@ def rod_tip_relative(
     fork[2] -= mothership.fork.entry_height_m
     mouth = body_point_earth(ms_eta, fork)
     d = tip - mouth
-    return np.array([*earth_to_heading_xy(ms_eta[5], d[0], d[1]), d[2]])
+    return np.array([*earth_to_heading_xy(ms_eta[ETA["psi"]], d[0], d[1]), d[2]])

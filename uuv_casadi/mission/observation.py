@@ -14,6 +14,7 @@ import numpy as np
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
 from uuv_casadi.mission.geometry import rod_tip_relative
 from uuv_casadi.mission.state_machine import MissionConfig, MissionObservation
+from uuv_casadi.model.layout import ETA
 from uuv_casadi.model.mothership import MothershipParams
 from uuv_casadi.model.params import VehicleParams
 
@@ -43,7 +44,7 @@ def observe(
     config: MissionConfig,
 ) -> MissionObservation:
     """The observation at t [s] from the tracked mother ship and own navigation eta."""
-    ms_est = tracker.poses_at(t, np.array([t]), own_eta[5])[0]
+    ms_est = tracker.poses_at(t, np.array([t]), own_eta[ETA["psi"]])[0]
     rel = rod_tip_relative(own_eta, ms_est, mothership, vehicle)
     in_fork, collision = contact(rod_tip_true, mothership, config)
     return MissionObservation(

@@ -15,12 +15,9 @@ from uuv_casadi.controller.interface import Reference, StepSpec
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
 from uuv_casadi.mission.geometry import depth_limit, docking_reference
 from uuv_casadi.mission.state_machine import MissionConfig, Setpoint
-from uuv_casadi.model.layout import ETA_NAMES, POSE_NAMES, POSITION_NAMES, StateLayout
+from uuv_casadi.model.layout import ETA, POSE, POSITION_NAMES
 from uuv_casadi.model.mothership import MothershipParams
 from uuv_casadi.model.params import VehicleParams
-
-_ETA = StateLayout(ETA_NAMES)
-_POSE = StateLayout(POSE_NAMES)
 
 
 class HorizonReference:
@@ -46,17 +43,17 @@ class HorizonReference:
         """(the reference at t + dt .. t + Np dt, the predicted mother-ship poses (Np x 6)
         or None without guidance). own_eta: the UUV's navigation pose [m, rad]."""
         times = t + spec.dt * np.arange(1, spec.horizon + 1)
-        position = own_eta[_ETA.position]
-        psi = own_eta[_ETA["psi"]]
-        z_row = _POSE["z"]
+        position = own_eta[ETA.position]
+        psi = own_eta[ETA["psi"]]
+        z_row = POSE["z"]
         if setpoint.hold_depth:
-            self.hold_depth = own_eta[_ETA["z"]] if self.hold_depth is None else self.hold_depth
+            self.hold_depth = own_eta[ETA["z"]] if self.hold_depth is None else self.hold_depth
         else:
             self.hold_depth = None
         if not tracker.initialised:  # no guidance yet: hold position
-            hold = np.zeros(_POSE.size)
-            hold[_POSE.position] = position
-            hold[_POSE["psi"]] = psi
+            hold = np.zeros(POSE.size)
+            hold[POSE.position] = position
+            hold[POSE["psi"]] = psi
             pose = np.tile(hold[:, None], (1, len(times)))
             return Reference.around(pose, np.full(len(times), np.inf), psi), None
         ms_pred = tracker.poses_at(t, times, psi)
@@ -69,9 +66,9 @@ class HorizonReference:
             if self._gap is None:
                 now = tracker.poses_at(t, np.array([t]), psi)
                 target = docking_reference(now, self.mothership, self.vehicle, offset)[0]
-                self._gap = position - target[_POSE.position]
+                self._gap = position - target[POSE.position]
             tc = self.config.approach_time_constant_s
-            pose[_POSE.position] += governed_gap(self._gap, speed, times - t, tc)
+            pose[POSE.position] += governed_gap(self._gap, speed, times - t, tc)
             self._gap = governed_gap(self._gap, speed, times[:1] - t, tc)[:, 0]
         limit = depth_limit(ms_pred, self.mothership, self.vehicle)
         return Reference.around(pose, limit, psi), ms_pred

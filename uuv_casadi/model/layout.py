@@ -13,7 +13,7 @@ tau_r] (`INPUT_NAMES`), the generalised forces of `CONTROLLED_DOFS`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -37,10 +37,12 @@ class StateLayout:
     """The names of a state vector's entries, in order; index arrays by name."""
 
     names: tuple[str, ...]
+    _where: dict[str, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if len(set(self.names)) != len(self.names):
             raise ValueError(f"duplicate names in {self.names}")
+        object.__setattr__(self, "_where", {name: i for i, name in enumerate(self.names)})
 
     @property
     def size(self) -> int:
@@ -48,9 +50,8 @@ class StateLayout:
 
     def index(self, names: tuple[str, ...]) -> np.ndarray:
         """Positions of `names` in this layout (raises KeyError for a name it lacks)."""
-        where = {name: i for i, name in enumerate(self.names)}
         try:
-            return np.array([where[n] for n in names], dtype=int)
+            return np.array([self._where[n] for n in names], dtype=int)
         except KeyError as exc:
             raise KeyError(f"{exc.args[0]!r} is not in the layout {self.names}") from None
 
@@ -84,9 +85,17 @@ class StateLayout:
         return self.index(CONTROLLER.names)
 
     def __getitem__(self, name: str) -> int:
-        return int(self.index((name,))[0])
+        """The position of one entry."""
+        try:
+            return self._where[name]
+        except KeyError:
+            raise KeyError(f"{name!r} is not in the layout {self.names}") from None
 
 
+#: A pose eta = [x, y, z, phi, theta, psi] on its own (m, rad).
+ETA = StateLayout(ETA_NAMES)
+#: The controller's outputs y = [x, y, z, theta, psi] (m, rad), e.g. a reference's rows.
+POSE = StateLayout(POSE_NAMES)
 RIGID_BODY = StateLayout(NU_NAMES + ETA_NAMES)
 NAVIGATION = StateLayout(ETA_NAMES + NU_NAMES)
 CONTROLLER = StateLayout(("u", "v", "w", "q", "r", "x", "y", "z", "theta", "psi"))

@@ -152,16 +152,59 @@ class MothershipTrajectory(Protocol):
         return self.velocities(np.array([float(t)]))[0]
 
 
+@dataclass(frozen=True)
+class SinusoidalHeave:
+    """A heave law in numbers: z(t) = mean_depth_m - amplitude_m sin(2 pi t / period_s
+    + phase_rad) [m, depth positive down], the paper's form (12 - sin(0.008 t + 300) is
+    mean 12, amplitude 1, period 2 pi / 0.008, phase 300). A prescribed motion's `z` may be
+    one instead of an expression."""
+
+    mean_depth_m: float
+    amplitude_m: float
+    period_s: float
+    phase_rad: float
+
+    def __post_init__(self) -> None:
+        for name in ("mean_depth_m", "amplitude_m", "phase_rad"):
+            require(math.isfinite(getattr(self, name)), name, "expected a finite number")
+        require(
+            self.period_s > 0 and math.isfinite(self.period_s),
+            "period_s",
+            "expected a positive period (s)",
+        )
+
+    def __call__(self, t: float | np.ndarray) -> np.ndarray:
+        """z(t) [m], elementwise."""
+        tt = np.asarray(t, dtype=float)
+        return self.mean_depth_m - self.amplitude_m * np.sin(
+            2.0 * math.pi * tt / self.period_s + self.phase_rad
+        )
+
+    def derivative(self, t: float | np.ndarray) -> np.ndarray:
+        """dz/dt(t) [m/s], elementwise."""
+        tt = np.asarray(t, dtype=float)
+        omega = 2.0 * math.pi / self.period_s
+        return -self.amplitude_m * omega * np.cos(omega * tt + self.phase_rad)
+
+
+class TimeFunction(Protocol):
+    """f(t) and df/dt(t), elementwise over an array of times [s]."""
+
+    def __call__(self, t: float | np.ndarray) -> np.ndarray: ...
+
+    def derivative(self, t: float | np.ndarray) -> np.ndarray: ...
+
+
 def _stack(x: np.ndarray, y: np.ndarray, z: np.ndarray, psi: np.ndarray) -> np.ndarray:
     zero = np.zeros_like(x)
     return np.stack([x, y, z, zero, zero, psi], axis=-1)
 
 
 class PrescribedTrajectory(MothershipTrajectory):
-    """x(t), y(t), z(t), psi(t) given by compiled expressions."""
+    """x(t), y(t), z(t), psi(t) given by compiled expressions (or a heave law for z)."""
 
     def __init__(
-        self, x: MotionExpression, y: MotionExpression, z: MotionExpression, psi: MotionExpression
+        self, x: TimeFunction, y: TimeFunction, z: TimeFunction, psi: TimeFunction
     ) -> None:
         self._axes = (x, y, z, psi)
 
@@ -176,7 +219,8 @@ class PrescribedTrajectory(MothershipTrajectory):
 
 @dataclass(frozen=True)
 class PrescribedMotion:
-    """Mother-ship motion as expressions of t (s): x, y, z = depth (m), psi (rad).
+    """Mother-ship motion as expressions of t (s): x, y, z = depth (m), psi (rad); z may
+    instead be a `SinusoidalHeave` (a mapping with its four numbers).
 
     Write degrees as ``radians(...)``. The defaults are PAPER.md §8 (Han et al. 2025,
     §5.1, signs restored): they reproduce the stated start (5, 5, 13 m depth), heading 0.
@@ -188,15 +232,19 @@ class PrescribedMotion:
 
     x: str = "5 + 0.0082*t + 0.000006*t**2"
     y: str = "5 + 0.0082*t + 0.000006*t**2"
-    z: str = "12 - sin(0.008*t + 300)"
+    z: str | SinusoidalHeave = "12 - sin(0.008*t + 300)"
     psi: str = "radians(0.23*t)"
-    _compiled: tuple[MotionExpression, ...] = field(init=False, repr=False, compare=False)
+    _compiled: tuple[TimeFunction, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        compiled = []
+        compiled: list[TimeFunction] = []
         for name in ("x", "y", "z", "psi"):
+            law = getattr(self, name)
+            if isinstance(law, SinusoidalHeave) and name == "z":
+                compiled.append(law)
+                continue
             try:
-                compiled.append(MotionExpression(getattr(self, name)))
+                compiled.append(MotionExpression(law))
             except ValueError as exc:
                 raise FieldError(name, str(exc)) from None
         object.__setattr__(self, "_compiled", tuple(compiled))

@@ -18,7 +18,7 @@ from uuv_casadi.errors import ConfigError
 from uuv_casadi.formulation.phase import MpcConfig, Phase, QpSolver
 from uuv_casadi.formulation.solvers import Execution
 from uuv_casadi.guidance.pose_filter import EstimatorConfig
-from uuv_casadi.guidance.sensors import NavConfig, OpticalConfig, UsblConfig
+from uuv_casadi.guidance.suite import SensorSettings
 from uuv_casadi.mission.state_machine import MissionConfig
 from uuv_casadi.model.current import CurrentConfig
 from uuv_casadi.model.mothership import MothershipParams, load_mothership
@@ -73,13 +73,6 @@ class SimulationSettings:
             "sensor_tick_s",
             f"expected a positive tick, got {self.sensor_tick_s}",
         )
-
-
-@dataclass(frozen=True)
-class SensorSettings:
-    usbl: UsblConfig = field(default_factory=UsblConfig)
-    optical: OpticalConfig = field(default_factory=OpticalConfig)
-    navigation: NavConfig = field(default_factory=NavConfig)
 
 
 @dataclass(frozen=True)

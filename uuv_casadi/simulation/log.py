@@ -14,7 +14,15 @@ import numpy as np
 
 from uuv_casadi.controller.interface import Command
 from uuv_casadi.mission.state_machine import Stage
-from uuv_casadi.model.layout import ETA_NAMES, INPUT_NAMES, NAVIGATION, NU_NAMES, StateLayout
+from uuv_casadi.model.layout import (
+    ETA,
+    ETA_NAMES,
+    INPUT_NAMES,
+    NAVIGATION,
+    NU_NAMES,
+    POSE,
+    StateLayout,
+)
 
 COLUMNS = (
     "t", "phase", "stage",
@@ -28,8 +36,6 @@ COLUMNS = (
     "rel_x_m", "rel_y_m", "rel_height_m", "optical_confidence",
 )  # fmt: skip
 
-_ETA = StateLayout(ETA_NAMES)
-_REF = StateLayout(("x", "y", "z", "theta", "psi"))
 _ESTIMATED = ("x", "y", "z", "theta", "psi")
 _MOTHERSHIP = ("x", "y", "z", "psi")
 
@@ -66,7 +72,7 @@ def row(record: StepRecord) -> dict:
     layout, x, nav, cmd = record.plant_layout, record.plant, record.navigation, record.command
     ms, ref = record.mothership_true, record.reference_true
     ms_est = (
-        np.full(_ETA.size, np.nan)
+        np.full(ETA.size, np.nan)
         if record.mothership_estimate is None
         else record.mothership_estimate
     )
@@ -76,9 +82,9 @@ def row(record: StepRecord) -> dict:
         "stage": record.stage.value,
         **{name: x[layout[name]] for name in ETA_NAMES + NU_NAMES},
         **{f"est_{name}": nav[NAVIGATION[name]] for name in _ESTIMATED},
-        **{f"ms_{name}": ms[_ETA[name]] for name in _MOTHERSHIP},
-        **{f"est_ms_{name}": ms_est[_ETA[name]] for name in _MOTHERSHIP},
-        **{f"ref_{name}": ref[_REF[name]] for name in ("x", "y", "z", "psi")},
+        **{f"ms_{name}": ms[ETA[name]] for name in _MOTHERSHIP},
+        **{f"est_ms_{name}": ms_est[ETA[name]] for name in _MOTHERSHIP},
+        **{f"ref_{name}": ref[POSE[name]] for name in ("x", "y", "z", "psi")},
         **dict(zip(INPUT_NAMES, cmd.tau_end, strict=True)),
         **{f"T{i + 1}": value for i, value in enumerate(record.thrust)},
         "slack": float(np.max(cmd.slack)) if np.size(cmd.slack) else 0.0,

@@ -20,21 +20,18 @@ from uuv_casadi.controller.interface import Command, Controller, ControllerKind,
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.guidance.current_estimator import CurrentEstimator
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
-from uuv_casadi.guidance.sensors import NavigationSensor, OpticalSensor, UsblSensor
+from uuv_casadi.guidance.suite import SensorStreams, SensorSuite
 from uuv_casadi.mission.geometry import depth_limit, docking_reference, rod_tip_relative
 from uuv_casadi.mission.observation import blind_observation, observe
 from uuv_casadi.mission.reference import HorizonReference
 from uuv_casadi.mission.state_machine import TERMINAL_STAGES, MissionStateMachine, Stage
 from uuv_casadi.model.current import CurrentProcess
-from uuv_casadi.model.layout import ETA_NAMES, NAVIGATION, POSE_NAMES, StateLayout
+from uuv_casadi.model.layout import NAVIGATION, POSE
 from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.log import MissionResult, StepRecord, plain, row
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
-
-_POSE = StateLayout(POSE_NAMES)
-_PSI = StateLayout(ETA_NAMES)["psi"]
 
 
 class _DockingRun:
@@ -46,27 +43,28 @@ class _DockingRun:
         sim = cfg.simulation
         self.scenario, self.controller = scenario, controller
         self.vehicle, self.mothership = scenario.vehicle, scenario.mothership
-        streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
+        seeds = np.random.SeedSequence(seed).spawn(5)  # one stream each, in this fixed order
+        current_rng, usbl_rng, optical_rng, nav_rng, dvl_rng = map(np.random.default_rng, seeds)
         self.plant = build_plant(self.vehicle)
         self.layout = self.plant.layout
         self.integrator = PlantIntegrator(self.plant, sim.plant_step_s)
         self.pinv = allocation_pinv(self.vehicle.thrusters)
-        self.current = CurrentProcess(sim.current, streams[0])
+        self.current = CurrentProcess(sim.current, current_rng)
         self.current_ned = self.current.velocity()
         self.motion = sim.mothership_motion.build(sim.current.velocity_ned())
-        self.usbl = UsblSensor(cfg.sensors.usbl, streams[1], self.mothership.usbl_transponder_m)
-        self.optical = OpticalSensor(
-            cfg.sensors.optical, streams[2], self.vehicle.docking.camera_m,
-            self.mothership.light_array_m,
-        )  # fmt: skip
-        self.nav = NavigationSensor(cfg.sensors.navigation, streams[3])
+        self.sensors = SensorSuite(
+            cfg.sensors,
+            SensorStreams(usbl_rng, optical_rng, nav_rng),
+            self.vehicle,
+            self.mothership,
+        )
         self.tracker = MothershipTracker(cfg.estimator)
         self.machine = MissionStateMachine(cfg.mission)
         self.reference = HorizonReference(self.vehicle, self.mothership, cfg.mission)
         ctrl = cfg.controllers
         self.current_estimator = (
             CurrentEstimator(
-                self.current_ned, ctrl.current_noise_m_s, ctrl.current_filter_s, streams[4]
+                self.current_ned, ctrl.current_noise_m_s, ctrl.current_filter_s, dvl_rng
             )
             if ctrl.current_estimate
             else None
@@ -78,16 +76,12 @@ class _DockingRun:
         self.x[self.layout["psi"]] = math.radians(start.heading_deg)
         self.t = 0.0
         self._to_navigation = self.layout.index(NAVIGATION.names)
-        self.own = self._navigate(self.x)
+        self.own = self.sensors.navigate(self.x[self._to_navigation])
         self.rod_tip_true = np.zeros(3)
         self.ms_predicted: np.ndarray | None = None
 
     def _eta(self, x: np.ndarray) -> np.ndarray:
         return x[self.layout.eta]
-
-    def _navigate(self, x: np.ndarray) -> np.ndarray:
-        """INS/DVL/depth estimate in the `NAVIGATION` layout [eta; nu]."""
-        return self.nav.measure(x[self._to_navigation])
 
     def decide(self) -> Stage:
         """The mission logic's step on the estimated geometry (contact from the truth)."""
@@ -125,7 +119,7 @@ class _DockingRun:
         offset = self.machine.setpoint.vertical_offset_m or 0.0
         ref_true = docking_reference(ms_true[None, :], self.mothership, self.vehicle, offset)[0]
         if self.reference.hold_depth is not None:
-            ref_true[_POSE["z"]] = self.reference.hold_depth
+            ref_true[POSE["z"]] = self.reference.hold_depth
         commanded = self.pinv @ command.tau_end
         excess = max(0.0, np.abs(commanded).max() - self.vehicle.thrusters.max_thrust_N)
         return StepRecord(
@@ -156,9 +150,8 @@ class _DockingRun:
         )  # fmt: skip
         for k in range(ticks):
             t_k = self.t + (k + 1) * command.dt / ticks
-            x_k = states[:, k]
-            self.own = self._navigate(x_k)
-            self._sense(t_k, self._eta(x_k))
+            nav_truth = states[self._to_navigation, k]
+            self.own = self.sensors.tick(t_k, nav_truth, self.motion.pose(t_k), self.tracker)
         self.x = states[:, -1]
         self.t += command.dt
         if not np.all(np.isfinite(self.x)):
@@ -167,18 +160,6 @@ class _DockingRun:
         if self.current_estimator is not None:
             self.current_estimator.update(self.current_ned, command.dt)
         return True
-
-    def _sense(self, t: float, eta: np.ndarray) -> None:
-        """The guidance sensors at t see the truth; the tracker fuses what they deliver."""
-        ms_eta = self.motion.pose(t)
-        own_eta = self.own[NAVIGATION.eta]
-        self.tracker.predict(t)
-        fix = self.usbl.step(t, eta, ms_eta)
-        if fix is not None:  # the acoustic link also reports the ship's heading (assumed)
-            self.tracker.fuse_usbl(fix, self.usbl, own_eta, ms_eta[_PSI])
-        fix = self.optical.step(t, eta, ms_eta)
-        if fix is not None:
-            self.tracker.fuse_optical(fix, self.optical, own_eta)
 
 
 def run_mission(

@@ -21,7 +21,7 @@ from uuv_casadi.config import require
 from uuv_casadi.controller.pid import PidConfig, PidController, PidGains
 from uuv_casadi.discretisation.hold import Hold, Method, discretise
 from uuv_casadi.model.dynamics import Restoring
-from uuv_casadi.model.layout import CONTROLLER, POSE_NAMES, RIGID_BODY, StateLayout
+from uuv_casadi.model.layout import CONTROLLER, POSE, RIGID_BODY
 from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scheduling.qlpv import build_controller_model
@@ -30,7 +30,7 @@ from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 #: The axes the test steps and scores, and where they sit in eta and in the controller state.
 STEPPED = ("x", "y", "z", "psi")
 _IN_CONTROLLER = CONTROLLER.index(STEPPED)
-_IN_OUTPUTS = StateLayout(POSE_NAMES).index(STEPPED)
+_IN_OUTPUTS = POSE.index(STEPPED)
 
 VARIANTS = {
     "traditional": (Restoring.NONE, False),

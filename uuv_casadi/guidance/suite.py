@@ -1,0 +1,84 @@
+"""The vehicle's sensors as one suite: what they are (`SensorSettings`, the scenario's
+``sensors:`` section) and what they deliver each sensor tick.
+
+Per tick the suite reads own-ship navigation, lets the guidance sensors see the true
+geometry, and hands their fixes to the mother-ship tracker. Adding a sensor is its class
+and config in `guidance.sensors`, a field here and a line in `tick` (and, for a new kind
+of fix, a fuse method on the tracker).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from uuv_casadi.guidance.mothership_tracker import MothershipTracker
+from uuv_casadi.guidance.sensors import (
+    NavConfig,
+    NavigationSensor,
+    OpticalConfig,
+    OpticalSensor,
+    UsblConfig,
+    UsblSensor,
+)
+from uuv_casadi.model.layout import ETA, NAVIGATION
+from uuv_casadi.model.mothership import MothershipParams
+from uuv_casadi.model.params import VehicleParams
+
+
+@dataclass(frozen=True)
+class SensorSettings:
+    usbl: UsblConfig = field(default_factory=UsblConfig)
+    optical: OpticalConfig = field(default_factory=OpticalConfig)
+    navigation: NavConfig = field(default_factory=NavConfig)
+
+
+@dataclass(frozen=True)
+class SensorStreams:
+    """One random generator per sensor, so adding one leaves the others' draws unchanged."""
+
+    usbl: np.random.Generator
+    optical: np.random.Generator
+    navigation: np.random.Generator
+
+
+class SensorSuite:
+    """USBL, camera and navigation of one vehicle docking onto one mother ship."""
+
+    def __init__(
+        self,
+        settings: SensorSettings,
+        streams: SensorStreams,
+        vehicle: VehicleParams,
+        mothership: MothershipParams,
+    ) -> None:
+        self.usbl = UsblSensor(settings.usbl, streams.usbl, mothership.usbl_transponder_m)
+        self.optical = OpticalSensor(
+            settings.optical, streams.optical, vehicle.docking.camera_m, mothership.light_array_m
+        )
+        self.navigation = NavigationSensor(settings.navigation, streams.navigation)
+
+    def navigate(self, nav_truth: np.ndarray) -> np.ndarray:
+        """Own-ship navigation [eta; nu] (`NAVIGATION` layout) from the true state in it."""
+        return self.navigation.measure(nav_truth)
+
+    def tick(
+        self,
+        t: float,
+        nav_truth: np.ndarray,
+        mothership_eta: np.ndarray,
+        tracker: MothershipTracker,
+    ) -> np.ndarray:
+        """One sensor tick at t [s]: navigation, then the guidance fixes of the true geometry
+        fused by `tracker`; returns own navigation."""
+        own = self.navigate(nav_truth)
+        eta, own_eta = nav_truth[NAVIGATION.eta], own[NAVIGATION.eta]
+        tracker.predict(t)
+        fix = self.usbl.step(t, eta, mothership_eta)
+        if fix is not None:  # the acoustic link also reports the ship's heading (assumed)
+            tracker.fuse_usbl(fix, self.usbl, own_eta, mothership_eta[ETA["psi"]])
+        fix = self.optical.step(t, eta, mothership_eta)
+        if fix is not None:
+            tracker.fuse_optical(fix, self.optical, own_eta)
+        return own
