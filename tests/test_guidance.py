@@ -15,6 +15,7 @@ from uuv_casadi.frames import rotation_matrix
 from uuv_casadi.guidance import (
     EstimatorConfig,
     FixSource,
+    MothershipTracker,
     NavConfig,
     NavigationSensor,
     OpticalConfig,
@@ -465,3 +466,31 @@ def test_end_to_end_optical_sensor_with_misidentifications() -> None:
     assert results[True][1] > 0
     assert results[True][0] < 0.3
     assert results[False][0] > 1.0
+
+
+# ---------------------------------------------------------------- mother-ship tracker
+
+
+def test_tracker_follows_a_still_ship_in_the_earth_frame_while_the_uuv_moves() -> None:
+    """Relative fixes of a still ship from a UUV crossing at 1 m/s: in the earth frame the
+    ship stands still, so the estimate converges on its position with ~zero velocity (a
+    relative-frame filter would report the UUV's -1 m/s); the heading is psi_ms, not the
+    relative heading."""
+    tracker = MothershipTracker(EstimatorConfig())
+    optical = OpticalSensor(OpticalConfig(), np.random.default_rng(28))
+    rng = np.random.default_rng(29)
+    ship, psi_ms = np.array([10.0, -4.0, 12.0]), 0.4
+    for k in range(300):
+        t = 0.2 * k
+        own = eta(-5.0 + 1.0 * t, 2.0, 8.0, psi=0.1 + 0.01 * t)
+        rel = ship - own[:3] + rng.normal(0, 0.03, 3)
+        heading = float((psi_ms - own[5] + math.pi) % (2 * math.pi) - math.pi)
+        tracker.predict(t)
+        tracker.fuse_optical(RelativeFix(t, FixSource.OPTICAL, rel, heading, 0.9), optical, own)
+    now = tracker.poses_at(t, np.array([t]), fallback_psi=0.0)[0]
+    np.testing.assert_allclose(now[:3], ship, atol=0.1)
+    assert abs(now[5] - psi_ms) < 0.01
+    assert np.linalg.norm(tracker.filter.velocity) < 0.05  # vs 1 m/s of the relative motion
+    assert abs(tracker.vertical_speed()) < 0.05
+    assert tracker.optical_confidence(t) == 0.9 and tracker.optical_confidence(t + 1.0) == 0.0
+    assert tracker.counts()["accepted"] == 300

@@ -81,7 +81,7 @@ def _fmt(value: Any) -> Any:
 
 
 def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]:
-    """metrics.json: the issue's keys plus output-constraint and estimator figures."""
+    """metrics.json: the Table-2 metrics plus output-constraint and estimator figures."""
     ts = result.timeseries()
     if not ts:
         return {"success": False, "failure_cause": result.failure_cause, "steps": 0}

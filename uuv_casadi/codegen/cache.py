@@ -1,9 +1,9 @@
-"""Content-hashed build folders for compiled solvers.
+"""Content keys and the build root for compiled solvers and cached recordings.
 
-The key hashes the phase's specification, the vehicle parameters, the MPC model settings,
-the package and CasADi versions and the compile flags: equal keys mean equal generated
-code. Each folder holds the generated C, the shared object and a manifest recording the
-SHA-256 of the C source; a folder whose files disagree with its manifest is stale.
+`content_key` hashes any plain value (dataclasses, enums, arrays, bytes); the solver cache
+(`codegen.compiled`) keys each folder by the SHA-256 of the generated C source, the compile
+flags and the compiler, so equal keys mean equal code. Each folder holds the generated C,
+the shared object and a manifest of their SHA-256; one whose files disagree is stale.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ def _plain(value: Any) -> Any:
     if isinstance(value, enum.Enum):
         return value.value
     if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in sorted(value.items())}
+        return {str(_plain(k)): _plain(v) for k, v in sorted(value.items())}
     if isinstance(value, list | tuple):
         return [_plain(v) for v in value]
     return value

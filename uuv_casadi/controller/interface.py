@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -139,6 +139,7 @@ class Command:
     inputs: StepInputs | None = field(repr=False, default=None)
 
 
+@runtime_checkable
 class Controller(Protocol):
     """What the mission loop holds; see the module docstring."""
 

@@ -95,5 +95,5 @@ def step_function(
 
 def call_step(function: ca.Function, inputs: StepInputs[Any]) -> StepOutputs[np.ndarray]:
     """Evaluate a step Function on numeric inputs, by input name; numpy outputs."""
-    out = function.call({k: ca.DM(np.asarray(v, dtype=float)) for k, v in inputs.as_dict().items()})
+    out = function.call(inputs.as_dict())
     return StepOutputs(**{name: np.array(out[name]) for name in STEP_OUTPUTS})

@@ -133,8 +133,8 @@ def compute_metrics(
 
     `ts` holds equal-length columns: t (s), x, y, z (m), psi (rad) of the UUV truth, the
     same with a ``ref_`` prefix, solve_ms (NaN where no solve happened) and
-    constraint_violation (>= 0). Besides the issue's keys, x/z overshoot and z terminal
-    error are included.
+    constraint_violation (>= 0). Beyond the paper's Table-2 figures, x/z overshoot and z
+    terminal error are included.
     """
     missing = [c for c in REQUIRED if c not in ts]
     if missing:

@@ -29,6 +29,11 @@ def register(kind: ControllerKind) -> Callable[[Builder], Builder]:
     return decorate
 
 
+def registered_kinds() -> frozenset[ControllerKind]:
+    """The controller kinds that have a builder."""
+    return frozenset(_BUILDERS)
+
+
 def build_controller(
     scenario: Scenario, kind: ControllerKind, execution: Execution | None = None
 ) -> Controller:
