@@ -12,6 +12,7 @@ import sys
 
 import numpy as np
 
+from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.solvers import build_phase_solvers
 from uuv_casadi.scenario import load_scenario
 from uuv_casadi.simulation.tracking import tracking_run
@@ -21,8 +22,8 @@ def main(path: str = "configs/paper_docking.yaml") -> None:
     scenario = load_scenario(path)
     print("short-phase horizon  max |error| over 300-400 s: x, y, z [m], theta, psi [rad]")
     for horizon in (30, 45, 60):
-        short = dataclasses.replace(scenario.mpc.phases["short"], horizon=horizon)
-        mpc = dataclasses.replace(scenario.mpc, phases={**scenario.mpc.phases, "short": short})
+        short = dataclasses.replace(scenario.mpc.phases[Phase.SHORT], horizon=horizon)
+        mpc = dataclasses.replace(scenario.mpc, phases={**scenario.mpc.phases, Phase.SHORT: short})
         variant = dataclasses.replace(
             scenario, settings=dataclasses.replace(scenario.settings, mpc=mpc)
         )

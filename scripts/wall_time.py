@@ -12,6 +12,7 @@ import dataclasses
 import sys
 import time
 
+from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.scenario import load_scenario
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
@@ -23,9 +24,10 @@ def main(path: str = "configs/paper_docking.yaml") -> None:
     scenario = dataclasses.replace(
         scenario, settings=dataclasses.replace(scenario.settings, mission=mission)
     )
-    controller = build_controller(scenario, "qlpv_mpc")  # compiles (cached) before timing
+    kind = ControllerKind.QLPV_MPC
+    controller = build_controller(scenario, kind)  # compiles (cached) before timing
     started = time.perf_counter()
-    result = run_mission(scenario, controller, "qlpv_mpc")
+    result = run_mission(scenario, controller, kind)
     wall = time.perf_counter() - started
     simulated = result.rows[-1]["t"] if result.rows else 0.0
     print(

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import yaml
 
-from uuv_casadi.campaign.plots import plot_polar, plot_terminal_histograms
+from uuv_casadi.campaign.figures import plot_polar, plot_terminal_histograms
 from uuv_casadi.campaign.runner import TrialLog, run_campaign
 from uuv_casadi.campaign.summary import summarise, summary_markdown, wilson_interval
 from uuv_casadi.campaign.trials import replay_scenario, run_trial, trial_parameters, trial_scenario

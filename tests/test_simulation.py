@@ -123,6 +123,10 @@ def _cli(*args):
          r"moves: expected 1 <= Nc <= Np"),
         (lambda d: d["controllers"].update(default="lqr"),
          r"controllers\.default: expected one of"),
+        (lambda d: d["controllers"].update(qlpv_backend="fortran"),
+         r"controllers\.qlpv_backend: expected one of 'casadi', 'c'"),
+        (lambda d: d["mpc"]["phases"]["long"]["constraints"].update(cone_half_angle_deg=95),
+         r"mpc\.phases\.long\.constraints\.cone_half_angle_deg: expected an angle"),
         (lambda d: d["simulation"].update(duration_s=-5), r"simulation\.duration_s"),
     ],
 )  # fmt: skip
@@ -143,3 +147,9 @@ def test_unknown_controller_is_one_line(tmp_path):
     proc = _cli("run", str(PAPER), "--controller", "lqr", "--out", str(tmp_path / "o"))
     assert proc.returncode == 2 and "unknown controller 'lqr'" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_unknown_bench_backend_is_one_line():
+    proc = _cli("bench", str(PAPER), "--backend", "gpu")
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert "--backend: expected one of c, casadi, ipopt or all, got 'gpu'" in proc.stderr

@@ -7,7 +7,7 @@ Written to the output folder:
   flight; ``resume=True`` runs only the (controller, trial) pairs not in it (a row with an
   ``error`` counts as done);
 - failed/<controller>-<trial>.json: the trajectory of each failed trial;
-- summary.json, summary.md and the figures of `uuv_casadi.campaign.plots`.
+- summary.json, summary.md and the figures of `uuv_casadi.campaign.figures`.
 
 Scheduling: a `distributed.LocalCluster` of single-threaded worker processes (one per core
 by default), or an existing scheduler by address. A task ships only the config path, the
@@ -34,7 +34,11 @@ from typing import Any
 
 from tqdm import tqdm
 
-from uuv_casadi.campaign.plots import plot_failed_trajectories, plot_polar, plot_terminal_histograms
+from uuv_casadi.campaign.figures import (
+    plot_failed_trajectories,
+    plot_polar,
+    plot_terminal_histograms,
+)
 from uuv_casadi.campaign.summary import summarise, summary_markdown
 from uuv_casadi.campaign.trials import RESULT_FIELDS, run_trial, trial_parameters
 from uuv_casadi.codegen.cache import content_key
