@@ -102,7 +102,7 @@ controllers:
     integral_limit: 500      # assumed anti-windup [N, N m]
 
 # What varies per trial. Ranges [lo, hi] are drawn uniformly per trial ([v, v] fixes v);
-# a key left out keeps the scenario's value above. uuv_casadi/campaign/config.py documents
+# a key left out keeps the scenario's value above. uuv_casadi/scenario/sampling.py documents
 # every key.
 campaign:
   seed: 2025                   # campaign seed: trial i is drawn from SeedSequence([2025, i])

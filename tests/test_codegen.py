@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import pytest
 
+from uuv_casadi.bench import backend_name
 from uuv_casadi.codegen.compiled import MANIFEST, compiled_solver
 from uuv_casadi.codegen.compiler import CodegenError
 from uuv_casadi.codegen.example import make, run_example
@@ -67,7 +68,7 @@ def test_cache_is_reused_and_stale_cache_is_reported(scenario, solvers, compiled
     assert len(folders) == 2 and all((f / MANIFEST).is_file() for f in folders)
     again = compiled_solver(solvers[Phase.LONG], root=build_dir)
     assert sorted(p for p in build_dir.iterdir() if p.is_dir()) == folders
-    assert again.execution is Execution.C and again.label == "c"
+    assert again.execution is Execution.C and backend_name(again) == "c"
     library = next(folders[0].glob("*.so"))
     data = library.read_bytes()
     library.unlink()  # a new inode: the loaded copy stays mapped

@@ -182,3 +182,16 @@ def test_checker_reports_upward_imports_and_cycles(tmp_path: Path) -> None:
     assert find_cycle(imports) == ["pkg.high", "pkg.high.sub", "pkg.high"]
     assert find_cycle({"a": {"a"}}) == ["a", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) == []
+
+
+def _readme_layers() -> list[str]:
+    """The layer column of README's architecture table, in order (continuation rows skipped)."""
+    readme = (PACKAGE_DIR.parent / "README.md").read_text()
+    section = readme.split("## Architecture", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| ")]
+    cells = [row.split("|")[1].strip() for row in rows[1:]]  # skip the header
+    return [cell for cell in cells if cell and not cell.startswith("---")]
+
+
+def test_readme_architecture_table_is_the_layer_table():
+    assert _readme_layers() == [name for name, _ in LAYERS]

@@ -81,8 +81,8 @@ def test_interrupted_run_keeps_readable_files(short_scenario, tmp_path, monkeypa
 
     real = runner.build_controller
 
-    def flaky(scenario, name, backend=None):
-        controller = real(scenario, name, backend)
+    def flaky(scenario, kind, execution=None):
+        controller = real(scenario, kind, execution)
         step, calls = controller.step, [0]
 
         def interrupting(*args, **kwargs):

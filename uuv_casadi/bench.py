@@ -43,6 +43,15 @@ RECORD_DURATION_S = 240.0
 RECORD_SWITCH_S = 120.0
 
 
+IPOPT_STEPS = 200  # recorded steps IPOPT is timed on (it takes ~40 ms each)
+
+
+def backend_name(solver: PhaseSolver) -> str:
+    """The `--backend` name of a solver (its formulation and execution in `BACKENDS`)."""
+    pair = (solver.formulation, solver.execution)
+    return next(name for name, known in BACKENDS.items() if known == pair)
+
+
 def machine_info() -> dict[str, Any]:
     cpu = platform.processor() or platform.machine()
     try:
@@ -114,7 +123,7 @@ def time_backend(solver: PhaseSolver, steps: list[StepInputs]) -> dict[str, Any]
     t = np.array(times)
     return {
         "phase": solver.phase.value,
-        "backend": solver.label,
+        "backend": backend_name(solver),
         "steps": len(steps),
         "median_ms": float(np.median(t)),
         "p90_ms": float(np.percentile(t, 90)),
@@ -146,10 +155,11 @@ def run_bench(
     for phase, phase_steps in recorded.items():
         n = len(phase_steps) if steps is None else min(steps, len(phase_steps))
         for backend, solvers in candidates.items():
-            use = phase_steps[: min(n, 200)] if backend == "ipopt" else phase_steps[:n]
+            slow = solvers[phase].formulation is not Formulation.CONDENSED_QP  # IPOPT
+            use = phase_steps[: min(n, IPOPT_STEPS)] if slow else phase_steps[:n]
             results.append(time_backend(solvers[phase], use))
             if progress:
-                progress(f"{phase}/{backend}")
+                progress(f"{phase.value}/{backend}")
     by_phase_c = {r["phase"]: r["median_ms"] for r in results if r["backend"] == "c"}
     for r in results:
         base = by_phase_c.get(r["phase"])

@@ -9,7 +9,7 @@ import sys
 from collections.abc import Sequence
 
 from uuv_casadi.campaign.command import add_parser as add_montecarlo_parser
-from uuv_casadi.errors import UserError
+from uuv_casadi.errors import UserError, one_line
 
 
 def _cmd_model_show(args: argparse.Namespace) -> int:
@@ -221,20 +221,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.handler(args)
     except UserError as exc:
-        print(f"uuv-casadi: error: {exc}", file=sys.stderr)
+        print(f"uuv-casadi: error: {_describe_error(exc, 300)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("uuv-casadi: interrupted", file=sys.stderr)
         return 130
-    except Exception as exc:  # a bug, not bad input: one line unless debugging
-        if os.environ.get("UUV_CASADI_DEBUG"):
+    except BaseException as exc:  # a bug, not bad input: one line unless debugging
+        if isinstance(exc, SystemExit) or os.environ.get("UUV_CASADI_DEBUG"):
             raise
         print(
-            f"uuv-casadi: internal error: {type(exc).__name__}: {str(exc).splitlines()[0][:200]}"
+            f"uuv-casadi: internal error: {_describe_error(exc, 200, with_type=True)}"
             " (set UUV_CASADI_DEBUG=1 for the traceback)",
             file=sys.stderr,
         )
         return 1
+
+
+def _describe_error(exc: BaseException, limit: int, with_type: bool = False) -> str:
+    """One printable line for any exception, whatever its message (never raises)."""
+    try:
+        message = str(exc)
+    except Exception:  # a broken __str__
+        message = ""
+    name = type(exc).__name__
+    text = f"{name}: {message}" if with_type and message else (message or name)
+    return one_line(text, limit)
 
 
 if __name__ == "__main__":

@@ -5,12 +5,19 @@ fills one from a parsed YAML mapping, rejecting unknown keys, missing keys and
 wrong types with a `ConfigError` that names the file and the dotted key path.
 Semantic checks (positive mass, ...) live in each dataclass's ``__post_init__``
 as `ValueError`s, which `from_mapping` re-raises with the key path attached.
+
+The reader is defensive: a regular UTF-8 file of at most `MAX_FILE_BYTES`, parsed with a
+nesting limit, a cap on alias expansion and no duplicate keys; every number finite.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import math
+import os
+import reprlib
+import stat
 import types
 import typing
 from pathlib import Path
@@ -21,6 +28,12 @@ import yaml
 from uuv_casadi.errors import ConfigError
 
 T = TypeVar("T")
+
+MAX_FILE_BYTES = 1_000_000
+MAX_DEPTH = 40  # nested mappings / lists
+MAX_EXPANDED_NODES = 100_000  # YAML nodes after alias expansion (against "billion laughs")
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxlist, _REPR.maxdict = 2, 30, 30, 4, 4
 
 
 class FieldError(ValueError):
@@ -37,21 +50,134 @@ def require(condition: bool, field: str, expected: str) -> None:
         raise FieldError(field, expected)
 
 
-def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Parse a YAML file whose top level is a mapping."""
+class _Limit(yaml.YAMLError):
+    """A structural limit of the strict loader was exceeded."""
+
+    def __init__(self, problem: str, mark: yaml.Mark | None) -> None:
+        super().__init__(problem)
+        self.problem, self.problem_mark = problem, mark
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader with a nesting limit, an alias-expansion cap and no duplicate keys."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise _Limit(f"nested deeper than {MAX_DEPTH} levels", self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def get_single_node(self) -> Any:
+        node = super().get_single_node()
+        if node is not None and _expanded_size(node) > MAX_EXPANDED_NODES:
+            raise _Limit(f"aliases expand to more than {MAX_EXPANDED_NODES} nodes", node.start_mark)
+        return node
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> dict:
+        if isinstance(node, yaml.MappingNode):
+            seen: set = set()
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    duplicate = key in seen
+                    seen.add(key)
+                except TypeError:
+                    continue  # an unhashable key: the constructor reports it
+                if duplicate:
+                    raise _Limit(f"duplicate key {_describe(key)}", key_node.start_mark)
+        return super().construct_mapping(node, deep=deep)
+
+
+def _expanded_size(root: Any) -> int:
+    """Number of nodes of the document with every alias expanded (memoised, iterative)."""
+    size: dict[int, int] = {}
+    stack = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        if id(node) in size:
+            continue
+        if isinstance(node, yaml.SequenceNode):
+            children = list(node.value)
+        elif isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        else:
+            size[id(node)] = 1
+            continue
+        if done:
+            size[id(node)] = min(1 + sum(size[id(c)] for c in children), MAX_EXPANDED_NODES + 1)
+        else:
+            stack.append((node, True))
+            stack.extend((c, False) for c in children if id(c) not in size)
+    return size[id(root)]
+
+
+def read_text_file(path: str | Path, max_bytes: int = MAX_FILE_BYTES) -> str:
+    """The UTF-8 text of a regular file of at most `max_bytes` (never blocks on a FIFO,
+    never reads a device without bound); every failure is a one-line `ConfigError`."""
     source = str(path)
     try:
-        text = Path(path).read_text()
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except (OSError, ValueError) as exc:
+        reason = getattr(exc, "strerror", None) or str(exc)
+        raise ConfigError(source, "", f"cannot read file ({reason})") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise ConfigError(source, "", "expected a regular file")
+        if info.st_size > max_bytes:
+            raise ConfigError(source, "", f"file larger than {max_bytes} bytes")
+        chunks, total = [], 0
+        while total <= max_bytes:
+            chunk = os.read(fd, max_bytes + 1 - total)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
     except OSError as exc:
         raise ConfigError(source, "", f"cannot read file ({exc.strerror})") from None
+    finally:
+        os.close(fd)
+    data = b"".join(chunks)
+    if len(data) > max_bytes:
+        raise ConfigError(source, "", f"file larger than {max_bytes} bytes")
     try:
-        data = yaml.safe_load(text)
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(source, f"byte {exc.start}", "expected UTF-8 text") from None
+
+
+def require_range(value: float, field: str, lo: float, hi: float, unit: str = "") -> None:
+    """Raise `FieldError` for `field` unless lo <= value <= hi (a physical range)."""
+    if not lo <= value <= hi:
+        raise FieldError(field, f"expected {lo:g} <= {field} <= {hi:g}{unit}, got {value:g}")
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Parse a YAML file whose top level is a mapping (see the module docstring)."""
+    source = str(path)
+    text = read_text_file(path)
+    loader = _StrictLoader(text)
+    try:
+        data = loader.get_single_data()
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "parse"
         raise ConfigError(
-            source, where, f"malformed YAML ({getattr(exc, 'problem', exc)})"
+            source, where, f"malformed YAML ({getattr(exc, 'problem', None) or exc})"
         ) from None
+    except RecursionError:
+        raise ConfigError(source, "parse", f"nested deeper than {MAX_DEPTH} levels") from None
+    finally:
+        loader.dispose()
     if not isinstance(data, dict):
         raise ConfigError(source, "", "expected a mapping at the top level")
     return data
@@ -63,7 +189,8 @@ def from_mapping(cls: type[T], data: Any, source: str, key: str = "") -> T:
 
 
 def _describe(value: Any) -> str:
-    text = repr(value)
+    """A short repr of a value from a YAML file (bounded however large or shared it is)."""
+    text = _REPR.repr(value)
     return text if len(text) <= 40 else text[:37] + "..."
 
 
@@ -124,10 +251,18 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(source, key, f"expected a number, got {_describe(value)}")
-        return float(value)
+        try:
+            number = float(value)
+        except OverflowError:
+            raise ConfigError(source, key, "expected a finite number, got a huge integer") from None
+        if not math.isfinite(number):
+            raise ConfigError(source, key, f"expected a finite number, got {number}")
+        return number
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(source, key, f"expected an integer, got {_describe(value)}")
+        if abs(value) > 2**63:
+            raise ConfigError(source, key, "expected an integer below 2**63")
         return value
     if tp is bool:
         if not isinstance(value, bool):
@@ -156,9 +291,10 @@ def _convert_dataclass(cls: Any, value: Any, source: str, key: str) -> Any:
         raise ConfigError(source, key, f"expected a mapping, got {_describe(value)}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(value) - set(fields))
+    unknown = sorted(set(value) - set(fields), key=str)
     if unknown:
-        bad = f"{key}.{unknown[0]}" if key else str(unknown[0])
+        name = _describe(unknown[0]) if not isinstance(unknown[0], str) else unknown[0]
+        bad = f"{key}.{name}" if key else name
         raise ConfigError(source, bad, f"unknown key (allowed: {', '.join(sorted(fields))})")
     kwargs = {}
     for name, field in fields.items():

@@ -22,7 +22,9 @@ def wrap_angle(angle):
 
 
 def unwrap_near(angle, near: float):
-    """`angle` (rad) shifted by whole turns to lie within pi of `near` (rad)."""
+    """`angle` (rad) shifted by whole turns to lie within pi of `near` (rad), in
+    (near - pi, near + pi] (the complex argument's branch, kept for bit-identical runs;
+    `wrap_angle` is the [-pi, pi) convention everywhere else)."""
     return near + np.angle(np.exp(1j * (np.asarray(angle) - near)))
 
 

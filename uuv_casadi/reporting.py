@@ -20,7 +20,7 @@ from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.metrics.docking import compute_metrics, write_metrics
 from uuv_casadi.plots.run import plot_comparison, plot_run
 from uuv_casadi.scenario import Scenario
-from uuv_casadi.simulation.log import COLUMNS, MissionResult
+from uuv_casadi.simulation.log import MissionResult, columns
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
 
@@ -58,9 +58,9 @@ PAPER_NEW_MPC = {  # PAPER.md §9, Table 2, "new MPC"
 class _CsvStream:
     """timeseries.csv, one row per control step, flushed every few rows."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, fieldnames: tuple[str, ...]) -> None:
         self._file = path.open("w", newline="")
-        self._writer = csv.DictWriter(self._file, fieldnames=COLUMNS)
+        self._writer = csv.DictWriter(self._file, fieldnames=fieldnames)
         self._writer.writeheader()
         self._rows = 0
 
@@ -84,7 +84,8 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
     """metrics.json: the Table-2 metrics plus output-constraint and estimator figures."""
     ts = result.timeseries()
     if not ts:
-        return {"success": False, "failure_cause": result.failure_cause, "steps": 0}
+        empty = {"success": False, "failure_cause": result.failure_cause, "steps": 0}
+        return {**empty, "error": result.error} if result.error else empty
     metrics = compute_metrics(
         ts,
         success=result.success,
@@ -106,6 +107,8 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
     metrics["steps"] = len(result.rows)
     metrics["simulated_s"] = float(ts["t"][-1])
     metrics["interrupted"] = result.interrupted
+    if result.error:
+        metrics["error"] = result.error
     return metrics
 
 
@@ -128,7 +131,8 @@ def run_to_dir(
     kind = ControllerKind(kind)
     controller = build_controller(scenario, kind)
     duration = scenario.settings.simulation.duration_s
-    stream = _CsvStream(out_dir / "timeseries.csv")
+    fieldnames = columns(len(scenario.vehicle.thrusters.units))
+    stream = _CsvStream(out_dir / "timeseries.csv", fieldnames)
     bar = tqdm(total=round(duration), unit="s", desc=kind.value, disable=not progress)
     shown = [0]
 

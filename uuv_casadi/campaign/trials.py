@@ -18,7 +18,11 @@ from typing import Any
 import numpy as np
 
 from uuv_casadi.errors import UserError
-from uuv_casadi.model.mothership_motion import MothershipMotionConfig, SinusoidalHeave
+from uuv_casadi.model.mothership_motion import (
+    MothershipMotionConfig,
+    MotionKind,
+    SinusoidalHeave,
+)
 from uuv_casadi.reporting import mission_metrics
 from uuv_casadi.scenario import Scenario, load_scenario
 from uuv_casadi.scenario.sampling import CampaignConfig, Range
@@ -145,7 +149,7 @@ def _heave(motion: MothershipMotionConfig, params: dict[str, Any]) -> Mothership
     amplitude = float(params["heave_amplitude_m"])
     period = float(params["heave_period_s"])
     phase = float(params["heave_phase_rad"])
-    if motion.kind == "drifting":  # z = mean + A sin(...): the same law with phase + pi
+    if motion.kind is MotionKind.DRIFTING:  # z = mean + A sin(...): the same law with phase + pi
         drifting = dataclasses.replace(
             motion.drifting,
             mean_depth_m=mean,

@@ -98,8 +98,9 @@ class Reference:
     """What the mission asks over the horizon, at t + dt .. t + Np dt.
 
     pose: targets [x, y, z, theta, psi] (5 x Np; m, rad), psi within pi of the vehicle's;
-    depth_limit: largest allowed depth (Np,) [m], finite; psi_ms: the mother ship's
-    heading at the first step [rad], on the same branch as pose's psi.
+    depth_limit: largest allowed depth (Np,) [m], finite; psi_ms: the heading the reference
+    asks for at the first step [rad] (the mother ship's; the UUV's own while it has no
+    guidance), on the same branch as pose's psi.
     """
 
     pose: np.ndarray

@@ -28,7 +28,7 @@ from uuv_casadi.discretisation.hold import Hold, Method, discretise
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.signature import StepInputs, StepOutputs, call_step
 from uuv_casadi.formulation.solvers import PhaseSolver
-from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS
+from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS, controller_layout
 from uuv_casadi.model.params import RpmLag
 from uuv_casadi.model.thrusters import lag_state_space
 
@@ -47,6 +47,13 @@ class MpcController:
     ) -> None:
         if initial_phase not in solvers:
             raise ValueError(f"unknown phase {initial_phase!r}; have {sorted(solvers)}")
+        expected = controller_layout(lag is not None).names
+        for phase, solver in solvers.items():
+            if solver.problem.layout.names != expected:
+                raise ValueError(
+                    f"phase {phase.value}: the solver's state is {solver.problem.layout.names}, "
+                    f"the controller's (lag {'on' if lag else 'off'}) is {expected}"
+                )
         self.solvers = solvers
         self.with_lag = lag is not None
         self._lag = (
@@ -55,8 +62,8 @@ class MpcController:
             else {}
         )
         self.phase = initial_phase
-        self.steps = 0
         self._failures = 0
+        self.rejected_inputs = 0  # steps whose measurement or reference was not finite
         tau0 = np.zeros(N_INPUTS) if tau0 is None else np.asarray(tau0, dtype=float)
         self._u_start = tau0.copy()
         self._u_end = tau0.copy()
@@ -65,7 +72,7 @@ class MpcController:
         self._x_prev: np.ndarray | None = None
         self._plan: np.ndarray | None = None  # moves of the last successful solution
         self._plan_age = 0
-        self._pending_swap: str | None = None
+        self._pending_swap: Phase | None = None
         self._d: np.ndarray | None = None  # filtered one-step residual of the last solve
 
     @property
@@ -130,11 +137,15 @@ class MpcController:
             current=np.zeros(3) if current is None else np.asarray(current, dtype=float),
         )
         started = time.perf_counter()
-        try:
-            out = call_step(self.solver.function, inputs)
-        except RuntimeError:
-            nan = np.array(np.nan)
+        nan = np.array(np.nan)
+        if not _all_finite(inputs):  # a non-finite measurement or reference: do not solve
+            self.rejected_inputs += 1
             out = StepOutputs(nan, nan, nan, nan, nan)
+        else:
+            try:
+                out = call_step(self.solver.function, inputs)
+            except RuntimeError:
+                out = StepOutputs(nan, nan, nan, nan, nan)
         solve_ms = (time.perf_counter() - started) * 1e3
         du, y_pred, slack, residual, d = out.values()
         residual = float(np.ravel(residual)[0]) if np.size(residual) else float("nan")
@@ -149,7 +160,6 @@ class MpcController:
             self._failures += 1
             move = self._fallback_move()
             y_pred = np.full((N_OUTPUTS, spec.horizon), np.nan)
-        self.steps += 1
         u_new = self._u_end + move
         tau_start = self._u_end.copy() if spec.hold is Hold.FOH else u_new
         self._advance_lag(tau_start, u_new)
@@ -208,6 +218,10 @@ class MpcController:
         self._pending_swap = None
         if self._d is not None:  # a per-step residual: rescale to the new period
             self._d = self._d * ratio
+
+
+def _all_finite(inputs: StepInputs) -> bool:
+    return all(bool(np.all(np.isfinite(v))) for v in inputs.values())
 
 
 def resample_moves(moves: np.ndarray, dt_old: float, dt_new: float, n_new: int) -> np.ndarray:

@@ -34,9 +34,7 @@ from uuv_casadi.controller.interface import Command, Measurement, Reference, Ste
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.frames import earth_to_heading_xy, wrap_angle
-from uuv_casadi.model.layout import ETA, N_INPUTS, POSE
-
-AXES = ("x", "y", "z", "theta", "psi")
+from uuv_casadi.model.layout import ETA, N_INPUTS, POSE, POSE_NAMES
 
 
 @dataclass(frozen=True)
@@ -90,7 +88,7 @@ class PidConfig:
 
     def gain_vectors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(P, I, D) as 5-vectors in the order x, y, z, theta, psi."""
-        gains = [getattr(self, axis) for axis in AXES]
+        gains = [getattr(self, axis) for axis in POSE_NAMES]
         p, i, d = (np.array([getattr(g, k) for g in gains]) for k in ("p", "i", "d"))
         return p, i, d
 
@@ -128,11 +126,18 @@ class PidController:
         self._sum = np.zeros(N_INPUTS)
         self._prev = None
 
+    def state(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """The loops' memory (error sum, last error), to `restore` after a bad step."""
+        return self._sum.copy(), None if self._prev is None else self._prev.copy()
+
+    def restore(self, state: tuple[np.ndarray, np.ndarray | None]) -> None:
+        self._sum, self._prev = state[0].copy(), None if state[1] is None else state[1].copy()
+
     def step(self, pose_est: np.ndarray, ref: np.ndarray) -> np.ndarray:
         """tau (5) for the estimated pose eta (6, m and rad) and ref [x, y, z, theta, psi] (5)."""
         e = tracking_error(pose_est, ref)
         diff = e - (e if self._prev is None else self._prev)
-        diff[4] = wrap_angle(diff[4])
+        diff[POSE["psi"]] = wrap_angle(diff[POSE["psi"]])
         self._prev = e
         self._sum = self._sum + e
         limit = self.config.integral_limit
@@ -156,6 +161,8 @@ class PidBaseline:
         self.pid = PidController(config)
         self._spec = StepSpec(config.dt, 1, Hold.ZOH)
         self.phase = Phase.LONG
+        self._failures = 0
+        self._last = np.zeros(N_INPUTS)
 
     @property
     def next_spec(self) -> StepSpec:
@@ -163,17 +170,32 @@ class PidBaseline:
 
     @property
     def failures(self) -> int:
-        return 0
+        """Steps with a non-finite pose, target or force (the last command held)."""
+        return self._failures
 
     def set_phase(self, phase: Phase) -> None:
         self.phase = phase
 
     def step(self, measurement: Measurement, reference: Reference) -> Command:
+        """The PID on the level pose; a non-finite pose, target or force is a failed step that
+        holds the last good command (zero at first) and leaves the loops untouched."""
         started = time.perf_counter()
-        tau = self.pid.step(measurement.eta, reference.pose[:, 0])
+        eta, target = measurement.eta, reference.pose[:, 0]
+        ok = bool(np.all(np.isfinite(eta)) and np.all(np.isfinite(target)))
+        if ok:
+            saved = self.pid.state()
+            tau = self.pid.step(eta, target)
+            ok = bool(np.all(np.isfinite(tau)))
+            if not ok:
+                self.pid.restore(saved)
+        if ok:
+            self._last = tau
+        else:
+            self._failures += 1
+            tau = self._last.copy()
         solve_ms = (time.perf_counter() - started) * 1e3
         return Command(
             tau_start=tau, tau_end=tau, dt=self._spec.dt, hold=Hold.ZOH, phase=self.phase,
-            ok=True, residual=0.0, slack=np.zeros(0), solve_ms=solve_ms,
+            ok=ok, residual=0.0 if ok else float("inf"), slack=np.zeros(0), solve_ms=solve_ms,
             y_pred=reference.pose[:, :1],
         )  # fmt: skip

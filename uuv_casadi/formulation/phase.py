@@ -6,9 +6,13 @@ import math
 from dataclasses import dataclass, field
 from enum import Enum
 
-from uuv_casadi.config import require
+from uuv_casadi.config import require, require_range
 from uuv_casadi.discretisation.hold import Hold, Method
 from uuv_casadi.model.dynamics import Restoring
+
+#: Largest prediction horizon and number of moves a phase may have (build time and memory).
+MAX_HORIZON = 300
+MAX_MOVES = 20
 
 
 class Phase(str, Enum):
@@ -104,12 +108,19 @@ class PhaseSpec:
 
     def __post_init__(self) -> None:
         require(self.dt > 0 and math.isfinite(self.dt), "dt", f"expected dt > 0 s, got {self.dt}")
+        require_range(self.dt, "dt", 1e-3, 10.0, " s")
         require(self.horizon >= 1, "horizon", f"expected Np >= 1, got {self.horizon}")
+        require(
+            self.horizon <= MAX_HORIZON,
+            "horizon",
+            f"expected Np <= {MAX_HORIZON} (the condensed QP grows as Np^2), got {self.horizon}",
+        )
         require(
             1 <= self.moves <= self.horizon,
             "moves",
             f"expected 1 <= Nc <= Np = {self.horizon}, got Nc = {self.moves}",
         )
+        require(self.moves <= MAX_MOVES, "moves", f"expected Nc <= {MAX_MOVES}, got {self.moves}")
         require(all(w >= 0 for w in self.output_weights), "output_weights", "expected >= 0")
         require(
             self.move_weight > 0,
@@ -118,7 +129,10 @@ class PhaseSpec:
         )
         require(self.slack_weight > 0, "slack_weight", "expected rho > 0")
         require(self.slack_linear_weight >= 0, "slack_linear_weight", "expected >= 0")
-        require(self.exact_substeps >= 1, "exact_substeps", "expected >= 1")
+        require(1 <= self.exact_substeps <= 64, "exact_substeps", "expected 1 <= substeps <= 64")
+        for name in ("move_weight", "slack_weight", "slack_linear_weight"):
+            require_range(getattr(self, name), name, 0.0, 1e12)
+        require(all(w <= 1e12 for w in self.output_weights), "output_weights", "expected <= 1e12")
         require(
             0 < self.disturbance_gain <= 1,
             "disturbance_gain",

@@ -22,8 +22,9 @@ Two formulations of the same problem. The production one condenses the predictio
 (`condensed_prediction`: vec(Y) = free + Theta vec(dU)) and hands the explicit dense QP
 (H, g, A) to CasADi's conic interface (DAQP or qrqp): building H and A by hand is 2-3x
 cheaper per step than letting `casadi.Opti` derive them by AD. The reference one
-(`backend='ipopt'`) is written with `casadi.Opti` on the *uncondensed* one-step recursion
-and solved by IPOPT, so agreement between the two also checks the condensing.
+(`Formulation.IPOPT_REFERENCE`) is written with `casadi.Opti` on the *uncondensed*
+one-step recursion and solved by IPOPT, so agreement between the two also checks the
+condensing.
 
 The Function's signature is `formulation.signature` (`StepInputs` -> `StepOutputs`).
 `u_start` is the input at the start of the last interval (ZOH: = u_end). `residual` is
@@ -33,6 +34,7 @@ their slack): the caller checks it rather than trusting a solver's status flag.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from enum import Enum
 
@@ -50,6 +52,8 @@ from uuv_casadi.formulation.soft_constraints import (
 )
 from uuv_casadi.model.layout import N_OUTPUTS, StateLayout
 from uuv_casadi.scheduling.qlpv import ControllerModel
+
+_LARGEST_FLOAT = float(np.finfo(float).max)
 
 
 class Formulation(str, Enum):
@@ -119,13 +123,17 @@ def build_step_function(
     return fn, problem
 
 
-def _symbols(model: ControllerModel, phase: PhaseSpec, opti: ca.Opti | None = None) -> _Symbols:
+def _input_shapes(model: ControllerModel, phase: PhaseSpec) -> dict[str, tuple[int, int]]:
     n, m, horizon, moves = model.n_states, model.n_inputs, phase.horizon, phase.moves
-    shapes = {
+    return {
         "x": (n, 1), "x_prev": (n, 1), "u_start": (m, 1), "u_end": (m, 1),
         "ref": (N_OUTPUTS, horizon), "depth_limit": (1, horizon), "psi_ms": (1, 1),
         "du_guess": (m, moves), "d_prev": (n, 1), "d_gain": (1, 1), "current": (3, 1),
     }  # fmt: skip
+
+
+def _symbols(model: ControllerModel, phase: PhaseSpec, opti: ca.Opti | None = None) -> _Symbols:
+    shapes = _input_shapes(model, phase)
     if opti is None:
         inputs = StepInputs(**{k: ca.MX.sym(k, *shape) for k, shape in shapes.items()})
     else:  # the moves are Opti's decision variables; their guess is the initial point
@@ -172,8 +180,8 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
         pinv_plan = ca.DM(np.kron(_plan_matrix(moves).full().T, problem.allocation_pinv))
         held = ca.repmat(ca.DM(problem.allocation_pinv) @ inp.u_end, moves, 1)
         rows.append(ca.horzcat(pinv_plan, ca.DM.zeros(pinv_plan.shape[0], len(families))))
-        lower.append(-max_thrust(problem) - held)
-        upper.append(max_thrust(problem) - held)
+        lower.append(-_thrust_bounds(problem) - held)
+        upper.append(_thrust_bounds(problem) - held)
     steps = constrained_steps(phase)
     free_y = ca.reshape(free, N_OUTPUTS, horizon)[:, steps]
     theta_y = ca.horzcat(
@@ -223,10 +231,21 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     y_pred = ca.reshape(free + theta @ z[:n_du], N_OUTPUTS, horizon)
     violation = ca.vertcat(a_full @ z - uba, lba - a_full @ z, lbx - z, ca.DM(-1.0))
     residual = ca.fmax(ca.mmax(ca.if_else(violation == -ca.inf, -1.0, violation)), 0)
+    residual = _inf_unless_finite(residual, inp, [du, y_pred, slack, sym.offset])
     return step_function(name, inp, StepOutputs(du, y_pred, slack, residual, sym.offset))
 
 
-def max_thrust(problem: StepProblem) -> ca.DM:
+def _inf_unless_finite(residual: ca.MX, inp: StepInputs, outputs: list) -> ca.MX:
+    """The residual, or +inf if any input or output is NaN or infinite: a NaN bound would
+    otherwise drop its constraint silently, and a NaN answer pass the residual check (IEEE
+    max ignores NaN). Written here so every backend, generated C included, agrees."""
+    values = ca.vertcat(*[ca.vec(v) for v in inp.values()], *[ca.vec(o) for o in outputs])
+    nonfinite = ca.mmax(ca.if_else(ca.fabs(values) <= _LARGEST_FLOAT, 0, 1))
+    return ca.if_else(nonfinite > 0, ca.inf, residual)
+
+
+def _thrust_bounds(problem: StepProblem) -> ca.DM:
+    """max_thrust_N for every thruster of every move [N]."""
     return problem.max_thrust_N * ca.DM.ones(problem.allocation_pinv.shape[0] * problem.moves)
 
 
@@ -321,7 +340,15 @@ def _opti_formulation(name, model, phase, problem, nonlinear: bool) -> ca.Functi
         rows.append(-slack[i])
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", **tolerances})
     residual = ca.fmax(ca.mmax(ca.vertcat(*rows, ca.DM(-1.0))), 0)
-    return step_function(name, inp, StepOutputs(du, y_pred, slack, residual, offset), opti)
+    inner = step_function(
+        f"{name}_opti", inp, StepOutputs(du, y_pred, slack, residual, offset), opti
+    )
+    # The finiteness guard wraps the Opti function: inside it, a parameter the problem does
+    # not use (e.g. d_prev at d_gain = 1) would be a free variable of the outputs.
+    outer = StepInputs(**{k: ca.MX.sym(k, *s) for k, s in _input_shapes(model, phase).items()})
+    result = StepOutputs(*inner(*outer.values()))
+    guarded = _inf_unless_finite(result.residual, outer, result.values())
+    return step_function(name, outer, dataclasses.replace(result, residual=guarded))
 
 
 def condensed_prediction(disc, c_out, x, offset, u_end, horizon: int, moves: int):

@@ -83,6 +83,18 @@ class StepOutputs(Generic[T]):
 
 STEP_INPUTS = tuple(f.name for f in dataclasses.fields(StepInputs))
 STEP_OUTPUTS = tuple(f.name for f in dataclasses.fields(StepOutputs))
+assert set(INPUT_MEANING) == set(STEP_INPUTS) and set(OUTPUT_MEANING) == set(STEP_OUTPUTS)
+
+
+def check_signature(function: ca.Function) -> None:
+    """Raise ValueError unless `function` has exactly the step's input and output names
+    (a mismatch would otherwise fail every call by name)."""
+    names = (tuple(function.name_in()), tuple(function.name_out()))
+    if names != (STEP_INPUTS, STEP_OUTPUTS):
+        raise ValueError(
+            f"{function.name()}: expected inputs {STEP_INPUTS} and outputs {STEP_OUTPUTS}, "
+            f"got {names}"
+        )
 
 
 def step_function(

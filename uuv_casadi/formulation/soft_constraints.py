@@ -20,9 +20,7 @@ from enum import Enum
 import casadi as ca
 
 from uuv_casadi.formulation.phase import ConstraintSpec
-from uuv_casadi.model.layout import POSE_NAMES
-
-_ROW = {name: i for i, name in enumerate(POSE_NAMES)}
+from uuv_casadi.model.layout import POSE
 
 
 class SoftFamily(str, Enum):
@@ -50,12 +48,12 @@ class RowContext:
 
 
 def _depth(y, c: RowContext) -> list:
-    z = y[_ROW["z"], :]
+    z = y[POSE["z"], :]
     return [z - (c.depth_limit - c.constraints.depth_margin_m) if c.affine else z]
 
 
 def _symmetric(row: str, limit_deg: float, y, c: RowContext, about=0) -> list:
-    err = y[_ROW[row], :] - (about if c.affine else 0)
+    err = y[POSE[row], :] - (about if c.affine else 0)
     bound = math.radians(limit_deg) if c.affine else 0
     return [err - bound, -err - bound]
 
@@ -70,9 +68,9 @@ def _heading(y, c: RowContext) -> list:
 
 def _cone(y, c: RowContext) -> list:
     """The docking-fork cone in the mother ship's frame, apex ahead of the docking point."""
-    x_row, y_row = y[_ROW["x"], :], y[_ROW["y"], :]
+    x_row, y_row = y[POSE["x"], :], y[POSE["y"], :]
     dx, dy = (
-        (x_row - c.ref[_ROW["x"], :], y_row - c.ref[_ROW["y"], :]) if c.affine else (x_row, y_row)
+        (x_row - c.ref[POSE["x"], :], y_row - c.ref[POSE["y"], :]) if c.affine else (x_row, y_row)
     )
     cos, sin = ca.cos(c.psi_ms), ca.sin(c.psi_ms)
     x_rel, y_rel = cos * dx + sin * dy, -sin * dx + cos * dy

@@ -10,6 +10,7 @@ import casadi as ca
 
 from uuv_casadi.formulation.phase import MpcConfig, Phase, PhaseSpec
 from uuv_casadi.formulation.qp import Formulation, StepProblem, build_step_function
+from uuv_casadi.formulation.signature import check_signature
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scheduling.qlpv import ControllerModel, build_controller_model
@@ -34,17 +35,13 @@ class PhaseSolver:
     formulation: Formulation
     execution: Execution = Execution.CASADI
 
+    def __post_init__(self) -> None:
+        check_signature(self.function)
+
     @property
     def symbol(self) -> str:
         """C symbol of the step function; unique per phase so both link into one binary."""
         return self.function.name()
-
-    @property
-    def label(self) -> str:
-        """The benchmark's name for it: 'c', 'casadi' (the condensed QP), 'ipopt', 'nmpc'."""
-        if self.formulation is Formulation.CONDENSED_QP:
-            return self.execution.value
-        return self.formulation.value
 
     def running(self, execution: Execution, function: ca.Function | None = None) -> PhaseSolver:
         """The same solver marked as running on `execution` (with its loaded `function`)."""

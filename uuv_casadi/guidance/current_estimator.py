@@ -25,5 +25,5 @@ class CurrentEstimator:
         """One measurement of `current_true` [m/s] after dt [s]; returns the estimate."""
         measured = current_true + self._rng.normal(0.0, self._noise, 3)
         measured[2] = 0.0
-        self.estimate += (dt / self._filter_s) * (measured - self.estimate)
+        self.estimate = self.estimate + (dt / self._filter_s) * (measured - self.estimate)
         return self.estimate

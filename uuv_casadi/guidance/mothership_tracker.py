@@ -31,6 +31,7 @@ class MothershipTracker:
         self.filter = PoseFilter(config)
         self.last_optical_t = -math.inf
         self.last_optical_confidence = 0.0
+        self.n_skipped = 0
 
     @property
     def initialised(self) -> bool:
@@ -44,6 +45,8 @@ class MothershipTracker:
         self, fix: RelativeFix, usbl: UsblSensor, own_eta: np.ndarray, reported_heading: float
     ) -> bool:
         """Fuse a USBL fix that carries the mother ship's reported heading [rad, earth]."""
+        if not self._navigation_ok(own_eta):
+            return False
         relative = wrap_angle(reported_heading - own_eta[ETA["psi"]])
         fix = dataclasses.replace(fix, rel_heading=relative)
         return self.filter.update(
@@ -52,10 +55,19 @@ class MothershipTracker:
 
     def fuse_optical(self, fix: RelativeFix, optical: OpticalSensor, own_eta: np.ndarray) -> bool:
         """Fuse a camera fix; it also counts as optical guidance (time, confidence)."""
+        if not self._navigation_ok(own_eta):
+            return False
         used = self.filter.update(fix.in_earth_frame(own_eta), optical.sigma_m(fix))
         self.last_optical_t = fix.t
         self.last_optical_confidence = fix.confidence
         return used
+
+    def _navigation_ok(self, own_eta: np.ndarray) -> bool:
+        """A relative fix maps into the earth frame only with finite own navigation."""
+        if np.all(np.isfinite(own_eta)):
+            return True
+        self.n_skipped += 1
+        return False
 
     def optical_confidence(self, t: float) -> float:
         """The last camera fix's confidence while it is fresh (0 without optical guidance)."""
@@ -84,6 +96,13 @@ class MothershipTracker:
         return np.column_stack([pos, zeros, zeros, psi])
 
     def counts(self) -> dict[str, int]:
-        """Fixes accepted, rejected by the gate, and filter re-initialisations."""
+        """Fixes accepted, rejected by the gate, re-initialisations, invalid fixes (non-finite
+        or absurd) and fixes skipped because own navigation was not finite."""
         f = self.filter
-        return {"accepted": f.n_accepted, "rejected": f.n_rejected, "reacquired": f.n_reacquired}
+        return {
+            "accepted": f.n_accepted,
+            "rejected": f.n_rejected,
+            "reacquired": f.n_reacquired,
+            "invalid": f.n_invalid,
+            "skipped_no_navigation": self.n_skipped,
+        }

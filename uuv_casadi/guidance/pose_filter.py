@@ -21,6 +21,9 @@ import numpy as np
 from uuv_casadi.config import require
 from uuv_casadi.frames import wrap_angle
 
+#: A fix farther than this from the origin of its frame is not a measurement [m].
+MAX_POSITION_M = 1e6
+
 
 class FixSource(str, Enum):
     USBL = "usbl"
@@ -103,8 +106,9 @@ class PoseFilter:
     Call `update(fix, sigma)` with each fix (sigma: the fix's 1-sigma position noise per axis,
     m, e.g. `UsblSensor.sigma_m`); it predicts to fix.t first. Call `predict(t)` before
     reading the estimate at a time without a fix. The first fix initialises the filter.
-    Counters: n_accepted (including the first), n_rejected (failed the gate, not used) and
-    n_reacquired (re-initialisations); ignored low-confidence fixes are in none of them.
+    Counters: n_accepted (including the first), n_rejected (failed the gate, not used),
+    n_reacquired (re-initialisations) and n_invalid (a non-finite or absurd fix, or
+    noise: never used, whatever the gating); ignored low-confidence fixes are in none.
     """
 
     def __init__(self, config: EstimatorConfig | None = None) -> None:
@@ -119,6 +123,7 @@ class PoseFilter:
         self.n_accepted = 0
         self.n_rejected = 0
         self.n_reacquired = 0
+        self.n_invalid = 0
 
     @property
     def initialised(self) -> bool:
@@ -176,6 +181,9 @@ class PoseFilter:
         """Fuse one fix (position noise `sigma`, m; heading noise in rad, default from the
         config). Returns True if the fix was used, False if ignored or rejected."""
         cfg = self.config
+        if not _valid(fix, sigma, heading_sigma):
+            self.n_invalid += 1
+            return False
         if fix.source is FixSource.OPTICAL and fix.confidence < cfg.min_confidence:
             return False
         hs = cfg.heading_sigma_rad if heading_sigma is None else heading_sigma
@@ -236,6 +244,23 @@ class PoseFilter:
     def _require_initialised(self) -> None:
         if self._t is None:
             raise RuntimeError("the estimator has no fix yet; check `initialised` first")
+
+
+def _valid(fix: PositionFix, sigma: float, heading_sigma: float | None) -> bool:
+    """A usable fix: finite time, position within MAX_POSITION_M, finite heading if any,
+    confidence in [0, 1], and positive finite noise levels."""
+    position = np.asarray(fix.position_m, dtype=float)
+    finite = (
+        math.isfinite(fix.t)
+        and position.shape == (3,)
+        and bool(np.all(np.abs(position) <= MAX_POSITION_M))
+        and (fix.heading_rad is None or math.isfinite(fix.heading_rad))
+        and 0.0 <= fix.confidence <= 1.0
+    )
+    noise = math.isfinite(sigma) and sigma > 0
+    if heading_sigma is not None:
+        noise = noise and math.isfinite(heading_sigma) and heading_sigma > 0
+    return finite and noise
 
 
 def _joseph(p: np.ndarray, k: np.ndarray, r: np.ndarray) -> np.ndarray:

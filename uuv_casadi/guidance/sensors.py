@@ -17,7 +17,7 @@ import numpy as np
 from uuv_casadi.config import require
 from uuv_casadi.frames import Vector, body_point_earth, rotation_matrix, wrap_angle
 from uuv_casadi.guidance.pose_filter import FixSource, PositionFix
-from uuv_casadi.model.layout import ETA
+from uuv_casadi.model.layout import ETA, NAVIGATION
 
 
 @dataclass(frozen=True)
@@ -292,14 +292,17 @@ class NavConfig:
             require(value >= 0, name, "expected a noise >= 0")
 
     def sigmas(self) -> np.ndarray:
-        """1-sigma per component of [x, y, z, phi, theta, psi, u, v, w, p, q, r]."""
+        """1-sigma per component of the `NAVIGATION` layout [eta; nu] (m, rad, m/s, rad/s)."""
         pos, att = self.position_noise_m, math.radians(self.attitude_noise_deg)
         vel, rate = self.velocity_noise_m_s, math.radians(self.rate_noise_deg_s)
-        return np.array([pos, pos, self.depth_noise_m, att, att, att, vel, vel, vel] + [rate] * 3)
+        sigma = {"x": pos, "y": pos, "z": self.depth_noise_m, "phi": att, "theta": att}
+        sigma.update(psi=att, u=vel, v=vel, w=vel, p=rate, q=rate, r=rate)
+        return np.array([sigma[name] for name in NAVIGATION.names])
 
 
 class NavigationSensor:
-    """Own-ship navigation: a noisy copy of the true 12-state [eta, nu] (white Gaussian)."""
+    """Own-ship navigation: a noisy copy of the true state in the `NAVIGATION` layout
+    [eta; nu] (white Gaussian)."""
 
     def __init__(self, config: NavConfig, rng: np.random.Generator) -> None:
         self.config = config
@@ -307,8 +310,8 @@ class NavigationSensor:
         self._sigmas = config.sigmas()
 
     def measure(self, state: Vector) -> np.ndarray:
-        """Return state + noise for the true state [x,y,z,phi,theta,psi,u,v,w,p,q,r]."""
+        """Return state + noise for the true state (`NAVIGATION` layout)."""
         state = np.asarray(state, dtype=float)
-        if state.shape != (12,):
-            raise ValueError(f"expected a 12-vector state, got shape {state.shape}")
-        return state + self._rng.normal(0.0, 1.0, 12) * self._sigmas
+        if state.shape != (NAVIGATION.size,):
+            raise ValueError(f"expected a {NAVIGATION.size}-vector state, got {state.shape}")
+        return state + self._rng.normal(0.0, 1.0, NAVIGATION.size) * self._sigmas

@@ -9,6 +9,8 @@ stepping the reference 7 m away (a step saturated the lateral thrusters).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from uuv_casadi.controller.interface import Reference, StepSpec
@@ -43,6 +45,9 @@ class HorizonReference:
         """(the reference at t + dt .. t + Np dt, the predicted mother-ship poses (Np x 6)
         or None without guidance). own_eta: the UUV's navigation pose [m, rad]."""
         times = t + spec.dt * np.arange(1, spec.horizon + 1)
+        if not np.all(np.isfinite(own_eta)):  # no navigation: no reference, nothing latched
+            nan = np.full(len(times), np.nan)
+            return Reference(np.tile(nan, (POSE.size, 1)), nan, math.nan), None
         position = own_eta[ETA.position]
         psi = own_eta[ETA["psi"]]
         z_row = POSE["z"]

@@ -44,6 +44,9 @@ class MissionConfig:
     reference closes the initial gap to the docking point at most this fast, the last
     speed * time_constant metres exponentially (None: a step, as in the paper).
     PRESS_DOWN lowers the offset to press_offset_m at descent_rate_m_s, like FOLLOW.
+    sensor_fault_limit_s: own navigation non-finite for longer than this fails the mission
+    (`sensor_fault`); solver_failure_limit_s: failed controller steps in a row for longer
+    than this fail it (`controller_failed`) rather than flying the old plan open loop.
     """
 
     optical_confident_time_s: float = 3.0
@@ -63,6 +66,8 @@ class MissionConfig:
     long_range_offset_m: float = 5.0
     approach_speed_m_s: float | None = 0.3
     approach_time_constant_s: float = 10.0
+    sensor_fault_limit_s: float = 1.0
+    solver_failure_limit_s: float = 2.0
 
     def __post_init__(self) -> None:
         require(
@@ -80,6 +85,8 @@ class MissionConfig:
             "expected a positive speed or null",
         )
         require(self.approach_time_constant_s > 0, "approach_time_constant_s", "expected > 0 s")
+        require(self.sensor_fault_limit_s > 0, "sensor_fault_limit_s", "expected > 0 s")
+        require(self.solver_failure_limit_s > 0, "solver_failure_limit_s", "expected > 0 s")
         require(
             self.ms_vertical_speed_deadband_m_s >= 0,
             "ms_vertical_speed_deadband_m_s",
@@ -95,6 +102,8 @@ class MissionObservation:
     ship frame (m). rel_height_m: rod tip height above the fork entry (m, positive above).
     ms_vertical_speed_m_s: mother ship depth rate (m/s, positive descending).
     optical_confidence: 0 without an optical fix. time_since_fix_s: since any used fix (s).
+    navigation_fault_s / solver_fault_s: how long own navigation has been non-finite / the
+    controller's steps have failed in a row (s, 0 while all is well).
     """
 
     rel_xy_error_m: tuple[float, float]
@@ -104,6 +113,8 @@ class MissionObservation:
     time_since_fix_s: float
     rod_in_fork: bool = False
     hull_collision: bool = False
+    navigation_fault_s: float = 0.0
+    solver_fault_s: float = 0.0
 
     @property
     def horizontal_error_m(self) -> float:
@@ -192,6 +203,10 @@ class MissionStateMachine:
             return self._stage
         if t > cfg.t_max_s:
             return self._fail(t, "timeout", obs)
+        if obs.navigation_fault_s > cfg.sensor_fault_limit_s:
+            return self._fail(t, "sensor_fault", obs)
+        if obs.solver_fault_s > cfg.solver_failure_limit_s:
+            return self._fail(t, "controller_failed", obs)
         if obs.time_since_fix_s > cfg.guidance_loss_limit_s:
             return self._fail(t, "guidance_lost", obs)
         self._track_confidence(t, obs.optical_confidence)

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from uuv_casadi.model.dynamics import mass_matrix
-from uuv_casadi.model.layout import CONTROLLED_DOFS, FORCE_NAMES
+from uuv_casadi.model.layout import CONTROLLED_DOFS, FORCE_NAMES, NU_NAMES, RIGID_BODY
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import allocation_pinv
 
@@ -24,11 +24,14 @@ def max_generalised_force(params: VehicleParams) -> dict[str, float]:
 
 
 def steady_speed(linear: float, quadratic: float, force: float) -> float:
-    """Positive root of |quadratic| s^2 + |linear| s = force: the steady speed under `force`."""
-    lin, quad = abs(linear), abs(quadratic)
+    """The steady speed under `force` (signed like it): the root s >= 0 of
+    |quadratic| s^2 + |linear| s = |force|; inf without any damping."""
+    lin, quad, push = abs(linear), abs(quadratic), abs(force)
     if quad == 0:
-        return force / lin
-    return (-lin + math.sqrt(lin**2 + 4 * quad * force)) / (2 * quad)
+        speed = push / lin if lin > 0 else (math.inf if push > 0 else 0.0)
+    else:
+        speed = (-lin + math.sqrt(lin**2 + 4 * quad * push)) / (2 * quad)
+    return math.copysign(speed, force)
 
 
 def summary(params: VehicleParams) -> dict[str, Any]:
@@ -36,7 +39,7 @@ def summary(params: VehicleParams) -> dict[str, Any]:
     lin = params.linear_damping.vector()
     quad = params.quadratic_damping.vector()
     forces = max_generalised_force(params)
-    speed_names = {"X": "u", "Y": "v", "Z": "w", "M": "q", "N": "r"}
+    speed_names = dict(zip(FORCE_NAMES, NU_NAMES, strict=True))
     max_speed = {
         speed_names[name]: steady_speed(
             lin[FORCE_NAMES.index(name)], quad[FORCE_NAMES.index(name)], f
@@ -45,6 +48,8 @@ def summary(params: VehicleParams) -> dict[str, Any]:
     }
     m = mass_matrix(params)
     pitch_stiffness = params.buoyancy_N * params.hydrostatics.gm_longitudinal_m
+    pitch_inertia = m[RIGID_BODY["q"], RIGID_BODY["q"]]
+    heave = FORCE_NAMES.index("Z")
     lag = params.thrusters.lag
     wn, zeta = lag.natural_frequency_rad_s, lag.damping_ratio
     return {
@@ -54,9 +59,13 @@ def summary(params: VehicleParams) -> dict[str, Any]:
         "buoyancy_N": params.buoyancy_N,
         "max_generalised_force": forces,
         "max_speed": max_speed,
-        "free_ascent_speed_m_s": steady_speed(lin[2], quad[2], params.hydrostatics.net_buoyancy_N),
+        "free_ascent_speed_m_s": steady_speed(
+            lin[heave], quad[heave], params.hydrostatics.net_buoyancy_N
+        ),
         "pitch_restoring_period_s": (
-            2 * math.pi * math.sqrt(m[4, 4] / pitch_stiffness) if pitch_stiffness > 0 else None
+            2 * math.pi * math.sqrt(pitch_inertia / pitch_stiffness)
+            if pitch_stiffness > 0
+            else None
         ),
         "lag": {
             "natural_frequency_rad_s": wn,

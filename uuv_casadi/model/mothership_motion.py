@@ -15,7 +15,8 @@ import ast
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol, runtime_checkable
+from enum import Enum
+from typing import Any, Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
@@ -96,13 +97,16 @@ class MotionExpression:
         except (RecursionError, MemoryError):
             raise ValueError("expression nested too deeply") from None
         self.source = source
-        self._node = _build(tree.body)
-        t = ca.SX.sym("t")
-        self.sx = ca.SX(self._node(t, 1))  # the expression in the CasADi symbol `self.t_sx`
-        self.t_sx = t
-        self._rate = ca.Function("rate", [t], [ca.jacobian(self.sx, t)])
-        self(0.0)  # value and rate must be finite at the start
-        self.derivative(0.0)
+        try:
+            self._node = _build(tree.body)
+            t = ca.SX.sym("t")
+            self.sx = ca.SX(self._node(t, 1))  # the expression in the CasADi symbol `self.t_sx`
+            self.t_sx = t
+            self._rate = ca.Function("rate", [t], [ca.jacobian(self.sx, t)])
+            self(0.0)  # value and rate must be finite at the start
+            self.derivative(0.0)
+        except (RecursionError, MemoryError):
+            raise ValueError("expression nested too deeply") from None
 
     def __call__(self, t: float | np.ndarray) -> np.ndarray:
         """f(t), elementwise, with the shape of t."""
@@ -252,6 +256,17 @@ class PrescribedMotion:
     def trajectory(self) -> PrescribedTrajectory:
         return PrescribedTrajectory(*self._compiled)
 
+    def check_span(self, t_end: float, step: float) -> None:
+        """Raise `FieldError` naming the axis if a value or rate is not finite somewhere on
+        the grid 0, step, .., t_end [s] (so a run never meets it midway)."""
+        times = np.arange(0.0, t_end + step, step)
+        for name, law in zip(("x", "y", "z", "psi"), self._compiled, strict=True):
+            try:
+                law(times)
+                law.derivative(times)
+            except ValueError as exc:
+                raise FieldError(name, str(exc)) from None
+
 
 class DriftingTrajectory(MothershipTrajectory):
     """Horizontal drift with a constant current plus a sinusoidal depth oscillation."""
@@ -314,23 +329,48 @@ class DriftingMotion:
         return DriftingTrajectory(self, current_ned)
 
 
+class MotionKind(str, Enum):
+    """PRESCRIBED: expressions of t (`PrescribedMotion`); DRIFTING: with the current, heaving
+    (`DriftingMotion`). The member's value is also the name of its block in the YAML."""
+
+    PRESCRIBED = "prescribed"
+    DRIFTING = "drifting"
+
+
 @dataclass(frozen=True)
 class MothershipMotionConfig:
     """Which motion the mother ship follows; only the block named by `kind` may be given."""
 
-    kind: Literal["prescribed", "drifting"] = "prescribed"
+    kind: MotionKind = MotionKind.PRESCRIBED
     prescribed: PrescribedMotion | None = None
     drifting: DriftingMotion | None = None
 
     def __post_init__(self) -> None:
-        require(self.kind in ("prescribed", "drifting"), "kind", "expected prescribed or drifting")
-        require(getattr(self, self.kind) is not None, self.kind, f"missing for kind {self.kind!r}")
-        other = "drifting" if self.kind == "prescribed" else "prescribed"
-        require(getattr(self, other) is None, other, f"not used with kind {self.kind!r}; remove")
+        kind = MotionKind(self.kind)
+        object.__setattr__(self, "kind", kind)
+        require(
+            getattr(self, kind.value) is not None, kind.value, f"missing for kind {kind.value!r}"
+        )
+        for other in MotionKind:
+            if other is not kind:
+                require(
+                    getattr(self, other.value) is None,
+                    other.value,
+                    f"not used with kind {kind.value!r}; remove",
+                )
+
+    def check_span(self, t_end: float, step: float) -> None:
+        """Prescribed motion: finite over [0, t_end] (`PrescribedMotion.check_span`)."""
+        if self.kind is MotionKind.PRESCRIBED:
+            assert self.prescribed is not None
+            try:
+                self.prescribed.check_span(t_end, step)
+            except FieldError as exc:
+                raise FieldError(f"prescribed.{exc.field}", str(exc)) from None
 
     def build(self, current_ned: np.ndarray) -> MothershipTrajectory:
         """The trajectory; `current_ned` (m/s, NED) moves only a drifting mother ship."""
-        if self.kind == "drifting":
+        if self.kind is MotionKind.DRIFTING:
             assert self.drifting is not None
             return self.drifting.trajectory(current_ned)
         assert self.prescribed is not None

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uuv_casadi.config import require
+from uuv_casadi.config import require, require_range
 
 Vec3 = tuple[float, float, float]
 
@@ -26,6 +26,7 @@ class RigidBody:
 
     def __post_init__(self) -> None:
         require(self.mass_kg > 0, "mass_kg", f"expected a positive mass, got {self.mass_kg}")
+        require_range(self.mass_kg, "mass_kg", 1e-3, 1e7, " kg")
         require(
             all(i > 0 for i in self.inertia_kg_m2),
             "inertia_kg_m2",
@@ -47,6 +48,8 @@ class Hydrostatics:
 
     def __post_init__(self) -> None:
         require(self.gravity_m_s2 > 0, "gravity_m_s2", "expected a positive number")
+        require_range(self.gravity_m_s2, "gravity_m_s2", 0.1, 100.0, " m/s^2")
+        require_range(self.net_buoyancy_N, "net_buoyancy_N", -1e7, 1e7, " N")
         require(self.water_density_kg_m3 > 0, "water_density_kg_m3", "expected a positive number")
         require(self.gm_longitudinal_m >= 0, "gm_longitudinal_m", "expected >= 0 (stable hull)")
         require(self.gm_transverse_m >= 0, "gm_transverse_m", "expected >= 0 (stable hull)")
@@ -124,6 +127,8 @@ class RpmLag:
         require(self.a1 > 0, "a1", f"expected a1 > 0 (a stable lag), got {self.a1}")
         require(self.a0 > 0, "a0", f"expected a0 > 0 (a stable lag), got {self.a0}")
         require(self.gain > 0, "gain", "expected a positive gain")
+        for name in ("gain", "a1", "a0"):
+            require_range(getattr(self, name), name, 1e-6, 1e4)
 
     @property
     def natural_frequency_rad_s(self) -> float:
@@ -149,7 +154,9 @@ class Thrusters:
 
     def __post_init__(self) -> None:
         require(self.max_thrust_N > 0, "max_thrust_N", "expected a positive thrust limit")
+        require_range(self.max_thrust_N, "max_thrust_N", 1e-3, 1e6, " N")
         require(self.rated_rpm > 0, "rated_rpm", "expected a positive rpm")
+        require_range(self.rated_rpm, "rated_rpm", 1.0, 1e5, " rpm")
         require(len(self.units) > 0, "units", "expected at least one thruster")
 
     @property

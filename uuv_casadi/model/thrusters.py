@@ -35,8 +35,10 @@ def allocation_pinv(thrusters: Thrusters) -> np.ndarray:
 
 
 def saturate(thrust, max_thrust: float):
-    """Per-thruster saturation |T_i| <= max_thrust [N]."""
-    return ca.fmin(ca.fmax(thrust, -max_thrust), max_thrust)
+    """Per-thruster saturation |T_i| <= max_thrust [N]; a NaN command gives no thrust
+    (fmax would turn it into full reverse)."""
+    clipped = ca.fmin(ca.fmax(thrust, -max_thrust), max_thrust)
+    return ca.if_else(ca.fabs(thrust) <= ca.inf, clipped, 0)
 
 
 def rpm_to_thrust(thrusters: Thrusters, rpm):

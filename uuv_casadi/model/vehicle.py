@@ -31,6 +31,7 @@ def load_vehicle(path: str | Path) -> VehicleParams:
         raise ConfigError(
             source,
             "thrusters.units",
-            f"the layout cannot produce all five controlled forces/moments (rank {rank} < 5)",
+            f"the layout cannot produce all {len(CONTROLLED_DOFS)} controlled forces/moments "
+            f"(rank {rank} < {len(CONTROLLED_DOFS)})",
         )
     return params

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from enum import Enum
 
 from uuv_casadi.config import require
 
@@ -30,7 +30,17 @@ TABLE3_CURRENTS: tuple[tuple[float, float], ...] = (
     (280.0, 0.50), (280.0, 0.60), (280.0, 0.70), (260.0, 0.66), (260.0, 0.55),
     (180.0, 0.13), (180.0, 0.20), (78.0, 0.10), (85.0, 0.10), (265.0, 0.62),
 )  # fmt: skip
-CURRENT_SETS: dict[str, tuple[tuple[float, float], ...]] = {"table3": TABLE3_CURRENTS}
+
+
+class CurrentSet(str, Enum):
+    """Named sets of sea-trial currents (direction [deg], speed [kn])."""
+
+    TABLE3 = "table3"
+
+
+CURRENT_SETS: dict[CurrentSet, tuple[tuple[float, float], ...]] = {
+    CurrentSet.TABLE3: TABLE3_CURRENTS
+}
 
 PAPER_HEAVE_PERIOD_S = 2.0 * math.pi / 0.008  # 785.4 s: the paper's 12 - sin(0.008 t + 300)
 
@@ -65,7 +75,7 @@ class CurrentSampling:
     Give either `set` or both ranges.
     """
 
-    set: Literal["table3"] | None = None
+    set: CurrentSet | None = None
     direction_deg: Range | None = None
     speed_kn: Range | None = None
 

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uuv_casadi.config import from_mapping, load_yaml, require
+from uuv_casadi.config import FieldError, from_mapping, load_yaml, require, require_range
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.controller.pid import PidConfig
 from uuv_casadi.errors import ConfigError
@@ -22,7 +22,11 @@ from uuv_casadi.guidance.suite import SensorSettings
 from uuv_casadi.mission.state_machine import MissionConfig
 from uuv_casadi.model.current import CurrentConfig
 from uuv_casadi.model.mothership import MothershipParams, load_mothership
-from uuv_casadi.model.mothership_motion import MothershipMotionConfig, PrescribedMotion
+from uuv_casadi.model.mothership_motion import (
+    MothershipMotionConfig,
+    MotionKind,
+    PrescribedMotion,
+)
 from uuv_casadi.model.params import Vec3, VehicleParams
 from uuv_casadi.model.vehicle import load_vehicle
 from uuv_casadi.scenario.sampling import CampaignConfig
@@ -53,7 +57,7 @@ class SimulationSettings:
     current: CurrentConfig = field(default_factory=lambda: CurrentConfig(45.0, 0.5))
     mothership_motion: MothershipMotionConfig = field(
         default_factory=lambda: MothershipMotionConfig(
-            kind="prescribed", prescribed=PrescribedMotion()
+            kind=MotionKind.PRESCRIBED, prescribed=PrescribedMotion()
         )
     )
 
@@ -73,6 +77,10 @@ class SimulationSettings:
             "sensor_tick_s",
             f"expected a positive tick, got {self.sensor_tick_s}",
         )
+        require_range(self.duration_s, "duration_s", 1.0, 86400.0, " s")
+        require_range(self.sensor_tick_s, "sensor_tick_s", 1e-3, 1.0, " s")
+        require_range(self.plant_step_s, "plant_step_s", 1e-4, self.sensor_tick_s, " s")
+        require(self.seed >= 0, "seed", f"expected a seed >= 0, got {self.seed}")
 
 
 @dataclass(frozen=True)
@@ -102,6 +110,7 @@ class ControllerSettings:
     def __post_init__(self) -> None:
         require(self.current_noise_m_s >= 0, "current_noise_m_s", "expected a noise >= 0")
         require(self.current_filter_s > 0, "current_filter_s", "expected a positive time")
+        require_range(self.current_noise_m_s, "current_noise_m_s", 0.0, 10.0, " m/s")
 
 
 @dataclass(frozen=True)
@@ -175,6 +184,12 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(source, "controllers.pid.dt", f"expected a whole multiple of {tick} s")
     if not math.isfinite(settings.simulation.duration_s):
         raise ConfigError(source, "simulation.duration_s", "expected a finite duration")
+    sim = settings.simulation
+    try:
+        sim.mothership_motion.check_span(sim.duration_s, sim.sensor_tick_s)
+    except FieldError as exc:
+        key = f"simulation.mothership_motion.{exc.field}"
+        raise ConfigError(source, key, f"{exc} (within simulation.duration_s)") from None
     vehicle_path = (path.parent / settings.vehicle).resolve()
     mothership_path = (path.parent / settings.mothership).resolve()
     return Scenario(

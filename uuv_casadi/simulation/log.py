@@ -21,22 +21,32 @@ from uuv_casadi.model.layout import (
     NAVIGATION,
     NU_NAMES,
     POSE,
+    POSE_NAMES,
     StateLayout,
 )
 
-COLUMNS = (
+_HEAD = (
     "t", "phase", "stage",
     "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
     "est_x", "est_y", "est_z", "est_theta", "est_psi",
     "ms_x", "ms_y", "ms_z", "ms_psi", "est_ms_x", "est_ms_y", "est_ms_z", "est_ms_psi",
     "ref_x", "ref_y", "ref_z", "ref_psi",
     "tau_u", "tau_v", "tau_w", "tau_q", "tau_r",
-    "T1", "T2", "T3", "T4", "T5", "T6",
+)  # fmt: skip
+_TAIL = (
     "slack", "solve_ms", "solver_ok", "constraint_violation", "depth_violation_m",
     "rel_x_m", "rel_y_m", "rel_height_m", "optical_confidence",
 )  # fmt: skip
 
-_ESTIMATED = ("x", "y", "z", "theta", "psi")
+
+def columns(n_thrusters: int) -> tuple[str, ...]:
+    """The timeseries columns for a vehicle with n thrusters (actual thrust T1..Tn [N])."""
+    return _HEAD + tuple(f"T{i + 1}" for i in range(n_thrusters)) + _TAIL
+
+
+#: The columns of the shipped six-thruster vehicle.
+COLUMNS = columns(6)
+
 _MOTHERSHIP = ("x", "y", "z", "psi")
 
 
@@ -81,7 +91,7 @@ def row(record: StepRecord) -> dict:
         "phase": cmd.phase.value,
         "stage": record.stage.value,
         **{name: x[layout[name]] for name in ETA_NAMES + NU_NAMES},
-        **{f"est_{name}": nav[NAVIGATION[name]] for name in _ESTIMATED},
+        **{f"est_{name}": nav[NAVIGATION[name]] for name in POSE_NAMES},
         **{f"ms_{name}": ms[ETA[name]] for name in _MOTHERSHIP},
         **{f"est_ms_{name}": ms_est[ETA[name]] for name in _MOTHERSHIP},
         **{f"ref_{name}": ref[POSE[name]] for name in ("x", "y", "z", "psi")},
@@ -97,13 +107,13 @@ def row(record: StepRecord) -> dict:
         "rel_height_m": -record.rod_tip_true[2],
         "optical_confidence": record.optical_confidence,
     }
-    ordered = {name: values[name] for name in COLUMNS if name in values}
+    ordered = {name: values[name] for name in columns(len(record.thrust))}
     return {k: (float(v) if isinstance(v, np.floating) else v) for k, v in ordered.items()}
 
 
 @dataclass
 class MissionResult:
-    """Outcome of one run; `rows` are the timeseries (see COLUMNS), one per control step."""
+    """Outcome of one run; `rows` are the timeseries (see `columns`), one per control step."""
 
     controller: str
     seed: int
@@ -117,12 +127,13 @@ class MissionResult:
     solver_failures: int = 0
     estimator: dict = field(default_factory=dict)
     interrupted: bool = False
+    error: str | None = None  # the one-line message of a mid-run exception, if any
 
     def column(self, name: str) -> np.ndarray:
         return np.array([r[name] for r in self.rows])
 
     def timeseries(self) -> dict[str, np.ndarray]:
-        return {name: self.column(name) for name in COLUMNS} if self.rows else {}
+        return {name: self.column(name) for name in self.rows[0]} if self.rows else {}
 
 
 def plain(value):

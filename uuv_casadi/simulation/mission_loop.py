@@ -10,6 +10,7 @@ where the sensors see the truth and the tracker fuses their fixes.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -17,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from uuv_casadi.controller.interface import Command, Controller, ControllerKind, Measurement
+from uuv_casadi.errors import one_line
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.guidance.current_estimator import CurrentEstimator
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
@@ -24,7 +26,12 @@ from uuv_casadi.guidance.suite import SensorStreams, SensorSuite
 from uuv_casadi.mission.geometry import depth_limit, docking_reference, rod_tip_relative
 from uuv_casadi.mission.observation import blind_observation, observe
 from uuv_casadi.mission.reference import HorizonReference
-from uuv_casadi.mission.state_machine import TERMINAL_STAGES, MissionStateMachine, Stage
+from uuv_casadi.mission.state_machine import (
+    TERMINAL_STAGES,
+    MissionObservation,
+    MissionStateMachine,
+    Stage,
+)
 from uuv_casadi.model.current import CurrentProcess
 from uuv_casadi.model.layout import NAVIGATION, POSE
 from uuv_casadi.model.plant import build_plant
@@ -79,26 +86,47 @@ class _DockingRun:
         self.own = self.sensors.navigate(self.x[self._to_navigation])
         self.rod_tip_true = np.zeros(3)
         self.ms_predicted: np.ndarray | None = None
+        self.navigation_bad_since: float | None = None  # own navigation non-finite since [s]
+        self.solver_fault_s = 0.0  # failed controller steps in a row [s]
+        self.last_observation: MissionObservation | None = None
 
     def _eta(self, x: np.ndarray) -> np.ndarray:
         return x[self.layout.eta]
 
     def decide(self) -> Stage:
-        """The mission logic's step on the estimated geometry (contact from the truth)."""
+        """The mission logic's step on the estimated geometry (contact from the truth).
+
+        Without finite own navigation the last good observation stands in (its geometry is
+        stale), carrying how long navigation has been bad, so the logic can fail on it."""
         t, machine = self.t, self.machine
         ms_true = self.motion.pose(t)
         self.rod_tip_true = rod_tip_relative(
             self._eta(self.x), ms_true, self.mothership, self.vehicle
         )
-        if self.tracker.initialised:
-            own_eta = self.own[NAVIGATION.eta]
+        nav_ok = bool(np.all(np.isfinite(self.own)))
+        if nav_ok:
+            self.navigation_bad_since = None
+        elif self.navigation_bad_since is None:
+            self.navigation_bad_since = t
+        faults = {
+            "navigation_fault_s": 0.0 if nav_ok else t - self.navigation_bad_since,
+            "solver_fault_s": self.solver_fault_s,
+        }
+        if self.tracker.initialised and nav_ok:
             obs = observe(
-                t, own_eta, self.tracker, self.rod_tip_true, self.vehicle, self.mothership,
-                self.scenario.settings.mission,
+                t, self.own[NAVIGATION.eta], self.tracker, self.rod_tip_true, self.vehicle,
+                self.mothership, self.scenario.settings.mission,
             )  # fmt: skip
-            return machine.update(t, obs)
-        if t > self.scenario.settings.mission.guidance_loss_limit_s:
-            return machine.update(t, blind_observation(t))
+            self.last_observation = obs
+            return machine.update(t, dataclasses.replace(obs, **faults))
+        faulty = any(v > 0 for v in faults.values())
+        if self.tracker.initialised and self.last_observation is not None:
+            stale = dataclasses.replace(
+                self.last_observation, time_since_fix_s=self.tracker.time_since_fix(t), **faults
+            )
+            return machine.update(t, stale)
+        if faulty or t > self.scenario.settings.mission.guidance_loss_limit_s:
+            return machine.update(t, dataclasses.replace(blind_observation(t), **faults))
         return machine.stage
 
     def control(self) -> Command:
@@ -111,7 +139,9 @@ class _DockingRun:
         lag = np.array(self.plant.forces(self.x)).ravel() if self.rpm_feedback else None
         current = None if self.current_estimator is None else self.current_estimator.estimate
         measurement = Measurement.from_navigation(self.own, lag, current)
-        return self.controller.step(measurement, reference)
+        command = self.controller.step(measurement, reference)
+        self.solver_fault_s = 0.0 if command.ok else self.solver_fault_s + command.dt
+        return command
 
     def record(self, command: Command) -> StepRecord:
         """What the row of this step shows."""
@@ -195,6 +225,9 @@ def run_mission(
                 on_progress(run.t)
     except KeyboardInterrupt:
         result.interrupted = True
+    except Exception as exc:  # a mid-run failure ends the run; its files are still written
+        result.failure_cause = "error"
+        result.error = one_line(f"{type(exc).__name__}: {exc}")
     return _outcome(result, run, started)
 
 

@@ -40,7 +40,8 @@ def build_controller(
     """The `kind` controller for this scenario; `execution` overrides where its MPC steps
     run (default: the scenario's `controllers.qlpv_backend`)."""
     kind = ControllerKind(kind)
-    return _BUILDERS[kind](scenario, execution or scenario.settings.controllers.qlpv_backend)
+    where = Execution(execution or scenario.settings.controllers.qlpv_backend)
+    return _BUILDERS[kind](scenario, where)
 
 
 def traditional_mpc_config(scenario: Scenario) -> MpcConfig:
@@ -80,5 +81,7 @@ def _qlpv(scenario: Scenario, execution: Execution) -> Controller:
 
 @register(ControllerKind.NMPC)
 def _nmpc(scenario: Scenario, execution: Execution) -> Controller:
-    solvers = build_phase_solvers(scenario.vehicle, scenario.mpc, Formulation.NMPC)
-    return MpcController(solvers, scenario.vehicle.thrusters.lag)
+    """IPOPT through Opti runs in CasADi whatever `execution` says (nothing to compile)."""
+    mpc = scenario.mpc
+    solvers = build_phase_solvers(scenario.vehicle, mpc, Formulation.NMPC)
+    return MpcController(solvers, scenario.vehicle.thrusters.lag if mpc.with_lag else None)

@@ -27,10 +27,12 @@ from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scheduling.qlpv import build_controller_model
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 
-#: The axes the test steps and scores, and where they sit in eta and in the controller state.
+#: The axes the test steps and scores, and where they sit in the controller state and outputs.
 STEPPED = ("x", "y", "z", "psi")
 _IN_CONTROLLER = CONTROLLER.index(STEPPED)
 _IN_OUTPUTS = POSE.index(STEPPED)
+#: The controller state inside the plant state (the plant's layout starts with [nu; eta]).
+_PLANT_CONTROLLER = RIGID_BODY.controller
 
 VARIANTS = {
     "traditional": (Restoring.NONE, False),
@@ -80,9 +82,9 @@ def run_step_test(vehicle, config: StepTestConfig) -> dict:
     layout = plant.layout
     x = np.zeros(plant.n_states)
     x[layout.position] = config.start_m
-    target = np.array(
-        [*(np.add(config.start_m, config.step_m)), 0.0, math.radians(config.step_psi_deg)]
-    )
+    target = np.zeros(POSE.size)  # [x, y, z, theta = 0, psi]
+    target[POSE.position] = np.add(config.start_m, config.step_m)
+    target[POSE["psi"]] = math.radians(config.step_psi_deg)
     steps = round(config.duration_s / config.dt)
     states, commands, forces = [x.copy()], [], []
     for _ in range(steps):
@@ -123,7 +125,7 @@ def _prediction_errors(vehicle, restoring, with_lag, states, commands, forces, c
         pred = xk
         for j in range(config.horizon):
             pred = disc.A @ pred + disc.B0 @ commands[k + j] + residual
-        truth = states[k + config.horizon][RIGID_BODY.controller]
+        truth = states[k + config.horizon][_PLANT_CONTROLLER]
         errors.append((c @ pred)[_IN_OUTPUTS] - truth[_IN_CONTROLLER])
     err = np.array(errors)
     rms = np.sqrt(np.mean(err**2, axis=0))
@@ -137,7 +139,7 @@ def _prediction_errors(vehicle, restoring, with_lag, states, commands, forces, c
 
 
 def _full(x_plant: np.ndarray, forces: np.ndarray, with_lag: bool) -> np.ndarray:
-    state = x_plant[RIGID_BODY.controller]
+    state = x_plant[_PLANT_CONTROLLER]
     return np.concatenate([state, forces]) if with_lag else state
 
 
