@@ -2,21 +2,50 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
 import yaml
 
-from uuv_casadi.formulation.solvers import build_phase_solvers
+from uuv_casadi.formulation.solvers import Execution, build_phase_solvers
+from uuv_casadi.mission.state_machine import MissionConfig
 from uuv_casadi.model.mothership import load_mothership
+from uuv_casadi.model.mothership_motion import (
+    MothershipMotionConfig,
+    MotionKind,
+    PrescribedMotion,
+)
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.vehicle import load_vehicle
-from uuv_casadi.scenario import load_scenario
+from uuv_casadi.scenario import InitialPose, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE_FILE = ROOT / "models" / "han2025_uuv.yaml"
 MOTHERSHIP_FILE = ROOT / "models" / "mothership.yaml"
 PAPER = ROOT / "configs" / "paper_docking.yaml"
+
+
+def short_paper_scenario():
+    """The paper scenario shortened: the UUV starts 2 m above the fork of a mother ship that
+    drifts and sinks slowly, so a docking takes about a minute of simulated time; the MPC
+    runs in CasADi (nothing to compile)."""
+    scenario = load_scenario(PAPER)
+    cfg = scenario.settings
+    motion = MothershipMotionConfig(
+        kind=MotionKind.PRESCRIBED,
+        prescribed=PrescribedMotion(x="5 + 0.01*t", y="5", z="13 + 0.002*t", psi="radians(0.1*t)"),
+    )
+    sim = dataclasses.replace(
+        cfg.simulation,
+        duration_s=150.0,
+        uuv_start=InitialPose(position_m=(5.0, 5.0, 8.6), heading_deg=0.0),
+        mothership_motion=motion,
+    )
+    mission = MissionConfig(long_range_offset_m=2.0, hover_offset_m=1.5, descent_rate_m_s=0.1)
+    controllers = dataclasses.replace(cfg.controllers, qlpv_backend=Execution.CASADI)
+    settings = dataclasses.replace(cfg, simulation=sim, mission=mission, controllers=controllers)
+    return dataclasses.replace(scenario, settings=settings)
 
 
 def scenario_variant(tmp_path: Path, edit) -> Path:

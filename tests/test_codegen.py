@@ -3,10 +3,13 @@ valgrind-clean, and toolchain problems give one clear line."""
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,7 +26,7 @@ from uuv_casadi.codegen.export import (
 )
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.signature import STEP_OUTPUTS, call_step
-from uuv_casadi.formulation.solvers import Execution
+from uuv_casadi.formulation.solvers import Execution, build_phase_solvers
 from uuv_casadi.simulation.tracking import tracking_run
 
 from .conftest import PAPER
@@ -63,19 +66,70 @@ def test_compiled_equals_in_process(solvers, compiled, record, phase):
             )
 
 
-def test_cache_is_reused_and_stale_cache_is_reported(scenario, solvers, compiled, build_dir):
+def test_cache_is_reused(scenario, solvers, compiled, build_dir):
     folders = sorted(p for p in build_dir.iterdir() if p.is_dir())
     assert len(folders) == 2 and all((f / MANIFEST).is_file() for f in folders)
     again = compiled_solver(solvers[Phase.LONG], root=build_dir)
     assert sorted(p for p in build_dir.iterdir() if p.is_dir()) == folders
     assert again.execution is Execution.C and backend_name(again) == "c"
-    library = next(folders[0].glob("*.so"))
+
+
+def _truncate_and_rehash(folder):
+    library = next(folder.glob("*.so"))
     data = library.read_bytes()
-    library.unlink()  # a new inode: the loaded copy stays mapped
-    library.write_bytes(data + b"\0")  # a cached library that disagrees with its manifest
-    phase = Phase.LONG if "long" in folders[0].name else Phase.SHORT
-    with pytest.raises(CodegenError, match=r"stale or corrupt solver cache .* delete that folder"):
-        compiled_solver(solvers[phase], root=build_dir)
+    library.unlink()  # a new inode: a loaded copy stays mapped
+    library.write_bytes(data[: len(data) // 2])
+    manifest = json.loads((folder / MANIFEST).read_text())
+    manifest["library_sha256"] = hashlib.sha256(library.read_bytes()).hexdigest()
+    (folder / MANIFEST).write_text(json.dumps(manifest))
+
+
+CORRUPTIONS = {
+    "library edited": lambda f: _replace_bytes(next(f.glob("*.so")), b"\0"),
+    "library truncated, manifest rehashed": _truncate_and_rehash,
+    "manifest deleted": lambda f: (f / MANIFEST).unlink(),
+    "manifest is a list": lambda f: (f / MANIFEST).write_text("[1, 2]"),
+    "manifest is not JSON": lambda f: (f / MANIFEST).write_text("{"),
+    "folder is a file": lambda f: (shutil.rmtree(f), f.write_text("x")),
+}
+
+
+def _replace_bytes(library, extra):
+    data = library.read_bytes()
+    library.unlink()
+    library.write_bytes(data + extra)
+
+
+@pytest.fixture(scope="module")
+def tiny(scenario, tmp_path_factory):
+    """A 5-step short phase (compiles in about a second) and a built cache entry of it."""
+    short = scenario.mpc.phases[Phase.SHORT]
+    spec = dataclasses.replace(short, horizon=5, moves=2, constraint_stride=1)
+    mpc = dataclasses.replace(scenario.mpc, phases={Phase.SHORT: spec})
+    solver = build_phase_solvers(scenario.vehicle, mpc)[Phase.SHORT]
+    root = tmp_path_factory.mktemp("tiny")
+    compiled_solver(solver, root=root)
+    return solver, root
+
+
+@pytest.mark.parametrize("corruption", list(CORRUPTIONS))
+def test_a_corrupt_cache_entry_is_rebuilt(tiny, tmp_path, corruption):
+    """Every corruption ends in a rebuild whose answers equal the in-process solver's."""
+    solver, built = tiny
+    root = tmp_path / "cache"
+    shutil.copytree(built, root)
+    folder = next(p for p in root.iterdir() if p.name.startswith(solver.symbol))
+    CORRUPTIONS[corruption](folder)
+    rebuilt = compiled_solver(solver, root=root)
+    assert (folder / MANIFEST).is_file() and folder.is_dir()
+    step = example_inputs(solver, 1)[0]
+    ours, theirs = call_step(solver.function, step), call_step(rebuilt.function, step)
+    np.testing.assert_allclose(theirs.du, ours.du, rtol=1e-9, atol=1e-9)
+
+
+def test_unwritable_build_root_is_one_clear_line(tiny):
+    with pytest.raises(CodegenError, match=r"cannot create the solver cache in /proc/uuv"):
+        compiled_solver(tiny[0], root=Path("/proc/uuv/solvers"))
 
 
 def test_missing_compiler_is_one_clear_line(scenario, solvers, tmp_path, monkeypatch):

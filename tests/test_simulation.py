@@ -12,38 +12,19 @@ import sys
 import numpy as np
 import pytest
 
-from uuv_casadi.mission.state_machine import MissionConfig
-from uuv_casadi.model.mothership_motion import MothershipMotionConfig, PrescribedMotion
 from uuv_casadi.reporting import run_to_dir
-from uuv_casadi.scenario import InitialPose, load_scenario
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
 
-from .conftest import PAPER, scenario_variant
-
-pytestmark = pytest.mark.slow
+from .conftest import PAPER, scenario_variant, short_paper_scenario
 
 
 @pytest.fixture(scope="module")
 def short_scenario():
-    """The paper scenario shortened: the UUV starts 2 m above the fork of a mother ship that
-    drifts and sinks slowly, so a docking takes about a minute of simulated time."""
-    scenario = load_scenario(PAPER)
-    cfg = scenario.settings
-    motion = MothershipMotionConfig(
-        kind="prescribed",
-        prescribed=PrescribedMotion(x="5 + 0.01*t", y="5", z="13 + 0.002*t", psi="radians(0.1*t)"),
-    )
-    sim = dataclasses.replace(
-        cfg.simulation,
-        duration_s=150.0,
-        uuv_start=InitialPose(position_m=(5.0, 5.0, 8.6), heading_deg=0.0),
-        mothership_motion=motion,
-    )
-    mission = MissionConfig(long_range_offset_m=2.0, hover_offset_m=1.5, descent_rate_m_s=0.1)
-    controllers = dataclasses.replace(cfg.controllers, qlpv_backend="casadi")
-    settings = dataclasses.replace(cfg, simulation=sim, mission=mission, controllers=controllers)
-    return dataclasses.replace(scenario, settings=settings)
+    return short_paper_scenario()
+
+
+pytestmark = pytest.mark.slow
 
 
 def test_short_mission_docks(short_scenario):

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import struct
 import tempfile
 from pathlib import Path
 
@@ -26,6 +27,7 @@ from uuv_casadi.codegen.compiler import (
     find_compiler,
 )
 from uuv_casadi.codegen.generate import write_c_sources
+from uuv_casadi.formulation.signature import check_signature
 from uuv_casadi.formulation.solvers import Execution, PhaseSolver
 
 MANIFEST = "manifest.json"
@@ -37,21 +39,35 @@ def solver_key(solver: PhaseSolver) -> str:
 
 
 def compiled_solver(solver: PhaseSolver, root: Path | None = None) -> PhaseSolver:
-    """The compiled C version of an in-process `PhaseSolver`, built once per content hash."""
+    """The compiled C version of an in-process `PhaseSolver`, built once per content hash.
+
+    A cache entry is trusted only if its manifest, source and library all agree and the
+    library is a whole ELF file; anything else (a partial build, a deleted or garbled
+    manifest, a truncated or edited library, a file where the folder should be) is removed
+    and rebuilt. Problems the cache cannot repair (no compiler, a failed compile, an
+    unwritable build folder) are one-line `CodegenError`s.
+    """
     root = root or build_root()
-    root.mkdir(parents=True, exist_ok=True)
-    staging = Path(
-        tempfile.mkdtemp(prefix=f".{solver.symbol}-", dir=root)
-    )  # "-": CasADi rejects a path containing "<symbol>.c"
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        staging = Path(
+            tempfile.mkdtemp(prefix=f".{solver.symbol}-", dir=root)
+        )  # "-": CasADi rejects a path containing "<symbol>.c"
+    except OSError as exc:
+        raise CodegenError(f"cannot create the solver cache in {root} ({exc.strerror})") from None
     try:
         source, _ = write_c_sources(solver.function, staging)
         key = content_key(file_sha256(source), WARNING_FLAGS, find_compiler())
         folder = root / f"{solver.symbol}-{key}"
-        if not (folder / MANIFEST).is_file():
+        library = _verified_library(folder, solver.symbol)
+        if library is None:
+            _discard(folder)
             _build(solver, staging, folder, key)
+            library = _verified_library(folder, solver.symbol)
+            if library is None:
+                raise CodegenError(f"the solver cache {folder} is not usable after a rebuild")
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    library = _verified_library(folder, solver.symbol)
     try:
         function = ca.external(solver.symbol, str(library))
     except RuntimeError as exc:
@@ -59,7 +75,19 @@ def compiled_solver(solver: PhaseSolver, root: Path | None = None) -> PhaseSolve
             f"cannot load {library} ({str(exc).splitlines()[0][:120]}); "
             f"delete {folder} to rebuild it"
         ) from None
+    check_signature(function)
     return solver.running(Execution.C, function)
+
+
+def _discard(folder: Path) -> None:
+    """Remove a cache entry that failed verification (a folder, or a file in its place)."""
+    try:
+        if folder.is_dir() and not folder.is_symlink():
+            shutil.rmtree(folder)
+        elif folder.exists() or folder.is_symlink():
+            folder.unlink()
+    except OSError as exc:
+        raise CodegenError(f"cannot remove the corrupt solver cache {folder} ({exc})") from None
 
 
 def _build(solver: PhaseSolver, staging: Path, folder: Path, key: str) -> None:
@@ -78,31 +106,50 @@ def _build(solver: PhaseSolver, staging: Path, folder: Path, key: str) -> None:
         try:
             os.replace(staging, folder)
         except OSError:
-            if not (folder / MANIFEST).is_file():  # not a concurrent builder's success
+            if _verified_library(folder, solver.symbol) is None:  # not a concurrent success
                 raise
     except CodegenError as exc:
         log = folder.parent / f"{folder.name}.build.log"
         if (staging / "build.log").is_file():
             shutil.copy(staging / "build.log", log)
         raise CodegenError(str(exc).replace(str(staging / "build.log"), str(log))) from None
+    except OSError as exc:
+        raise CodegenError(f"cannot write the solver cache {folder} ({exc})") from None
 
 
-def _verified_library(folder: Path, symbol: str) -> Path:
-    manifest_path = folder / MANIFEST
+def _verified_library(folder: Path, symbol: str) -> Path | None:
+    """The entry's library if manifest, source, library and ELF structure all agree."""
     try:
-        manifest = json.loads(manifest_path.read_text())
+        manifest = json.loads((folder / MANIFEST).read_text())
         source = folder / f"{symbol}.c"
         library = folder / f"lib{symbol}.so"
         fresh = (
-            manifest["symbol"] == symbol
-            and file_sha256(source) == manifest["source_sha256"]
-            and file_sha256(library) == manifest["library_sha256"]
+            isinstance(manifest, dict)
+            and manifest.get("symbol") == symbol
+            and file_sha256(source) == manifest.get("source_sha256")
+            and file_sha256(library) == manifest.get("library_sha256")
+            and whole_elf(library)
         )
-    except (OSError, ValueError, KeyError):
-        fresh = False
-    if not fresh:
-        raise CodegenError(
-            f"stale or corrupt solver cache {folder} (files disagree with {MANIFEST}); "
-            "delete that folder to rebuild it"
-        )
-    return library
+    except (OSError, ValueError, TypeError):
+        return None
+    return library if fresh else None
+
+
+def whole_elf(path: Path) -> bool:
+    """True if `path` is an ELF file at least as long as its headers say (a truncated
+    shared object would crash the process that maps it, not fail to load)."""
+    with path.open("rb") as f:
+        head = f.read(64)
+        size = os.fstat(f.fileno()).st_size
+    if len(head) < 52 or head[:4] != b"\x7fELF" or head[4] not in (1, 2) or head[5] not in (1, 2):
+        return False
+    order = "<" if head[5] == 1 else ">"
+    if head[4] == 2:  # 64-bit
+        if len(head) < 64:
+            return False
+        phoff, shoff = struct.unpack_from(order + "QQ", head, 0x20)
+        phentsize, phnum, shentsize, shnum = struct.unpack_from(order + "HHHH", head, 0x36)
+    else:
+        phoff, shoff = struct.unpack_from(order + "II", head, 0x1C)
+        phentsize, phnum, shentsize, shnum = struct.unpack_from(order + "HHHH", head, 0x2A)
+    return size >= max(phoff + phentsize * phnum, shoff + shentsize * shnum)

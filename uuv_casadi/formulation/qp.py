@@ -54,6 +54,8 @@ from uuv_casadi.model.layout import N_OUTPUTS, StateLayout
 from uuv_casadi.scheduling.qlpv import ControllerModel
 
 _LARGEST_FLOAT = float(np.finfo(float).max)
+#: QP data beyond this magnitude is not a physical problem (an overflow on the way) [-].
+QP_DATA_LIMIT = 1e100
 
 
 class Formulation(str, Enum):
@@ -215,15 +217,20 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
         _solver_options(phase),
     )
     x0 = ca.vertcat(ca.vec(inp.du_guess), ca.DM.zeros(len(families)))
+    h_dense, a_dense = ca.densify(h_full), ca.densify(a_full)
+    # Never hand the solver NaN, inf, absurd magnitudes or crossed bounds: such a step
+    # solves a trivial QP instead, and its residual is +inf (the caller then falls back).
+    data = ca.vertcat(ca.vec(h_dense), g_full, ca.vec(a_dense), ca.vec(inp.du_guess))
+    ill_posed = ca.logic_or(_any_beyond(data, QP_DATA_LIMIT), _any_crossed(lba, uba))
     sol = qp(
-        h=ca.densify(h_full),
-        g=g_full,
-        a=ca.densify(a_full),
-        lba=lba,
-        uba=uba,
+        h=ca.if_else(ill_posed, ca.DM.eye(n_z), h_dense),
+        g=ca.if_else(ill_posed, ca.DM.zeros(n_z), g_full),
+        a=ca.if_else(ill_posed, ca.DM.zeros(*a_dense.shape), a_dense),
+        lba=ca.if_else(ill_posed, -ca.inf * ca.DM.ones(lba.shape[0]), lba),
+        uba=ca.if_else(ill_posed, ca.inf * ca.DM.ones(uba.shape[0]), uba),
         lbx=lbx,
         ubx=ubx,
-        x0=x0,
+        x0=ca.if_else(ill_posed, ca.DM.zeros(n_z), x0),
     )
     z = sol["x"]
     du = ca.reshape(z[:n_du], m, moves)
@@ -231,8 +238,27 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     y_pred = ca.reshape(free + theta @ z[:n_du], N_OUTPUTS, horizon)
     violation = ca.vertcat(a_full @ z - uba, lba - a_full @ z, lbx - z, ca.DM(-1.0))
     residual = ca.fmax(ca.mmax(ca.if_else(violation == -ca.inf, -1.0, violation)), 0)
+    residual = ca.if_else(ill_posed, ca.inf, residual)
     residual = _inf_unless_finite(residual, inp, [du, y_pred, slack, sym.offset])
     return step_function(name, inp, StepOutputs(du, y_pred, slack, residual, sym.offset))
+
+
+def _any_beyond(values: ca.MX, limit: float) -> ca.MX:
+    """1 if any entry of the column `values` is NaN or beyond +-limit, else 0."""
+    return ca.mmax(ca.if_else(ca.fabs(values) <= limit, 0, 1))
+
+
+def _any_crossed(lower: ca.MX, upper: ca.MX) -> ca.MX:
+    """1 if any pair of bounds is NaN, crossed (lower > upper), empty (upper = -inf, lower =
+    +inf) or finite beyond QP_DATA_LIMIT, else 0; -inf / +inf alone is a one-sided row."""
+    if lower.shape[0] == 0:
+        return ca.DM(0)
+    proper = ca.logic_and(lower <= upper, ca.logic_and(lower < ca.inf, upper > -ca.inf))
+    sane = ca.logic_and(
+        ca.logic_or(ca.fabs(lower) <= QP_DATA_LIMIT, lower == -ca.inf),
+        ca.logic_or(ca.fabs(upper) <= QP_DATA_LIMIT, upper == ca.inf),
+    )
+    return ca.mmax(ca.if_else(ca.logic_and(proper, sane), 0, 1))
 
 
 def _inf_unless_finite(residual: ca.MX, inp: StepInputs, outputs: list) -> ca.MX:

@@ -113,7 +113,8 @@ class UsblSensor:
 
     def sigma_m(self, fix: RelativeFix) -> float:
         """Noise to give the estimator for `fix`, with |rel_pos| standing in for the range."""
-        return self.config.sigma_m(float(np.linalg.norm(fix.rel_pos)))
+        with np.errstate(over="ignore"):  # an absurd fix gives inf; the filter rejects it
+            return self.config.sigma_m(float(np.linalg.norm(fix.rel_pos)))
 
     def step(
         self,
