@@ -104,3 +104,48 @@ def test_cli_model_show_json(tmp_path):
     # 1440 kg + 217 kg of surge added mass (paper Table 1).
     assert info["mass_matrix_diag"][0] == pytest.approx(1657.0)
     assert info["lag"]["dc_gain"] == pytest.approx(0.56 / 0.57)
+
+
+class _Unprintable(Exception):
+    def __str__(self) -> str:
+        raise RuntimeError("no message")
+
+
+@pytest.mark.parametrize(
+    "exc",
+    [MemoryError(), RecursionError("a\nb\nc"), _Unprintable(), ValueError("x" * 5000)],
+    ids=["empty", "multi-line", "broken-str", "huge"],
+)
+def test_internal_error_handler_is_total(monkeypatch, capsys, exc):
+    """Any exception from a command, whatever its message: exit 1 and one short line."""
+    from uuv_casadi import cli
+
+    def explode(args):
+        raise exc
+
+    monkeypatch.setattr(cli, "_cmd_model_show", explode)
+    assert cli.main(["model", "show", str(VEHICLE_FILE)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("uuv-casadi: internal error: ")
+    assert len(err) < 300 and type(exc).__name__ in err
+
+
+def test_config_error_is_one_printable_line_of_at_most_200_chars():
+    from uuv_casadi.errors import MAX_MESSAGE_CHARS, ConfigError
+
+    long_key = "k" * 500
+    err = ConfigError("/tmp/" + "d/" * 100 + "x.yaml", long_key, "bad\nvalue\x00" + "y" * 500)
+    text = str(err)
+    assert len(text) <= MAX_MESSAGE_CHARS and text.isprintable()
+    assert text.endswith("y") and "x.yaml" in text
+
+
+@pytest.mark.parametrize("args", [["run", str(VEHICLE_FILE), "--seed", "-1"], ["run"], ["fly"]])
+def test_cli_argument_errors_are_one_line(args, capsys):
+    from uuv_casadi import cli
+
+    with pytest.raises(SystemExit) as info:
+        cli.main(args)
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("uuv-casadi: error: ")

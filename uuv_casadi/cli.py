@@ -7,8 +7,10 @@ import json
 import os
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from uuv_casadi.campaign.command import add_parser as add_montecarlo_parser
+from uuv_casadi.campaign.command import seed_arg
 from uuv_casadi.errors import UserError, one_line
 
 
@@ -163,8 +165,15 @@ def _cmd_steptest(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the package's one-line errors (exit code 2), usage only on --help."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"uuv-casadi: error: {one_line(f'{self.prog}: {message}', 300)}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="uuv-casadi", description=__doc__)
+    parser = _Parser(prog="uuv-casadi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     model = sub.add_parser("model", help="inspect vehicle parameter files")
     model_sub = model.add_subparsers(dest="model_command", required=True)
@@ -181,7 +190,9 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="simulate one docking mission")
     run.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
     run.add_argument("--controller", help="pid, mpc, qlpv_mpc or nmpc (default: the config's)")
-    run.add_argument("--seed", type=int, default=None, help="random seed (default: the config's)")
+    run.add_argument(
+        "--seed", type=seed_arg, default=None, help="random seed (default: the config's)"
+    )
     run.add_argument(
         "--trial", type=int, default=None,
         help="replay campaign trial I of the config's campaign section (--seed: campaign seed)",
@@ -193,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare = sub.add_parser("compare", help="run several controllers on the same seed")
     compare.add_argument("config")
     compare.add_argument("--controllers", default="pid,mpc,qlpv_mpc")
-    compare.add_argument("--seed", type=int, default=None)
+    compare.add_argument("--seed", type=seed_arg, default=None)
     compare.add_argument("--out", help="output folder (default: runs/<config>-compare)")
     compare.add_argument("--quiet", action="store_true")
     compare.set_defaults(handler=_cmd_compare)

@@ -36,6 +36,17 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     return 0
 
 
+def seed_arg(text: str) -> int:
+    """A --seed value: an integer in [0, 2**63) (numpy's SeedSequence takes no negative)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"expected 0 <= seed < 2**63, got {value}")
+    return value
+
+
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``montecarlo`` on the CLI's subparsers; returns its parser."""
     mc = subparsers.add_parser(
@@ -54,7 +65,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     which = mc.add_mutually_exclusive_group()
     which.add_argument("--controller", help="pid, mpc or qlpv_mpc (default: the config's)")
     which.add_argument("--controllers", help="several, side by side, e.g. pid,qlpv_mpc")
-    mc.add_argument("--seed", type=int, default=None, help="campaign seed (default: the config's)")
+    mc.add_argument(
+        "--seed", type=seed_arg, default=None, help="campaign seed (default: the config's)"
+    )
     mc.add_argument("--out", help="output folder (default: runs/<config>-montecarlo)")
     where = mc.add_mutually_exclusive_group()
     where.add_argument(
