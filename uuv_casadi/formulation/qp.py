@@ -219,28 +219,32 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) 
     x0 = ca.vertcat(ca.vec(inp.du_guess), ca.DM.zeros(len(families)))
     h_dense, a_dense = ca.densify(h_full), ca.densify(a_full)
     # Never hand the solver NaN, inf, absurd magnitudes or crossed bounds: such a step
-    # solves a trivial QP instead, and its residual is +inf (the caller then falls back).
-    data = ca.vertcat(ca.vec(h_dense), g_full, ca.vec(a_dense), ca.vec(inp.du_guess))
+    # skips the QP (z = 0), and its residual is +inf (the caller then falls back). Every
+    # entry of Theta reaches a diagonal entry of H (sum of squares), so diag(H), g, the
+    # bounds and the inputs cover all of the QP's data at a fraction of checking H and A.
+    data = ca.vertcat(ca.diag(h_dense), g_full, ca.vec(inp.du_guess))
     ill_posed = ca.logic_or(_any_beyond(data, QP_DATA_LIMIT), _any_crossed(lba, uba))
-    sol = qp(
-        h=ca.if_else(ill_posed, ca.DM.eye(n_z), h_dense),
-        g=ca.if_else(ill_posed, ca.DM.zeros(n_z), g_full),
-        a=ca.if_else(ill_posed, ca.DM.zeros(*a_dense.shape), a_dense),
-        lba=ca.if_else(ill_posed, -ca.inf * ca.DM.ones(lba.shape[0]), lba),
-        uba=ca.if_else(ill_posed, ca.inf * ca.DM.ones(uba.shape[0]), uba),
-        lbx=lbx,
-        ubx=ubx,
-        x0=ca.if_else(ill_posed, ca.DM.zeros(n_z), x0),
-    )
-    z = sol["x"]
+    z = _skippable(qp)(
+        ill_posed, h_dense, g_full, a_dense, lba, uba, lbx, ubx, x0,
+        ca.DM.zeros(n_z), ca.DM.zeros(a_dense.shape[0]), ca.DM(), ca.DM(),
+    )[0]  # fmt: skip
     du = ca.reshape(z[:n_du], m, moves)
     slack = z[n_du:]
     y_pred = ca.reshape(free + theta @ z[:n_du], N_OUTPUTS, horizon)
     violation = ca.vertcat(a_full @ z - uba, lba - a_full @ z, lbx - z, ca.DM(-1.0))
     residual = ca.fmax(ca.mmax(ca.if_else(violation == -ca.inf, -1.0, violation)), 0)
     residual = ca.if_else(ill_posed, ca.inf, residual)
-    residual = _inf_unless_finite(residual, inp, [du, y_pred, slack, sym.offset])
+    residual = _inf_unless_finite(residual, inp, [z, sym.offset])  # y_pred: from these
     return step_function(name, inp, StepOutputs(du, y_pred, slack, residual, sym.offset))
+
+
+def _skippable(qp: ca.Function) -> ca.Function:
+    """The QP behind a switch on a first input `skip`: nonzero returns zeros without calling
+    the solver. Only the chosen branch runs, in the VM and in the generated C alike."""
+    inputs = [ca.MX.sym(qp.name_in(i), qp.sparsity_in(i)) for i in range(qp.n_in())]
+    zeros = [ca.DM.zeros(qp.sparsity_out(i)) for i in range(qp.n_out())]
+    skipped = ca.Function(f"{qp.name()}_skipped", inputs, zeros, qp.name_in(), qp.name_out())
+    return ca.Function.if_else(f"{qp.name()}_guarded", skipped, qp)
 
 
 def _any_beyond(values: ca.MX, limit: float) -> ca.MX:
