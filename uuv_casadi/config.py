@@ -32,6 +32,10 @@ T = TypeVar("T")
 MAX_FILE_BYTES = 1_000_000
 MAX_DEPTH = 40  # nested mappings / lists
 MAX_EXPANDED_NODES = 100_000  # YAML nodes after alias expansion (against "billion laughs")
+#: No number in any parameter file is physical beyond this magnitude, or nonzero below the
+#: smallest one (per-key ranges in the dataclasses are tighter).
+MAX_MAGNITUDE = 1e12
+MIN_MAGNITUDE = 1e-100
 _REPR = reprlib.Repr()
 _REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxlist, _REPR.maxdict = 2, 30, 30, 4, 4
 
@@ -98,13 +102,17 @@ class _StrictLoader(yaml.SafeLoader):
 
 
 def _expanded_size(root: Any) -> int:
-    """Number of nodes of the document with every alias expanded (memoised, iterative)."""
+    """Number of nodes of the document with every alias expanded (memoised, iterative);
+    raises `_Limit` for a recursive alias (a node that contains itself)."""
     size: dict[int, int] = {}
+    open_nodes: set[int] = set()
     stack = [(root, False)]
     while stack:
         node, done = stack.pop()
         if id(node) in size:
             continue
+        if not done and id(node) in open_nodes:  # an ancestor of itself
+            raise _Limit("recursive alias (a node that contains itself)", node.start_mark)
         if isinstance(node, yaml.SequenceNode):
             children = list(node.value)
         elif isinstance(node, yaml.MappingNode):
@@ -114,7 +122,9 @@ def _expanded_size(root: Any) -> int:
             continue
         if done:
             size[id(node)] = min(1 + sum(size[id(c)] for c in children), MAX_EXPANDED_NODES + 1)
+            open_nodes.discard(id(node))
         else:
+            open_nodes.add(id(node))
             stack.append((node, True))
             stack.extend((c, False) for c in children if id(c) not in size)
     return size[id(root)]
@@ -165,19 +175,22 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     """Parse a YAML file whose top level is a mapping (see the module docstring)."""
     source = str(path)
     text = read_text_file(path)
-    loader = _StrictLoader(text)
+    loader = None
     try:
+        loader = _StrictLoader(text)  # the reader rejects control characters here already
         data = loader.get_single_data()
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "parse"
-        raise ConfigError(
-            source, where, f"malformed YAML ({getattr(exc, 'problem', None) or exc})"
-        ) from None
-    except RecursionError:
-        raise ConfigError(source, "parse", f"nested deeper than {MAX_DEPTH} levels") from None
+        problem = getattr(exc, "problem", None) or getattr(exc, "reason", None) or exc
+        raise ConfigError(source, where, f"malformed YAML ({problem})") from None
+    except (ValueError, TypeError, OverflowError) as exc:  # a scalar its tag cannot build
+        raise ConfigError(source, "parse", f"malformed YAML ({exc})") from None
+    except (RecursionError, MemoryError):
+        raise ConfigError(source, "parse", "too deeply nested or too large to parse") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     if not isinstance(data, dict):
         raise ConfigError(source, "", "expected a mapping at the top level")
     return data
@@ -257,12 +270,18 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
             raise ConfigError(source, key, "expected a finite number, got a huge integer") from None
         if not math.isfinite(number):
             raise ConfigError(source, key, f"expected a finite number, got {number}")
+        if abs(number) > MAX_MAGNITUDE or 0 < abs(number) < MIN_MAGNITUDE:
+            raise ConfigError(
+                source, key, f"expected 0 or a magnitude in [1e-100, 1e12], got {number:g}"
+            )
         return number
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(source, key, f"expected an integer, got {_describe(value)}")
-        if abs(value) > 2**63:
-            raise ConfigError(source, key, "expected an integer below 2**63")
+        if abs(value) > MAX_MAGNITUDE:
+            raise ConfigError(
+                source, key, f"expected an integer of magnitude <= 1e12, got {_describe(value)}"
+            )
         return value
     if tp is bool:
         if not isinstance(value, bool):

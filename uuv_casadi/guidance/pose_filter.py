@@ -18,7 +18,7 @@ from enum import Enum
 
 import numpy as np
 
-from uuv_casadi.config import require
+from uuv_casadi.config import require, require_range
 from uuv_casadi.frames import wrap_angle
 
 #: A fix farther than this from the origin of its frame is not a measurement [m].
@@ -83,6 +83,12 @@ class EstimatorConfig:
             "init_heading_rate_sigma_rad_s",
             "expected a positive sigma",
         )
+        require_range(self.gate_sigma, "gate_sigma", 1e-3, 1e3)
+        require(self.reacquire_after <= 10_000, "reacquire_after", "expected <= 10000")
+        for name in ("process_noise_acc", "heading_process_noise_acc"):
+            require_range(getattr(self, name), name, 0.0, 100.0)
+        for name in ("heading_sigma_rad", "init_vel_sigma_m_s", "init_heading_rate_sigma_rad_s"):
+            require_range(getattr(self, name), name, 1e-9, 100.0)
 
 
 @functools.lru_cache(maxsize=64)

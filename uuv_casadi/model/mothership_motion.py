@@ -24,6 +24,7 @@ import numpy as np
 from uuv_casadi.config import FieldError, require
 
 MAX_EXPRESSION_CHARS = 1000
+MAX_CHECK_POINTS = 200_000  # times at which `check_span` evaluates an expression
 _FUNCTIONS: dict[str, tuple[Callable[[Any], Any], Callable[[Any], Any]]] = {
     # name: (numpy version, CasADi version)
     "sin": (np.sin, ca.sin),
@@ -259,6 +260,7 @@ class PrescribedMotion:
     def check_span(self, t_end: float, step: float) -> None:
         """Raise `FieldError` naming the axis if a value or rate is not finite somewhere on
         the grid 0, step, .., t_end [s] (so a run never meets it midway)."""
+        step = max(step, t_end / MAX_CHECK_POINTS)  # a day at 1 ms would be 86 M points
         times = np.arange(0.0, t_end + step, step)
         for name, law in zip(("x", "y", "z", "psi"), self._compiled, strict=True):
             try:

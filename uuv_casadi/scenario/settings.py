@@ -170,6 +170,14 @@ def _check_phases(source: str, key: str, mpc: MpcConfig, tick: float) -> None:
             )  # fmt: skip
 
 
+def _resolve(source: str, key: str, path: Path) -> Path:
+    """An absolute path for a file the scenario names (a loop or a NUL byte is an error)."""
+    try:
+        return path.resolve()
+    except (OSError, RuntimeError, ValueError) as exc:
+        raise ConfigError(source, key, f"cannot resolve the path ({exc})") from None
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Load a scenario YAML and the vehicle / mother-ship files it refers to."""
     path = Path(path)
@@ -190,8 +198,8 @@ def load_scenario(path: str | Path) -> Scenario:
     except FieldError as exc:
         key = f"simulation.mothership_motion.{exc.field}"
         raise ConfigError(source, key, f"{exc} (within simulation.duration_s)") from None
-    vehicle_path = (path.parent / settings.vehicle).resolve()
-    mothership_path = (path.parent / settings.mothership).resolve()
+    vehicle_path = _resolve(source, "vehicle", path.parent / settings.vehicle)
+    mothership_path = _resolve(source, "mothership", path.parent / settings.mothership)
     return Scenario(
         path=path,
         settings=settings,

@@ -178,6 +178,10 @@ class _DockingRun:
             self.x, self.pinv @ command.tau_start, self.pinv @ command.tau_end,
             self.current_ned, command.dt, ticks,
         )  # fmt: skip
+        if not np.all(np.isfinite(states)):  # the plant diverged within the period
+            self.x = states[:, -1]
+            self.t += command.dt
+            return False
         for k in range(ticks):
             t_k = self.t + (k + 1) * command.dt / ticks
             nav_truth = states[self._to_navigation, k]

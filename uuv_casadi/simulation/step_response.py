@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uuv_casadi.config import require
+from uuv_casadi.config import require, require_range
 from uuv_casadi.controller.pid import PidConfig, PidController, PidGains
 from uuv_casadi.discretisation.hold import Hold, Method, discretise
 from uuv_casadi.model.dynamics import Restoring
@@ -68,9 +68,16 @@ class StepTestConfig:
 
     def __post_init__(self) -> None:
         require(self.duration_s > 0, "duration_s", "expected a positive duration")
-        require(self.horizon >= 1, "horizon", "expected >= 1")
+        require_range(self.duration_s, "duration_s", 1.0, 3600.0, " s")
+        require(1 <= self.horizon <= 1000, "horizon", "expected 1 <= horizon <= 1000")
         require(self.stride >= 1, "stride", "expected >= 1")
         require(self.dt > 0, "dt", "expected a positive step")
+        require_range(self.dt, "dt", 1e-3, 10.0, " s")
+        require(
+            self.horizon * self.dt < self.duration_s,
+            "horizon",
+            "expected a prediction horizon (horizon * dt) shorter than duration_s",
+        )
 
 
 def run_step_test(vehicle, config: StepTestConfig) -> dict:
