@@ -184,10 +184,11 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
         where = f"line {mark.line + 1}" if mark is not None else "parse"
         problem = getattr(exc, "problem", None) or getattr(exc, "reason", None) or exc
         raise ConfigError(source, where, f"malformed YAML ({problem})") from None
-    except (ValueError, TypeError, OverflowError) as exc:  # a scalar its tag cannot build
-        raise ConfigError(source, "parse", f"malformed YAML ({exc})") from None
     except (RecursionError, MemoryError):
         raise ConfigError(source, "parse", "too deeply nested or too large to parse") from None
+    except Exception as exc:  # a scalar its tag cannot build (PyYAML raises anything here)
+        reason = f"a value its tag cannot build: {type(exc).__name__}"
+        raise ConfigError(source, "parse", f"malformed YAML ({reason})") from None
     finally:
         if loader is not None:
             loader.dispose()
