@@ -78,6 +78,17 @@ class _StrictLoader(yaml.SafeLoader):
         finally:
             self._depth -= 1
 
+    def construct_object(self, node: Any, deep: bool = False) -> Any:
+        try:
+            return super().construct_object(node, deep=deep)
+        except (yaml.YAMLError, RecursionError, MemoryError):
+            raise
+        except Exception as exc:  # PyYAML's constructors raise anything on a bad tagged value
+            value = _describe(node.value) if isinstance(node, yaml.ScalarNode) else "a value"
+            tag = node.tag.rsplit(":", 1)[-1]
+            problem = f"{value} is not a valid {tag} ({type(exc).__name__})"
+            raise _Limit(problem, node.start_mark) from None
+
     def get_single_node(self) -> Any:
         node = super().get_single_node()
         if node is not None and _expanded_size(node) > MAX_EXPANDED_NODES:
@@ -179,6 +190,10 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     try:
         loader = _StrictLoader(text)  # the reader rejects control characters here already
         data = loader.get_single_data()
+    except yaml.reader.ReaderError as exc:  # a control character, with its offset
+        raise ConfigError(
+            source, f"character {exc.position}", f"malformed YAML ({exc.reason})"
+        ) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "parse"
