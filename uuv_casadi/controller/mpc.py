@@ -221,7 +221,8 @@ class MpcController:
 
 
 def _all_finite(inputs: StepInputs) -> bool:
-    return all(bool(np.all(np.isfinite(v))) for v in inputs.values())
+    values = np.concatenate([np.ravel(v) for v in inputs.values()])
+    return bool(np.isfinite(values).all())
 
 
 def resample_moves(moves: np.ndarray, dt_old: float, dt_new: float, n_new: int) -> np.ndarray:

@@ -8,6 +8,7 @@ actual thrust, the solve's figures, and the true rod tip relative to the fork.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,6 +40,7 @@ _TAIL = (
 )  # fmt: skip
 
 
+@functools.lru_cache(maxsize=8)
 def columns(n_thrusters: int) -> tuple[str, ...]:
     """The timeseries columns for a vehicle with n thrusters (actual thrust T1..Tn [N])."""
     return _HEAD + tuple(f"T{i + 1}" for i in range(n_thrusters)) + _TAIL

@@ -89,6 +89,7 @@ class _DockingRun:
         self.navigation_bad_since: float | None = None  # own navigation non-finite since [s]
         self.solver_fault_s = 0.0  # failed controller steps in a row [s]
         self.last_observation: MissionObservation | None = None
+        self.ms_true = self.motion.pose(0.0)  # the true mother ship at t, set by `decide`
 
     def _eta(self, x: np.ndarray) -> np.ndarray:
         return x[self.layout.eta]
@@ -99,7 +100,7 @@ class _DockingRun:
         Without finite own navigation the last good observation stands in (its geometry is
         stale), carrying how long navigation has been bad, so the logic can fail on it."""
         t, machine = self.t, self.machine
-        ms_true = self.motion.pose(t)
+        ms_true = self.ms_true = self.motion.pose(t)
         self.rod_tip_true = rod_tip_relative(
             self._eta(self.x), ms_true, self.mothership, self.vehicle
         )
@@ -118,7 +119,9 @@ class _DockingRun:
                 self.mothership, self.scenario.settings.mission,
             )  # fmt: skip
             self.last_observation = obs
-            return machine.update(t, dataclasses.replace(obs, **faults))
+            if any(faults.values()):
+                obs = dataclasses.replace(obs, **faults)
+            return machine.update(t, obs)
         faulty = any(v > 0 for v in faults.values())
         if self.tracker.initialised and self.last_observation is not None:
             stale = dataclasses.replace(
@@ -144,8 +147,8 @@ class _DockingRun:
         return command
 
     def record(self, command: Command) -> StepRecord:
-        """What the row of this step shows."""
-        ms_true = self.motion.pose(self.t)
+        """What the row of this step shows (after `decide` and `control` at the same t)."""
+        ms_true = self.ms_true
         offset = self.machine.setpoint.vertical_offset_m or 0.0
         ref_true = docking_reference(ms_true[None, :], self.mothership, self.vehicle, offset)[0]
         if self.reference.hold_depth is not None:
