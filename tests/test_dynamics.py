@@ -17,6 +17,7 @@ from uuv_casadi.model.dynamics import (
     reduced_factored_rhs,
     vehicle_rhs,
 )
+from uuv_casadi.model.layout import RIGID_BODY
 from uuv_casadi.model.plant import build_plant
 
 from .paper_equations import paper_reduced_rhs
@@ -106,8 +107,8 @@ def test_vehicle_drifts_with_the_current(vehicle):
     nu = np.concatenate([rot.T @ current, np.zeros(3)])
     x = np.concatenate([nu, [0, 0, 5, 0, 0, psi]])
     x_dot = np.array(f(x, np.zeros(6), current)).ravel()
-    np.testing.assert_allclose(x_dot[:6], 0, atol=1e-12)
-    np.testing.assert_allclose(x_dot[6:9], current, atol=1e-12)
+    np.testing.assert_allclose(x_dot[RIGID_BODY.nu], 0, atol=1e-12)
+    np.testing.assert_allclose(x_dot[RIGID_BODY.position], current, atol=1e-12)
 
 
 @given(

@@ -10,9 +10,8 @@ import pytest
 from uuv_casadi.config import from_mapping
 from uuv_casadi.controller.pid import PidConfig, PidController, PidGains, tracking_error
 from uuv_casadi.errors import ConfigError
+from uuv_casadi.model.layout import ETA, POSE
 
-POSE_INDEX = {"x": 0, "y": 1, "z": 2, "theta": 4, "psi": 5}  # in eta
-REF_INDEX = {"x": 0, "y": 1, "z": 2, "theta": 3, "psi": 4}  # in ref and tau
 # m - X_udot, m - Y_vdot, m - Z_wdot, I_y - M_qdot, I_z - N_rdot of models/han2025_uuv.yaml
 INERTIA = {"x": 1657.0, "y": 3140.0, "z": 3140.0, "theta": 3900.0, "psi": 4300.0}
 
@@ -91,12 +90,12 @@ def simulate(axis: str, inertia: float, ref_value: float, steps: int) -> np.ndar
     """One axis as a pure inertia, J q'' = tau, exactly discretised (ZOH) at the PID period."""
     controller, dt = PidController(PidConfig()), PidConfig().dt
     ref = np.zeros(5)
-    ref[REF_INDEX[axis]] = ref_value
+    ref[POSE[axis]] = ref_value
     q, v, path = 0.0, 0.0, np.empty(steps)
     for k in range(steps):
         pose = np.zeros(6)
-        pose[POSE_INDEX[axis]] = q
-        tau = controller.step(pose, ref)[REF_INDEX[axis]]
+        pose[ETA[axis]] = q
+        tau = controller.step(pose, ref)[POSE[axis]]  # tau is ordered like the pose targets
         q, v = q + v * dt + tau * dt**2 / (2 * inertia), v + tau * dt / inertia
         path[k] = q
     return path

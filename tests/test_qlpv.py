@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uuv_casadi.model.dynamics import PAPER_U_GUARD, Restoring
+from uuv_casadi.model.layout import CONTROLLER, LAG_NAMES, LAG_RATE_NAMES, controller_layout
 from uuv_casadi.model.thrusters import lag_state_space
 from uuv_casadi.scheduling.qlpv import build_controller_model
 
@@ -28,9 +29,10 @@ def _truth(vehicle, x, u_cmd, with_lag):
     if not with_lag:
         return paper_reduced_rhs(vehicle, x, u_cmd)
     a, b, _ = lag_state_space(vehicle.thrusters.lag)
-    tau, tau_dot = x[10:15], x[15:20]
+    layout = controller_layout(True)
+    tau, tau_dot = x[layout.index(LAG_NAMES)], x[layout.index(LAG_RATE_NAMES)]
     lag_dot = np.concatenate([tau_dot, a[1, 0] * tau + a[1, 1] * tau_dot + b[1, 0] * u_cmd])
-    return np.concatenate([paper_reduced_rhs(vehicle, x[:10], tau), lag_dot])
+    return np.concatenate([paper_reduced_rhs(vehicle, x[: CONTROLLER.size], tau), lag_dot])
 
 
 def _random_state(rng, with_lag, u=None):
@@ -115,9 +117,11 @@ def test_traditional_model_has_no_lag_and_no_restoring(vehicle):
     model = build_controller_model(vehicle, Restoring.NONE, with_lag=False)
     assert model.n_states == 10
     x = np.zeros(10)
-    x[8] = 0.2  # pitched, at rest: no restoring moment in this model
+    x[CONTROLLER["theta"]] = 0.2  # pitched, at rest: no restoring moment in this model
     np.testing.assert_allclose(np.array(model.affine(x, STILL)).ravel(), 0, atol=1e-15)
-    np.testing.assert_allclose(np.array(model.a_matrix(x, STILL))[:5, 8], 0, atol=1e-15)
+    velocities = CONTROLLER.index(("u", "v", "w", "q", "r"))
+    a = np.array(model.a_matrix(x, STILL))
+    np.testing.assert_allclose(a[velocities, CONTROLLER["theta"]], 0, atol=1e-15)
 
 
 @given(st.integers(0, 10**6), st.floats(0.0, 6.3), st.floats(0.0, 1.0))
