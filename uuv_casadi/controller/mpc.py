@@ -26,7 +26,7 @@ import numpy as np
 from uuv_casadi.controller.interface import Command, Measurement, Reference, StepSpec
 from uuv_casadi.discretisation.hold import Hold, Method, discretise
 from uuv_casadi.formulation.phase import Phase
-from uuv_casadi.formulation.signature import StepInputs, StepOutputs, call_step
+from uuv_casadi.formulation.signature import STEP_OUTPUTS, StepInputs, StepOutputs, call_step
 from uuv_casadi.formulation.solvers import PhaseSolver
 from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS, controller_layout
 from uuv_casadi.model.params import RpmLag
@@ -137,15 +137,14 @@ class MpcController:
             current=np.zeros(3) if current is None else np.asarray(current, dtype=float),
         )
         started = time.perf_counter()
-        nan = np.array(np.nan)
+        out = _NOT_SOLVED
         if not _all_finite(inputs):  # a non-finite measurement or reference: do not solve
             self.rejected_inputs += 1
-            out = StepOutputs(nan, nan, nan, nan, nan)
         else:
             try:
                 out = call_step(self.solver.function, inputs)
             except RuntimeError:
-                out = StepOutputs(nan, nan, nan, nan, nan)
+                pass
         solve_ms = (time.perf_counter() - started) * 1e3
         du, y_pred, slack, residual, d = out.values()
         residual = float(np.ravel(residual)[0]) if np.size(residual) else float("nan")
@@ -218,6 +217,15 @@ class MpcController:
         self._pending_swap = None
         if self._d is not None:  # a per-step residual: rescale to the new period
             self._d = self._d * ratio
+
+
+def _nan() -> np.ndarray:
+    value = np.array(np.nan)
+    value.flags.writeable = False  # shared by every failed step
+    return value
+
+
+_NOT_SOLVED = StepOutputs(*(_nan() for _ in STEP_OUTPUTS))
 
 
 def _all_finite(inputs: StepInputs) -> bool:

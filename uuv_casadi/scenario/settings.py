@@ -7,7 +7,6 @@ section but `vehicle`, `mothership` and `mpc` has defaults (PAPER.md §8).
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -190,8 +189,6 @@ def load_scenario(path: str | Path) -> Scenario:
     pid_ratio = settings.controllers.pid.dt / tick
     if abs(pid_ratio - round(pid_ratio)) > 1e-9 or pid_ratio < 1 - 1e-9:
         raise ConfigError(source, "controllers.pid.dt", f"expected a whole multiple of {tick} s")
-    if not math.isfinite(settings.simulation.duration_s):
-        raise ConfigError(source, "simulation.duration_s", "expected a finite duration")
     sim = settings.simulation
     try:
         sim.mothership_motion.check_span(sim.duration_s, sim.sensor_tick_s)

@@ -113,16 +113,14 @@ class _DockingRun:
             "navigation_fault_s": 0.0 if nav_ok else t - self.navigation_bad_since,
             "solver_fault_s": self.solver_fault_s,
         }
+        faulty = any(v > 0 for v in faults.values())
         if self.tracker.initialised and nav_ok:
             obs = observe(
                 t, self.own[NAVIGATION.eta], self.tracker, self.rod_tip_true, self.vehicle,
                 self.mothership, self.scenario.settings.mission,
             )  # fmt: skip
             self.last_observation = obs
-            if any(faults.values()):
-                obs = dataclasses.replace(obs, **faults)
-            return machine.update(t, obs)
-        faulty = any(v > 0 for v in faults.values())
+            return machine.update(t, dataclasses.replace(obs, **faults) if faulty else obs)
         if self.tracker.initialised and self.last_observation is not None:
             stale = dataclasses.replace(
                 self.last_observation, time_since_fix_s=self.tracker.time_since_fix(t), **faults
@@ -181,17 +179,14 @@ class _DockingRun:
             self.x, self.pinv @ command.tau_start, self.pinv @ command.tau_end,
             self.current_ned, command.dt, ticks,
         )  # fmt: skip
-        if not np.all(np.isfinite(states)):  # the plant diverged within the period
-            self.x = states[:, -1]
-            self.t += command.dt
-            return False
-        for k in range(ticks):
+        diverged = not np.all(np.isfinite(states))  # anywhere in the period: sense nothing
+        for k in range(0 if diverged else ticks):
             t_k = self.t + (k + 1) * command.dt / ticks
             nav_truth = states[self._to_navigation, k]
             self.own = self.sensors.tick(t_k, nav_truth, self.motion.pose(t_k), self.tracker)
         self.x = states[:, -1]
         self.t += command.dt
-        if not np.all(np.isfinite(self.x)):
+        if diverged:
             return False
         self.current_ned = self.current.step(command.dt)
         if self.current_estimator is not None:
