@@ -87,7 +87,7 @@ def _series(a, b, dt: float, hold: Hold) -> DiscreteModel:
     n, m = a.shape[0], b.shape[1]
     eye = ca.DM.eye(n)
     if hold is Hold.ZOH:
-        return DiscreteModel(eye + dt * a, dt * b, ca.DM.zeros(n, m), hold, dt)
+        return DiscreteModel(eye + dt * a, dt * b, ca.DM(n, m), hold, dt)
     ab = ca.mtimes(a, b)
     b1 = dt * b / 2
     b_total = dt * b + dt**2 * ab / 2
@@ -100,7 +100,7 @@ def _exact(a, b, dt: float, hold: Hold, substeps: int) -> DiscreteModel:
     top = propagate(a, b, dt)
     phi, gamma1 = top[:, :n], top[:, n : n + m]
     if hold is Hold.ZOH:
-        return DiscreteModel(phi, gamma1, ca.DM.zeros(n, m), hold, dt)
+        return DiscreteModel(phi, gamma1, ca.DM(n, m), hold, dt)
     gamma2 = top[:, n + m :]
     return DiscreteModel(phi, gamma1 - gamma2, gamma2, hold, dt)
 

@@ -42,6 +42,14 @@ import casadi as ca
 import numpy as np
 
 from uuv_casadi.discretisation.hold import DiscreteModel, Hold, discretise
+from uuv_casadi.formulation.condensing import (
+    POST_EXTRA_INPUTS,
+    QP_OUTPUTS,
+    QpParts,
+    build_qp_parts,
+    constrained_steps,
+    plan_matrix,
+)
 from uuv_casadi.formulation.phase import PhaseSpec, QpSolver
 from uuv_casadi.formulation.signature import StepInputs, StepOutputs, step_function
 from uuv_casadi.formulation.soft_constraints import (
@@ -54,8 +62,6 @@ from uuv_casadi.model.layout import N_OUTPUTS, StateLayout
 from uuv_casadi.scheduling.qlpv import ControllerModel
 
 _LARGEST_FLOAT = float(np.finfo(float).max)
-#: QP data beyond this magnitude is not a physical problem (an overflow on the way) [-].
-QP_DATA_LIMIT = 1e100
 
 
 class Formulation(str, Enum):
@@ -82,6 +88,9 @@ class StepProblem:
     soft_families: tuple[SoftFamily, ...]
     allocation_pinv: np.ndarray
     max_thrust_N: float
+    #: The condensed QP's two halves (`Formulation.CONDENSED_QP` only): what the C export
+    #: compiles around DAQP.
+    qp_parts: QpParts | None = None
 
     @property
     def n_states(self) -> int:
@@ -116,13 +125,15 @@ def build_step_function(
         np.asarray(allocation_pinv),
         max_thrust_N,
     )
+    formulation = Formulation(formulation)
+    if formulation is Formulation.CONDENSED_QP:
+        fn, parts = _condensed_formulation(name, model, phase, problem)
+        return fn, dataclasses.replace(problem, qp_parts=parts)
     build = {
-        Formulation.CONDENSED_QP: _condensed_formulation,
         Formulation.IPOPT_REFERENCE: _reference_formulation,
         Formulation.NMPC: _nonlinear_formulation,
-    }[Formulation(formulation)]
-    fn = build(name, model, phase, problem)
-    return fn, problem
+    }[formulation]
+    return build(name, model, phase, problem), problem
 
 
 def _input_shapes(model: ControllerModel, phase: PhaseSpec) -> dict[str, tuple[int, int]]:
@@ -158,84 +169,28 @@ def _symbols(model: ControllerModel, phase: PhaseSpec, opti: ca.Opti | None = No
     return _Symbols(inputs, disc, offset)
 
 
-def _plan_matrix(moves: int) -> ca.DM:
-    """dU (m x Nc) @ this = cumulative moves, so the plan is u_end + dU @ triu(1)."""
-    return ca.DM(np.triu(np.ones((moves, moves))))
-
-
-def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem) -> ca.Function:
-    m, horizon, moves = model.n_inputs, phase.horizon, phase.moves
-    n_du = m * moves
-    families = problem.soft_families
-    sym = _symbols(model, phase)
-    inp = sym.inputs
-    free, theta, toeplitz = condensed_prediction(
-        sym.disc, model.output_matrix, inp.x, sym.offset, inp.u_end, horizon, moves
-    )
-    weights = ca.diag(ca.repmat(ca.DM(phase.output_weights), horizon, 1))  # sparse
-    hess = 2 * toeplitz_hessian(toeplitz, phase.output_weights, horizon, moves)
-    hess = hess + 2 * phase.move_weight * ca.DM.eye(n_du)
-    grad = 2 * theta.T @ (weights @ (free - ca.vec(inp.ref)))
-
-    rows, lower, upper = [], [], []
-    if phase.constraints.thrust:
-        pinv_plan = ca.DM(np.kron(_plan_matrix(moves).full().T, problem.allocation_pinv))
-        held = ca.repmat(ca.DM(problem.allocation_pinv) @ inp.u_end, moves, 1)
-        rows.append(ca.horzcat(pinv_plan, ca.DM.zeros(pinv_plan.shape[0], len(families))))
-        lower.append(-_thrust_bounds(problem) - held)
-        upper.append(_thrust_bounds(problem) - held)
-    steps = constrained_steps(phase)
-    free_y = ca.reshape(free, N_OUTPUTS, horizon)[:, steps]
-    theta_y = ca.horzcat(
-        *[ca.reshape(theta[:, k], N_OUTPUTS, horizon)[:, steps] for k in range(n_du)]
-    )
-    affine = RowContext(phase.constraints, inp.psi_ms, inp.ref[:, steps], inp.depth_limit[:, steps])
-    linear_only = RowContext(phase.constraints, inp.psi_ms)
-    for i, fam in enumerate(families):
-        base = soft_rows(fam, free_y, affine)
-        linear = soft_rows(fam, theta_y, linear_only)
-        base = ca.vertcat(*[ca.vec(g) for g in base])
-        linear = ca.vertcat(*[ca.reshape(g, len(steps), n_du) for g in linear])
-        indicator = ca.DM.zeros(base.shape[0], len(families))
-        indicator[:, i] = -1
-        rows.append(ca.horzcat(linear, indicator))
-        lower.append(-ca.inf * ca.DM.ones(base.shape[0]))
-        upper.append(-base)
-    n_z = n_du + len(families)
-    h_full = ca.diagcat(hess, 2 * phase.slack_weight * ca.DM.eye(len(families)))
-    g_full = ca.vertcat(grad, phase.slack_linear_weight * ca.DM.ones(len(families)))
-    a_full = ca.vertcat(*rows) if rows else ca.DM.zeros(0, n_z)
-    lba = ca.vertcat(*lower) if lower else ca.DM.zeros(0)
-    uba = ca.vertcat(*upper) if upper else ca.DM.zeros(0)
-    lbx = ca.vertcat(-ca.inf * ca.DM.ones(n_du), ca.DM.zeros(len(families)))
-    ubx = ca.inf * ca.DM.ones(n_z)
-
+def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem):
+    """The condensed QP (`formulation.condensing`): qp_data, the phase's conic solver
+    behind the ill-posed-data switch, and post, composed into one MX Function."""
+    inp = StepInputs(**{k: ca.MX.sym(k, *s) for k, s in _input_shapes(model, phase).items()})
+    parts = build_qp_parts(name, model, phase, problem, inp)
+    data = dict(zip(QP_OUTPUTS, parts.qp_data(*inp.values()), strict=True))
+    n_z, n_rows = parts.n_z, parts.n_rows
     qp = ca.conic(
-        f"{name}_qp",
+        f"{name}_conic",
         phase.solver.value,
-        {"h": ca.Sparsity.dense(n_z, n_z), "a": ca.Sparsity.dense(a_full.shape[0], n_z)},
+        {"h": ca.Sparsity.dense(n_z, n_z), "a": ca.Sparsity.dense(n_rows, n_z)},
         _solver_options(phase),
     )
-    x0 = ca.vertcat(ca.vec(inp.du_guess), ca.DM.zeros(len(families)))
-    h_dense, a_dense = ca.densify(h_full), ca.densify(a_full)
-    # Never hand the solver NaN, inf, absurd magnitudes or crossed bounds: such a step
-    # skips the QP (z = 0), and its residual is +inf (the caller then falls back). Every
-    # entry of Theta reaches a diagonal entry of H (sum of squares), so diag(H), g, the
-    # bounds and the inputs cover all of the QP's data at a fraction of checking H and A.
-    data = ca.vertcat(ca.diag(h_dense), g_full, ca.vec(inp.du_guess))
-    ill_posed = ca.logic_or(_any_beyond(data, QP_DATA_LIMIT), _any_crossed(lba, uba))
+    lower, upper = data["lower"], data["upper"]
+    x0 = ca.vertcat(ca.vec(inp.du_guess), ca.DM.zeros(n_z - inp.du_guess.numel()))
     z = _skippable(qp)(
-        ill_posed, h_dense, g_full, a_dense, lba, uba, lbx, ubx, x0,
-        ca.DM.zeros(n_z), ca.DM.zeros(a_dense.shape[0]), ca.DM(), ca.DM(),
+        data["skip"], data["h"], data["f"], data["a_t"].T, lower[n_z:], upper[n_z:],
+        lower[:n_z], upper[:n_z], x0, ca.DM.zeros(n_z), ca.DM.zeros(n_rows), ca.DM(), ca.DM(),
     )[0]  # fmt: skip
-    du = ca.reshape(z[:n_du], m, moves)
-    slack = z[n_du:]
-    y_pred = ca.reshape(free + theta @ z[:n_du], N_OUTPUTS, horizon)
-    violation = ca.vertcat(a_full @ z - uba, lba - a_full @ z, lbx - z, ca.DM(-1.0))
-    residual = ca.fmax(ca.mmax(ca.if_else(violation == -ca.inf, -1.0, violation)), 0)
-    residual = ca.if_else(ill_posed, ca.inf, residual)
-    residual = _inf_unless_finite(residual, inp, [z, sym.offset])  # y_pred: from these
-    return step_function(name, inp, StepOutputs(du, y_pred, slack, residual, sym.offset))
+    extra = [z] + [data[k] for k in POST_EXTRA_INPUTS[1:]]
+    outputs = StepOutputs(*parts.post(*inp.values(), *extra))
+    return step_function(name, inp, outputs), parts
 
 
 def _skippable(qp: ca.Function) -> ca.Function:
@@ -247,24 +202,6 @@ def _skippable(qp: ca.Function) -> ca.Function:
     return ca.Function.if_else(f"{qp.name()}_guarded", skipped, qp)
 
 
-def _any_beyond(values: ca.MX, limit: float) -> ca.MX:
-    """1 if any entry of the column `values` is NaN or beyond +-limit, else 0."""
-    return ca.mmax(ca.if_else(ca.fabs(values) <= limit, 0, 1))
-
-
-def _any_crossed(lower: ca.MX, upper: ca.MX) -> ca.MX:
-    """1 if any pair of bounds is NaN, crossed (lower > upper), empty (upper = -inf, lower =
-    +inf) or finite beyond QP_DATA_LIMIT, else 0; -inf / +inf alone is a one-sided row."""
-    if lower.shape[0] == 0:
-        return ca.DM(0)
-    proper = ca.logic_and(lower <= upper, ca.logic_and(lower < ca.inf, upper > -ca.inf))
-    sane = ca.logic_and(
-        ca.logic_or(ca.fabs(lower) <= QP_DATA_LIMIT, lower == -ca.inf),
-        ca.logic_or(ca.fabs(upper) <= QP_DATA_LIMIT, upper == ca.inf),
-    )
-    return ca.mmax(ca.if_else(ca.logic_and(proper, sane), 0, 1))
-
-
 def _inf_unless_finite(residual: ca.MX, inp: StepInputs, outputs: list) -> ca.MX:
     """The residual, or +inf if any input or output is NaN or infinite: a NaN bound would
     otherwise drop its constraint silently, and a NaN answer pass the residual check (IEEE
@@ -272,11 +209,6 @@ def _inf_unless_finite(residual: ca.MX, inp: StepInputs, outputs: list) -> ca.MX
     values = ca.vertcat(*[ca.vec(v) for v in inp.values()], *[ca.vec(o) for o in outputs])
     nonfinite = ca.mmax(ca.if_else(ca.fabs(values) <= _LARGEST_FLOAT, 0, 1))
     return ca.if_else(nonfinite > 0, ca.inf, residual)
-
-
-def _thrust_bounds(problem: StepProblem) -> ca.DM:
-    """max_thrust_N for every thruster of every move [N]."""
-    return problem.max_thrust_N * ca.DM.ones(problem.allocation_pinv.shape[0] * problem.moves)
 
 
 def _solver_options(phase: PhaseSpec) -> dict:
@@ -353,7 +285,7 @@ def _opti_formulation(name, model, phase, problem, nonlinear: bool) -> ca.Functi
     opti.minimize(cost)
     rows = []
     if phase.constraints.thrust:
-        plan_m = inp.u_end @ ca.DM.ones(1, moves) + du @ _plan_matrix(moves)
+        plan_m = inp.u_end @ ca.DM.ones(1, moves) + du @ ca.DM(plan_matrix(moves))
         thrust = ca.vec(ca.DM(problem.allocation_pinv) @ plan_m)
         opti.subject_to(opti.bounded(-problem.max_thrust_N, thrust, problem.max_thrust_N))
         rows += [thrust - problem.max_thrust_N, -thrust - problem.max_thrust_N]
@@ -381,61 +313,6 @@ def _opti_formulation(name, model, phase, problem, nonlinear: bool) -> ca.Functi
     return step_function(name, outer, dataclasses.replace(result, residual=guarded))
 
 
-def condensed_prediction(disc, c_out, x, offset, u_end, horizon: int, moves: int):
-    """Condensed prediction vec(Y) = free + Theta vec(dU) (PAPER.md §6).
-
-    With G_l = C A^l, P_l = G_l B0, P'_l = G_l B1 and the cumulative sums Q_s = sum_{l<s} P_l,
-    Q'_s = sum_{l<s} P'_l, S_j = sum_{l<j} G_l, the output at step j (1..Np) is
-        y_j = G_j x + S_j (d + (B0 + B1) u_end) + sum_k Theta_jk dU_k,
-        Theta_jk = Q_{j-k} (ZOH),   Theta_jk = Q_{j-k-1} + Q'_{j-k} (FOH, the U1 = S U0 shift),
-    with Q_s = 0 for s <= 0. Only 5 x n products are formed, never powers of A.
-    """
-    m = disc.B0.shape[1]
-    foh = disc.hold is Hold.FOH
-    g = [ca.DM(c_out)]
-    for _ in range(horizon):
-        g.append(g[-1] @ disc.A)
-    zero_block = ca.DM.zeros(N_OUTPUTS, m)
-    q0, q1, s_cum = [zero_block], [zero_block], [ca.DM.zeros(*g[0].shape)]
-    for ell in range(horizon):
-        q0.append(q0[-1] + g[ell] @ disc.B0)
-        if foh:
-            q1.append(q1[-1] + g[ell] @ disc.B1)
-        s_cum.append(s_cum[-1] + g[ell])
-    drive = offset + (disc.B0 + disc.B1) @ u_end
-    free = ca.vertcat(*[g[j] @ x + s_cum[j] @ drive for j in range(1, horizon + 1)])
-
-    # Theta is block-Toeplitz: Theta_jk = R_{j-k}, R_0 = 0.
-    toeplitz = [zero_block] + [(q0[s - 1] + q1[s]) if foh else q0[s] for s in range(1, horizon + 1)]
-
-    def block(j: int, k: int):
-        return toeplitz[j - k] if j > k else zero_block
-
-    theta = ca.vertcat(
-        *[ca.horzcat(*[block(j, k) for k in range(moves)]) for j in range(1, horizon + 1)]
-    )
-    return free, theta, toeplitz
-
-
-def toeplitz_hessian(toeplitz: list, weights, horizon: int, moves: int):
-    """Theta' W Theta from the Toeplitz blocks, O(Np Nc) 5x5 products instead of a dense
-    (5 Nc x 5 Np) (5 Np x 5 Nc) product: H_{k,k+d} = sum_{s=d+1}^{Np-k} R_s' W R_{s-d}."""
-    w = ca.diag(ca.DM(weights))
-    weighted = [w @ r for r in toeplitz]
-    blocks = [[None] * moves for _ in range(moves)]
-    for lag in range(moves):
-        partial = [None] * (horizon + 1)
-        acc = ca.DM.zeros(N_OUTPUTS, N_OUTPUTS)
-        for s in range(lag + 1, horizon + 1):
-            acc = acc + toeplitz[s].T @ weighted[s - lag]
-            partial[s] = acc
-        for k in range(moves - lag):
-            h = partial[horizon - k]
-            blocks[k][k + lag] = h
-            blocks[k + lag][k] = h.T
-    return ca.vertcat(*[ca.horzcat(*row) for row in blocks])
-
-
 def _rollout(disc, x, offset, u_end, du, horizon: int, moves: int):
     """Predicted states x_1..x_Np (n x Np) for given moves, by the one-step recursion."""
     plan = [u_end]
@@ -451,10 +328,3 @@ def _rollout(disc, x, offset, u_end, du, horizon: int, moves: int):
             state = disc.A @ state + disc.B0 @ plan[min(j + 1, moves)] + offset
         states.append(state)
     return ca.horzcat(*states)
-
-
-def constrained_steps(phase: PhaseSpec) -> list[int]:
-    """Horizon indices (0-based) where output constraints are imposed: every
-    `constraint_stride`-th step, always including the last one."""
-    stride = phase.constraint_stride
-    return list(range(phase.horizon - 1, -1, -stride))[::-1]

@@ -1,0 +1,355 @@
+"""The condensed QP of one phase as two CasADi Functions shaped for a small CPU.
+
+`qp_data` maps the step inputs to DAQP's dense problem (H, f, A row-major, bounds) plus
+what `post` needs; `post` maps the QP's solution back to the step's outputs and checks
+it. Between them sits the QP solver: CasADi's `conic` in-process, DAQP called directly on
+caller-owned memory in the generated C (`codegen/templates/step.c.in`).
+
+Why two functions and scalar kernels. Written as dense MX matrix algebra, the condensing
+left every temporary of the horizon alive at once (0.5 MB of work memory per phase) and
+spent most of its time in generic matrix-product loops. Here each prediction step is one
+call of a scalar (SX) kernel that exploits the model's structural zeros, chained over the
+horizon in an MX graph: the work memory is the kernel's carry, the stacked outputs and
+the constraint rows, and the code is one loop body per kernel.
+
+Math (PAPER.md §6, as in `qp.condensed_prediction`). With G_l = C A^l, S_j = sum_{l<j} G_l,
+Q_s = sum_{l<s} G_l B0, Q'_s = sum_{l<s} G_l B1, the output at step j = 1..Np is
+    y_j = G_j x + S_j drive + sum_k R_{j-k} dU_k,  drive = d + (B0 + B1) u_end,
+with R_s = Q_s (ZOH) or Q_{s-1} + Q'_s (FOH), R_{<=0} = 0. The kernel at step j carries
+(G_{j-1}, S_{j-1}, Q_{j-1}, Q'_{j-1}), the last Nc - 1 blocks R, and accumulates
+    F_d += R_j' W R_{j-d}  (d < Nc),   grad_k += R_{j-k}' W (y_j^free - ref_j),
+so H_{k,k+d} = F_d after step Np - k (Theta' W Theta without forming Theta) and the
+gradient is 2 grad. At constrained steps it also emits the soft-constraint rows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from uuv_casadi.discretisation.hold import Hold, discretise
+from uuv_casadi.formulation.phase import PhaseSpec
+from uuv_casadi.formulation.signature import STEP_OUTPUTS, StepOutputs
+from uuv_casadi.formulation.soft_constraints import RowContext, SoftFamily, soft_rows
+from uuv_casadi.model.layout import N_OUTPUTS
+
+#: QP data beyond this magnitude is not a physical problem (an overflow on the way) [-].
+QP_DATA_LIMIT = 1e100
+_LARGEST_FLOAT = float(np.finfo(float).max)
+
+#: qp_data's outputs: DAQP's problem, then what post needs.
+QP_OUTPUTS = ("a_t", "h", "f", "lower", "upper", "skip", "offset")
+#: post's extra inputs, after the step inputs.
+POST_EXTRA_INPUTS = ("z", "skip", "offset")
+
+
+@dataclass(frozen=True)
+class QpParts:
+    """The two halves of a condensed step and the QP's dimensions.
+
+    qp_data: step inputs -> QP_OUTPUTS. a_t (n_z x n_rows: A transposed, i.e. A
+    row-major), h (n_z x n_z), f (n_z), lower/upper (n_z + n_rows: bounds on z, then on A z),
+    skip (1 if the data are not a sane QP: do not solve), offset (n: the output d).
+    post: step inputs + POST_EXTRA_INPUTS -> step outputs.
+    """
+
+    qp_data: ca.Function
+    post: ca.Function
+    n_z: int
+    n_rows: int
+
+
+def constrained_steps(phase: PhaseSpec) -> list[int]:
+    """Horizon indices (0-based) where output constraints are imposed: every
+    `constraint_stride`-th step, always including the last one."""
+    stride = phase.constraint_stride
+    return list(range(phase.horizon - 1, -1, -stride))[::-1]
+
+
+def plan_matrix(moves: int) -> np.ndarray:
+    """dU (m x Nc) @ this = cumulative moves, so the plan is u_end + dU @ triu(1)."""
+    return np.triu(np.ones((moves, moves)))
+
+
+def discrete_model(model, phase: PhaseSpec) -> ca.Function:
+    """(x, current) -> (A, B0, B1, ...) of the phase's hold and discretisation, scalar code
+    where the method allows (the series), MX otherwise (the exact exponential)."""
+    n = model.n_states
+    sym = ca.SX.sym if phase.discretisation.value == "series" else ca.MX.sym
+    x, current = sym("x", n), sym("current", 3)
+    disc = discretise(
+        model.a_matrix(x, current),
+        model.b_matrix(x),
+        phase.dt,
+        phase.hold,
+        phase.discretisation,
+        phase.exact_substeps,
+    )
+    return ca.Function("discrete_model", [x, current], [disc.A, disc.B0, disc.B1])
+
+
+def _stage_kernel(
+    model, phase: PhaseSpec, families, sparsity, constrained: bool, name: str
+) -> ca.Function:
+    """One prediction step of the condensing (see the module docstring), in SX."""
+    n, m, moves = model.n_states, model.n_inputs, phase.moves
+    n_du, n_soft = m * moves, len(families)
+    foh = phase.hold is Hold.FOH
+    a, b0, b1 = (ca.SX.sym(k, sp) for k, sp in zip(("A", "B0", "B1"), sparsity, strict=True))
+    x, drive, ref, psi_ms, depth_limit = (
+        ca.SX.sym("x", n), ca.SX.sym("drive", n), ca.SX.sym("ref", N_OUTPUTS),
+        ca.SX.sym("psi_ms"), ca.SX.sym("depth_limit"),
+    )  # fmt: skip
+    g, s = ca.SX.sym("g", N_OUTPUTS, n), ca.SX.sym("s", N_OUTPUTS, n)
+    q0, q1 = ca.SX.sym("q0", N_OUTPUTS, m), ca.SX.sym("q1", N_OUTPUTS, m)
+    window = ca.SX.sym("window", N_OUTPUTS, m * (moves - 1))
+    hsum = ca.SX.sym("hsum", N_OUTPUTS, N_OUTPUTS * moves)
+    grad = ca.SX.sym("grad", m, moves)
+    w = ca.diag(ca.DM(phase.output_weights))
+
+    s_new = s + g
+    q0_new = q0 + g @ b0
+    q1_new = q1 + g @ b1 if foh else q1
+    g_new = g @ a
+    free = g_new @ x + s_new @ drive
+    gain = q0 + q1_new if foh else q0_new
+    theta = ca.horzcat(gain, window)  # [R_j, R_{j-1}, ..., R_{j-Nc+1}]
+    blocks = [theta[:, k * m : (k + 1) * m] for k in range(moves)]
+    weighted = w @ gain
+    hsum_new = hsum + ca.horzcat(*[weighted.T @ blocks[d] for d in range(moves)])
+    err = w @ (free - ref)
+    grad_new = grad + ca.horzcat(*[blocks[k].T @ err for k in range(moves)])
+    window_new = theta[:, : m * (moves - 1)]
+
+    inputs = [g, s, q0, q1, window, hsum, grad, a, b0, b1, x, drive, ref, psi_ms, depth_limit]
+    outputs = [g_new, s_new, q0_new, q1_new, window_new, hsum_new, grad_new]
+    outputs = [ca.densify(o) for o in outputs]
+    if constrained:
+        linear_ctx = RowContext(phase.constraints, psi_ms)
+        affine_ctx = RowContext(phase.constraints, psi_ms, ref, depth_limit)
+        columns, upper = [], []
+        for i, fam in enumerate(families):
+            indicator = ca.DM.zeros(n_soft, 1)
+            indicator[i] = -1
+            for lin, base in zip(
+                soft_rows(fam, theta, linear_ctx), soft_rows(fam, free, affine_ctx), strict=True
+            ):
+                columns.append(ca.vertcat(lin.T, indicator))
+                upper.append(-base)
+        outputs += [ca.densify(ca.horzcat(*columns)), ca.densify(ca.vertcat(*upper))]
+        assert ca.horzcat(*columns).shape[0] == n_du + n_soft
+    return ca.Function(name, inputs, outputs)
+
+
+def _rows_per_step(families: tuple[SoftFamily, ...], phase: PhaseSpec) -> int:
+    y = ca.SX.sym("y", N_OUTPUTS, 1)
+    ctx = RowContext(phase.constraints, ca.SX.sym("psi"))
+    return sum(len(soft_rows(f, y, ctx)) for f in families)
+
+
+def _prologue(model, phase: PhaseSpec) -> ca.Function:
+    """(x, x_prev, u_start, u_end, d_prev, d_gain, current) -> (A, B0, B1, offset, drive):
+    the model discretised at p = x, the filtered one-step residual d and the free
+    response's constant drive d + (B0 + B1) u_end (module docstring)."""
+    n, m = model.n_states, model.n_inputs
+    series = phase.discretisation.value == "series"
+    sym = ca.SX.sym if series else ca.MX.sym
+    x, x_prev, d_prev, current = sym("x", n), sym("x_prev", n), sym("d_prev", n), sym("c", 3)
+    u_start, u_end, d_gain = sym("u_start", m), sym("u_end", m), sym("d_gain")
+    a, b0, b1 = discrete_model(model, phase)(x, current)
+    raw = x - a @ x_prev - b0 @ u_start - b1 @ u_end
+    offset = d_gain * raw + (1 - d_gain) * d_prev
+    drive = offset + (b0 + b1) @ u_end
+    return ca.Function(
+        "prologue",
+        [x, x_prev, u_start, u_end, d_prev, d_gain, current],
+        [a, b0, b1, ca.densify(offset), ca.densify(drive)],
+    )
+
+
+def _finish(phase: PhaseSpec, problem, m: int, n_upper: int) -> ca.Function:
+    """(F snapshots, grad, u_end, du_guess, constraint uppers) -> (h, f, lower, upper, skip),
+    in SX: H from the Toeplitz sums, f, DAQP's bounds [z; A z] and the ill-posed flag."""
+    moves, n_soft = phase.moves, len(problem.soft_families)
+    n_du = m * moves
+    snapshots = [ca.SX.sym(f"F{k}", N_OUTPUTS, N_OUTPUTS * moves) for k in range(moves)]
+    grad, u_end = ca.SX.sym("grad", m, moves), ca.SX.sym("u_end", m)
+    du_guess, uppers = ca.SX.sym("du_guess", m, moves), ca.SX.sym("uppers", n_upper)
+    block = [[None] * moves for _ in range(moves)]
+    for k in range(moves):
+        for d in range(moves - k):
+            f_d = snapshots[k][:, d * N_OUTPUTS : (d + 1) * N_OUTPUTS]
+            block[k][k + d] = f_d
+            block[k + d][k] = f_d.T
+    hess = 2 * ca.vertcat(*[ca.horzcat(*row) for row in block])
+    hess = hess + 2 * phase.move_weight * ca.DM.eye(n_du)
+    h = ca.diagcat(hess, 2 * phase.slack_weight * ca.DM.eye(n_soft))
+    f = ca.vertcat(2 * ca.vec(grad), phase.slack_linear_weight * ca.DM.ones(n_soft))
+    lower = [-ca.inf * ca.DM.ones(n_du), ca.DM.zeros(n_soft)]
+    upper = [ca.inf * ca.DM.ones(n_du + n_soft)]
+    pinv = problem.allocation_pinv
+    if phase.constraints.thrust:
+        held = ca.repmat(ca.DM(pinv) @ u_end, moves, 1)
+        bound = problem.max_thrust_N * ca.DM.ones(pinv.shape[0] * moves)
+        lower.append(-bound - held)
+        upper.append(bound - held)
+    lower.append(-ca.inf * ca.DM.ones(n_upper))
+    upper.append(uppers)
+    lower, upper = ca.vertcat(*lower), ca.vertcat(*upper)
+    # Never hand the solver NaN, inf, absurd magnitudes or crossed bounds: such a step skips
+    # the QP (z = 0) and its residual is +inf. Every entry of the prediction reaches a
+    # diagonal entry of H (a sum of squares), so diag(H), f, the bounds and the warm start
+    # cover all of the QP's data at a fraction of checking H and A.
+    data = ca.vertcat(ca.diag(h), f, ca.vec(du_guess))
+    skip = ca.logic_or(_any_beyond(data, QP_DATA_LIMIT), _any_crossed(lower, upper))
+    outputs = [ca.densify(v) for v in (h, f, lower, upper, skip)]
+    return ca.Function("finish", [*snapshots, grad, u_end, du_guess, uppers], outputs)
+
+
+def _thrust_rows(phase: PhaseSpec, problem) -> ca.DM:
+    """The thrust rows of A transposed (n_z x thrusters*Nc): pinv @ plan within limits."""
+    n_soft = len(problem.soft_families)
+    pinv_plan = np.kron(plan_matrix(phase.moves).T, problem.allocation_pinv)
+    return ca.DM(np.vstack([pinv_plan.T, np.zeros((n_soft, pinv_plan.shape[0]))]))
+
+
+def build_qp_parts(name: str, model, phase: PhaseSpec, problem, inputs) -> QpParts:
+    """The phase's `qp_data` and `post` Functions (`inputs`: the step's MX symbols)."""
+    n, m, horizon, moves = model.n_states, model.n_inputs, phase.horizon, phase.moves
+    families = problem.soft_families
+    n_z = m * moves + len(families)
+    inp = inputs
+
+    prologue = _prologue(model, phase)
+    a, b0, b1, offset, drive = prologue(
+        inp.x, inp.x_prev, inp.u_start, inp.u_end, inp.d_prev, inp.d_gain, inp.current
+    )
+    sparsity = tuple(prologue.sparsity_out(i) for i in range(3))
+    steps = set(constrained_steps(phase))
+    kernels = {
+        flag: _stage_kernel(model, phase, families, sparsity, flag, f"{name}_stage{int(flag)}")
+        for flag in (False, True)
+    }
+    carry = [
+        ca.DM(model.output_matrix), ca.DM.zeros(N_OUTPUTS, n), ca.DM.zeros(N_OUTPUTS, m),
+        ca.DM.zeros(N_OUTPUTS, m), ca.DM.zeros(N_OUTPUTS, m * (moves - 1)),
+        ca.DM.zeros(N_OUTPUTS, N_OUTPUTS * moves), ca.DM.zeros(m, moves),
+    ]  # fmt: skip
+    columns, uppers = [], []
+    snapshots: dict[int, ca.MX] = {}
+    for j in range(horizon):
+        constrained = j in steps
+        out = kernels[constrained](
+            *carry, a, b0, b1, inp.x, drive, inp.ref[:, j], inp.psi_ms, inp.depth_limit[:, j]
+        )
+        carry = list(out[:7])
+        if constrained:
+            columns.append(out[7])
+            uppers.append(out[8])
+        if j + 1 >= horizon - moves + 1:
+            snapshots[horizon - (j + 1)] = carry[5]  # F_d after step Np - k, k = Np - (j+1)
+
+    if phase.constraints.thrust:
+        columns.insert(0, _thrust_rows(phase, problem))
+    a_t = ca.horzcat(*columns) if columns else ca.MX(n_z, 0)
+    upper_rows = ca.vertcat(*uppers) if uppers else ca.MX(0, 1)
+    finish = _finish(phase, problem, m, upper_rows.shape[0])
+    h, f, lower, upper, skip = finish(
+        *[snapshots[k] for k in range(moves)], carry[6], inp.u_end, inp.du_guess, upper_rows
+    )
+    qp_data = ca.Function(
+        f"{name}_qp",
+        inp.values(),
+        [a_t, h, f, lower, upper, skip, offset],  # a_t first: its blocks go straight in
+        list(inp.as_dict()),
+        list(QP_OUTPUTS),
+    )
+    post = _post_function(name, model, phase, problem, inp, n_z, horizon)
+    thrust_rows = problem.allocation_pinv.shape[0] * moves if phase.constraints.thrust else 0
+    assert a_t.shape[1] == thrust_rows + len(steps) * _rows_per_step(families, phase)
+    return QpParts(qp_data, post, n_z, a_t.shape[1])
+
+
+def _rollout_kernel(model, phase: PhaseSpec, sparsity) -> ca.Function:
+    """x[j+1] = A x[j] + B0 u[j] + B1 u[j+1] + d and its outputs y[j+1], in SX."""
+    n, m = model.n_states, model.n_inputs
+    a, b0, b1 = (ca.SX.sym(k, sp) for k, sp in zip(("A", "B0", "B1"), sparsity, strict=True))
+    x, offset = ca.SX.sym("x", n), ca.SX.sym("offset", n)
+    u0, u1 = ca.SX.sym("u0", m), ca.SX.sym("u1", m)
+    x_next = a @ x + b0 @ u0 + b1 @ u1 + offset
+    y_next = ca.DM(model.output_matrix) @ x_next
+    return ca.Function("rollout", [x, u0, u1, a, b0, b1, offset], [x_next, ca.densify(y_next)])
+
+
+def _post_function(name, model, phase, problem, inp, n_z: int, horizon: int) -> ca.Function:
+    """(step inputs, z, skip, offset) -> step outputs. The prediction is recomputed by the
+    one-step recursion, not from the condensed matrices, so the residual (the largest
+    violation of the returned point) also checks the condensing."""
+    m, moves = model.n_inputs, phase.moves
+    n_du = m * moves
+    families = problem.soft_families
+    z = ca.MX.sym("z", n_z)
+    skip = ca.MX.sym("skip")
+    offset = ca.MX.sym("offset", model.n_states)
+    du = ca.reshape(z[:n_du], m, moves)
+    slack = z[n_du:]
+
+    disc = discrete_model(model, phase)
+    a, b0, b1 = disc(inp.x, inp.current)
+    rollout = _rollout_kernel(model, phase, tuple(disc.sparsity_out(i) for i in range(3)))
+    plan = [inp.u_end]
+    for k in range(moves):
+        plan.append(plan[-1] + du[:, k])
+    foh = phase.hold is Hold.FOH
+    state, outputs_y = inp.x, []
+    for j in range(horizon):
+        u1 = plan[min(j + 1, moves)]
+        u0 = plan[min(j, moves)] if foh else u1
+        state, y = rollout(state, u0, u1, a, b0, b1, offset)
+        outputs_y.append(y)
+    y_pred = ca.horzcat(*outputs_y)
+
+    rows = [-slack]
+    if phase.constraints.thrust:
+        plan_m = inp.u_end @ ca.DM.ones(1, moves) + du @ ca.DM(plan_matrix(moves))
+        thrust = ca.vec(ca.DM(problem.allocation_pinv) @ plan_m)
+        rows += [thrust - problem.max_thrust_N, -thrust - problem.max_thrust_N]
+    steps = constrained_steps(phase)
+    context = RowContext(
+        phase.constraints, inp.psi_ms, inp.ref[:, steps], inp.depth_limit[:, steps]
+    )
+    for i, fam in enumerate(families):
+        rows += [ca.vec(g) - slack[i] for g in soft_rows(fam, y_pred[:, steps], context)]
+    residual = ca.fmax(ca.mmax(ca.vertcat(*rows, ca.DM(-1.0))), 0)
+    residual = ca.if_else(skip, ca.inf, residual)
+    values = ca.vertcat(*[ca.vec(v) for v in inp.values()], z, offset)
+    nonfinite = ca.mmax(ca.if_else(ca.fabs(values) <= _LARGEST_FLOAT, 0, 1))
+    residual = ca.if_else(nonfinite > 0, ca.inf, residual)
+    outputs = StepOutputs(du, y_pred, slack, residual, offset)
+    return ca.Function(
+        f"{name}_post",
+        [*inp.values(), z, skip, offset],
+        outputs.values(),
+        [*inp.as_dict(), *POST_EXTRA_INPUTS],
+        list(STEP_OUTPUTS),
+    )
+
+
+def _any_beyond(values: ca.MX, limit: float) -> ca.MX:
+    """1 if any entry of the column `values` is NaN or beyond +-limit, else 0."""
+    return ca.mmax(ca.if_else(ca.fabs(values) <= limit, 0, 1))
+
+
+def _any_crossed(lower: ca.MX, upper: ca.MX) -> ca.MX:
+    """1 if any pair of bounds is NaN, crossed (lower > upper), empty (upper = -inf, lower =
+    +inf) or finite beyond QP_DATA_LIMIT, else 0; -inf / +inf alone is a one-sided row."""
+    if lower.shape[0] == 0:
+        return ca.DM(0)
+    proper = ca.logic_and(lower <= upper, ca.logic_and(lower < ca.inf, upper > -ca.inf))
+    sane = ca.logic_and(
+        ca.logic_or(ca.fabs(lower) <= QP_DATA_LIMIT, lower == -ca.inf),
+        ca.logic_or(ca.fabs(upper) <= QP_DATA_LIMIT, upper == ca.inf),
+    )
+    return ca.mmax(ca.if_else(ca.logic_and(proper, sane), 0, 1))
