@@ -21,12 +21,13 @@ import casadi as ca
 
 from uuv_casadi.codegen.cache import build_root, content_key, file_sha256
 from uuv_casadi.codegen.compiler import (
+    OPTIMISE_FLAGS,
     WARNING_FLAGS,
     CodegenError,
     compile_shared,
     find_compiler,
 )
-from uuv_casadi.codegen.generate import write_c_sources
+from uuv_casadi.codegen.generate import write_step_sources
 from uuv_casadi.formulation.signature import check_signature
 from uuv_casadi.formulation.solvers import Execution, PhaseSolver
 
@@ -56,13 +57,15 @@ def compiled_solver(solver: PhaseSolver, root: Path | None = None) -> PhaseSolve
     except OSError as exc:
         raise CodegenError(f"cannot create the solver cache in {root} ({exc.strerror})") from None
     try:
-        source, _ = write_c_sources(solver.function, staging)
-        key = content_key(file_sha256(source), WARNING_FLAGS, find_compiler())
+        sources = write_step_sources(solver, staging)
+        key = content_key(
+            [file_sha256(s) for s in sources], WARNING_FLAGS, OPTIMISE_FLAGS, find_compiler()
+        )
         folder = root / f"{solver.symbol}-{key}"
         library = _verified_library(folder, solver.symbol)
         if library is None:
             _discard(folder)
-            _build(solver, staging, folder, key)
+            _build(solver, sources, folder, key)
             library = _verified_library(folder, solver.symbol)
             if library is None:
                 raise CodegenError(f"the solver cache {folder} is not usable after a rebuild")
@@ -90,16 +93,17 @@ def _discard(folder: Path) -> None:
         raise CodegenError(f"cannot remove the corrupt solver cache {folder} ({exc})") from None
 
 
-def _build(solver: PhaseSolver, staging: Path, folder: Path, key: str) -> None:
-    """Compile the generated source in `staging` and move the folder into place atomically."""
+def _build(solver: PhaseSolver, sources: list[Path], folder: Path, key: str) -> None:
+    """Compile the generated sources (in one staging folder) and move the folder into
+    place atomically."""
+    staging = sources[0].parent
     try:
-        source = staging / f"{solver.symbol}.c"
         library = staging / f"lib{solver.symbol}.so"
-        compile_shared(source, library, solver.spec.solver, staging / "build.log")
+        compile_shared(sources, library, solver.spec.solver, staging / "build.log")
         manifest = {
             "symbol": solver.symbol,
             "key": key,
-            "source_sha256": file_sha256(source),
+            "sources_sha256": _source_hashes(staging),
             "library_sha256": file_sha256(library),
         }
         (staging / MANIFEST).write_text(json.dumps(manifest, indent=2))
@@ -121,18 +125,23 @@ def _verified_library(folder: Path, symbol: str) -> Path | None:
     """The entry's library if manifest, source, library and ELF structure all agree."""
     try:
         manifest = json.loads((folder / MANIFEST).read_text())
-        source = folder / f"{symbol}.c"
         library = folder / f"lib{symbol}.so"
         fresh = (
             isinstance(manifest, dict)
             and manifest.get("symbol") == symbol
-            and file_sha256(source) == manifest.get("source_sha256")
+            and (folder / f"{symbol}.c").is_file()
+            and _source_hashes(folder) == manifest.get("sources_sha256")
             and file_sha256(library) == manifest.get("library_sha256")
             and whole_elf(library)
         )
     except (OSError, ValueError, TypeError):
         return None
     return library if fresh else None
+
+
+def _source_hashes(folder: Path) -> dict[str, str]:
+    """SHA-256 of every C source and header in a cache folder, by file name."""
+    return {p.name: file_sha256(p) for p in sorted(folder.iterdir()) if p.suffix in (".c", ".h")}
 
 
 def whole_elf(path: Path) -> bool:

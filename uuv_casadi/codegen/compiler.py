@@ -19,6 +19,7 @@ from uuv_casadi.errors import UserError
 from uuv_casadi.formulation.phase import QpSolver
 
 WARNING_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-Wno-unused-parameter")
+OPTIMISE_FLAGS = ("-O2",)
 
 
 class CodegenError(UserError):
@@ -53,7 +54,7 @@ def solver_library(solver: QpSolver) -> SolverLibrary:
             f"the casadi wheel at {root} has no DAQP headers/libdaqpstat.a; "
             "use `solver: qrqp` or install a casadi wheel that ships DAQP"
         )
-    return SolverLibrary((root / "include",), (lib,))
+    return SolverLibrary((root / "include", root / "include" / "daqp"), (lib,))
 
 
 def find_compiler() -> str:
@@ -69,11 +70,12 @@ def find_compiler() -> str:
     return path
 
 
-def compile_shared(source: Path, output: Path, solver: QpSolver, log: Path) -> None:
-    """Compile one generated C file into a shared object; the compiler's output goes to `log`."""
+def compile_shared(sources: list[Path], output: Path, solver: QpSolver, log: Path) -> None:
+    """Compile a step's C files into a shared object; the compiler's output goes to `log`."""
     compiler = find_compiler()
     lib = solver_library(solver)
-    cmd = [compiler, *WARNING_FLAGS, "-O2", "-fPIC", "-shared", str(source), "-o", str(output)]
+    cmd = [compiler, *WARNING_FLAGS, *OPTIMISE_FLAGS, "-fPIC", "-shared"]
+    cmd += [str(s) for s in sources] + ["-o", str(output), f"-I{sources[0].parent}"]
     cmd += [f"-I{d}" for d in lib.include_dirs]
     cmd += [str(p) for p in lib.libraries] + ["-lm"]
     with log.open("w") as handle:
@@ -82,5 +84,6 @@ def compile_shared(source: Path, output: Path, solver: QpSolver, log: Path) -> N
         proc = subprocess.run(cmd, stdout=handle, stderr=subprocess.STDOUT, check=False)
     if proc.returncode != 0 or not output.is_file():
         raise CodegenError(
-            f"compiling {source.name} with {compiler} failed (exit {proc.returncode}); see {log}"
+            f"compiling {sources[0].name} with {compiler} failed (exit {proc.returncode}); "
+            f"see {log}"
         )

@@ -7,8 +7,6 @@ the signature and work-array sizes. Templates live in the repository's ``codegen
 
 from __future__ import annotations
 
-import string
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,8 +14,14 @@ import casadi as ca
 import numpy as np
 
 import uuv_casadi
-from uuv_casadi.codegen.compiler import CodegenError, casadi_dir, solver_library
-from uuv_casadi.codegen.generate import work_sizes, write_c_sources
+from uuv_casadi.codegen.daqp_source import DAQP_VERSION, copy_daqp, daqp_source
+from uuv_casadi.codegen.generate import (
+    render,
+    step_work_sizes,
+    uses_daqp_glue,
+    write_step_sources,
+)
+from uuv_casadi.codegen.generate import templates_dir as templates_dir
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.signature import (
     INPUT_MEANING,
@@ -33,25 +37,6 @@ from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS, POSE
 EXAMPLE_STEPS = 20
 
 
-class _Template(string.Template):
-    delimiter = "@@"
-
-
-def templates_dir() -> Path:
-    """The C templates: the checkout's codegen/templates, or the installed share/ copy."""
-    for candidate in (
-        Path(__file__).resolve().parents[2] / "codegen" / "templates",
-        Path(sys.prefix) / "share" / "uuv_casadi" / "codegen" / "templates",
-    ):
-        if (candidate / "main.c.in").is_file():
-            return candidate
-    raise CodegenError("the C templates (codegen/templates/*.in) are not installed")
-
-
-def _render(name: str, values: dict) -> str:
-    return _Template((templates_dir() / name).read_text()).substitute(values)
-
-
 @dataclass(frozen=True)
 class ExportedPhase:
     phase: Phase
@@ -63,33 +48,41 @@ def _shape(sp: ca.Sparsity) -> str:
     return f"{sp.size1()} x {sp.size2()}"
 
 
+#: Make variables of a DAQP phase: DAQP's sources (the export's daqp/ folder), built into
+#: a static library with the same compiler and flags.
+_DAQP_MAKE = """DAQP_DIR ?= ../daqp
+SOLVER_INC = -I$(DAQP_DIR)/include
+SOLVER_OBJECTS = $(patsubst $(DAQP_DIR)/src/%.c,daqp_%.o,$(wildcard $(DAQP_DIR)/src/*.c))
+SOLVER_LIB = libdaqp.a
+
+daqp_%.o: $(DAQP_DIR)/src/%.c
+	$(CC) $(CFLAGS) $(QUIET) -fPIC $(SOLVER_INC) -c $< -o $@
+
+$(SOLVER_LIB): $(SOLVER_OBJECTS)
+	$(AR) rcs $@ $^
+"""
+
+
 def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> ExportedPhase:
-    """Write one phase's export folder."""
+    """Write one phase's export folder (a DAQP phase builds with ``../daqp``: `export_daqp`)."""
     fn = solver.function
-    write_c_sources(fn, folder)
-    sizes = work_sizes(fn)
+    sources = write_step_sources(solver, folder)
+    sizes = step_work_sizes(solver)
     real, integer, pointer = 8, 8, 8
     spec = solver.spec
-    lib = solver_library(spec.solver)
-    if lib.needs_library:
-        solver_vars = (
-            "# DAQP from the casadi wheel; for another CPU build DAQP (github.com/darnstrom/daqp,\n"
-            "# plain C) for it and point these at its headers and libdaqpstat.a.\n"
-            f"CASADI_DIR ?= {casadi_dir()}\n"
-            "SOLVER_INC ?= -I$(CASADI_DIR)/include\n"
-            "SOLVER_LIB ?= $(CASADI_DIR)/libdaqpstat.a\n"
-        )
-        needs_note = " and DAQP (the casadi wheel's headers and libdaqpstat.a)"
+    if uses_daqp_glue(solver):
+        solver_vars = _DAQP_MAKE
+        needs_note = " (DAQP's sources in ../daqp, compiled with the same CC and CFLAGS)"
         build_note = (
-            "The QP solver is DAQP. The Makefile takes its headers and `libdaqpstat.a` "
-            f"from the casadi wheel (`CASADI_DIR = {casadi_dir()}`); the built libraries "
-            "then depend on libc and libm only. **For another CPU**, compile DAQP's C "
-            "sources (github.com/darnstrom/daqp, no dependencies) for the target and run "
-            "`make CC=<cross-cc> SOLVER_INC=-I<daqp>/include SOLVER_LIB=<daqp>/libdaqpstat.a`. "
-            "Link `libdaqpstat.a` next to the static library in your firmware."
+            f"The QP solver is DAQP {DAQP_VERSION}, compiled from its C sources in `../daqp` "
+            "(MIT licence, copied unmodified from the PyPI sdist) into `libdaqp.a` with the "
+            "same `CC` and `CFLAGS`: nothing outside this export is needed. "
+            "**For another CPU**: `make CC=<cross-cc> CFLAGS='<flags>'` "
+            "(e.g. `make CC=aarch64-linux-gnu-gcc LDFLAGS=-static`). Link `libdaqp.a` next "
+            "to the static library in your firmware; `../firmware` is a bare-metal example."
         )
     else:
-        solver_vars = "SOLVER_INC =\nSOLVER_LIB =\n"
+        solver_vars = "SOLVER_INC =\nSOLVER_OBJECTS =\nSOLVER_LIB =\n"
         needs_note = " (the qrqp solver is generated C: nothing else to link)"
         build_note = (
             "The QP solver is CasADi's qrqp, generated into the C file: nothing to link "
@@ -99,6 +92,7 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
     out_nnz = [fn.sparsity_out(i).nnz() for i in range(fn.n_out())]
     values = {
         "symbol": solver.symbol,
+        "sources": " ".join(p.name for p in sources),
         "phase": solver.phase.value,
         "needs_note": needs_note,
         "solver_vars": solver_vars,
@@ -140,8 +134,15 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
         ("main.c.in", "main.c"),
         ("README.md.in", "README.md"),
     ):
-        (folder / target).write_text(_render(template, values))
+        (folder / target).write_text(render(template, values))
     return ExportedPhase(solver.phase, folder, sizes)
+
+
+def export_daqp(out: Path, source: Path | None = None) -> Path:
+    """Copy DAQP's verified sources into ``out/daqp`` (shared by the phase folders)."""
+    folder = out / "daqp"
+    copy_daqp(folder, daqp_source(source))
+    return folder
 
 
 def example_inputs(solver: PhaseSolver, count: int = EXAMPLE_STEPS) -> list[StepInputs]:
