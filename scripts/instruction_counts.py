@@ -21,7 +21,7 @@ from pathlib import Path
 from uuv_casadi.bench import recorded_inputs
 from uuv_casadi.codegen.compiled import solver_key
 from uuv_casadi.codegen.example import make
-from uuv_casadi.codegen.export import export_phase, write_example_input
+from uuv_casadi.codegen.export import export_solvers, write_example_input
 from uuv_casadi.formulation.solvers import build_phase_solvers
 from uuv_casadi.scenario import load_scenario
 
@@ -49,9 +49,10 @@ def main() -> None:
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
     recorded = recorded_inputs(scenario, solvers)
     with tempfile.TemporaryDirectory() as tmp:
+        keys = {phase: solver_key(solver) for phase, solver in solvers.items()}
+        folders = export_solvers(solvers, Path(tmp), args.config, keys)
         for phase, solver in solvers.items():
-            folder = Path(tmp) / phase.value
-            exported = export_phase(solver, folder, args.config, solver_key(solver))
+            exported = folders[phase]
             steps = recorded[phase][: args.steps]
             records = write_example_input(exported.folder, steps, "records.txt")
             make(exported.folder)

@@ -21,6 +21,7 @@ from uuv_casadi.codegen.example import make, run_example
 from uuv_casadi.codegen.export import (
     EXAMPLE_STEPS,
     example_inputs,
+    export_daqp,
     export_phase,
     write_example_input,
 )
@@ -151,6 +152,7 @@ def test_failed_compile_names_the_log(scenario, solvers, tmp_path, monkeypatch):
 @pytest.mark.skipif(shutil.which("make") is None, reason="make is not installed")
 def test_export_builds_warning_free_and_runs(solvers, record, tmp_path):
     solver = solvers[Phase.SHORT]
+    export_daqp(tmp_path)
     exported = export_phase(solver, tmp_path / "short", str(PAPER), "test")
     steps = record.phase_inputs(Phase.SHORT)[:5]
     write_example_input(exported.folder, steps)

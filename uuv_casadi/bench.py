@@ -24,7 +24,7 @@ import numpy as np
 from uuv_casadi.codegen.cache import build_root, content_key
 from uuv_casadi.codegen.compiled import compiled_solver, solver_key
 from uuv_casadi.codegen.example import make, run_example
-from uuv_casadi.codegen.export import export_phase, write_example_input
+from uuv_casadi.codegen.export import export_solvers, write_example_input
 from uuv_casadi.controller.mpc import RESIDUAL_TOLERANCE
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.qp import Formulation
@@ -166,10 +166,11 @@ def run_bench(
         r["ratio_to_c"] = r["median_ms"] / base if base else None
     pure_c = []
     if "c" in backends:
+        keys = {phase: solver_key(solver) for phase, solver in qp.items()}
+        root = build_root() / f"bench-{content_key(keys)}"
+        exported = export_solvers(qp, root, str(scenario.path), keys)
         for phase, solver in qp.items():
-            key = solver_key(solver)
-            folder = build_root() / f"bench-{solver.symbol}-{key}"
-            export_phase(solver, folder, str(scenario.path), key)
+            folder = exported[phase].folder
             n = len(recorded[phase]) if steps is None else min(steps, len(recorded[phase]))
             records = write_example_input(folder, recorded[phase][:n], "records.txt")
             make(folder)

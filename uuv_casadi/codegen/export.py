@@ -145,6 +145,23 @@ def export_daqp(out: Path, source: Path | None = None) -> Path:
     return folder
 
 
+def export_solvers(
+    solvers: dict[Phase, PhaseSolver],
+    out: Path,
+    config: str,
+    keys: dict[Phase, str],
+    daqp: Path | None = None,
+) -> dict[Phase, ExportedPhase]:
+    """Write ``out/<phase>/`` for every solver and, if any phase uses DAQP, ``out/daqp``
+    (from `daqp`: see `daqp_source`)."""
+    if any(uses_daqp_glue(s) for s in solvers.values()):
+        export_daqp(out, daqp)
+    return {
+        phase: export_phase(solver, out / phase.value, config, keys[phase])
+        for phase, solver in solvers.items()
+    }
+
+
 def example_inputs(solver: PhaseSolver, count: int = EXAMPLE_STEPS) -> list[StepInputs]:
     """A short deterministic set of step inputs, no simulation needed: the UUV at rest at
     6 m depth, heading 0, asked to reach a target 0.5-4 m ahead, abeam and below it, with
