@@ -1,4 +1,5 @@
-"""Build an export folder with `make` and run its example program on recorded inputs."""
+"""Build an export folder with `make` and run its example program on recorded inputs:
+timed (the timing line), or in print mode (``-p``: every output of every record, exactly)."""
 
 from __future__ import annotations
 
@@ -6,8 +7,11 @@ import os
 import re
 import shutil
 import subprocess
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from uuv_casadi.codegen.compiler import CodegenError, find_compiler
 
@@ -60,3 +64,27 @@ def run_example(folder: Path, symbol: str, records: Path, reps: int = 1) -> Pure
         )
     records_n, calls, median, p99, worst = match.groups()
     return PureCTiming(int(records_n), int(calls), float(median), float(p99), float(worst))
+
+
+def parse_outputs(text: str) -> list[np.ndarray]:
+    """The print mode's records: one array of every output value per ``out:`` line (C99
+    hex floats, so exact)."""
+    return [
+        np.array([float.fromhex(v) for v in line.split()[1:]])
+        for line in text.splitlines()
+        if line.startswith("out:")
+    ]
+
+
+def example_outputs(exe: Path, records: Path, runner: Sequence[str] = ()) -> list[np.ndarray]:
+    """Run an example program in print mode on `records` and return every record's outputs.
+
+    `runner` prefixes the command, e.g. ``("qemu-aarch64",)`` for a cross-compiled program.
+    """
+    proc = subprocess.run(
+        [*runner, str(exe), "-p", str(records)], capture_output=True, text=True, check=False
+    )
+    if proc.returncode != 0:
+        message = (proc.stderr or proc.stdout).strip()[:200]
+        raise CodegenError(f"{exe} -p failed (exit {proc.returncode}): {message}")
+    return parse_outputs(proc.stdout)
