@@ -47,21 +47,30 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 
     from uuv_casadi.codegen.compiled import solver_key
     from uuv_casadi.codegen.export import example_inputs, export_phase, write_example_input
+    from uuv_casadi.codegen.firmware import firmware_phase, spread, write_firmware
     from uuv_casadi.formulation.solvers import build_phase_solvers
     from uuv_casadi.scenario import load_scenario
 
     scenario = load_scenario(args.config)
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
     out = Path(args.out)
+    firmware_phases = []
     for phase, solver in solvers.items():
         key = solver_key(solver)
         exported = export_phase(solver, out / phase.value, args.config, key)
-        write_example_input(exported.folder, example_inputs(solver))
+        records = example_inputs(solver)
+        write_example_input(exported.folder, records)
+        firmware_phases.append(firmware_phase(solver, exported.sizes, spread(records)))
         sizes = exported.sizes
         print(
             f"{exported.folder}: {solver.symbol} (sz_w = {sizes['sz_w'] * 8} B, "
             f"sz_iw = {sizes['sz_iw'] * 8} B); build with `make -C {exported.folder}`"
         )
+    firmware = write_firmware(out, firmware_phases)
+    print(
+        f"{firmware}: Cortex-M7 test firmware (QEMU mps2-an500, arm-none-eabi-gcc + newlib); "
+        f"build and run with `make -C {firmware} run`"
+    )
     return 0
 
 

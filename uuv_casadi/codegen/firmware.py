@@ -1,0 +1,259 @@
+"""A bare-metal Cortex-M7 test firmware for the exported phases, run under QEMU.
+
+``write_firmware(OUT, phases)`` writes ``OUT/firmware/``: a vector table and reset handler
+(``startup.c``), a linker script for QEMU's ``mps2-an500`` board, a ``main.c`` that runs
+every phase's step on a few recorded inputs compiled into the image (``records.h``,
+generated here) and prints every output over semihosting as the hex of its bits, and a
+Makefile (``make``, ``make run``). It proves that the generated C runs on a
+microcontroller-class CPU with hard-float double precision, newlib's libm and no heap,
+and gives the same numbers as the host build: the test compares them exactly.
+
+The firmware compiles the phases' sources where ``uuv-casadi codegen`` wrote them
+(``OUT/<phase>/*.c`` except ``main.c``, and ``OUT/daqp/src/*.c`` if a QP solver is
+shipped as sources), so it is always built from the export next to it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import subprocess
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from uuv_casadi.codegen.compiler import CodegenError
+from uuv_casadi.codegen.export import templates_dir
+from uuv_casadi.formulation.signature import StepInputs
+from uuv_casadi.formulation.solvers import PhaseSolver
+
+#: Records per phase compiled into the firmware image.
+FIRMWARE_RECORDS = 4
+
+#: Copied verbatim from codegen/templates/firmware.
+STATIC_FILES = ("firmware.h", "startup.c", "main.c", "mps2_an500.ld")
+
+#: The tools `make` and `make run` call.
+CROSS_TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm")
+
+_OUT_LINE = re.compile(r"^out (\S+) (\d+) (-?\d+):((?: [0-9a-f]{16})*)$")
+_DONE_LINE = re.compile(r"^done: (\d+)$")
+_SIZE_LINE = re.compile(r"^\s*(\d+)\s+(\d+)\s+(\d+)\s+\d+\s+[0-9a-fA-F]+\s")
+
+
+@dataclass(frozen=True)
+class FirmwarePhase:
+    """One exported phase as the firmware sees it: its folder name (``OUT/<name>``), step
+    symbol, work-array entries (sz_arg, sz_res, sz_iw, sz_w), output values per call and
+    the input records (each flat: signature order, column-major, like example_input.txt)."""
+
+    name: str
+    symbol: str
+    sizes: dict[str, int]
+    n_out_values: int
+    records: tuple[tuple[float, ...], ...]
+
+
+@dataclass(frozen=True)
+class FirmwareRun:
+    """What one QEMU run printed: per phase, per record, the step's status and outputs."""
+
+    outputs: dict[str, list[np.ndarray]]
+    statuses: dict[str, list[int]]
+    seconds: float
+
+
+def flat_record(record: StepInputs) -> tuple[float, ...]:
+    """A record's input values in signature order, each input column-major."""
+    return tuple(
+        float(x) for value in record.values() for x in np.asarray(value, dtype=float).ravel("F")
+    )
+
+
+def spread(records: Sequence[StepInputs], count: int = FIRMWARE_RECORDS) -> list[StepInputs]:
+    """`count` records evenly spaced over `records`, first and last included."""
+    if count >= len(records):
+        return list(records)
+    if count == 1:
+        return [records[0]]
+    return [records[round(k * (len(records) - 1) / (count - 1))] for k in range(count)]
+
+
+def firmware_phase(
+    solver: PhaseSolver, sizes: dict[str, int], records: Sequence[StepInputs]
+) -> FirmwarePhase:
+    """The firmware's view of one exported phase (`sizes`: ExportedPhase.sizes)."""
+    fn = solver.function
+    n_out = sum(fn.sparsity_out(i).nnz() for i in range(fn.n_out()))
+    return FirmwarePhase(
+        solver.phase.value, solver.symbol, dict(sizes), n_out, tuple(map(flat_record, records))
+    )
+
+
+def _c_double(x: float) -> str:
+    """An exact C99 literal: hex float, or the math.h macro of a non-finite value."""
+    if math.isnan(x):
+        return "NAN"
+    if math.isinf(x):
+        return "INFINITY" if x > 0 else "-INFINITY"
+    return x.hex()
+
+
+def _phase_block(p: FirmwarePhase) -> str:
+    s = p.symbol
+    n_in = len(p.records[0])
+    values = ",\n".join(
+        "    " + ", ".join(_c_double(x) for x in record[k : k + 4])
+        for record in p.records
+        for k in range(0, n_in, 4)
+    )
+    sz = {k: max(1, p.sizes[k]) for k in ("sz_arg", "sz_res", "sz_iw", "sz_w")}
+    return (
+        f"/* {p.name}: {len(p.records)} records of {n_in} input values; work arrays from the\n"
+        f" * export's sizes, in .work (external RAM, see mps2_an500.ld). */\n"
+        f"static const casadi_real {s}_records[{len(p.records) * n_in}] = {{\n{values}\n}};\n"
+        f"static const casadi_real *{s}_arg[{sz['sz_arg']}];\n"
+        f"static casadi_real *{s}_res[{sz['sz_res']}];\n"
+        f'static casadi_int {s}_iw[{sz["sz_iw"]}] __attribute__((section(".work")));\n'
+        f'static casadi_real {s}_w[{sz["sz_w"]}] __attribute__((section(".work")));\n'
+        f"static casadi_real {s}_outputs[{max(1, p.n_out_values)}];\n"
+    )
+
+
+def _phase_entry(p: FirmwarePhase) -> str:
+    s = p.symbol
+    sz = {k: max(1, p.sizes[k]) for k in ("sz_arg", "sz_res", "sz_iw", "sz_w")}
+    return (
+        f'    {{"{p.name}", {s}, {s}_n_in, {s}_n_out, {s}_sparsity_in, {s}_sparsity_out,\n'
+        f"     {s}_work, {s}_checkout, {s}_release, {s}_incref, {s}_decref,\n"
+        f"     {s}_records, {len(p.records)}, {len(p.records[0])}, {p.n_out_values},\n"
+        f"     {s}_arg, {s}_res, {s}_iw, {s}_w, {s}_outputs,\n"
+        f"     {sz['sz_arg']}, {sz['sz_res']}, {sz['sz_iw']}, {sz['sz_w']}}},\n"
+    )
+
+
+def render_records_h(phases: Sequence[FirmwarePhase]) -> str:
+    """records.h: the phases' headers, recorded inputs, static work arrays, phase table."""
+    includes = "".join(f'#include "{p.symbol}.h"\n' for p in phases)
+    blocks = "\n".join(_phase_block(p) for p in phases)
+    entries = "".join(_phase_entry(p) for p in phases)
+    return (
+        "/* Generated by `uuv-casadi codegen`: the firmware's phases and their recorded\n"
+        " * inputs (exact hex-float literals). Included once, by main.c. */\n"
+        "#ifndef UUV_FIRMWARE_RECORDS_H\n#define UUV_FIRMWARE_RECORDS_H\n\n"
+        f"#include <math.h>\n\n{includes}\n"
+        '#include "firmware.h"\n\n'
+        f"{blocks}\n"
+        f"static const struct fw_phase fw_phases[{len(phases)}] = {{\n{entries}}};\n\n"
+        "#endif\n"
+    )
+
+
+def write_firmware(out: Path, phases: Sequence[FirmwarePhase]) -> Path:
+    """Write ``out/firmware/`` for the phases exported to ``out/<phase.name>/``; returns it.
+
+    Besides the sources it writes ``records_<phase>.txt``, the same records in the
+    example-input format, so a host build can be run on exactly what the firmware runs:
+    ``out/<phase>/<symbol>_example -p out/firmware/records_<phase>.txt``.
+    """
+    if not phases or any(not p.records for p in phases):
+        raise CodegenError("the firmware needs at least one phase with at least one record")
+    for p in phases:
+        if any(len(r) != len(p.records[0]) for r in p.records):
+            raise CodegenError(f"firmware phase {p.name}: records of different lengths")
+    folder = out / "firmware"
+    folder.mkdir(parents=True, exist_ok=True)
+    source = templates_dir() / "firmware"
+    for name in STATIC_FILES:
+        shutil.copyfile(source / name, folder / name)
+    makefile = (source / "Makefile.in").read_text()
+    (folder / "Makefile").write_text(makefile.replace("@@phases", " ".join(p.name for p in phases)))
+    (folder / "records.h").write_text(render_records_h(phases))
+    for p in phases:
+        lines = (" ".join(f"{x:.17g}" for x in record) for record in p.records)
+        (folder / f"records_{p.name}.txt").write_text("\n".join(lines) + "\n")
+    return folder
+
+
+def missing_tools() -> list[str]:
+    """The cross tools (compiler, size, QEMU) that are not on PATH."""
+    return [tool for tool in CROSS_TOOLS if shutil.which(tool) is None]
+
+
+def build_firmware(folder: Path, jobs: int = 2) -> Path:
+    """`make` in the firmware folder (output in folder/make.log); returns firmware.elf."""
+    missing = missing_tools() + ([] if shutil.which("make") else ["make"])
+    if missing:
+        raise CodegenError(f"building the firmware needs {', '.join(missing)} on PATH")
+    log = folder / "make.log"
+    with log.open("w") as handle:
+        proc = subprocess.run(
+            ["make", "-C", str(folder), f"-j{jobs}", "firmware.elf"],
+            stdout=handle,
+            stderr=subprocess.STDOUT,
+            check=False,
+        )
+    elf = folder / "firmware.elf"
+    if proc.returncode != 0 or not elf.is_file():
+        raise CodegenError(f"building the firmware failed (exit {proc.returncode}); see {log}")
+    return elf
+
+
+def firmware_size(elf: Path) -> dict[str, int]:
+    """text, data and bss bytes of an image (``arm-none-eabi-size``, Berkeley format:
+    text = code and constants, data = initialised RAM, bss = zeroed RAM incl. the stack
+    and the work arrays)."""
+    proc = subprocess.run(
+        ["arm-none-eabi-size", str(elf)], capture_output=True, text=True, check=False
+    )
+    rows = [m for line in proc.stdout.splitlines() if (m := _SIZE_LINE.match(line))]
+    if proc.returncode != 0 or len(rows) != 1:
+        raise CodegenError(f"arm-none-eabi-size {elf} failed: {proc.stderr.strip()[:200]}")
+    text, data, bss = map(int, rows[0].groups())
+    return {"text": text, "data": data, "bss": bss}
+
+
+def parse_firmware_output(text: str) -> tuple[dict[str, list[np.ndarray]], dict[str, list[int]]]:
+    """Outputs and statuses from the firmware's ``out <phase> <record> <status>: <bits>...``
+    lines; the records of each phase must come in order and a ``done: 0`` line must end
+    the output."""
+    outputs: dict[str, list[np.ndarray]] = {}
+    statuses: dict[str, list[int]] = {}
+    done = None
+    for line in text.splitlines():
+        if match := _OUT_LINE.match(line.strip()):
+            phase, record, status, bits = match.groups()
+            if int(record) != len(outputs.setdefault(phase, [])):
+                raise CodegenError(f"firmware output: record {record} of {phase} out of order")
+            outputs[phase].append(np.frombuffer(bytes.fromhex(bits.replace(" ", "")), ">f8"))
+            statuses.setdefault(phase, []).append(int(status))
+        elif match := _DONE_LINE.match(line.strip()):
+            done = int(match.group(1))
+    if done != 0:
+        raise CodegenError(f"the firmware did not finish cleanly: {text.strip()[-300:]!r}")
+    return outputs, statuses
+
+
+def run_firmware(folder: Path, timeout_s: float = 120.0) -> FirmwareRun:
+    """Run firmware.elf under ``qemu-system-arm -M mps2-an500 -semihosting`` and parse it."""
+    if shutil.which("qemu-system-arm") is None:
+        raise CodegenError("running the firmware needs qemu-system-arm on PATH")
+    cmd = ["qemu-system-arm", "-M", "mps2-an500", "-semihosting", "-nographic",
+           "-monitor", "none", "-kernel", str(folder / "firmware.elf")]  # fmt: skip
+    start = time.perf_counter()
+    try:
+        proc = subprocess.run(
+            cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=timeout_s
+        )
+    except subprocess.TimeoutExpired as exc:
+        raise CodegenError(f"the firmware did not finish within {timeout_s:.0f} s") from exc
+    seconds = time.perf_counter() - start
+    text = proc.stdout + proc.stderr
+    if proc.returncode != 0:
+        raise CodegenError(f"the firmware failed (exit {proc.returncode}): {text.strip()[-300:]}")
+    outputs, statuses = parse_firmware_output(text)
+    return FirmwareRun(outputs, statuses, seconds)
