@@ -1,0 +1,236 @@
+"""The C export on two non-x86 CPUs, under QEMU: the example program cross-compiled for
+aarch64 Linux (static, run by qemu-aarch64) and the bare-metal Cortex-M7 firmware of
+`uuv-casadi codegen` (run by qemu-system-arm on the mps2-an500 board). Every output of
+every record must equal the independent host build's to 1e-9 relative."""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uuv_casadi.codegen.compiler import CodegenError, find_compiler
+from uuv_casadi.codegen.example import example_outputs
+from uuv_casadi.codegen.firmware import (
+    FirmwarePhase,
+    build_firmware,
+    firmware_size,
+    parse_firmware_output,
+    render_records_h,
+    run_firmware,
+    spread,
+    write_firmware,
+)
+from uuv_casadi.formulation.phase import Phase
+
+from .conftest import PAPER, scenario_variant
+
+#: |ours - host| <= REL * max(1, |host|), entry by entry.
+REL = 1e-9
+AARCH64_CC = "aarch64-linux-gnu-gcc"
+AARCH64_CFLAGS = "-std=c99 -O2 -Wall -Wextra -Werror"
+EM_AARCH64 = (183).to_bytes(2, "little")
+PHASES = [phase.value for phase in Phase]
+HEAP_SYMBOLS = {"malloc", "_malloc_r", "calloc", "realloc", "free", "_free_r", "_sbrk", "_sbrk_r"}
+
+
+def symbol(phase: str) -> str:
+    return f"uuv_{phase}_step"
+
+
+def need(*tools: str) -> None:
+    for tool in tools:
+        if shutil.which(tool) is None:
+            pytest.skip(f"{tool} not installed")
+
+
+def run_all(jobs: list[tuple[list[str], Path]]) -> None:
+    """Run commands concurrently, each writing to its log; fail with the log's tail."""
+    procs = []
+    for cmd, log in jobs:
+        handle = log.open("w")
+        procs.append((subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT), handle))
+    for (cmd, log), (proc, handle) in zip(jobs, procs, strict=True):
+        proc.wait()
+        handle.close()
+        assert proc.returncode == 0, (
+            f"{' '.join(cmd)}: exit {proc.returncode}\n" + (log.read_text()[-3000:])
+        )
+
+
+def codegen(config: Path, out: Path) -> None:
+    """`uuv-casadi codegen` (the build cache as configured: DAQP's sources are fetched once)."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "uuv_casadi.cli", "codegen", str(config), "--out", str(out)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+
+
+def _use_qrqp(data: dict) -> None:
+    for spec in data["mpc"]["phases"].values():
+        spec["solver"] = "qrqp"
+
+
+@pytest.fixture(scope="module")
+def export(tmp_path_factory) -> Path:
+    """`uuv-casadi codegen` of the paper config, whose export ships DAQP's C sources in
+    OUT/daqp. An export without that folder links DAQP from the x86 casadi wheel, so then
+    a copy of the config with `solver: qrqp` is exported instead."""
+    root = tmp_path_factory.mktemp("cross")
+    out = root / "paper"
+    codegen(PAPER, out)
+    if (out / "daqp").is_dir():
+        return out
+    out = root / "qrqp"  # fallback while DAQP comes from the wheel: remove with it
+    codegen(scenario_variant(root, _use_qrqp), out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def host(export):
+    """Each phase's example built by its own Makefile for this machine."""
+    need("make")
+    run_all(
+        [
+            (["make", "-C", str(export / p), f"CC={find_compiler()}", f"{symbol(p)}_example"],
+             export / p / "make-host.log")
+            for p in PHASES
+        ]
+    )  # fmt: skip
+    return {p: export / p / f"{symbol(p)}_example" for p in PHASES}
+
+
+def host_outputs(host, phase: str, records: Path) -> list[np.ndarray]:
+    outputs = example_outputs(host[phase], records)
+    n_records = len(records.read_text().splitlines())
+    assert len(outputs) == n_records > 1
+    assert all(np.all(np.isfinite(o)) and np.any(o != 0) for o in outputs)
+    assert not np.array_equal(outputs[0], outputs[-1])  # the records reach the step
+    return outputs
+
+
+def assert_same(ours: list[np.ndarray], host: list[np.ndarray], what: str) -> None:
+    assert len(ours) == len(host), f"{what}: {len(ours)} records, host {len(host)}"
+    for k, (a, b) in enumerate(zip(ours, host, strict=True)):
+        assert a.shape == b.shape, f"{what} record {k}: {a.shape} values, host {b.shape}"
+        ok = (np.abs(a - b) <= REL * np.maximum(1.0, np.abs(b))) | (a == b)
+        bad = np.flatnonzero(~ok)[:5]
+        assert bad.size == 0, f"{what} record {k}: entries {bad}: {a[bad]} vs host {b[bad]}"
+
+
+def cross_build_example(folder: Path) -> list[str]:
+    """The command building a phase's example for aarch64 Linux, statically linked: the
+    Makefile if it has an LDFLAGS hook, else every .c of the folder (main.c first) and of
+    ../daqp/src, compiled and linked in one command."""
+    target = f"{symbol(folder.name)}_example"
+    if "LDFLAGS" in (folder / "Makefile").read_text():
+        return ["make", "-C", str(folder), f"CC={AARCH64_CC}", f"CFLAGS={AARCH64_CFLAGS}",
+                "LDFLAGS=-static", target]  # fmt: skip
+    daqp = folder.parent / "daqp"
+    sources = [folder / "main.c"] + [c for c in sorted(folder.glob("*.c")) if c.name != "main.c"]
+    sources += sorted((daqp / "src").glob("*.c"))
+    return [AARCH64_CC, *AARCH64_CFLAGS.split(), "-Wno-unused-parameter", f"-I{folder}",
+            f"-I{daqp / 'include'}", *map(str, sources), "-static", "-lm",
+            "-o", str(folder / target)]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_aarch64_linux_equals_host(export, host, tmp_path):
+    need(AARCH64_CC, "qemu-aarch64")
+    cross = tmp_path / "aarch64"
+    shutil.copytree(export, cross, ignore=shutil.ignore_patterns("*_example", "*.o", "*.a"))
+    run_all([(cross_build_example(cross / p), cross / p / "make-aarch64.log") for p in PHASES])
+    for p in PHASES:
+        exe = cross / p / f"{symbol(p)}_example"
+        assert exe.read_bytes()[18:20] == EM_AARCH64  # ELF e_machine: not a host binary
+        records = export / p / "example_input.txt"
+        ours = example_outputs(exe, records, runner=("qemu-aarch64",))
+        assert_same(ours, host_outputs(host, p, records), f"aarch64 {p}")
+
+
+@pytest.mark.slow
+def test_cortex_m7_firmware_equals_host(export, host):
+    need("make", "arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size")
+    need("qemu-system-arm")
+    folder = export / "firmware"
+    elf = build_firmware(folder)
+    nm = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True)
+    linked = {line.split()[-1] for line in nm.stdout.splitlines()}
+    assert not linked & HEAP_SYMBOLS, linked & HEAP_SYMBOLS
+    # DAQP's setup functions call malloc, so the archive-member list may name newlib's
+    # malloc.o; --gc-sections must have dropped every section of it from the image.
+    link_map = (folder / "firmware.map").read_text()
+    members = link_map.split("Discarded input sections")[0]
+    image = link_map.split("Linker script and memory map")[1]
+    assert "libm.a(" in members and "libc.a(" in members  # newlib is what is linked
+    assert not re.search(r"malloc|_sbrk|_free_r", image)
+    sizes = firmware_size(elf)
+    assert sizes["text"] > 10_000 and sizes["bss"] > 64 * 1024, sizes  # code; stack + work
+    run = run_firmware(folder, timeout_s=120)
+    assert set(run.outputs) == set(PHASES)
+    for p in PHASES:
+        records = folder / f"records_{p}.txt"
+        assert run.statuses[p] == [0] * len(run.outputs[p])
+        assert_same(run.outputs[p], host_outputs(host, p, records), f"cortex-m7 {p}")
+
+
+def _bits(x: float) -> str:
+    return struct.pack(">d", x).hex()
+
+
+def test_firmware_output_is_parsed_exactly():
+    values = [1.0, -0.1, 5e-324, -0.0, math.inf]
+    text = (
+        "noise from QEMU\n"
+        f"out long 0 0: {' '.join(map(_bits, values))}\n"
+        f"out long 1 3: {_bits(2.5)}\n"
+        "done: 0\n"
+    )
+    outputs, statuses = parse_firmware_output(text)
+    assert [o.tolist() for o in outputs["long"]] == [values, [2.5]]
+    assert np.signbit(outputs["long"][0][3]) and statuses == {"long": [0, 3]}
+    for bad in (text.replace("done: 0", "done: 1"), text.replace("done: 0\n", ""),
+                text.replace("out long 1", "out long 2")):  # fmt: skip
+        with pytest.raises(CodegenError):
+            parse_firmware_output(bad)
+
+
+def test_records_h_holds_the_exact_records(tmp_path):
+    records = ((0.1, -1e-300, 6.0, 2.0 / 3.0), (math.pi, 0.0, -0.0, 1e300))
+    phase = FirmwarePhase("long", "uuv_long_step", {"sz_arg": 11, "sz_res": 5, "sz_iw": 0,
+                          "sz_w": 7}, 3, records)  # fmt: skip
+    folder = write_firmware(tmp_path, [phase])
+    text = (folder / "records.h").read_text()
+    assert text == render_records_h([phase])
+    body = text.split("uuv_long_step_records[8] = {")[1].split("};")[0]
+    literals = [float.fromhex(v) for v in body.replace(",", " ").split()]
+    assert literals == [x for r in records for x in r]
+    assert "uuv_long_step_iw[1]" in text and "uuv_long_step_w[7]" in text  # never size 0
+    rows = (folder / "records_long.txt").read_text().splitlines()
+    assert [tuple(map(float, row.split())) for row in rows] == list(records)
+    assert "PHASES = long\n" in (folder / "Makefile").read_text()
+    with pytest.raises(CodegenError):
+        write_firmware(tmp_path, [FirmwarePhase("long", "s", phase.sizes, 3, ((1.0,), ()))])
+
+
+def test_spread_keeps_first_and_last():
+    assert spread(list(range(20)), 4) == [0, 6, 13, 19]
+    assert spread(list(range(3)), 4) == [0, 1, 2] and spread(list(range(5)), 1) == [0]
+
+
+def test_cli_writes_the_firmware(export):
+    folder = export / "firmware"
+    for name in ("Makefile", "main.c", "startup.c", "firmware.h", "mps2_an500.ld", "records.h"):
+        assert (folder / name).is_file(), name
+    for p in PHASES:
+        rows = (folder / f"records_{p}.txt").read_text().splitlines()
+        example = (export / p / "example_input.txt").read_text().splitlines()
+        assert 3 <= len(rows) <= 5 and rows[0] == example[0] and rows[-1] == example[-1]
