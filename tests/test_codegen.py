@@ -61,10 +61,12 @@ def test_compiled_equals_in_process(solvers, compiled, record, phase):
     for step in steps[:: max(1, len(steps) // 8)] + example_inputs(solvers[phase], 3):
         ours = call_step(solvers[phase].function, step)
         theirs = call_step(compiled[phase].function, step)
+        fast = compiled[phase].caller(step)  # the controller's buffered call
         for name in STEP_OUTPUTS:
             np.testing.assert_allclose(
                 getattr(theirs, name), getattr(ours, name), rtol=1e-9, atol=1e-9
             )
+            np.testing.assert_array_equal(getattr(fast, name), getattr(theirs, name))
 
 
 def test_cache_is_reused(scenario, solvers, compiled, build_dir):

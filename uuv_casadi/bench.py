@@ -28,7 +28,7 @@ from uuv_casadi.codegen.export import export_solvers, write_example_input
 from uuv_casadi.controller.mpc import RESIDUAL_TOLERANCE
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.qp import Formulation
-from uuv_casadi.formulation.signature import STEP_INPUTS, StepInputs, call_step
+from uuv_casadi.formulation.signature import STEP_INPUTS, StepInputs
 from uuv_casadi.formulation.solvers import Execution, PhaseSolver, build_phase_solvers
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.tracking import tracking_run
@@ -106,10 +106,10 @@ def recorded_inputs(
 def time_backend(solver: PhaseSolver, steps: list[StepInputs]) -> dict[str, Any]:
     """Per-step wall time [ms] of `solver` over recorded `steps`, and QP iterations if known."""
     times, iterations, failures = [], [], 0
-    call_step(solver.function, steps[0])  # load / warm the code
+    solver.caller(steps[0])  # load / warm the code
     for step in steps:
         t0 = time.perf_counter()
-        out = call_step(solver.function, step)
+        out = solver.caller(step)
         times.append((time.perf_counter() - t0) * 1e3)
         residual = float(np.ravel(out.residual)[0])
         if not (np.all(np.isfinite(out.du)) and residual <= RESIDUAL_TOLERANCE):

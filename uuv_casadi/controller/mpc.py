@@ -26,7 +26,7 @@ import numpy as np
 from uuv_casadi.controller.interface import Command, Measurement, Reference, StepSpec
 from uuv_casadi.discretisation.hold import Hold, Method, discretise
 from uuv_casadi.formulation.phase import Phase
-from uuv_casadi.formulation.signature import STEP_OUTPUTS, StepInputs, StepOutputs, call_step
+from uuv_casadi.formulation.signature import STEP_OUTPUTS, StepInputs, StepOutputs
 from uuv_casadi.formulation.solvers import PhaseSolver
 from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS, controller_layout
 from uuv_casadi.model.params import RpmLag
@@ -142,7 +142,7 @@ class MpcController:
             self.rejected_inputs += 1
         else:
             try:
-                out = call_step(self.solver.function, inputs)
+                out = self.solver.caller(inputs)
             except RuntimeError:
                 pass
         solve_ms = (time.perf_counter() - started) * 1e3

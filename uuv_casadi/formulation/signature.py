@@ -109,3 +109,39 @@ def call_step(function: ca.Function, inputs: StepInputs[Any]) -> StepOutputs[np.
     """Evaluate a step Function on numeric inputs, by input name; numpy outputs."""
     out = function.call(inputs.as_dict())
     return StepOutputs(**{name: np.array(out[name]) for name in STEP_OUTPUTS})
+
+
+class StepCaller:
+    """The hot-path call of one step Function: CasADi's FunctionBuffer on preallocated
+    numpy arrays, so a call costs copying the inputs in and the outputs out (about 10 us)
+    instead of building DMs from numpy and back (about 190 us for the compiled step).
+
+    Same results and output shapes as `call_step`; raises RuntimeError if the Function
+    reports a failure. One caller per Function and thread (it owns its buffers).
+    """
+
+    def __init__(self, function: ca.Function) -> None:
+        check_signature(function)
+        dense = all(function.sparsity_in(i).is_dense() for i in range(function.n_in())) and all(
+            function.sparsity_out(i).is_dense() for i in range(function.n_out())
+        )
+        if not dense:
+            raise ValueError(f"{function.name()}: StepCaller needs dense inputs and outputs")
+        self.function = function
+        self._buffer, self._trigger = function.buffer()
+        self._inputs = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
+        self._outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
+        self._shapes = [function.size_out(i) for i in range(function.n_out())]
+        for i, array in enumerate(self._inputs):
+            self._buffer.set_arg(i, memoryview(array))
+        for i, array in enumerate(self._outputs):
+            self._buffer.set_res(i, memoryview(array))
+
+    def __call__(self, inputs: StepInputs[Any]) -> StepOutputs[np.ndarray]:
+        for array, name in zip(self._inputs, STEP_INPUTS, strict=True):
+            array[:] = np.ravel(getattr(inputs, name), order="F")
+        self._trigger()
+        if self._buffer.ret() != 0:
+            raise RuntimeError(f"{self.function.name()} failed (status {self._buffer.ret()})")
+        pairs = zip(self._outputs, self._shapes, strict=True)
+        return StepOutputs(*(a.reshape(shape, order="F").copy() for a, shape in pairs))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from enum import Enum
 
@@ -10,7 +11,7 @@ import casadi as ca
 
 from uuv_casadi.formulation.phase import MpcConfig, Phase, PhaseSpec
 from uuv_casadi.formulation.qp import Formulation, StepProblem, build_step_function
-from uuv_casadi.formulation.signature import check_signature
+from uuv_casadi.formulation.signature import StepCaller, check_signature
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scheduling.qlpv import ControllerModel, build_controller_model
@@ -37,6 +38,11 @@ class PhaseSolver:
 
     def __post_init__(self) -> None:
         check_signature(self.function)
+
+    @functools.cached_property
+    def caller(self) -> StepCaller:
+        """The fast call of `function` (preallocated buffers; see `StepCaller`)."""
+        return StepCaller(self.function)
 
     @property
     def symbol(self) -> str:
