@@ -46,14 +46,23 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from uuv_casadi.codegen.compiled import solver_key
-    from uuv_casadi.codegen.export import example_inputs, export_phase, write_example_input
+    from uuv_casadi.codegen.export import (
+        example_inputs,
+        export_daqp,
+        export_phase,
+        write_example_input,
+    )
     from uuv_casadi.codegen.firmware import firmware_phase, spread, write_firmware
+    from uuv_casadi.codegen.generate import uses_daqp_glue
     from uuv_casadi.formulation.solvers import build_phase_solvers
     from uuv_casadi.scenario import load_scenario
 
     scenario = load_scenario(args.config)
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
     out = Path(args.out)
+    if any(uses_daqp_glue(s) for s in solvers.values()):
+        daqp = export_daqp(out, Path(args.daqp_source) if args.daqp_source else None)
+        print(f"{daqp}: DAQP's C sources (MIT, from the PyPI sdist), shared by the phases")
     firmware_phases = []
     for phase, solver in solvers.items():
         key = solver_key(solver)
@@ -194,6 +203,12 @@ def build_parser() -> argparse.ArgumentParser:
     codegen = sub.add_parser("codegen", help="export each phase's MPC step as C")
     codegen.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
     codegen.add_argument("--out", required=True, help="output folder; one subfolder per phase")
+    codegen.add_argument(
+        "--daqp-source",
+        metavar="PATH",
+        help="the daqp 0.5.1 sdist (daqp-0.5.1.tar.gz) or its unpacked folder, for machines "
+        "without network (default: downloaded once from PyPI into the build cache)",
+    )
     codegen.set_defaults(handler=_cmd_codegen)
 
     run = sub.add_parser("run", help="simulate one docking mission")
