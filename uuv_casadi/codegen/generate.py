@@ -47,10 +47,11 @@ def render(name: str, values: dict) -> str:
 class StepLayout:
     """Where the DAQP step keeps everything, in entries of w (doubles) and iw.
 
-    Persistent regions (the QP and its solution) come first; the scratch region after
-    them is shared by qp_data's work, DAQP's workspace and post's work, which never live
-    at the same time. DAQP's integer arrays (two constraint senses and the working set)
-    open iw, packed two ints per casadi_int.
+    Persistent regions (the QP in LDP form and its solution) come first; the scratch region
+    after them is shared by qp_data's work, DAQP's workspace and post's work, which never
+    live at the same time. DAQP's M is the problem's M itself: with no Hessian, DAQP copies
+    A into M and normalises its rows, so the two may be one array. DAQP's integer arrays
+    (two constraint senses and the working set) open iw, packed two ints per casadi_int.
     """
 
     doubles: tuple[tuple[str, int, int], ...]  # (name, offset, size)
@@ -78,14 +79,13 @@ def step_layout(parts: QpParts, n_states: int) -> StepLayout:
     n, rows = parts.n_z, parts.n_rows
     con = n + rows
     persistent = [
-        ("A", n * rows), ("H", n * n), ("F", n), ("LOWER", con), ("UPPER", con),
-        ("SKIP", 1), ("OFFSET", n_states), ("Z", n),
+        ("M", n * rows), ("F", n), ("LOWER", con), ("UPPER", con), ("SKIP", 1),
+        ("RINV", n * n), ("OFFSET", n_states), ("Y", n),
     ]  # fmt: skip
     daqp = [
-        ("M", n * rows), ("DUPPER", con), ("DLOWER", con), ("SCALING", con),
-        ("RINV", n * (n + 1) // 2), ("V", n), ("LAM", n + 1), ("LAM_STAR", n + 1),
-        ("D", n + 1), ("XLDL", n + 1), ("ZLDL", n + 1), ("L", (n + 1) * (n + 2) // 2),
-        ("U", n), ("XOLD", n),
+        ("DUPPER", con), ("DLOWER", con), ("SCALING", con), ("V", n), ("LAM", n + 1),
+        ("LAM_STAR", n + 1), ("D", n + 1), ("XLDL", n + 1), ("ZLDL", n + 1),
+        ("L", (n + 1) * (n + 2) // 2), ("U", n), ("XOLD", n),
     ]  # fmt: skip
     doubles, offset = [], 0
     for name, size in persistent:

@@ -1,8 +1,8 @@
 """The condensed QP of one phase as two CasADi Functions shaped for a small CPU.
 
-`qp_data` maps the step inputs to DAQP's dense problem (H, f, A row-major, bounds) plus
-what `post` needs; `post` maps the QP's solution back to the step's outputs and checks
-it. Between them sits the QP solver: CasADi's `conic` in-process, DAQP called directly on
+`qp_data` maps the step inputs to the QP in DAQP's least-distance form plus what `post`
+needs; `post` maps the QP's solution back to the step's outputs and checks it. Between
+them sits the QP solver: CasADi's `conic` in-process, DAQP called directly on
 caller-owned memory in the generated C (`codegen/templates/step.c.in`).
 
 Why two functions and scalar kernels. Written as dense MX matrix algebra, the condensing
@@ -12,7 +12,7 @@ call of a scalar (SX) kernel that exploits the model's structural zeros, chained
 horizon in an MX graph: the work memory is the kernel's carry, the stacked outputs and
 the constraint rows, and the code is one loop body per kernel.
 
-Math (PAPER.md §6, as in `qp.condensed_prediction`). With G_l = C A^l, S_j = sum_{l<j} G_l,
+Math (PAPER.md §6). With G_l = C A^l, S_j = sum_{l<j} G_l,
 Q_s = sum_{l<s} G_l B0, Q'_s = sum_{l<s} G_l B1, the output at step j = 1..Np is
     y_j = G_j x + S_j drive + sum_k R_{j-k} dU_k,  drive = d + (B0 + B1) u_end,
 with R_s = Q_s (ZOH) or Q_{s-1} + Q'_s (FOH), R_{<=0} = 0. The kernel at step j carries
@@ -20,6 +20,13 @@ with R_s = Q_s (ZOH) or Q_{s-1} + Q'_s (FOH), R_{<=0} = 0. The kernel at step j 
     F_d += R_j' W R_{j-d}  (d < Nc),   grad_k += R_{j-k}' W (y_j^free - ref_j),
 so H_{k,k+d} = F_d after step Np - k (Theta' W Theta without forming Theta) and the
 gradient is 2 grad. At constrained steps it also emits the soft-constraint rows.
+
+The LDP form. With H = R'R (Cholesky) and y = R z, min 1/2 z'Hz + f'z s.t. A z in bounds
+is min 1/2 |y|^2 + (R^-T f)'y s.t. A R^-1 y in bounds: what DAQP solves internally. Doing
+the transform here, with R^-1 upper triangular, costs n(n+1)/2 products per row in a
+straight-line kernel instead of DAQP's generic loop (a third of the step's time before);
+DAQP is then handed H = I (in-process) or no Hessian (the C step), which it treats
+exactly, and the slacks' bounds z_s >= 0 become rows of R^-1.
 """
 
 from __future__ import annotations
@@ -40,18 +47,19 @@ QP_DATA_LIMIT = 1e100
 _LARGEST_FLOAT = float(np.finfo(float).max)
 
 #: qp_data's outputs: DAQP's problem, then what post needs.
-QP_OUTPUTS = ("a_t", "h", "f", "lower", "upper", "skip", "offset")
+QP_OUTPUTS = ("m_t", "f", "lower", "upper", "skip", "rinv", "offset")
 #: post's extra inputs, after the step inputs.
-POST_EXTRA_INPUTS = ("z", "skip", "offset")
+POST_EXTRA_INPUTS = ("y", "skip", "rinv", "offset")
 
 
 @dataclass(frozen=True)
 class QpParts:
     """The two halves of a condensed step and the QP's dimensions.
 
-    qp_data: step inputs -> QP_OUTPUTS. a_t (n_z x n_rows: A transposed, i.e. A
-    row-major), h (n_z x n_z), f (n_z), lower/upper (n_z + n_rows: bounds on z, then on A z),
-    skip (1 if the data are not a sane QP: do not solve), offset (n: the output d).
+    qp_data: step inputs -> QP_OUTPUTS, the QP in DAQP's LDP form min 1/2 |y|^2 + f'y
+    s.t. lower <= [y; M y] <= upper, with z = rinv y: m_t (n_z x n_rows: M transposed, i.e.
+    M row-major), f (n_z), lower/upper (n_z + n_rows), skip (1 if the data are not a sane
+    QP: do not solve), rinv (n_z x n_z, upper triangular), offset (n: the output d).
     post: step inputs + POST_EXTRA_INPUTS -> step outputs.
     """
 
@@ -169,9 +177,22 @@ def _prologue(model, phase: PhaseSpec) -> ca.Function:
     )
 
 
+def _upper_inverse(r: ca.SX) -> ca.SX:
+    """The inverse of an upper-triangular SX matrix by back substitution (n^3/6 products,
+    where a general symbolic inverse would expand the whole matrix)."""
+    n = r.shape[0]
+    x = ca.SX(n, n)
+    for j in range(n):
+        x[j, j] = 1 / r[j, j]
+        for i in range(j - 1, -1, -1):
+            x[i, j] = -ca.dot(r[i, i + 1 : j + 1].T, x[i + 1 : j + 1, j]) / r[i, i]
+    return x
+
+
 def _finish(phase: PhaseSpec, problem, m: int, n_upper: int) -> ca.Function:
-    """(F snapshots, grad, u_end, du_guess, constraint uppers) -> (h, f, lower, upper, skip),
-    in SX: H from the Toeplitz sums, f, DAQP's bounds [z; A z] and the ill-posed flag."""
+    """(F snapshots, grad, u_end, du_guess, constraint uppers) -> (f, lower, upper, skip,
+    rinv, slack_rows), in SX: the QP min 1/2 z'Hz + f'z in the LDP variable y = R z
+    (H = R'R, module docstring), DAQP's bounds [y; rows] and the ill-posed flag."""
     moves, n_soft = phase.moves, len(problem.soft_families)
     n_du = m * moves
     snapshots = [ca.SX.sym(f"F{k}", N_OUTPUTS, N_OUTPUTS * moves) for k in range(moves)]
@@ -187,25 +208,40 @@ def _finish(phase: PhaseSpec, problem, m: int, n_upper: int) -> ca.Function:
     hess = hess + 2 * phase.move_weight * ca.DM.eye(n_du)
     h = ca.diagcat(hess, 2 * phase.slack_weight * ca.DM.eye(n_soft))
     f = ca.vertcat(2 * ca.vec(grad), phase.slack_linear_weight * ca.DM.ones(n_soft))
-    lower = [-ca.inf * ca.DM.ones(n_du), ca.DM.zeros(n_soft)]
-    upper = [ca.inf * ca.DM.ones(n_du + n_soft)]
+    rinv = _upper_inverse(ca.chol(h))
+    f_ldp = rinv.T @ f
+    n_z = n_du + n_soft
+    lower = [-ca.inf * ca.DM.ones(n_z)]
+    upper = [ca.inf * ca.DM.ones(n_z)]
     pinv = problem.allocation_pinv
     if phase.constraints.thrust:
         held = ca.repmat(ca.DM(pinv) @ u_end, moves, 1)
         bound = problem.max_thrust_N * ca.DM.ones(pinv.shape[0] * moves)
         lower.append(-bound - held)
         upper.append(bound - held)
-    lower.append(-ca.inf * ca.DM.ones(n_upper))
-    upper.append(uppers)
+    lower += [-ca.inf * ca.DM.ones(n_upper), ca.DM.zeros(n_soft)]
+    upper += [uppers, ca.inf * ca.DM.ones(n_soft)]
     lower, upper = ca.vertcat(*lower), ca.vertcat(*upper)
     # Never hand the solver NaN, inf, absurd magnitudes or crossed bounds: such a step skips
-    # the QP (z = 0) and its residual is +inf. Every entry of the prediction reaches a
-    # diagonal entry of H (a sum of squares), so diag(H), f, the bounds and the warm start
-    # cover all of the QP's data at a fraction of checking H and A.
-    data = ca.vertcat(ca.diag(h), f, ca.vec(du_guess))
+    # the QP (y = 0) and its residual is +inf. Every entry of the prediction reaches a
+    # diagonal entry of H (a sum of squares), so diag(H), f, the factor's diagonal, the
+    # bounds and the warm start cover all of the QP's data at a fraction of checking A.
+    data = ca.vertcat(ca.diag(h), f, ca.diag(rinv), f_ldp, ca.vec(du_guess))
     skip = ca.logic_or(_any_beyond(data, QP_DATA_LIMIT), _any_crossed(lower, upper))
-    outputs = [ca.densify(v) for v in (h, f, lower, upper, skip)]
+    slack_rows = rinv[n_du:, :].T  # z_slack = rinv[n_du:, :] y >= 0
+    outputs = [ca.densify(v) for v in (f_ldp, lower, upper, skip, rinv, slack_rows)]
     return ca.Function("finish", [*snapshots, grad, u_end, du_guess, uppers], outputs)
+
+
+def _ldp_rows(n_z: int, rows: int | ca.DM) -> ca.Function:
+    """(rows of A as columns, rinv) -> the same rows of M = A rinv, as columns (rinv upper
+    triangular: n(n+1)/2 products a row). A constant block (the thrust rows) is built in,
+    so its structural zeros cost nothing."""
+    rinv = ca.SX.sym("rinv", ca.Sparsity.upper(n_z))
+    if isinstance(rows, ca.DM):
+        return ca.Function("ldp_const_rows", [rinv], [ca.densify(rinv.T @ ca.sparsify(rows))])
+    a = ca.SX.sym("a", n_z, rows)
+    return ca.Function(f"ldp_rows{rows}", [a, rinv], [ca.densify(rinv.T @ a)])
 
 
 def _thrust_rows(phase: PhaseSpec, problem) -> ca.DM:
@@ -253,23 +289,34 @@ def build_qp_parts(name: str, model, phase: PhaseSpec, problem, inputs) -> QpPar
 
     if phase.constraints.thrust:
         columns.insert(0, _thrust_rows(phase, problem))
-    a_t = ca.horzcat(*columns) if columns else ca.MX(n_z, 0)
+    n_rows = sum(c.shape[1] for c in columns)
     upper_rows = ca.vertcat(*uppers) if uppers else ca.MX(0, 1)
     finish = _finish(phase, problem, m, upper_rows.shape[0])
-    h, f, lower, upper, skip = finish(
+    f, lower, upper, skip, rinv, slack_rows = finish(
         *[snapshots[k] for k in range(moves)], carry[6], inp.u_end, inp.du_guess, upper_rows
     )
+    upper_rinv = ca.project(rinv, ca.Sparsity.upper(n_z))
+    row_kernels: dict[int, ca.Function] = {}
+    m_t = []
+    for block in columns:
+        if isinstance(block, ca.DM):
+            m_t.append(_ldp_rows(n_z, block)(upper_rinv))
+        else:
+            width = block.shape[1]
+            kernel = row_kernels.setdefault(width, _ldp_rows(n_z, width))
+            m_t.append(kernel(block, upper_rinv))
+    m_t = ca.horzcat(*m_t, slack_rows)
     qp_data = ca.Function(
         f"{name}_qp",
         inp.values(),
-        [a_t, h, f, lower, upper, skip, offset],  # a_t first: its blocks go straight in
+        [m_t, f, lower, upper, skip, rinv, offset],
         list(inp.as_dict()),
         list(QP_OUTPUTS),
     )
     post = _post_function(name, model, phase, problem, inp, n_z, horizon)
     thrust_rows = problem.allocation_pinv.shape[0] * moves if phase.constraints.thrust else 0
-    assert a_t.shape[1] == thrust_rows + len(steps) * _rows_per_step(families, phase)
-    return QpParts(qp_data, post, n_z, a_t.shape[1])
+    assert n_rows == thrust_rows + len(steps) * _rows_per_step(families, phase)
+    return QpParts(qp_data, post, n_z, n_rows + len(families))
 
 
 def _rollout_kernel(model, phase: PhaseSpec, sparsity) -> ca.Function:
@@ -284,15 +331,17 @@ def _rollout_kernel(model, phase: PhaseSpec, sparsity) -> ca.Function:
 
 
 def _post_function(name, model, phase, problem, inp, n_z: int, horizon: int) -> ca.Function:
-    """(step inputs, z, skip, offset) -> step outputs. The prediction is recomputed by the
+    """(step inputs, y, skip, rinv, offset) -> step outputs, z = rinv y. The prediction is
+    recomputed by the
     one-step recursion, not from the condensed matrices, so the residual (the largest
     violation of the returned point) also checks the condensing."""
     m, moves = model.n_inputs, phase.moves
     n_du = m * moves
     families = problem.soft_families
-    z = ca.MX.sym("z", n_z)
-    skip = ca.MX.sym("skip")
+    y_ldp, skip = ca.MX.sym("y", n_z), ca.MX.sym("skip")
+    rinv = ca.MX.sym("rinv", n_z, n_z)
     offset = ca.MX.sym("offset", model.n_states)
+    z = ca.project(rinv, ca.Sparsity.upper(n_z)) @ y_ldp
     du = ca.reshape(z[:n_du], m, moves)
     slack = z[n_du:]
 
@@ -330,7 +379,7 @@ def _post_function(name, model, phase, problem, inp, n_z: int, horizon: int) -> 
     outputs = StepOutputs(du, y_pred, slack, residual, offset)
     return ca.Function(
         f"{name}_post",
-        [*inp.values(), z, skip, offset],
+        [*inp.values(), y_ldp, skip, rinv, offset],
         outputs.values(),
         [*inp.as_dict(), *POST_EXTRA_INPUTS],
         list(STEP_OUTPUTS),

@@ -179,16 +179,16 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem):
     qp = ca.conic(
         f"{name}_conic",
         phase.solver.value,
-        {"h": ca.Sparsity.dense(n_z, n_z), "a": ca.Sparsity.dense(n_rows, n_z)},
+        {"h": ca.Sparsity.diag(n_z), "a": ca.Sparsity.dense(n_rows, n_z)},
         _solver_options(phase),
     )
     lower, upper = data["lower"], data["upper"]
-    x0 = ca.vertcat(ca.vec(inp.du_guess), ca.DM.zeros(n_z - inp.du_guess.numel()))
-    z = _skippable(qp)(
-        data["skip"], data["h"], data["f"], data["a_t"].T, lower[n_z:], upper[n_z:],
+    x0 = ca.DM.zeros(n_z)  # DAQP ignores the initial point
+    y = _skippable(qp)(
+        data["skip"], ca.DM.eye(n_z), data["f"], data["m_t"].T, lower[n_z:], upper[n_z:],
         lower[:n_z], upper[:n_z], x0, ca.DM.zeros(n_z), ca.DM.zeros(n_rows), ca.DM(), ca.DM(),
     )[0]  # fmt: skip
-    extra = [z] + [data[k] for k in POST_EXTRA_INPUTS[1:]]
+    extra = [y] + [data[k] for k in POST_EXTRA_INPUTS[1:]]
     outputs = StepOutputs(*parts.post(*inp.values(), *extra))
     return step_function(name, inp, outputs), parts
 
