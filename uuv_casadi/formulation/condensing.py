@@ -16,7 +16,8 @@ Math (PAPER.md §6). With G_l = C A^l, S_j = sum_{l<j} G_l,
 Q_s = sum_{l<s} G_l B0, Q'_s = sum_{l<s} G_l B1, the output at step j = 1..Np is
     y_j = G_j x + S_j drive + sum_k R_{j-k} dU_k,  drive = d + (B0 + B1) u_end,
 with R_s = Q_s (ZOH) or Q_{s-1} + Q'_s (FOH), R_{<=0} = 0. The kernel at step j carries
-(G_{j-1}, S_{j-1}, Q_{j-1}, Q'_{j-1}), the last Nc - 1 blocks R, and accumulates
+(G_{j-1}, Q_{j-1}, Q'_{j-1}), the free response's state x_{j-1} (x_j = A x_{j-1} + drive,
+so G_j x + S_j drive = C x_j), the last Nc - 1 blocks R, and accumulates
     F_d += R_j' W R_{j-d}  (d < Nc),   grad_k += R_{j-k}' W (y_j^free - ref_j),
 so H_{k,k+d} = F_d after step Np - k (Theta' W Theta without forming Theta) and the
 gradient is 2 grad. At constrained steps it also emits the soft-constraint rows.
@@ -106,33 +107,33 @@ def _stage_kernel(
     n_du, n_soft = m * moves, len(families)
     foh = phase.hold is Hold.FOH
     a, b0, b1 = (ca.SX.sym(k, sp) for k, sp in zip(("A", "B0", "B1"), sparsity, strict=True))
-    x, drive, ref, psi_ms, depth_limit = (
-        ca.SX.sym("x", n), ca.SX.sym("drive", n), ca.SX.sym("ref", N_OUTPUTS),
-        ca.SX.sym("psi_ms"), ca.SX.sym("depth_limit"),
-    )  # fmt: skip
-    g, s = ca.SX.sym("g", N_OUTPUTS, n), ca.SX.sym("s", N_OUTPUTS, n)
-    q0, q1 = ca.SX.sym("q0", N_OUTPUTS, m), ca.SX.sym("q1", N_OUTPUTS, m)
+    drive, ref = ca.SX.sym("drive", n), ca.SX.sym("ref", N_OUTPUTS)
+    psi_ms, depth_limit = ca.SX.sym("psi_ms"), ca.SX.sym("depth_limit")
+    g, x_free = ca.SX.sym("g", N_OUTPUTS, n), ca.SX.sym("x_free", n)
+    q0, q1 = ca.SX.sym("q0", N_OUTPUTS, m), ca.SX.sym("q1", N_OUTPUTS, m if foh else 0)
     window = ca.SX.sym("window", N_OUTPUTS, m * (moves - 1))
     hsum = ca.SX.sym("hsum", N_OUTPUTS, N_OUTPUTS * moves)
     grad = ca.SX.sym("grad", m, moves)
     w = ca.diag(ca.DM(phase.output_weights))
 
-    s_new = s + g
     q0_new = q0 + g @ b0
     q1_new = q1 + g @ b1 if foh else q1
     g_new = g @ a
-    free = g_new @ x + s_new @ drive
+    x_free_new = a @ x_free + drive  # G_j x + S_j drive = C x_free_j
+    free = ca.DM(model.output_matrix) @ x_free_new
     gain = q0 + q1_new if foh else q0_new
     theta = ca.horzcat(gain, window)  # [R_j, R_{j-1}, ..., R_{j-Nc+1}]
     blocks = [theta[:, k * m : (k + 1) * m] for k in range(moves)]
     weighted = w @ gain
-    hsum_new = hsum + ca.horzcat(*[weighted.T @ blocks[d] for d in range(moves)])
+    same_lag = ca.tril2symm(ca.tril(weighted.T @ gain))  # symmetric: half the products
+    lags = [same_lag] + [weighted.T @ blocks[d] for d in range(1, moves)]
+    hsum_new = hsum + ca.horzcat(*lags)
     err = w @ (free - ref)
     grad_new = grad + ca.horzcat(*[blocks[k].T @ err for k in range(moves)])
     window_new = theta[:, : m * (moves - 1)]
 
-    inputs = [g, s, q0, q1, window, hsum, grad, a, b0, b1, x, drive, ref, psi_ms, depth_limit]
-    outputs = [g_new, s_new, q0_new, q1_new, window_new, hsum_new, grad_new]
+    inputs = [g, x_free, q0, q1, window, hsum, grad, a, b0, b1, drive, ref, psi_ms, depth_limit]
+    outputs = [g_new, x_free_new, q0_new, q1_new, window_new, hsum_new, grad_new]
     outputs = [ca.densify(o) for o in outputs]
     if constrained:
         linear_ctx = RowContext(phase.constraints, psi_ms)
@@ -253,7 +254,7 @@ def _thrust_rows(phase: PhaseSpec, problem) -> ca.DM:
 
 def build_qp_parts(name: str, model, phase: PhaseSpec, problem, inputs) -> QpParts:
     """The phase's `qp_data` and `post` Functions (`inputs`: the step's MX symbols)."""
-    n, m, horizon, moves = model.n_states, model.n_inputs, phase.horizon, phase.moves
+    m, horizon, moves = model.n_inputs, phase.horizon, phase.moves
     families = problem.soft_families
     n_z = m * moves + len(families)
     inp = inputs
@@ -268,9 +269,10 @@ def build_qp_parts(name: str, model, phase: PhaseSpec, problem, inputs) -> QpPar
         flag: _stage_kernel(model, phase, families, sparsity, flag, f"{name}_stage{int(flag)}")
         for flag in (False, True)
     }
+    foh = phase.hold is Hold.FOH
     carry = [
-        ca.DM(model.output_matrix), ca.DM.zeros(N_OUTPUTS, n), ca.DM.zeros(N_OUTPUTS, m),
-        ca.DM.zeros(N_OUTPUTS, m), ca.DM.zeros(N_OUTPUTS, m * (moves - 1)),
+        ca.DM(model.output_matrix), inp.x, ca.DM.zeros(N_OUTPUTS, m),
+        ca.DM.zeros(N_OUTPUTS, m if foh else 0), ca.DM.zeros(N_OUTPUTS, m * (moves - 1)),
         ca.DM.zeros(N_OUTPUTS, N_OUTPUTS * moves), ca.DM.zeros(m, moves),
     ]  # fmt: skip
     columns, uppers = [], []
@@ -278,7 +280,7 @@ def build_qp_parts(name: str, model, phase: PhaseSpec, problem, inputs) -> QpPar
     for j in range(horizon):
         constrained = j in steps
         out = kernels[constrained](
-            *carry, a, b0, b1, inp.x, drive, inp.ref[:, j], inp.psi_ms, inp.depth_limit[:, j]
+            *carry, a, b0, b1, drive, inp.ref[:, j], inp.psi_ms, inp.depth_limit[:, j]
         )
         carry = list(out[:7])
         if constrained:
