@@ -20,6 +20,8 @@ mpc:
       # braking at the end of the approach overshot (y 1.2 m, heading 10 deg in our runs);
       # 60 steps (15 s) plan the deceleration (scripts/horizon_study.py for the short phase).
       horizon: 60
+      constraint_stride: 3 # output constraints every 0.75 s and at the horizon's end (a third
+                           # of the QP rows; the paper run is unchanged to 1e-12, README)
       moves: 4             # paper: Nc = 4
       output_weights: [1.0, 1.0, 1.0, 10.0, 50.0]   # x, y, z [1/m^2], theta, psi [1/rad^2]; assumed
       move_weight: 0.0007  # paper: r_w
@@ -40,7 +42,7 @@ mpc:
       # lag's 7 s settling, and the closed loop diverged in yaw in our tracking run
       # (scripts/horizon_study.py); 60 steps (6 s) track to millimetres.
       horizon: 60
-      constraint_stride: 3 # output constraints every 0.3 s (and at the horizon's end)
+      constraint_stride: 5 # output constraints every 0.5 s (and at the horizon's end)
       moves: 4
       output_weights: [1.0, 1.0, 1.0, 10.0, 50.0]
       move_weight: 0.0007

@@ -24,7 +24,8 @@ import numpy as np
 from uuv_casadi.codegen.cache import build_root, content_key
 from uuv_casadi.codegen.compiled import compiled_solver, solver_key
 from uuv_casadi.codegen.example import make, run_example
-from uuv_casadi.codegen.export import export_solvers, write_example_input
+from uuv_casadi.codegen.export import ExportedPhase, export_solvers, write_example_input
+from uuv_casadi.codegen.firmware import cortex_m7_size, missing_tools
 from uuv_casadi.controller.mpc import RESIDUAL_TOLERANCE
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.qp import Formulation
@@ -182,9 +183,33 @@ def run_bench(
                     "p99_ms": timing.p99_ms,
                     "max_ms": timing.max_ms,
                     "steps": timing.calls,
+                    **step_memory(exported[phase]),
                 }
             )
     return {"machine": machine_info(), "results": results, "pure_c": pure_c}
+
+
+#: DAQP's files the step links (api.c, bnb.c and daqp_prox.c are never called).
+DAQP_LINKED = ("auxiliary.c", "daqp.c", "factorization.c", "utils.c")
+
+
+def step_memory(exported: ExportedPhase) -> dict[str, Any]:
+    """Work-array sizes of a phase's step, the bytes they take on a 32-bit CPU (8-byte
+    reals and casadi_ints, 4-byte pointers) and, where arm-none-eabi-gcc is installed, the
+    Cortex-M7 object sizes of the step and of DAQP (`firmware.cortex_m7_size`)."""
+    sizes = exported.sizes
+    work = 8 * (sizes["sz_w"] + sizes["sz_iw"]) + 4 * (sizes["sz_arg"] + sizes["sz_res"])
+    doc: dict[str, Any] = {**sizes, "work_bytes": work, "cortex_m7": None}
+    folder = exported.folder
+    if not missing_tools():
+        daqp = folder.parent / "daqp"
+        step = [p for p in sorted(folder.glob("*.c")) if p.name != "main.c"]
+        build = folder / "cortex-m7"
+        doc["cortex_m7"] = {"step": cortex_m7_size(step, [folder, daqp / "include"], build)}
+        if daqp.is_dir():
+            linked = [daqp / "src" / name for name in DAQP_LINKED]
+            doc["cortex_m7"]["daqp"] = cortex_m7_size(linked, [daqp / "include"], build)
+    return doc
 
 
 def format_table(doc: dict[str, Any]) -> str:
@@ -206,6 +231,21 @@ def format_table(doc: dict[str, Any]) -> str:
         lines.append(
             f"{r['phase']:6} {'pure C':7} {r['steps']:5d} {r['median_ms']:8.3f} {'':>8} "
             f"{r['p99_ms']:8.3f} {r['max_ms']:8.3f}   (exported example program, no Python)"
+        )
+    for r in doc["pure_c"]:
+        arm = r.get("cortex_m7")
+        step = (
+            ""
+            if arm is None
+            else (
+                f"; Cortex-M7 step text/data/bss {arm['step']['text']}/{arm['step']['data']}/"
+                f"{arm['step']['bss']} B"
+                + (f", DAQP text {arm['daqp']['text']} B" if "daqp" in arm else "")
+            )
+        )
+        lines.append(
+            f"{r['phase']:6} memory: sz_w {r['sz_w']}, sz_iw {r['sz_iw']} entries, "
+            f"work arrays {r['work_bytes']} B{step}"
         )
     return "\n".join(lines)
 

@@ -217,6 +217,38 @@ def firmware_size(elf: Path) -> dict[str, int]:
     return {"text": text, "data": data, "bss": bss}
 
 
+#: The Cortex-M7 target of the firmware Makefile.
+CORTEX_M7_FLAGS = ("-mcpu=cortex-m7", "-mfpu=fpv5-d16", "-mfloat-abi=hard", "-mthumb",
+                   "-std=c99", "-O2", "-ffunction-sections", "-fdata-sections",
+                   "-Wall", "-Wextra", "-Werror", "-Wno-unused-parameter")  # fmt: skip
+
+
+def cortex_m7_size(sources: Sequence[Path], include_dirs: Sequence[Path], build: Path) -> dict:
+    """text, data and bss bytes of `sources` compiled for the Cortex-M7 (the objects' sum,
+    before the linker drops unused sections: an upper bound on what an image holds)."""
+    compiler = shutil.which("arm-none-eabi-gcc")
+    if compiler is None or shutil.which("arm-none-eabi-size") is None:
+        raise CodegenError("arm-none-eabi-gcc/arm-none-eabi-size are not on PATH")
+    build.mkdir(parents=True, exist_ok=True)
+    objects = []
+    for source in sources:
+        obj = build / f"{source.stem}.o"
+        cmd = [compiler, *CORTEX_M7_FLAGS, *(f"-I{d}" for d in include_dirs),
+               "-c", str(source), "-o", str(obj)]  # fmt: skip
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if proc.returncode != 0:
+            raise CodegenError(f"arm-none-eabi-gcc {source.name}: {proc.stderr.strip()[:200]}")
+        objects.append(str(obj))
+    proc = subprocess.run(
+        ["arm-none-eabi-size", "-t", *objects], capture_output=True, text=True, check=False
+    )
+    total = [line for line in proc.stdout.splitlines() if "(TOTALS)" in line]
+    if proc.returncode != 0 or not total:
+        raise CodegenError(f"arm-none-eabi-size failed: {proc.stderr.strip()[:200]}")
+    text, data, bss = map(int, total[0].split()[:3])
+    return {"text": text, "data": data, "bss": bss}
+
+
 def parse_firmware_output(text: str) -> tuple[dict[str, list[np.ndarray]], dict[str, list[int]]]:
     """Outputs and statuses from the firmware's ``out <phase> <record> <status>: <bits>...``
     lines; the records of each phase must come in order and a ``done: 0`` line must end
