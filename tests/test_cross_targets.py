@@ -30,7 +30,7 @@ from uuv_casadi.codegen.firmware import (
 )
 from uuv_casadi.formulation.phase import Phase
 
-from .conftest import PAPER, scenario_variant
+from .conftest import PAPER
 
 #: |ours - host| <= REL * max(1, |host|), entry by entry.
 REL = 1e-9
@@ -74,23 +74,13 @@ def codegen(config: Path, out: Path) -> None:
     assert proc.returncode == 0, proc.stderr
 
 
-def _use_qrqp(data: dict) -> None:
-    for spec in data["mpc"]["phases"].values():
-        spec["solver"] = "qrqp"
-
-
 @pytest.fixture(scope="module")
 def export(tmp_path_factory) -> Path:
-    """`uuv-casadi codegen` of the paper config, whose export ships DAQP's C sources in
-    OUT/daqp. An export without that folder links DAQP from the x86 casadi wheel, so then
-    a copy of the config with `solver: qrqp` is exported instead."""
-    root = tmp_path_factory.mktemp("cross")
-    out = root / "paper"
+    """`uuv-casadi codegen` of the paper config: its export ships DAQP's C sources in
+    OUT/daqp, so it builds for any CPU."""
+    out = tmp_path_factory.mktemp("cross") / "paper"
     codegen(PAPER, out)
-    if (out / "daqp").is_dir():
-        return out
-    out = root / "qrqp"  # fallback while DAQP comes from the wheel: remove with it
-    codegen(scenario_variant(root, _use_qrqp), out)
+    assert (out / "daqp" / "src" / "daqp.c").is_file()
     return out
 
 
@@ -127,19 +117,11 @@ def assert_same(ours: list[np.ndarray], host: list[np.ndarray], what: str) -> No
 
 
 def cross_build_example(folder: Path) -> list[str]:
-    """The command building a phase's example for aarch64 Linux, statically linked: the
-    Makefile if it has an LDFLAGS hook, else every .c of the folder (main.c first) and of
-    ../daqp/src, compiled and linked in one command."""
+    """The phase's own Makefile, building its example for aarch64 Linux, statically linked
+    (the export README's command)."""
     target = f"{symbol(folder.name)}_example"
-    if "LDFLAGS" in (folder / "Makefile").read_text():
-        return ["make", "-C", str(folder), f"CC={AARCH64_CC}", f"CFLAGS={AARCH64_CFLAGS}",
-                "LDFLAGS=-static", target]  # fmt: skip
-    daqp = folder.parent / "daqp"
-    sources = [folder / "main.c"] + [c for c in sorted(folder.glob("*.c")) if c.name != "main.c"]
-    sources += sorted((daqp / "src").glob("*.c"))
-    return [AARCH64_CC, *AARCH64_CFLAGS.split(), "-Wno-unused-parameter", f"-I{folder}",
-            f"-I{daqp / 'include'}", *map(str, sources), "-static", "-lm",
-            "-o", str(folder / target)]  # fmt: skip
+    return ["make", "-C", str(folder), f"CC={AARCH64_CC}", f"CFLAGS={AARCH64_CFLAGS}",
+            "LDFLAGS=-static", target]  # fmt: skip
 
 
 @pytest.mark.slow
