@@ -216,3 +216,39 @@ def test_cli_writes_the_firmware(export):
         rows = (folder / f"records_{p}.txt").read_text().splitlines()
         example = (export / p / "example_input.txt").read_text().splitlines()
         assert 3 <= len(rows) <= 5 and rows[0] == example[0] and rows[-1] == example[-1]
+
+
+@pytest.mark.slow
+def test_phase_makefiles_build_the_libraries_for_cortex_m7(export, tmp_path):
+    """`make lib` of each phase with the Cortex-M7 flags: the step and DAQP (from its
+    sources) compile warning-free under -Werror into ARM objects."""
+    need("arm-none-eabi-gcc", "make")
+    cross = tmp_path / "m7"
+    shutil.copytree(export, cross, ignore=shutil.ignore_patterns("*_example", "*.o", "*.a", "*.so"))
+    flags = "-mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard -mthumb " + AARCH64_CFLAGS
+    run_all(
+        [
+            (["make", "-C", str(cross / p), "CC=arm-none-eabi-gcc", f"CFLAGS={flags}",
+              "AR=arm-none-eabi-ar", "lib"], cross / p / "make-m7.log")
+            for p in PHASES
+        ]
+    )  # fmt: skip
+    for p in PHASES:
+        obj = cross / p / f"{symbol(p)}.o"
+        assert obj.read_bytes()[18:20] == (40).to_bytes(2, "little")  # EM_ARM
+        assert (cross / p / "libdaqp.a").is_file() and (cross / p / f"lib{symbol(p)}.a").is_file()
+
+
+def test_export_refers_to_nothing_outside_it(export):
+    """No file of the export names a path outside it (the casadi wheel, the build cache)."""
+    import casadi
+
+    outside = [str(Path(casadi.__file__).parent), "site-packages", str(export.parent)]
+    for path in export.rglob("*"):
+        if (
+            path.is_file()
+            and path.suffix in (".c", ".h", ".ld", ".md", "")
+            and path.stat().st_size < 5e6
+        ):
+            text = path.read_text(errors="replace")
+            assert not [o for o in outside if o in text], path

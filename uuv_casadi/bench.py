@@ -24,8 +24,8 @@ import numpy as np
 from uuv_casadi.codegen.cache import build_root, content_key
 from uuv_casadi.codegen.compiled import compiled_solver, solver_key
 from uuv_casadi.codegen.example import make, run_example
-from uuv_casadi.codegen.export import ExportedPhase, export_solvers, write_example_input
-from uuv_casadi.codegen.firmware import cortex_m7_size, missing_tools
+from uuv_casadi.codegen.export import export_solvers, write_example_input
+from uuv_casadi.codegen.package import step_memory
 from uuv_casadi.controller.mpc import RESIDUAL_TOLERANCE
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.qp import Formulation
@@ -187,29 +187,6 @@ def run_bench(
                 }
             )
     return {"machine": machine_info(), "results": results, "pure_c": pure_c}
-
-
-#: DAQP's files the step links (api.c, bnb.c and daqp_prox.c are never called).
-DAQP_LINKED = ("auxiliary.c", "daqp.c", "factorization.c", "utils.c")
-
-
-def step_memory(exported: ExportedPhase) -> dict[str, Any]:
-    """Work-array sizes of a phase's step, the bytes they take on a 32-bit CPU (8-byte
-    reals and casadi_ints, 4-byte pointers) and, where arm-none-eabi-gcc is installed, the
-    Cortex-M7 object sizes of the step and of DAQP (`firmware.cortex_m7_size`)."""
-    sizes = exported.sizes
-    work = 8 * (sizes["sz_w"] + sizes["sz_iw"]) + 4 * (sizes["sz_arg"] + sizes["sz_res"])
-    doc: dict[str, Any] = {**sizes, "work_bytes": work, "cortex_m7": None}
-    folder = exported.folder
-    if not missing_tools():
-        daqp = folder.parent / "daqp"
-        step = [p for p in sorted(folder.glob("*.c")) if p.name != "main.c"]
-        build = folder / "cortex-m7"
-        doc["cortex_m7"] = {"step": cortex_m7_size(step, [folder, daqp / "include"], build)}
-        if daqp.is_dir():
-            linked = [daqp / "src" / name for name in DAQP_LINKED]
-            doc["cortex_m7"]["daqp"] = cortex_m7_size(linked, [daqp / "include"], build)
-    return doc
 
 
 def format_table(doc: dict[str, Any]) -> str:

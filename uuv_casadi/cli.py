@@ -46,40 +46,28 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from uuv_casadi.codegen.compiled import solver_key
-    from uuv_casadi.codegen.export import (
-        example_inputs,
-        export_daqp,
-        export_phase,
-        write_example_input,
-    )
-    from uuv_casadi.codegen.firmware import firmware_phase, spread, write_firmware
-    from uuv_casadi.codegen.generate import uses_daqp_glue
+    from uuv_casadi.codegen.package import write_package
     from uuv_casadi.formulation.solvers import build_phase_solvers
     from uuv_casadi.scenario import load_scenario
 
     scenario = load_scenario(args.config)
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
     out = Path(args.out)
-    if any(uses_daqp_glue(s) for s in solvers.values()):
-        daqp = export_daqp(out, Path(args.daqp_source) if args.daqp_source else None)
-        print(f"{daqp}: DAQP's C sources (MIT, from the PyPI sdist), shared by the phases")
-    firmware_phases = []
-    for phase, solver in solvers.items():
-        key = solver_key(solver)
-        exported = export_phase(solver, out / phase.value, args.config, key)
-        records = example_inputs(solver)
-        write_example_input(exported.folder, records)
-        firmware_phases.append(firmware_phase(solver, exported.sizes, spread(records)))
-        sizes = exported.sizes
+    keys = {phase: solver_key(solver) for phase, solver in solvers.items()}
+    daqp = Path(args.daqp_source) if args.daqp_source else None
+    package = write_package(solvers, out, args.config, keys, daqp, measure=not args.no_measure)
+    for phase, exported in package.phases.items():
+        mem, timing = package.memory[phase], package.timing[phase]
+        timed = "" if timing is None else f", host median {timing.median_ms * 1e3:.0f} us"
         print(
-            f"{exported.folder}: {solver.symbol} (sz_w = {sizes['sz_w'] * 8} B, "
-            f"sz_iw = {sizes['sz_iw'] * 8} B); build with `make -C {exported.folder}`"
+            f"{exported.folder}: {solvers[phase].symbol} (work arrays {mem['work_bytes']} B"
+            f"{timed}); build with `make -C {exported.folder}`"
         )
-    firmware = write_firmware(out, firmware_phases)
     print(
-        f"{firmware}: Cortex-M7 test firmware (QEMU mps2-an500, arm-none-eabi-gcc + newlib); "
-        f"build and run with `make -C {firmware} run`"
+        f"{package.firmware}: Cortex-M7 test firmware (QEMU mps2-an500, arm-none-eabi-gcc + "
+        f"newlib); build and run with `make -C {package.firmware} run`"
     )
+    print(f"{out / 'README.md'}: memory, timing and the build command of each target")
     return 0
 
 
@@ -208,6 +196,11 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="PATH",
         help="the daqp 0.5.1 sdist (daqp-0.5.1.tar.gz) or its unpacked folder, for machines "
         "without network (default: downloaded once from PyPI into the build cache)",
+    )
+    codegen.add_argument(
+        "--no-measure",
+        action="store_true",
+        help="do not build and time the phases on this machine (README without timing)",
     )
     codegen.set_defaults(handler=_cmd_codegen)
 
