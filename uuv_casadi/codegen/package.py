@@ -45,10 +45,14 @@ def step_memory(exported: ExportedPhase) -> dict[str, Any]:
         daqp = folder.parent / "daqp"
         step = [p for p in sorted(folder.glob("*.c")) if p.name != "main.c"]
         build = folder / "cortex-m7"
-        doc["cortex_m7"] = {"step": cortex_m7_size(step, [folder, daqp / "include"], build)}
-        if daqp.is_dir():
-            linked = [daqp / "src" / name for name in DAQP_LINKED]
-            doc["cortex_m7"]["daqp"] = cortex_m7_size(linked, [daqp / "include"], build)
+        try:
+            arm = {"step": cortex_m7_size(step, [folder, daqp / "include"], build)}
+            if daqp.is_dir():
+                linked = [daqp / "src" / name for name in DAQP_LINKED]
+                arm["daqp"] = cortex_m7_size(linked, [daqp / "include"], build)
+            doc["cortex_m7"] = arm
+        except CodegenError as exc:  # reported, not fatal: the host figures still stand
+            doc["cortex_m7"] = {"error": str(exc)[:200]}
         shutil.rmtree(build, ignore_errors=True)
     return doc
 
@@ -99,6 +103,8 @@ def write_package(
 def _cortex_cell(arm: dict | None) -> str:
     if arm is None:
         return "(arm-none-eabi-gcc not installed)"
+    if "error" in arm:
+        return f"(build failed: {arm['error'][:60]})"
     step = arm["step"]
     cell = f"{step['text']} / {step['data']} / {step['bss']}"
     return cell + (f" (+ DAQP text {arm['daqp']['text']})" if "daqp" in arm else "")

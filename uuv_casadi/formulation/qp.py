@@ -196,8 +196,8 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem):
 def _skippable(qp: ca.Function) -> ca.Function:
     """The QP behind a switch on a first input `skip`: nonzero returns zeros without calling
     the solver. Only the chosen branch runs, in the VM and in the generated C alike."""
-    inputs = [ca.MX.sym(qp.name_in(i), qp.sparsity_in(i)) for i in range(qp.n_in())]
-    zeros = [ca.DM.zeros(qp.sparsity_out(i)) for i in range(qp.n_out())]
+    inputs = [ca.SX.sym(qp.name_in(i), qp.sparsity_in(i)) for i in range(qp.n_in())]
+    zeros = [ca.SX.zeros(qp.sparsity_out(i)) for i in range(qp.n_out())]  # written to res
     skipped = ca.Function(f"{qp.name()}_skipped", inputs, zeros, qp.name_in(), qp.name_out())
     return ca.Function.if_else(f"{qp.name()}_guarded", skipped, qp)
 
