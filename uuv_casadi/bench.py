@@ -210,16 +210,13 @@ def format_table(doc: dict[str, Any]) -> str:
             f"{r['p99_ms']:8.3f} {r['max_ms']:8.3f}   (exported example program, no Python)"
         )
     for r in doc["pure_c"]:
-        arm = r.get("cortex_m7")
-        step = (
-            ""
-            if arm is None
-            else (
-                f"; Cortex-M7 step text/data/bss {arm['step']['text']}/{arm['step']['data']}/"
-                f"{arm['step']['bss']} B"
-                + (f", DAQP text {arm['daqp']['text']} B" if "daqp" in arm else "")
-            )
-        )
+        arm, step = r.get("cortex_m7"), ""
+        if arm and "error" in arm:
+            step = f"; Cortex-M7 build failed: {arm['error'][:80]}"
+        elif arm:
+            code = arm["step"]
+            step = f"; Cortex-M7 step text/data/bss {code['text']}/{code['data']}/{code['bss']} B"
+            step += f", DAQP text {arm['daqp']['text']} B" if "daqp" in arm else ""
         lines.append(
             f"{r['phase']:6} memory: sz_w {r['sz_w']}, sz_iw {r['sz_iw']} entries, "
             f"work arrays {r['work_bytes']} B{step}"
