@@ -4,7 +4,9 @@ depend on what else the machine is doing.
 Each phase is exported, built with its Makefile and run on the benchmark's recorded
 closed-loop inputs (`uuv-casadi bench`'s recording, cached) twice, with 1 and with 11
 repetitions per record; the difference over 10 x records calls is the cost of one step
-without the file parsing.
+without the file parsing. The 11-repetition profile is then split by where the
+instructions go: the horizon's condensing kernels, the LDP transform (Cholesky, M = A R^-1),
+DAQP itself, the recursion and checks of post, and the rest (the step's glue, copies).
 
     python scripts/instruction_counts.py [configs/paper_docking.yaml] [--steps N]
 """
@@ -26,6 +28,42 @@ from uuv_casadi.formulation.solvers import build_phase_solvers
 from uuv_casadi.scenario import load_scenario
 
 _TOTAL = re.compile(r"^summary:\s*(\d+)", re.MULTILINE)
+_FUNCTION = re.compile(r"^/\* (\w+):\(.*\n(?:.*\n)?static int (casadi_f\d+)\(", re.MULTILINE)
+_COST = re.compile(r"^\s*([\d,]+) \([^)]*\)\s+\S*:(\w+?)(?:\.\S+)? \[(.+)\]$", re.MULTILINE)
+_GROUPS = (
+    ("condensing kernels", ("stage",)),
+    ("LDP transform", ("ldp", "finish")),
+    ("post", ("post", "rollout")),
+)
+
+
+def where_it_goes(profile: Path, folder: Path, symbol: str) -> dict[str, float]:
+    """Shares of the step's own instructions (libc's file parsing and main excluded)."""
+    parts = (folder / f"{symbol}_parts.c").read_text()
+    names = {
+        f"{symbol}_parts_{f.removeprefix('casadi_')}": name for name, f in _FUNCTION.findall(parts)
+    }
+    daqp = {
+        m.group(1)
+        for src in (folder.parent / "daqp" / "src").glob("*.c")
+        for m in re.finditer(r"^\w[\w\s\*]*?\b(\w+)\s*\([^;]*$", src.read_text(), re.M)
+    }
+    text = subprocess.run(
+        ["callgrind_annotate", "--threshold=100", str(profile)],
+        capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+    totals: dict[str, float] = {}
+    for count, function, binary in _COST.findall(text):
+        if "libc" in binary or "ld-linux" in binary or function == "main":
+            continue
+        name = names.get(function, function)
+        group = "DAQP" if function in daqp else "glue and copies"
+        for label, keys in _GROUPS:
+            if any(k in name for k in keys):
+                group = label
+        totals[group] = totals.get(group, 0.0) + int(count.replace(",", ""))
+    whole = sum(totals.values())
+    return {group: value / whole for group, value in sorted(totals.items(), key=lambda x: -x[1])}
 
 
 def instructions(program: Path, records: Path, reps: int, out: Path) -> int:
@@ -64,6 +102,8 @@ def main() -> None:
                 f"{phase.value:5} {per_step / 1e6:.3f} M instructions per step "
                 f"({len(steps)} recorded steps; sz_w = {exported.sizes['sz_w'] * 8} B)"
             )
+            shares = where_it_goes(Path(tmp) / "more.out", exported.folder, solver.symbol)
+            print("      " + ", ".join(f"{g} {100 * v:.0f} %" for g, v in shares.items()))
 
 
 if __name__ == "__main__":

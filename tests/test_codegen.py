@@ -158,7 +158,7 @@ def test_export_builds_warning_free_and_runs(solvers, record, tmp_path):
     exported = export_phase(solver, tmp_path / "short", str(PAPER), "test")
     steps = record.phase_inputs(Phase.SHORT)[:5]
     write_example_input(exported.folder, steps)
-    make(exported.folder)  # -std=c99 -O2 -Wall -Wextra -Werror
+    make(exported.folder)  # -std=c99 -O3 -Wall -Wextra -Werror
     for name in ("libuuv_short_step.a", "libuuv_short_step.so", "uuv_short_step_example"):
         assert (exported.folder / name).is_file()
     ldd = subprocess.run(

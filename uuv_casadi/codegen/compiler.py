@@ -19,7 +19,7 @@ from uuv_casadi.errors import UserError
 from uuv_casadi.formulation.phase import QpSolver
 
 WARNING_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-Wno-unused-parameter")
-OPTIMISE_FLAGS = ("-O2",)
+OPTIMISE_FLAGS = ("-O3",)
 
 
 class CodegenError(UserError):
