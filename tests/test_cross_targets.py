@@ -68,7 +68,8 @@ def run_all(jobs: list[tuple[list[str], Path]]) -> None:
 def codegen(config: Path, out: Path) -> None:
     """`uuv-casadi codegen` (the build cache as configured: DAQP's sources are fetched once)."""
     proc = subprocess.run(
-        [sys.executable, "-m", "uuv_casadi.cli", "codegen", str(config), "--out", str(out)],
+        [sys.executable, "-m", "uuv_casadi.cli", "codegen", str(config), "--out", str(out),
+         "--no-measure"],
         capture_output=True, text=True, check=False,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr

@@ -6,7 +6,8 @@ replayed through each backend in this process, on the same states:
   c       the generated C, compiled and loaded with casadi.external (the default backend)
   casadi  the same Function evaluated by CasADi's virtual machine
   ipopt   the reference formulation (uncondensed, Opti + IPOPT)
-and through the exported example program (pure C, no Python call overhead).
+and through the exported example program (pure C, no Python call overhead; the fastest of
+`PURE_C_RUNS` runs over the recording, every run's median in the JSON).
 """
 
 from __future__ import annotations
@@ -45,6 +46,9 @@ RECORD_SWITCH_S = 120.0
 
 
 IPOPT_STEPS = 200  # recorded steps IPOPT is timed on (it takes ~40 ms each)
+#: Runs of the exported example over the recording; the fastest run's figures are reported
+#: (this VM's slow spells last seconds and would otherwise decide a whole run).
+PURE_C_RUNS = 3
 
 
 def backend_name(solver: PhaseSolver) -> str:
@@ -175,10 +179,12 @@ def run_bench(
             n = len(recorded[phase]) if steps is None else min(steps, len(recorded[phase]))
             records = write_example_input(folder, recorded[phase][:n], "records.txt")
             make(folder)
-            timing = run_example(folder, solver.symbol, records, reps=1)
+            runs = [run_example(folder, solver.symbol, records) for _ in range(PURE_C_RUNS)]
+            timing = min(runs, key=lambda t: t.median_ms)
             pure_c.append(
                 {
                     "phase": phase.value,
+                    "run_medians_ms": [t.median_ms for t in runs],
                     "median_ms": timing.median_ms,
                     "p99_ms": timing.p99_ms,
                     "max_ms": timing.max_ms,
