@@ -55,7 +55,10 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     out = Path(args.out)
     keys = {phase: solver_key(solver) for phase, solver in solvers.items()}
     daqp = Path(args.daqp_source) if args.daqp_source else None
-    package = write_package(solvers, out, args.config, keys, daqp, measure=not args.no_measure)
+    runtime = (scenario.vehicle, scenario.mpc.with_lag)
+    package = write_package(
+        solvers, out, args.config, keys, daqp, measure=not args.no_measure, runtime=runtime
+    )
     for phase, exported in package.phases.items():
         mem, timing = package.memory[phase], package.timing[phase]
         timed = "" if timing is None else f", host median {timing.median_ms * 1e3:.0f} us"
@@ -206,7 +209,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="simulate one docking mission")
     run.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
-    run.add_argument("--controller", help="pid, mpc, qlpv_mpc or nmpc (default: the config's)")
+    run.add_argument("--controller", help="pid, mpc, qlpv_mpc, nmpc or sil (default: the config's)")
     run.add_argument(
         "--seed", type=seed_arg, default=None, help="random seed (default: the config's)"
     )

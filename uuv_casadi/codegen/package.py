@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from uuv_casadi.codegen.compiler import CodegenError
+from uuv_casadi.codegen.controller_export import write_controller
 from uuv_casadi.codegen.example import PureCTiming, make, run_example
 from uuv_casadi.codegen.export import (
     ExportedPhase,
@@ -26,6 +27,7 @@ from uuv_casadi.codegen.firmware import (
 )
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.solvers import PhaseSolver
+from uuv_casadi.model.params import VehicleParams
 
 #: DAQP's files the step links (api.c, bnb.c and daqp_prox.c are never called).
 DAQP_LINKED = ("auxiliary.c", "daqp.c", "factorization.c", "utils.c")
@@ -73,10 +75,15 @@ def write_package(
     keys: dict[Phase, str],
     daqp: Path | None = None,
     measure: bool = True,
+    runtime: tuple[VehicleParams, bool] | None = None,
 ) -> Package:
     """Write everything under `out`; with `measure`, build each phase for this machine and
-    time its example (skipped, and said so in the README, when no compiler is found)."""
+    time its example (skipped, and said so in the README, when no compiler is found).
+    With `runtime` (the vehicle, whether the model has the lag) also ``out/controller``:
+    the C controller runtime and the SIL program's sources."""
     phases = export_solvers(solvers, out, config, keys, daqp)
+    if runtime is not None:
+        write_controller(out, solvers, *runtime)
     firmware_phases = []
     for phase, solver in solvers.items():
         records = example_inputs(solver)
@@ -165,6 +172,8 @@ def _readme(package: Package, solvers: dict[Phase, PhaseSolver], config: str) ->
         "# aarch64 Linux (static; runs under qemu-aarch64 on an x86 machine)",
         "make -C long clean && make -C long CC=aarch64-linux-gnu-gcc LDFLAGS=-static",
         "qemu-aarch64 long/uuv_long_step_example -p long/example_input.txt",
+        "# the controller runtime (libuuv_controller.a) and the SIL program uuv_sil",
+        "make -C controller",
         "# Cortex-M7 bare metal (arm-none-eabi-gcc + newlib; both phases, one DAQP copy)",
         "make -C firmware",
         "make -C firmware run   # qemu-system-arm -M mps2-an500 -semihosting -nographic",

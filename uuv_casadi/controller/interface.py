@@ -35,13 +35,15 @@ class ControllerKind(str, Enum):
 
     PID: the paper's PID; MPC: the traditional MPC (fixed step, no lag, no restoring
     terms); QLPV_MPC: the proposed per-phase QLPV-MPC; NMPC: the same phases on the
-    nonlinear model with IPOPT (a slow reference upper bound).
+    nonlinear model with IPOPT (a slow reference upper bound); SIL: the QLPV-MPC as the C
+    runtime in its own process (`controller.sil`, software-in-the-loop).
     """
 
     PID = "pid"
     MPC = "mpc"
     QLPV_MPC = "qlpv_mpc"
     NMPC = "nmpc"
+    SIL = "sil"
 
 
 @dataclass(frozen=True)
@@ -115,6 +117,11 @@ class Reference:
         pose[POSE["psi"]] = unwrap_near(pose[POSE["psi"]], psi_now)
         limit = np.minimum(depth_limit, NO_DEPTH_LIMIT_M)
         return cls(pose, limit, float(pose[POSE["psi"], 0]))
+
+
+class ControllerLost(RuntimeError):
+    """A controller running outside this process died, hung past its timeout or broke its
+    protocol: the mission ends with failure cause ``controller_lost``."""
 
 
 @dataclass(frozen=True)

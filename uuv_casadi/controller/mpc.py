@@ -24,15 +24,13 @@ import time
 import numpy as np
 
 from uuv_casadi.controller.interface import Command, Measurement, Reference, StepSpec
-from uuv_casadi.discretisation.hold import Hold, Method, discretise
+from uuv_casadi.discretisation.hold import Hold
+from uuv_casadi.discretisation.lag import lag_discrete
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.signature import STEP_OUTPUTS, StepInputs, StepOutputs
-from uuv_casadi.formulation.solvers import PhaseSolver
+from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE, PhaseSolver
 from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS, controller_layout
 from uuv_casadi.model.params import RpmLag
-from uuv_casadi.model.thrusters import lag_state_space
-
-RESIDUAL_TOLERANCE = 1e-4  # [N, m, rad]: a solution violating its constraints by more fails
 
 
 class MpcController:
@@ -57,7 +55,7 @@ class MpcController:
         self.solvers = solvers
         self.with_lag = lag is not None
         self._lag = (
-            {name: _lag_discrete(lag, s.spec.dt, s.spec.hold) for name, s in solvers.items()}
+            {name: lag_discrete(lag, s.spec.dt, s.spec.hold) for name, s in solvers.items()}
             if lag
             else {}
         )
@@ -245,10 +243,3 @@ def resample_moves(moves: np.ndarray, dt_old: float, dt_new: float, n_new: int) 
     index = np.floor(np.arange(n_new) * dt_new / dt_old + 1e-9).astype(int)
     sampled = csum[:, np.minimum(index, moves.shape[1] - 1)]
     return np.diff(np.hstack([np.zeros((moves.shape[0], 1)), sampled]), axis=1)
-
-
-def _lag_discrete(lag: RpmLag, dt: float, hold: Hold) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact discretisation of one lag channel [y, y_dot]: x+ = A x + b0 u_k + b1 u_k+1."""
-    a, b, _ = lag_state_space(lag)
-    d = discretise(a, b, dt, hold, Method.EXACT)
-    return d.A, d.B0[:, 0], d.B1[:, 0]

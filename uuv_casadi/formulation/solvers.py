@@ -16,6 +16,10 @@ from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scheduling.qlpv import ControllerModel, build_controller_model
 
+#: A step's answer whose constraint residual exceeds this fails [N, m, rad] (every
+#: controller that runs a step, Python or C, applies the same test).
+RESIDUAL_TOLERANCE = 1e-4
+
 
 class Execution(str, Enum):
     """Where a step Function runs: CasADi's in-process virtual machine, or generated C

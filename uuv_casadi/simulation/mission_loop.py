@@ -17,7 +17,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from uuv_casadi.controller.interface import Command, Controller, ControllerKind, Measurement
+from uuv_casadi.controller.interface import (
+    Command,
+    Controller,
+    ControllerKind,
+    ControllerLost,
+    Measurement,
+)
 from uuv_casadi.errors import one_line
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.guidance.current_estimator import CurrentEstimator
@@ -227,6 +233,9 @@ def run_mission(
                 on_progress(run.t)
     except KeyboardInterrupt:
         result.interrupted = True
+    except ControllerLost as exc:  # an out-of-process controller died or hung
+        result.failure_cause = "controller_lost"
+        result.error = one_line(str(exc))
     except Exception as exc:  # a mid-run failure ends the run; its files are still written
         result.failure_cause = "error"
         result.error = one_line(f"{type(exc).__name__}: {exc}")

@@ -9,9 +9,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from uuv_casadi.codegen.compiled import compiled_solver
+from uuv_casadi.codegen.controller_export import sil_program
 from uuv_casadi.controller.interface import Controller, ControllerKind
 from uuv_casadi.controller.mpc import MpcController
 from uuv_casadi.controller.pid import PidBaseline
+from uuv_casadi.controller.sil import SilController
 from uuv_casadi.formulation.phase import MpcConfig, Phase, PredictionModel
 from uuv_casadi.formulation.qp import Formulation
 from uuv_casadi.formulation.solvers import Execution, build_phase_solvers
@@ -85,3 +87,13 @@ def _nmpc(scenario: Scenario, execution: Execution) -> Controller:
     mpc = scenario.mpc
     solvers = build_phase_solvers(scenario.vehicle, mpc, Formulation.NMPC)
     return MpcController(solvers, scenario.vehicle.thrusters.lag if mpc.with_lag else None)
+
+
+@register(ControllerKind.SIL)
+def _sil(scenario: Scenario, execution: Execution) -> Controller:
+    """The QLPV-MPC as the C runtime in its own process (`uuv_sil`, built once per
+    content hash from the same export `uuv-casadi codegen` writes)."""
+    mpc = scenario.mpc
+    solvers = build_phase_solvers(scenario.vehicle, mpc)
+    program = sil_program(solvers, scenario.vehicle, mpc.with_lag, str(scenario.path))
+    return SilController(program, tuple(solvers), log=program.parent / "uuv_sil.log")

@@ -1,0 +1,286 @@
+/* The uuv_casadi MPC controller runtime; see uuv_controller.h. A line-by-line port of
+ * controller/mpc.py (`MpcController`): the same operations in the same order, so its
+ * commands equal the Python controller's to rounding. */
+#include "uuv_controller.h"
+
+#include <math.h>
+#include <string.h>
+
+#define NU UUV_N_INPUTS
+#define NX UUV_N_STATE
+
+static int all_finite(const double* v, int n) {
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(v[i])) return 0;
+    }
+    return 1;
+}
+
+static void fill(double* v, int n, double value) {
+    int i;
+    for (i = 0; i < n; ++i) v[i] = value;
+}
+
+/* The MPC's state: the measured controller state, then the lag estimate. */
+static void full_state(const uuv_controller_state* s, const double* measured, double* x) {
+    memcpy(x, measured, sizeof(double) * UUV_N_MEASURED);
+    if (s->config.with_lag) memcpy(x + UUV_N_MEASURED, s->lag_state, sizeof(double) * UUV_N_LAG);
+}
+
+/* Future moves (NU x cols, period dt_old) resampled onto dt_new (n_new moves). */
+static void resample_moves(const double* moves, int cols, double dt_old, double dt_new,
+                           int n_new, double* out) {
+    double csum[NU * (UUV_MAX_MOVES + 1)];
+    int i, j;
+    if (cols <= 0) {
+        fill(out, NU * n_new, 0.0);
+        return;
+    }
+    for (i = 0; i < NU; ++i) {
+        csum[i] = moves[i];
+        for (j = 1; j < cols; ++j) csum[i + NU * j] = csum[i + NU * (j - 1)] + moves[i + NU * j];
+    }
+    for (j = 0; j < n_new; ++j) {
+        int index = (int)floor((double)j * dt_new / dt_old + 1e-9);
+        if (index > cols - 1) index = cols - 1;
+        for (i = 0; i < NU; ++i) out[i + NU * j] = csum[i + NU * index];
+    }
+    for (j = n_new - 1; j > 0; --j) {
+        for (i = 0; i < NU; ++i) out[i + NU * j] -= out[i + NU * (j - 1)];
+    }
+}
+
+static void swap_phase(uuv_controller_state* s, int next, const double* measured) {
+    const uuv_phase_config* old = &s->config.phases[s->phase];
+    const uuv_phase_config* new_ = &s->config.phases[next];
+    double ratio = new_->dt / old->dt;
+    int i;
+    if (s->has_x_prev) {
+        double x[NX];
+        full_state(s, measured, x);
+        for (i = 0; i < NX; ++i) s->x_prev[i] = x[i] - (x[i] - s->x_prev[i]) * ratio;
+    }
+    for (i = 0; i < NU; ++i) {
+        s->u_start[i] = new_->hold == UUV_ZOH ? s->u_end[i]
+                                              : s->u_end[i] - (s->u_end[i] - s->u_start[i]) * ratio;
+    }
+    if (s->has_plan) {
+        double rest[NU * (UUV_MAX_MOVES + 1)];
+        int cols = s->plan_cols - 1 - s->plan_age;
+        if (cols < 0) cols = 0;
+        memcpy(rest, s->plan + NU * (1 + s->plan_age), sizeof(double) * NU * cols);
+        fill(s->plan, NU, 0.0); /* slot 0: "already applied" */
+        resample_moves(rest, cols, old->dt, new_->dt, new_->moves, s->plan + NU);
+        s->plan_cols = 1 + new_->moves;
+        s->plan_age = 0;
+    }
+    s->phase = next;
+    s->pending_phase = -1;
+    if (s->has_d) {
+        for (i = 0; i < NX; ++i) s->d[i] = s->d[i] * ratio;
+    }
+}
+
+/* The previous plan shifted by the moves already applied, zero-padded. */
+static void warm_start(const uuv_controller_state* s, int moves, double* guess) {
+    int k = 0;
+    fill(guess, NU * moves, 0.0);
+    if (s->has_plan) {
+        k = s->plan_cols - 1 - s->plan_age;
+        if (k > moves) k = moves;
+        if (k > 0) memcpy(guess, s->plan + NU * (1 + s->plan_age), sizeof(double) * NU * k);
+    }
+}
+
+/* Next move of the previous plan (zero once the plan is used up). */
+static void fallback_move(uuv_controller_state* s, double* move) {
+    fill(move, NU, 0.0);
+    if (!s->has_plan) return;
+    s->plan_age += 1;
+    if (s->plan_age >= s->plan_cols) return;
+    memcpy(move, s->plan + NU * s->plan_age, sizeof(double) * NU);
+}
+
+static void advance_lag(uuv_controller_state* s, const double* tau_start, const double* tau_end) {
+    const uuv_phase_config* p = &s->config.phases[s->phase];
+    int i;
+    if (!s->config.with_lag) return;
+    for (i = 0; i < NU; ++i) {
+        double y = s->lag_state[i], y_dot = s->lag_state[NU + i];
+        double next_y = p->lag_a[0] * y + p->lag_a[1] * y_dot;
+        double next_y_dot = p->lag_a[2] * y + p->lag_a[3] * y_dot;
+        next_y = next_y + p->lag_b0[0] * tau_start[i];
+        next_y_dot = next_y_dot + p->lag_b0[1] * tau_start[i];
+        s->lag_state[i] = next_y + p->lag_b1[0] * tau_end[i];
+        s->lag_state[NU + i] = next_y_dot + p->lag_b1[1] * tau_end[i];
+    }
+}
+
+/* Scale tau back inside the thrust limits (with the residual tolerance); 1 if it did. */
+static int within_thrust_limits(const uuv_controller_config* c, double* tau) {
+    double peak = 0.0;
+    int i, j;
+    for (i = 0; i < UUV_N_THRUSTERS; ++i) {
+        double thrust = 0.0;
+        for (j = 0; j < NU; ++j) thrust += c->allocation_pinv[i + UUV_N_THRUSTERS * j] * tau[j];
+        if (fabs(thrust) > peak) peak = fabs(thrust);
+    }
+    if (!(peak <= c->max_thrust + c->residual_tolerance)) {
+        double scale = isfinite(peak) && peak > 0 ? c->max_thrust / peak : 0.0;
+        for (j = 0; j < NU; ++j) tau[j] = isfinite(peak) ? tau[j] * scale : 0.0;
+        return 1;
+    }
+    return 0;
+}
+
+int uuv_controller_init(uuv_controller_state* s, const uuv_controller_config* c) {
+    double gain;
+    int i;
+    if (!s || !c || c->initial_phase < 0 || c->initial_phase >= UUV_N_PHASES) {
+        return UUV_BAD_ARGUMENT;
+    }
+    memset(s, 0, sizeof(*s));
+    s->config = *c;
+    s->phase = c->initial_phase;
+    s->pending_phase = -1;
+    gain = c->with_lag ? c->lag_dc_gain : 1.0;
+    for (i = 0; i < NU; ++i) {
+        s->u_start[i] = s->u_end[i] = c->tau0[i];
+        s->lag_state[i] = c->tau0[i] * gain;
+        s->lag_state[NU + i] = 0.0;
+    }
+    return UUV_OK;
+}
+
+int uuv_controller_set_phase(uuv_controller_state* s, int phase) {
+    if (!s || phase < 0 || phase >= UUV_N_PHASES) return UUV_BAD_ARGUMENT;
+    s->pending_phase = phase != s->phase ? phase : -1;
+    return UUV_OK;
+}
+
+int uuv_controller_next_horizon(const uuv_controller_state* s) {
+    return s->config.phases[s->pending_phase >= 0 ? s->pending_phase : s->phase].horizon;
+}
+
+int uuv_controller_step(uuv_controller_state* s, const uuv_measurement* m,
+                        const uuv_reference* r, uuv_command* cmd) {
+    const uuv_phase_config* spec;
+    double move[NU], u_new[NU], tau_start[NU];
+    int status = UUV_OK, solved = 0, ok, i, n_ref;
+    if (!s || !m || !cmd) {
+        if (cmd) memset(cmd, 0, sizeof(*cmd));
+        return UUV_BAD_ARGUMENT;
+    }
+    if (m->has_lag && s->config.with_lag) memcpy(s->lag_state, m->lag, sizeof(s->lag_state));
+    if (s->pending_phase >= 0) swap_phase(s, s->pending_phase, m->state);
+    spec = &s->config.phases[s->phase];
+    full_state(s, m->state, s->x);
+    memcpy(s->x_last, s->has_x_prev ? s->x_prev : s->x, sizeof(s->x_last));
+    memcpy(s->u_start_in, s->u_start, sizeof(s->u_start_in));
+    memcpy(s->u_end_in, s->u_end, sizeof(s->u_end_in));
+    n_ref = spec->horizon;
+    if (!r || r->horizon != spec->horizon) {
+        status |= UUV_BAD_ARGUMENT | UUV_REJECTED;
+        fill(s->ref, UUV_N_OUTPUTS * n_ref, NAN);
+        fill(s->depth_limit, n_ref, NAN);
+        s->psi_ms = NAN;
+    } else {
+        memcpy(s->ref, r->pose, sizeof(double) * UUV_N_OUTPUTS * n_ref);
+        memcpy(s->depth_limit, r->depth_limit, sizeof(double) * n_ref);
+        s->psi_ms = r->psi_ms;
+    }
+    warm_start(s, spec->moves, s->du_guess);
+    if (s->has_d) {
+        memcpy(s->d_prev, s->d, sizeof(s->d_prev));
+    } else {
+        fill(s->d_prev, NX, 0.0);
+    }
+    s->d_gain = s->has_d ? spec->disturbance_gain : 1.0;
+    if (m->has_current) {
+        memcpy(s->current, m->current, sizeof(s->current));
+    } else {
+        fill(s->current, 3, 0.0);
+    }
+
+    fill(s->du, NU * spec->moves, NAN);
+    fill(s->y_pred, UUV_N_OUTPUTS * n_ref, NAN);
+    fill(s->slack, spec->n_slack, NAN);
+    fill(s->d_out, NX, NAN);
+    s->residual = NAN;
+    if (!all_finite(s->x, NX) || !all_finite(s->x_last, NX) || !all_finite(s->u_start_in, NU) ||
+        !all_finite(s->u_end_in, NU) || !all_finite(s->ref, UUV_N_OUTPUTS * n_ref) ||
+        !all_finite(s->depth_limit, n_ref) || !isfinite(s->psi_ms) ||
+        !all_finite(s->du_guess, NU * spec->moves) || !all_finite(s->d_prev, NX) ||
+        !isfinite(s->d_gain) || !all_finite(s->current, 3)) {
+        s->rejected += 1;
+        status |= UUV_REJECTED;
+    } else {
+        s->arg[0] = s->x;
+        s->arg[1] = s->x_last;
+        s->arg[2] = s->u_start_in;
+        s->arg[3] = s->u_end_in;
+        s->arg[4] = s->ref;
+        s->arg[5] = s->depth_limit;
+        s->arg[6] = &s->psi_ms;
+        s->arg[7] = s->du_guess;
+        s->arg[8] = s->d_prev;
+        s->arg[9] = &s->d_gain;
+        s->arg[10] = s->current;
+        s->res[0] = s->du;
+        s->res[1] = s->y_pred;
+        s->res[2] = s->slack;
+        s->res[3] = &s->residual;
+        s->res[4] = s->d_out;
+        solved = spec->step(s->arg, s->res, s->iw, s->w, 0) == 0;
+        if (!solved) {
+            fill(s->du, NU * spec->moves, NAN);
+            fill(s->slack, spec->n_slack, NAN);
+            s->residual = NAN;
+        }
+    }
+    ok = solved && all_finite(s->du, NU * spec->moves) && isfinite(s->residual) &&
+         s->residual <= s->config.residual_tolerance;
+    if (ok) {
+        memcpy(s->plan, s->du, sizeof(double) * NU * spec->moves);
+        s->plan_cols = spec->moves;
+        s->plan_age = 0;
+        s->has_plan = 1;
+        memcpy(s->d, s->d_out, sizeof(s->d));
+        s->has_d = 1;
+        memcpy(move, s->du, sizeof(move));
+        s->consecutive_failures = 0;
+    } else {
+        s->failures += 1;
+        s->consecutive_failures += 1;
+        status |= UUV_FALLBACK;
+        fallback_move(s, move);
+        fill(s->y_pred, UUV_N_OUTPUTS * n_ref, NAN);
+    }
+    for (i = 0; i < NU; ++i) u_new[i] = s->u_end[i] + move[i];
+    if (s->config.max_consecutive_failures > 0 &&
+        s->consecutive_failures >= s->config.max_consecutive_failures) {
+        fill(u_new, NU, 0.0);
+        status |= UUV_SAFE_ZERO;
+    }
+    if (within_thrust_limits(&s->config, u_new)) status |= UUV_CLAMPED;
+    for (i = 0; i < NU; ++i) tau_start[i] = spec->hold == UUV_FOH ? s->u_end[i] : u_new[i];
+    advance_lag(s, tau_start, u_new);
+    memcpy(s->x_prev, s->x, sizeof(s->x_prev));
+    s->has_x_prev = 1;
+    memcpy(s->u_start, tau_start, sizeof(tau_start));
+    memcpy(s->u_end, u_new, sizeof(u_new));
+
+    memcpy(cmd->tau_start, tau_start, sizeof(tau_start));
+    memcpy(cmd->tau_end, u_new, sizeof(u_new));
+    cmd->dt = spec->dt;
+    cmd->hold = spec->hold;
+    cmd->phase = s->phase;
+    cmd->ok = ok;
+    cmd->residual = s->residual;
+    cmd->n_slack = spec->n_slack;
+    memcpy(cmd->slack, s->slack, sizeof(double) * spec->n_slack);
+    cmd->horizon = n_ref;
+    memcpy(cmd->y_pred, s->y_pred, sizeof(double) * UUV_N_OUTPUTS * n_ref);
+    return status;
+}

@@ -1,0 +1,214 @@
+"""The controller runtime in the export (``OUT/controller/``) and the SIL program built from it.
+
+``codegen/templates/controller/`` holds the hand-written runtime (`uuv_controller.c/.h`,
+a port of `MpcController`) and `uuv_sil.c` (the runtime as its own process, speaking the
+frame protocol of `controller.sil`). Written here per scenario: `uuv_controller_config.h`
+(sizes, the phases' step headers) and `uuv_controller_config.c` (the phases' periods,
+holds, horizons, lag discretisation, the thrust limits), and a Makefile that builds the
+runtime library, `uuv_sil`, and a sanitizer build of it from ``../<phase>`` and ``../daqp``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from uuv_casadi.codegen.cache import build_root, content_key, file_sha256
+from uuv_casadi.codegen.compiler import CodegenError, find_compiler
+from uuv_casadi.codegen.export import export_solvers
+from uuv_casadi.codegen.generate import step_work_sizes, templates_dir
+from uuv_casadi.discretisation.hold import Hold
+from uuv_casadi.discretisation.lag import lag_discrete
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE, PhaseSolver
+from uuv_casadi.model.layout import CONTROLLER, LAG_NAMES, LAG_RATE_NAMES, N_INPUTS, N_OUTPUTS
+from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.thrusters import allocation_pinv
+
+RUNTIME_FILES = ("uuv_controller.h", "uuv_controller.c", "uuv_sil.c")
+SIL_PROGRAM = "uuv_sil"
+
+_MAKEFILE = """\
+# The controller runtime and the SIL program, written by `uuv-casadi codegen`.
+#   make            libuuv_controller.a (runtime + both phases + DAQP) and uuv_sil
+#   make sanitize   uuv_sil_asan, built with -fsanitize=address,undefined (gcc or clang)
+CC ?= cc
+AR ?= ar
+CFLAGS ?= -std=c99 -O3 -Wall -Wextra -Werror
+LDFLAGS ?=
+QUIET = -Wno-unused-parameter
+PHASES = {phases}
+PHASE_SOURCES = $(foreach p,$(PHASES),$(filter-out ../$(p)/main.c,$(wildcard ../$(p)/*.c)))
+DAQP_SOURCES = $(wildcard ../daqp/src/*.c)
+RUNTIME = uuv_controller.c uuv_controller_config.c
+INCLUDES = -I. $(foreach p,$(PHASES),-I../$(p)) -I../daqp/include
+SOURCES = $(RUNTIME) $(PHASE_SOURCES) $(DAQP_SOURCES)
+
+all: libuuv_controller.a uuv_sil
+
+libuuv_controller.a: $(SOURCES) uuv_controller.h uuv_controller_config.h
+\trm -rf obj && mkdir obj
+\tcd obj && $(CC) $(CFLAGS) $(QUIET) $(patsubst -I%,-I../%,$(INCLUDES)) \\
+\t\t$(addprefix ../,$(SOURCES)) -c
+\t$(AR) rcs $@ obj/*.o
+
+uuv_sil: uuv_sil.c libuuv_controller.a
+\t$(CC) $(CFLAGS) $(QUIET) $(INCLUDES) uuv_sil.c libuuv_controller.a $(LDFLAGS) -lm -o $@
+
+sanitize: uuv_sil_asan
+
+uuv_sil_asan: uuv_sil.c $(SOURCES) uuv_controller.h uuv_controller_config.h
+\t$(CC) -std=c99 -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined \\
+\t\t-fno-sanitize-recover=undefined -Wall -Wextra -Werror $(QUIET) $(INCLUDES) \\
+\t\tuuv_sil.c $(SOURCES) -lm -o $@
+
+clean:
+\trm -rf obj libuuv_controller.a uuv_sil uuv_sil_asan
+
+.PHONY: all sanitize clean
+"""
+
+
+def _c_array(values) -> str:
+    return "{" + ", ".join(f"{float(v):.17g}" for v in np.ravel(values, order="F")) + "}"
+
+
+def _config_header(solvers: dict[Phase, PhaseSolver], with_lag: bool, n_thrusters: int) -> str:
+    sizes = [step_work_sizes(s) for s in solvers.values()]
+    includes = "\n".join(f'#include "{s.symbol}.h"' for s in solvers.values())
+    max_h = max(s.spec.horizon for s in solvers.values())
+    max_m = max(s.spec.moves for s in solvers.values())
+    max_s = max(1, max(len(s.problem.soft_families) for s in solvers.values()))
+    n_lag = len(LAG_NAMES) + len(LAG_RATE_NAMES) if with_lag else 0
+    defines = {
+        "UUV_N_PHASES": len(solvers),
+        "UUV_N_MEASURED": CONTROLLER.size,
+        "UUV_N_LAG": len(LAG_NAMES) + len(LAG_RATE_NAMES),
+        "UUV_N_STATE": CONTROLLER.size + n_lag,
+        "UUV_N_INPUTS": N_INPUTS,
+        "UUV_N_OUTPUTS": N_OUTPUTS,
+        "UUV_N_THRUSTERS": n_thrusters,
+        "UUV_MAX_HORIZON": max_h,
+        "UUV_MAX_MOVES": max_m,
+        "UUV_MAX_SLACK": max_s,
+        **{f"UUV_SZ_{k[3:].upper()}": max(z[k] for z in sizes) for k in sizes[0]},
+    }
+    phases = "\n".join(f"#define UUV_PHASE_{phase.name} {i}" for i, phase in enumerate(solvers))
+    lines = "\n".join(f"#define {k} {v}" for k, v in defines.items())
+    return (
+        "/* Sizes and phases of the exported scenario (written by `uuv-casadi codegen`). */\n"
+        "#ifndef UUV_CONTROLLER_CONFIG_H\n#define UUV_CONTROLLER_CONFIG_H\n\n"
+        f"{includes}\n\n{lines}\n{phases}\n\n#endif\n"
+    )
+
+
+def _config_source(
+    solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag: bool
+) -> str:
+    lag = vehicle.thrusters.lag
+    pinv = allocation_pinv(vehicle.thrusters)
+    body = []
+    for i, (phase, solver) in enumerate(solvers.items()):
+        spec = solver.spec
+        if with_lag:
+            a, b0, b1 = lag_discrete(lag, spec.dt, spec.hold)
+        else:
+            a, b0, b1 = np.eye(2), np.zeros(2), np.zeros(2)
+        hold = "UUV_FOH" if spec.hold is Hold.FOH else "UUV_ZOH"
+        body.append(
+            f"    {{\n"
+            f"        uuv_phase_config* p = &config->phases[{i}];\n"
+            f"        static const double a[4] = {_c_array(np.asarray(a).T)};\n"
+            f"        static const double b0[2] = {_c_array(b0)}, b1[2] = {_c_array(b1)};\n"
+            f'        p->name = "{phase.value}";\n'
+            f"        p->dt = {spec.dt:.17g};\n"
+            f"        p->hold = {hold};\n"
+            f"        p->horizon = {spec.horizon};\n"
+            f"        p->moves = {spec.moves};\n"
+            f"        p->n_slack = {len(solver.problem.soft_families)};\n"
+            f"        p->disturbance_gain = {spec.disturbance_gain:.17g};\n"
+            f"        memcpy(p->lag_a, a, sizeof(a));\n"
+            f"        memcpy(p->lag_b0, b0, sizeof(b0));\n"
+            f"        memcpy(p->lag_b1, b1, sizeof(b1));\n"
+            f"        p->step = {solver.symbol};\n"
+            f"    }}"
+        )
+    return (
+        "/* The exported scenario's controller configuration (written by `uuv-casadi codegen`;\n"
+        " * lag: one channel [tau, tau_dot] discretised exactly per phase). */\n"
+        '#include <string.h>\n\n#include "uuv_controller.h"\n\n'
+        "void uuv_controller_default_config(uuv_controller_config* config) {\n"
+        f"    static const double pinv[{pinv.size}] = {_c_array(pinv)};\n"
+        "    memset(config, 0, sizeof(*config));\n" + "\n".join(body) + "\n"
+        f"    config->initial_phase = {list(solvers).index(Phase.LONG)};\n"
+        f"    config->with_lag = {int(with_lag)};\n"
+        f"    config->lag_dc_gain = {lag.dc_gain if with_lag else 1.0:.17g};\n"
+        f"    config->residual_tolerance = {RESIDUAL_TOLERANCE:.17g};\n"
+        "    config->max_consecutive_failures = 0;\n"
+        f"    config->max_thrust = {vehicle.thrusters.max_thrust_N:.17g};\n"
+        "    memcpy(config->allocation_pinv, pinv, sizeof(pinv));\n"
+        "}\n"
+    )
+
+
+def write_controller(
+    out: Path, solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag: bool
+) -> Path:
+    """Write ``out/controller/`` (next to the phase folders and ``out/daqp``)."""
+    folder = out / "controller"
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in RUNTIME_FILES:
+        shutil.copy(templates_dir() / "controller" / name, folder / name)
+    n_thrusters = allocation_pinv(vehicle.thrusters).shape[0]
+    (folder / "uuv_controller_config.h").write_text(_config_header(solvers, with_lag, n_thrusters))
+    (folder / "uuv_controller_config.c").write_text(_config_source(solvers, vehicle, with_lag))
+    (folder / "Makefile").write_text(_MAKEFILE.format(phases=" ".join(p.value for p in solvers)))
+    return folder
+
+
+def make_controller(folder: Path, target: str = "all", env: dict | None = None) -> None:
+    """`make TARGET` in a controller folder (output in folder/make-TARGET.log)."""
+    log = folder / f"make-{target}.log"
+    environment = dict(os.environ, CC=find_compiler(), **(env or {}))
+    with log.open("w") as handle:
+        proc = subprocess.run(
+            ["make", "-C", str(folder), target], stdout=handle, stderr=subprocess.STDOUT,
+            env=environment, check=False,
+        )  # fmt: skip
+    if proc.returncode != 0:
+        raise CodegenError(f"building the controller runtime failed; see {log}")
+
+
+def sil_program(
+    solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag: bool, config: str
+) -> Path:
+    """The `uuv_sil` program of these solvers, built once per content hash into the build
+    cache (phases, DAQP's sources and the runtime, exactly as `uuv-casadi codegen` writes
+    them)."""
+    root = build_root()
+    staging = root / ".sil-staging"
+    shutil.rmtree(staging, ignore_errors=True)
+    keys = {phase: "sil" for phase in solvers}
+    export_solvers(solvers, staging, config, keys)
+    runtime = write_controller(staging, solvers, vehicle, with_lag)
+    digest = content_key(
+        sorted(
+            (str(p.relative_to(staging)), file_sha256(p))
+            for p in staging.rglob("*")
+            if (p.is_file() and p.suffix in (".c", ".h")) or p.name == "Makefile"
+        ),
+        find_compiler(),
+    )
+    folder = root / f"sil-{digest}"
+    program = folder / "controller" / SIL_PROGRAM
+    if not program.is_file():
+        make_controller(runtime, SIL_PROGRAM)
+        shutil.rmtree(folder, ignore_errors=True)
+        staging.rename(folder)
+    else:
+        shutil.rmtree(staging, ignore_errors=True)
+    return program
