@@ -30,6 +30,8 @@ from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import allocation_pinv
 
 RUNTIME_FILES = ("uuv_controller.h", "uuv_controller.c", "uuv_sil.c")
+#: DAQP's files the step links (api.c, bnb.c and daqp_prox.c are never called).
+DAQP_LINKED = ("auxiliary.c", "daqp.c", "factorization.c", "utils.c")
 SIL_PROGRAM = "uuv_sil"
 
 _MAKEFILE = """\
@@ -43,7 +45,8 @@ LDFLAGS ?=
 QUIET = -Wno-unused-parameter
 PHASES = {phases}
 PHASE_SOURCES = $(foreach p,$(PHASES),$(filter-out ../$(p)/main.c,$(wildcard ../$(p)/*.c)))
-DAQP_SOURCES = $(wildcard ../daqp/src/*.c)
+# DAQP's files the step calls (api.c, the only one that allocates, bnb.c, daqp_prox.c: never)
+DAQP_SOURCES = $(wildcard $(addprefix ../daqp/src/,{daqp}))
 RUNTIME = uuv_controller.c uuv_controller_config.c
 INCLUDES = -I. $(foreach p,$(PHASES),-I../$(p)) -I../daqp/include
 SOURCES = $(RUNTIME) $(PHASE_SOURCES) $(DAQP_SOURCES)
@@ -166,7 +169,9 @@ def write_controller(
     n_thrusters = allocation_pinv(vehicle.thrusters).shape[0]
     (folder / "uuv_controller_config.h").write_text(_config_header(solvers, with_lag, n_thrusters))
     (folder / "uuv_controller_config.c").write_text(_config_source(solvers, vehicle, with_lag))
-    (folder / "Makefile").write_text(_MAKEFILE.format(phases=" ".join(p.value for p in solvers)))
+    daqp = " ".join(DAQP_LINKED)
+    phases = " ".join(p.value for p in solvers)
+    (folder / "Makefile").write_text(_MAKEFILE.format(phases=phases, daqp=daqp))
     return folder
 
 

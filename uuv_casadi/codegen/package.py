@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from uuv_casadi.codegen.compiler import CodegenError
-from uuv_casadi.codegen.controller_export import write_controller
+from uuv_casadi.codegen.controller_export import DAQP_LINKED, write_controller
 from uuv_casadi.codegen.example import PureCTiming, make, run_example
 from uuv_casadi.codegen.export import (
     ExportedPhase,
@@ -29,8 +29,6 @@ from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.solvers import PhaseSolver
 from uuv_casadi.model.params import VehicleParams
 
-#: DAQP's files the step links (api.c, bnb.c and daqp_prox.c are never called).
-DAQP_LINKED = ("auxiliary.c", "daqp.c", "factorization.c", "utils.c")
 #: Calls of each example record when timing the host build.
 TIMING_REPS = 200
 

@@ -28,7 +28,7 @@ from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.discretisation.lag import lag_discrete
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.signature import STEP_OUTPUTS, StepInputs, StepOutputs
-from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE, PhaseSolver
+from uuv_casadi.formulation.solvers import INPUT_LIMIT, RESIDUAL_TOLERANCE, PhaseSolver
 from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS, controller_layout
 from uuv_casadi.model.params import RpmLag
 
@@ -113,8 +113,12 @@ class MpcController:
         quadratic thrust-rpm map). `measurement.current` enters the prediction model.
         """
         state = np.asarray(measurement.state, dtype=float)
+        bad_lag = False
         if measurement.lag is not None and self.with_lag:
-            self._lag_state = np.asarray(measurement.lag, dtype=float)
+            lag = np.asarray(measurement.lag, dtype=float)
+            bad_lag = not bool((np.abs(lag) <= INPUT_LIMIT).all())  # never into the estimate
+            if not bad_lag:
+                self._lag_state = lag
         if self._pending_swap is not None:
             self._swap(self._pending_swap, state)
         x = self.full_state(state)
@@ -136,7 +140,7 @@ class MpcController:
         )
         started = time.perf_counter()
         out = _NOT_SOLVED
-        if not _all_finite(inputs):  # a non-finite measurement or reference: do not solve
+        if bad_lag or not _all_finite(inputs):  # a non-finite or absurd measurement/reference
             self.rejected_inputs += 1
         else:
             try:
@@ -227,8 +231,9 @@ _NOT_SOLVED = StepOutputs(*(_nan() for _ in STEP_OUTPUTS))
 
 
 def _all_finite(inputs: StepInputs) -> bool:
+    """Every input finite and within +-INPUT_LIMIT (NaN fails the comparison too)."""
     values = np.concatenate([np.ravel(v) for v in inputs.values()])
-    return bool(np.isfinite(values).all())
+    return bool((np.abs(values) <= INPUT_LIMIT).all())
 
 
 def resample_moves(moves: np.ndarray, dt_old: float, dt_new: float, n_new: int) -> np.ndarray:

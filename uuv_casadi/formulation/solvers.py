@@ -19,6 +19,9 @@ from uuv_casadi.scheduling.qlpv import ControllerModel, build_controller_model
 #: A step's answer whose constraint residual exceeds this fails [N, m, rad] (every
 #: controller that runs a step, Python or C, applies the same test).
 RESIDUAL_TOLERANCE = 1e-4
+#: A step input beyond this magnitude is refused like a NaN: no measurement or reference of
+#: this vehicle is (the config loader's bound on any number, too).
+INPUT_LIMIT = 1e12
 
 
 class Execution(str, Enum):

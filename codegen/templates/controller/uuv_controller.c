@@ -9,10 +9,11 @@
 #define NU UUV_N_INPUTS
 #define NX UUV_N_STATE
 
+/* 1 if every value is finite and within +-UUV_INPUT_LIMIT (NaN fails the comparison). */
 static int all_finite(const double* v, int n) {
     int i;
     for (i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) return 0;
+        if (!(fabs(v[i]) <= UUV_INPUT_LIMIT)) return 0;
     }
     return 1;
 }
@@ -167,12 +168,15 @@ int uuv_controller_step(uuv_controller_state* s, const uuv_measurement* m,
                         const uuv_reference* r, uuv_command* cmd) {
     const uuv_phase_config* spec;
     double move[NU], u_new[NU], tau_start[NU];
-    int status = UUV_OK, solved = 0, ok, i, n_ref;
+    int status = UUV_OK, solved = 0, bad_lag = 0, ok, i, n_ref;
     if (!s || !m || !cmd) {
         if (cmd) memset(cmd, 0, sizeof(*cmd));
         return UUV_BAD_ARGUMENT;
     }
-    if (m->has_lag && s->config.with_lag) memcpy(s->lag_state, m->lag, sizeof(s->lag_state));
+    if (m->has_lag && s->config.with_lag) { /* a non-finite lag never enters the estimate */
+        bad_lag = !all_finite(m->lag, UUV_N_LAG);
+        if (!bad_lag) memcpy(s->lag_state, m->lag, sizeof(s->lag_state));
+    }
     if (s->pending_phase >= 0) swap_phase(s, s->pending_phase, m->state);
     spec = &s->config.phases[s->phase];
     full_state(s, m->state, s->x);
@@ -208,11 +212,11 @@ int uuv_controller_step(uuv_controller_state* s, const uuv_measurement* m,
     fill(s->slack, spec->n_slack, NAN);
     fill(s->d_out, NX, NAN);
     s->residual = NAN;
-    if (!all_finite(s->x, NX) || !all_finite(s->x_last, NX) || !all_finite(s->u_start_in, NU) ||
+    if (bad_lag || !all_finite(s->x, NX) || !all_finite(s->x_last, NX) || !all_finite(s->u_start_in, NU) ||
         !all_finite(s->u_end_in, NU) || !all_finite(s->ref, UUV_N_OUTPUTS * n_ref) ||
-        !all_finite(s->depth_limit, n_ref) || !isfinite(s->psi_ms) ||
+        !all_finite(s->depth_limit, n_ref) || !all_finite(&s->psi_ms, 1) ||
         !all_finite(s->du_guess, NU * spec->moves) || !all_finite(s->d_prev, NX) ||
-        !isfinite(s->d_gain) || !all_finite(s->current, 3)) {
+        !all_finite(&s->d_gain, 1) || !all_finite(s->current, 3)) {
         s->rejected += 1;
         status |= UUV_REJECTED;
     } else {

@@ -4,8 +4,8 @@
  * One caller-owned `uuv_controller_state` holds all memory (the steps' work arrays too).
  * Per control period the caller passes the measured state and the reference over the
  * phase's horizon; `uuv_controller_step` returns the command for the next period and a
- * status. Bad input never becomes thrust: a non-finite measurement or reference is not
- * solved, a failed or non-finite solve is not applied, and the command is then the
+ * status. Bad input never becomes thrust: a non-finite measurement or reference (or one
+ * beyond +-UUV_INPUT_LIMIT) is not solved, a failed or non-finite solve is not applied, and the command is then the
  * previous plan's next move (zero force after `max_consecutive_failures`, if set); a
  * command beyond the thrust limits is scaled back inside them.
  *
@@ -21,6 +21,9 @@ extern "C" {
 #endif
 
 typedef enum { UUV_ZOH = 0, UUV_FOH = 1 } uuv_hold;
+
+/* An input beyond this magnitude is refused like a NaN (no measurement or reference is). */
+#define UUV_INPUT_LIMIT 1e12
 
 /* Status of one step (bit flags; 0 = the new solution is applied). */
 enum {

@@ -1,0 +1,279 @@
+"""The C controller runtime against `MpcController`, on bad input, under sanitizers and
+valgrind, and as a separate process in the loop (software-in-the-loop)."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uuv_casadi.codegen.controller_export import make_controller, sil_program
+from uuv_casadi.controller.interface import (
+    ControllerKind,
+    ControllerLost,
+    Measurement,
+    Reference,
+)
+from uuv_casadi.controller.mpc import MpcController
+from uuv_casadi.controller.sil import SilController
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE
+from uuv_casadi.model.thrusters import allocation_pinv
+from uuv_casadi.simulation.mission_loop import run_mission
+from uuv_casadi.simulation.registry import build_controller
+
+from .conftest import PAPER
+
+pytestmark = pytest.mark.slow
+REL = 1e-9
+
+
+@pytest.fixture(scope="module")
+def program(scenario, qp_solvers) -> Path:
+    return sil_program(qp_solvers, scenario.vehicle, scenario.mpc.with_lag, str(PAPER))
+
+
+def sil(program: Path, **kwargs) -> SilController:
+    return SilController(program, (Phase.LONG, Phase.SHORT), **kwargs)
+
+
+class Recording:
+    """A controller that records what the mission loop asked of it."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.steps, self._phase = inner, [], Phase.LONG
+
+    next_spec = property(lambda self: self.inner.next_spec)
+    failures = property(lambda self: self.inner.failures)
+
+    def set_phase(self, phase: Phase) -> None:
+        self._phase = phase
+        self.inner.set_phase(phase)
+
+    def step(self, measurement: Measurement, reference: Reference):
+        self.steps.append((self._phase, measurement, reference))
+        return self.inner.step(measurement, reference)
+
+
+@pytest.fixture(scope="module")
+def recorded(scenario):
+    """(phase, measurement, reference) of the paper mission's first 45 s (the phase swap is
+    at 28.75 s) as the loop handed them to the in-process C controller."""
+    simulation = dataclasses.replace(scenario.settings.simulation, duration_s=45.0)
+    short = dataclasses.replace(
+        scenario, settings=dataclasses.replace(scenario.settings, simulation=simulation)
+    )
+    recorder = Recording(build_controller(short, ControllerKind.QLPV_MPC))
+    run_mission(short, recorder, ControllerKind.QLPV_MPC)
+    phases = [p for p, _, _ in recorder.steps]
+    assert Phase.LONG in phases and Phase.SHORT in phases
+    return recorder.steps
+
+
+def corrupt(steps, where: dict[int, tuple[str, int, float]]):
+    """The steps with one value replaced at the given indices: (field, entry, value)."""
+    out = []
+    for k, (phase, m, r) in enumerate(steps):
+        if k in where:
+            field, entry, value = where[k]
+            if field == "state":
+                state = m.state.copy()
+                state[entry] = value
+                m = dataclasses.replace(m, state=state)
+            else:
+                pose = r.pose.copy()
+                pose.flat[entry] = value
+                r = dataclasses.replace(r, pose=pose)
+        out.append((phase, m, r))
+    return out
+
+
+def fly(controller, steps):
+    commands = []
+    for phase, m, r in steps:
+        controller.set_phase(phase)
+        commands.append(controller.step(m, r))
+    return commands
+
+
+def in_process(scenario, qp_solvers_c) -> MpcController:
+    return MpcController(qp_solvers_c, scenario.vehicle.thrusters.lag)
+
+
+@pytest.fixture(scope="module")
+def compiled(scenario):
+    return build_controller(scenario, ControllerKind.QLPV_MPC).solvers
+
+
+def assert_same_commands(ours, theirs):
+    assert len(ours) == len(theirs)
+    for k, (a, b) in enumerate(zip(ours, theirs, strict=True)):
+        assert a.ok == b.ok and a.phase == b.phase and a.dt == b.dt, k
+        for name in ("tau_start", "tau_end"):
+            x, y = getattr(a, name), getattr(b, name)
+            assert np.all(np.abs(x - y) <= REL * np.maximum(1.0, np.abs(y))), (k, name, x, y)
+
+
+def test_runtime_equals_mpc_controller_across_a_swap_and_failures(
+    scenario, program, recorded, compiled
+):
+    """Recorded closed-loop inputs with a NaN measurement (not solved), an absurd one
+    (the QP refuses it) and a NaN reference injected: commands equal to 1e-9 throughout."""
+    swap = next(k for k, (p, _, _) in enumerate(recorded) if p is Phase.SHORT)
+    steps = corrupt(
+        recorded,
+        {40: ("state", 0, np.nan), swap - 2: ("state", 7, 1e300), swap + 15: ("pose", 3, np.nan)},
+    )
+    python = fly(in_process(scenario, compiled), steps)
+    controller = sil(program)
+    try:
+        c = fly(controller, steps)
+    finally:
+        controller.close()
+    assert_same_commands(c, python)
+    # a corrupted measurement is also the next step's x_prev: that step fails too
+    failed = [40, 41, swap - 2, swap - 1, swap + 15]
+    assert [k for k, cmd in enumerate(c) if not cmd.ok] == failed
+    assert controller.failures == len(failed)
+
+
+def test_bad_input_never_becomes_thrust(scenario, program, recorded):
+    """NaN, inf and 1e300 in every measurement field and in every reference entry: a
+    non-OK command that is finite and within the thrust limits, every time."""
+    pinv = allocation_pinv(scenario.vehicle.thrusters)
+    limit = scenario.vehicle.thrusters.max_thrust_N + RESIDUAL_TOLERANCE
+    _, m0, r0 = recorded[5]
+    controller = sil(program)
+    cases = 0
+    try:
+        fly(controller, recorded[:5])
+        for value in (np.nan, np.inf, -np.inf, 1e300):
+            fields = [("state", i) for i in range(m0.state.size)]
+            fields += [("lag", i) for i in range(10)] + [("current", i) for i in range(3)]
+            fields += [("pose", i) for i in range(r0.pose.size)]
+            fields += [("depth", i) for i in range(r0.depth_limit.size)] + [("psi", 0)]
+            for field, i in fields:
+                m, r = m0, r0
+                if field in ("state", "lag", "current"):
+                    base = {"state": m0.state, "lag": np.zeros(10), "current": np.zeros(3)}
+                    array = np.array(getattr(m0, field) if getattr(m0, field) is not None
+                                     else base[field], dtype=float)  # fmt: skip
+                    array[i] = value
+                    m = dataclasses.replace(m0, **{field: array})
+                elif field == "pose":
+                    pose = r0.pose.copy()
+                    pose.flat[i] = value
+                    r = dataclasses.replace(r0, pose=pose)
+                elif field == "depth":
+                    depth = r0.depth_limit.copy()
+                    depth[i] = value
+                    r = dataclasses.replace(r0, depth_limit=depth)
+                else:
+                    r = dataclasses.replace(r0, psi_ms=value)
+                cmd = controller.step(m, r)
+                cases += 1
+                assert not cmd.ok, (field, i, value)
+                for tau in (cmd.tau_start, cmd.tau_end):
+                    assert np.all(np.isfinite(tau)), (field, i, value)
+                    assert np.abs(pinv @ tau).max() <= limit, (field, i, value)
+                # good input solves again at once, or one step later (a corrupted state is
+                # the next step's x_prev)
+                assert controller.step(m0, r0).ok or controller.step(m0, r0).ok
+    finally:
+        controller.close()
+    assert cases > 1000
+
+
+def test_zero_force_after_the_configured_failures(program, recorded):
+    controller = sil(program, max_failures=3)
+    _, m, r = recorded[5]
+    bad = dataclasses.replace(m, state=np.full(m.state.size, np.nan))
+    try:
+        fly(controller, recorded[:5])
+        commands = [controller.step(bad, r) for _ in range(4)]
+    finally:
+        controller.close()
+    assert np.any(commands[1].tau_end != 0)  # 2 failures: the plan's next moves
+    assert np.all(commands[2].tau_end == 0) and np.all(commands[3].tau_end == 0)
+
+
+def test_sanitizers_and_valgrind_are_clean(program, recorded, tmp_path):
+    """The runtime built with -fsanitize=address,undefined, and the normal build under
+    valgrind, on recorded and corrupted inputs: no report, clean exit."""
+    folder = program.parent
+    make_controller(folder, "sanitize")
+    steps = corrupt(recorded[:80], {10: ("state", 2, np.nan), 30: ("pose", 7, 1e300)})
+    log = tmp_path / "asan.log"
+    controller = sil(folder / "uuv_sil_asan", log=log, timeout_s=30.0)
+    fly(controller, steps)
+    controller.close()
+    assert controller._proc.returncode == 0, log.read_text()[-2000:]
+    text = log.read_text()
+    assert "ERROR: AddressSanitizer" not in text and "runtime error" not in text, text[-2000:]
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind not installed")
+    log = tmp_path / "valgrind.log"
+    runner = ("valgrind", "--error-exitcode=9", "--leak-check=full", "-q")
+    controller = sil(program, runner=runner, log=log, timeout_s=60.0)
+    fly(controller, steps[:30])
+    controller.close()
+    assert controller._proc.returncode == 0, log.read_text()[-2000:]
+
+
+def test_a_killed_controller_ends_the_run_as_controller_lost(scenario, program):
+    controller = sil(program, timeout_s=2.0)
+
+    def kill_at_10_s(t: float) -> None:
+        if t > 10.0 and controller._proc.poll() is None:
+            controller._proc.kill()
+
+    result = run_mission(scenario, controller, ControllerKind.SIL, on_progress=kill_at_10_s)
+    controller.close()
+    assert result.failure_cause == "controller_lost" and not result.success
+    assert "uuv_sil" in result.error and 9.5 < result.rows[-1]["t"] <= 10.5
+
+
+def test_a_hung_controller_is_lost_within_its_timeout():
+    hang = (sys.executable, "-c", "import sys, time; sys.stdin.buffer.read(16); time.sleep(60)")
+    with pytest.raises(ControllerLost, match=r"no answer within 0\.5 s"):
+        SilController(Path("uuv_sil"), (Phase.LONG,), runner=hang, timeout_s=0.5)
+
+
+def test_sil_run_equals_the_in_process_run(tmp_path):
+    """`uuv-casadi run --controller sil` and `--controller qlpv_mpc` on the paper scenario:
+    the same metrics and timeseries to 1e-6 (wall-clock columns aside)."""
+    runs = {}
+    for kind in ("qlpv_mpc", "sil"):
+        out = tmp_path / kind
+        proc = subprocess.run(
+            [sys.executable, "-m", "uuv_casadi.cli", "run", str(PAPER), "--controller", kind,
+             "--out", str(out), "--quiet"],
+            capture_output=True, text=True, check=False,
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        runs[kind] = out
+    a, b = (json.loads((runs[k] / "metrics.json").read_text()) for k in ("qlpv_mpc", "sil"))
+    assert a["success"] and b["success"] and a["docking_time_s"] == b["docking_time_s"]
+    for key in ("terminal_error", "overshoot", "convergence_time_s"):
+        for name, value in a[key].items():
+            assert b[key][name] == pytest.approx(value, rel=1e-6, abs=1e-9), (key, name)
+    assert b["round_trip_ms"]["median"] > 0
+    rows = [list(csv.DictReader((runs[k] / "timeseries.csv").open())) for k in runs]
+    assert len(rows[0]) == len(rows[1]) > 1000
+    for ra, rb in zip(*rows, strict=True):
+        for col, text in ra.items():
+            if col == "solve_ms":  # wall-clock time
+                continue
+            try:
+                x, y = float(text), float(rb[col])
+            except ValueError:
+                assert text == rb[col], col
+                continue
+            assert abs(x - y) <= 1e-6 * max(1.0, abs(x)) or (np.isnan(x) and np.isnan(y)), col
