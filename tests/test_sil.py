@@ -277,3 +277,24 @@ def test_sil_run_equals_the_in_process_run(tmp_path):
                 assert text == rb[col], col
                 continue
             assert abs(x - y) <= 1e-6 * max(1.0, abs(x)) or (np.isnan(x) and np.isnan(y)), col
+
+
+def test_the_aarch64_build_under_qemu_gives_the_same_commands(program, recorded):
+    """The runtime cross-compiled for aarch64 Linux (static) and run by qemu-aarch64 through
+    the same protocol: its commands equal the host build's to 1e-9 over the phase swap."""
+    for tool in ("aarch64-linux-gnu-gcc", "qemu-aarch64"):
+        if shutil.which(tool) is None:
+            pytest.skip(f"{tool} not installed")
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    from sil_aarch64 import aarch64_program
+
+    cross = aarch64_program(program)
+    assert cross.read_bytes()[18:20] == (183).to_bytes(2, "little")  # EM_AARCH64
+    steps = recorded[:140]  # the swap is at step 115
+    host = sil(program)
+    arm = sil(cross, runner=("qemu-aarch64",), timeout_s=30.0)
+    try:
+        assert_same_commands(fly(arm, steps), fly(host, steps))
+    finally:
+        host.close()
+        arm.close()

@@ -178,7 +178,7 @@ def write_controller(
 def make_controller(folder: Path, target: str = "all", env: dict | None = None) -> None:
     """`make TARGET` in a controller folder (output in folder/make-TARGET.log)."""
     log = folder / f"make-{target}.log"
-    environment = dict(os.environ, CC=find_compiler(), **(env or {}))
+    environment = {**os.environ, "CC": find_compiler(), **(env or {})}
     with log.open("w") as handle:
         proc = subprocess.run(
             ["make", "-C", str(folder), target], stdout=handle, stderr=subprocess.STDOUT,
