@@ -40,6 +40,8 @@ METRIC_ROWS = (
     ("phase switch [s]", ("phase_switch_time_s",)),
     ("solve time median [ms]", ("solve_time_ms", "median")),
     ("solve time p99 [ms]", ("solve_time_ms", "p99")),
+    ("round trip median [ms]", ("round_trip_ms", "median")),  # out-of-process controllers
+    ("round trip p99 [ms]", ("round_trip_ms", "p99")),
     ("wall time [s]", ("wall_time_s",)),
 )
 PAPER_NEW_MPC = {  # PAPER.md §9, Table 2, "new MPC"
