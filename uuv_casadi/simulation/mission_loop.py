@@ -96,6 +96,7 @@ class _DockingRun:
         self.solver_fault_s = 0.0  # failed controller steps in a row [s]
         self.last_observation: MissionObservation | None = None
         self.ms_true = self.motion.pose(0.0)  # the true mother ship at t, set by `decide`
+        self._ship_at = (0.0, self.ms_true)  # the last sensor tick's (t, ship pose)
 
     def _eta(self, x: np.ndarray) -> np.ndarray:
         return x[self.layout.eta]
@@ -106,7 +107,8 @@ class _DockingRun:
         Without finite own navigation the last good observation stands in (its geometry is
         stale), carrying how long navigation has been bad, so the logic can fail on it."""
         t, machine = self.t, self.machine
-        ms_true = self.ms_true = self.motion.pose(t)
+        known_t, known_pose = self._ship_at
+        ms_true = self.ms_true = known_pose if known_t == t else self.motion.pose(t)
         self.rod_tip_true = rod_tip_relative(
             self._eta(self.x), ms_true, self.mothership, self.vehicle
         )
@@ -186,10 +188,13 @@ class _DockingRun:
             self.current_ned, command.dt, ticks,
         )  # fmt: skip
         diverged = not np.all(np.isfinite(states))  # anywhere in the period: sense nothing
-        for k in range(0 if diverged else ticks):
-            t_k = self.t + (k + 1) * command.dt / ticks
-            nav_truth = states[self._to_navigation, k]
-            self.own = self.sensors.tick(t_k, nav_truth, self.motion.pose(t_k), self.tracker)
+        if not diverged:
+            times = self.t + (np.arange(ticks) + 1) * command.dt / ticks
+            ships = self.motion.poses(times)  # the period's ship poses in one call
+            for k in range(ticks):
+                nav_truth = states[self._to_navigation, k]
+                self.own = self.sensors.tick(float(times[k]), nav_truth, ships[k], self.tracker)
+            self._ship_at = (float(times[-1]), ships[-1])
         self.x = states[:, -1]
         self.t += command.dt
         if diverged:
