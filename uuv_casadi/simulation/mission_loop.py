@@ -44,7 +44,7 @@ from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.log import MissionResult, StepRecord, plain, row
-from uuv_casadi.simulation.plant_integrator import PlantIntegrator
+from uuv_casadi.simulation.plant_integrator import BufferedCall, PlantIntegrator
 
 
 class _DockingRun:
@@ -97,6 +97,10 @@ class _DockingRun:
         self.last_observation: MissionObservation | None = None
         self.ms_true = self.motion.pose(0.0)  # the true mother ship at t, set by `decide`
         self._ship_at = (0.0, self.ms_true)  # the last sensor tick's (t, ship pose)
+        self._thrust, self._forces = (
+            BufferedCall(self.plant.thrust),
+            BufferedCall(self.plant.forces),
+        )
 
     def _eta(self, x: np.ndarray) -> np.ndarray:
         return x[self.layout.eta]
@@ -145,7 +149,7 @@ class _DockingRun:
             self.t, self.controller.next_spec, self.machine.setpoint,
             self.own[NAVIGATION.eta], self.tracker,
         )  # fmt: skip
-        lag = np.array(self.plant.forces(self.x)).ravel() if self.rpm_feedback else None
+        lag = self._forces(x=self.x)["tau_and_rate"].copy() if self.rpm_feedback else None
         current = None if self.current_estimator is None else self.current_estimator.estimate
         measurement = Measurement.from_navigation(self.own, lag, current)
         command = self.controller.step(measurement, reference)
@@ -172,7 +176,7 @@ class _DockingRun:
             reference_true=ref_true,
             depth_limit_true=depth_limit(ms_true[None, :], self.mothership, self.vehicle)[0],
             command=command,
-            thrust=np.array(self.plant.thrust(self.x)).ravel(),
+            thrust=self._thrust(x=self.x)["thrust"].copy(),
             thrust_excess=float(excess),
             rod_tip_true=self.rod_tip_true,
             optical_confidence=self.tracker.last_optical_confidence,
