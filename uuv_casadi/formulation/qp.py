@@ -19,9 +19,10 @@ ZOH applies u[k+j] = v_j. FOH applies the ramp u[k] = u_end -> u[k+1] = v_0, and
 predictor's U1 = S U0 shift structure is the u[j+1] term above.
 
 Two formulations of the same problem. The production one condenses the prediction
-(`condensed_prediction`: vec(Y) = free + Theta vec(dU)) and hands the explicit dense QP
-(H, g, A) to CasADi's conic interface (DAQP or qrqp): building H and A by hand is 2-3x
-cheaper per step than letting `casadi.Opti` derive them by AD. The reference one
+(`formulation.condensing`: vec(Y) = free + Theta vec(dU), built by scalar kernels without
+forming Theta) and hands the explicit dense QP, in DAQP's least-distance form, to CasADi's
+conic interface (DAQP or qrqp): building it by hand is far cheaper per step than letting
+`casadi.Opti` derive it by AD. The reference one
 (`Formulation.IPOPT_REFERENCE`) is written with `casadi.Opti` on the *uncondensed*
 one-step recursion and solved by IPOPT, so agreement between the two also checks the
 condensing.
