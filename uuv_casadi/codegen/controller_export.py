@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -195,8 +196,8 @@ def sil_program(
     cache (phases, DAQP's sources and the runtime, exactly as `uuv-casadi codegen` writes
     them)."""
     root = build_root()
-    staging = root / ".sil-staging"
-    shutil.rmtree(staging, ignore_errors=True)
+    root.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".sil-", dir=root))  # one per concurrent build
     keys = {phase: "sil" for phase in solvers}
     export_solvers(solvers, staging, config, keys)
     runtime = write_controller(staging, solvers, vehicle, with_lag)
@@ -212,8 +213,10 @@ def sil_program(
     program = folder / "controller" / SIL_PROGRAM
     if not program.is_file():
         make_controller(runtime, SIL_PROGRAM)
-        shutil.rmtree(folder, ignore_errors=True)
-        staging.rename(folder)
-    else:
-        shutil.rmtree(staging, ignore_errors=True)
+        try:
+            os.replace(staging, folder)
+        except OSError:  # another process finished the same build first
+            if not program.is_file():
+                raise
+    shutil.rmtree(staging, ignore_errors=True)
     return program
