@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from uuv_casadi.codegen.controller_export import make_controller, sil_program
+from uuv_casadi.codegen.controller_export import sil_program
+from uuv_casadi.codegen.example import make
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.controller.sil import SilController
 from uuv_casadi.formulation.solvers import build_phase_solvers
@@ -38,7 +39,7 @@ def aarch64_program(host_program: Path) -> Path:
         shutil.copytree(export, cross, ignore=shutil.ignore_patterns("*.o", "*.a", "obj"))
         (cross / "controller" / "uuv_sil").unlink(missing_ok=True)
         env = {"CC": CROSS[0], "AR": "aarch64-linux-gnu-ar", "LDFLAGS": "-static"}
-        make_controller(cross / "controller", "uuv_sil", env=env)
+        make(cross / "controller", "uuv_sil", env=env)
     return program
 
 

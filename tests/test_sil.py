@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uuv_casadi.codegen.controller_export import make_controller, sil_program
+from uuv_casadi.codegen.controller_export import sil_program
+from uuv_casadi.codegen.example import make
 from uuv_casadi.controller.interface import (
     ControllerKind,
     ControllerLost,
@@ -208,7 +209,7 @@ def test_sanitizers_and_valgrind_are_clean(program, recorded, tmp_path):
     """The runtime built with -fsanitize=address,undefined, and the normal build under
     valgrind, on recorded and corrupted inputs: no report, clean exit."""
     folder = program.parent
-    make_controller(folder, "sanitize")
+    make(folder, "sanitize")
     steps = corrupt(recorded[:80], {10: ("state", 2, np.nan), 30: ("pose", 7, 1e300)})
     log = tmp_path / "asan.log"
     controller = sil(folder / "uuv_sil_asan", log=log, timeout_s=30.0)

@@ -38,10 +38,6 @@ class SolverLibrary:
     include_dirs: tuple[Path, ...]
     libraries: tuple[Path, ...]
 
-    @property
-    def needs_library(self) -> bool:
-        return bool(self.libraries)
-
 
 def solver_library(solver: QpSolver) -> SolverLibrary:
     """Headers and static libraries for `solver` (none for the self-contained qrqp)."""

@@ -12,14 +12,14 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from uuv_casadi.codegen.cache import build_root, content_key, file_sha256
-from uuv_casadi.codegen.compiler import CodegenError, find_compiler
+from uuv_casadi.codegen.compiler import find_compiler
+from uuv_casadi.codegen.example import make
 from uuv_casadi.codegen.export import export_solvers
 from uuv_casadi.codegen.generate import step_work_sizes, templates_dir
 from uuv_casadi.discretisation.hold import Hold
@@ -176,19 +176,6 @@ def write_controller(
     return folder
 
 
-def make_controller(folder: Path, target: str = "all", env: dict | None = None) -> None:
-    """`make TARGET` in a controller folder (output in folder/make-TARGET.log)."""
-    log = folder / f"make-{target}.log"
-    environment = {**os.environ, "CC": find_compiler(), **(env or {})}
-    with log.open("w") as handle:
-        proc = subprocess.run(
-            ["make", "-C", str(folder), target], stdout=handle, stderr=subprocess.STDOUT,
-            env=environment, check=False,
-        )  # fmt: skip
-    if proc.returncode != 0:
-        raise CodegenError(f"building the controller runtime failed; see {log}")
-
-
 def sil_program(
     solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag: bool, config: str
 ) -> Path:
@@ -212,7 +199,7 @@ def sil_program(
     folder = root / f"sil-{digest}"
     program = folder / "controller" / SIL_PROGRAM
     if not program.is_file():
-        make_controller(runtime, SIL_PROGRAM)
+        make(runtime, SIL_PROGRAM)
         try:
             os.replace(staging, folder)
         except OSError:  # another process finished the same build first

@@ -30,13 +30,14 @@ class PureCTiming:
     max_ms: float
 
 
-def make(folder: Path, target: str = "all") -> None:
-    """Run `make` in an export folder; the output goes to folder/make.log."""
+def make(folder: Path, target: str = "all", env: dict[str, str] | None = None) -> None:
+    """Run `make TARGET` in an export folder (`env`: extra variables such as a cross CC);
+    the output goes to folder/make.log (make-TARGET.log for another target)."""
     make_bin = shutil.which("make")
     if make_bin is None:
         raise CodegenError("`make` is not on PATH; install make to build the exported example")
-    env = dict(os.environ, CC=find_compiler())
-    log = folder / "make.log"
+    env = {**os.environ, "CC": find_compiler(), **(env or {})}
+    log = folder / ("make.log" if target == "all" else f"make-{target}.log")
     with log.open("w") as handle:
         proc = subprocess.run(
             [make_bin, "-C", str(folder), target],

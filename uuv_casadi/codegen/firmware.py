@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from uuv_casadi.codegen.compiler import CodegenError
-from uuv_casadi.codegen.export import templates_dir
+from uuv_casadi.codegen.generate import templates_dir
 from uuv_casadi.formulation.signature import StepInputs
 from uuv_casadi.formulation.solvers import PhaseSolver
 

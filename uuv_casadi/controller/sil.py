@@ -152,8 +152,9 @@ class SilController:
         s = self.max_slack
         n_slack, n_out = int(values[5]), int(values[4])
         self.solve_ms.append(values[9] * 1e-3)
+        if n_out != horizon or not 0 <= n_slack <= s:
+            raise ControllerLost(self._lost(f"answered horizon {n_out}, expected {horizon}"))
         y_pred = values[20 + s : 20 + s + 5 * n_out].reshape((5, n_out), order="F")
-        assert n_out == horizon
         return Command(
             tau_start=values[10:15].copy(), tau_end=values[15:20].copy(), dt=float(values[3]),
             hold=Hold.FOH if values[1] else Hold.ZOH, phase=self._phase, ok=bool(values[2]),

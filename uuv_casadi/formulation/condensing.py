@@ -375,9 +375,7 @@ def _post_function(name, model, phase, problem, inp, n_z: int, horizon: int) -> 
         rows += [ca.vec(g) - slack[i] for g in soft_rows(fam, y_pred[:, steps], context)]
     residual = ca.fmax(ca.mmax(ca.vertcat(*rows, ca.DM(-1.0))), 0)
     residual = ca.if_else(skip, ca.inf, residual)
-    values = ca.vertcat(*[ca.vec(v) for v in inp.values()], z, offset)
-    nonfinite = ca.mmax(ca.if_else(ca.fabs(values) <= _LARGEST_FLOAT, 0, 1))
-    residual = ca.if_else(nonfinite > 0, ca.inf, residual)
+    residual = inf_unless_finite(residual, inp, [z, offset])  # y_pred: from these
     outputs = StepOutputs(du, y_pred, slack, residual, offset)
     return ca.Function(
         f"{name}_post",
@@ -386,6 +384,16 @@ def _post_function(name, model, phase, problem, inp, n_z: int, horizon: int) -> 
         [*inp.as_dict(), *POST_EXTRA_INPUTS],
         list(STEP_OUTPUTS),
     )
+
+
+def inf_unless_finite(residual: ca.MX, inp, outputs: list) -> ca.MX:
+    """The residual, or +inf if any input (`StepInputs`) or output is NaN or infinite: a
+    NaN bound would otherwise drop its constraint silently, and a NaN answer pass the
+    residual check (IEEE max ignores NaN). In the graph, so every backend, generated C
+    included, agrees; shared by every formulation."""
+    values = ca.vertcat(*[ca.vec(v) for v in inp.values()], *[ca.vec(o) for o in outputs])
+    nonfinite = ca.mmax(ca.if_else(ca.fabs(values) <= _LARGEST_FLOAT, 0, 1))
+    return ca.if_else(nonfinite > 0, ca.inf, residual)
 
 
 def _any_beyond(values: ca.MX, limit: float) -> ca.MX:

@@ -49,6 +49,7 @@ from uuv_casadi.formulation.condensing import (
     QpParts,
     build_qp_parts,
     constrained_steps,
+    inf_unless_finite,
     plan_matrix,
 )
 from uuv_casadi.formulation.phase import PhaseSpec, QpSolver
@@ -61,8 +62,6 @@ from uuv_casadi.formulation.soft_constraints import (
 )
 from uuv_casadi.model.layout import N_OUTPUTS, StateLayout
 from uuv_casadi.scheduling.qlpv import ControllerModel
-
-_LARGEST_FLOAT = float(np.finfo(float).max)
 
 
 class Formulation(str, Enum):
@@ -203,15 +202,6 @@ def _skippable(qp: ca.Function) -> ca.Function:
     return ca.Function.if_else(f"{qp.name()}_guarded", skipped, qp)
 
 
-def _inf_unless_finite(residual: ca.MX, inp: StepInputs, outputs: list) -> ca.MX:
-    """The residual, or +inf if any input or output is NaN or infinite: a NaN bound would
-    otherwise drop its constraint silently, and a NaN answer pass the residual check (IEEE
-    max ignores NaN). Written here so every backend, generated C included, agrees."""
-    values = ca.vertcat(*[ca.vec(v) for v in inp.values()], *[ca.vec(o) for o in outputs])
-    nonfinite = ca.mmax(ca.if_else(ca.fabs(values) <= _LARGEST_FLOAT, 0, 1))
-    return ca.if_else(nonfinite > 0, ca.inf, residual)
-
-
 def _solver_options(phase: PhaseSpec) -> dict:
     if phase.solver is QpSolver.DAQP:
         return {"error_on_fail": False, "print_time": False}
@@ -310,7 +300,7 @@ def _opti_formulation(name, model, phase, problem, nonlinear: bool) -> ca.Functi
     # not use (e.g. d_prev at d_gain = 1) would be a free variable of the outputs.
     outer = StepInputs(**{k: ca.MX.sym(k, *s) for k, s in _input_shapes(model, phase).items()})
     result = StepOutputs(*inner(*outer.values()))
-    guarded = _inf_unless_finite(result.residual, outer, result.values())
+    guarded = inf_unless_finite(result.residual, outer, result.values())
     return step_function(name, outer, dataclasses.replace(result, residual=guarded))
 
 

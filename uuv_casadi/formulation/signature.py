@@ -111,37 +111,51 @@ def call_step(function: ca.Function, inputs: StepInputs[Any]) -> StepOutputs[np.
     return StepOutputs(**{name: np.array(out[name]) for name in STEP_OUTPUTS})
 
 
-class StepCaller:
-    """The hot-path call of one step Function: CasADi's FunctionBuffer on preallocated
-    numpy arrays, so a call costs copying the inputs in and the outputs out (about 10 us)
-    instead of building DMs from numpy and back (about 190 us for the compiled step).
-
-    Same results and output shapes as `call_step`; raises RuntimeError if the Function
-    reports a failure. One caller per Function and thread (it owns its buffers).
-    """
+class BufferedCall:
+    """A numeric CasADi Function called on preallocated numpy buffers (its FunctionBuffer):
+    inputs by name (the others stay zero), outputs by name as flat column-major arrays
+    that the next call overwrites. A call costs copying in and out (a few us) where
+    `f(...)` builds DMs from numpy and back (60-190 us); the numbers are the same. Needs
+    dense inputs and outputs; one per Function and thread (it owns its buffers)."""
 
     def __init__(self, function: ca.Function) -> None:
-        check_signature(function)
         dense = all(function.sparsity_in(i).is_dense() for i in range(function.n_in())) and all(
             function.sparsity_out(i).is_dense() for i in range(function.n_out())
         )
         if not dense:
-            raise ValueError(f"{function.name()}: StepCaller needs dense inputs and outputs")
+            raise ValueError(f"{function.name()}: a buffered call needs dense inputs and outputs")
         self.function = function
         self._buffer, self._trigger = function.buffer()
-        self._inputs = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
-        self._outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
-        self._shapes = [function.size_out(i) for i in range(function.n_out())]
-        for i, array in enumerate(self._inputs):
-            self._buffer.set_arg(i, memoryview(array))
-        for i, array in enumerate(self._outputs):
-            self._buffer.set_res(i, memoryview(array))
+        self._in = {n: np.zeros(function.nnz_in(n)) for n in function.name_in()}
+        self._out = {n: np.zeros(function.nnz_out(n)) for n in function.name_out()}
+        for i, name in enumerate(function.name_in()):
+            self._buffer.set_arg(i, memoryview(self._in[name]))
+        for i, name in enumerate(function.name_out()):
+            self._buffer.set_res(i, memoryview(self._out[name]))
 
-    def __call__(self, inputs: StepInputs[Any]) -> StepOutputs[np.ndarray]:
-        for array, name in zip(self._inputs, STEP_INPUTS, strict=True):
-            array[:] = np.ravel(getattr(inputs, name), order="F")
+    def __call__(self, **inputs: Any) -> dict[str, np.ndarray]:
+        for name, value in inputs.items():
+            self._in[name][:] = np.ravel(value, order="F")
         self._trigger()
         if self._buffer.ret() != 0:
             raise RuntimeError(f"{self.function.name()} failed (status {self._buffer.ret()})")
-        pairs = zip(self._outputs, self._shapes, strict=True)
-        return StepOutputs(*(a.reshape(shape, order="F").copy() for a, shape in pairs))
+        return self._out
+
+
+class StepCaller:
+    """The hot-path call of one step Function: a `BufferedCall` by the signature's names,
+    so a call costs copying the inputs in and the outputs out (about 10 us) instead of
+    building DMs from numpy and back (about 190 us for the compiled step). Same results
+    and output shapes as `call_step`; raises RuntimeError if the Function reports a
+    failure."""
+
+    def __init__(self, function: ca.Function) -> None:
+        check_signature(function)
+        self.function = function
+        self._call = BufferedCall(function)
+        self._shapes = [function.size_out(i) for i in range(function.n_out())]
+
+    def __call__(self, inputs: StepInputs[Any]) -> StepOutputs[np.ndarray]:
+        out = self._call(**inputs.as_dict())
+        pairs = zip(STEP_OUTPUTS, self._shapes, strict=True)
+        return StepOutputs(*(out[n].reshape(shape, order="F").copy() for n, shape in pairs))

@@ -26,6 +26,7 @@ from uuv_casadi.controller.interface import (
 )
 from uuv_casadi.errors import one_line
 from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.signature import BufferedCall
 from uuv_casadi.guidance.current_estimator import CurrentEstimator
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
 from uuv_casadi.guidance.suite import SensorStreams, SensorSuite
@@ -44,7 +45,7 @@ from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.log import MissionResult, StepRecord, plain, row
-from uuv_casadi.simulation.plant_integrator import BufferedCall, PlantIntegrator
+from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 
 
 class _DockingRun:

@@ -11,32 +11,8 @@ import math
 import casadi as ca
 import numpy as np
 
+from uuv_casadi.formulation.signature import BufferedCall
 from uuv_casadi.model.plant import PlantModel
-
-
-class BufferedCall:
-    """A numeric CasADi Function called on preallocated numpy buffers (its FunctionBuffer):
-    inputs by name (the rest stay zero), dense outputs by name as flat column-major views,
-    valid until the next call. About 5 us a call where `f(...)` costs 60-80 us in DM
-    conversions; the same numbers."""
-
-    def __init__(self, function: ca.Function) -> None:
-        self.function = function
-        self._buffer, self._trigger = function.buffer()
-        self._in = {n: np.zeros(function.nnz_in(n)) for n in function.name_in()}
-        self._out = {n: np.zeros(function.nnz_out(n)) for n in function.name_out()}
-        for i, name in enumerate(function.name_in()):
-            self._buffer.set_arg(i, memoryview(self._in[name]))
-        for i, name in enumerate(function.name_out()):
-            self._buffer.set_res(i, memoryview(self._out[name]))
-
-    def __call__(self, **inputs: np.ndarray) -> dict[str, np.ndarray]:
-        for name, value in inputs.items():
-            self._in[name][:] = np.ravel(value, order="F")
-        self._trigger()
-        if self._buffer.ret() != 0:
-            raise RuntimeError(f"{self.function.name()} failed")
-        return self._out
 
 
 class PlantIntegrator:
