@@ -21,10 +21,11 @@ import pytest
 import yaml
 
 from uuv_casadi.campaign.figures import plot_polar, plot_terminal_histograms
-from uuv_casadi.campaign.runner import TrialLog, run_campaign
+from uuv_casadi.campaign.runner import TrialLog, run_campaign, trial_columns
 from uuv_casadi.campaign.summary import summarise, summary_markdown, wilson_interval
 from uuv_casadi.campaign.trials import replay_scenario, run_trial, trial_parameters, trial_scenario
 from uuv_casadi.cli import main
+from uuv_casadi.codegen.compiled import cache_entry, install_cache_entry
 from uuv_casadi.errors import ConfigError, UserError
 from uuv_casadi.reporting import mission_metrics
 from uuv_casadi.scenario import load_scenario
@@ -315,6 +316,13 @@ def test_local_cluster_campaign_writes_rows_summary_and_figures(tmp_path):
         "failed/pid-2.json",
     ):
         assert (out / name).is_file()
+    page = (out / "summary.html").read_text()
+    assert page.count("<img ") == 2 and "data:image/png;base64," in page  # polar, failed
+    assert "<td>success rate [Wilson 95 %]</td><td>0.0 % [0.0, 56.1]</td>" in page
+    pq = pytest.importorskip("pyarrow.parquet")
+    table = pq.read_table(out / "trials.parquet").to_pylist()
+    logged = TrialLog(out / "trials.csv", trial_columns(load_scenario(config).settings.campaign))
+    assert table == logged.read()  # the same typed rows as trials.csv
     again = run_campaign(config, 3, ["pid"], out, resume=True, progress=False)  # nothing to do
     assert again["controllers"] == summary["controllers"]
     assert (out / "trials.csv").read_text().count("\n") == 4
@@ -448,3 +456,116 @@ def test_dask_campaign_survives_a_killed_worker_and_resumes(tmp_path):
     finally:
         for proc in reversed(procs):
             _kill(proc)
+
+
+@pytest.mark.slow
+def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
+    tmp_path, monkeypatch
+):
+    """A worker in an empty folder with its own empty solver cache; the config's folder and
+    the parent's solver cache are deleted right after submission: the campaign completes,
+    its rows equal trials flown in this process, and the worker compiled nothing (no
+    compiler is on its PATH)."""
+    dask = _dask_command()
+    config_dir = tmp_path / "config"
+    config_dir.mkdir()
+
+    def short(data):
+        data["simulation"]["duration_s"] = 20.0
+        data["controllers"]["default"] = "qlpv_mpc"
+
+    config = _write_config(config_dir, short)
+    for name in ("han2025_uuv.yaml", "mothership.yaml"):  # models beside it, deleted with it
+        (config_dir / name).write_bytes((ROOT / "models" / name).read_bytes())
+    data = yaml.safe_load(config.read_text())
+    data["vehicle"], data["mothership"] = "han2025_uuv.yaml", "mothership.yaml"
+    config.write_text(yaml.safe_dump(data, sort_keys=False))
+    trials = 3
+    columns = trial_columns(load_scenario(config).settings.campaign)
+    local = [run_trial(str(config), i, "qlpv_mpc") for i in range(trials)]  # default cache
+
+    parent_cache = tmp_path / "parent-solvers"
+    controller = build_controller(load_scenario(config), "qlpv_mpc")
+    for solver in controller.solvers.values():  # the parent's cache: just these entries
+        install_cache_entry(solver.library.parent.name, cache_entry(solver.library), parent_cache)
+    shipped_names = sorted(p.name for p in parent_cache.iterdir())
+    monkeypatch.setenv("UUV_CASADI_BUILD_DIR", str(parent_cache))
+    worker_home = tmp_path / "worker-home"
+    worker_home.mkdir()
+    worker_cache = tmp_path / "worker-solvers"
+    env = {**os.environ, "UUV_CASADI_BUILD_DIR": str(worker_cache), "PATH": str(worker_home)}
+    procs: list[subprocess.Popen] = []
+
+    def start(args: list[str], log: str) -> None:
+        with (tmp_path / log).open("w") as sink:
+            procs.append(
+                subprocess.Popen(
+                    args,
+                    cwd=worker_home,
+                    env=env,
+                    stdout=sink,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                )
+            )
+
+    try:
+        scheduler_file = tmp_path / "scheduler.json"
+        start(
+            [*dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+             "--scheduler-file", str(scheduler_file), "--idle-timeout", "120"],
+            "scheduler.log",
+        )  # fmt: skip
+        _wait_for(lambda: scheduler_file.is_file() and scheduler_file.stat().st_size, 30, "dask")
+        time.sleep(0.2)
+        address = json.loads(scheduler_file.read_text())["address"]
+        worker = [*dask, "worker", address, "--nworkers", "1", "--nthreads", "1"]
+        worker += ["--no-dashboard", "--host", "127.0.0.1", "--death-timeout", "60"]
+        start([*worker, "--local-directory", str(worker_home)], "worker.log")
+        import distributed
+
+        with distributed.Client(address, timeout="30s") as client:
+            client.wait_for_workers(1, timeout=60)
+
+        def delete_everything_shared() -> None:
+            import shutil
+
+            shutil.rmtree(config_dir)
+            shutil.rmtree(parent_cache)
+
+        out = tmp_path / "out"
+        summary = run_campaign(
+            config, trials, ["qlpv_mpc"], out, scheduler=address, progress=False,
+            on_submitted=delete_everything_shared,
+        )  # fmt: skip
+    finally:
+        for proc in reversed(procs):
+            _kill(proc)
+    assert not config_dir.exists() and not parent_cache.exists()
+    assert summary["controllers"]["qlpv_mpc"]["errors"] == 0, (tmp_path / "worker.log").read_text()
+    rows = sorted(TrialLog(out / "trials.csv", columns).read(), key=lambda r: r["trial"])
+    assert [r["trial"] for r in rows] == list(range(trials))
+    for row, expected in zip(rows, local, strict=True):
+        for key, value in expected.items():
+            if key in ("wall_time_s", "solve_ms_median", "solve_ms_p99", "trajectory"):
+                continue  # timings, and what only a failed trial's file holds
+            if isinstance(value, float):
+                assert row[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+            else:
+                assert row[key] == value, key
+    assert sorted(p.name for p in worker_cache.iterdir() if p.is_dir()) == shipped_names
+
+
+def test_a_shipped_solver_that_does_not_verify_is_refused(tmp_path):
+    scenario = load_scenario(_write_config(tmp_path))
+    solver = next(iter(build_controller(scenario, "qlpv_mpc").solvers.values()))
+    files = cache_entry(solver.library)
+    name = solver.library.parent.name
+    library = solver.library.name
+    garbled = {**files, library: files[library][:-1] + bytes([files[library][-1] ^ 1])}
+    with pytest.raises(UserError, match=r"does not verify"):
+        install_cache_entry(name, garbled, tmp_path / "cache")
+    with pytest.raises(UserError, match=r"not a solver cache entry"):
+        install_cache_entry("../elsewhere", files, tmp_path / "cache")
+    folder = install_cache_entry(name, files, tmp_path / "cache")
+    assert sorted(p.name for p in folder.iterdir()) == sorted(files)

@@ -9,6 +9,7 @@ from uuv_casadi.errors import UserError
 
 
 def _cmd_montecarlo(args: argparse.Namespace) -> int:
+    from uuv_casadi.campaign.dashboard import parquet_available
     from uuv_casadi.campaign.runner import run_campaign
     from uuv_casadi.campaign.summary import summary_markdown
 
@@ -32,7 +33,8 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     )
     print(summary_markdown(summary), end="")
     out = args.out or f"runs/{Path(args.config).stem}-montecarlo"
-    print(f"wrote {out}/trials.csv, summary.json, summary.md")
+    parquet = ", trials.parquet" if parquet_available() else ""
+    print(f"wrote {out}/trials.csv{parquet}, summary.json, summary.md, summary.html")
     return 0
 
 
@@ -55,7 +57,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         description=(
             "Run every (controller, trial) of the scenario's campaign: section on a Dask "
             "LocalCluster (or an existing scheduler), streaming one row per trial to "
-            "OUT/trials.csv; then OUT/summary.json, summary.md and figures."
+            "OUT/trials.csv; then OUT/summary.json, summary.md, figures, summary.html "
+            "(one page) and, with pyarrow installed, trials.parquet."
         ),
     )
     mc.add_argument("config", help="scenario YAML with a campaign: section")

@@ -7,16 +7,17 @@ Written to the output folder:
   flight; ``resume=True`` runs only the (controller, trial) pairs not in it (a row with an
   ``error`` counts as done);
 - failed/<controller>-<trial>.json: the trajectory of each failed trial;
-- summary.json, summary.md and the figures of `uuv_casadi.campaign.figures`.
+- summary.json, summary.md and the figures of `uuv_casadi.campaign.figures`;
+- summary.html (tables and figures on one self-contained page) and, with pyarrow
+  installed, trials.parquet (`uuv_casadi.campaign.dashboard`).
 
 Scheduling: a `distributed.LocalCluster` of single-threaded worker processes (one per core
-by default), or an existing scheduler by address. A task ships only the config path, the
-trial index, the controller name and the campaign seed; each worker loads the scenario
-itself. The generated MPC solvers are compiled once, in this process, before anything is
-submitted; workers load them from the shared content-hashed cache (build/solvers or
-$UUV_CASADI_BUILD_DIR, which is passed on to the workers when set). Workers on other
-machines need the config, the model files and (to compile nothing) the cache on a shared
-file system at the same paths.
+by default), or an existing scheduler by address. Workers need no shared file system: the
+MPC solvers are compiled once, here, before anything is submitted, and a `Shipment` (the
+resolved scenario as data and the compiled solver libraries as bytes) goes to the workers
+once; a task names only the trial index and the controller. Each worker installs the
+solvers into its own cache ($UUV_CASADI_BUILD_DIR, or its default) and never reads the
+config, the model files or this process's cache.
 """
 
 from __future__ import annotations
@@ -28,17 +29,24 @@ import json
 import logging
 import os
 import uuid
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
+from uuv_casadi.campaign.dashboard import (
+    SUMMARY_HTML,
+    TRIALS_PARQUET,
+    summary_html,
+    write_parquet,
+)
 from uuv_casadi.campaign.figures import (
     plot_failed_trajectories,
     plot_polar,
     plot_terminal_histograms,
 )
+from uuv_casadi.campaign.shipment import pack
 from uuv_casadi.campaign.summary import summarise, summary_markdown
 from uuv_casadi.campaign.trials import RESULT_FIELDS, run_trial, trial_parameters
 from uuv_casadi.codegen.cache import content_key
@@ -46,7 +54,6 @@ from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.errors import UserError
 from uuv_casadi.scenario import Scenario, load_scenario
 from uuv_casadi.scenario.sampling import CampaignConfig
-from uuv_casadi.simulation.registry import build_controller
 
 RUNNABLE = tuple(k.value for k in ControllerKind if k is not ControllerKind.NMPC)
 TRIALS_CSV = "trials.csv"
@@ -156,14 +163,6 @@ def _check_fingerprint(out_dir: Path, config: Path, fingerprint: str, resume: bo
         )
 
 
-def prepare_solvers(scenario: Scenario, controllers: Sequence[str]) -> None:
-    """Build (compile, for the C backend) each MPC controller's solvers once, here, so that
-    the workers only load them from the shared cache."""
-    for name in controllers:
-        if ControllerKind(name) in (ControllerKind.MPC, ControllerKind.QLPV_MPC):
-            build_controller(scenario, ControllerKind(name))
-
-
 @contextlib.contextmanager
 def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
     import distributed
@@ -219,6 +218,7 @@ def run_campaign(
     resume: bool = False,
     progress: bool = True,
     seed: int | None = None,
+    on_submitted: Callable[[], None] | None = None,
 ) -> dict[str, Any]:
     """Run (or, with `resume`, complete) the campaign of the scenario at `config_path`.
 
@@ -226,7 +226,9 @@ def run_campaign(
     scenario's default controller); every controller flies the same trials. out_dir:
     default runs/<config stem>-montecarlo. workers: LocalCluster size (default: one per
     core); scheduler: address of an existing Dask scheduler instead. seed: overrides the
-    campaign seed. Returns summary.json's content.
+    campaign seed. `on_submitted` is called once every pending trial is submitted (from
+    then on nothing reads the config, the model files or the solver cache). Returns
+    summary.json's content.
     """
     config = Path(config_path).resolve()
     scenario = load_scenario(config)  # a malformed file fails here, before anything runs
@@ -272,20 +274,26 @@ def run_campaign(
     done = {(r["controller"], r["trial"]) for r in log.read()}
     pending = [(n, i) for i in range(count) for n in names if (n, i) not in done]
     if pending:
-        _run_pending(scenario, campaign, pending, log, out, workers, scheduler, progress, count)
+        scenario = dataclasses.replace(
+            scenario, settings=dataclasses.replace(scenario.settings, campaign=campaign)
+        )
+        _run_pending(scenario, pending, log, out, workers, scheduler, progress, count, on_submitted)
     rows = [r for r in log.read() if r["controller"] in names and 0 <= r["trial"] < count]
     summary = summarise(rows, names, meta)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
     (out / "summary.md").write_text(summary_markdown(summary))
-    plot_polar(rows, names, out)
-    plot_terminal_histograms(rows, names, out)
-    plot_failed_trajectories(_failed_trajectories(out, rows, names), out)
+    figures = [
+        *plot_polar(rows, names, out),
+        *plot_terminal_histograms(rows, names, out),
+        *plot_failed_trajectories(_failed_trajectories(out, rows, names), out),
+    ]
+    (out / SUMMARY_HTML).write_text(summary_html(summary, figures))
+    write_parquet(rows, log.columns, out / TRIALS_PARQUET)
     return summary
 
 
 def _run_pending(
     scenario: Scenario,
-    campaign: CampaignConfig,
     pending: list[tuple[str, int]],
     log: TrialLog,
     out: Path,
@@ -293,28 +301,33 @@ def _run_pending(
     scheduler: str | None,
     progress: bool,
     count: int,
+    on_submitted: Callable[[], None] | None,
 ) -> None:
     import distributed
 
-    config = scenario.path.resolve()
+    campaign = scenario.settings.campaign
+    assert campaign is not None
     counts = {n: [0, 0] for n in dict.fromkeys(n for n, _ in pending)}
     for r in log.read():
         if r["controller"] in counts and 0 <= r["trial"] < count and not r.get("error"):
             counts[r["controller"]][0] += int(r.get("success") is True)
             counts[r["controller"]][1] += 1
     failed_dir = out / "failed"
-    build_dir = os.environ.get("UUV_CASADI_BUILD_DIR")
     token = uuid.uuid4().hex[:8]
     done_before = len(counts) * count - len(pending)
     with _client(workers, scheduler) as client, log.appender() as append:
-        prepare_solvers(scenario, list(counts))  # connected first: a bad address fails fast
+        shipment = pack(scenario, list(counts))  # connected first: a bad address fails fast
+        shipped = client.scatter(shipment, broadcast=True, hash=False)
+        del shipment
         futures = {
             client.submit(
-                run_trial, str(config), index, name, campaign.seed, build_dir,
+                run_trial, shipped, index, name,
                 key=f"trial-{name}-{index}-{token}", pure=False, retries=1,
             ): (name, index)
             for name, index in pending
         }  # fmt: skip
+        if on_submitted is not None:
+            on_submitted()
         bar = tqdm(
             total=len(counts) * count, initial=done_before, unit="trial", desc="montecarlo",
             disable=not progress, dynamic_ncols=True,

@@ -153,8 +153,12 @@ def _causes(entry: dict[str, Any]) -> str:
     return ", ".join(f"{k} {v}" for k, v in entry["failures_by_cause"].items()) or "-"
 
 
-def summary_markdown(summary: dict[str, Any]) -> str:
-    """summary.md: the controllers side by side, then successes per current condition."""
+Table = tuple[list[str], list[list[str]]]  # (header, rows of cells)
+
+
+def summary_tables(summary: dict[str, Any]) -> tuple[Table, Table | None]:
+    """(the controllers side by side with the paper's sea trials, successes per current
+    condition or None): the cells of summary.md and summary.html."""
     per = summary["controllers"]
     names = list(per)
     paper = summary["paper_sea_trials"]
@@ -198,30 +202,42 @@ def summary_markdown(summary: dict[str, Any]) -> str:
             "-",
         ),
     ]
-    lines = [
-        "| | " + " | ".join(names) + " | paper sea trials |",
-        "| --- |" + " --- |" * (len(names) + 1),
-        *(f"| {label} | " + " | ".join(cells) + f" | {ref} |" for label, cells, ref in rows),
-    ]
+    main: Table = (["", *names, "paper sea trials"], [[a, *b, c] for a, b, c in rows])
     conditions = summary.get("by_condition", {})
     keys = sorted({k for table in conditions.values() for k in table}, key=int)
-    if keys:
-        lines += [
-            "",
-            "Successes per current condition (direction: the current flows towards it, "
-            "clockwise from north):",
-            "",
-            "| condition | direction [deg] | speed [kn] | " + " | ".join(names) + " |",
-            "| --- | --- | --- |" + " --- |" * len(names),
-        ]
-        for key in keys:
-            first = next(t[key] for t in conditions.values() if key in t)
-            cells = []
-            for name in names:
-                entry = conditions.get(name, {}).get(key)
-                cells.append("-" if entry is None else f"{entry['successes']}/{entry['trials']}")
-            lines.append(
-                f"| {int(key) + 1} | {_fmt(first['direction_deg'], 4)} | "
-                f"{_fmt(first['speed_kn'], 3)} | " + " | ".join(cells) + " |"
-            )
+    if not keys:
+        return main, None
+    by_condition: Table = (["condition", "direction [deg]", "speed [kn]", *names], [])
+    for key in keys:
+        first = next(t[key] for t in conditions.values() if key in t)
+        cells = []
+        for name in names:
+            entry = conditions.get(name, {}).get(key)
+            cells.append("-" if entry is None else f"{entry['successes']}/{entry['trials']}")
+        where = [str(int(key) + 1), _fmt(first["direction_deg"], 4), _fmt(first["speed_kn"], 3)]
+        by_condition[1].append([*where, *cells])
+    return main, by_condition
+
+
+CONDITION_NOTE = (
+    "Successes per current condition (direction: the current flows towards it, "
+    "clockwise from north):"
+)
+
+
+def _markdown(table: Table) -> list[str]:
+    header, rows = table
+    return [
+        "| " + " | ".join(header) + " |",
+        "|" + " --- |" * len(header),
+        *("| " + " | ".join(cells) + " |" for cells in rows),
+    ]
+
+
+def summary_markdown(summary: dict[str, Any]) -> str:
+    """summary.md: the controllers side by side, then successes per current condition."""
+    main, by_condition = summary_tables(summary)
+    lines = _markdown(main)
+    if by_condition is not None:
+        lines += ["", CONDITION_NOTE, "", *_markdown(by_condition)]
     return "\n".join(lines) + "\n"

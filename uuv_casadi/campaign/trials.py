@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from uuv_casadi.campaign.shipment import Shipment, unpack
 from uuv_casadi.errors import UserError
 from uuv_casadi.model.mothership_motion import (
     MothershipMotionConfig,
@@ -178,30 +179,28 @@ def replay_scenario(
 
 
 def run_trial(
-    config_path: str,
+    source: Shipment | str | Path,
     index: int,
     controller: str,
     seed: int | None = None,
-    build_dir: str | None = None,
 ) -> dict[str, Any]:
-    """Fly campaign trial `index` of the scenario at `config_path` with `controller`.
+    """Fly campaign trial `index` of a scenario with `controller`.
 
-    Returns a flat, JSON-safe row: ``trial``, ``controller``, the trial's parameters, then
-    `RESULT_FIELDS` (terminal errors in m and deg, solve times in ms, times in s). A failed
-    trial also carries ``trajectory`` (the rod tip relative to the fork: t, rel_x_m,
-    rel_y_m, rel_height_m, at most TRAJECTORY_POINTS samples). Never raises: an exception
-    becomes a row whose ``error`` is its one-line message. `seed` overrides the campaign
-    seed; `build_dir` sets $UUV_CASADI_BUILD_DIR (the solver cache) in this process.
+    `source` is a campaign's `Shipment` (what a Dask task gets: the resolved scenario and
+    its compiled solvers, no paths) or a config path. Returns a flat, JSON-safe row:
+    ``trial``, ``controller``, the trial's parameters, then `RESULT_FIELDS` (terminal
+    errors in m and deg, solve times in ms, times in s). A failed trial also carries
+    ``trajectory`` (the rod tip relative to the fork: t, rel_x_m, rel_y_m, rel_height_m,
+    at most TRAJECTORY_POINTS samples). Never raises: an exception becomes a row whose
+    ``error`` is its one-line message. `seed` overrides the campaign seed.
     """
     row: dict[str, Any] = {"trial": int(index), "controller": controller}
     started = time.perf_counter()
     try:
-        if build_dir:
-            os.environ["UUV_CASADI_BUILD_DIR"] = build_dir
-        base = load_scenario(config_path)
+        base = unpack(source) if isinstance(source, Shipment) else load_scenario(source)
         campaign = base.settings.campaign
         if campaign is None:
-            raise ValueError(f"{config_path}: no campaign: section")
+            raise ValueError(f"{base.path}: no campaign: section")
         if seed is not None:
             campaign = dataclasses.replace(campaign, seed=seed)
         params = trial_parameters(campaign, index)

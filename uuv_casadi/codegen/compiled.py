@@ -2,10 +2,12 @@
 
 The cache key is the SHA-256 of the generated C source (a function of the scenario's MPC
 section, the vehicle model, the package's code and the CasADi version), the compile flags
-and the compiler: any change to any of them gives a new folder, so a cached library can
-never be out of date with the code (generating the C takes ~25 ms; compiling, seconds).
-The compiled Function keeps the in-process one's signature (`casadi.external`), so the
-controller and the benchmark do not know where their step runs.
+and the compiler's name ($CC or cc): any change to any of them gives a new folder, so a
+cached library can never be out of date with the code (generating the C takes ~25 ms;
+compiling, seconds). The compiled Function keeps the in-process one's signature
+(`casadi.external`), so the controller and the benchmark do not know where their step
+runs. `cache_entry` and `install_cache_entry` move an entry to a process that does not
+share this file system (a campaign's Dask workers).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from uuv_casadi.codegen.compiler import (
     WARNING_FLAGS,
     CodegenError,
     compile_shared,
-    find_compiler,
+    compiler_name,
 )
 from uuv_casadi.codegen.generate import write_step_sources
 from uuv_casadi.formulation.signature import check_signature
@@ -59,7 +61,7 @@ def compiled_solver(solver: PhaseSolver, root: Path | None = None) -> PhaseSolve
     try:
         sources = write_step_sources(solver, staging)
         key = content_key(
-            [file_sha256(s) for s in sources], WARNING_FLAGS, OPTIMISE_FLAGS, find_compiler()
+            [file_sha256(s) for s in sources], WARNING_FLAGS, OPTIMISE_FLAGS, compiler_name()
         )
         folder = root / f"{solver.symbol}-{key}"
         library = _verified_library(folder, solver.symbol)
@@ -79,7 +81,48 @@ def compiled_solver(solver: PhaseSolver, root: Path | None = None) -> PhaseSolve
             f"delete {folder} to rebuild it"
         ) from None
     check_signature(function)
-    return solver.running(Execution.C, function)
+    return solver.running(Execution.C, function, library)
+
+
+def cache_entry(library: Path) -> dict[str, bytes]:
+    """The files of the verified cache entry holding `library`, by name: what a process
+    without this file system needs to load the same solver (`install_cache_entry`)."""
+    folder = library.parent
+    symbol = library.name.removeprefix("lib").removesuffix(".so")
+    if _verified_library(folder, symbol) != library:
+        raise CodegenError(f"the solver cache {folder} is not usable; delete it to rebuild it")
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+def install_cache_entry(name: str, files: dict[str, bytes], root: Path | None = None) -> Path:
+    """Put a cache entry (`cache_entry`'s files) into this process's solver cache as folder
+    `name`, atomically, unless a verified one is there; returns the folder. A later
+    `compiled_solver` of the same solver loads it instead of compiling (the key is the
+    same wherever the same code, flags and compiler path generate it)."""
+    root = root or build_root()
+    folder = root / name
+    symbol = files.get(MANIFEST) and json.loads(files[MANIFEST]).get("symbol")
+    if not isinstance(symbol, str) or Path(name).name != name or not name.startswith(symbol):
+        raise CodegenError(f"not a solver cache entry: {name}")
+    if _verified_library(folder, symbol) is not None:
+        return folder
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{symbol}-", dir=root))
+        for file_name, data in files.items():
+            (staging / Path(file_name).name).write_bytes(data)
+        _discard(folder)
+        try:
+            os.replace(staging, folder)
+        except OSError:
+            shutil.rmtree(staging, ignore_errors=True)
+            if _verified_library(folder, symbol) is None:  # not a concurrent install
+                raise
+    except OSError as exc:
+        raise CodegenError(f"cannot write the solver cache {folder} ({exc})") from None
+    if _verified_library(folder, symbol) is None:
+        raise CodegenError(f"the shipped solver {name} does not verify (corrupt in transit?)")
+    return folder
 
 
 def _discard(folder: Path) -> None:

@@ -53,9 +53,15 @@ def solver_library(solver: QpSolver) -> SolverLibrary:
     return SolverLibrary((root / "include", root / "include" / "daqp"), (lib,))
 
 
+def compiler_name() -> str:
+    """The C compiler as named ($CC, else cc): part of a cache key, so a loaded cache
+    entry needs no compiler on this machine, and another CC builds its own entry."""
+    return os.environ.get("CC", "cc")
+
+
 def find_compiler() -> str:
     """Path of the C compiler ($CC or cc); a clear error if there is none."""
-    name = os.environ.get("CC", "cc")
+    name = compiler_name()
     path = shutil.which(name)
     if path is None:
         source = "the CC variable" if "CC" in os.environ else "the default (CC unset)"

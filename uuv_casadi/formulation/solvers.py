@@ -6,6 +6,7 @@ import dataclasses
 import functools
 from dataclasses import dataclass
 from enum import Enum
+from pathlib import Path
 
 import casadi as ca
 
@@ -42,6 +43,7 @@ class PhaseSolver:
     problem: StepProblem
     formulation: Formulation
     execution: Execution = Execution.CASADI
+    library: Path | None = None  # the compiled shared object it was loaded from (C only)
 
     def __post_init__(self) -> None:
         check_signature(self.function)
@@ -56,10 +58,19 @@ class PhaseSolver:
         """C symbol of the step function; unique per phase so both link into one binary."""
         return self.function.name()
 
-    def running(self, execution: Execution, function: ca.Function | None = None) -> PhaseSolver:
-        """The same solver marked as running on `execution` (with its loaded `function`)."""
+    def running(
+        self,
+        execution: Execution,
+        function: ca.Function | None = None,
+        library: Path | None = None,
+    ) -> PhaseSolver:
+        """The same solver marked as running on `execution` (with its loaded `function`,
+        from `library`)."""
         return dataclasses.replace(
-            self, execution=execution, function=self.function if function is None else function
+            self,
+            execution=execution,
+            function=self.function if function is None else function,
+            library=library,
         )
 
 

@@ -1,0 +1,84 @@
+"""What a reviewer opens: summary.html (one self-contained file) and trials.parquet.
+
+summary.html holds the success-rate table beside the paper's sea trials, the successes per
+current condition, and the campaign's figures embedded as PNG data, so it can be mailed or
+attached to a review without the folder. trials.parquet is trials.csv as typed columns
+(written when pyarrow is installed; trials.csv stays the record of the campaign).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import importlib.util
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from uuv_casadi.campaign.summary import CONDITION_NOTE, Table, summary_tables
+
+SUMMARY_HTML = "summary.html"
+TRIALS_PARQUET = "trials.parquet"
+_STYLE = (
+    "body{font-family:sans-serif;margin:2em;max-width:75em}"
+    "table{border-collapse:collapse;margin:1em 0}"
+    "td,th{border:1px solid #bbb;padding:.25em .6em;text-align:right}"
+    "td:first-child,th:first-child{text-align:left}"
+    "img{max-width:100%;display:block;margin:1em 0}"
+)
+
+
+def _table(table: Table) -> str:
+    header, rows = table
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>" for cells in rows
+    )
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def summary_html(summary: dict[str, Any], figures: Sequence[Path]) -> str:
+    """The campaign on one page: its tables and `figures` (PNG files) inlined."""
+    main, by_condition = summary_tables(summary)
+    meta = summary.get("campaign", {})
+    title = f"Campaign: {Path(str(meta.get('config', 'campaign'))).name}"
+    parts = [
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
+        f"<style>{_STYLE}</style></head><body><h1>{html.escape(title)}</h1>",
+        f"<p>seed {html.escape(str(meta.get('seed', '-')))}, "
+        f"{html.escape(str(meta.get('trials', '-')))} trials per controller</p>",
+        "<h2>Success rate</h2>",
+        _table(main),
+    ]
+    if by_condition is not None:
+        parts += [f"<h2>Per current condition</h2><p>{html.escape(CONDITION_NOTE)}</p>"]
+        parts.append(_table(by_condition))
+    for figure in figures:
+        data = base64.b64encode(figure.read_bytes()).decode("ascii")
+        parts.append(f"<h2>{html.escape(figure.stem.replace('_', ' '))}</h2>")
+        parts.append(f"<img alt='{html.escape(figure.name)}' src='data:image/png;base64,{data}'>")
+    parts.append("</body></html>\n")
+    return "\n".join(parts)
+
+
+def parquet_available() -> bool:
+    return importlib.util.find_spec("pyarrow") is not None
+
+
+def write_parquet(rows: Sequence[dict[str, Any]], columns: Sequence[str], path: Path) -> bool:
+    """trials.parquet from the typed rows of trials.csv; False (nothing written) without
+    pyarrow. A column whose values mix numbers and text is written as text."""
+    if not parquet_available():
+        return False
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrays = {}
+    for name in columns:
+        values = [r.get(name) for r in rows]
+        try:
+            arrays[name] = pa.array(values)
+        except (pa.ArrowInvalid, pa.ArrowTypeError):
+            arrays[name] = pa.array([None if v is None else str(v) for v in values])
+    pq.write_table(pa.table(arrays), path)
+    return True

@@ -1,0 +1,65 @@
+"""What a campaign ships to its workers, so that a worker needs no shared file system.
+
+A `Shipment` holds the resolved scenario (data, not paths: its vehicle and mother-ship
+parameters are already loaded) and the compiled solver libraries of the campaign's MPC
+controllers as bytes (whole content-hashed cache entries). The parent builds it once; Dask
+moves it to each worker once; a worker installs the solvers into its own cache
+($UUV_CASADI_BUILD_DIR or its default) the first time it runs a trial, and then builds its
+controllers exactly as the parent would, loading instead of compiling. A worker whose C
+compiler differs from the parent's (another cache key) compiles the same generated C once.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from uuv_casadi.codegen.cache import build_root
+from uuv_casadi.codegen.compiled import cache_entry, install_cache_entry
+from uuv_casadi.controller.interface import ControllerKind
+from uuv_casadi.scenario import Scenario
+from uuv_casadi.simulation.registry import build_controller
+
+
+@dataclass(frozen=True)
+class Shipment:
+    """The base scenario of a campaign (its seed applied) and its solver cache entries
+    (folder name -> file name -> bytes)."""
+
+    scenario: Scenario
+    solvers: dict[str, dict[str, bytes]] = field(default_factory=dict)
+
+    @property
+    def size_bytes(self) -> int:
+        return sum(len(data) for files in self.solvers.values() for data in files.values())
+
+
+def pack(scenario: Scenario, controllers: Sequence[str]) -> Shipment:
+    """Build each controller once here (compiling its solvers into this process's cache if
+    needed) and ship the cache entries its solvers were loaded from."""
+    solvers: dict[str, dict[str, bytes]] = {}
+    for name in controllers:
+        if ControllerKind(name) not in (ControllerKind.MPC, ControllerKind.QLPV_MPC):
+            continue  # nothing compiled (pid) or built by the worker itself (sil)
+        for solver in build_controller(scenario, ControllerKind(name)).solvers.values():
+            if solver.library is not None:
+                solvers[solver.library.parent.name] = cache_entry(solver.library)
+    return Shipment(scenario, solvers)
+
+
+_installed: set[tuple[Path, str]] = set()
+_lock = threading.Lock()
+
+
+def unpack(shipment: Shipment) -> Scenario:
+    """Install the shipped solvers into this process's cache (once per process and
+    folder); returns the scenario."""
+    root = build_root()
+    with _lock:
+        for name, files in shipment.solvers.items():
+            if (root, name) not in _installed:
+                install_cache_entry(name, files, root)
+                _installed.add((root, name))
+    return shipment.scenario
