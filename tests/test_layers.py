@@ -7,7 +7,16 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("ground", ("uuv_casadi", "uuv_casadi.errors", "uuv_casadi.config", "uuv_casadi.frames")),
+    (
+        "ground",
+        (
+            "uuv_casadi",
+            "uuv_casadi.errors",
+            "uuv_casadi.config",
+            "uuv_casadi.frames",
+            "uuv_casadi.buffered",
+        ),
+    ),
     ("model", ("uuv_casadi.model",)),
     ("scheduling", ("uuv_casadi.scheduling",)),
     ("discretisation", ("uuv_casadi.discretisation",)),

@@ -14,6 +14,8 @@ from typing import Any, Generic, TypeVar
 import casadi as ca
 import numpy as np
 
+from uuv_casadi.buffered import BufferedCall
+
 T = TypeVar("T")
 
 INPUT_MEANING = {
@@ -109,37 +111,6 @@ def call_step(function: ca.Function, inputs: StepInputs[Any]) -> StepOutputs[np.
     """Evaluate a step Function on numeric inputs, by input name; numpy outputs."""
     out = function.call(inputs.as_dict())
     return StepOutputs(**{name: np.array(out[name]) for name in STEP_OUTPUTS})
-
-
-class BufferedCall:
-    """A numeric CasADi Function called on preallocated numpy buffers (its FunctionBuffer):
-    inputs by name (the others stay zero), outputs by name as flat column-major arrays
-    that the next call overwrites. A call costs copying in and out (a few us) where
-    `f(...)` builds DMs from numpy and back (60-190 us); the numbers are the same. Needs
-    dense inputs and outputs; one per Function and thread (it owns its buffers)."""
-
-    def __init__(self, function: ca.Function) -> None:
-        dense = all(function.sparsity_in(i).is_dense() for i in range(function.n_in())) and all(
-            function.sparsity_out(i).is_dense() for i in range(function.n_out())
-        )
-        if not dense:
-            raise ValueError(f"{function.name()}: a buffered call needs dense inputs and outputs")
-        self.function = function
-        self._buffer, self._trigger = function.buffer()
-        self._in = {n: np.zeros(function.nnz_in(n)) for n in function.name_in()}
-        self._out = {n: np.zeros(function.nnz_out(n)) for n in function.name_out()}
-        for i, name in enumerate(function.name_in()):
-            self._buffer.set_arg(i, memoryview(self._in[name]))
-        for i, name in enumerate(function.name_out()):
-            self._buffer.set_res(i, memoryview(self._out[name]))
-
-    def __call__(self, **inputs: Any) -> dict[str, np.ndarray]:
-        for name, value in inputs.items():
-            self._in[name][:] = np.ravel(value, order="F")
-        self._trigger()
-        if self._buffer.ret() != 0:
-            raise RuntimeError(f"{self.function.name()} failed (status {self._buffer.ret()})")
-        return self._out
 
 
 class StepCaller:

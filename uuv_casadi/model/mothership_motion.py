@@ -21,6 +21,7 @@ from typing import Any, Protocol, runtime_checkable
 import casadi as ca
 import numpy as np
 
+from uuv_casadi.buffered import BufferedCall
 from uuv_casadi.config import FieldError, require
 
 MAX_EXPRESSION_CHARS = 1000
@@ -116,6 +117,10 @@ class MotionExpression:
             value = self._node(tt, 0) + np.zeros_like(tt)
         return self._finite(value, tt, "value")
 
+    def symbolic(self, t: ca.SX) -> ca.SX:
+        """f(t) as a CasADi expression of the symbol t."""
+        return ca.SX(self._node(t, 1))
+
     def derivative(self, t: float | np.ndarray) -> np.ndarray:
         """df/dt(t), exact (CasADi symbolic differentiation), with the shape of t."""
         tt = np.asarray(t, dtype=float)
@@ -185,6 +190,12 @@ class SinusoidalHeave:
             2.0 * math.pi * tt / self.period_s + self.phase_rad
         )
 
+    def symbolic(self, t: ca.SX) -> ca.SX:
+        """z(t) as a CasADi expression of the symbol t (the same operations as `__call__`)."""
+        return self.mean_depth_m - self.amplitude_m * ca.sin(
+            2.0 * math.pi * t / self.period_s + self.phase_rad
+        )
+
     def derivative(self, t: float | np.ndarray) -> np.ndarray:
         """dz/dt(t) [m/s], elementwise."""
         tt = np.asarray(t, dtype=float)
@@ -197,6 +208,8 @@ class TimeFunction(Protocol):
 
     def __call__(self, t: float | np.ndarray) -> np.ndarray: ...
 
+    def symbolic(self, t: ca.SX) -> ca.SX: ...
+
     def derivative(self, t: float | np.ndarray) -> np.ndarray: ...
 
 
@@ -206,16 +219,36 @@ def _stack(x: np.ndarray, y: np.ndarray, z: np.ndarray, psi: np.ndarray) -> np.n
 
 
 class PrescribedTrajectory(MothershipTrajectory):
-    """x(t), y(t), z(t), psi(t) given by compiled expressions (or a heave law for z)."""
+    """x(t), y(t), z(t), psi(t) given by compiled expressions (or a heave law for z).
+
+    Poses are evaluated by one CasADi Function of t (all four axes), mapped over each
+    batch size the caller uses and called on preallocated buffers: the simulation asks
+    for a control period's poses at once, thousands of times per run. A batch with a
+    non-finite value is re-evaluated axis by axis for the error naming axis and time."""
 
     def __init__(
         self, x: TimeFunction, y: TimeFunction, z: TimeFunction, psi: TimeFunction
     ) -> None:
         self._axes = (x, y, z, psi)
+        t = ca.SX.sym("t")
+        self._pose = ca.Function(
+            "mothership_pose", [t], [ca.vertcat(*(f.symbolic(t) for f in self._axes))]
+        )
+        self._batches: dict[int, BufferedCall] = {}
 
     def poses(self, times: np.ndarray) -> np.ndarray:
         tt = np.asarray(times, dtype=float).reshape(-1)
-        return _stack(*(f(tt) for f in self._axes))
+        n = len(tt)
+        call = self._batches.get(n)
+        if call is None:
+            call = self._batches[n] = BufferedCall(self._pose.map(n))
+        xyzpsi = call(i0=tt)["o0"].reshape(n, 4)
+        if not np.isfinite(xyzpsi).all():
+            return _stack(*(f(tt) for f in self._axes))  # raises, naming the axis
+        out = np.zeros((n, 6))
+        out[:, :3] = xyzpsi[:, :3]
+        out[:, 5] = xyzpsi[:, 3]
+        return out
 
     def velocities(self, times: np.ndarray) -> np.ndarray:
         tt = np.asarray(times, dtype=float).reshape(-1)

@@ -9,11 +9,14 @@ actual thrust, the solve's figures, and the true rod tip relative to the fork.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from uuv_casadi.controller.interface import Command
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.mission.geometry import depth_limit, docking_reference
 from uuv_casadi.mission.state_machine import Stage
 from uuv_casadi.model.layout import (
     ETA,
@@ -23,8 +26,11 @@ from uuv_casadi.model.layout import (
     NU_NAMES,
     POSE,
     POSE_NAMES,
-    StateLayout,
 )
+from uuv_casadi.model.mothership import MothershipParams
+from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.plant import PlantModel
+from uuv_casadi.model.thrusters import allocation_pinv
 
 _HEAD = (
     "t", "phase", "stage",
@@ -52,90 +58,216 @@ COLUMNS = columns(6)
 _MOTHERSHIP = ("x", "y", "z", "psi")
 
 
-@dataclass(frozen=True)
-class StepRecord:
-    """Everything one row shows (SI units, rad; poses are eta = [x, y, z, phi, theta, psi]).
+LOG_BLOCK = 128  # rows finished (derived columns, `on_row`) at a time
+_PHASES = list(Phase)
+_STAGES = list(Stage)
 
-    plant: the plant state (its layout first: [nu; eta]); navigation: the `NAVIGATION`
-    estimate; mothership_estimate: the first predicted pose, None without guidance;
-    reference_true: [x, y, z, theta, psi] with perfect guidance; depth_limit_true [m];
-    thrust: actual per thruster [N]; thrust_excess: how far the commanded thrust exceeds
-    the limit [N]; rod_tip_true: [forward, starboard, down] from the fork mouth [m].
+
+class TimeseriesLog:
+    """The timeseries as preallocated columns, one row per control step.
+
+    `append` stores a step's raw values (a few array writes: the true plant state, own
+    navigation, the true and estimated mother ship, the command, the solve's figures, the
+    rod tip); `flush` finishes the rows so far in one block, vectorised: the reference with
+    perfect guidance, the true depth limit and its violation, the actual thrust (the
+    plant's thrust map over the block's states) and the commanded excess over the limit.
+    The loop flushes every `LOG_BLOCK` steps and at the end, handing each finished row to its
+    `on_row`, so a run that fails midway still streams every row it made.
     """
 
-    t: float
-    stage: Stage
-    plant: np.ndarray
-    plant_layout: StateLayout
-    navigation: np.ndarray
-    mothership_true: np.ndarray
-    mothership_estimate: np.ndarray | None
-    reference_true: np.ndarray
-    depth_limit_true: float
-    command: Command
-    thrust: np.ndarray
-    thrust_excess: float
-    rod_tip_true: np.ndarray
-    optical_confidence: float
+    def __init__(
+        self, plant: PlantModel, vehicle: VehicleParams, mothership: MothershipParams
+    ) -> None:
+        self.plant, self.vehicle, self.mothership = plant, vehicle, mothership
+        self.columns = columns(plant.n_thrusters)
+        layout = plant.layout
+        self._state = layout.index(ETA_NAMES + NU_NAMES)
+        self._z = int(layout["z"])
+        self._estimate = NAVIGATION.index(POSE_NAMES)
+        self._ship = ETA.index(_MOTHERSHIP)
+        self._pinv = allocation_pinv(vehicle.thrusters)
+        widths = {
+            "t": 1, "phase": 1, "stage": 1, "x": plant.n_states, "nav": NAVIGATION.size,
+            "ms": ETA.size, "ms_est": ETA.size, "tau": len(INPUT_NAMES), "slack": 1,
+            "solve_ms": 1, "ok": 1, "rod": 3, "confidence": 1, "offset": 1, "hold": 1,
+        }  # fmt: skip
+        self._at: dict[str, slice] = {}
+        start = 0
+        for name, width in widths.items():
+            self._at[name] = slice(start, start + width)
+            start += width
+        self._raw = np.zeros((LOG_BLOCK, start))
+        self._n = 0
+        self._finished = 0
+        self._data: dict[str, np.ndarray] = {c: np.zeros(LOG_BLOCK) for c in self.columns}
+        self._rows: list[dict] | None = None
 
+    def __len__(self) -> int:
+        """The finished rows."""
+        return self._finished
 
-def row(record: StepRecord) -> dict:
-    """The timeseries row of one step (keys: `COLUMNS`; plain floats)."""
-    layout, x, nav, cmd = record.plant_layout, record.plant, record.navigation, record.command
-    ms, ref = record.mothership_true, record.reference_true
-    ms_est = (
-        np.full(ETA.size, np.nan)
-        if record.mothership_estimate is None
-        else record.mothership_estimate
-    )
-    values = {
-        "t": record.t,
-        "phase": cmd.phase.value,
-        "stage": record.stage.value,
-        **{name: x[layout[name]] for name in ETA_NAMES + NU_NAMES},
-        **{f"est_{name}": nav[NAVIGATION[name]] for name in POSE_NAMES},
-        **{f"ms_{name}": ms[ETA[name]] for name in _MOTHERSHIP},
-        **{f"est_ms_{name}": ms_est[ETA[name]] for name in _MOTHERSHIP},
-        **{f"ref_{name}": ref[POSE[name]] for name in ("x", "y", "z", "psi")},
-        **dict(zip(INPUT_NAMES, cmd.tau_end, strict=True)),
-        **{f"T{i + 1}": value for i, value in enumerate(record.thrust)},
-        "slack": float(np.max(cmd.slack)) if np.size(cmd.slack) else 0.0,
-        "solve_ms": cmd.solve_ms,
-        "solver_ok": cmd.ok,
-        "constraint_violation": record.thrust_excess,
-        "depth_violation_m": float(max(0.0, x[layout["z"]] - record.depth_limit_true)),
-        "rel_x_m": record.rod_tip_true[0],
-        "rel_y_m": record.rod_tip_true[1],
-        "rel_height_m": -record.rod_tip_true[2],
-        "optical_confidence": record.optical_confidence,
-    }
-    ordered = {name: values[name] for name in columns(len(record.thrust))}
-    return {k: (float(v) if isinstance(v, np.floating) else v) for k, v in ordered.items()}
+    def append(
+        self,
+        t: float,
+        stage: Stage,
+        plant_state: np.ndarray,
+        navigation: np.ndarray,
+        mothership_true: np.ndarray,
+        mothership_estimate: np.ndarray | None,
+        command: Command,
+        rod_tip_true: np.ndarray,
+        optical_confidence: float,
+        vertical_offset_m: float,
+        hold_depth_m: float | None,
+    ) -> None:
+        """One step's raw values (SI, rad; poses eta = [x, y, z, phi, theta, psi]).
+
+        plant_state: the plant's state (its layout); navigation: the `NAVIGATION` estimate;
+        mothership_estimate: the first predicted pose, None without guidance; rod_tip_true:
+        [forward, starboard, down] from the fork mouth [m]; vertical_offset_m and
+        hold_depth_m: the mission's setpoint offset and held depth (the reference with
+        perfect guidance is the true docking point with these)."""
+        if self._n == len(self._raw):
+            self._raw = np.concatenate([self._raw, np.zeros_like(self._raw)])
+        r, at = self._raw[self._n], self._at  # one row of the raw block
+        r[0] = t
+        r[1] = _PHASES.index(command.phase)
+        r[2] = _STAGES.index(stage)
+        r[at["x"]] = plant_state
+        r[at["nav"]] = navigation
+        r[at["ms"]] = mothership_true
+        r[at["ms_est"]] = np.nan if mothership_estimate is None else mothership_estimate
+        r[at["tau"]] = command.tau_end
+        slack = command.slack
+        r[at["slack"]] = np.max(slack) if np.size(slack) else 0.0
+        r[at["solve_ms"]] = command.solve_ms
+        r[at["ok"]] = command.ok
+        r[at["rod"]] = rod_tip_true
+        r[at["confidence"]] = optical_confidence
+        r[at["offset"]] = vertical_offset_m
+        r[at["hold"]] = np.nan if hold_depth_m is None else hold_depth_m
+        self._n += 1
+
+    @property
+    def pending(self) -> int:
+        """Rows appended but not yet finished."""
+        return self._n - self._finished
+
+    def flush(self, on_row: Callable[[dict], None] | None = None) -> None:
+        """Finish the rows appended since the last flush (and hand them to `on_row`)."""
+        lo, hi = self._finished, self._n
+        if hi == lo:
+            return
+        for name, values in self._block(self._raw[lo:hi]).items():
+            column = self._data[name]
+            if len(column) < hi:
+                grown = np.zeros(max(2 * len(column), hi))
+                grown[:lo] = column[:lo]
+                column = self._data[name] = grown
+            column[lo:hi] = values
+        self._finished = hi
+        self._rows = None
+        if on_row is not None:
+            for row in self._dicts(lo, hi):
+                on_row(row)
+
+    def _block(self, raw: np.ndarray) -> dict[str, np.ndarray]:
+        at = self._at
+        x, ms, ms_est, rod = (raw[:, at[k]] for k in ("x", "ms", "ms_est", "rod"))
+        ref = docking_reference(ms, self.mothership, self.vehicle, raw[:, at["offset"]][:, 0])
+        hold = raw[:, at["hold"]][:, 0]
+        ref[:, POSE["z"]] = np.where(np.isfinite(hold), hold, ref[:, POSE["z"]])
+        limit = depth_limit(ms, self.mothership, self.vehicle)
+        thrust = np.asarray(self.plant.thrust(x.T)).reshape(-1, len(raw)).T
+        commanded = raw[:, at["tau"]] @ self._pinv.T
+        limit_n = self.vehicle.thrusters.max_thrust_N
+        block: dict[str, np.ndarray] = {"t": raw[:, 0], "phase": raw[:, 1], "stage": raw[:, 2]}
+        block.update(zip(ETA_NAMES + NU_NAMES, x[:, self._state].T, strict=True))
+        est = raw[:, at["nav"]][:, self._estimate]
+        block.update({f"est_{n}": v for n, v in zip(POSE_NAMES, est.T, strict=True)})
+        for n, i in zip(_MOTHERSHIP, self._ship, strict=True):
+            block[f"ms_{n}"], block[f"est_ms_{n}"] = ms[:, i], ms_est[:, i]
+        block.update({f"ref_{n}": ref[:, POSE[n]] for n in ("x", "y", "z", "psi")})
+        block.update(zip(INPUT_NAMES, raw[:, at["tau"]].T, strict=True))
+        block.update({f"T{i + 1}": thrust[:, i] for i in range(thrust.shape[1])})
+        block["slack"] = raw[:, at["slack"]][:, 0]
+        block["solve_ms"] = raw[:, at["solve_ms"]][:, 0]
+        block["solver_ok"] = raw[:, at["ok"]][:, 0]
+        block["constraint_violation"] = np.maximum(0.0, np.abs(commanded).max(axis=1) - limit_n)
+        block["depth_violation_m"] = np.maximum(0.0, x[:, self._z] - limit)
+        block["rel_x_m"], block["rel_y_m"] = rod[:, 0], rod[:, 1]
+        block["rel_height_m"] = -rod[:, 2]
+        block["optical_confidence"] = raw[:, at["confidence"]][:, 0]
+        return block
+
+    def timeseries(self) -> dict[str, np.ndarray]:
+        """The finished columns (`columns`): numbers as float arrays, phase and stage as
+        their names, solver_ok as bools."""
+        n = self._finished
+        out: dict[str, np.ndarray] = {}
+        for name in self.columns:
+            values = self._data[name][:n]
+            if name in ("phase", "stage"):
+                out[name] = np.array(self._names(name, values))
+            elif name == "solver_ok":
+                out[name] = values.astype(bool)
+            else:
+                out[name] = values.copy()
+        return out
+
+    def rows(self) -> list[dict]:
+        """The finished rows as dicts (keys: `columns`; plain floats, str and bool)."""
+        if self._rows is None:
+            self._rows = self._dicts(0, self._finished)
+        return self._rows
+
+    @staticmethod
+    def _names(name: str, codes: np.ndarray) -> list[str]:
+        members = _PHASES if name == "phase" else _STAGES
+        return [members[int(k)].value for k in codes]
+
+    def _dicts(self, lo: int, hi: int) -> list[dict]:
+        cells = []
+        for name in self.columns:
+            values = self._data[name][lo:hi]
+            if name in ("phase", "stage"):
+                cells.append(self._names(name, values))
+            elif name == "solver_ok":
+                cells.append([bool(v) for v in values])
+            else:
+                cells.append(values.tolist())
+        return [dict(zip(self.columns, row, strict=True)) for row in zip(*cells, strict=True)]
 
 
 @dataclass
 class MissionResult:
-    """Outcome of one run; `rows` are the timeseries (see `columns`), one per control step."""
+    """Outcome of one run; its timeseries (see `columns`) is `log`, one row per control step."""
 
     controller: str
     seed: int
+    log: TimeseriesLog | None = None
     success: bool = False
     failure_cause: str | None = None
     docking_time_s: float | None = None
     phase_switch_time_s: float | None = None
     events: list[dict] = field(default_factory=list)
-    rows: list[dict] = field(default_factory=list)
     wall_time_s: float = 0.0
     solver_failures: int = 0
     estimator: dict = field(default_factory=dict)
     interrupted: bool = False
     error: str | None = None  # the one-line message of a mid-run exception, if any
 
+    @property
+    def rows(self) -> list[dict]:
+        """The timeseries rows, one dict per control step."""
+        return [] if self.log is None else self.log.rows()
+
     def column(self, name: str) -> np.ndarray:
-        return np.array([r[name] for r in self.rows])
+        return self.timeseries()[name]
 
     def timeseries(self) -> dict[str, np.ndarray]:
-        return {name: self.column(name) for name in self.rows[0]} if self.rows else {}
+        """The timeseries as columns; {} without a row."""
+        return self.log.timeseries() if self.log is not None and len(self.log) else {}
 
 
 def plain(value):

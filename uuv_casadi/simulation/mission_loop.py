@@ -17,6 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from uuv_casadi.buffered import BufferedCall
 from uuv_casadi.controller.interface import (
     Command,
     Controller,
@@ -26,11 +27,10 @@ from uuv_casadi.controller.interface import (
 )
 from uuv_casadi.errors import one_line
 from uuv_casadi.formulation.phase import Phase
-from uuv_casadi.formulation.signature import BufferedCall
 from uuv_casadi.guidance.current_estimator import CurrentEstimator
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
 from uuv_casadi.guidance.suite import SensorStreams, SensorSuite
-from uuv_casadi.mission.geometry import depth_limit, docking_reference, rod_tip_relative
+from uuv_casadi.mission.geometry import rod_tip_relative
 from uuv_casadi.mission.observation import blind_observation, observe
 from uuv_casadi.mission.reference import HorizonReference
 from uuv_casadi.mission.state_machine import (
@@ -40,11 +40,11 @@ from uuv_casadi.mission.state_machine import (
     Stage,
 )
 from uuv_casadi.model.current import CurrentProcess
-from uuv_casadi.model.layout import NAVIGATION, POSE
+from uuv_casadi.model.layout import NAVIGATION
 from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scenario import Scenario
-from uuv_casadi.simulation.log import MissionResult, StepRecord, plain, row
+from uuv_casadi.simulation.log import LOG_BLOCK, MissionResult, TimeseriesLog, plain
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 
 
@@ -98,10 +98,7 @@ class _DockingRun:
         self.last_observation: MissionObservation | None = None
         self.ms_true = self.motion.pose(0.0)  # the true mother ship at t, set by `decide`
         self._ship_at = (0.0, self.ms_true)  # the last sensor tick's (t, ship pose)
-        self._thrust, self._forces = (
-            BufferedCall(self.plant.thrust),
-            BufferedCall(self.plant.forces),
-        )
+        self._forces = BufferedCall(self.plant.forces)
 
     def _eta(self, x: np.ndarray) -> np.ndarray:
         return x[self.layout.eta]
@@ -157,31 +154,14 @@ class _DockingRun:
         self.solver_fault_s = 0.0 if command.ok else self.solver_fault_s + command.dt
         return command
 
-    def record(self, command: Command) -> StepRecord:
-        """What the row of this step shows (after `decide` and `control` at the same t)."""
-        ms_true = self.ms_true
-        offset = self.machine.setpoint.vertical_offset_m or 0.0
-        ref_true = docking_reference(ms_true[None, :], self.mothership, self.vehicle, offset)[0]
-        if self.reference.hold_depth is not None:
-            ref_true[POSE["z"]] = self.reference.hold_depth
-        commanded = self.pinv @ command.tau_end
-        excess = max(0.0, np.abs(commanded).max() - self.vehicle.thrusters.max_thrust_N)
-        return StepRecord(
-            t=self.t,
-            stage=self.machine.stage,
-            plant=self.x,
-            plant_layout=self.layout,
-            navigation=self.own,
-            mothership_true=ms_true,
-            mothership_estimate=None if self.ms_predicted is None else self.ms_predicted[0],
-            reference_true=ref_true,
-            depth_limit_true=depth_limit(ms_true[None, :], self.mothership, self.vehicle)[0],
-            command=command,
-            thrust=self._thrust(x=self.x)["thrust"].copy(),
-            thrust_excess=float(excess),
-            rod_tip_true=self.rod_tip_true,
-            optical_confidence=self.tracker.last_optical_confidence,
-        )
+    def record(self, log: TimeseriesLog, command: Command) -> None:
+        """Log this step's row (after `decide` and `control` at the same t)."""
+        log.append(
+            self.t, self.machine.stage, self.x, self.own, self.ms_true,
+            None if self.ms_predicted is None else self.ms_predicted[0], command,
+            self.rod_tip_true, self.tracker.last_optical_confidence,
+            self.machine.setpoint.vertical_offset_m or 0.0, self.reference.hold_depth,
+        )  # fmt: skip
 
     def advance(self, command: Command) -> bool:
         """Fly the command for its period: the plant in one call, the sensors and the
@@ -218,11 +198,13 @@ def run_mission(
     on_row: Callable[[dict], None] | None = None,
     on_progress: Callable[[float], None] | None = None,
 ) -> MissionResult:
-    """Fly one docking attempt. `on_row` receives each timeseries row as it is produced."""
+    """Fly one docking attempt. `on_row` receives each timeseries row, in blocks of
+    `LOG_BLOCK` steps and at the end (also of a run that fails midway)."""
     sim = scenario.settings.simulation
     seed = sim.seed if seed is None else seed
     run = _DockingRun(scenario, controller, seed)
-    result = MissionResult(controller=ControllerKind(kind).value, seed=seed)
+    log = TimeseriesLog(run.plant, scenario.vehicle, scenario.mothership)
+    result = MissionResult(controller=ControllerKind(kind).value, seed=seed, log=log)
     started = time.perf_counter()
     try:
         while True:
@@ -232,10 +214,9 @@ def run_mission(
             if result.phase_switch_time_s is None and run.machine.phase is Phase.SHORT:
                 result.phase_switch_time_s = run.t
             command = run.control()
-            values = row(run.record(command))
-            result.rows.append(values)
-            if on_row:
-                on_row(values)
+            run.record(log, command)
+            if log.pending >= LOG_BLOCK:
+                log.flush(on_row)
             if not run.advance(command):
                 result.failure_cause = "diverged"
                 break
@@ -249,6 +230,7 @@ def run_mission(
     except Exception as exc:  # a mid-run failure ends the run; its files are still written
         result.failure_cause = "error"
         result.error = one_line(f"{type(exc).__name__}: {exc}")
+    log.flush(on_row)
     return _outcome(result, run, started)
 
 

@@ -11,7 +11,7 @@ import math
 import casadi as ca
 import numpy as np
 
-from uuv_casadi.formulation.signature import BufferedCall
+from uuv_casadi.buffered import BufferedCall
 from uuv_casadi.model.plant import PlantModel
 
 
