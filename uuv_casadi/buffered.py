@@ -14,7 +14,9 @@ class BufferedCall:
     inputs by name (the others stay zero), outputs by name as flat column-major arrays
     that the next call overwrites. A call costs copying in and out (a few us) where
     `f(...)` builds DMs from numpy and back (60-190 us); the numbers are the same. Needs
-    dense inputs and outputs; one per Function and thread (it owns its buffers)."""
+    dense inputs and outputs; one per Function and thread (it owns its buffers). The
+    inputs are views into one array (`inputs`), so a check of all of them is one
+    reduction."""
 
     def __init__(self, function: ca.Function) -> None:
         dense = all(function.sparsity_in(i).is_dense() for i in range(function.n_in())) and all(
@@ -24,7 +26,17 @@ class BufferedCall:
             raise ValueError(f"{function.name()}: a buffered call needs dense inputs and outputs")
         self.function = function
         self._buffer, self._trigger = function.buffer()
-        self._in = {n: np.zeros(function.nnz_in(n)) for n in function.name_in()}
+        sizes = [function.nnz_in(i) for i in range(function.n_in())]
+        self.inputs = np.zeros(sum(sizes))
+        ends = np.cumsum(sizes)
+        self._in = {
+            n: self.inputs[end - size : end]
+            for n, size, end in zip(function.name_in(), sizes, ends, strict=True)
+        }
+        self._shaped = {  # the same buffers in the inputs' own (column-major) shapes
+            n: self._in[n].reshape(function.size_in(i), order="F")
+            for i, n in enumerate(function.name_in())
+        }
         self._out = {n: np.zeros(function.nnz_out(n)) for n in function.name_out()}
         for i, name in enumerate(function.name_in()):
             self._buffer.set_arg(i, memoryview(self._in[name]))
@@ -32,8 +44,20 @@ class BufferedCall:
             self._buffer.set_res(i, memoryview(self._out[name]))
 
     def __call__(self, **inputs: Any) -> dict[str, np.ndarray]:
+        self.load(**inputs)
+        return self.run()
+
+    def load(self, **inputs: Any) -> None:
+        """Copy inputs (by name, column-major) into the buffers; the others keep theirs."""
         for name, value in inputs.items():
-            self._in[name][:] = np.ravel(value, order="F")
+            shaped = self._shaped[name]
+            if np.shape(value) == shaped.shape:
+                shaped[...] = value
+            else:
+                self._in[name][:] = np.ravel(value, order="F")
+
+    def run(self) -> dict[str, np.ndarray]:
+        """Evaluate on the loaded inputs; the outputs by name (overwritten by the next)."""
         self._trigger()
         if self._buffer.ret() != 0:
             raise RuntimeError(f"{self.function.name()} failed (status {self._buffer.ret()})")

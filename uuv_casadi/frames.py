@@ -17,6 +17,8 @@ Vector = Sequence[float] | np.ndarray
 
 def wrap_angle(angle):
     """Wrap angles in rad to [-pi, pi) (a float for a scalar, an array for an array)."""
+    if isinstance(angle, float):  # Python's float % is numpy's mod: the same bits, faster
+        return float((angle + math.pi) % (2.0 * math.pi) - math.pi)
     wrapped = np.mod(np.asarray(angle, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
     return float(wrapped) if wrapped.ndim == 0 else wrapped
 

@@ -140,13 +140,14 @@ class MpcController:
         )
         started = time.perf_counter()
         out = _NOT_SOLVED
-        if bad_lag or not _all_finite(inputs):  # a non-finite or absurd measurement/reference
-            self.rejected_inputs += 1
-        else:
-            try:
-                out = self.solver.caller(inputs)
-            except RuntimeError:
-                pass
+        try:
+            solved = None if bad_lag else self.solver.caller(inputs, within=INPUT_LIMIT)
+            if solved is None:  # a non-finite or absurd measurement/reference
+                self.rejected_inputs += 1
+            else:
+                out = solved
+        except RuntimeError:
+            pass
         solve_ms = (time.perf_counter() - started) * 1e3
         du, y_pred, slack, residual, d = out.values()
         residual = float(np.ravel(residual)[0]) if np.size(residual) else float("nan")
@@ -228,12 +229,6 @@ def _nan() -> np.ndarray:
 
 
 _NOT_SOLVED = StepOutputs(*(_nan() for _ in STEP_OUTPUTS))
-
-
-def _all_finite(inputs: StepInputs) -> bool:
-    """Every input finite and within +-INPUT_LIMIT (NaN fails the comparison too)."""
-    values = np.concatenate([np.ravel(v) for v in inputs.values()])
-    return bool((np.abs(values) <= INPUT_LIMIT).all())
 
 
 def resample_moves(moves: np.ndarray, dt_old: float, dt_new: float, n_new: int) -> np.ndarray:

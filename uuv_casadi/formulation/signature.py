@@ -126,7 +126,14 @@ class StepCaller:
         self._call = BufferedCall(function)
         self._shapes = [function.size_out(i) for i in range(function.n_out())]
 
-    def __call__(self, inputs: StepInputs[Any]) -> StepOutputs[np.ndarray]:
-        out = self._call(**inputs.as_dict())
+    def __call__(
+        self, inputs: StepInputs[Any], within: float | None = None
+    ) -> StepOutputs[np.ndarray] | None:
+        """The step's outputs; None (nothing evaluated) if `within` is given and an input
+        is not finite or beyond +-within."""
+        self._call.load(**inputs.as_dict())
+        if within is not None and not bool((np.abs(self._call.inputs) <= within).all()):
+            return None
+        out = self._call.run()
         pairs = zip(STEP_OUTPUTS, self._shapes, strict=True)
         return StepOutputs(*(out[n].reshape(shape, order="F").copy() for n, shape in pairs))

@@ -87,13 +87,14 @@ class MothershipTracker:
         `fallback_psi` [rad] until a heading has been fixed."""
         f = self.filter
         tau = times - t_now
-        pos = f.position[None, :] + tau[:, None] * f.velocity[None, :]
-        if f.heading is None:
-            psi = np.full(len(times), fallback_psi)
+        out = np.zeros((len(times), ETA.size))
+        out[:, ETA.position] = f.position[None, :] + tau[:, None] * f.velocity[None, :]
+        heading = f.heading
+        if heading is None:
+            out[:, ETA["psi"]] = fallback_psi
         else:
-            psi = f.heading + tau * (f.heading_rate or 0.0)
-        zeros = np.zeros(len(times))
-        return np.column_stack([pos, zeros, zeros, psi])
+            out[:, ETA["psi"]] = heading + tau * (f.heading_rate or 0.0)
+        return out
 
     def counts(self) -> dict[str, int]:
         """Fixes accepted, rejected by the gate, re-initialisations, invalid fixes (non-finite

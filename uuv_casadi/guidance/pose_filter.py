@@ -202,7 +202,8 @@ class PoseFilter:
         r = sigma**2 * np.eye(3)
         y = z - self._x[:3]
         s = self._p[:3, :3] + r
-        d2 = float(y @ np.linalg.solve(s, y))
+        s_inv = np.linalg.inv(s)
+        d2 = float(y @ s_inv @ y)
         use_heading = fix.heading_rad is not None and self._h is not None
         if use_heading:
             yh = wrap_angle(fix.heading_rad - self._h[0])
@@ -216,7 +217,7 @@ class PoseFilter:
             self._consecutive_rejected += 1
             self.n_rejected += 1
             return False
-        k = self._p[:, :3] @ np.linalg.inv(s)
+        k = self._p[:, :3] @ s_inv
         self._x = self._x + k @ y
         self._p = _joseph(self._p, k, r)
         if use_heading:
@@ -271,7 +272,6 @@ def _valid(fix: PositionFix, sigma: float, heading_sigma: float | None) -> bool:
 
 def _joseph(p: np.ndarray, k: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Joseph-form covariance update for a measurement of the first k.shape[1] states."""
-    h = np.zeros((k.shape[1], p.shape[0]))
-    h[:, : k.shape[1]] = np.eye(k.shape[1])
-    a = np.eye(p.shape[0]) - k @ h
+    a = np.eye(p.shape[0])
+    a[:, : k.shape[1]] -= k  # I - K H with H = [I 0]
     return a @ p @ a.T + k @ r @ k.T

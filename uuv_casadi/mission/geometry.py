@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uuv_casadi.frames import body_point_earth, earth_to_heading_xy, heading_to_earth_xy
+from uuv_casadi.frames import body_point_earth, earth_to_heading_xy
 from uuv_casadi.model.layout import ETA
 from uuv_casadi.model.mothership import MothershipParams
 from uuv_casadi.model.params import VehicleParams
@@ -25,12 +25,18 @@ def docking_reference(
 ) -> np.ndarray:
     """CG pose targets [x, y, z, theta = 0, psi = psi_ms] (N x 5) for mother-ship poses (N x 6)."""
     ms = np.atleast_2d(ms_poses)
-    fork = np.asarray(mothership.fork.position_m)
-    rod = np.asarray(vehicle.docking.rod_tip_m)
+    fork, rod = mothership.fork.position_m, vehicle.docking.rod_tip_m
+    dx, dy = fork[0] - rod[0], fork[1] - rod[1]  # the CG's offset from the fork, level
     psi = ms[:, ETA["psi"]]
-    xy = ms[:, ETA.index(("x", "y"))] + heading_to_earth_xy(psi, fork[:2] - rod[:2])
-    z = ms[:, ETA["z"]] + fork[2] - mothership.fork.entry_height_m - rod[2] - vertical_offset_m
-    return np.column_stack([xy, z, np.zeros(len(ms)), psi])
+    c, s = np.cos(psi), np.sin(psi)
+    out = np.zeros((len(ms), 5))
+    out[:, 0] = ms[:, ETA["x"]] + (c * dx - s * dy)
+    out[:, 1] = ms[:, ETA["y"]] + (s * dx + c * dy)
+    out[:, 2] = (
+        ms[:, ETA["z"]] + fork[2] - mothership.fork.entry_height_m - rod[2] - vertical_offset_m
+    )
+    out[:, 4] = psi
+    return out
 
 
 def depth_limit(

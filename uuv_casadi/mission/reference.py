@@ -9,6 +9,7 @@ stepping the reference 7 m away (a step saturated the lateral thrusters).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -44,7 +45,7 @@ class HorizonReference:
     ) -> tuple[Reference, np.ndarray | None]:
         """(the reference at t + dt .. t + Np dt, the predicted mother-ship poses (Np x 6)
         or None without guidance). own_eta: the UUV's navigation pose [m, rad]."""
-        times = t + spec.dt * np.arange(1, spec.horizon + 1)
+        times = t + _steps(spec.dt, spec.horizon)
         if not np.all(np.isfinite(own_eta)):  # no navigation: no reference, nothing latched
             nan = np.full(len(times), np.nan)
             return Reference(np.tile(nan, (POSE.size, 1)), nan, math.nan), None
@@ -73,10 +74,19 @@ class HorizonReference:
                 target = docking_reference(now, self.mothership, self.vehicle, offset)[0]
                 self._gap = position - target[POSE.position]
             tc = self.config.approach_time_constant_s
-            pose[POSE.position] += governed_gap(self._gap, speed, times - t, tc)
-            self._gap = governed_gap(self._gap, speed, times[:1] - t, tc)[:, 0]
+            offsets = governed_gap(self._gap, speed, times - t, tc)
+            pose[POSE.position] += offsets
+            self._gap = offsets[:, 0].copy()  # the gap one period on: the next step's
         limit = depth_limit(ms_pred, self.mothership, self.vehicle)
         return Reference.around(pose, limit, psi), ms_pred
+
+
+@functools.lru_cache(maxsize=16)
+def _steps(dt: float, horizon: int) -> np.ndarray:
+    """dt, 2 dt, .., horizon dt [s] (read-only: shared by every step of a phase)."""
+    steps = dt * np.arange(1, horizon + 1)
+    steps.flags.writeable = False
+    return steps
 
 
 def governed_gap(
