@@ -33,10 +33,15 @@ class BufferedCall:
             n: self.inputs[end - size : end]
             for n, size, end in zip(function.name_in(), sizes, ends, strict=True)
         }
-        self._shaped = {  # the same buffers in the inputs' own (column-major) shapes
-            n: self._in[n].reshape(function.size_in(i), order="F")
-            for i, n in enumerate(function.name_in())
-        }
+        self._views: dict[str, dict[tuple[int, ...], np.ndarray]] = {}
+        for i, name in enumerate(function.name_in()):  # the shapes a value may come in
+            flat, shape = self._in[name], function.size_in(i)
+            views = {shape: flat.reshape(shape, order="F")}
+            if 1 in shape:  # a vector (or a scalar) may come flat
+                views[(flat.size,)] = flat
+            if shape == (1, 1):
+                views[()] = flat
+            self._views[name] = views
         self._out = {n: np.zeros(function.nnz_out(n)) for n in function.name_out()}
         for i, name in enumerate(function.name_in()):
             self._buffer.set_arg(i, memoryview(self._in[name]))
@@ -50,9 +55,9 @@ class BufferedCall:
     def load(self, **inputs: Any) -> None:
         """Copy inputs (by name, column-major) into the buffers; the others keep theirs."""
         for name, value in inputs.items():
-            shaped = self._shaped[name]
-            if np.shape(value) == shaped.shape:
-                shaped[...] = value
+            view = self._views[name].get(np.shape(value))
+            if view is not None:
+                view[...] = value
             else:
                 self._in[name][:] = np.ravel(value, order="F")
 
