@@ -270,8 +270,15 @@ def _valid(fix: PositionFix, sigma: float, heading_sigma: float | None) -> bool:
     return finite and noise
 
 
+def _eye(n: int) -> np.ndarray:
+    return _EYES[n].copy() if n in _EYES else np.eye(n)
+
+
+_EYES = {n: np.eye(n) for n in (2, 6)}
+
+
 def _joseph(p: np.ndarray, k: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Joseph-form covariance update for a measurement of the first k.shape[1] states."""
-    a = np.eye(p.shape[0])
+    a = _eye(p.shape[0])
     a[:, : k.shape[1]] -= k  # I - K H with H = [I 0]
     return a @ p @ a.T + k @ r @ k.T

@@ -98,7 +98,7 @@ def governed_gap(
     speed * time_constant, then decays exponentially with `time_constant` [s]: a smooth
     arrival, without the braking transient of a constant-speed reference.
     """
-    norm = float(np.linalg.norm(gap))
+    norm = math.sqrt(float(gap @ gap))
     if norm == 0.0:
         return np.zeros((len(POSITION_NAMES), len(tau)))
     knee = speed * time_constant

@@ -176,9 +176,9 @@ class _DockingRun:
         if not diverged:
             times = self.t + (np.arange(ticks) + 1) * command.dt / ticks
             ships = self.motion.poses(times)  # the period's ship poses in one call
-            for k in range(ticks):
-                nav_truth = states[self._to_navigation, k]
-                self.own = self.sensors.tick(float(times[k]), nav_truth, ships[k], self.tracker)
+            truths = states[self._to_navigation].T
+            for k, t in enumerate(times.tolist()):
+                self.own = self.sensors.tick(t, truths[k], ships[k], self.tracker)
             self._ship_at = (float(times[-1]), ships[-1])
         self.x = states[:, -1]
         self.t += command.dt
