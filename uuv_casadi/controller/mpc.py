@@ -19,6 +19,7 @@ and counts it (`failures`).
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -150,13 +151,13 @@ class MpcController:
             pass
         solve_ms = (time.perf_counter() - started) * 1e3
         du, y_pred, slack, residual, d = out.values()
-        residual = float(np.ravel(residual)[0]) if np.size(residual) else float("nan")
+        residual = float(residual.flat[0]) if residual.size else float("nan")
         ok = bool(
-            np.all(np.isfinite(du)) and np.isfinite(residual) and residual <= RESIDUAL_TOLERANCE
+            np.isfinite(du).all() and math.isfinite(residual) and residual <= RESIDUAL_TOLERANCE
         )
         if ok:
             self._plan, self._plan_age = du, 0
-            self._d = np.ravel(d)
+            self._d = d.ravel()
             move = du[:, 0]
         else:
             self._failures += 1
@@ -169,7 +170,7 @@ class MpcController:
         self._u_start, self._u_end = tau_start, u_new
         return Command(
             tau_start=tau_start, tau_end=u_new.copy(), dt=spec.dt, hold=spec.hold,
-            phase=self.phase, ok=ok, residual=residual, slack=np.ravel(slack), solve_ms=solve_ms,
+            phase=self.phase, ok=ok, residual=residual, slack=slack.ravel(), solve_ms=solve_ms,
             y_pred=y_pred, inputs=inputs,
         )  # fmt: skip
 

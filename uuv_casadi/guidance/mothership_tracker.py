@@ -64,7 +64,7 @@ class MothershipTracker:
 
     def _navigation_ok(self, own_eta: np.ndarray) -> bool:
         """A relative fix maps into the earth frame only with finite own navigation."""
-        if np.all(np.isfinite(own_eta)):
+        if np.isfinite(own_eta).all():
             return True
         self.n_skipped += 1
         return False
@@ -83,10 +83,11 @@ class MothershipTracker:
         return float(self.filter.velocity[2])
 
     def poses_at(self, t_now: float, times: np.ndarray, fallback_psi: float) -> np.ndarray:
-        """Predicted poses eta (N x 6) at `times` [s] (constant velocity and heading rate);
+        """Predicted poses eta (N x 6) at `times` [s] (constant velocity and heading rate,
+        from the estimate's own time: the filter need not be predicted to `t_now` first);
         `fallback_psi` [rad] until a heading has been fixed."""
         f = self.filter
-        tau = times - t_now
+        tau = times - (t_now if f.time is None else f.time)  # extrapolated from its own time
         out = np.zeros((len(times), ETA.size))
         out[:, ETA.position] = f.position[None, :] + tau[:, None] * f.velocity[None, :]
         heading = f.heading

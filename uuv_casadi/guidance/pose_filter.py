@@ -164,6 +164,11 @@ class PoseFilter:
         return self._p.copy()
 
     @property
+    def time(self) -> float | None:
+        """Time (s) the estimate refers to (None before the first fix)."""
+        return self._t
+
+    @property
     def last_fix_time(self) -> float | None:
         """Time (s) of the last fix that was used (accepted or re-initialised on)."""
         return self._last_fix_time
@@ -260,7 +265,7 @@ def _valid(fix: PositionFix, sigma: float, heading_sigma: float | None) -> bool:
     finite = (
         math.isfinite(fix.t)
         and position.shape == (3,)
-        and bool(np.all(np.abs(position) <= MAX_POSITION_M))
+        and bool((np.abs(position) <= MAX_POSITION_M).all())
         and (fix.heading_rad is None or math.isfinite(fix.heading_rad))
         and 0.0 <= fix.confidence <= 1.0
     )

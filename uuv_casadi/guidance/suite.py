@@ -71,10 +71,9 @@ class SensorSuite:
         tracker: MothershipTracker,
     ) -> np.ndarray:
         """One sensor tick at t [s]: navigation, then the guidance fixes of the true geometry
-        fused by `tracker`; returns own navigation."""
+        fused by `tracker` (which predicts to each fix itself); returns own navigation."""
         own = self.navigate(nav_truth)
         eta, own_eta = nav_truth[NAVIGATION.eta], own[NAVIGATION.eta]
-        tracker.predict(t)
         fix = self.usbl.step(t, eta, mothership_eta)
         if fix is not None:  # the acoustic link also reports the ship's heading (assumed)
             tracker.fuse_usbl(fix, self.usbl, own_eta, mothership_eta[ETA["psi"]])

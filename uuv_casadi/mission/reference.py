@@ -46,7 +46,7 @@ class HorizonReference:
         """(the reference at t + dt .. t + Np dt, the predicted mother-ship poses (Np x 6)
         or None without guidance). own_eta: the UUV's navigation pose [m, rad]."""
         times = t + _steps(spec.dt, spec.horizon)
-        if not np.all(np.isfinite(own_eta)):  # no navigation: no reference, nothing latched
+        if not np.isfinite(own_eta).all():  # no navigation: no reference, nothing latched
             nan = np.full(len(times), np.nan)
             return Reference(np.tile(nan, (POSE.size, 1)), nan, math.nan), None
         position = own_eta[ETA.position]

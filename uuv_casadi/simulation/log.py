@@ -139,7 +139,7 @@ class TimeseriesLog:
         r[at["ms_est"]] = np.nan if mothership_estimate is None else mothership_estimate
         r[at["tau"]] = command.tau_end
         slack = command.slack
-        r[at["slack"]] = np.max(slack) if np.size(slack) else 0.0
+        r[at["slack"]] = slack.max() if slack.size else 0.0
         r[at["solve_ms"]] = command.solve_ms
         r[at["ok"]] = command.ok
         r[at["rod"]] = rod_tip_true

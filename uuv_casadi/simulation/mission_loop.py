@@ -114,7 +114,7 @@ class _DockingRun:
         self.rod_tip_true = rod_tip_relative(
             self._eta(self.x), ms_true, self.mothership, self.vehicle
         )
-        nav_ok = bool(np.all(np.isfinite(self.own)))
+        nav_ok = bool(np.isfinite(self.own).all())
         if nav_ok:
             self.navigation_bad_since = None
         elif self.navigation_bad_since is None:
@@ -172,7 +172,7 @@ class _DockingRun:
             self.x, self.pinv @ command.tau_start, self.pinv @ command.tau_end,
             self.current_ned, command.dt, ticks,
         )  # fmt: skip
-        diverged = not np.all(np.isfinite(states))  # anywhere in the period: sense nothing
+        diverged = not np.isfinite(states).all()  # anywhere in the period: sense nothing
         if not diverged:
             times = self.t + (np.arange(ticks) + 1) * command.dt / ticks
             ships = self.motion.poses(times)  # the period's ship poses in one call
