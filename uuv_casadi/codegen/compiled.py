@@ -17,6 +17,7 @@ import os
 import shutil
 import struct
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
@@ -29,7 +30,8 @@ from uuv_casadi.codegen.compiler import (
     compile_shared,
     compiler_name,
 )
-from uuv_casadi.codegen.generate import write_step_sources
+from uuv_casadi.codegen.generate import generate_c, write_step_sources
+from uuv_casadi.formulation.phase import QpSolver
 from uuv_casadi.formulation.signature import check_signature
 from uuv_casadi.formulation.solvers import Execution, PhaseSolver
 
@@ -50,38 +52,67 @@ def compiled_solver(solver: PhaseSolver, root: Path | None = None) -> PhaseSolve
     and rebuilt. Problems the cache cannot repair (no compiler, a failed compile, an
     unwritable build folder) are one-line `CodegenError`s.
     """
+    library = _cached_library(
+        solver.symbol, lambda folder: write_step_sources(solver, folder), solver.spec.solver, root
+    )
+    function = _load(solver.symbol, library)
+    check_signature(function)
+    return solver.running(Execution.C, function, library)
+
+
+def compiled_function(function: ca.Function, root: Path | None = None) -> tuple[ca.Function, Path]:
+    """Any numeric CasADi Function (SX or MX, code-generatable) compiled to C once per
+    content hash and loaded back, with its library: the same cache and guarantees as
+    `compiled_solver`."""
+    symbol = function.name()
+    library = _cached_library(
+        symbol, lambda folder: [generate_c(f"{symbol}.c", [function], folder)], QpSolver.QRQP, root
+    )
+    return _load(symbol, library), library
+
+
+def _cached_library(
+    symbol: str,
+    write_sources: Callable[[Path], list[Path]],
+    qp_solver: QpSolver,
+    root: Path | None,
+) -> Path:
+    """The verified library of `symbol` for the sources `write_sources` writes into a
+    staging folder (built into the cache unless an entry with the same key verifies)."""
     root = root or build_root()
     try:
         root.mkdir(parents=True, exist_ok=True)
         staging = Path(
-            tempfile.mkdtemp(prefix=f".{solver.symbol}-", dir=root)
+            tempfile.mkdtemp(prefix=f".{symbol}-", dir=root)
         )  # "-": CasADi rejects a path containing "<symbol>.c"
     except OSError as exc:
         raise CodegenError(f"cannot create the solver cache in {root} ({exc.strerror})") from None
     try:
-        sources = write_step_sources(solver, staging)
+        sources = write_sources(staging)
         key = content_key(
             [file_sha256(s) for s in sources], WARNING_FLAGS, OPTIMISE_FLAGS, compiler_name()
         )
-        folder = root / f"{solver.symbol}-{key}"
-        library = _verified_library(folder, solver.symbol)
+        folder = root / f"{symbol}-{key}"
+        library = _verified_library(folder, symbol)
         if library is None:
             _discard(folder)
-            _build(solver, sources, folder, key)
-            library = _verified_library(folder, solver.symbol)
+            _build(symbol, sources, qp_solver, folder, key)
+            library = _verified_library(folder, symbol)
             if library is None:
                 raise CodegenError(f"the solver cache {folder} is not usable after a rebuild")
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+    return library
+
+
+def _load(symbol: str, library: Path) -> ca.Function:
     try:
-        function = ca.external(solver.symbol, str(library))
+        return ca.external(symbol, str(library))
     except RuntimeError as exc:
         raise CodegenError(
             f"cannot load {library} ({str(exc).splitlines()[0][:120]}); "
-            f"delete {folder} to rebuild it"
+            f"delete {library.parent} to rebuild it"
         ) from None
-    check_signature(function)
-    return solver.running(Execution.C, function, library)
 
 
 def cache_entry(library: Path) -> dict[str, bytes]:
@@ -136,15 +167,15 @@ def _discard(folder: Path) -> None:
         raise CodegenError(f"cannot remove the corrupt solver cache {folder} ({exc})") from None
 
 
-def _build(solver: PhaseSolver, sources: list[Path], folder: Path, key: str) -> None:
+def _build(symbol: str, sources: list[Path], qp_solver: QpSolver, folder: Path, key: str) -> None:
     """Compile the generated sources (in one staging folder) and move the folder into
     place atomically."""
     staging = sources[0].parent
     try:
-        library = staging / f"lib{solver.symbol}.so"
-        compile_shared(sources, library, solver.spec.solver, staging / "build.log")
+        library = staging / f"lib{symbol}.so"
+        compile_shared(sources, library, qp_solver, staging / "build.log")
         manifest = {
-            "symbol": solver.symbol,
+            "symbol": symbol,
             "key": key,
             "sources_sha256": _source_hashes(staging),
             "library_sha256": file_sha256(library),
@@ -153,7 +184,7 @@ def _build(solver: PhaseSolver, sources: list[Path], folder: Path, key: str) -> 
         try:
             os.replace(staging, folder)
         except OSError:
-            if _verified_library(folder, solver.symbol) is None:  # not a concurrent success
+            if _verified_library(folder, symbol) is None:  # not a concurrent success
                 raise
     except CodegenError as exc:
         log = folder.parent / f"{folder.name}.build.log"

@@ -59,6 +59,11 @@ def compiler_name() -> str:
     return os.environ.get("CC", "cc")
 
 
+def compiler_available() -> bool:
+    """True if $CC (or cc) is on PATH."""
+    return shutil.which(compiler_name()) is not None
+
+
 def find_compiler() -> str:
     """Path of the C compiler ($CC or cc); a clear error if there is none."""
     name = compiler_name()

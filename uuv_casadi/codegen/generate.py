@@ -126,10 +126,10 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     symbol = solver.symbol
     if not uses_daqp_glue(solver):
-        return [_generate(f"{symbol}.c", [solver.function], folder)]
+        return [generate_c(f"{symbol}.c", [solver.function], folder)]
     parts = solver.problem.qp_parts
     layout = step_layout(parts, solver.problem.n_states)
-    sources = [_generate(f"{symbol}_parts.c", [parts.qp_data, parts.post], folder)]
+    sources = [generate_c(f"{symbol}_parts.c", [parts.qp_data, parts.post], folder)]
     values = {
         "symbol": symbol,
         "phase": solver.phase.value,
@@ -152,7 +152,8 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
     return [step, *sources]
 
 
-def _generate(filename: str, functions: list[ca.Function], folder: Path) -> Path:
+def generate_c(filename: str, functions: list[ca.Function], folder: Path) -> Path:
+    """Write `functions` as one C file (with its header) into `folder`; returns the .c."""
     gen = ca.CodeGenerator(filename, {"with_header": True})
     for function in functions:
         gen.add(function)

@@ -27,6 +27,7 @@ from uuv_casadi.controller.interface import (
 )
 from uuv_casadi.errors import one_line
 from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.solvers import Execution
 from uuv_casadi.guidance.current_estimator import CurrentEstimator
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
 from uuv_casadi.guidance.suite import SensorStreams, SensorSuite
@@ -61,7 +62,9 @@ class _DockingRun:
         current_rng, usbl_rng, optical_rng, nav_rng, dvl_rng = map(np.random.default_rng, seeds)
         self.plant = build_plant(self.vehicle)
         self.layout = self.plant.layout
-        self.integrator = PlantIntegrator(self.plant, sim.plant_step_s)
+        self.integrator = PlantIntegrator(
+            self.plant, sim.plant_step_s, cfg.controllers.qlpv_backend is Execution.C
+        )
         self.pinv = allocation_pinv(self.vehicle.thrusters)
         self.current = CurrentProcess(sim.current, current_rng)
         self.current_ned = self.current.velocity()

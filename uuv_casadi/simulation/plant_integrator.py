@@ -1,48 +1,83 @@
-"""Advance the plant over one control period with one CasADi call.
+"""Advance the plant over one control period with one call.
 
-A fixed-step RK4 (CasADi's 'rk' integrator) on the plant's own step (<= `max_step_s`),
-with the thrust command interpolated linearly over the period (ZOH: start = end),
-expanded into one SX Function (the same numbers as the MX integrator, in half the time).
+Classic RK4 (CasADi's `simpleRK`) on steps of at most `max_step_s`, with the thrust command
+interpolated linearly over the period (ZOH: start = end), returning the state on a grid of
+`outputs` equal intervals (the sensor ticks). Each interval takes ceil(interval /
+max_step_s) steps. The whole period is one SX graph per (steps, outputs), built once;
+`compiled=True` runs it as generated C from the content-hashed cache (`codegen.compiled`),
+otherwise (or without a C compiler) in CasADi's virtual machine: the same graph, the same
+numbers, five times slower.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from uuv_casadi.buffered import BufferedCall
+from uuv_casadi.codegen.compiled import compiled_function
+from uuv_casadi.codegen.compiler import CodegenError, compiler_available
 from uuv_casadi.model.plant import PlantModel
 
 
 class PlantIntegrator:
-    """x(t + dt) for a ramped thrust command; one integrator per substep count, built once."""
+    """x(t + dt) for a ramped thrust command; one Function per grid, built once."""
 
-    def __init__(self, plant: PlantModel, max_step_s: float = 0.02) -> None:
+    def __init__(self, plant: PlantModel, max_step_s: float = 0.02, compiled: bool = False):
         if not max_step_s > 0:
             raise ValueError(f"max_step_s must be positive, got {max_step_s}")
         self.plant = plant
         self.max_step_s = max_step_s
-        self._integrators: dict[tuple[int, int], BufferedCall] = {}
+        self.compiled = compiled
+        self._grids: dict[tuple[int, int], BufferedCall] = {}
+        self._libraries: list[Path] = []
 
-    def _integrator(self, substeps: int, outputs: int = 1) -> BufferedCall:
-        key = (substeps, outputs)
-        if key not in self._integrators:
-            n, k = self.plant.n_states, self.plant.n_thrusters
-            x = ca.MX.sym("x", n)
-            p = ca.MX.sym("p", 2 * k + 4)  # T_start, T_end, current, dt
-            s = ca.MX.sym("s")  # normalised time in [0, 1]
-            t_start, t_end, current, dt = p[:k], p[k : 2 * k], p[2 * k : 2 * k + 3], p[-1]
-            thrust = t_start + s * (t_end - t_start)
-            ode = dt * self.plant.rhs(x, thrust, current)
-            grid = [(i + 1) / outputs for i in range(outputs)]
-            steps = {"number_of_finite_elements": max(1, substeps // outputs), "expand": True}
-            rk = ca.integrator(
-                "plant_step", "rk", {"x": x, "p": p, "t": s, "ode": ode}, 0.0, grid, steps
-            )
-            self._integrators[key] = BufferedCall(rk.expand())  # one SX graph: 2x faster
-        return self._integrators[key]
+    def steps_per_output(self, dt: float, outputs: int) -> int:
+        """RK4 steps per output interval of a period dt [s] split into `outputs`."""
+        return max(1, math.ceil(dt / outputs / self.max_step_s - 1e-9))
+
+    def grid_function(self, dt: float, outputs: int) -> ca.Function:
+        """The Function (x0, p = [T_start; T_end; current; dt]) -> xf (n x outputs) that
+        `advance_grid` calls for this period and grid."""
+        return self._grid(self.steps_per_output(dt, outputs), outputs).function
+
+    def _grid(self, steps: int, outputs: int) -> BufferedCall:
+        key = (steps, outputs)
+        if key not in self._grids:
+            function = self._build(steps, outputs)
+            if self.compiled:
+                try:
+                    function, library = compiled_function(function)
+                    self._libraries.append(library)
+                except CodegenError:
+                    if compiler_available():
+                        raise
+                    # no compiler and nothing cached: the same graph in the VM
+            self._grids[key] = BufferedCall(function)
+        return self._grids[key]
+
+    def _build(self, steps: int, outputs: int) -> ca.Function:
+        n, k = self.plant.n_states, self.plant.n_thrusters
+        xs = ca.SX.sym("x", n + 1)  # the state and the normalised time s in [0, 1]
+        p = ca.SX.sym("p", 2 * k + 4)  # T_start, T_end, current, dt
+        t_start, t_end, current, dt = p[:k], p[k : 2 * k], p[2 * k : 2 * k + 3], p[-1]
+        thrust = t_start + xs[-1] * (t_end - t_start)
+        rhs = ca.vertcat(dt * self.plant.rhs(xs[:n], thrust, current), 1.0)
+        step = ca.simpleRK(ca.Function("plant_rhs", [xs, p], [rhs]), steps, 4)
+        x0, pm = ca.MX.sym("x0", n), ca.MX.sym("p", 2 * k + 4)
+        state, grid = ca.vertcat(x0, 0.0), []
+        for _ in range(outputs):
+            state = step(state, pm, 1.0 / outputs)
+            grid.append(state[:n])
+        name = f"plant_grid_{steps}x{outputs}"
+        return ca.Function(name, [x0, pm], [ca.horzcat(*grid)], ["x0", "p"], ["xf"]).expand()
+
+    def libraries(self) -> list[Path]:
+        """The compiled libraries of the grids built so far (for shipping to workers)."""
+        return list(self._libraries)
 
     def advance(
         self,
@@ -64,8 +99,7 @@ class PlantIntegrator:
         dt: float,
         outputs: int,
     ) -> np.ndarray:
-        """States at t + dt k / outputs, k = 1..outputs (n x outputs), in one CasADi call."""
-        per_output = max(1, math.ceil(dt / outputs / self.max_step_s - 1e-9))
+        """States at t + dt k / outputs, k = 1..outputs (n x outputs), in one call."""
         p = np.concatenate([thrust_start, thrust_end, current_ned, [dt]])
-        xf = self._integrator(per_output * outputs, outputs)(x0=x, p=p)["xf"]
+        xf = self._grid(self.steps_per_output(dt, outputs), outputs)(x0=x, p=p)["xf"]
         return xf.reshape((self.plant.n_states, outputs), order="F").copy()
