@@ -488,7 +488,6 @@ def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
     controller = build_controller(load_scenario(config), "qlpv_mpc")
     for solver in controller.solvers.values():  # the parent's cache: just these entries
         install_cache_entry(solver.library.parent.name, cache_entry(solver.library), parent_cache)
-    shipped_names = sorted(p.name for p in parent_cache.iterdir())
     monkeypatch.setenv("UUV_CASADI_BUILD_DIR", str(parent_cache))
     worker_home = tmp_path / "worker-home"
     worker_home.mkdir()
@@ -527,9 +526,12 @@ def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
         with distributed.Client(address, timeout="30s") as client:
             client.wait_for_workers(1, timeout=60)
 
+        shipped: list[str] = []
+
         def delete_everything_shared() -> None:
             import shutil
 
+            shipped.extend(sorted(p.name for p in parent_cache.iterdir() if p.is_dir()))
             shutil.rmtree(config_dir)
             shutil.rmtree(parent_cache)
 
@@ -553,7 +555,8 @@ def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
                 assert row[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
             else:
                 assert row[key] == value, key
-    assert sorted(p.name for p in worker_cache.iterdir() if p.is_dir()) == shipped_names
+    assert any(name.startswith("plant_grid_") for name in shipped)  # solvers and plant
+    assert sorted(p.name for p in worker_cache.iterdir() if p.is_dir()) == shipped
 
 
 def test_a_shipped_solver_that_does_not_verify_is_refused(tmp_path):

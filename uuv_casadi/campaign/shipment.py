@@ -20,6 +20,7 @@ from uuv_casadi.codegen.cache import build_root
 from uuv_casadi.codegen.compiled import cache_entry, install_cache_entry
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.scenario import Scenario
+from uuv_casadi.simulation.mission_loop import plant_integrator, sensor_ticks
 from uuv_casadi.simulation.registry import build_controller
 
 
@@ -38,15 +39,23 @@ class Shipment:
 
 def pack(scenario: Scenario, controllers: Sequence[str]) -> Shipment:
     """Build each controller once here (compiling its solvers into this process's cache if
-    needed) and ship the cache entries its solvers were loaded from."""
-    solvers: dict[str, dict[str, bytes]] = {}
+    needed), and the plant's integrator for each of its control periods, and ship the cache
+    entries they were loaded from (the SIL program is built by each worker itself)."""
+    libraries: list[Path] = []
+    periods: set[float] = set()
     for name in controllers:
-        if ControllerKind(name) not in (ControllerKind.MPC, ControllerKind.QLPV_MPC):
-            continue  # nothing compiled (pid) or built by the worker itself (sil)
-        for solver in build_controller(scenario, ControllerKind(name)).solvers.values():
-            if solver.library is not None:
-                solvers[solver.library.parent.name] = cache_entry(solver.library)
-    return Shipment(scenario, solvers)
+        if ControllerKind(name) is ControllerKind.SIL:
+            continue  # its own process, built by each worker
+        controller = build_controller(scenario, ControllerKind(name))
+        solvers = getattr(controller, "solvers", {})  # the MPCs' phases; the PID's one period
+        libraries += [s.library for s in solvers.values() if s.library is not None]
+        periods |= {s.spec.dt for s in solvers.values()} or {controller.next_spec.dt}
+    plant = plant_integrator(scenario)
+    tick = scenario.settings.simulation.sensor_tick_s
+    for dt in sorted(periods):
+        plant.grid_function(dt, sensor_ticks(dt, tick))
+    libraries += plant.libraries()
+    return Shipment(scenario, {lib.parent.name: cache_entry(lib) for lib in libraries})
 
 
 _installed: set[tuple[Path, str]] = set()

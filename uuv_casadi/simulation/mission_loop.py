@@ -60,11 +60,9 @@ class _DockingRun:
         self.vehicle, self.mothership = scenario.vehicle, scenario.mothership
         seeds = np.random.SeedSequence(seed).spawn(5)  # one stream each, in this fixed order
         current_rng, usbl_rng, optical_rng, nav_rng, dvl_rng = map(np.random.default_rng, seeds)
-        self.plant = build_plant(self.vehicle)
+        self.integrator = plant_integrator(scenario)
+        self.plant = self.integrator.plant
         self.layout = self.plant.layout
-        self.integrator = PlantIntegrator(
-            self.plant, sim.plant_step_s, cfg.controllers.qlpv_backend is Execution.C
-        )
         self.pinv = allocation_pinv(self.vehicle.thrusters)
         self.current = CurrentProcess(sim.current, current_rng)
         self.current_ned = self.current.velocity()
@@ -169,8 +167,7 @@ class _DockingRun:
     def advance(self, command: Command) -> bool:
         """Fly the command for its period: the plant in one call, the sensors and the
         tracker on the sensor grid, then the current. False if the state diverged."""
-        tick = self.scenario.settings.simulation.sensor_tick_s
-        ticks = max(1, round(command.dt / tick))
+        ticks = sensor_ticks(command.dt, self.scenario.settings.simulation.sensor_tick_s)
         states = self.integrator.advance_grid(
             self.x, self.pinv @ command.tau_start, self.pinv @ command.tau_end,
             self.current_ned, command.dt, ticks,
@@ -191,6 +188,17 @@ class _DockingRun:
         if self.current_estimator is not None:
             self.current_estimator.update(self.current_ned, command.dt)
         return True
+
+
+def sensor_ticks(dt: float, tick_s: float) -> int:
+    """Sensor ticks in a control period dt [s] (the plant's output grid for it)."""
+    return max(1, round(dt / tick_s))
+
+
+def plant_integrator(scenario: Scenario) -> PlantIntegrator:
+    """The scenario's plant integrator (compiled when its backend is C)."""
+    sim, backend = scenario.settings.simulation, scenario.settings.controllers.qlpv_backend
+    return PlantIntegrator(build_plant(scenario.vehicle), sim.plant_step_s, backend is Execution.C)
 
 
 def run_mission(
