@@ -12,11 +12,13 @@ from __future__ import annotations
 import functools
 import math
 
+import casadi as ca
 import numpy as np
 
-from uuv_casadi.controller.interface import Reference, StepSpec
+from uuv_casadi.buffered import BufferedCall
+from uuv_casadi.controller.interface import NO_DEPTH_LIMIT_M, Reference, StepSpec
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
-from uuv_casadi.mission.geometry import depth_limit, docking_reference
+from uuv_casadi.mission.geometry import docking_reference
 from uuv_casadi.mission.state_machine import MissionConfig, Setpoint
 from uuv_casadi.model.layout import ETA, POSE, POSITION_NAMES
 from uuv_casadi.model.mothership import MothershipParams
@@ -43,15 +45,14 @@ class HorizonReference:
         own_eta: np.ndarray,
         tracker: MothershipTracker,
     ) -> tuple[Reference, np.ndarray | None]:
-        """(the reference at t + dt .. t + Np dt, the predicted mother-ship poses (Np x 6)
-        or None without guidance). own_eta: the UUV's navigation pose [m, rad]."""
+        """(the reference at t + dt .. t + Np dt, the predicted mother-ship pose eta at
+        t + dt, or None without guidance). own_eta: the UUV's navigation pose [m, rad]."""
         times = t + _steps(spec.dt, spec.horizon)
         if not np.isfinite(own_eta).all():  # no navigation: no reference, nothing latched
             nan = np.full(len(times), np.nan)
             return Reference(np.tile(nan, (POSE.size, 1)), nan, math.nan), None
         position = own_eta[ETA.position]
         psi = own_eta[ETA["psi"]]
-        z_row = POSE["z"]
         if setpoint.hold_depth:
             self.hold_depth = own_eta[ETA["z"]] if self.hold_depth is None else self.hold_depth
         else:
@@ -62,23 +63,84 @@ class HorizonReference:
             hold[POSE["psi"]] = psi
             pose = np.tile(hold[:, None], (1, len(times)))
             return Reference.around(pose, np.full(len(times), np.inf), psi), None
-        ms_pred = tracker.poses_at(t, times, psi)
-        offset = setpoint.vertical_offset_m or 0.0
-        pose = docking_reference(ms_pred, self.mothership, self.vehicle, offset).T
-        if self.hold_depth is not None:
-            pose[z_row, :] = self.hold_depth
         speed = self.config.approach_speed_m_s
+        if speed is not None and self._gap is None:
+            now = tracker.poses_at(t, np.array([t]), psi)
+            offset = setpoint.vertical_offset_m or 0.0
+            target = docking_reference(now, self.mothership, self.vehicle, offset)[0]
+            self._gap = position - target[POSE.position]
+        f = tracker.filter
+        heading = f.heading
+        kernel = self._kernel(spec.dt, spec.horizon)
+        args = kernel.inputs  # the kernel's one input, in the order of `_ARGS`
+        args[0:3], args[3:6] = f.position, f.velocity
+        args[6] = psi if heading is None else heading
+        args[7] = f.heading_rate or 0.0
+        args[8] = t - f.time
+        args[9] = setpoint.vertical_offset_m or 0.0
+        args[10], args[11] = self.hold_depth is not None, self.hold_depth or 0.0
+        args[12:15] = 0.0 if self._gap is None else self._gap
+        args[15], args[16] = speed is not None, speed or 1.0
+        args[17] = self.config.approach_time_constant_s
+        args[18] = psi
+        out = kernel.run()
         if speed is not None:
-            if self._gap is None:
-                now = tracker.poses_at(t, np.array([t]), psi)
-                target = docking_reference(now, self.mothership, self.vehicle, offset)[0]
-                self._gap = position - target[POSE.position]
-            tc = self.config.approach_time_constant_s
-            offsets = governed_gap(self._gap, speed, times - t, tc)
-            pose[POSE.position] += offsets
-            self._gap = offsets[:, 0].copy()  # the gap one period on: the next step's
-        limit = depth_limit(ms_pred, self.mothership, self.vehicle)
-        return Reference.around(pose, limit, psi), ms_pred
+            self._gap = out["gap_next"].copy()  # the gap one period on: the next step's
+        pose = out["pose"].reshape((POSE.size, spec.horizon), order="F").copy()
+        reference = Reference(pose, out["limit"].copy(), float(pose[POSE["psi"], 0]))
+        return reference, out["ship_first"].copy()
+
+    @functools.cache  # noqa: B019 (one per phase grid, for the life of the run)
+    def _kernel(self, dt: float, horizon: int) -> BufferedCall:
+        """The reference over a phase's horizon as one CasADi Function: the tracked ship
+        extrapolated at constant velocity and heading rate from its own time (`age` s
+        ago), the docking point of each pose plus the setpoint's offset, the depth hold, the
+        governed gap (`governed_gap`), the deck's depth limit, and the headings unwrapped
+        near the vehicle's (`Reference.around`'s contract)."""
+        args = ca.SX.sym("args", _ARGS)
+        ship, heading, age, offset = args[0:6], args[6:8], args[8], args[9]
+        hold, gap, governor, psi_now = args[10:12], args[12:15], args[15:18], args[18]
+        steps = ca.DM(_steps(dt, horizon)).T  # 1 x Np
+        tau = age + steps
+        psi = heading[0] + tau * heading[1]
+        fork, rod = self.mothership.fork.position_m, self.vehicle.docking.rod_tip_m
+        dx, dy = fork[0] - rod[0], fork[1] - rod[1]
+        c, s = ca.cos(psi), ca.sin(psi)
+        ms = [ship[i] + tau * ship[3 + i] for i in range(3)]
+        x = ms[0] + (c * dx - s * dy)
+        y = ms[1] + (s * dx + c * dy)
+        z = ms[2] + fork[2] - self.mothership.fork.entry_height_m - rod[2] - offset
+        z = ca.if_else(hold[0], hold[1] + 0 * z, z)
+        on, speed, tc = governor[0], governor[1], governor[2]
+        norm = ca.sqrt(ca.dot(gap, gap))
+        knee = speed * tc
+        linear_time = ca.fmax(0.0, (norm - knee) / speed)
+        length = ca.if_else(
+            steps <= linear_time,
+            norm - speed * steps,
+            ca.fmin(norm, knee) * ca.exp(-(steps - linear_time) / tc),
+        )
+        scale = ca.if_else(on * norm > 0, length / norm, 0 * steps)
+        x, y, z = x + gap[0] * scale, y + gap[1] * scale, z + gap[2] * scale
+        limit = ca.fmin(ms[2] + fork[2] - rod[2], NO_DEPTH_LIMIT_M)
+        psi_ref = psi_now + ca.atan2(ca.sin(psi - psi_now), ca.cos(psi - psi_now))
+        pose = ca.vertcat(x, y, z, 0 * steps, psi_ref)
+        first = ca.vertcat(ms[0][0], ms[1][0], ms[2][0], 0, 0, psi[0])
+        function = ca.Function(
+            f"reference_{horizon}",
+            [args],
+            [pose, limit, gap * scale[0], first],
+            ["args"],
+            ["pose", "limit", "gap_next", "ship_first"],
+        )
+        return BufferedCall(function)
+
+
+#: The reference kernel's input: the tracked ship [position (3), velocity (3)] [m, m/s],
+#: [heading, its rate] [rad, rad/s], the estimate's age [s], the setpoint's offset [m], [hold
+#: on, held depth m], the governed gap (3) [m], [governor on, speed m/s, time constant s],
+#: the vehicle's heading [rad].
+_ARGS = 19
 
 
 @functools.lru_cache(maxsize=16)

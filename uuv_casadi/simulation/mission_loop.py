@@ -93,7 +93,7 @@ class _DockingRun:
         self._to_navigation = self.layout.index(NAVIGATION.names)
         self.own = self.sensors.navigate(self.x[self._to_navigation])
         self.rod_tip_true = np.zeros(3)
-        self.ms_predicted: np.ndarray | None = None
+        self.ms_predicted: np.ndarray | None = None  # the estimated ship at t + dt
         self.navigation_bad_since: float | None = None  # own navigation non-finite since [s]
         self.solver_fault_s = 0.0  # failed controller steps in a row [s]
         self.last_observation: MissionObservation | None = None
@@ -159,7 +159,7 @@ class _DockingRun:
         """Log this step's row (after `decide` and `control` at the same t)."""
         log.append(
             self.t, self.machine.stage, self.x, self.own, self.ms_true,
-            None if self.ms_predicted is None else self.ms_predicted[0], command,
+            self.ms_predicted, command,
             self.rod_tip_true, self.tracker.last_optical_confidence,
             self.machine.setpoint.vertical_offset_m or 0.0, self.reference.hold_depth,
         )  # fmt: skip
