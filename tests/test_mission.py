@@ -284,3 +284,56 @@ def test_invariants_over_random_runs(steps) -> None:
         current = dst
     assert current is sm.stage
     assert all(e.t >= p.t for p, e in zip(sm.events, sm.events[1:], strict=False))
+
+
+# --- the horizon reference kernel against its numpy statement -----------------------------
+
+
+@pytest.mark.parametrize("hold", [False, True])
+def test_reference_kernel_equals_the_numpy_geometry(hold: bool) -> None:
+    """The CasADi reference kernel gives what `docking_reference`, `governed_gap`,
+    `depth_limit` and `Reference.around` give in numpy for the same tracked ship."""
+    import math
+
+    import numpy as np
+
+    from uuv_casadi.controller.interface import Reference, StepSpec
+    from uuv_casadi.discretisation.hold import Hold
+    from uuv_casadi.guidance.mothership_tracker import MothershipTracker
+    from uuv_casadi.guidance.pose_filter import EstimatorConfig, FixSource, PositionFix
+    from uuv_casadi.mission.geometry import depth_limit, docking_reference
+    from uuv_casadi.mission.reference import HorizonReference, governed_gap
+    from uuv_casadi.mission.state_machine import MissionConfig, Setpoint
+    from uuv_casadi.scenario import load_scenario
+
+    from .conftest import ROOT
+
+    scenario = load_scenario(ROOT / "configs" / "paper_docking.yaml")
+    tracker = MothershipTracker(EstimatorConfig())
+    tracker.filter.update(PositionFix(0.0, FixSource.OPTICAL, np.array([5.0, 6.0, 12.5]), 3.1), 0.1)
+    tracker.filter.update(
+        PositionFix(1.0, FixSource.OPTICAL, np.array([5.1, 6.05, 12.4]), 3.12), 0.1
+    )
+    config = MissionConfig(approach_speed_m_s=0.3, approach_time_constant_s=4.0)
+    reference = HorizonReference(scenario.vehicle, scenario.mothership, config)
+    own = np.array([1.0, 2.0, 8.0, 0.0, 0.0, -3.0])  # psi near -pi: the unwrap matters
+    spec = StepSpec(0.1, 60, Hold.ZOH)
+    setpoint = Setpoint(1.5, hold_depth=hold)
+    t = 1.3
+    got, ship = reference.build(t, spec, setpoint, own, tracker)
+
+    times = t + 0.1 * np.arange(1, 61)
+    poses = tracker.poses_at(t, times, own[5])
+    pose = docking_reference(poses, scenario.mothership, scenario.vehicle, 1.5).T
+    if hold:
+        pose[2, :] = own[2]
+    now = docking_reference(tracker.poses_at(t, np.array([t]), own[5]), scenario.mothership,
+                            scenario.vehicle, 1.5)[0]  # fmt: skip
+    gap = own[:3] - now[:3]
+    pose[:3] += governed_gap(gap, 0.3, times - t, 4.0)
+    want = Reference.around(pose, depth_limit(poses, scenario.mothership, scenario.vehicle), own[5])
+    np.testing.assert_allclose(got.pose, want.pose, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got.depth_limit, want.depth_limit, rtol=0, atol=1e-12)
+    assert math.isclose(got.psi_ms, want.psi_ms, abs_tol=1e-12)
+    np.testing.assert_allclose(ship, poses[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(reference._gap, governed_gap(gap, 0.3, times[:1] - t, 4.0)[:, 0])
