@@ -55,7 +55,8 @@ class BufferedCall:
     def load(self, **inputs: Any) -> None:
         """Copy inputs (by name, column-major) into the buffers; the others keep theirs."""
         for name, value in inputs.items():
-            view = self._views[name].get(np.shape(value))
+            shape = value.shape if isinstance(value, np.ndarray) else np.shape(value)
+            view = self._views[name].get(shape)
             if view is not None:
                 view[...] = value
             else:

@@ -132,7 +132,7 @@ class MpcController:
             u_start=self._u_start,
             u_end=self._u_end,
             ref=np.asarray(reference.pose),
-            depth_limit=np.reshape(reference.depth_limit, (1, -1)),
+            depth_limit=np.asarray(reference.depth_limit).reshape(1, -1),
             psi_ms=float(reference.psi_ms),
             du_guess=self._warm_start(spec.moves),
             d_prev=np.zeros_like(x) if self._d is None else self._d,
@@ -197,7 +197,7 @@ class MpcController:
             return
         a, b0, b1 = self._lag[self.phase]
         state = self._lag_state.reshape(2, N_INPUTS)
-        self._lag_state = (a @ state + np.outer(b0, tau_start) + np.outer(b1, tau_end)).ravel()
+        self._lag_state = (a @ state + b0[:, None] * tau_start + b1[:, None] * tau_end).ravel()
 
     def _swap(self, name: Phase, state: np.ndarray) -> None:
         old, new = self.solvers[self.phase].spec, self.solvers[name].spec
