@@ -97,6 +97,18 @@ class MothershipTracker:
             out[:, ETA["psi"]] = heading + tau * (f.heading_rate or 0.0)
         return out
 
+    def pose_at(self, t: float, fallback_psi: float) -> np.ndarray:
+        """The predicted pose eta (6,) at one time t [s] (`poses_at` for one time)."""
+        f = self.filter
+        tau = t - f.time
+        out = np.zeros(ETA.size)
+        out[ETA.position] = f.position + tau * f.velocity
+        heading = f.heading
+        out[ETA["psi"]] = (
+            fallback_psi if heading is None else heading + tau * (f.heading_rate or 0.0)
+        )
+        return out
+
     def counts(self) -> dict[str, int]:
         """Fixes accepted, rejected by the gate, re-initialisations, invalid fixes (non-finite
         or absurd) and fixes skipped because own navigation was not finite."""

@@ -316,3 +316,11 @@ class NavigationSensor:
         if state.shape != (NAVIGATION.size,):
             raise ValueError(f"expected a {NAVIGATION.size}-vector state, got {state.shape}")
         return state + self._rng.normal(0.0, 1.0, NAVIGATION.size) * self._sigmas
+
+    def measure_many(self, states: np.ndarray) -> np.ndarray:
+        """`measure` of each row of states (N x 12), in one draw: the same numbers as N
+        calls in order."""
+        states = np.asarray(states, dtype=float)
+        if states.ndim != 2 or states.shape[1] != NAVIGATION.size:
+            raise ValueError(f"expected N x {NAVIGATION.size} states, got {states.shape}")
+        return states + self._rng.normal(0.0, 1.0, states.shape) * self._sigmas

@@ -3,7 +3,7 @@
 
 Per tick the suite reads own-ship navigation, lets the guidance sensors see the true
 geometry, and hands their fixes to the mother-ship tracker. Adding a sensor is its class
-and config in `guidance.sensors`, a field here and a line in `tick` (and, for a new kind
+and config in `guidance.sensors`, a field here and a line in `period` (and, for a new kind
 of fix, a fuse method on the tracker).
 """
 
@@ -22,9 +22,11 @@ from uuv_casadi.guidance.sensors import (
     UsblConfig,
     UsblSensor,
 )
-from uuv_casadi.model.layout import ETA, NAVIGATION
+from uuv_casadi.model.layout import ETA, ETA_NAMES, NAVIGATION
 from uuv_casadi.model.mothership import MothershipParams
 from uuv_casadi.model.params import VehicleParams
+
+_ETA = NAVIGATION.span(ETA_NAMES)  # the pose in a navigation vector, as a slice
 
 
 @dataclass(frozen=True)
@@ -63,21 +65,26 @@ class SensorSuite:
         """Own-ship navigation [eta; nu] (`NAVIGATION` layout) from the true state in it."""
         return self.navigation.measure(nav_truth)
 
-    def tick(
+    def period(
         self,
-        t: float,
-        nav_truth: np.ndarray,
-        mothership_eta: np.ndarray,
+        times: list[float],
+        nav_truths: np.ndarray,
+        mothership_etas: np.ndarray,
         tracker: MothershipTracker,
     ) -> np.ndarray:
-        """One sensor tick at t [s]: navigation, then the guidance fixes of the true geometry
-        fused by `tracker` (which predicts to each fix itself); returns own navigation."""
-        own = self.navigate(nav_truth)
-        eta, own_eta = nav_truth[NAVIGATION.eta], own[NAVIGATION.eta]
-        fix = self.usbl.step(t, eta, mothership_eta)
-        if fix is not None:  # the acoustic link also reports the ship's heading (assumed)
-            tracker.fuse_usbl(fix, self.usbl, own_eta, mothership_eta[ETA["psi"]])
-        fix = self.optical.step(t, eta, mothership_eta)
-        if fix is not None:
-            tracker.fuse_optical(fix, self.optical, own_eta)
-        return own
+        """The sensor ticks of one control period at `times` [s] (nav_truths: the true
+        state per tick in the `NAVIGATION` layout, ticks x 12; mothership_etas: ticks x 6):
+        navigation for every tick in one draw (the same random stream as one draw per
+        tick), then per tick the guidance fixes of the true geometry, fused by `tracker`
+        (which predicts to each fix itself); returns own navigation at the last tick."""
+        owns = self.navigation.measure_many(nav_truths)
+        psi = ETA["psi"]
+        for k, t in enumerate(times):
+            eta, own_eta, ship = nav_truths[k, _ETA], owns[k, _ETA], mothership_etas[k]
+            fix = self.usbl.step(t, eta, ship)
+            if fix is not None:  # the acoustic link also reports the ship's heading (assumed)
+                tracker.fuse_usbl(fix, self.usbl, own_eta, ship[psi])
+            fix = self.optical.step(t, eta, ship)
+            if fix is not None:
+                tracker.fuse_optical(fix, self.optical, own_eta)
+        return owns[-1]

@@ -44,7 +44,7 @@ def observe(
     config: MissionConfig,
 ) -> MissionObservation:
     """The observation at t [s] from the tracked mother ship and own navigation eta."""
-    ms_est = tracker.poses_at(t, np.array([t]), own_eta[ETA["psi"]])[0]
+    ms_est = tracker.pose_at(t, own_eta[ETA["psi"]])
     rel = rod_tip_relative(own_eta, ms_est, mothership, vehicle)
     in_fork, collision = contact(rod_tip_true, mothership, config)
     return MissionObservation(

@@ -177,8 +177,7 @@ class _DockingRun:
             times = self.t + (np.arange(ticks) + 1) * command.dt / ticks
             ships = self.motion.poses(times)  # the period's ship poses in one call
             truths = states[self._to_navigation].T
-            for k, t in enumerate(times.tolist()):
-                self.own = self.sensors.tick(t, truths[k], ships[k], self.tracker)
+            self.own = self.sensors.period(times.tolist(), truths, ships, self.tracker)
             self._ship_at = (float(times[-1]), ships[-1])
         self.x = states[:, -1]
         self.t += command.dt
