@@ -130,23 +130,24 @@ def test_lost_navigation_is_a_sensor_fault_not_blind_flight(monkeypatch, kind):
     """From t = 10 s the navigation reads NaN: no command is ever non-finite and the mission
     fails with `sensor_fault` about a second later (MissionConfig.sensor_fault_limit_s)."""
     scenario = _short()
+    from uuv_casadi.guidance.sensors import NavigationSensor
     from uuv_casadi.guidance.suite import SensorSuite
 
-    real = SensorSuite.navigate
+    real = NavigationSensor.measure_many
 
-    def broken(self, nav_truth):
-        own = real(self, nav_truth)
+    def broken(self, states):
+        own = real(self, states)
         return own if broken.t < 10.0 else np.full_like(own, math.nan)
 
     broken.t = 0.0
-    real_tick = SensorSuite.tick
+    real_period = SensorSuite.period
 
-    def tick(self, t, nav_truth, ms_eta, tracker):
-        broken.t = t
-        return real_tick(self, t, nav_truth, ms_eta, tracker)
+    def period(self, times, nav_truths, ms_etas, tracker):
+        broken.t = times[0]
+        return real_period(self, times, nav_truths, ms_etas, tracker)
 
-    monkeypatch.setattr(SensorSuite, "navigate", broken)
-    monkeypatch.setattr(SensorSuite, "tick", tick)
+    monkeypatch.setattr(NavigationSensor, "measure_many", broken)
+    monkeypatch.setattr(SensorSuite, "period", period)
     result = run_mission(scenario, build_controller(scenario, kind), kind)
     assert result.failure_cause == "sensor_fault", (result.failure_cause, result.events[-2:])
     assert 10.0 < result.rows[-1]["t"] < 12.5
