@@ -94,8 +94,11 @@ def test_usbl_max_range() -> None:
     assert far.step(0.0, eta(0, 0, 5), eta(2010, 0, 13)) is None
 
 
-def test_usbl_latency_delivers_the_past_geometry() -> None:
-    cfg = UsblConfig(noise_base_m=0.0, noise_per_m=0.0, dropout_prob=0.0)
+@pytest.mark.parametrize("processing", [0.0, 2.5])
+def test_usbl_latency_delivers_the_past_geometry(processing: float) -> None:
+    cfg = UsblConfig(
+        noise_base_m=0.0, noise_per_m=0.0, dropout_prob=0.0, processing_latency_s=processing
+    )
     sensor = UsblSensor(cfg, np.random.default_rng(4))
 
     def uuv(t: float) -> np.ndarray:
@@ -108,14 +111,15 @@ def test_usbl_latency_delivers_the_past_geometry() -> None:
     for k in range(300):
         t = k * 0.1
         fix = sensor.step(t, eta(*uuv(t)), eta(*ms(t)))
-        if fix is None or t < 3.0:
+        if fix is None or t < 3.0 + processing:  # the history must reach back the latency
             continue
         latency = np.linalg.norm(ms(t) - uuv(t)) / 1500.0
         assert 0.95 < latency < 1.05
+        latency += processing
         np.testing.assert_allclose(fix.rel_pos, ms(t - latency) - uuv(t - latency), atol=1e-6)
         assert np.linalg.norm(fix.rel_pos - (ms(t) - uuv(t))) > 4.0
         checked += 1
-    assert checked == 27
+    assert checked == 30 - math.ceil(3.0 + processing)
 
 
 def test_usbl_noise_grows_with_range() -> None:

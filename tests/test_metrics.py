@@ -133,3 +133,25 @@ def test_overshoot_past_target_is_the_far_side_excursion() -> None:
     peaks = ringing[ringing > 0]
     assert overshoot_past_target(ringing) == pytest.approx(peaks.max())
     assert overshoot_past_target(np.array([0.0, 0.2, -0.5])) == pytest.approx(0.5)
+
+
+def test_a_heading_that_starts_180_deg_off_has_no_overshoot_past_target():
+    """The heading error runs 179 deg -> 181 deg (shown wrapped as -179) -> 360 (= 0): a
+    turn through the wrap onto the target, never past it. Before the fix the wrap counted
+    as a crossing and scored a 179 deg overshoot."""
+    import math
+
+    import numpy as np
+
+    from uuv_casadi.frames import wrap_angle
+    from uuv_casadi.metrics.docking import continuous_heading, overshoot_past_target
+
+    true_error = np.radians(np.linspace(179.0, 360.0, 400))
+    wrapped = np.asarray(wrap_angle(true_error))
+    assert np.any(np.diff(np.sign(wrapped)) != 0)  # the wrapped series does change sign
+    assert overshoot_past_target(continuous_heading(wrapped)) == 0.0
+    np.testing.assert_allclose(continuous_heading(wrapped), true_error - 2 * math.pi, atol=1e-12)
+    past = np.radians(np.concatenate([np.linspace(170.0, 365.0, 300), np.linspace(365, 360, 50)]))
+    assert math.degrees(
+        overshoot_past_target(continuous_heading(np.asarray(wrap_angle(past))))
+    ) == (pytest.approx(5.0, abs=1e-9))  # a real 5 deg overshoot past the target is still seen

@@ -134,3 +134,18 @@ def test_unknown_bench_backend_is_one_line():
     proc = _cli("bench", str(PAPER), "--backend", "gpu")
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
     assert "--backend: expected one of c, casadi, ipopt or all, got 'gpu'" in proc.stderr
+
+
+def test_run_exit_code_says_whether_the_mission_docked(tmp_path):
+    """`run` exits 0 only when the mission docks (printing the docking event's time) and 3
+    when it does not (here: 20 s of simulation, far too short to dock)."""
+
+    def short(data):
+        data["simulation"]["duration_s"] = 20.0
+        data["controllers"]["default"] = "pid"
+
+    path = scenario_variant(tmp_path, short)
+    proc = _cli("run", str(path), "--out", str(tmp_path / "o"), "--quiet")
+    assert proc.returncode == 3, proc.stderr
+    assert "pid: not docked (not_docked) after 20.0 s" in proc.stdout
+    assert (tmp_path / "o" / "metrics.json").is_file()  # the files are written all the same

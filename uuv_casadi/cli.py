@@ -118,6 +118,10 @@ def _load_for_run(args: argparse.Namespace):
     return scenario, [ControllerKind(name) for name in names]
 
 
+#: `run`'s exit code when the mission does not dock (0: docked; 2: bad input; 130: Ctrl-C).
+MISSION_FAILED = 3
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -135,9 +139,37 @@ def _cmd_run(args: argparse.Namespace) -> int:
         stem = f"{stem}-trial{args.trial}"
     out = Path(args.out or f"runs/{stem}-{names[0].value}")
     result, metrics = run_to_dir(scenario, names[0], out, seed, progress=not args.quiet)
-    verdict = "docked" if metrics.get("success") else f"not docked ({metrics.get('failure_cause')})"
-    print(f"{names[0].value}: {verdict} after {metrics.get('simulated_s', 0):.1f} s; wrote {out}/")
-    return 130 if result.interrupted else 0
+    name = names[0].value
+    if metrics.get("success"):
+        print(f"{name}: docked at {metrics['docking_time_s']:.2f} s; wrote {out}/")
+        return 0
+    cause = metrics.get("failure_cause")
+    simulated = metrics.get("simulated_s", 0.0)
+    print(f"{name}: not docked ({cause}) after {simulated:.1f} s; wrote {out}/")
+    return 130 if result.interrupted else MISSION_FAILED
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from uuv_casadi.config import load_yaml
+    from uuv_casadi.scenario import load_scenario
+    from uuv_casadi.scenario.resolved import DEFAULT_MARK, SPECIFIC_MARK, resolved_lines
+
+    scenario = load_scenario(args.config)  # every check a run makes before it starts
+    lines = resolved_lines(scenario.settings, load_yaml(args.config))
+    print(f"# {args.config}: valid (vehicle {scenario.vehicle_path}, "
+          f"mother ship {scenario.mothership_path})")  # fmt: skip
+    print(f"# every setting a run uses; '{DEFAULT_MARK.strip()}' marks what the file leaves out")
+    print("\n".join(lines))
+    defaults = sum(DEFAULT_MARK in line for line in lines)
+    specific = [line.rsplit("(", 1)[1][:-1] for line in lines if SPECIFIC_MARK in line]
+    print(f"# {defaults} of {len(lines)} settings are code defaults", file=sys.stderr)
+    if specific:
+        print(
+            f"note: {len(specific)} scenario-specific settings left to generic code defaults, "
+            f"not the paper scenario's: {', '.join(specific)}",
+            file=sys.stderr,
+        )
+    return 0
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
@@ -207,7 +239,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     codegen.set_defaults(handler=_cmd_codegen)
 
-    run = sub.add_parser("run", help="simulate one docking mission")
+    run = sub.add_parser(
+        "run",
+        help="simulate one docking mission",
+        description="Simulate one docking mission into OUT. Exit code: 0 docked, 3 the mission "
+        "failed (not docked, or ended by a failure cause), 2 bad input, 130 interrupted.",
+    )
     run.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
     run.add_argument("--controller", help="pid, mpc, qlpv_mpc, nmpc or sil (default: the config's)")
     run.add_argument(
@@ -220,6 +257,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output folder (default: runs/<config>-<controller>)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(handler=_cmd_run)
+
+    check = sub.add_parser(
+        "check",
+        help="validate a scenario without running it; print every setting it resolves to",
+        description="Load CONFIG with every check a run makes (exit 2 with one line if it "
+        "is bad) and print the resolved settings, marking each one the file leaves out.",
+    )
+    check.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
+    check.set_defaults(handler=_cmd_check)
 
     compare = sub.add_parser("compare", help="run several controllers on the same seed")
     compare.add_argument("config")

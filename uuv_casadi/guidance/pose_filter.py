@@ -53,7 +53,7 @@ class EstimatorConfig:
     reacquire_after: after this many consecutive rejected fixes the next one failing the gate
     re-initialises the filter instead. The tradeoff: a real jump (a biased USBL estimate
     meeting the first optical fixes, a diverged prediction after a long gap) is accepted after
-    reacquire_after + 1 fixes (1.2 s at 5 Hz with the default 5), but an outlier event that
+    reacquire_after + 1 fixes (3.2 s at 5 Hz with the default 15), but an outlier event that
     lasts longer than that is adopted as the truth. Choose it above the longest expected
     misidentification (outlier_duration_s * optical rate) when that matters more.
     heading_sigma_rad: heading noise used when `update` is not given one.
@@ -62,9 +62,9 @@ class EstimatorConfig:
 
     gating: bool = True
     gate_sigma: float = 4.0
-    process_noise_acc: float = 0.02
+    process_noise_acc: float = 0.002
     min_confidence: float = 0.3
-    reacquire_after: int = 5
+    reacquire_after: int = 15
     heading_process_noise_acc: float = math.radians(0.05)
     heading_sigma_rad: float = math.radians(0.3)
     init_vel_sigma_m_s: float = 0.5

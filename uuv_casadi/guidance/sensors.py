@@ -67,7 +67,9 @@ class _RateClock:
 
 @dataclass(frozen=True)
 class UsblConfig:
-    """USBL acoustic positioning: 1-sigma noise per axis = noise_base_m + noise_per_m * range."""
+    """USBL acoustic positioning: 1-sigma noise per axis = noise_base_m + noise_per_m * range;
+    a fix describes the geometry range / sound_speed_m_s + processing_latency_s [s] before
+    it is delivered (the acoustic travel time, then the transceiver's processing)."""
 
     rate_hz: float = 1.0
     noise_base_m: float = 0.1
@@ -75,9 +77,15 @@ class UsblConfig:
     sound_speed_m_s: float = 1500.0
     dropout_prob: float = 0.05
     max_range_m: float = 2000.0
+    processing_latency_s: float = 0.0
 
     def __post_init__(self) -> None:
         require(self.rate_hz > 0, "rate_hz", "expected a positive rate")
+        require(
+            0 <= self.processing_latency_s <= 10.0,
+            "processing_latency_s",
+            "expected a latency in [0, 10] s",
+        )
         require(self.noise_base_m >= 0, "noise_base_m", "expected a noise >= 0")
         require(self.noise_per_m >= 0, "noise_per_m", "expected a noise >= 0")
         require(self.sound_speed_m_s > 0, "sound_speed_m_s", "expected a positive speed")
@@ -93,9 +101,9 @@ class UsblSensor:
     """USBL on the UUV hearing a transponder fixed on the mother ship.
 
     Valid only while the UUV is above the transponder (UUV depth < transponder depth) and
-    within max_range. Latency = range(t) / sound_speed with the range taken at delivery
-    time t; the delivered fix is the relative geometry at t - latency, linearly interpolated
-    in a short history (clamped to the oldest sample at the start of a run).
+    within max_range. Latency = range(t) / sound_speed + processing_latency_s with the range
+    taken at delivery time t; the delivered fix is the relative geometry at t - latency,
+    linearly interpolated in a short history (clamped to the oldest sample at the start).
     """
 
     def __init__(
@@ -109,7 +117,9 @@ class UsblSensor:
         self._offset = np.asarray(transponder_offset_ms_body, dtype=float)
         self._clock = _RateClock(config.rate_hz)
         self._history: deque[tuple[float, np.ndarray]] = deque()
-        self._keep_s = config.max_range_m / config.sound_speed_m_s + 1.0
+        self._keep_s = (
+            config.max_range_m / config.sound_speed_m_s + config.processing_latency_s + 1.0
+        )
 
     def sigma_m(self, fix: RelativeFix) -> float:
         """Noise to give the estimator for `fix`, with |rel_pos| standing in for the range."""
@@ -138,7 +148,8 @@ class UsblSensor:
             return None
         if self._rng.random() < self.config.dropout_prob:
             return None
-        rel = self._delayed(t - range_m / self.config.sound_speed_m_s)
+        latency = range_m / self.config.sound_speed_m_s + self.config.processing_latency_s
+        rel = self._delayed(t - latency)
         rel = rel + self._rng.normal(0.0, self.config.sigma_m(range_m), 3)
         return RelativeFix(
             t=t, source=FixSource.USBL, rel_pos=rel, rel_heading=None, confidence=1.0
@@ -175,6 +186,7 @@ class OpticalConfig:
         require(self.noise_m >= 0, "noise_m", "expected a noise >= 0")
         require(self.heading_noise_deg >= 0, "heading_noise_deg", "expected a noise >= 0")
         require(self.outlier_rate_hz >= 0, "outlier_rate_hz", "expected a rate >= 0")
+        require(self.outlier_size_m >= 0, "outlier_size_m", "expected a size >= 0 (m)")
         require(self.outlier_duration_s > 0, "outlier_duration_s", "expected a duration > 0")
 
     @property
@@ -280,13 +292,14 @@ class OpticalSensor:
 
 @dataclass(frozen=True)
 class NavConfig:
-    """Own-ship navigation (INS/DVL/depth sensor) 1-sigma noise per component."""
+    """Own-ship navigation (INS/DVL/depth sensor) 1-sigma noise per component (defaults:
+    the paper scenario's, configs/paper_docking.yaml)."""
 
-    position_noise_m: float = 0.05
-    depth_noise_m: float = 0.02
-    attitude_noise_deg: float = 0.1
-    velocity_noise_m_s: float = 0.01
-    rate_noise_deg_s: float = 0.05
+    position_noise_m: float = 0.02
+    depth_noise_m: float = 0.01
+    attitude_noise_deg: float = 0.02
+    velocity_noise_m_s: float = 0.005
+    rate_noise_deg_s: float = 0.01
 
     def __post_init__(self) -> None:
         for name, value in vars(self).items():

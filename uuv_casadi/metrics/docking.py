@@ -10,7 +10,8 @@ docking point plus the approach offset), the heading error wrapped to [-pi, pi).
 * overshoot: the largest |error| from the first sample inside the band on (for psi, which
   starts at zero error, the largest heading error of the run); None if never inside.
 * overshoot past target (an extra key): the classic measure, the largest excursion beyond
-  the reference on the far side of the initial error (0 without a crossing).
+  the reference on the far side of the initial error (0 without a crossing); for psi on
+  the continuous heading error (`continuous_heading`), so the +-180 deg wrap is no crossing.
 * terminal error: the RMS error over the window before docking contact (or before the last
   sample if the run never docks), time-weighted (trapezoidal), so mixed step sizes count
   by duration.
@@ -91,6 +92,14 @@ def overshoot_past_target(error: np.ndarray) -> float:
     return 0.0 if crossed.size == 0 else float((-start * error[crossed[0] :]).max())
 
 
+def continuous_heading(error: np.ndarray) -> np.ndarray:
+    """A wrapped heading error (rad) made continuous (the +-pi wrap is not a crossing) and
+    measured from the turn the run ends on: a heading that starts 180 deg off and turns
+    either way to the target never 'crosses' it at the wrap."""
+    unwrapped = np.unwrap(np.asarray(error, dtype=float))
+    return unwrapped - 2.0 * math.pi * round(float(unwrapped[-1]) / (2.0 * math.pi))
+
+
 def terminal_rms(t: np.ndarray, error: np.ndarray, end_s: float, window_s: float) -> float:
     """Time-weighted RMS of `error` over [end_s - window_s, end_s]."""
     mask = (t >= end_s - window_s) & (t <= end_s)
@@ -158,7 +167,11 @@ def compute_metrics(
             unit[a]: _number(_scaled(overshoot(errors[a], bands.band(a)), scale[a])) for a in AXES
         },
         "overshoot_past_target": {
-            unit[a]: _number(scale[a] * overshoot_past_target(errors[a])) for a in AXES
+            unit[a]: _number(
+                scale[a]
+                * overshoot_past_target(continuous_heading(errors[a]) if a == "psi" else errors[a])
+            )
+            for a in AXES
         },
         "convergence_time_s": {
             a: _number(convergence_time(t, errors[a], bands.band(a))) for a in AXES

@@ -50,7 +50,7 @@ class MissionConfig:
     """
 
     optical_confident_time_s: float = 3.0
-    switch_xy_threshold_m: float = 3.0
+    switch_xy_threshold_m: float = 1.0
     min_confidence: float = 0.5
     hover_offset_m: float = 2.0
     descent_band_m: float = 2.5
@@ -64,7 +64,7 @@ class MissionConfig:
     press_offset_m: float = -0.2
     press_hysteresis_m: float = 0.2
     long_range_offset_m: float = 5.0
-    approach_speed_m_s: float | None = 0.3
+    approach_speed_m_s: float | None = 0.2
     approach_time_constant_s: float = 10.0
     sensor_fault_limit_s: float = 1.0
     solver_failure_limit_s: float = 2.0
