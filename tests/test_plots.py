@@ -79,3 +79,32 @@ def test_missing_optional_columns_are_skipped(tmp_path):
     ts["T3"] = np.zeros_like(ts["t"])
     (thrust,) = plot_thrust(ts, tmp_path, 600.0, ("T3",))
     assert_png(thrust)
+
+
+def test_tracking_shows_the_estimated_ship_and_the_rod_tip_against_the_tolerance():
+    from uuv_casadi.plots import tracking_figure
+
+    ts = synthetic_run()
+    for axis in ("x", "y", "z", "psi"):  # an estimate that drifts off the true ship
+        ts[f"est_ms_{axis}"] = ts[f"ms_{axis}"] + 0.01 * ts["t"]
+    ts["rel_x_m"], ts["rel_y_m"] = 3.0 * np.exp(-ts["t"] / 50), 0.0 * ts["t"]
+    ts["rel_height_m"] = 2.0 * np.exp(-ts["t"] / 80)
+    fig = tracking_figure(ts, tolerance_m=0.4)
+    axes = fig.get_axes()
+    assert len(axes) == 5
+    labels = [line.get_label() for line in axes[0].get_lines()]
+    assert "mother ship" in labels and "mother ship estimate" in labels
+    tolerance = [ln for ln in axes[4].get_lines() if ln.get_label() == "docking tolerance"]
+    assert tolerance and np.allclose(tolerance[0].get_ydata(), 0.4)
+
+
+def test_trajectory_axes_are_to_scale():
+    from uuv_casadi.plots import trajectory_figure
+
+    ts = synthetic_run()
+    fig = trajectory_figure(ts)
+    ax3, top = fig.get_axes()
+    spans = [np.ptp(np.concatenate([ts[a], ts[f"ms_{a}"]])) for a in ("x", "y", "z")]
+    aspect = np.asarray(ax3.get_box_aspect())
+    np.testing.assert_allclose(aspect / aspect.max(), np.array(spans) / max(spans), rtol=0.05)
+    assert top.get_aspect() == 1.0  # equal: a metre east is a metre north

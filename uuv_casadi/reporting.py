@@ -163,7 +163,12 @@ def run_to_dir(
     (out_dir / "events.json").write_text(json.dumps(result.events, indent=2) + "\n")
     write_metrics(out_dir / "metrics.json", metrics)
     if plots and result.rows:
-        plot_run(result.timeseries(), out_dir, scenario.vehicle.thrusters.max_thrust_N)
+        plot_run(
+            result.timeseries(),
+            out_dir,
+            scenario.vehicle.thrusters.max_thrust_N,
+            tolerance_m=scenario.settings.mission.success_xy_m,
+        )
     return result, metrics
 
 

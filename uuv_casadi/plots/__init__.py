@@ -7,6 +7,8 @@ from uuv_casadi.plots.run import (
     plot_thrust,
     plot_tracking,
     plot_trajectory_3d,
+    tracking_figure,
+    trajectory_figure,
 )
 
 __all__ = [
@@ -16,4 +18,6 @@ __all__ = [
     "plot_thrust",
     "plot_tracking",
     "plot_trajectory_3d",
+    "tracking_figure",
+    "trajectory_figure",
 ]

@@ -60,43 +60,92 @@ def _mark_switches(ax: Axes, ts: Timeseries) -> None:
         )
 
 
-def plot_tracking(ts: Timeseries, out_dir: str | Path) -> list[Path]:
-    """``tracking.png``: x, y, depth, heading of UUV truth, estimate, reference, mother ship."""
-    fig = Figure(figsize=(10, 9), layout="constrained")
-    axes = fig.subplots(4, 1, sharex=True)
+def _shade_close_range(ax: Axes, ts: Timeseries, label: bool = False) -> None:
+    for k, (start, end) in enumerate(_phase_spans(ts)):
+        name = "close range" if label and k == 0 else None
+        ax.axvspan(start, end, color="tab:orange", alpha=0.08, label=name)
+
+
+def tracking_figure(ts: Timeseries, tolerance_m: float = 0.5) -> Figure:
+    """x, y, depth and heading of the UUV (truth, estimate), its reference and the mother
+    ship (truth and the UUV's estimate of it), then the rod tip's error from the fork
+    (horizontal and vertical) against the docking tolerance: a reference that follows a
+    wrong ship estimate shows as the two ship lines parting, not as a controller fault."""
+    fig = Figure(figsize=(10, 11), layout="constrained")
+    axes = fig.subplots(5, 1, sharex=True)
     t = np.asarray(ts["t"], dtype=float)
     panels = (*_AXES, ("psi", "heading psi [deg]"))
-    for ax, (axis, label) in zip(axes, panels, strict=True):
+    ships = (("ms_", "mother ship", "-"), ("est_ms_", "mother ship estimate", "--"))
+    for ax, (axis, label) in zip(axes[:4], panels, strict=True):
         heading = axis == "psi"
-        for prefix, name, style in (*_SERIES, ("ms_", "mother ship", "-")):
+        for prefix, name, style in (*_SERIES, *ships):
             values = _column(ts, prefix + axis, heading)
-            if values is not None:
+            if values is not None and np.any(np.isfinite(values)):
                 ax.plot(t, values, ls=style, lw=1.0, label=name)
         _mark_switches(ax, ts)
+        _shade_close_range(ax, ts, label=ax is axes[0])
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[2].invert_yaxis()
-    axes[0].legend(loc="best", fontsize="small")
+    axes[0].legend(loc="best", fontsize="small", ncols=2)
+    ax = axes[4]
+    rel = [_column(ts, c) for c in ("rel_x_m", "rel_y_m", "rel_height_m")]
+    if all(c is not None for c in rel):
+        ax.plot(t, np.hypot(rel[0], rel[1]), lw=1.0, label="rod tip to fork, horizontal")
+        ax.plot(t, rel[2], lw=1.0, label="rod tip above the fork mouth")
+        ax.axhline(tolerance_m, color="red", ls="--", lw=0.8, label="docking tolerance")
+        ax.axhline(0.0, color="black", lw=0.5)
+        ax.set_yscale("symlog", linthresh=0.1)
+        ax.legend(loc="best", fontsize="small")
+    _shade_close_range(ax, ts)
+    ax.set_ylabel("rod tip error [m]")
+    ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
-    return _save(fig, out_dir, "tracking.png")
+    return fig
+
+
+def plot_tracking(ts: Timeseries, out_dir: str | Path, tolerance_m: float = 0.5) -> list[Path]:
+    """``tracking.png`` (`tracking_figure`)."""
+    return _save(tracking_figure(ts, tolerance_m), out_dir, "tracking.png")
+
+
+def trajectory_figure(ts: Timeseries) -> Figure:
+    """Both vehicles' paths: in 3-D (NED, depth down) with equal scales on all axes, and
+    from above (north up, east right) with an equal aspect."""
+    fig = Figure(figsize=(13, 6.5), layout="constrained")
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    top = fig.add_subplot(1, 2, 2)
+    lows, highs = [], []
+    for prefix, name in (("", "UUV"), ("ms_", "mother ship"), ("est_ms_", "ship estimate")):
+        xyz = [_column(ts, prefix + a) for a in ("x", "y", "z")]
+        if any(c is None or not np.any(np.isfinite(c)) for c in xyz):
+            continue
+        style = "--" if prefix == "est_ms_" else "-"
+        (line,) = ax3.plot(*xyz, lw=1.2, ls=style, label=name)
+        ax3.scatter(*(c[:1] for c in xyz), color=line.get_color(), marker="o")
+        top.plot(xyz[1], xyz[0], lw=1.2, ls=style, color=line.get_color(), label=name)
+        top.plot(xyz[1][:1], xyz[0][:1], "o", color=line.get_color())
+        lows.append([np.nanmin(c) for c in xyz])
+        highs.append([np.nanmax(c) for c in xyz])
+    if lows:  # metres alike on x, y and z: the box has the data's proportions
+        span = np.max(highs, axis=0) - np.min(lows, axis=0)
+        ax3.set_box_aspect(np.maximum(span, 1e-3 * max(span.max(), 1e-3)))
+    ax3.set_xlabel("x north [m]")
+    ax3.set_ylabel("y east [m]")
+    ax3.set_zlabel("depth [m]")
+    ax3.invert_zaxis()
+    ax3.legend(loc="best")
+    top.set_aspect("equal", adjustable="datalim")
+    top.set_xlabel("y east [m]")
+    top.set_ylabel("x north [m]")
+    top.set_title("top view")
+    top.grid(alpha=0.3)
+    return fig
 
 
 def plot_trajectory_3d(ts: Timeseries, out_dir: str | Path) -> list[Path]:
-    """``trajectory_3d.png``: both vehicles' paths in NED, depth axis pointing down."""
-    fig = Figure(figsize=(8, 7), layout="constrained")
-    ax = fig.add_subplot(projection="3d")
-    for prefix, name in (("", "UUV"), ("ms_", "mother ship")):
-        xyz = [_column(ts, prefix + a) for a in ("x", "y", "z")]
-        if any(c is None for c in xyz):
-            continue
-        (line,) = ax.plot(*xyz, lw=1.2, label=name)
-        ax.scatter(*(c[:1] for c in xyz), color=line.get_color(), marker="o")
-    ax.set_xlabel("x north [m]")
-    ax.set_ylabel("y east [m]")
-    ax.set_zlabel("depth [m]")
-    ax.invert_zaxis()
-    ax.legend(loc="best")
-    return _save(fig, out_dir, "trajectory_3d.png")
+    """``trajectory_3d.png`` (`trajectory_figure`)."""
+    return _save(trajectory_figure(ts), out_dir, "trajectory_3d.png")
 
 
 def plot_thrust(
@@ -174,10 +223,11 @@ def plot_run(
     out_dir: str | Path,
     max_thrust_N: float = 600.0,
     names: Sequence[str] = ("T1", "T2", "T3", "T4", "T5", "T6"),
+    tolerance_m: float = 0.5,
 ) -> list[Path]:
     """All single-run figures: tracking, 3-D trajectory, thrust and solve time."""
     return [
-        *plot_tracking(ts, out_dir),
+        *plot_tracking(ts, out_dir, tolerance_m),
         *plot_trajectory_3d(ts, out_dir),
         *plot_thrust(ts, out_dir, max_thrust_N, names),
         *plot_solve_time(ts, out_dir),
