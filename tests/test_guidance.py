@@ -280,7 +280,8 @@ def test_navigation_noise_statistics() -> None:
     errors = np.array([nav.measure(truth) - truth for _ in range(N_STATS)])
     for i, sigma in enumerate(cfg.sigmas()):
         assert_std(errors[:, i], sigma)
-    assert cfg.sigmas()[2] == 0.02 and cfg.sigmas()[11] == pytest.approx(math.radians(0.05))
+    # the paper scenario's defaults: depth 0.01 m, rates 0.01 deg/s
+    assert cfg.sigmas()[2] == 0.01 and cfg.sigmas()[11] == pytest.approx(math.radians(0.01))
     with pytest.raises(ValueError, match="12-vector"):
         nav.measure(np.zeros(6))
 
@@ -352,17 +353,19 @@ def test_gating_rejects_a_misidentification_event() -> None:
 
 
 def test_default_reacquire_tradeoff() -> None:
+    """The default (15 rejections) outlasts the longest misidentification of the campaigns
+    (2 s at 5 Hz: 10 fixes) and adopts a jump that persists (4 s: the 16th fix)."""
     short = PoseFilter()
-    errors, _, _ = optical_run(short, 21, 30.0, event(20.0, 1.0))  # 5 fixes: all rejected
-    assert max(errors[25:]) < 0.3
+    errors, _, _ = optical_run(short, 21, 30.0, event(20.0, 2.0))  # 10 fixes: all rejected
+    assert max(errors[25:]) < 0.3 and short.n_reacquired == 0
     long = PoseFilter()
-    errors, _, _ = optical_run(long, 21, 30.0, event(20.0, 2.0))  # 10 fixes: 6th adopted
+    errors, _, _ = optical_run(long, 21, 30.0, event(20.0, 4.0))  # 20 fixes: 16th adopted
     assert long.n_reacquired >= 1
     assert max(errors) > 2.0
 
 
 def test_reacquisition_after_a_real_jump() -> None:
-    est = PoseFilter()
+    est = PoseFilter(EstimatorConfig(reacquire_after=5))
     jump = np.array([0.0, 3.0, 0.0])
     optical_run(est, 22, 30.0)
     rejected_before = est.n_rejected
@@ -382,7 +385,7 @@ def test_reacquisition_after_a_real_jump() -> None:
 
 def test_covariance_reaches_the_riccati_solution() -> None:
     """Per axis the filter is a 2-state CV filter; its steady state solves the DARE."""
-    est = PoseFilter()
+    est = PoseFilter(EstimatorConfig(process_noise_acc=0.02))
     optical_run(est, 24, 40.0)
     dt, q = 0.2, 0.02
     f = np.array([[1.0, dt], [0.0, 1.0]])
@@ -498,3 +501,107 @@ def test_tracker_follows_a_still_ship_in_the_earth_frame_while_the_uuv_moves() -
     assert abs(tracker.vertical_speed()) < 0.05
     assert tracker.optical_confidence(t) == 0.9 and tracker.optical_confidence(t + 1.0) == 0.0
     assert tracker.counts()["accepted"] == 300
+
+
+@pytest.mark.parametrize("compensated", [True, False])
+def test_a_stationary_ship_seen_with_constant_latency_is_estimated_without_bias(
+    compensated: bool,
+) -> None:
+    """A UUV runs north at 1 m/s above a stationary mother ship; each USBL fix arrives 2 s
+    (plus ~0.03 s of sound) after it was measured. Fused at its measurement time, with the
+    vehicle's navigation of that time, the estimate is unbiased (a 1 mm noise level: within
+    1 cm); fused as if measured on arrival (no navigation history) it sits 2 m ahead,
+    the distance the UUV covered during the latency."""
+    from uuv_casadi.guidance.mothership_tracker import MothershipTracker
+    from uuv_casadi.guidance.pose_filter import EstimatorConfig
+
+    usbl = UsblSensor(
+        UsblConfig(noise_base_m=1e-3, noise_per_m=0.0, dropout_prob=0.0, processing_latency_s=2.0),
+        np.random.default_rng(5),
+    )
+    tracker = MothershipTracker(EstimatorConfig(gating=False))
+    ship = eta(50.0, 0.0, 20.0)
+    ship[5] = 0.3
+    for k in range(1200):  # 60 s at 20 Hz
+        t = 0.05 * k
+        own = eta(1.0 * t, 0.0, 5.0)
+        if compensated:
+            tracker.record_navigation(t, own)
+        fix = usbl.step(t, own, ship)
+        if fix is not None:
+            assert fix.measured_t == pytest.approx(
+                t - 2.0 - np.linalg.norm(ship[:3] - own[:3]) / 1500
+            )
+            tracker.fuse_usbl(fix, usbl, own, ship[5])
+    error = tracker.filter.position - ship[:3]
+    if compensated:
+        assert np.abs(error).max() < 0.01 and np.abs(tracker.filter.velocity).max() < 0.01
+        assert tracker.filter.heading == pytest.approx(0.3, abs=1e-3)
+    else:
+        assert error[0] == pytest.approx(2.0, abs=0.1)  # the latency's bias
+
+
+def _fixes(n: int, seed: int = 31) -> list[PositionFix]:
+    rng = np.random.default_rng(seed)
+    return [
+        PositionFix(0.2 * k, FixSource.OPTICAL, truth(0.2 * k) + rng.normal(0, 0.03, 3), 0.1, 0.9)
+        for k in range(n)
+    ]
+
+
+def test_a_late_fix_is_fused_where_it_belongs() -> None:
+    """Fix 20 delivered after fixes 21-23: the filter returns, fuses it, re-fuses those, and
+    ends where it would have in time order (to rounding); counted once each."""
+    fixes = _fixes(40)
+    in_order = PoseFilter(EstimatorConfig(gating=False))
+    for fix in fixes:
+        in_order.update(fix, 0.03)
+    late = PoseFilter(EstimatorConfig(gating=False))
+    for fix in [*fixes[:20], *fixes[21:24], fixes[20], *fixes[24:]]:
+        late.update(fix, 0.03)
+    np.testing.assert_allclose(late.position, in_order.position, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(late.covariance, in_order.covariance, rtol=0, atol=1e-15)
+    assert late.n_accepted == in_order.n_accepted == 40 and late.n_late == 1
+    stale = PoseFilter(EstimatorConfig(gating=False, history_s=1.0))
+    for fix in fixes:
+        stale.update(fix, 0.03)
+    assert not stale.update(fixes[2], 0.03) and stale.n_too_old == 1  # older than its history
+
+
+def test_a_restart_starts_at_rest_and_a_starved_gate_restarts_early() -> None:
+    est = PoseFilter(EstimatorConfig(reacquire_after=100, reacquire_after_s=2.0))
+    moving = [PositionFix(0.2 * k, FixSource.OPTICAL, np.array([0.5 * 0.2 * k, 0, 0]), None, 0.9)
+              for k in range(100)]  # fmt: skip
+    for fix in moving:
+        est.update(fix, 0.01)
+    assert est.velocity[0] == pytest.approx(0.5, abs=0.01)
+    far = np.array([30.0, 5.0, 0.0])
+    t0 = moving[-1].t
+    rejected = [est.update(PositionFix(t0 + 0.2 * k, FixSource.OPTICAL, far, None, 0.9), 0.01)
+                for k in range(1, 13)]  # fmt: skip
+    assert rejected[:10] == [False] * 10 and rejected[10]  # > 2 s without an accepted fix
+    assert est.n_reacquired == 1 and np.allclose(est.position, far)
+    np.testing.assert_array_equal(est.velocity, 0.0)  # the old 0.5 m/s is not carried over
+
+
+def test_nis_of_a_consistent_filter_is_one_per_degree_of_freedom() -> None:
+    """Truth drawn from the filter's own model (white acceleration 0.05 m/s^2, 0.03 m
+    noise): the mean NIS per degree of freedom is 1 (0.036 standard error on ~500 fixes;
+    tolerance 0.15) and 5 % exceed the 95 % bound (tolerance 3 points)."""
+    rng = np.random.default_rng(41)
+    q, sigma, dt = 0.05, 0.03, 0.2
+    est = PoseFilter(EstimatorConfig(gating=False, process_noise_acc=q))
+    f = np.block([[np.eye(3), dt * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]])
+    qd = q**2 * np.block([[dt**3 / 3 * np.eye(3), dt**2 / 2 * np.eye(3)],
+                          [dt**2 / 2 * np.eye(3), dt * np.eye(3)]])  # fmt: skip
+    chol = np.linalg.cholesky(qd)
+    state = np.zeros(6)
+    for k in range(520):
+        state = f @ state + chol @ rng.normal(size=6)
+        z = state[:3] + rng.normal(0, sigma, 3)
+        est.update(PositionFix(dt * k, FixSource.OPTICAL, z, None, 0.9), sigma)
+    est._nis = est._nis[20:]  # the start-up transient
+    summary = est.consistency()
+    assert summary["fixes"] == 499  # the first fix starts the filter: no innovation
+    assert summary["nis_per_dof_mean"] == pytest.approx(1.0, abs=0.15)
+    assert summary["nis_above_95"] == pytest.approx(0.05, abs=0.03)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -16,7 +19,8 @@ from uuv_casadi.mission import (
     Stage,
 )
 
-CFG = MissionConfig()
+# The logic's tests: a wide switch window, no dwell and no band hysteresis (tested below).
+CFG = MissionConfig(switch_xy_threshold_m=3.0, stage_dwell_s=0.0, band_hysteresis_m=0.0)
 
 
 def obs(
@@ -33,7 +37,7 @@ def obs(
 
 def in_stage_two(t_end: float = 3.0) -> MissionStateMachine:
     """A machine that has just switched to APPROACH at t_end (confident since t = 0)."""
-    sm = MissionStateMachine()
+    sm = MissionStateMachine(CFG)
     for t in (0.0, t_end):
         sm.update(t, obs())
     assert sm.stage is Stage.APPROACH
@@ -49,13 +53,13 @@ def transitions(sm: MissionStateMachine) -> list[tuple[Stage, Stage]]:
 
 
 def test_starts_in_long_range() -> None:
-    sm = MissionStateMachine()
+    sm = MissionStateMachine(CFG)
     assert (sm.stage, sm.phase, sm.events) == (Stage.LONG_RANGE, Phase.LONG, [])
     assert sm.setpoint == Setpoint(CFG.long_range_offset_m, hold_depth=False)
 
 
 def test_switch_needs_confident_optics_for_3_s_and_small_xy_errors() -> None:
-    sm = MissionStateMachine()
+    sm = MissionStateMachine(CFG)
     assert sm.update(0.0, obs(xy=(2.9, -2.9))) is Stage.LONG_RANGE
     assert sm.update(2.9, obs(xy=(2.9, -2.9))) is Stage.LONG_RANGE
     assert sm.update(3.0, obs(xy=(2.9, -2.9))) is Stage.APPROACH
@@ -69,13 +73,13 @@ def test_switch_needs_confident_optics_for_3_s_and_small_xy_errors() -> None:
 
 @pytest.mark.parametrize("xy", [(3.1, 0.0), (0.0, -3.1)])
 def test_no_switch_with_large_deviation(xy: tuple[float, float]) -> None:
-    sm = MissionStateMachine()
+    sm = MissionStateMachine(CFG)
     for t in range(20):
         assert sm.update(float(t), obs(xy=xy)) is Stage.LONG_RANGE
 
 
 def test_a_confidence_dip_restarts_the_timer() -> None:
-    sm = MissionStateMachine()
+    sm = MissionStateMachine(CFG)
     sm.update(0.0, obs())
     sm.update(2.0, obs(conf=0.4))
     sm.update(2.5, obs())
@@ -185,13 +189,13 @@ def test_failures(t: float, observation: MissionObservation, cause: str) -> None
 
 
 def test_no_failure_just_inside_the_limits() -> None:
-    sm = MissionStateMachine()
+    sm = MissionStateMachine(CFG)
     assert sm.update(1500.0, obs(since_fix=19.9, conf=0.0)) is Stage.LONG_RANGE
     assert sm.failure_cause is None
 
 
 def test_failure_in_long_range_keeps_phase_long() -> None:
-    sm = MissionStateMachine()
+    sm = MissionStateMachine(CFG)
     assert sm.update(0.0, obs(since_fix=25.0)) is Stage.FAILED
     assert sm.phase is Phase.LONG
 
@@ -206,7 +210,7 @@ def test_losing_the_lights_returns_to_long_range() -> None:
 
 
 def test_event_log_of_a_full_docking() -> None:
-    sm = MissionStateMachine()
+    sm = MissionStateMachine(CFG)
     script = [
         (0.0, obs(xy=(10.0, 5.0), conf=0.0)),
         (100.0, obs(xy=(2.0, 1.0))),
@@ -262,7 +266,7 @@ observations = st.builds(
 def test_invariants_over_random_runs(steps) -> None:
     """The log is a consistent chain of stage changes, terminal stages absorb, the phase and
     the setpoint match the stage, and a tracked offset never falls faster than descent_rate."""
-    sm = MissionStateMachine()
+    sm = MissionStateMachine(CFG)
     t = 0.0
     for dt, o in steps:
         before_stage, before_offset, n_events = sm.stage, sm.vertical_offset_m, len(sm.events)
@@ -337,3 +341,57 @@ def test_reference_kernel_equals_the_numpy_geometry(hold: bool) -> None:
     assert math.isclose(got.psi_ms, want.psi_ms, abs_tol=1e-12)
     np.testing.assert_allclose(ship, poses[0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(reference._gap, governed_gap(gap, 0.3, times[:1] - t, 4.0)[:, 0])
+
+
+# --- hysteresis: dwell time, band edge, heave estimate's uncertainty -----------------------
+
+
+def _in_band(config: MissionConfig) -> tuple[MissionStateMachine, float]:
+    sm = MissionStateMachine(config)
+    for t in (0.0, 3.0):
+        sm.update(t, obs())
+    t = 3.0
+    while sm.stage is Stage.APPROACH:  # into the band, aligned, a steady ship: FOLLOW
+        t += 0.1
+        sm.update(t, obs(h=2.0))
+    return sm, t
+
+
+def test_no_stage_flip_within_the_dwell_time() -> None:
+    """The heave estimate flips between rising and sinking every 0.1 s for 20 s: the stage
+    may change, but never sooner than stage_dwell_s after the last change."""
+    config = MissionConfig(switch_xy_threshold_m=3.0)
+    sm, t = _in_band(config)
+    for k in range(200):
+        t += 0.1
+        sm.update(t, obs(h=2.0, vz=0.05 if k % 2 else -0.05))
+    changes = [e.t for e in sm.events if e.kind == "stage_change"][2:]  # after FOLLOW
+    assert len(changes) >= 2  # it does react
+    assert min(np.diff(changes)) >= config.stage_dwell_s - 1e-9
+
+
+def test_the_band_edge_does_not_flip_the_stage() -> None:
+    """The height hovers 0.1 m either side of descent_band_m for 20 s: back to APPROACH
+    only above the band plus its hysteresis (then, once)."""
+    config = MissionConfig(switch_xy_threshold_m=3.0)
+    sm, t = _in_band(config)
+    before = len(sm.events)
+    for k in range(200):
+        t += 0.1
+        sm.update(t, obs(h=config.descent_band_m + (0.1 if k % 2 else -0.1)))
+    assert all(e.detail.get("to") is not Stage.APPROACH for e in sm.events[before:])
+    for _ in range(30):
+        t += 0.1
+        sm.update(t, obs(h=config.descent_band_m + config.band_hysteresis_m + 0.05))
+    assert sm.stage is Stage.APPROACH
+
+
+def test_an_uncertain_heave_estimate_decides_nothing() -> None:
+    """A sinking rate of 0.01 m/s with a 0.01 m/s standard deviation is not evidence
+    (deadband 0.005 + 2 sigma); with a 0.001 m/s standard deviation it is."""
+    config = MissionConfig(switch_xy_threshold_m=3.0, stage_dwell_s=0.0)
+    for sigma, decided in ((0.01, False), (0.001, True)):
+        sm, t = _in_band(config)
+        sinking = MissionObservation((0.0, 0.0), 2.0, -0.01, 0.9, 0.0)
+        sm.update(t + 0.1, dataclasses.replace(sinking, ms_vertical_speed_sigma_m_s=sigma))
+        assert (sm.stage is Stage.HOVER) is decided

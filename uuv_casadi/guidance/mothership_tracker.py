@@ -9,8 +9,11 @@ manoeuvres. Its heading comes from optical fixes and, assumed here, from the aco
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
+from collections import deque
+from typing import Any
 
 import numpy as np
 
@@ -32,6 +35,32 @@ class MothershipTracker:
         self.last_optical_t = -math.inf
         self.last_optical_confidence = 0.0
         self.n_skipped = 0
+        self._keep_s = config.history_s
+        self._navigation: deque[tuple[float, np.ndarray]] = deque()  # (t, own eta)
+
+    def record_navigation(self, t: float, own_eta: np.ndarray) -> None:
+        """Own navigation eta at t [s]: a late fix maps into the earth frame with the pose
+        the vehicle had when the fix was measured, not the one it has when it arrives."""
+        self._navigation.append((t, own_eta))
+        while len(self._navigation) > 2 and self._navigation[1][0] < t - self._keep_s:
+            self._navigation.popleft()
+
+    def navigation_at(self, t: float, fallback: np.ndarray) -> np.ndarray:
+        """Own eta at t [s], interpolated in the recorded history (heading across the wrap);
+        `fallback` (the latest) if t is outside it."""
+        kept = self._navigation
+        if len(kept) < 2 or not kept[0][0] <= t <= kept[-1][0]:
+            return fallback
+        k = bisect.bisect_left(kept, t, key=lambda entry: entry[0])
+        (t1, eta1) = kept[k]
+        if t1 == t or k == 0:
+            return eta1
+        (t0, eta0) = kept[k - 1]
+        w = (t - t0) / (t1 - t0)
+        eta = eta0 + w * (eta1 - eta0)
+        psi = ETA["psi"]
+        eta[psi] = wrap_angle(eta0[psi] + w * wrap_angle(eta1[psi] - eta0[psi]))
+        return eta
 
     @property
     def initialised(self) -> bool:
@@ -44,22 +73,28 @@ class MothershipTracker:
     def fuse_usbl(
         self, fix: RelativeFix, usbl: UsblSensor, own_eta: np.ndarray, reported_heading: float
     ) -> bool:
-        """Fuse a USBL fix that carries the mother ship's reported heading [rad, earth]."""
+        """Fuse a USBL fix at its measurement time, with own navigation of that time; the
+        mother ship's heading [rad, earth] is the fix's (reported with it) or, if it has
+        none, `reported_heading`."""
+        own_eta = self.navigation_at(fix.time_measured, own_eta)
         if not self._navigation_ok(own_eta):
             return False
-        relative = wrap_angle(reported_heading - own_eta[ETA["psi"]])
+        heading = reported_heading if fix.ship_heading is None else fix.ship_heading
+        relative = wrap_angle(heading - own_eta[ETA["psi"]])
         fix = dataclasses.replace(fix, rel_heading=relative)
         return self.filter.update(
             fix.in_earth_frame(own_eta), usbl.sigma_m(fix), USBL_HEADING_SIGMA_RAD
         )
 
     def fuse_optical(self, fix: RelativeFix, optical: OpticalSensor, own_eta: np.ndarray) -> bool:
-        """Fuse a camera fix; it also counts as optical guidance (time, confidence)."""
+        """Fuse a camera fix; once the estimator accepts it, it counts as optical guidance
+        (time, confidence): a camera the gate disagrees with guides nothing."""
         if not self._navigation_ok(own_eta):
             return False
         used = self.filter.update(fix.in_earth_frame(own_eta), optical.sigma_m(fix))
-        self.last_optical_t = fix.t
-        self.last_optical_confidence = fix.confidence
+        if used:
+            self.last_optical_t = fix.t
+            self.last_optical_confidence = fix.confidence
         return used
 
     def _navigation_ok(self, own_eta: np.ndarray) -> bool:
@@ -70,7 +105,8 @@ class MothershipTracker:
         return False
 
     def optical_confidence(self, t: float) -> float:
-        """The last camera fix's confidence while it is fresh (0 without optical guidance)."""
+        """The last accepted camera fix's confidence while it is fresh (0 without optical
+        guidance): the mission's phase switch acts on what the estimator accepted."""
         return self.last_optical_confidence if t - self.last_optical_t <= OPTICAL_FRESH_S else 0.0
 
     def time_since_fix(self, t: float) -> float:
@@ -81,6 +117,10 @@ class MothershipTracker:
     def vertical_speed(self) -> float:
         """The mother ship's depth rate [m/s, positive descending]."""
         return float(self.filter.velocity[2])
+
+    def vertical_speed_sigma(self) -> float:
+        """Standard deviation of `vertical_speed` [m/s] (the filter's covariance)."""
+        return math.sqrt(max(0.0, float(self.filter.covariance[5, 5])))
 
     def poses_at(self, t_now: float, times: np.ndarray, fallback_psi: float) -> np.ndarray:
         """Predicted poses eta (N x 6) at `times` [s] (constant velocity and heading rate,
@@ -109,9 +149,11 @@ class MothershipTracker:
         )
         return out
 
-    def counts(self) -> dict[str, int]:
+    def counts(self) -> dict[str, Any]:
         """Fixes accepted, rejected by the gate, re-initialisations, invalid fixes (non-finite
-        or absurd) and fixes skipped because own navigation was not finite."""
+        or absurd), fixes skipped because own navigation was not finite, fixes fused late
+        (at their measurement time) and dropped as older than the history; and the filter's
+        consistency (`PoseFilter.consistency`: NIS of the accepted fixes)."""
         f = self.filter
         return {
             "accepted": f.n_accepted,
@@ -119,4 +161,7 @@ class MothershipTracker:
             "reacquired": f.n_reacquired,
             "invalid": f.n_invalid,
             "skipped_no_navigation": self.n_skipped,
+            "fused_late": f.n_late,
+            "too_old": f.n_too_old,
+            "consistency": f.consistency(),
         }

@@ -23,6 +23,8 @@ from uuv_casadi.frames import wrap_angle
 
 #: A fix farther than this from the origin of its frame is not a measurement [m].
 MAX_POSITION_M = 1e6
+#: The 95 % quantiles of the chi-square distribution with 3 and 4 degrees of freedom.
+CHI2_95 = {3: 7.814727903251178, 4: 9.487729036781154}
 
 
 class FixSource(str, Enum):
@@ -32,8 +34,9 @@ class FixSource(str, Enum):
 
 @dataclass(frozen=True)
 class PositionFix:
-    """One fix of the tracked point: delivery time t [s], position [m] and optionally the
-    heading [rad, wrapped] in the filter's frame, and the sensor's confidence in [0, 1]."""
+    """One fix of the tracked point: the time t [s] it describes (its measurement time),
+    position [m] and optionally the heading [rad, wrapped] in the filter's frame, and the
+    sensor's confidence in [0, 1]."""
 
     t: float
     source: FixSource
@@ -56,8 +59,14 @@ class EstimatorConfig:
     reacquire_after + 1 fixes (3.2 s at 5 Hz with the default 15), but an outlier event that
     lasts longer than that is adopted as the truth. Choose it above the longest expected
     misidentification (outlier_duration_s * optical rate) when that matters more.
+    reacquire_after_s: a fix failing the gate also re-initialises the filter when no fix has
+    been accepted for this long (dropouts make fixes rare; waiting for reacquire_after of
+    them could outlast the mission's guidance-loss limit).
     heading_sigma_rad: heading noise used when `update` is not given one.
-    init_*: 1-sigma of the states a fix does not measure, when the filter (re)starts.
+    init_*: 1-sigma of the states a fix does not measure, when the filter (re)starts; a
+    restart starts at rest (a velocity learned before the jump is not kept).
+    history_s: how far back a late fix (measured before the filter's time: acoustic
+    latency) is fused at its measurement time, the later fixes re-fused after it.
     """
 
     gating: bool = True
@@ -69,8 +78,12 @@ class EstimatorConfig:
     heading_sigma_rad: float = math.radians(0.3)
     init_vel_sigma_m_s: float = 0.5
     init_heading_rate_sigma_rad_s: float = math.radians(1.0)
+    reacquire_after_s: float = 5.0
+    history_s: float = 15.0
 
     def __post_init__(self) -> None:
+        require(self.reacquire_after_s > 0, "reacquire_after_s", "expected a positive time (s)")
+        require(0 <= self.history_s <= 120, "history_s", "expected a time in [0, 120] s")
         require(self.gate_sigma > 0, "gate_sigma", "expected a positive gate")
         require(self.process_noise_acc >= 0, "process_noise_acc", "expected a noise >= 0")
         require(0 <= self.min_confidence <= 1, "min_confidence", "expected a value in [0, 1]")
@@ -126,6 +139,10 @@ class PoseFilter:
         self._ph = np.zeros((2, 2))
         self._last_fix_time: float | None = None
         self._consecutive_rejected = 0
+        self._history: list[tuple[PositionFix, float, float | None, tuple]] = []
+        self._nis: list[tuple[float, int]] = []  # (y' S^-1 y, dof) of each accepted fix
+        self.n_late = 0  # fixes fused at their (earlier) measurement time
+        self.n_too_old = 0  # fixes measured before the kept history: dropped
         self.n_accepted = 0
         self.n_rejected = 0
         self.n_reacquired = 0
@@ -189,11 +206,66 @@ class PoseFilter:
         self._t = t
 
     def update(self, fix: PositionFix, sigma: float, heading_sigma: float | None = None) -> bool:
-        """Fuse one fix (position noise `sigma`, m; heading noise in rad, default from the
-        config). Returns True if the fix was used, False if ignored or rejected."""
+        """Fuse one fix at its measurement time fix.t (position noise `sigma`, m; heading
+        noise in rad, default from the config). A fix measured before the filter's time
+        (a late acoustic fix) is fused where it belongs: the filter returns to its state
+        before the first later fix, fuses it, then fuses the later fixes again (counted
+        once, when they first arrived). Returns True if the fix was used."""
+        if self._t is not None and math.isfinite(fix.t) and fix.t < self._t:
+            return self._fuse_late(fix, sigma, heading_sigma)
+        return self._fuse(fix, sigma, heading_sigma, count=True)
+
+    def _fuse_late(self, fix: PositionFix, sigma: float, heading_sigma: float | None) -> bool:
+        history = self._history
+        first = next((k for k, entry in enumerate(history) if entry[0].t > fix.t), len(history))
+        if first == len(history) and history:
+            first -= 1  # the filter was predicted past the fix: fuse the last fix again too
+        base = history[first][3] if history else None
+        if base is None or (base[0] is not None and fix.t < base[0]):
+            self.n_too_old += 1  # measured before anything kept: nothing to return to
+            return False
+        replay = history[first:]
+        del history[first:]
+        self._restore(base)
+        self.n_late += 1
+        used = self._fuse(fix, sigma, heading_sigma, count=True)
+        for later, later_sigma, later_heading_sigma, _ in replay:
+            self._fuse(later, later_sigma, later_heading_sigma, count=False)
+        return used
+
+    def _snapshot(self) -> tuple:
+        return (
+            self._t, self._x.copy(), self._p.copy(), None if self._h is None else self._h.copy(),
+            self._ph.copy(), self._last_fix_time, self._consecutive_rejected,
+        )  # fmt: skip
+
+    def _restore(self, snapshot: tuple) -> None:
+        (self._t, x, p, h, ph, self._last_fix_time, self._consecutive_rejected) = snapshot
+        self._x, self._p, self._ph = x.copy(), p.copy(), ph.copy()
+        self._h = None if h is None else h.copy()
+
+    def _remember(self, fix: PositionFix, sigma: float, hs: float | None, before: tuple) -> None:
+        self._history.append((fix, sigma, hs, before))
+        horizon = fix.t - self.config.history_s
+        while len(self._history) > 1 and self._history[1][0].t < horizon:
+            del self._history[0]
+
+    def _fuse(
+        self, fix: PositionFix, sigma: float, heading_sigma: float | None, count: bool
+    ) -> bool:
+        before = self._snapshot()
+        used = self._fuse_now(fix, sigma, heading_sigma, count)
+        if self._t is not None:
+            self._remember(fix, sigma, heading_sigma, before)
+        return used
+
+    def _fuse_now(
+        self, fix: PositionFix, sigma: float, heading_sigma: float | None, count: bool
+    ) -> bool:
+        """The fix at its time (not before the filter's): predict, gate, update."""
         cfg = self.config
         if not _valid(fix, sigma, heading_sigma):
-            self.n_invalid += 1
+            self.n_invalid += count
             return False
         if fix.source is FixSource.OPTICAL and fix.confidence < cfg.min_confidence:
             return False
@@ -201,7 +273,7 @@ class PoseFilter:
         z = np.asarray(fix.position_m, dtype=float)
         if self._t is None:
             self._restart(fix, z, sigma, hs)
-            self.n_accepted += 1
+            self.n_accepted += count
             return True
         self.predict(fix.t)
         r = sigma**2 * np.eye(3)
@@ -215,13 +287,18 @@ class PoseFilter:
             sh = self._ph[0, 0] + hs**2
             d2 += yh**2 / sh
         if cfg.gating and d2 > cfg.gate_sigma**2:
-            if self._consecutive_rejected >= cfg.reacquire_after:
+            starved = self._last_fix_time is not None and (
+                fix.t - self._last_fix_time > cfg.reacquire_after_s
+            )
+            if self._consecutive_rejected >= cfg.reacquire_after or starved:
                 self._restart(fix, z, sigma, hs)
-                self.n_reacquired += 1
+                self.n_reacquired += count
                 return True
             self._consecutive_rejected += 1
-            self.n_rejected += 1
+            self.n_rejected += count
             return False
+        if count:
+            self._nis.append((d2, 4 if use_heading else 3))
         k = self._p[:, :3] @ s_inv
         self._x = self._x + k @ y
         self._p = _joseph(self._p, k, r)
@@ -234,13 +311,14 @@ class PoseFilter:
             self._start_heading(fix.heading_rad, hs)
         self._consecutive_rejected = 0
         self._last_fix_time = fix.t
-        self.n_accepted += 1
+        self.n_accepted += count
         return True
 
     def _restart(self, fix: PositionFix, z: np.ndarray, sigma: float, hs: float) -> None:
-        """(Re)start on one fix; a velocity estimate already held is kept, its variance reset."""
+        """(Re)start on one fix, at rest: a velocity learned before a jump is not evidence
+        after it (kept, it turned the jump into a runaway ship)."""
         self._t = fix.t if self._t is None else max(self._t, fix.t)
-        self._x = np.concatenate([z, self._x[3:]])
+        self._x = np.concatenate([z, np.zeros(3)])
         vel_var = self.config.init_vel_sigma_m_s**2
         self._p = np.diag([sigma**2] * 3 + [vel_var] * 3)
         if fix.heading_rad is not None:
@@ -249,9 +327,22 @@ class PoseFilter:
         self._last_fix_time = fix.t
 
     def _start_heading(self, heading: float, hs: float) -> None:
-        rate = 0.0 if self._h is None else float(self._h[1])
-        self._h = np.array([wrap_angle(heading), rate])
+        self._h = np.array([wrap_angle(heading), 0.0])
         self._ph = np.diag([hs**2, self.config.init_heading_rate_sigma_rad_s**2])
+
+    def consistency(self) -> dict[str, float | int | None]:
+        """NIS of the accepted fixes: their count, the mean NIS per degree of freedom (1 for a
+        consistent filter) and the share above the 95 % chi-square bound (0.05 expected)."""
+        if not self._nis:
+            return {"fixes": 0, "nis_per_dof_mean": None, "nis_above_95": None}
+        nis = np.array([d2 for d2, _ in self._nis])
+        dof = np.array([k for _, k in self._nis])
+        bound = np.where(dof == 4, CHI2_95[4], CHI2_95[3])
+        return {
+            "fixes": len(nis),
+            "nis_per_dof_mean": float(np.mean(nis / dof)),
+            "nis_above_95": float(np.mean(nis > bound)),
+        }
 
     def _require_initialised(self) -> None:
         if self._t is None:

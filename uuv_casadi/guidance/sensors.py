@@ -24,11 +24,13 @@ from uuv_casadi.model.layout import ETA, NAVIGATION
 class RelativeFix:
     """One guidance fix.
 
-    `t` is the delivery time (s); for USBL the fix describes the geometry at t - latency and
-    the latency is not flagged (the receiver does not know it). `rel_pos` is the earth-frame
-    position of the mother ship's reference point minus the UUV's position (m).
-    `rel_heading` is psi_ms - psi_uuv wrapped to [-pi, pi) (rad, optical only).
-    `outlier` is the simulation's ground truth (misidentified light array), for tests only.
+    `t` is the delivery time (s) and `measured_t` the time the fix describes (None: t). A
+    USBL receiver knows it: the ping's two-way travel time and its own processing delay.
+    `rel_pos` is the earth-frame position of the mother ship's reference point minus the
+    UUV's position (m), at measured_t. `rel_heading` is psi_ms - psi_uuv wrapped to
+    [-pi, pi) (rad, optical only); `ship_heading` the mother ship's heading reported over
+    the acoustic link (rad, earth, USBL only). `outlier` is the simulation's ground truth
+    (misidentified light array), for tests only.
     """
 
     t: float
@@ -37,14 +39,21 @@ class RelativeFix:
     rel_heading: float | None
     confidence: float
     outlier: bool = False
+    measured_t: float | None = None
+    ship_heading: float | None = None
+
+    @property
+    def time_measured(self) -> float:
+        return self.t if self.measured_t is None else self.measured_t
 
     def in_earth_frame(self, own_eta: Vector) -> PositionFix:
-        """The mother ship's point and heading in the earth frame, given own pose eta."""
+        """The mother ship's point and heading in the earth frame at the measurement time,
+        given own pose eta at that time."""
         heading = (
             None if self.rel_heading is None else wrap_angle(self.rel_heading + own_eta[ETA["psi"]])
         )
         position = np.asarray(self.rel_pos) + np.asarray(own_eta)[ETA.position]
-        return PositionFix(self.t, self.source, position, heading, self.confidence)
+        return PositionFix(self.time_measured, self.source, position, heading, self.confidence)
 
 
 class _RateClock:
@@ -116,7 +125,7 @@ class UsblSensor:
         self._rng = rng
         self._offset = np.asarray(transponder_offset_ms_body, dtype=float)
         self._clock = _RateClock(config.rate_hz)
-        self._history: deque[tuple[float, np.ndarray]] = deque()
+        self._history: deque[tuple[float, np.ndarray, float]] = deque()
         self._keep_s = (
             config.max_range_m / config.sound_speed_m_s + config.processing_latency_s + 1.0
         )
@@ -139,7 +148,7 @@ class UsblSensor:
         """
         uuv_eta = np.asarray(uuv_eta, dtype=float)
         point = np.asarray(ms_eta if ms_point_earth is None else ms_point_earth, float)[:3]
-        self._record(t, point - uuv_eta[ETA.position])
+        self._record(t, point - uuv_eta[ETA.position], float(np.asarray(ms_eta)[ETA["psi"]]))
         if not self._clock.due(t):
             return None
         transponder = body_point_earth(ms_eta, self._offset)
@@ -149,21 +158,25 @@ class UsblSensor:
         if self._rng.random() < self.config.dropout_prob:
             return None
         latency = range_m / self.config.sound_speed_m_s + self.config.processing_latency_s
-        rel = self._delayed(t - latency)
+        rel, heading = self._delayed(t - latency)
         rel = rel + self._rng.normal(0.0, self.config.sigma_m(range_m), 3)
         return RelativeFix(
-            t=t, source=FixSource.USBL, rel_pos=rel, rel_heading=None, confidence=1.0
-        )
+            t=t, source=FixSource.USBL, rel_pos=rel, rel_heading=None, confidence=1.0,
+            measured_t=t - latency, ship_heading=heading,
+        )  # fmt: skip
 
-    def _record(self, t: float, rel: np.ndarray) -> None:
-        self._history.append((t, rel))
+    def _record(self, t: float, rel: np.ndarray, ship_heading: float) -> None:
+        self._history.append((t, rel, ship_heading))
         while len(self._history) > 2 and self._history[1][0] <= t - self._keep_s:
             self._history.popleft()
 
-    def _delayed(self, t_past: float) -> np.ndarray:
+    def _delayed(self, t_past: float) -> tuple[np.ndarray, float]:
+        """(relative position, the ship's heading) at t_past, interpolated linearly."""
         times = np.array([s[0] for s in self._history])
         rels = np.array([s[1] for s in self._history])
-        return np.array([np.interp(t_past, times, rels[:, i]) for i in range(3)])
+        headings = np.unwrap([s[2] for s in self._history])
+        rel = np.array([np.interp(t_past, times, rels[:, i]) for i in range(3)])
+        return rel, wrap_angle(float(np.interp(t_past, times, headings)))
 
 
 @dataclass(frozen=True)

@@ -81,6 +81,7 @@ class SensorSuite:
         psi = ETA["psi"]
         for k, t in enumerate(times):
             eta, own_eta, ship = nav_truths[k, _ETA], owns[k, _ETA], mothership_etas[k]
+            tracker.record_navigation(t, own_eta)
             fix = self.usbl.step(t, eta, ship)
             if fix is not None:  # the acoustic link also reports the ship's heading (assumed)
                 tracker.fuse_usbl(fix, self.usbl, own_eta, ship[psi])

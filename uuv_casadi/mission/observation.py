@@ -51,6 +51,7 @@ def observe(
         rel_xy_error_m=(float(rel[0]), float(rel[1])),
         rel_height_m=float(-rel[2]),
         ms_vertical_speed_m_s=tracker.vertical_speed(),
+        ms_vertical_speed_sigma_m_s=tracker.vertical_speed_sigma(),
         optical_confidence=tracker.optical_confidence(t),
         time_since_fix_s=tracker.time_since_fix(t),
         rod_in_fork=in_fork,

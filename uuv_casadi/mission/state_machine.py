@@ -47,6 +47,11 @@ class MissionConfig:
     sensor_fault_limit_s: own navigation non-finite for longer than this fails the mission
     (`sensor_fault`); solver_failure_limit_s: failed controller steps in a row for longer
     than this fail it (`controller_failed`) rather than flying the old plan open loop.
+    Hysteresis: the descent band is left upwards (back to APPROACH) only band_hysteresis_m
+    above descent_band_m; a stage-two stage is kept at least stage_dwell_s before another
+    (except HOVER on misalignment, which is immediate); the mother ship counts as rising or
+    sinking only when its estimated depth rate exceeds the deadband plus
+    ms_vertical_speed_sigmas standard deviations of that estimate.
     """
 
     optical_confident_time_s: float = 3.0
@@ -68,8 +73,14 @@ class MissionConfig:
     approach_time_constant_s: float = 10.0
     sensor_fault_limit_s: float = 1.0
     solver_failure_limit_s: float = 2.0
+    band_hysteresis_m: float = 0.3
+    stage_dwell_s: float = 2.0
+    ms_vertical_speed_sigmas: float = 2.0
 
     def __post_init__(self) -> None:
+        require(self.band_hysteresis_m >= 0, "band_hysteresis_m", "expected >= 0 m")
+        require(self.stage_dwell_s >= 0, "stage_dwell_s", "expected >= 0 s")
+        require(self.ms_vertical_speed_sigmas >= 0, "ms_vertical_speed_sigmas", "expected >= 0")
         require(
             0 < self.final_threshold_m < self.descent_band_m,
             "final_threshold_m",
@@ -100,7 +111,8 @@ class MissionObservation:
 
     rel_xy_error_m: (longitudinal, lateral) error of the rod tip w.r.t. the fork in the mother
     ship frame (m). rel_height_m: rod tip height above the fork entry (m, positive above).
-    ms_vertical_speed_m_s: mother ship depth rate (m/s, positive descending).
+    ms_vertical_speed_m_s: mother ship depth rate (m/s, positive descending), and
+    ms_vertical_speed_sigma_m_s the standard deviation of that estimate.
     optical_confidence: 0 without an optical fix. time_since_fix_s: since any used fix (s).
     navigation_fault_s / solver_fault_s: how long own navigation has been non-finite / the
     controller's steps have failed in a row (s, 0 while all is well).
@@ -115,6 +127,7 @@ class MissionObservation:
     hull_collision: bool = False
     navigation_fault_s: float = 0.0
     solver_fault_s: float = 0.0
+    ms_vertical_speed_sigma_m_s: float = 0.0
 
     @property
     def horizontal_error_m(self) -> float:
@@ -152,6 +165,7 @@ class MissionStateMachine:
         self._confident_since: float | None = None
         self._lost_since: float | None = None
         self._heave_decision: Stage | None = None
+        self._stage_since = 0.0  # when the current stage began [s]
         self._offset: float | None = self.config.long_range_offset_m
         self._failure_cause: str | None = None
 
@@ -249,11 +263,18 @@ class MissionStateMachine:
         h, vz = obs.rel_height_m, obs.ms_vertical_speed_m_s
         aligned = obs.horizontal_error_m < cfg.align_tolerance_m
         pressing = self._stage is Stage.PRESS_DOWN
-        if vz < -cfg.ms_vertical_speed_deadband_m_s:
+        certain = (
+            cfg.ms_vertical_speed_deadband_m_s
+            + cfg.ms_vertical_speed_sigmas * obs.ms_vertical_speed_sigma_m_s
+        )
+        if vz < -certain:
             self._heave_decision = Stage.HOVER
-        elif vz > cfg.ms_vertical_speed_deadband_m_s:
+        elif vz > certain:
             self._heave_decision = Stage.FOLLOW
-        if h > cfg.descent_band_m:
+        band = cfg.descent_band_m + (
+            0.0 if self._stage is Stage.APPROACH else cfg.band_hysteresis_m
+        )
+        if h > band:
             target, reason = Stage.APPROACH, "above_band"
         elif not aligned:
             target, reason = Stage.HOVER, "misaligned"
@@ -263,13 +284,17 @@ class MissionStateMachine:
             target, reason = Stage.HOVER, "ms_ascending"
         else:
             target, reason = Stage.FOLLOW, "ms_descending_or_steady"
-        if target is not self._stage:
+        if target is self._stage:
+            return
+        urgent = target is Stage.HOVER and reason == "misaligned"
+        if urgent or t - self._stage_since >= cfg.stage_dwell_s:
             self._goto(t, target, reason, obs)
 
     def _goto(self, t: float, stage: Stage, reason: str, obs: MissionObservation) -> None:
         cfg = self.config
         self._log(t, "stage_change", **{"from": self._stage, "to": stage, "reason": reason})
         self._stage = stage
+        self._stage_since = t
         if stage not in TERMINAL_STAGES:
             self._phase = Phase.LONG if stage is Stage.LONG_RANGE else Phase.SHORT
         if stage is Stage.LONG_RANGE:
