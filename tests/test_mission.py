@@ -387,10 +387,10 @@ def test_the_band_edge_does_not_flip_the_stage() -> None:
 
 
 def test_an_uncertain_heave_estimate_decides_nothing() -> None:
-    """A sinking rate of 0.01 m/s with a 0.01 m/s standard deviation is not evidence
-    (deadband 0.005 + 2 sigma); with a 0.001 m/s standard deviation it is."""
+    """A sinking rate of 0.01 m/s with a 0.02 m/s standard deviation is not evidence (the
+    threshold is max(deadband 0.005, 1 sigma)); with a 0.001 m/s standard deviation it is."""
     config = MissionConfig(switch_xy_threshold_m=3.0, stage_dwell_s=0.0)
-    for sigma, decided in ((0.01, False), (0.001, True)):
+    for sigma, decided in ((0.02, False), (0.001, True)):
         sm, t = _in_band(config)
         sinking = MissionObservation((0.0, 0.0), 2.0, -0.01, 0.9, 0.0)
         sm.update(t + 0.1, dataclasses.replace(sinking, ms_vertical_speed_sigma_m_s=sigma))

@@ -228,7 +228,7 @@ CONDITION_NOTE = (
 def _markdown(table: Table) -> list[str]:
     header, rows = table
     return [
-        "| " + " | ".join(header) + " |",
+        ("| " + " | ".join(header) + " |").replace("|  |", "| |", 1),
         "|" + " --- |" * len(header),
         *("| " + " | ".join(cells) + " |" for cells in rows),
     ]

@@ -50,7 +50,7 @@ class MissionConfig:
     Hysteresis: the descent band is left upwards (back to APPROACH) only band_hysteresis_m
     above descent_band_m; a stage-two stage is kept at least stage_dwell_s before another
     (except HOVER on misalignment, which is immediate); the mother ship counts as rising or
-    sinking only when its estimated depth rate exceeds the deadband plus
+    sinking only when its estimated depth rate exceeds both the deadband and
     ms_vertical_speed_sigmas standard deviations of that estimate.
     """
 
@@ -75,7 +75,7 @@ class MissionConfig:
     solver_failure_limit_s: float = 2.0
     band_hysteresis_m: float = 0.3
     stage_dwell_s: float = 2.0
-    ms_vertical_speed_sigmas: float = 2.0
+    ms_vertical_speed_sigmas: float = 1.0
 
     def __post_init__(self) -> None:
         require(self.band_hysteresis_m >= 0, "band_hysteresis_m", "expected >= 0 m")
@@ -263,9 +263,9 @@ class MissionStateMachine:
         h, vz = obs.rel_height_m, obs.ms_vertical_speed_m_s
         aligned = obs.horizontal_error_m < cfg.align_tolerance_m
         pressing = self._stage is Stage.PRESS_DOWN
-        certain = (
-            cfg.ms_vertical_speed_deadband_m_s
-            + cfg.ms_vertical_speed_sigmas * obs.ms_vertical_speed_sigma_m_s
+        certain = max(  # beyond the deadband and the estimate's own uncertainty
+            cfg.ms_vertical_speed_deadband_m_s,
+            cfg.ms_vertical_speed_sigmas * obs.ms_vertical_speed_sigma_m_s,
         )
         if vz < -certain:
             self._heave_decision = Stage.HOVER
