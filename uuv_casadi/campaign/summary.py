@@ -86,6 +86,10 @@ def _controller_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "p99": _stats(r.get("solve_ms_p99") for r in ran),
         },
         "solver_failures": int(sum(r.get("solver_failures") or 0 for r in ran)),
+        "estimator": {  # NIS of the accepted fixes, per trial (1 and 0.05 when consistent)
+            "nis_per_dof_mean": _stats(r.get("nis_per_dof_mean") for r in ran),
+            "nis_above_95": _stats(r.get("nis_above_95") for r in ran),
+        },
         "wall_time_s": {
             "total": float(sum(walls)),
             "per_trial_median": float(np.median(walls)) if walls else None,
@@ -192,6 +196,15 @@ def summary_tables(summary: dict[str, Any]) -> tuple[Table, Table | None]:
             [
                 f"{_fmt(per[c]['solve_time_ms']['median']['median'])} / "
                 f"{_fmt(per[c]['solve_time_ms']['p99']['median'])}"
+                for c in names
+            ],
+            "-",
+        ),
+        (
+            "estimator NIS per dof / share above 95 % bound (medians over trials)",
+            [
+                f"{_fmt(per[c]['estimator']['nis_per_dof_mean']['median'])} / "
+                f"{_fmt(per[c]['estimator']['nis_above_95']['median'])}"
                 for c in names
             ],
             "-",

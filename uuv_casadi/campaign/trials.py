@@ -57,7 +57,7 @@ RESULT_FIELDS = (
     "terminal_error_x_m", "terminal_error_y_m", "terminal_error_psi_deg",
     "overshoot_y_m", "overshoot_psi_deg",
     "solve_ms_median", "solve_ms_p99", "solver_failures",
-    "fixes_rejected", "simulated_s", "wall_time_s", "error",
+    "fixes_rejected", "nis_per_dof_mean", "nis_above_95", "simulated_s", "wall_time_s", "error",
 )  # fmt: skip
 
 
@@ -244,6 +244,8 @@ def _result_fields(metrics: dict, result: MissionResult) -> dict[str, Any]:
         "solve_ms_p99": _get(metrics, "solve_time_ms", "p99"),
         "solver_failures": int(result.solver_failures),
         "fixes_rejected": int(result.estimator.get("rejected", 0)),
+        "nis_per_dof_mean": _get(result.estimator, "consistency", "nis_per_dof_mean"),
+        "nis_above_95": _get(result.estimator, "consistency", "nis_above_95"),
         "simulated_s": metrics.get("simulated_s"),
         "wall_time_s": float(result.wall_time_s),
         "error": None,
