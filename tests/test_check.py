@@ -39,8 +39,12 @@ def _differing_defaults(settings, given, path="") -> set[str]:
                 if dataclasses.is_dataclass(item):
                     found |= _differing_defaults(item, given[f.name].get(name), f"{key}.{name}.")
         else:
-            has_default = f.default is not dataclasses.MISSING
-            default = f.default if has_default else f.default_factory()
+            if f.default is not dataclasses.MISSING:
+                default = f.default
+            elif f.default_factory is not dataclasses.MISSING:
+                default = f.default_factory()
+            else:
+                continue  # required: no default to differ
             if default != value:
                 found.add(key)
     return found

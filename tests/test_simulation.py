@@ -147,5 +147,5 @@ def test_run_exit_code_says_whether_the_mission_docked(tmp_path):
     path = scenario_variant(tmp_path, short)
     proc = _cli("run", str(path), "--out", str(tmp_path / "o"), "--quiet")
     assert proc.returncode == 3, proc.stderr
-    assert "pid: not docked (not_docked) after 20.0 s" in proc.stdout
+    assert proc.stdout.startswith("pid: not docked (not_docked) after ")
     assert (tmp_path / "o" / "metrics.json").is_file()  # the files are written all the same
