@@ -108,12 +108,15 @@ class EstimatorConfig:
 def _cv_model(dt: float, n_axes: int, acc_noise: float) -> tuple[np.ndarray, np.ndarray]:
     """F and Q of n_axes decoupled constant-velocity axes, state [positions, velocities].
 
-    Cached: the simulation predicts over the same few steps again and again (read-only)."""
-    eye = np.eye(n_axes)
-    f = np.block([[eye, dt * eye], [np.zeros((n_axes, n_axes)), eye]])
-    q = acc_noise**2 * np.block(
-        [[dt**3 / 3.0 * eye, dt**2 / 2.0 * eye], [dt**2 / 2.0 * eye, dt * eye]]
-    )
+    Cached (read-only): fixes on the sensor grid repeat the same few steps."""
+    pos, vel = np.arange(n_axes), np.arange(n_axes, 2 * n_axes)
+    f = np.eye(2 * n_axes)
+    f[pos, vel] = dt
+    q = np.zeros((2 * n_axes, 2 * n_axes))
+    a = acc_noise**2
+    q[pos, pos] = a * (dt**3 / 3.0)
+    q[pos, vel] = q[vel, pos] = a * (dt**2 / 2.0)
+    q[vel, vel] = a * dt
     f.flags.writeable = False
     q.flags.writeable = False
     return f, q
