@@ -149,3 +149,30 @@ def test_run_exit_code_says_whether_the_mission_docked(tmp_path):
     assert proc.returncode == 3, proc.stderr
     assert proc.stdout.startswith("pid: not docked (not_docked) after ")
     assert (tmp_path / "o" / "metrics.json").is_file()  # the files are written all the same
+
+
+def test_a_start_below_the_transponder_climbs_into_coverage(short_scenario):
+    """The UUV starts 3 m below the mother ship's USBL transponder (no acoustic fix, no
+    camera view): it enters ACQUIRE, climbs, gets its first fix once above the transponder
+    and goes on with the mission instead of failing with guidance_lost after 20 s."""
+    sim = short_scenario.settings.simulation
+    start = dataclasses.replace(sim.uuv_start, position_m=(0.0, 0.0, 14.9))  # ship at ~13 m
+    mission = dataclasses.replace(short_scenario.settings.mission, guidance_loss_limit_s=20.0)
+    scenario = dataclasses.replace(
+        short_scenario,
+        settings=dataclasses.replace(
+            short_scenario.settings,
+            simulation=dataclasses.replace(sim, uuv_start=start, duration_s=60.0),
+            mission=mission,
+        ),
+    )
+    result = run_mission(scenario, build_controller(scenario, "qlpv_mpc"), "qlpv_mpc")
+    changes = [(e["t"], e["to"], e["reason"]) for e in result.events if e["kind"] == "stage_change"]
+    assert changes[0][1:] == ("acquire", "no_fix") and changes[0][0] == pytest.approx(2.0, abs=0.3)
+    acquired = next(c for c in changes if c[2] == "fix_acquired")
+    assert acquired[1] == "long_range" and acquired[0] < 30.0
+    assert result.failure_cause != "guidance_lost"
+    ts = result.timeseries()
+    before = ts["t"] < acquired[0]
+    assert np.all(np.diff(ts["z"][before][10:]) < 0.01)  # rising (depth decreasing) meanwhile
+    assert ts["z"][before][-1] < 14.9 - 1.0

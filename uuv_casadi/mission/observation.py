@@ -7,8 +7,6 @@ it from the truth, a vehicle from its contact switch.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
@@ -57,8 +55,3 @@ def observe(
         rod_in_fork=in_fork,
         hull_collision=collision,
     )
-
-
-def blind_observation(t: float) -> MissionObservation:
-    """No guidance at all by t [s]: no geometry, no fix since the start."""
-    return MissionObservation((math.inf, math.inf), math.inf, 0.0, 0.0, t)

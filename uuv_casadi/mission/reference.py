@@ -57,11 +57,15 @@ class HorizonReference:
             self.hold_depth = own_eta[ETA["z"]] if self.hold_depth is None else self.hold_depth
         else:
             self.hold_depth = None
-        if not tracker.initialised:  # no guidance yet: hold position
+        if not tracker.initialised:  # no guidance yet: hold position (ACQUIRE: and climb)
             hold = np.zeros(POSE.size)
             hold[POSE.position] = position
             hold[POSE["psi"]] = psi
             pose = np.tile(hold[:, None], (1, len(times)))
+            if setpoint.climb:
+                rise = self.config.acquire_climb_rate_m_s * (times - t)
+                floor = min(self.config.acquire_min_depth_m, position[2])
+                pose[POSE["z"]] = np.maximum(floor, position[2] - rise)
             return Reference.around(pose, np.full(len(times), np.inf), psi), None
         speed = self.config.approach_speed_m_s
         if speed is not None and self._gap is None:

@@ -17,6 +17,7 @@ from uuv_casadi.formulation.phase import Phase
 
 
 class Stage(enum.Enum):
+    ACQUIRE = "acquire"
     LONG_RANGE = "long_range"
     APPROACH = "approach"
     HOVER = "hover"
@@ -52,6 +53,10 @@ class MissionConfig:
     (except HOVER on misalignment, which is immediate); the mother ship counts as rising or
     sinking only when its estimated depth rate exceeds both the deadband and
     ms_vertical_speed_sigmas standard deviations of that estimate.
+    ACQUIRE: while the estimator has had no fix acquire_after_s into the run (a start below
+    the transponder or out of acoustic coverage) the UUV climbs at acquire_climb_rate_m_s,
+    no shallower than acquire_min_depth_m, towards acoustic coverage; guidance_lost fires
+    only if no fix has come after acquire_limit_s.
     """
 
     optical_confident_time_s: float = 3.0
@@ -76,9 +81,17 @@ class MissionConfig:
     band_hysteresis_m: float = 0.3
     stage_dwell_s: float = 2.0
     ms_vertical_speed_sigmas: float = 1.0
+    acquire_after_s: float = 2.0
+    acquire_limit_s: float = 120.0
+    acquire_climb_rate_m_s: float = 0.2
+    acquire_min_depth_m: float = 1.0
 
     def __post_init__(self) -> None:
         require(self.band_hysteresis_m >= 0, "band_hysteresis_m", "expected >= 0 m")
+        require(self.acquire_limit_s > 0, "acquire_limit_s", "expected a positive time (s)")
+        require(self.acquire_after_s >= 0, "acquire_after_s", "expected >= 0 s")
+        require(self.acquire_climb_rate_m_s > 0, "acquire_climb_rate_m_s", "expected > 0 m/s")
+        require(self.acquire_min_depth_m >= 0, "acquire_min_depth_m", "expected >= 0 m")
         require(self.stage_dwell_s >= 0, "stage_dwell_s", "expected >= 0 s")
         require(self.ms_vertical_speed_sigmas >= 0, "ms_vertical_speed_sigmas", "expected >= 0")
         require(
@@ -134,6 +147,11 @@ class MissionObservation:
         return math.hypot(*self.rel_xy_error_m)
 
 
+def blind_observation(t: float) -> MissionObservation:
+    """No guidance at all by t [s]: no geometry, no fix since the start."""
+    return MissionObservation((math.inf, math.inf), math.inf, 0.0, 0.0, t)
+
+
 @dataclass(frozen=True)
 class MissionEvent:
     """One log entry: kind in {'stage_change', 'hover', 'follow', 'press_down', 'docked',
@@ -147,10 +165,12 @@ class MissionEvent:
 @dataclass(frozen=True)
 class Setpoint:
     """Vertical reference for the controller: track `vertical_offset_m` (m above the docking
-    point) or, with hold_depth, hold the absolute depth it had when the flag was raised."""
+    point) or, with hold_depth, hold the absolute depth it had when the flag was raised, or,
+    with climb, rise (MissionConfig.acquire_*)."""
 
     vertical_offset_m: float | None
     hold_depth: bool = False
+    climb: bool = False  # ACQUIRE: climb towards acoustic coverage (no estimate to track)
 
 
 class MissionStateMachine:
@@ -195,11 +215,25 @@ class MissionStateMachine:
         descent_rate to press_offset; DOCKED: press_offset."""
         if self._stage in (Stage.HOVER, Stage.FAILED):
             return Setpoint(vertical_offset_m=None, hold_depth=True)
+        if self._stage is Stage.ACQUIRE:
+            return Setpoint(vertical_offset_m=None, climb=True)
         return Setpoint(vertical_offset_m=self._offset, hold_depth=False)
 
     @property
     def vertical_offset_m(self) -> float | None:
         return self.setpoint.vertical_offset_m
+
+    def acquire(self, t: float) -> Stage:
+        """No fix yet at t [s]: ACQUIRE (climb to acoustic coverage) until the first fix,
+        failing with `guidance_lost` after acquire_limit_s without one."""
+        if self._stage in TERMINAL_STAGES:
+            return self._stage
+        if t > self.config.acquire_limit_s:
+            return self._fail(t, "guidance_lost", blind_observation(t))
+        if self._stage is not Stage.ACQUIRE:
+            self._goto(t, Stage.ACQUIRE, "no_fix", blind_observation(t))
+        self._t = t
+        return self._stage
 
     def update(self, t: float, obs: MissionObservation) -> Stage:
         """Advance the mission to time t (s) with observation obs; return the new stage."""
@@ -224,6 +258,8 @@ class MissionStateMachine:
         if obs.time_since_fix_s > cfg.guidance_loss_limit_s:
             return self._fail(t, "guidance_lost", obs)
         self._track_confidence(t, obs.optical_confidence)
+        if self._stage is Stage.ACQUIRE:  # the first fix: on with the mission
+            self._goto(t, Stage.LONG_RANGE, "fix_acquired", obs)
         before = self._stage
         if self._stage is Stage.LONG_RANGE:
             self._long_range(t, obs)
@@ -296,7 +332,7 @@ class MissionStateMachine:
         self._stage = stage
         self._stage_since = t
         if stage not in TERMINAL_STAGES:
-            self._phase = Phase.LONG if stage is Stage.LONG_RANGE else Phase.SHORT
+            self._phase = Phase.LONG if stage in (Stage.LONG_RANGE, Stage.ACQUIRE) else Phase.SHORT
         if stage is Stage.LONG_RANGE:
             self._offset = cfg.long_range_offset_m
         elif stage is Stage.APPROACH:

@@ -32,13 +32,14 @@ from uuv_casadi.guidance.current_estimator import CurrentEstimator
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
 from uuv_casadi.guidance.suite import SensorStreams, SensorSuite
 from uuv_casadi.mission.geometry import rod_tip_relative
-from uuv_casadi.mission.observation import blind_observation, observe
+from uuv_casadi.mission.observation import observe
 from uuv_casadi.mission.reference import HorizonReference
 from uuv_casadi.mission.state_machine import (
     TERMINAL_STAGES,
     MissionObservation,
     MissionStateMachine,
     Stage,
+    blind_observation,
 )
 from uuv_casadi.model.current import CurrentProcess
 from uuv_casadi.model.layout import NAVIGATION
@@ -137,8 +138,10 @@ class _DockingRun:
                 self.last_observation, time_since_fix_s=self.tracker.time_since_fix(t), **faults
             )
             return machine.update(t, stale)
-        if faulty or t > self.scenario.settings.mission.guidance_loss_limit_s:
+        if faulty:
             return machine.update(t, dataclasses.replace(blind_observation(t), **faults))
+        if t >= self.scenario.settings.mission.acquire_after_s:  # no fix yet: go and find one
+            return machine.acquire(t)
         return machine.stage
 
     def control(self) -> Command:
