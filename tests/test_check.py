@@ -76,7 +76,8 @@ def test_check_prints_every_setting_and_marks_the_defaults():
         assert f"\n{section}" in out
     assert "      exact_substeps: 8  # default\n" in out  # left out of the paper file
     assert "      horizon: 60\n" in out  # stated
-    assert "note:" not in proc.stderr
+    assert "scenario-specific" not in proc.stderr
+    assert "duration_s (1200 s) is shorter than mission.t_max_s (1500 s)" in proc.stderr
 
 
 def test_check_flags_a_left_out_scenario_specific_key(tmp_path):

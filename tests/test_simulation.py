@@ -176,3 +176,40 @@ def test_a_start_below_the_transponder_climbs_into_coverage(short_scenario):
     before = ts["t"] < acquired[0]
     assert np.all(np.diff(ts["z"][before][10:]) < 0.01)  # rising (depth decreasing) meanwhile
     assert ts["z"][before][-1] < 14.9 - 1.0
+
+
+@pytest.mark.parametrize("frame", ["ground", "water"])
+def test_a_start_velocity_is_over_ground_or_through_the_water(short_scenario, frame):
+    """velocity_frame "water" with zero velocity starts drifting with the current: the first
+    row's body velocity is the current rotated into the body (a 0.5 kn current towards
+    45 deg, heading 30 deg); "ground" starts at the given ground velocity."""
+    import math
+
+    from uuv_casadi.scenario.settings import InitialPose, VelocityFrame
+
+    sim = short_scenario.settings.simulation
+    given = (0.3, 0.0, 0.0) if frame == "ground" else (0.0, 0.0, 0.0)
+    start = InitialPose((5.0, 5.0, 8.6), 30.0, given, VelocityFrame(frame))
+    scenario = dataclasses.replace(
+        short_scenario,
+        settings=dataclasses.replace(
+            short_scenario.settings,
+            simulation=dataclasses.replace(sim, uuv_start=start, duration_s=1.0),
+        ),
+    )
+    row = run_mission(scenario, build_controller(scenario, "pid"), "pid").rows[0]
+    current = sim.current.velocity_ned()
+    assert np.linalg.norm(current) > 0.2  # the paper's 0.5 kn
+    psi = math.radians(30.0)
+    body = [math.cos(psi) * current[0] + math.sin(psi) * current[1],
+            -math.sin(psi) * current[0] + math.cos(psi) * current[1], 0.0]  # fmt: skip
+    want = given if frame == "ground" else body
+    np.testing.assert_allclose([row["u"], row["v"], row["w"]], want, atol=1e-12)
+
+
+def test_an_absurd_start_velocity_is_rejected(tmp_path):
+    path = scenario_variant(
+        tmp_path, lambda d: d["simulation"]["uuv_start"].update(velocity_m_s=[50.0, 0, 0])
+    )
+    proc = _cli("check", str(path))
+    assert proc.returncode == 2 and "uuv_start.velocity_m_s" in proc.stderr

@@ -152,7 +152,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_check(args: argparse.Namespace) -> int:
     from uuv_casadi.config import load_yaml
     from uuv_casadi.scenario import load_scenario
-    from uuv_casadi.scenario.resolved import DEFAULT_MARK, SPECIFIC_MARK, resolved_lines
+    from uuv_casadi.scenario.resolved import (
+        DEFAULT_MARK,
+        SPECIFIC_MARK,
+        resolved_lines,
+        scenario_notes,
+    )
 
     scenario = load_scenario(args.config)  # every check a run makes before it starts
     lines = resolved_lines(scenario.settings, load_yaml(args.config))
@@ -169,6 +174,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
             f"not the paper scenario's: {', '.join(specific)}",
             file=sys.stderr,
         )
+    for note in scenario_notes(scenario.settings):
+        print(f"note: {note}", file=sys.stderr)
     return 0
 
 

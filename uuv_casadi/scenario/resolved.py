@@ -73,3 +73,15 @@ def resolved_lines(settings: Any, given: Any, path: str = "", indent: int = 0) -
             if mark == SPECIFIC_MARK:
                 lines[-1] += f" ({key})"
     return lines
+
+
+def scenario_notes(settings: Any) -> list[str]:
+    """What a valid scenario may still not mean to say: one line each."""
+    notes = []
+    duration, limit = settings.simulation.duration_s, settings.mission.t_max_s
+    if duration < limit:
+        notes.append(
+            f"simulation.duration_s ({duration:g} s) is shorter than mission.t_max_s "
+            f"({limit:g} s): a run that does not dock ends as not_docked, never as timeout"
+        )
+    return notes

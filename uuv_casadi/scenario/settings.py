@@ -7,6 +7,7 @@ section but `vehicle`, `mothership` and `mpc` has defaults (PAPER.md §8).
 from __future__ import annotations
 
 import dataclasses
+import enum
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,12 +32,27 @@ from uuv_casadi.model.vehicle import load_vehicle
 from uuv_casadi.scenario.sampling import CampaignConfig
 
 
+class VelocityFrame(str, enum.Enum):
+    """What a start velocity is relative to: the ground, or the water (the current)."""
+
+    GROUND = "ground"
+    WATER = "water"
+
+
 @dataclass(frozen=True)
 class InitialPose:
-    """Start pose: NED position [m] (depth positive down) and heading [deg]; at rest."""
+    """Start pose: NED position [m] (depth positive down), heading [deg], and the body-frame
+    velocity [u, v, w] [m/s] relative to `velocity_frame` (default: at rest over ground;
+    "water" with zeros starts drifting with the current)."""
 
     position_m: Vec3 = (0.0, 0.0, 6.0)
     heading_deg: float = 0.0
+    velocity_m_s: Vec3 = (0.0, 0.0, 0.0)
+    velocity_frame: VelocityFrame = VelocityFrame.GROUND
+
+    def __post_init__(self) -> None:
+        for k, v in enumerate(self.velocity_m_s):
+            require(abs(v) <= 10.0, "velocity_m_s", f"expected |component {k}| <= 10 m/s")
 
 
 @dataclass(frozen=True)
