@@ -155,3 +155,16 @@ def test_a_heading_that_starts_180_deg_off_has_no_overshoot_past_target():
     assert math.degrees(
         overshoot_past_target(continuous_heading(np.asarray(wrap_angle(past))))
     ) == (pytest.approx(5.0, abs=1e-9))  # a real 5 deg overshoot past the target is still seen
+
+
+def test_a_run_is_scored_against_the_truth_and_what_it_tracked():
+    """The controller tracks its estimate perfectly, but the estimate is 2 m off in y: the
+    truth's terminal error is 2 m, the tracked one 0 (the guidance failed, not the
+    controller); without trk_* columns the tracked score is absent (None)."""
+    ts = series(y=np.full_like(T, 2.0))
+    assert metrics(ts)["terminal_error_tracked"] is None
+    for axis in ("x", "y", "z", "psi"):
+        ts[f"trk_{axis}"] = ts[axis]
+    result = metrics(ts)
+    assert result["terminal_error"]["y_m"] == pytest.approx(2.0)
+    assert result["terminal_error_tracked"] == {"x_m": 0.0, "y_m": 0.0, "z_m": 0.0, "psi_deg": 0.0}

@@ -14,7 +14,8 @@ docking point plus the approach offset), the heading error wrapped to [-pi, pi).
   the continuous heading error (`continuous_heading`), so the +-180 deg wrap is no crossing.
 * terminal error: the RMS error over the window before docking contact (or before the last
   sample if the run never docks), time-weighted (trapezoidal), so mixed step sizes count
-  by duration.
+  by duration; against the reference with perfect guidance (``terminal_error``, the truth)
+  and against the reference the controller tracked (``terminal_error_tracked``).
 """
 
 from __future__ import annotations
@@ -179,10 +180,31 @@ def compute_metrics(
         "terminal_error": {
             unit[a]: _number(scale[a] * terminal_rms(t, errors[a], end_s, window)) for a in AXES
         },
+        "terminal_error_tracked": _tracked_terminal(ts, t, end_s, window, scale, unit),
         "max_constraint_violation": float(violation.max()) if violation.size else 0.0,
         "solve_time_ms": _solve_stats(np.asarray(ts["solve_ms"], dtype=float)),
         "wall_time_s": float(wall_time_s),
     }
+
+
+def _tracked_terminal(ts, t, end_s, window, scale, unit) -> dict[str, float | None] | None:
+    """Terminal errors against the reference the controller tracked (``trk_*``, from its
+    estimate of the mother ship): small here and large in `terminal_error` (the truth)
+    means the guidance, not the controller, failed. None without those columns."""
+    if not all(f"trk_{a}" in ts for a in AXES):
+        return None
+    tracked = {a: np.asarray(ts[a], float) - np.asarray(ts[f"trk_{a}"], float) for a in AXES}
+    tracked["psi"] = np.atleast_1d(wrap_angle(tracked["psi"]))
+    out = {}
+    for a in AXES:
+        finite = np.isfinite(tracked[a])
+        value = (
+            terminal_rms(t[finite], tracked[a][finite], end_s, window)
+            if np.any(finite & (t >= end_s - window) & (t <= end_s))
+            else None
+        )
+        out[unit[a]] = _number(None if value is None else scale[a] * value)
+    return out
 
 
 def _scaled(value: float | None, scale: float) -> float | None:

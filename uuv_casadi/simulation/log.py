@@ -2,7 +2,8 @@
 
 Truth and estimate side by side: the UUV's true state and its navigation estimate, the
 true and the estimated mother ship, the reference the controller would have had with
-perfect guidance (the true docking point plus the mission's offset), the command and the
+perfect guidance (the true docking point plus the mission's offset, ``ref_*``) and the one
+it tracked (its reference's first point, from the estimate, ``trk_*``), the command and the
 actual thrust, the solve's figures, and the true rod tip relative to the fork.
 """
 
@@ -37,7 +38,7 @@ _HEAD = (
     "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r",
     "est_x", "est_y", "est_z", "est_theta", "est_psi",
     "ms_x", "ms_y", "ms_z", "ms_psi", "est_ms_x", "est_ms_y", "est_ms_z", "est_ms_psi",
-    "ref_x", "ref_y", "ref_z", "ref_psi",
+    "ref_x", "ref_y", "ref_z", "ref_psi", "trk_x", "trk_y", "trk_z", "trk_psi",
     "tau_u", "tau_v", "tau_w", "tau_q", "tau_r",
 )  # fmt: skip
 _TAIL = (
@@ -90,6 +91,7 @@ class TimeseriesLog:
             "t": 1, "phase": 1, "stage": 1, "x": plant.n_states, "nav": NAVIGATION.size,
             "ms": ETA.size, "ms_est": ETA.size, "tau": len(INPUT_NAMES), "slack": 1,
             "solve_ms": 1, "ok": 1, "rod": 3, "confidence": 1, "offset": 1, "hold": 1,
+            "tracked": 4,
         }  # fmt: skip
         self._at: dict[str, slice] = {}
         start = 0
@@ -119,6 +121,7 @@ class TimeseriesLog:
         optical_confidence: float,
         vertical_offset_m: float,
         hold_depth_m: float | None,
+        tracked: np.ndarray | None = None,
     ) -> None:
         """One step's raw values (SI, rad; poses eta = [x, y, z, phi, theta, psi]).
 
@@ -126,7 +129,8 @@ class TimeseriesLog:
         mothership_estimate: the first predicted pose, None without guidance; rod_tip_true:
         [forward, starboard, down] from the fork mouth [m]; vertical_offset_m and
         hold_depth_m: the mission's setpoint offset and held depth (the reference with
-        perfect guidance is the true docking point with these)."""
+        perfect guidance is the true docking point with these); tracked: the controller's
+        reference [x, y, z, psi] at its first step (None: not known)."""
         if self._n == len(self._raw):
             self._raw = np.concatenate([self._raw, np.zeros_like(self._raw)])
         r, at = self._raw[self._n], self._at  # one row of the raw block
@@ -146,6 +150,7 @@ class TimeseriesLog:
         r[at["confidence"]] = optical_confidence
         r[at["offset"]] = vertical_offset_m
         r[at["hold"]] = np.nan if hold_depth_m is None else hold_depth_m
+        r[at["tracked"]] = np.nan if tracked is None else tracked
         self._n += 1
 
     @property
@@ -188,6 +193,8 @@ class TimeseriesLog:
         for n, i in zip(_MOTHERSHIP, self._ship, strict=True):
             block[f"ms_{n}"], block[f"est_ms_{n}"] = ms[:, i], ms_est[:, i]
         block.update({f"ref_{n}": ref[:, POSE[n]] for n in ("x", "y", "z", "psi")})
+        tracked = raw[:, at["tracked"]]
+        block.update({f"trk_{n}": tracked[:, i] for i, n in enumerate(("x", "y", "z", "psi"))})
         block.update(zip(INPUT_NAMES, raw[:, at["tau"]].T, strict=True))
         block.update({f"T{i + 1}": thrust[:, i] for i in range(thrust.shape[1])})
         block["slack"] = raw[:, at["slack"]][:, 0]

@@ -42,13 +42,15 @@ from uuv_casadi.mission.state_machine import (
     blind_observation,
 )
 from uuv_casadi.model.current import CurrentProcess
-from uuv_casadi.model.layout import NAVIGATION
+from uuv_casadi.model.layout import NAVIGATION, POSE
 from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.scenario.settings import VelocityFrame
 from uuv_casadi.simulation.log import LOG_BLOCK, MissionResult, TimeseriesLog, plain
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
+
+_TRACKED = POSE.index(("x", "y", "z", "psi"))
 
 
 class _DockingRun:
@@ -102,6 +104,7 @@ class _DockingRun:
         self.own = self.sensors.navigate(self.x[self._to_navigation])
         self.rod_tip_true = np.zeros(3)
         self.ms_predicted: np.ndarray | None = None  # the estimated ship at t + dt
+        self.tracked: np.ndarray | None = None  # the controller's reference [x, y, z, psi]
         self.navigation_bad_since: float | None = None  # own navigation non-finite since [s]
         self.solver_fault_s = 0.0  # failed controller steps in a row [s]
         self.last_observation: MissionObservation | None = None
@@ -158,6 +161,7 @@ class _DockingRun:
             self.t, self.controller.next_spec, self.machine.setpoint,
             self.own[NAVIGATION.eta], self.tracker,
         )  # fmt: skip
+        self.tracked = reference.pose[_TRACKED, 0]
         lag = self._forces(x=self.x)["tau_and_rate"].copy() if self.rpm_feedback else None
         current = None if self.current_estimator is None else self.current_estimator.estimate
         measurement = Measurement.from_navigation(self.own, lag, current)
@@ -172,6 +176,7 @@ class _DockingRun:
             self.ms_predicted, command,
             self.rod_tip_true, self.tracker.last_optical_confidence,
             self.machine.setpoint.vertical_offset_m or 0.0, self.reference.hold_depth,
+            self.tracked,
         )  # fmt: skip
 
     def advance(self, command: Command) -> bool:
