@@ -369,6 +369,48 @@ def _kill(proc: subprocess.Popen) -> None:
         pass
 
 
+class _Cluster:
+    """The processes of a loopback Dask test (scheduler, workers, campaigns), each logging
+    to its own file in `logs`; `kill` ends them all."""
+
+    def __init__(self, logs: Path, cwd: Path, env: dict[str, str]) -> None:
+        self.logs, self.cwd, self.env = logs, cwd, env
+        self.procs: list[subprocess.Popen] = []
+        self.log_of: dict[int, Path] = {}
+
+    def start(self, args: list[str], log: str) -> subprocess.Popen:
+        with (self.logs / log).open("w") as sink:
+            proc = subprocess.Popen(
+                args, cwd=self.cwd, env=self.env, stdout=sink, stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )  # fmt: skip
+        self.procs.append(proc)
+        self.log_of[proc.pid] = self.logs / log
+        return proc
+
+    def scheduler(self, dask: list[str]) -> str:
+        """Start a scheduler on a free loopback port; its address."""
+        scheduler_file = self.logs / "scheduler.json"
+        self.start(
+            [*dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+             "--scheduler-file", str(scheduler_file), "--idle-timeout", "120"],
+            "scheduler.log",
+        )  # fmt: skip
+        _wait_for(lambda: scheduler_file.is_file() and scheduler_file.stat().st_size, 30, "dask")
+        time.sleep(0.2)
+        return json.loads(scheduler_file.read_text())["address"]
+
+    def worker(self, dask: list[str], address: str, folder: Path, log: str) -> subprocess.Popen:
+        """Start one single-threaded worker with `folder` as its local directory."""
+        args = [*dask, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"]
+        args += ["--host", "127.0.0.1", "--death-timeout", "60", "--local-directory", str(folder)]
+        return self.start(args, log)
+
+    def kill(self) -> None:
+        for proc in reversed(self.procs):
+            _kill(proc)
+
+
 @pytest.mark.slow
 def test_dask_campaign_survives_a_killed_worker_and_resumes(tmp_path):
     dask = _dask_command()
@@ -381,43 +423,21 @@ def test_dask_campaign_survives_a_killed_worker_and_resumes(tmp_path):
     out = tmp_path / "out"
     csv_path = out / "trials.csv"
     env = {**os.environ, "UUV_CASADI_BUILD_DIR": str(tmp_path / "solvers")}
-    procs: list[subprocess.Popen] = []
-    logs: dict[int, Path] = {}
-
-    def start(args: list[str], log: str) -> subprocess.Popen:
-        with (tmp_path / log).open("w") as sink:
-            proc = subprocess.Popen(
-                args, cwd=tmp_path, env=env, stdout=sink, stderr=subprocess.STDOUT,
-                start_new_session=True,
-            )  # fmt: skip
-        procs.append(proc)
-        logs[proc.pid] = tmp_path / log
-        return proc
+    cluster = _Cluster(tmp_path, tmp_path, env)
 
     def campaign(trials: int, *extra: str) -> subprocess.Popen:
         args = [sys.executable, "-m", "uuv_casadi.cli", "montecarlo", str(config)]
         args += ["--trials", str(trials), "--scheduler", address, "--out", str(out), "--quiet"]
-        return start([*args, *extra], f"campaign-{len(procs)}.log")
+        return cluster.start([*args, *extra], f"campaign-{len(cluster.procs)}.log")
 
     def finished(proc: subprocess.Popen, timeout: float) -> None:
         code = proc.wait(timeout=timeout)
-        assert code == 0, logs[proc.pid].read_text()[-3000:]
+        assert code == 0, cluster.log_of[proc.pid].read_text()[-3000:]
 
     try:
-        scheduler_file = tmp_path / "scheduler.json"
-        start(
-            [*dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-             "--scheduler-file", str(scheduler_file), "--idle-timeout", "120"],
-            "scheduler.log",
-        )  # fmt: skip
-        _wait_for(lambda: scheduler_file.is_file() and scheduler_file.stat().st_size, 30, "dask")
-        time.sleep(0.2)
-        address = json.loads(scheduler_file.read_text())["address"]
-        worker = [*dask, "worker", address, "--nworkers", "1", "--nthreads", "1"]
-        worker += ["--no-dashboard", "--host", "127.0.0.1", "--death-timeout", "60"]
+        address = cluster.scheduler(dask)
         workers = [
-            start([*worker, "--local-directory", str(tmp_path / f"w{k}")], f"worker-{k}.log")
-            for k in range(2)
+            cluster.worker(dask, address, tmp_path / f"w{k}", f"worker-{k}.log") for k in range(2)
         ]
         import distributed
 
@@ -439,7 +459,9 @@ def test_dask_campaign_survives_a_killed_worker_and_resumes(tmp_path):
         second.wait(timeout=30)
         partial = _rows(csv_path)
         assert partial[:6] == done and len(set(partial)) == len(partial)
-        assert second.returncode == 130 or len(partial) == 12, logs[second.pid].read_text()
+        assert second.returncode == 130 or len(partial) == 12, cluster.log_of[
+            second.pid
+        ].read_text()
         prefix = csv_path.read_text()
 
         # 3. --resume completes the set without redoing a finished trial.
@@ -454,8 +476,7 @@ def test_dask_campaign_survives_a_killed_worker_and_resumes(tmp_path):
             summary["controllers"]["pid"]["trials"] + summary["controllers"]["pid"]["errors"] == 12
         )
     finally:
-        for proc in reversed(procs):
-            _kill(proc)
+        cluster.kill()
 
 
 @pytest.mark.slow
@@ -493,34 +514,10 @@ def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
     worker_home.mkdir()
     worker_cache = tmp_path / "worker-solvers"
     env = {**os.environ, "UUV_CASADI_BUILD_DIR": str(worker_cache), "PATH": str(worker_home)}
-    procs: list[subprocess.Popen] = []
-
-    def start(args: list[str], log: str) -> None:
-        with (tmp_path / log).open("w") as sink:
-            procs.append(
-                subprocess.Popen(
-                    args,
-                    cwd=worker_home,
-                    env=env,
-                    stdout=sink,
-                    stderr=subprocess.STDOUT,
-                    start_new_session=True,
-                )
-            )
-
+    cluster = _Cluster(tmp_path, worker_home, env)
     try:
-        scheduler_file = tmp_path / "scheduler.json"
-        start(
-            [*dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-             "--scheduler-file", str(scheduler_file), "--idle-timeout", "120"],
-            "scheduler.log",
-        )  # fmt: skip
-        _wait_for(lambda: scheduler_file.is_file() and scheduler_file.stat().st_size, 30, "dask")
-        time.sleep(0.2)
-        address = json.loads(scheduler_file.read_text())["address"]
-        worker = [*dask, "worker", address, "--nworkers", "1", "--nthreads", "1"]
-        worker += ["--no-dashboard", "--host", "127.0.0.1", "--death-timeout", "60"]
-        start([*worker, "--local-directory", str(worker_home)], "worker.log")
+        address = cluster.scheduler(dask)
+        cluster.worker(dask, address, worker_home, "worker.log")
         import distributed
 
         with distributed.Client(address, timeout="30s") as client:
@@ -541,8 +538,7 @@ def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
             on_submitted=delete_everything_shared,
         )  # fmt: skip
     finally:
-        for proc in reversed(procs):
-            _kill(proc)
+        cluster.kill()
     assert not config_dir.exists() and not parent_cache.exists()
     assert summary["controllers"]["qlpv_mpc"]["errors"] == 0, (tmp_path / "worker.log").read_text()
     rows = sorted(TrialLog(out / "trials.csv", columns).read(), key=lambda r: r["trial"])

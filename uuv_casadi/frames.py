@@ -60,13 +60,6 @@ def body_point_earth(eta: Vector, offset_body: Vector) -> np.ndarray:
     )
 
 
-def heading_to_earth_xy(psi, xy: np.ndarray) -> np.ndarray:
-    """Horizontal vectors `xy` (2, ...) of a frame turned by heading psi (rad) into the
-    earth frame: rows [north, east] (..., 2)."""
-    c, s = np.cos(psi), np.sin(psi)
-    return np.stack([c * xy[0] - s * xy[1], s * xy[0] + c * xy[1]], axis=-1)
-
-
 def earth_to_heading_xy(psi: float, dx: float, dy: float) -> tuple[float, float]:
     """An earth-frame horizontal vector (dx north, dy east) in the frame turned by heading
     psi (rad): (forward, starboard)."""

@@ -32,10 +32,6 @@ class Shipment:
     scenario: Scenario
     solvers: dict[str, dict[str, bytes]] = field(default_factory=dict)
 
-    @property
-    def size_bytes(self) -> int:
-        return sum(len(data) for files in self.solvers.values() for data in files.values())
-
 
 def pack(scenario: Scenario, controllers: Sequence[str]) -> Shipment:
     """Build each controller once here (compiling its solvers into this process's cache if

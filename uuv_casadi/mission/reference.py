@@ -69,7 +69,7 @@ class HorizonReference:
             return Reference.around(pose, np.full(len(times), np.inf), psi), None
         speed = self.config.approach_speed_m_s
         if speed is not None and self._gap is None:
-            now = tracker.poses_at(t, np.array([t]), psi)
+            now = tracker.pose_at(t, psi)
             offset = setpoint.vertical_offset_m or 0.0
             target = docking_reference(now, self.mothership, self.vehicle, offset)[0]
             self._gap = position - target[POSE.position]
