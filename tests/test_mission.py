@@ -175,7 +175,6 @@ def test_docked_when_the_rod_is_in_the_fork_and_errors_are_small() -> None:
     [
         (1500.1, obs(), "timeout"),
         (10.0, obs(collision=True), "collision"),
-        (10.0, obs(since_fix=20.5), "guidance_lost"),
     ],
 )
 def test_failures(t: float, observation: MissionObservation, cause: str) -> None:
@@ -196,8 +195,27 @@ def test_no_failure_just_inside_the_limits() -> None:
 
 def test_failure_in_long_range_keeps_phase_long() -> None:
     sm = MissionStateMachine(CFG)
-    assert sm.update(0.0, obs(since_fix=25.0)) is Stage.FAILED
+    assert sm.update(0.0, obs(collision=True)) is Stage.FAILED
     assert sm.phase is Phase.LONG
+
+
+def test_lost_guidance_searches_above_the_estimate_before_failing() -> None:
+    """guidance_loss_limit_s without an accepted fix in stage two: ACQUIRE (long phase,
+    long-range offset above the estimated ship), not a failure; guidance_lost only after
+    acquire_limit_s in ACQUIRE; a fix before that resumes LONG_RANGE."""
+    sm = in_stage_two()
+    assert sm.update(10.0, obs(since_fix=20.5)) is Stage.ACQUIRE
+    assert sm.events[-1].detail["reason"] == "fix_lost" and sm.phase is Phase.LONG
+    assert sm.setpoint.climb and sm.vertical_offset_m == CFG.long_range_offset_m
+    limit = CFG.acquire_limit_s
+    assert sm.update(10.0 + limit, obs(since_fix=20.5 + limit)) is Stage.ACQUIRE
+    assert sm.update(10.1 + limit, obs(since_fix=20.6 + limit)) is Stage.FAILED
+    assert sm.failure_cause == "guidance_lost"
+    found = in_stage_two()
+    found.update(10.0, obs(since_fix=21.0))
+    assert found.update(11.0, obs(since_fix=0.2, conf=0.0)) is Stage.LONG_RANGE
+    assert found.events[-1].detail["reason"] == "fix_acquired"
+    assert found.vertical_offset_m == CFG.long_range_offset_m
 
 
 def test_losing_the_lights_returns_to_long_range() -> None:
@@ -275,7 +293,8 @@ def test_invariants_over_random_runs(steps) -> None:
         if before_stage in TERMINAL_STAGES:
             assert stage is before_stage and len(sm.events) == n_events
         if stage not in TERMINAL_STAGES:
-            assert sm.phase is (Phase.LONG if stage is Stage.LONG_RANGE else Phase.SHORT)
+            long = stage in (Stage.LONG_RANGE, Stage.ACQUIRE)
+            assert sm.phase is (Phase.LONG if long else Phase.SHORT)
         assert sm.setpoint.hold_depth is (stage in (Stage.HOVER, Stage.FAILED))
         assert (sm.failure_cause is not None) is (stage is Stage.FAILED)
         if stage is before_stage and stage in (Stage.APPROACH, Stage.FOLLOW):

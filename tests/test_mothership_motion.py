@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
 
 from uuv_casadi.config import from_mapping
 from uuv_casadi.errors import ConfigError
@@ -134,6 +135,32 @@ def test_drifting_velocity_is_current_plus_heave_rate():
     np.testing.assert_allclose(trajectory.velocity(t), numeric, atol=1e-9)
 
 
+@pytest.mark.parametrize("turn_rate_deg_s", [0.0, 0.4, -1.5])
+def test_turning_ship_pose_is_the_integral_of_its_velocity(turn_rate_deg_s):
+    """The closed-form track of a ship making 0.3 m/s through a current on a steady turn,
+    against scipy's integration of current + speed [cos psi, sin psi] over 600 s; the
+    heading turns at the set rate."""
+    motion = DriftingMotion(
+        start_m=(4.0, -3.0), heading_deg=50.0, speed_m_s=0.3, turn_rate_deg_s=turn_rate_deg_s
+    )
+    current = np.array([0.1, 0.25, 0.0])
+    trajectory = motion.trajectory(current)
+    r, psi0 = math.radians(turn_rate_deg_s), math.radians(50.0)
+
+    def rate(t, xy):
+        psi = psi0 + r * t
+        return [0.1 + 0.3 * math.cos(psi), 0.25 + 0.3 * math.sin(psi)]
+
+    times = np.linspace(0.0, 600.0, 13)
+    track = solve_ivp(rate, (0.0, 600.0), [4.0, -3.0], t_eval=times, rtol=1e-11, atol=1e-11)
+    poses = trajectory.poses(times)
+    np.testing.assert_allclose(poses[:, :2], track.y.T, atol=1e-7)
+    np.testing.assert_allclose(poses[:, 5], psi0 + r * times, atol=1e-12)
+    rates = trajectory.velocities(times)
+    np.testing.assert_allclose(rates[:, :2], [rate(t, None) for t in times], atol=1e-12)
+    np.testing.assert_allclose(rates[:, 5], r)
+
+
 def test_drifting_defaults_copy_the_paper_depth_law():
     trajectory = DriftingMotion().trajectory(np.zeros(3))
     paper = MotionExpression("12 - sin(0.008*t + 300)")
@@ -180,6 +207,8 @@ def test_config_from_yaml_mapping_names_the_key():
         ({"kind": "drifting", "drifting": {"period_s": 0}}, r"drifting\.period_s: expected a pos"),
         ({"kind": "drifting", "drifting": {"amplitude_m": 30.0}}, r"drifting\.amplitude_m"),
         ({"kind": "drifting", "drifting": {"start_m": [1.0]}}, r"drifting\.start_m: expected a li"),
+        ({"kind": "drifting", "drifting": {"speed_m_s": -0.1}}, r"drifting\.speed_m_s: expected"),
+        ({"kind": "drifting", "drifting": {"turn_rate_deg_s": 20}}, r"drifting\.turn_rate_deg_s"),
     ],
 )
 def test_bad_motion_config_names_the_key(data, message):

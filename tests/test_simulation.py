@@ -178,6 +178,42 @@ def test_a_start_below_the_transponder_climbs_into_coverage(short_scenario):
     assert ts["z"][before][-1] < 14.9 - 1.0
 
 
+def _outage_scenario(short_scenario, acquire_limit_s: float):
+    """The short scenario with the camera blind and no USBL fix from 5 s to 40 s."""
+    settings = short_scenario.settings
+    sensors = dataclasses.replace(
+        settings.sensors,
+        usbl=dataclasses.replace(settings.sensors.usbl, outages_s=((5.0, 40.0),), dropout_prob=0),
+        optical=dataclasses.replace(settings.sensors.optical, max_range_m=0.01),
+    )
+    mission = dataclasses.replace(
+        settings.mission, guidance_loss_limit_s=20.0, acquire_limit_s=acquire_limit_s
+    )
+    sim = dataclasses.replace(settings.simulation, duration_s=55.0)
+    changed = dataclasses.replace(settings, sensors=sensors, mission=mission, simulation=sim)
+    return dataclasses.replace(short_scenario, settings=changed)
+
+
+def test_an_acoustic_outage_longer_than_the_loss_limit_is_searched_out(short_scenario):
+    """35 s without a fix (the loss limit is 20 s): ACQUIRE at ~25 s, tracking the ship's
+    extrapolated estimate from above, LONG_RANGE again at the first fix after the outage;
+    with a 3 s acquire limit the same outage ends the mission with guidance_lost."""
+    scenario = _outage_scenario(short_scenario, acquire_limit_s=60.0)
+    result = run_mission(scenario, build_controller(scenario, "qlpv_mpc"), "qlpv_mpc")
+    changes = [(e["t"], e["to"], e["reason"]) for e in result.events if e["kind"] == "stage_change"]
+    assert [c[1:] for c in changes] == [("acquire", "fix_lost"), ("long_range", "fix_acquired")]
+    assert changes[0][0] == pytest.approx(25.0, abs=1.1)  # the last fix at 4-5 s, plus 20 s
+    assert 40.0 <= changes[1][0] < 42.0
+    assert result.failure_cause == "not_docked"  # the run's end, not a lost mission
+    ts = result.timeseries()
+    searching = (ts["t"] > changes[0][0]) & (ts["t"] < changes[1][0])
+    assert np.all(ts["z"][searching] < ts["ms_z"][searching] - 1.0)  # well above the ship
+    strict = _outage_scenario(short_scenario, acquire_limit_s=3.0)
+    failed = run_mission(strict, build_controller(strict, "qlpv_mpc"), "qlpv_mpc")
+    assert failed.failure_cause == "guidance_lost"
+    assert failed.events[-1]["t"] == pytest.approx(changes[0][0] + 3.0, abs=0.3)
+
+
 @pytest.mark.parametrize("frame", ["ground", "water"])
 def test_a_start_velocity_is_over_ground_or_through_the_water(short_scenario, frame):
     """velocity_frame "water" with zero velocity starts drifting with the current: the first

@@ -150,8 +150,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from uuv_casadi.config import load_yaml
     from uuv_casadi.scenario import load_scenario
+    from uuv_casadi.scenario.layers import scenario_mapping
     from uuv_casadi.scenario.resolved import (
         DEFAULT_MARK,
         SPECIFIC_MARK,
@@ -160,7 +160,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     )
 
     scenario = load_scenario(args.config)  # every check a run makes before it starts
-    lines = resolved_lines(scenario.settings, load_yaml(args.config))
+    lines = resolved_lines(scenario.settings, scenario_mapping(args.config))
     print(f"# {args.config}: valid (vehicle {scenario.vehicle_path}, "
           f"mother ship {scenario.mothership_path})")  # fmt: skip
     print(f"# every setting a run uses; '{DEFAULT_MARK.strip()}' marks what the file leaves out")

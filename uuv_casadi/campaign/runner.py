@@ -48,7 +48,7 @@ from uuv_casadi.campaign.figures import (
 )
 from uuv_casadi.campaign.shipment import pack
 from uuv_casadi.campaign.summary import summarise, summary_markdown
-from uuv_casadi.campaign.trials import RESULT_FIELDS, run_trial, trial_parameters
+from uuv_casadi.campaign.trials import RESULT_FIELDS, error_fields, run_trial, trial_parameters
 from uuv_casadi.codegen.cache import content_key
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.errors import UserError
@@ -193,12 +193,8 @@ def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
 
 
 def _error_row(campaign: CampaignConfig, name: str, index: int, exc: BaseException) -> dict:
-    text = str(exc).strip().splitlines()
     row: dict[str, Any] = {"controller": name, **trial_parameters(campaign, index)}
-    row.update({f: None for f in RESULT_FIELDS})
-    row["success"] = False
-    row["error"] = f"{type(exc).__name__}: {text[0] if text else ''}"[:300]
-    return row
+    return {**row, **error_fields(exc, None)}
 
 
 def _postfix(counts: dict[str, list[int]]) -> str:

@@ -206,20 +206,30 @@ def run_trial(
         params = trial_parameters(campaign, index)
         row.update(params)
         scenario, mission_seed = trial_scenario(base, params)
-        flown = build_controller(scenario, controller)
-        result = run_mission(scenario, flown, controller, mission_seed)
-        metrics = mission_metrics(scenario, result)
+        row.update(fly(scenario, controller, mission_seed))
     except Exception as exc:  # recorded, never raised: one trial must not stop a campaign
-        text = str(exc).strip().splitlines()
-        row.update({f: None for f in RESULT_FIELDS})
-        row["success"] = False
-        row["wall_time_s"] = time.perf_counter() - started
-        row["error"] = f"{type(exc).__name__}: {text[0] if text else ''}"[:300]
-        return row
-    row.update(_result_fields(metrics, result))
+        row.update(error_fields(exc, time.perf_counter() - started))
+    return row
+
+
+def fly(scenario: Scenario, controller: str, seed: int) -> dict[str, Any]:
+    """Fly `scenario` once with `controller` and mission seed `seed`: its `RESULT_FIELDS`,
+    and a failed flight's ``trajectory`` (see `run_trial`)."""
+    result = run_mission(scenario, build_controller(scenario, controller), controller, seed)
+    row = _result_fields(mission_metrics(scenario, result), result)
     if not result.success and result.rows:
         row["trajectory"] = _trajectory(result)
     return row
+
+
+def error_fields(exc: BaseException, wall_time_s: float | None) -> dict[str, Any]:
+    """The `RESULT_FIELDS` of a flight that raised `exc`: not a success, its one-line
+    message as ``error``."""
+    text = str(exc).strip().splitlines()
+    fields: dict[str, Any] = {f: None for f in RESULT_FIELDS}
+    fields.update(success=False, wall_time_s=wall_time_s)
+    fields["error"] = f"{type(exc).__name__}: {text[0] if text else ''}"[:300]
+    return fields
 
 
 def _get(metrics: dict, *path: str) -> Any:

@@ -78,7 +78,9 @@ class _RateClock:
 class UsblConfig:
     """USBL acoustic positioning: 1-sigma noise per axis = noise_base_m + noise_per_m * range;
     a fix describes the geometry range / sound_speed_m_s + processing_latency_s [s] before
-    it is delivered (the acoustic travel time, then the transceiver's processing)."""
+    it is delivered (the acoustic travel time, then the transceiver's processing). No fix is
+    delivered inside an outage window [start, end) of `outages_s` (s of simulated time: a
+    blocked acoustic path, a transponder reset)."""
 
     rate_hz: float = 1.0
     noise_base_m: float = 0.1
@@ -87,9 +89,16 @@ class UsblConfig:
     dropout_prob: float = 0.05
     max_range_m: float = 2000.0
     processing_latency_s: float = 0.0
+    outages_s: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
         require(self.rate_hz > 0, "rate_hz", "expected a positive rate")
+        for start, end in self.outages_s:
+            require(
+                0 <= start < end,
+                "outages_s",
+                f"expected windows [start, end] with 0 <= start < end (s), got {[start, end]}",
+            )
         require(
             0 <= self.processing_latency_s <= 10.0,
             "processing_latency_s",
@@ -149,7 +158,7 @@ class UsblSensor:
         uuv_eta = np.asarray(uuv_eta, dtype=float)
         point = np.asarray(ms_eta if ms_point_earth is None else ms_point_earth, float)[:3]
         self._record(t, point - uuv_eta[ETA.position], float(np.asarray(ms_eta)[ETA["psi"]]))
-        if not self._clock.due(t):
+        if not self._clock.due(t) or any(a <= t < b for a, b in self.config.outages_s):
             return None
         transponder = body_point_earth(ms_eta, self._offset)
         range_m = float(np.linalg.norm(transponder - uuv_eta[ETA.position]))

@@ -55,8 +55,12 @@ class MissionConfig:
     ms_vertical_speed_sigmas standard deviations of that estimate.
     ACQUIRE: while the estimator has had no fix acquire_after_s into the run (a start below
     the transponder or out of acoustic coverage) the UUV climbs at acquire_climb_rate_m_s,
-    no shallower than acquire_min_depth_m, towards acoustic coverage; guidance_lost fires
-    only if no fix has come after acquire_limit_s.
+    no shallower than acquire_min_depth_m, towards acoustic coverage; once it has had
+    fixes, guidance_loss_limit_s without an accepted one enters ACQUIRE too, which then
+    tracks long_range_offset_m above the estimated ship (the last fix extrapolated: above
+    the transponder is inside acoustic coverage, and clear of the deck). guidance_lost fires
+    only after acquire_limit_s in ACQUIRE without a fix; the next accepted fix resumes
+    LONG_RANGE.
     """
 
     optical_confident_time_s: float = 3.0
@@ -170,7 +174,7 @@ class Setpoint:
 
     vertical_offset_m: float | None
     hold_depth: bool = False
-    climb: bool = False  # ACQUIRE: climb towards acoustic coverage (no estimate to track)
+    climb: bool = False  # ACQUIRE without an estimate: climb towards acoustic coverage
 
 
 class MissionStateMachine:
@@ -216,7 +220,7 @@ class MissionStateMachine:
         if self._stage in (Stage.HOVER, Stage.FAILED):
             return Setpoint(vertical_offset_m=None, hold_depth=True)
         if self._stage is Stage.ACQUIRE:
-            return Setpoint(vertical_offset_m=None, climb=True)
+            return Setpoint(vertical_offset_m=self._offset, climb=True)
         return Setpoint(vertical_offset_m=self._offset, hold_depth=False)
 
     @property
@@ -225,14 +229,19 @@ class MissionStateMachine:
 
     def acquire(self, t: float) -> Stage:
         """No fix yet at t [s]: ACQUIRE (climb to acoustic coverage) until the first fix,
-        failing with `guidance_lost` after acquire_limit_s without one."""
+        failing with `guidance_lost` after acquire_limit_s in ACQUIRE without one."""
         if self._stage in TERMINAL_STAGES:
             return self._stage
-        if t > self.config.acquire_limit_s:
-            return self._fail(t, "guidance_lost", blind_observation(t))
-        if self._stage is not Stage.ACQUIRE:
-            self._goto(t, Stage.ACQUIRE, "no_fix", blind_observation(t))
         self._t = t
+        return self._search(t, "no_fix", blind_observation(t))
+
+    def _search(self, t: float, reason: str, obs: MissionObservation) -> Stage:
+        """ACQUIRE (entered for `reason`), or `guidance_lost` once it has lasted
+        acquire_limit_s."""
+        if self._stage is not Stage.ACQUIRE:
+            self._goto(t, Stage.ACQUIRE, reason, obs)
+        elif t - self._stage_since > self.config.acquire_limit_s:
+            return self._fail(t, "guidance_lost", obs)
         return self._stage
 
     def update(self, t: float, obs: MissionObservation) -> Stage:
@@ -256,7 +265,7 @@ class MissionStateMachine:
         if obs.solver_fault_s > cfg.solver_failure_limit_s:
             return self._fail(t, "controller_failed", obs)
         if obs.time_since_fix_s > cfg.guidance_loss_limit_s:
-            return self._fail(t, "guidance_lost", obs)
+            return self._search(t, "fix_lost", obs)
         self._track_confidence(t, obs.optical_confidence)
         if self._stage is Stage.ACQUIRE:  # the first fix: on with the mission
             self._goto(t, Stage.LONG_RANGE, "fix_acquired", obs)
@@ -333,7 +342,7 @@ class MissionStateMachine:
         self._stage_since = t
         if stage not in TERMINAL_STAGES:
             self._phase = Phase.LONG if stage in (Stage.LONG_RANGE, Stage.ACQUIRE) else Phase.SHORT
-        if stage is Stage.LONG_RANGE:
+        if stage in (Stage.LONG_RANGE, Stage.ACQUIRE):
             self._offset = cfg.long_range_offset_m
         elif stage is Stage.APPROACH:
             self._offset = max(obs.rel_height_m, cfg.hover_offset_m)

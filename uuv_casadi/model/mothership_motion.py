@@ -304,7 +304,8 @@ class PrescribedMotion:
 
 
 class DriftingTrajectory(MothershipTrajectory):
-    """Horizontal drift with a constant current plus a sinusoidal depth oscillation."""
+    """Drift with a constant current, own way through the water on a steady turn, and a
+    sinusoidal depth oscillation (closed form; see `DriftingMotion`)."""
 
     def __init__(self, motion: DriftingMotion, current_ned: np.ndarray) -> None:
         current = np.asarray(current_ned, dtype=float).reshape(-1)
@@ -312,30 +313,50 @@ class DriftingTrajectory(MothershipTrajectory):
             raise ValueError(f"expected a finite NED current [n, e(, d)] (m/s), got {current}")
         self._m = motion
         self._v = current[:2]
+        self._psi0 = math.radians(motion.heading_deg)
+        self._r = math.radians(motion.turn_rate_deg_s)
 
     def _phase(self, tt: np.ndarray) -> np.ndarray:
         return 2.0 * math.pi * tt / self._m.period_s + self._m.phase_rad
 
+    def _way(self, tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance made good through the water [m] north and east since t = 0:
+        the integral of U [cos, sin](psi0 + r t)."""
+        u, psi0, r = self._m.speed_m_s, self._psi0, self._r
+        if r == 0.0:
+            return u * tt * math.cos(psi0), u * tt * math.sin(psi0)
+        psi = psi0 + r * tt
+        return u / r * (np.sin(psi) - math.sin(psi0)), -u / r * (np.cos(psi) - math.cos(psi0))
+
     def poses(self, times: np.ndarray) -> np.ndarray:
         tt, m = np.asarray(times, dtype=float).reshape(-1), self._m
         z = m.mean_depth_m + m.amplitude_m * np.sin(self._phase(tt))
-        psi = np.full_like(tt, math.radians(m.heading_deg))
-        return _stack(m.start_m[0] + self._v[0] * tt, m.start_m[1] + self._v[1] * tt, z, psi)
+        psi = self._psi0 + self._r * tt
+        north, east = self._way(tt)
+        x = m.start_m[0] + self._v[0] * tt + north
+        return _stack(x, m.start_m[1] + self._v[1] * tt + east, z, psi)
 
     def velocities(self, times: np.ndarray) -> np.ndarray:
         tt, m = np.asarray(times, dtype=float).reshape(-1), self._m
         z_dot = m.amplitude_m * 2.0 * math.pi / m.period_s * np.cos(self._phase(tt))
-        return _stack(np.full_like(tt, self._v[0]), np.full_like(tt, self._v[1]), z_dot, 0 * tt)
+        psi = self._psi0 + self._r * tt
+        x_dot = self._v[0] + m.speed_m_s * np.cos(psi)
+        y_dot = self._v[1] + m.speed_m_s * np.sin(psi)
+        return _stack(x_dot, y_dot, z_dot, np.full_like(tt, self._r))
 
 
 @dataclass(frozen=True)
 class DriftingMotion:
-    """Mother ship drifting with the current at a fixed heading, heaving about a mean depth.
+    """Mother ship drifting with the current, making way through the water on a steady turn,
+    heaving about a mean depth.
 
-    x, y = start_m + v_current[n, e] t; z = mean_depth_m + amplitude_m sin(2 pi t / period_s
-    + phase_rad) (m); psi = heading_deg. A vertical current component is ignored: the
-    buoyancy control holds the mean depth. The defaults copy the paper's depth law
-    12 - sin(0.008 t + 300) (PAPER.md §8): period 2 pi / 0.008 s, phase (300 + pi) mod 2 pi.
+    psi = heading_deg + turn_rate_deg_s t; the horizontal velocity is the current plus
+    speed_m_s along psi, so x, y = start_m + v_current[n, e] t + the integral of
+    speed_m_s [cos psi, sin psi] (m, closed form); z = mean_depth_m + amplitude_m
+    sin(2 pi t / period_s + phase_rad) (m). A vertical current component is ignored: the
+    buoyancy control holds the mean depth. The default ship has no way on and does not turn;
+    its depth law copies the paper's 12 - sin(0.008 t + 300) (PAPER.md §8): period
+    2 pi / 0.008 s, phase (300 + pi) mod 2 pi.
     """
 
     start_m: tuple[float, float] = (5.0, 5.0)
@@ -344,9 +365,21 @@ class DriftingMotion:
     period_s: float = 2.0 * math.pi / 0.008
     phase_rad: float = math.fmod(300.0 + math.pi, 2.0 * math.pi)
     heading_deg: float = 0.0
+    speed_m_s: float = 0.0
+    turn_rate_deg_s: float = 0.0
 
     def __post_init__(self) -> None:
         require(all(map(math.isfinite, self.start_m)), "start_m", "expected finite [x, y] (m)")
+        require(
+            0 <= self.speed_m_s <= 5.0,
+            "speed_m_s",
+            f"expected a speed through the water in [0, 5] m/s, got {self.speed_m_s}",
+        )
+        require(
+            abs(self.turn_rate_deg_s) <= 10.0,
+            "turn_rate_deg_s",
+            f"expected a turn rate in [-10, 10] deg/s, got {self.turn_rate_deg_s}",
+        )
         require(
             0 <= self.amplitude_m <= self.mean_depth_m,
             "amplitude_m",

@@ -1,6 +1,7 @@
 """The scenario file (``configs/*.yaml``): vehicles, MPC, simulation, sensors, mission.
 
-Paths inside a scenario are relative to the scenario file. Loaded and validated once; every
+Paths inside a scenario are relative to the scenario file; a scenario may start from another
+(``base:``, `layers`). Loaded and validated once; every
 section but `vehicle`, `mothership` and `mpc` has defaults (PAPER.md §8).
 """
 
@@ -11,7 +12,7 @@ import enum
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uuv_casadi.config import FieldError, from_mapping, load_yaml, require, require_range
+from uuv_casadi.config import FieldError, from_mapping, require, require_range
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.controller.pid import PidConfig
 from uuv_casadi.errors import ConfigError
@@ -29,6 +30,7 @@ from uuv_casadi.model.mothership_motion import (
 )
 from uuv_casadi.model.params import Vec3, VehicleParams
 from uuv_casadi.model.vehicle import load_vehicle
+from uuv_casadi.scenario.layers import scenario_mapping
 from uuv_casadi.scenario.sampling import CampaignConfig
 
 
@@ -141,6 +143,10 @@ class ScenarioFile:
     mission: MissionConfig = field(default_factory=MissionConfig)
     controllers: ControllerSettings = field(default_factory=ControllerSettings)
     campaign: CampaignConfig | None = None
+    title: str = ""  # one line naming the scenario in suite tables (default: the file's stem)
+
+    def __post_init__(self) -> None:
+        require(len(self.title) <= 80 and "\n" not in self.title, "title", "expected one line")
 
 
 @dataclass(frozen=True)
@@ -197,7 +203,7 @@ def load_scenario(path: str | Path) -> Scenario:
     """Load a scenario YAML and the vehicle / mother-ship files it refers to."""
     path = Path(path)
     source = str(path)
-    settings = from_mapping(ScenarioFile, load_yaml(path), source)
+    settings = from_mapping(ScenarioFile, scenario_mapping(path), source)
     tick = settings.simulation.sensor_tick_s
     _check_phases(source, "mpc", settings.mpc, tick)
     if settings.controllers.mpc is not None:
