@@ -10,8 +10,8 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from uuv_casadi.campaign.command import add_parser as add_montecarlo_parser
-from uuv_casadi.campaign.command import seed_arg
-from uuv_casadi.errors import UserError, one_line
+from uuv_casadi.campaign.command import add_suite_parser, seed_arg
+from uuv_casadi.errors import MISSION_FAILED, UserError, one_line
 
 
 def _cmd_model_show(args: argparse.Namespace) -> int:
@@ -116,10 +116,6 @@ def _load_for_run(args: argparse.Namespace):
                 f"--controller: unknown controller {name!r}; expected one of {', '.join(known)}"
             )
     return scenario, [ControllerKind(name) for name in names]
-
-
-#: `run`'s exit code when the mission does not dock (0: docked; 2: bad input; 130: Ctrl-C).
-MISSION_FAILED = 3
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -297,6 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.set_defaults(handler=_cmd_bench)
     add_montecarlo_parser(sub)
+    add_suite_parser(sub)
     return parser
 
 

@@ -17,6 +17,11 @@ def one_line(text: object, limit: int = MAX_MESSAGE_CHARS) -> str:
     return clean[:head] + "..." + clean[len(clean) - (limit - 3 - head) :]
 
 
+#: Exit code of `run` and `suite` when a mission does not dock (0: docked; 2: bad input;
+#: 130: interrupted).
+MISSION_FAILED = 3
+
+
 class UserError(Exception):
     """An error caused by the user's input or environment, reported as one line."""
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uuv_casadi.errors import UserError
+from uuv_casadi.errors import MISSION_FAILED, UserError
 
 
 def _cmd_montecarlo(args: argparse.Namespace) -> int:
@@ -85,3 +85,71 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     mc.add_argument("--quiet", action="store_true", help="no progress bar")
     mc.set_defaults(handler=_cmd_montecarlo)
     return mc
+
+
+def seeds_arg(text: str) -> list[int]:
+    """A --seeds value: a range ``0-4`` or a list ``0,3,7`` of seeds (`seed_arg` each)."""
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    seeds: list[int] = []
+    for part in parts:
+        lo, dash, hi = part.partition("-")
+        if dash:
+            first, last = seed_arg(lo), seed_arg(hi)
+            if last < first or last - first >= 1000:
+                raise argparse.ArgumentTypeError(f"expected a range a-b, a <= b < a + 1000: {part}")
+            seeds += range(first, last + 1)
+        else:
+            seeds.append(seed_arg(part))
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"expected distinct seeds, e.g. 0-4 or 0,3,7: {text!r}")
+    return seeds
+
+
+def _cmd_suite(args: argparse.Namespace) -> int:
+    from uuv_casadi.campaign.suite import SUITE_CSV, SUITE_MD, run_suite, suite_table
+    from uuv_casadi.campaign.summary import markdown_table
+
+    rows = run_suite(
+        args.scenarios, args.seeds, args.controller, args.out,
+        workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+    )  # fmt: skip
+    print(markdown_table(suite_table(rows)))
+    docked = sum(r.get("success") is True for r in rows)
+    print(f"{docked}/{len(rows)} flights docked; wrote {args.out}/{SUITE_CSV}, {SUITE_MD}")
+    return 0 if docked == len(rows) else MISSION_FAILED
+
+
+def add_suite_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``suite`` on the CLI's subparsers; returns its parser."""
+    suite = subparsers.add_parser(
+        "suite",
+        help="fly every scenario of a folder on several seeds; print one table",
+        description=(
+            "Fly each scenario file (a folder: its *.yaml) on each seed, on Dask, and print "
+            "one line per scenario: docked seeds, docking times, worst terminal errors, "
+            "failures. Writes OUT/suite.csv (one row per flight) and OUT/suite.md. Exit "
+            "code: 0 when every flight docked, 3 otherwise, 2 bad input."
+        ),
+    )
+    suite.add_argument(
+        "scenarios", nargs="*", default=["configs/scenarios"],
+        help="scenario files or folders (default: configs/scenarios)",
+    )  # fmt: skip
+    suite.add_argument(
+        "--seeds", type=seeds_arg, default=list(range(5)), help="e.g. 0-4 (default) or 0,3,7"
+    )
+    suite.add_argument(
+        "--controller", default="qlpv_mpc", choices=["pid", "mpc", "qlpv_mpc"],
+        help="the controller every flight uses (default: qlpv_mpc)",
+    )  # fmt: skip
+    suite.add_argument("--out", default="runs/suite", help="output folder (default: runs/suite)")
+    where = suite.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: one per core)"
+    )
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786"
+    )
+    suite.add_argument("--quiet", action="store_true", help="no progress bar")
+    suite.set_defaults(handler=_cmd_suite)
+    return suite

@@ -164,7 +164,9 @@ def _check_fingerprint(out_dir: Path, config: Path, fingerprint: str, resume: bo
 
 
 @contextlib.contextmanager
-def _client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
+def dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
+    """A client of the scheduler at `scheduler`, or of a LocalCluster of `workers`
+    single-threaded processes (default: one per core), closed on exit."""
     import distributed
 
     if scheduler:
@@ -311,7 +313,7 @@ def _run_pending(
     failed_dir = out / "failed"
     token = uuid.uuid4().hex[:8]
     done_before = len(counts) * count - len(pending)
-    with _client(workers, scheduler) as client, log.appender() as append:
+    with dask_client(workers, scheduler) as client, log.appender() as append:
         shipment = pack(scenario, list(counts))  # connected first: a bad address fails fast
         shipped = client.scatter(shipment, broadcast=True, hash=False)
         del shipment

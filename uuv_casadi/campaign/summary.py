@@ -247,6 +247,11 @@ def _markdown(table: Table) -> list[str]:
     ]
 
 
+def markdown_table(table: Table) -> str:
+    """A table as Markdown (a header row, then one row per line)."""
+    return "\n".join(_markdown(table))
+
+
 def summary_markdown(summary: dict[str, Any]) -> str:
     """summary.md: the controllers side by side, then successes per current condition."""
     main, by_condition = summary_tables(summary)

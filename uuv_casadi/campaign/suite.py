@@ -1,0 +1,154 @@
+"""A scenario suite: every scenario file of a folder flown on several seeds, one table.
+
+``uuv-casadi suite`` (default: ``configs/scenarios/``, seeds 0-4, the qlpv_mpc controller)
+flies each (scenario, seed) as a Dask task, like a campaign's trials: each scenario is
+resolved and its solvers compiled once here and shipped (`Shipment`). Written to the output
+folder: ``suite.csv`` (one row per flight, streamed as flights finish) and ``suite.md``
+(the table `suite_table` prints: per scenario, how many seeds docked, the docking times,
+the worst terminal errors and the failures).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from uuv_casadi.campaign.runner import TrialLog, dask_client
+from uuv_casadi.campaign.shipment import Shipment, pack, unpack
+from uuv_casadi.campaign.summary import Table, markdown_table
+from uuv_casadi.campaign.trials import RESULT_FIELDS, error_fields, fly
+from uuv_casadi.errors import UserError
+from uuv_casadi.scenario import load_scenario
+
+SUITE_CSV = "suite.csv"
+SUITE_MD = "suite.md"
+COLUMNS = ("scenario", "title", "seed", "controller", *RESULT_FIELDS)
+
+
+def suite_files(paths: Sequence[str | Path]) -> list[Path]:
+    """The scenario files named: a folder stands for its ``*.yaml`` files, sorted."""
+    files: list[Path] = []
+    for path in map(Path, paths):
+        if path.is_dir():
+            found = sorted(path.glob("*.yaml"))
+            if not found:
+                raise UserError(f"{path}: no scenario files (*.yaml) in this folder")
+            files += found
+        elif path.is_file():
+            files.append(path)
+        else:
+            raise UserError(f"{path}: expected a scenario file or a folder of them")
+    stems = [f.stem for f in files]
+    twice = sorted({s for s in stems if stems.count(s) > 1})
+    if twice:
+        raise UserError(f"scenario names must differ; given twice: {', '.join(twice)}")
+    return files
+
+
+def fly_scenario(shipment: Shipment, name: str, controller: str, seed: int) -> dict[str, Any]:
+    """One flight of a suite; never raises (an exception becomes the row's ``error``)."""
+    row: dict[str, Any] = {"scenario": name, "seed": int(seed), "controller": controller}
+    started = time.perf_counter()
+    try:
+        scenario = unpack(shipment)
+        row["title"] = scenario.settings.title or name
+        row.update(fly(scenario, controller, seed))
+    except Exception as exc:  # recorded: one flight must not stop the suite
+        row.update(error_fields(exc, time.perf_counter() - started))
+    row.pop("trajectory", None)
+    return row
+
+
+def run_suite(
+    paths: Sequence[str | Path],
+    seeds: Sequence[int],
+    controller: str,
+    out_dir: str | Path,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Fly every scenario of `paths` on every seed with `controller`; returns the rows
+    (sorted by scenario, then seed) and writes suite.csv and suite.md into `out_dir`. Every
+    file is validated before anything flies."""
+    files = suite_files(paths)
+    if not seeds:
+        raise UserError("--seeds: expected at least one seed")
+    if workers is not None and workers < 1:
+        raise UserError(f"--workers: expected a positive number of workers, got {workers}")
+    scenarios = {f.stem: load_scenario(f) for f in files}  # a malformed file fails here
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    log = TrialLog(out / SUITE_CSV, COLUMNS)
+    log.path.unlink(missing_ok=True)  # a suite is flown whole: no resume
+    import distributed
+
+    with dask_client(workers, scheduler) as client, log.appender() as append:
+        shipped = {
+            name: client.scatter(pack(scenario, [controller]), broadcast=True, hash=False)
+            for name, scenario in scenarios.items()
+        }
+        futures = [
+            client.submit(fly_scenario, shipped[name], name, controller, seed, pure=False)
+            for name in scenarios
+            for seed in seeds
+        ]
+        bar = tqdm(total=len(futures), unit="flight", desc="suite", disable=not progress)
+        try:
+            for future in distributed.as_completed(futures):
+                append(future.result())
+                bar.update(1)
+        finally:
+            bar.close()
+    rows = sorted(log.read(), key=lambda r: (list(scenarios).index(r["scenario"]), r["seed"]))
+    (out / SUITE_MD).write_text(markdown_table(suite_table(rows)) + "\n")
+    return rows
+
+
+def _span(values: list[float]) -> str:
+    if not values:
+        return "-"
+    if len(values) == 1:
+        return f"{values[0]:.1f}"
+    return f"{np.median(values):.1f} ({min(values):.1f}-{max(values):.1f})"
+
+
+def _worst(rows: list[dict[str, Any]], key: str, digits: int) -> str:
+    values = [abs(r[key]) for r in rows if isinstance(r.get(key), int | float)]
+    return f"{max(values):.{digits}f}" if values else "-"
+
+
+def suite_table(rows: Sequence[dict[str, Any]]) -> Table:
+    """One line per scenario: docked seeds, docking time median (min-max) [s], the worst
+    (largest absolute) terminal x, y [m] and psi [deg] errors of the docked flights, the
+    median NIS per degree of freedom, and each failed seed with its cause."""
+    header = [
+        "scenario", "docked", "docking time [s]", "worst x [m]", "worst y [m]",
+        "worst psi [deg]", "NIS/dof", "failures",
+    ]  # fmt: skip
+    cells = []
+    for name in dict.fromkeys(r["scenario"] for r in rows):
+        mine = [r for r in rows if r["scenario"] == name]
+        docked = [r for r in mine if r.get("success") is True]
+        failed = [
+            f"seed {r['seed']}: {r.get('error') or r.get('failure_cause')}"
+            for r in mine
+            if r.get("success") is not True
+        ]
+        nis = [r["nis_per_dof_mean"] for r in mine if isinstance(r.get("nis_per_dof_mean"), float)]
+        cells.append([
+            f"{name} ({mine[0].get('title') or name})",
+            f"{len(docked)}/{len(mine)}",
+            _span([float(r["docking_time_s"]) for r in docked]),
+            _worst(docked, "terminal_error_x_m", 3),
+            _worst(docked, "terminal_error_y_m", 3),
+            _worst(docked, "terminal_error_psi_deg", 2),
+            f"{np.median(nis):.2f}" if nis else "-",
+            "; ".join(failed) or "-",
+        ])  # fmt: skip
+    return header, cells
