@@ -1,5 +1,5 @@
 # The camera locks onto the wrong object: 3 m misidentifications lasting 2 s, about every 10 s.
 base: ../paper_docking.yaml
-title: camera misidentification bursts (3 m, 2 s, 0.1 Hz)
+title: camera misidentifications, 3 m for 2 s at 0.1 Hz
 sensors:
   optical: {outlier_rate_hz: 0.1, outlier_size_m: 3.0, outlier_duration_s: 2.0}
