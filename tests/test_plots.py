@@ -89,13 +89,26 @@ def test_tracking_shows_the_estimated_ship_and_the_rod_tip_against_the_tolerance
         ts[f"est_ms_{axis}"] = ts[f"ms_{axis}"] + 0.01 * ts["t"]
     ts["rel_x_m"], ts["rel_y_m"] = 3.0 * np.exp(-ts["t"] / 50), 0.0 * ts["t"]
     ts["rel_height_m"] = 2.0 * np.exp(-ts["t"] / 80)
+    t = ts["t"]
+    ts["stage"] = np.select(
+        [t < 20, t < 120, t < 150], ["acquire", "long_range", "approach"], "hover"
+    )
     fig = tracking_figure(ts, tolerance_m=0.4)
     axes = fig.get_axes()
-    assert len(axes) == 5
+    assert len(axes) == 6
     labels = [line.get_label() for line in axes[0].get_lines()]
     assert "mother ship" in labels and "mother ship estimate" in labels
     tolerance = [ln for ln in axes[4].get_lines() if ln.get_label() == "docking tolerance"]
     assert tolerance and np.allclose(tolerance[0].get_ydata(), 0.4)
+    strip = axes[5]  # one row per visited stage, in the mission's order, spanning its time
+    assert [label.get_text() for label in strip.get_yticklabels()] == [
+        "acquire",
+        "long_range",
+        "approach",
+        "hover",
+    ]
+    widths = [sum(w for _, w in _bar_spans(bars)) for bars in strip.collections]
+    np.testing.assert_allclose(widths, [20.0, 100.0, 30.0, 49.5])  # to the next stage's start
 
 
 def test_trajectory_axes_are_to_scale():
@@ -108,3 +121,12 @@ def test_trajectory_axes_are_to_scale():
     aspect = np.asarray(ax3.get_box_aspect())
     np.testing.assert_allclose(aspect / aspect.max(), np.array(spans) / max(spans), rtol=0.05)
     assert top.get_aspect() == 1.0  # equal: a metre east is a metre north
+
+
+def _bar_spans(bars) -> list[tuple[float, float]]:
+    """(start, width) of each bar of a `broken_barh` collection."""
+    spans = []
+    for path in bars.get_paths():
+        xs = path.vertices[:, 0]
+        spans.append((float(xs.min()), float(xs.max() - xs.min())))
+    return spans

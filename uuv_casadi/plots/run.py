@@ -16,6 +16,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from uuv_casadi.metrics.docking import tracking_errors
+from uuv_casadi.mission.state_machine import Stage
 
 Timeseries = Mapping[str, np.ndarray]
 _AXES = (("x", "longitudinal x [m]"), ("y", "lateral y [m]"), ("z", "depth z [m]"))
@@ -37,11 +38,13 @@ def _save(fig: Figure, out_dir: str | Path, name: str) -> list[Path]:
     return [path / name]
 
 
-def _phase_spans(ts: Timeseries, phase: str = "short") -> list[tuple[float, float]]:
-    """(start, end) times (s) of the runs of samples whose ``phase`` equals `phase`."""
-    if "phase" not in ts:
+def _phase_spans(
+    ts: Timeseries, phase: str = "short", column: str = "phase"
+) -> list[tuple[float, float]]:
+    """(start, end) times (s) of the runs of samples whose `column` equals `phase`."""
+    if column not in ts:
         return []
-    t, on = np.asarray(ts["t"], float), np.asarray(ts["phase"]).astype(str) == phase
+    t, on = np.asarray(ts["t"], float), np.asarray(ts[column]).astype(str) == phase
     edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
     return [(t[a], t[min(b, len(t) - 1)]) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
@@ -69,10 +72,11 @@ def _shade_close_range(ax: Axes, ts: Timeseries, label: bool = False) -> None:
 def tracking_figure(ts: Timeseries, tolerance_m: float = 0.5) -> Figure:
     """x, y, depth and heading of the UUV (truth, estimate), its reference and the mother
     ship (truth and the UUV's estimate of it), then the rod tip's error from the fork
-    (horizontal and vertical) against the docking tolerance: a reference that follows a
+    (horizontal and vertical) against the docking tolerance, and the mission's stages in
+    a strip below, close range shaded throughout: a reference that follows a
     wrong ship estimate shows as the two ship lines parting, not as a controller fault."""
-    fig = Figure(figsize=(10, 11), layout="constrained")
-    axes = fig.subplots(5, 1, sharex=True)
+    fig = Figure(figsize=(10, 12), layout="constrained")
+    axes = fig.subplots(6, 1, sharex=True, height_ratios=[3, 3, 3, 3, 3, 1.2])
     t = np.asarray(ts["t"], dtype=float)
     panels = (*_AXES, ("psi", "heading psi [deg]"))
     ships = (("ms_", "mother ship", "-"), ("est_ms_", "mother ship estimate", "--"))
@@ -88,6 +92,7 @@ def tracking_figure(ts: Timeseries, tolerance_m: float = 0.5) -> Figure:
         ax.grid(alpha=0.3)
     axes[2].invert_yaxis()
     axes[0].legend(loc="best", fontsize="small", ncols=2)
+    _stage_strip(axes[5], ts)
     ax = axes[4]
     rel = [_column(ts, c) for c in ("rel_x_m", "rel_y_m", "rel_height_m")]
     if all(c is not None for c in rel):
@@ -102,6 +107,21 @@ def tracking_figure(ts: Timeseries, tolerance_m: float = 0.5) -> Figure:
     ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
     return fig
+
+
+def _stage_strip(ax: Axes, ts: Timeseries) -> None:
+    """The mission's stage over time: one row of bars per stage the run visited."""
+    visited = [s for s in Stage if _phase_spans(ts, s.value, "stage")]
+    for row, stage in enumerate(visited):
+        spans = _phase_spans(ts, stage.value, "stage")
+        ax.broken_barh(
+            [(a, max(b - a, 1e-9)) for a, b in spans], (row - 0.4, 0.8), label=stage.value
+        )
+    ax.set_yticks(range(len(visited)), [s.value for s in visited], fontsize="small")
+    ax.set_ylim(-0.6, max(len(visited), 1) - 0.4)
+    ax.invert_yaxis()
+    ax.set_ylabel("stage")
+    ax.grid(alpha=0.3, axis="x")
 
 
 def plot_tracking(ts: Timeseries, out_dir: str | Path, tolerance_m: float = 0.5) -> list[Path]:
