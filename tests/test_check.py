@@ -95,6 +95,14 @@ def test_check_flags_a_left_out_scenario_specific_key(tmp_path):
     [
         (lambda d: d["sensors"]["optical"].update(outlier_size_m=-1.0), r"outlier_size_m"),
         (lambda d: d["estimator"].update(colour=1), r"estimator\.colour: unknown key"),
+        (lambda d: d["mission"].update(min_confidence=1.5), r"mission\.min_confidence: .*\[0, 1\]"),
+        (lambda d: d["mission"].update(switch_xy_threshold_m=0), r"switch_xy_threshold_m: .*> 0"),
+        (lambda d: d["mission"].update(long_range_offset_m=-2), r"long_range_offset_m: .*>= 0"),
+        (lambda d: d["sensors"]["usbl"].update(outages_s=[[50, 40]]), r"usbl\.outages_s"),
+        (
+            lambda d: d["mpc"]["phases"]["long"]["constraints"].update(depth_margin_m=-0.5),
+            r"long\.constraints\.depth_margin_m: expected a margin >= 0",
+        ),
     ],
 )
 def test_check_rejects_a_bad_file_in_one_line(tmp_path, edit, message):

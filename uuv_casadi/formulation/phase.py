@@ -77,6 +77,11 @@ class ConstraintSpec:
                 value is None or 0 < value < 90, name, f"expected an angle in (0, 90), got {value}"
             )
         require(self.cone_apex_offset_m >= 0, "cone_apex_offset_m", "expected a distance >= 0")
+        require(
+            self.depth_margin_m is None or self.depth_margin_m >= 0,
+            "depth_margin_m",
+            f"expected a margin >= 0 m or null, got {self.depth_margin_m}",
+        )
 
 
 @dataclass(frozen=True)

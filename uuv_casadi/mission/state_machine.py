@@ -91,6 +91,15 @@ class MissionConfig:
     acquire_min_depth_m: float = 1.0
 
     def __post_init__(self) -> None:
+        for name in ("switch_xy_threshold_m", "align_tolerance_m", "success_xy_m", "t_max_s"):
+            require(getattr(self, name) > 0, name, f"expected > 0, got {getattr(self, name)}")
+        for name in ("optical_confident_time_s", "hover_offset_m", "long_range_offset_m"):
+            require(getattr(self, name) >= 0, name, f"expected >= 0, got {getattr(self, name)}")
+        require(
+            0 <= self.min_confidence <= 1,
+            "min_confidence",
+            f"expected a confidence in [0, 1], got {self.min_confidence}",
+        )
         require(self.band_hysteresis_m >= 0, "band_hysteresis_m", "expected >= 0 m")
         require(self.acquire_limit_s > 0, "acquire_limit_s", "expected a positive time (s)")
         require(self.acquire_after_s >= 0, "acquire_after_s", "expected >= 0 s")
