@@ -26,13 +26,14 @@ from uuv_casadi.campaign.summary import summarise, summary_markdown, wilson_inte
 from uuv_casadi.campaign.trials import replay_scenario, run_trial, trial_parameters, trial_scenario
 from uuv_casadi.cli import main
 from uuv_casadi.codegen.compiled import cache_entry, install_cache_entry
+from uuv_casadi.codegen.controller_export import install_sil_program
 from uuv_casadi.errors import ConfigError, UserError
 from uuv_casadi.reporting import mission_metrics
 from uuv_casadi.scenario import load_scenario
 from uuv_casadi.scenario.sampling import TABLE3_CURRENTS, CampaignConfig, CurrentSampling
 from uuv_casadi.scenario.sampling import OpticalFaultSampling as Faults
 from uuv_casadi.simulation.mission_loop import run_mission
-from uuv_casadi.simulation.registry import build_controller
+from uuv_casadi.simulation.registry import build_controller, sil_build
 
 from .conftest import ROOT
 
@@ -484,9 +485,10 @@ def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
     tmp_path, monkeypatch
 ):
     """A worker in an empty folder with its own empty solver cache; the config's folder and
-    the parent's solver cache are deleted right after submission: the campaign completes,
-    its rows equal trials flown in this process, and the worker compiled nothing (no
-    compiler is on its PATH)."""
+    the parent's solver cache are deleted right after submission: the campaign completes
+    with the QLPV-MPC and with the C controller in its own process (SIL), its rows equal
+    trials flown in this process, and the worker compiled nothing (no compiler is on its
+    PATH, no DAQP source in its cache)."""
     dask = _dask_command()
     config_dir = tmp_path / "config"
     config_dir.mkdir()
@@ -503,12 +505,15 @@ def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
     config.write_text(yaml.safe_dump(data, sort_keys=False))
     trials = 3
     columns = trial_columns(load_scenario(config).settings.campaign)
-    local = [run_trial(str(config), i, "qlpv_mpc") for i in range(trials)]  # default cache
+    names = ("qlpv_mpc", "sil")
+    local = {n: [run_trial(str(config), i, n) for i in range(trials)] for n in names}
 
     parent_cache = tmp_path / "parent-solvers"
     controller = build_controller(load_scenario(config), "qlpv_mpc")
     for solver in controller.solvers.values():  # the parent's cache: just these entries
         install_cache_entry(solver.library.parent.name, cache_entry(solver.library), parent_cache)
+    program = sil_build(load_scenario(config))
+    install_sil_program(program.parent.parent.name, program.read_bytes(), parent_cache)
     monkeypatch.setenv("UUV_CASADI_BUILD_DIR", str(parent_cache))
     worker_home = tmp_path / "worker-home"
     worker_home.mkdir()
@@ -534,16 +539,20 @@ def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
 
         out = tmp_path / "out"
         summary = run_campaign(
-            config, trials, ["qlpv_mpc"], out, scheduler=address, progress=False,
+            config, trials, list(names), out, scheduler=address, progress=False,
             on_submitted=delete_everything_shared,
         )  # fmt: skip
     finally:
         cluster.kill()
     assert not config_dir.exists() and not parent_cache.exists()
-    assert summary["controllers"]["qlpv_mpc"]["errors"] == 0, (tmp_path / "worker.log").read_text()
+    for name in names:
+        assert summary["controllers"][name]["errors"] == 0, (tmp_path / "worker.log").read_text()
     rows = sorted(TrialLog(out / "trials.csv", columns).read(), key=lambda r: r["trial"])
-    assert [r["trial"] for r in rows] == list(range(trials))
-    for row, expected in zip(rows, local, strict=True):
+    flown = [(r["controller"], r["trial"]) for r in rows]
+    assert sorted(flown) == sorted((n, i) for n in names for i in range(trials))
+    expected_rows = {(r["controller"], r["trial"]): r for n in names for r in local[n]}
+    for row in rows:
+        expected = expected_rows[row["controller"], row["trial"]]
         for key, value in expected.items():
             if key in ("wall_time_s", "solve_ms_median", "solve_ms_p99", "trajectory"):
                 continue  # timings, and what only a failed trial's file holds
@@ -552,6 +561,7 @@ def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
             else:
                 assert row[key] == value, key
     assert any(name.startswith("plant_grid_") for name in shipped)  # solvers and plant
+    assert any(name.startswith("sil-") for name in shipped)  # and the SIL program
     assert sorted(p.name for p in worker_cache.iterdir() if p.is_dir()) == shipped
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uuv_casadi.codegen.controller_export import sil_program
+from uuv_casadi.codegen.controller_export import sil_key, sil_program
 from uuv_casadi.codegen.example import make
 from uuv_casadi.controller.interface import (
     ControllerKind,
@@ -299,3 +299,23 @@ def test_the_aarch64_build_under_qemu_gives_the_same_commands(program, recorded)
     finally:
         host.close()
         arm.close()
+
+
+def test_the_program_is_found_by_its_key_without_a_compiler(
+    program, scenario, qp_solvers, monkeypatch
+):
+    """A built program is found again from the solvers alone, whatever config path names
+    it and with no compiler on PATH (what a Dask worker without one relies on); another
+    horizon is another program."""
+    monkeypatch.setenv("PATH", "")
+    again = sil_program(qp_solvers, scenario.vehicle, scenario.mpc.with_lag, "elsewhere.yaml")
+    assert again == program
+    with_lag = scenario.mpc.with_lag
+    assert sil_key(qp_solvers, scenario.vehicle, not with_lag) != sil_key(
+        qp_solvers, scenario.vehicle, with_lag
+    )
+    longer = dataclasses.replace(scenario.mpc.phases[Phase.SHORT], horizon=61)
+    other = {**qp_solvers, Phase.SHORT: dataclasses.replace(qp_solvers[Phase.SHORT], spec=longer)}
+    assert sil_key(other, scenario.vehicle, with_lag) != sil_key(
+        qp_solvers, scenario.vehicle, with_lag
+    )

@@ -1,8 +1,10 @@
 """What a campaign ships to its workers, so that a worker needs no shared file system.
 
 A `Shipment` holds the resolved scenario (data, not paths: its vehicle and mother-ship
-parameters are already loaded) and the compiled solver libraries of the campaign's MPC
-controllers as bytes (whole content-hashed cache entries). The parent builds it once; Dask
+parameters are already loaded), the compiled solver libraries of the campaign's MPC
+controllers as bytes (whole content-hashed cache entries) and, for the SIL controller, the
+`uuv_sil` program (found on the worker by its content key, so it needs neither a compiler
+nor DAQP's sources there). The parent builds it once; Dask
 moves it to each worker once; a worker installs the solvers into its own cache
 ($UUV_CASADI_BUILD_DIR or its default) the first time it runs a trial, and then builds its
 controllers exactly as the parent would, loading instead of compiling. A worker whose C
@@ -18,10 +20,11 @@ from pathlib import Path
 
 from uuv_casadi.codegen.cache import build_root
 from uuv_casadi.codegen.compiled import cache_entry, install_cache_entry
+from uuv_casadi.codegen.controller_export import install_sil_program
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.mission_loop import plant_integrator, sensor_ticks
-from uuv_casadi.simulation.registry import build_controller
+from uuv_casadi.simulation.registry import build_controller, sil_build
 
 
 @dataclass(frozen=True)
@@ -31,17 +34,22 @@ class Shipment:
 
     scenario: Scenario
     solvers: dict[str, dict[str, bytes]] = field(default_factory=dict)
+    programs: dict[str, bytes] = field(default_factory=dict)  # cache folder -> uuv_sil
 
 
 def pack(scenario: Scenario, controllers: Sequence[str]) -> Shipment:
     """Build each controller once here (compiling its solvers into this process's cache if
     needed), and the plant's integrator for each of its control periods, and ship the cache
-    entries they were loaded from (the SIL program is built by each worker itself)."""
+    entries they were loaded from, and the SIL program."""
     libraries: list[Path] = []
     periods: set[float] = set()
+    programs: dict[str, bytes] = {}
     for name in controllers:
         if ControllerKind(name) is ControllerKind.SIL:
-            continue  # its own process, built by each worker
+            program = sil_build(scenario)  # its own process: the program, not a library
+            programs[program.parent.parent.name] = program.read_bytes()
+            periods |= {spec.dt for spec in scenario.mpc.phases.values()}
+            continue
         controller = build_controller(scenario, ControllerKind(name))
         solvers = getattr(controller, "solvers", {})  # the MPCs' phases; the PID's one period
         libraries += [s.library for s in solvers.values() if s.library is not None]
@@ -51,7 +59,8 @@ def pack(scenario: Scenario, controllers: Sequence[str]) -> Shipment:
     for dt in sorted(periods):
         plant.grid_function(dt, sensor_ticks(dt, tick))
     libraries += plant.libraries()
-    return Shipment(scenario, {lib.parent.name: cache_entry(lib) for lib in libraries})
+    entries = {lib.parent.name: cache_entry(lib) for lib in libraries}
+    return Shipment(scenario, entries, programs)
 
 
 _installed: set[tuple[Path, str]] = set()
@@ -59,12 +68,16 @@ _lock = threading.Lock()
 
 
 def unpack(shipment: Shipment) -> Scenario:
-    """Install the shipped solvers into this process's cache (once per process and
-    folder); returns the scenario."""
+    """Install the shipped solvers and programs into this process's cache (once per
+    process and folder); returns the scenario."""
     root = build_root()
     with _lock:
         for name, files in shipment.solvers.items():
             if (root, name) not in _installed:
                 install_cache_entry(name, files, root)
+                _installed.add((root, name))
+        for name, program in shipment.programs.items():
+            if (root, name) not in _installed:
+                install_sil_program(name, program, root)
                 _installed.add((root, name))
     return shipment.scenario

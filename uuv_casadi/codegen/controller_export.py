@@ -18,7 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from uuv_casadi.codegen.cache import build_root, content_key, file_sha256
-from uuv_casadi.codegen.compiler import find_compiler
+from uuv_casadi.codegen.compiled import solver_key
+from uuv_casadi.codegen.compiler import compiler_name, find_compiler
+from uuv_casadi.codegen.daqp_source import DAQP_SDIST_SHA256
 from uuv_casadi.codegen.example import make
 from uuv_casadi.codegen.export import export_solvers
 from uuv_casadi.codegen.generate import step_work_sizes, templates_dir
@@ -34,6 +36,7 @@ RUNTIME_FILES = ("uuv_controller.h", "uuv_controller.c", "uuv_sil.c")
 #: DAQP's files the step links (api.c, bnb.c and daqp_prox.c are never called).
 DAQP_LINKED = ("auxiliary.c", "daqp.c", "factorization.c", "utils.c")
 SIL_PROGRAM = "uuv_sil"
+SIL_PREFIX = "sil-"  # the program's cache folder: sil-<sil_key>
 
 _MAKEFILE = """\
 # The controller runtime and the SIL program, written by `uuv-casadi codegen`.
@@ -176,34 +179,63 @@ def write_controller(
     return folder
 
 
+def sil_key(solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag: bool) -> str:
+    """The content key of the `uuv_sil` program of these solvers, computed without writing
+    the export: each phase's spec and expression graph, the runtime's generated
+    configuration, every template, the generator's own source, DAQP's pinned sdist and
+    the compiler's name (so a shipped program is found with no compiler, and no DAQP
+    source, on the machine)."""
+    n_thrusters = allocation_pinv(vehicle.thrusters).shape[0]
+    templates = templates_dir()
+    return content_key(
+        sorted((phase.value, repr(s.spec), solver_key(s)) for phase, s in solvers.items()),
+        _config_header(solvers, with_lag, n_thrusters),
+        _config_source(solvers, vehicle, with_lag),
+        sorted((str(p.relative_to(templates)), file_sha256(p)) for p in templates.rglob("*")
+               if p.is_file()),
+        sorted((p.name, file_sha256(p)) for p in Path(__file__).parent.glob("*.py")),
+        DAQP_SDIST_SHA256,
+        compiler_name(),
+    )  # fmt: skip
+
+
 def sil_program(
     solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag: bool, config: str
 ) -> Path:
-    """The `uuv_sil` program of these solvers, built once per content hash into the build
+    """The `uuv_sil` program of these solvers, built once per `sil_key` into the build
     cache (phases, DAQP's sources and the runtime, exactly as `uuv-casadi codegen` writes
-    them)."""
+    them; `config` names the scenario in the export's comments)."""
     root = build_root()
+    folder = root / f"{SIL_PREFIX}{sil_key(solvers, vehicle, with_lag)}"
+    program = folder / "controller" / SIL_PROGRAM
+    if program.is_file():
+        return program
+    find_compiler()  # a clear error before anything is written
     root.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".sil-", dir=root))  # one per concurrent build
-    keys = {phase: "sil" for phase in solvers}
-    export_solvers(solvers, staging, config, keys)
-    runtime = write_controller(staging, solvers, vehicle, with_lag)
-    digest = content_key(
-        sorted(
-            (str(p.relative_to(staging)), file_sha256(p))
-            for p in staging.rglob("*")
-            if (p.is_file() and p.suffix in (".c", ".h")) or p.name == "Makefile"
-        ),
-        find_compiler(),
-    )
-    folder = root / f"sil-{digest}"
-    program = folder / "controller" / SIL_PROGRAM
-    if not program.is_file():
-        make(runtime, SIL_PROGRAM)
+    try:
+        export_solvers(solvers, staging, config, {phase: "sil" for phase in solvers})
+        make(write_controller(staging, solvers, vehicle, with_lag), SIL_PROGRAM)
         try:
             os.replace(staging, folder)
         except OSError:  # another process finished the same build first
             if not program.is_file():
                 raise
-    shutil.rmtree(staging, ignore_errors=True)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     return program
+
+
+def install_sil_program(name: str, program: bytes, root: Path | None = None) -> Path:
+    """Put a shipped `uuv_sil` (the bytes of cache folder `name`'s program) into this
+    process's build cache, atomically, unless it is there; returns its path."""
+    if not name.startswith(SIL_PREFIX) or Path(name).name != name:
+        raise ValueError(f"not a SIL program's cache folder: {name!r}")
+    target = (root or build_root()) / name / "controller" / SIL_PROGRAM
+    if not target.is_file():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        partial = target.with_name(f".{SIL_PROGRAM}-{os.getpid()}")
+        partial.write_bytes(program)
+        partial.chmod(0o755)
+        os.replace(partial, target)
+    return target

@@ -7,6 +7,7 @@ object with the `Controller` protocol), and one `@register` builder here.
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 from uuv_casadi.codegen.compiled import compiled_solver
 from uuv_casadi.codegen.controller_export import sil_program
@@ -93,7 +94,12 @@ def _nmpc(scenario: Scenario, execution: Execution) -> Controller:
 def _sil(scenario: Scenario, execution: Execution) -> Controller:
     """The QLPV-MPC as the C runtime in its own process (`uuv_sil`, built once per
     content hash from the same export `uuv-casadi codegen` writes)."""
+    program = sil_build(scenario)
+    return SilController(program, tuple(scenario.mpc.phases), log=program.parent / "uuv_sil.log")
+
+
+def sil_build(scenario: Scenario) -> Path:
+    """The scenario's `uuv_sil` program (from the cache, built if missing)."""
     mpc = scenario.mpc
     solvers = build_phase_solvers(scenario.vehicle, mpc)
-    program = sil_program(solvers, scenario.vehicle, mpc.with_lag, str(scenario.path))
-    return SilController(program, tuple(solvers), log=program.parent / "uuv_sil.log")
+    return sil_program(solvers, scenario.vehicle, mpc.with_lag, str(scenario.path))
