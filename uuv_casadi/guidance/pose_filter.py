@@ -16,8 +16,10 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
+import casadi as ca
 import numpy as np
 
+from uuv_casadi.buffered import BufferedCall
 from uuv_casadi.config import require, require_range
 from uuv_casadi.frames import wrap_angle
 
@@ -122,6 +124,73 @@ def _cv_model(dt: float, n_axes: int, acc_noise: float) -> tuple[np.ndarray, np.
     return f, q
 
 
+def _cv_symbolic(dt: ca.SX, n_axes: int, acc_noise: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """`_cv_model` in CasADi symbols (F and Q of n_axes constant-velocity axes)."""
+    eye, zero = ca.SX.eye(n_axes), ca.SX.zeros(n_axes, n_axes)
+    f = ca.blockcat([[eye, dt * eye], [zero, eye]])
+    a = acc_noise**2
+    q = a * ca.blockcat([[dt**3 / 3 * eye, dt**2 / 2 * eye], [dt**2 / 2 * eye, dt * eye]])
+    return f, q
+
+
+def _joseph_symbolic(p: ca.SX, k: ca.SX, r: ca.SX) -> ca.SX:
+    """Joseph-form covariance update for a measurement of the first k.shape[1] states:
+    (I - K H) P (I - K H)' + K R K' with H = [I 0] (symmetric and positive whatever the
+    gain's round-off)."""
+    a = ca.SX.eye(p.shape[0]) - ca.horzcat(k, ca.SX.zeros(p.shape[0], p.shape[0] - k.shape[1]))
+    return a @ p @ a.T + k @ r @ k.T
+
+
+def _wrap_symbolic(angle: ca.SX) -> ca.SX:
+    """`wrap_angle` in CasADi symbols: [-pi, pi)."""
+    return angle - 2 * math.pi * ca.floor((angle + math.pi) / (2 * math.pi))
+
+
+#: The fusion kernel's packed input: state, covariance (column-major), heading state and
+#: covariance, the step to the fix, the fix's position, noise and heading, the noise levels.
+_FUSION_IN = {"x": 6, "p": 36, "h": 2, "ph": 4, "dt": 1, "z": 3, "sigma": 1,
+              "heading": 1, "hs": 1, "q": 1, "qh": 1}  # fmt: skip
+
+
+@functools.cache
+def _fusion_function() -> ca.Function:
+    """One fix's arithmetic as one CasADi Function (built once per process): the
+    prediction over dt, the innovation's squared Mahalanobis distances (position; heading
+    as its innovation and variance), and the Joseph-form update of both filters. The
+    filter decides what to keep (gating, restarts) in Python."""
+    args = ca.SX.sym("args", sum(_FUSION_IN.values()))
+    parts, start = {}, 0
+    for name, size in _FUSION_IN.items():
+        parts[name], start = args[start : start + size], start + size
+    x, p = parts["x"], ca.reshape(parts["p"], 6, 6)
+    h, ph = parts["h"], ca.reshape(parts["ph"], 2, 2)
+    f, q = _cv_symbolic(parts["dt"], 3, parts["q"])
+    fh, qh = _cv_symbolic(parts["dt"], 1, parts["qh"])
+    x, p = f @ x, f @ p @ f.T + q
+    h = fh @ h
+    h = ca.vertcat(_wrap_symbolic(h[0]), h[1])
+    ph = fh @ ph @ fh.T + qh
+    r = parts["sigma"] ** 2 * ca.SX.eye(3)
+    y = parts["z"] - x[:3]
+    s_inv = ca.inv(p[:3, :3] + r)
+    d2 = ca.dot(y, s_inv @ y)
+    yh = _wrap_symbolic(parts["heading"] - h[0])
+    sh = ph[0, 0] + parts["hs"] ** 2
+    k = p[:, :3] @ s_inv
+    kh = ph[:, 0] / sh
+    h_new = h + kh * yh
+    updated = ca.vertcat(
+        x + k @ y, ca.vec(_joseph_symbolic(p, k, r)),
+        ca.vertcat(_wrap_symbolic(h_new[0]), h_new[1]),
+        ca.vec(_joseph_symbolic(ph, kh, parts["hs"] ** 2)),
+    )  # fmt: skip
+    predicted = ca.vertcat(x, ca.vec(p), h, ca.vec(ph))
+    return ca.Function(
+        "pose_fusion", [args], [predicted, ca.vertcat(d2, yh, sh), updated],
+        ["args"], ["predicted", "gate", "updated"],
+    )  # fmt: skip
+
+
 class PoseFilter:
     """Constant-velocity Kalman filter on one point's position and heading.
 
@@ -144,6 +213,7 @@ class PoseFilter:
         self._consecutive_rejected = 0
         self._history: list[tuple[PositionFix, float, float | None, tuple]] = []
         self._nis: list[tuple[float, int]] = []  # (y' S^-1 y, dof) of each accepted fix
+        self._kernel: BufferedCall | None = None  # `_fusion_function`, on this filter's buffers
         self.n_late = 0  # fixes fused at their (earlier) measurement time
         self.n_too_old = 0  # fixes measured before the kept history: dropped
         self.n_accepted = 0
@@ -278,16 +348,10 @@ class PoseFilter:
             self._restart(fix, z, sigma, hs)
             self.n_accepted += count
             return True
-        self.predict(fix.t)
-        r = sigma**2 * np.eye(3)
-        y = z - self._x[:3]
-        s = self._p[:3, :3] + r
-        s_inv = np.linalg.inv(s)
-        d2 = float(y @ s_inv @ y)
+        predicted, (d2, yh, sh), updated = self._fusion(fix, z, sigma, hs)
+        self._take(predicted, max(self._t, fix.t))
         use_heading = fix.heading_rad is not None and self._h is not None
         if use_heading:
-            yh = wrap_angle(fix.heading_rad - self._h[0])
-            sh = self._ph[0, 0] + hs**2
             d2 += yh**2 / sh
         if cfg.gating and d2 > cfg.gate_sigma**2:
             starved = self._last_fix_time is not None and (
@@ -301,21 +365,45 @@ class PoseFilter:
             self.n_rejected += count
             return False
         if count:
-            self._nis.append((d2, 4 if use_heading else 3))
-        k = self._p[:, :3] @ s_inv
-        self._x = self._x + k @ y
-        self._p = _joseph(self._p, k, r)
-        if use_heading:
-            kh = self._ph[:, 0] / sh
-            self._h = self._h + kh * yh
-            self._h[0] = wrap_angle(self._h[0])
-            self._ph = _joseph(self._ph, kh[:, None], np.array([[hs**2]]))
-        elif fix.heading_rad is not None:
+            self._nis.append((float(d2), 4 if use_heading else 3))
+        self._take(updated, self._t, heading=use_heading)
+        if not use_heading and fix.heading_rad is not None:
             self._start_heading(fix.heading_rad, hs)
         self._consecutive_rejected = 0
         self._last_fix_time = fix.t
         self.n_accepted += count
         return True
+
+    def _fusion(
+        self, fix: PositionFix, z: np.ndarray, sigma: float, hs: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(predicted, [d2, heading innovation, its variance], updated) of `fix` from the
+        filter's state (`_fusion_function`; packed x, P, h, Ph)."""
+        call = self._kernel
+        if call is None:
+            call = self._kernel = BufferedCall(_fusion_function())
+        args = call.inputs
+        args[0:6], args[6:42] = self._x, self._p.ravel(order="F")
+        if self._h is not None:
+            args[42:44], args[44:48] = self._h, self._ph.ravel(order="F")
+        args[48] = max(0.0, fix.t - self._t)
+        args[49:52], args[52] = z, sigma
+        args[53] = 0.0 if fix.heading_rad is None else fix.heading_rad
+        args[54], args[55], args[56] = (
+            hs,
+            self.config.process_noise_acc,
+            self.config.heading_process_noise_acc,
+        )
+        out = call.run()
+        return out["predicted"].copy(), out["gate"].tolist(), out["updated"].copy()
+
+    def _take(self, packed: np.ndarray, t: float, heading: bool = True) -> None:
+        """Set the state from a packed kernel output at time t (the heading filter's only
+        if it runs and `heading`)."""
+        self._x, self._p = packed[0:6], packed[6:42].reshape(6, 6, order="F")
+        if self._h is not None and heading:
+            self._h, self._ph = packed[42:44], packed[44:48].reshape(2, 2, order="F")
+        self._t = t
 
     def _restart(self, fix: PositionFix, z: np.ndarray, sigma: float, hs: float) -> None:
         """(Re)start on one fix, at rest: a velocity learned before a jump is not evidence
@@ -367,17 +455,3 @@ def _valid(fix: PositionFix, sigma: float, heading_sigma: float | None) -> bool:
     if heading_sigma is not None:
         noise = noise and math.isfinite(heading_sigma) and heading_sigma > 0
     return finite and noise
-
-
-def _eye(n: int) -> np.ndarray:
-    return _EYES[n].copy() if n in _EYES else np.eye(n)
-
-
-_EYES = {n: np.eye(n) for n in (2, 6)}
-
-
-def _joseph(p: np.ndarray, k: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Joseph-form covariance update for a measurement of the first k.shape[1] states."""
-    a = _eye(p.shape[0])
-    a[:, : k.shape[1]] -= k  # I - K H with H = [I 0]
-    return a @ p @ a.T + k @ r @ k.T
