@@ -55,6 +55,10 @@ def main() -> None:
                 "--controller", "qlpv_mpc", "--workers", "2", "--quiet", "--out",
                 str(out / "campaign"),
             ],
+            "suite (seed 0, 2 workers)": [
+                *cli, "suite", "--seeds", "0", "--workers", "2", "--quiet", "--out",
+                str(out / "suite"),
+            ],
         }  # fmt: skip
         print("| command | exit | wall [s] | peak RSS [MB] |")
         print("| --- | --- | --- | --- |")
