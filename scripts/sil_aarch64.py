@@ -58,7 +58,9 @@ def main() -> None:
             scenario, settings=dataclasses.replace(scenario.settings, simulation=sim)
         )
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
-    host = sil_program(solvers, scenario.vehicle, scenario.mpc.with_lag, args.config)
+    host = sil_program(
+        solvers, scenario.vehicle, scenario.mpc.with_lag, args.config, with_sources=True
+    )
     program = aarch64_program(host)
     controller = SilController(program, tuple(solvers), runner=("qemu-aarch64",), timeout_s=30.0)
     try:

@@ -568,6 +568,22 @@ def test_a_late_fix_is_fused_where_it_belongs() -> None:
     assert not stale.update(fixes[2], 0.03) and stale.n_too_old == 1  # older than its history
 
 
+def test_a_filter_pickles_mid_run_and_goes_on_identically() -> None:
+    """A filter is plain data (its CasADi kernel's buffers are dropped and rebuilt): a copy
+    taken after 20 fixes fuses the next 20 exactly like the original."""
+    import pickle
+
+    fixes = _fixes(40)
+    original = PoseFilter(EstimatorConfig())
+    for fix in fixes[:20]:
+        original.update(fix, 0.03)
+    copy = pickle.loads(pickle.dumps(original))
+    for fix in fixes[20:]:
+        assert original.update(fix, 0.03) == copy.update(fix, 0.03)
+    np.testing.assert_array_equal(copy.position, original.position)
+    np.testing.assert_array_equal(copy.covariance, original.covariance)
+
+
 def test_a_restart_starts_at_rest_and_a_starved_gate_restarts_early() -> None:
     est = PoseFilter(EstimatorConfig(reacquire_after=100, reacquire_after_s=2.0))
     moving = [PositionFix(0.2 * k, FixSource.OPTICAL, np.array([0.5 * 0.2 * k, 0, 0]), None, 0.9)

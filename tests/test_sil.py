@@ -38,7 +38,8 @@ REL = 1e-9
 
 @pytest.fixture(scope="module")
 def program(scenario, qp_solvers) -> Path:
-    return sil_program(qp_solvers, scenario.vehicle, scenario.mpc.with_lag, str(PAPER))
+    vehicle, with_lag = scenario.vehicle, scenario.mpc.with_lag
+    return sil_program(qp_solvers, vehicle, with_lag, str(PAPER), with_sources=True)
 
 
 def sil(program: Path, **kwargs) -> SilController:

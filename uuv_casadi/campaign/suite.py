@@ -83,6 +83,8 @@ def run_suite(
         raise UserError(f"--workers: expected a positive number of workers, got {workers}")
     scenarios = {f.stem: load_scenario(f) for f in files}  # a malformed file fails here
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out: {out} is a file; expected a folder (or a new name)")
     out.mkdir(parents=True, exist_ok=True)
     log = TrialLog(out / SUITE_CSV, COLUMNS)
     log.path.unlink(missing_ok=True)  # a suite is flown whole: no resume
@@ -93,19 +95,32 @@ def run_suite(
             name: client.scatter(pack(scenario, [controller]), broadcast=True, hash=False)
             for name, scenario in scenarios.items()
         }
-        futures = [
-            client.submit(fly_scenario, shipped[name], name, controller, seed, pure=False)
+        futures = {
+            client.submit(
+                fly_scenario, shipped[name], name, controller, seed, pure=False, retries=1
+            ): (name, seed)
             for name in scenarios
             for seed in seeds
-        ]
+        }
         bar = tqdm(total=len(futures), unit="flight", desc="suite", disable=not progress)
         try:
-            for future in distributed.as_completed(futures):
-                append(future.result())
+            for future in distributed.as_completed(list(futures)):
+                name, seed = futures.pop(future)
+                try:
+                    row = future.result()
+                except Exception as exc:  # the task died (e.g. its worker, twice)
+                    row = {"scenario": name, "seed": seed, "controller": controller}
+                    row.update(error_fields(exc, None))
+                append(row)
                 bar.update(1)
         finally:
             bar.close()
-    rows = sorted(log.read(), key=lambda r: (list(scenarios).index(r["scenario"]), r["seed"]))
+            if futures:
+                client.cancel(list(futures))
+    order = list(scenarios)
+    rows = sorted(log.read(), key=lambda r: (order.index(r["scenario"]), r["seed"]))
+    for row in rows:  # titles from the files (the CSV reader would turn "1e3" into a number)
+        row["title"] = scenarios[row["scenario"]].settings.title or row["scenario"]
     (out / SUITE_MD).write_text(markdown_table(suite_table(rows)) + "\n")
     return rows
 

@@ -13,6 +13,8 @@ import enum
 import hashlib
 import json
 import os
+import platform
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -34,11 +36,13 @@ def _plain(value: Any) -> Any:
 
 
 def content_key(*parts: Any) -> str:
-    """SHA-256 (hex, 16 chars) of the canonical JSON of `parts` plus the tool versions."""
+    """SHA-256 (hex, 16 chars) of the canonical JSON of `parts` plus the tool versions and
+    the machine (a shipped build is found only where it runs)."""
     payload = {
         "parts": [_plain(p) for p in parts],
         "uuv_casadi": uuv_casadi.__version__,
         "casadi": ca.__version__,
+        "machine": [platform.machine(), sys.platform],
     }
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]

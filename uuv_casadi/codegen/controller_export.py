@@ -37,6 +37,7 @@ RUNTIME_FILES = ("uuv_controller.h", "uuv_controller.c", "uuv_sil.c")
 DAQP_LINKED = ("auxiliary.c", "daqp.c", "factorization.c", "utils.c")
 SIL_PROGRAM = "uuv_sil"
 SIL_PREFIX = "sil-"  # the program's cache folder: sil-<sil_key>
+_MAKE_VARIABLES = ("CFLAGS", "LDFLAGS", "AR")  # the export's Makefile takes them from the env
 
 _MAKEFILE = """\
 # The controller runtime and the SIL program, written by `uuv-casadi codegen`.
@@ -182,9 +183,9 @@ def write_controller(
 def sil_key(solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag: bool) -> str:
     """The content key of the `uuv_sil` program of these solvers, computed without writing
     the export: each phase's spec and expression graph, the runtime's generated
-    configuration, every template, the generator's own source, DAQP's pinned sdist and
-    the compiler's name (so a shipped program is found with no compiler, and no DAQP
-    source, on the machine)."""
+    configuration, every template, the generator's own source, DAQP's pinned sdist, the
+    compiler's name, the build variables the Makefile reads and (`content_key`) the
+    machine: a shipped program is found with no compiler and no DAQP source there."""
     n_thrusters = allocation_pinv(vehicle.thrusters).shape[0]
     templates = templates_dir()
     return content_key(
@@ -196,21 +197,28 @@ def sil_key(solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag:
         sorted((p.name, file_sha256(p)) for p in Path(__file__).parent.glob("*.py")),
         DAQP_SDIST_SHA256,
         compiler_name(),
+        [os.environ.get(name, "") for name in _MAKE_VARIABLES],
     )  # fmt: skip
 
 
 def sil_program(
-    solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag: bool, config: str
+    solvers: dict[Phase, PhaseSolver],
+    vehicle: VehicleParams,
+    with_lag: bool,
+    config: str,
+    with_sources: bool = False,
 ) -> Path:
     """The `uuv_sil` program of these solvers, built once per `sil_key` into the build
     cache (phases, DAQP's sources and the runtime, exactly as `uuv-casadi codegen` writes
-    them; `config` names the scenario in the export's comments)."""
+    them; `config` names the scenario in the export's comments). A program shipped to
+    this machine has no export beside it; `with_sources` rebuilds such a folder whole."""
     root = build_root()
     folder = root / f"{SIL_PREFIX}{sil_key(solvers, vehicle, with_lag)}"
     program = folder / "controller" / SIL_PROGRAM
-    if program.is_file():
+    if program.is_file() and (not with_sources or (program.parent / "Makefile").is_file()):
         return program
     find_compiler()  # a clear error before anything is written
+    shutil.rmtree(folder, ignore_errors=True)  # incomplete (a dead install, `make clean`)
     root.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".sil-", dir=root))  # one per concurrent build
     try:
@@ -235,7 +243,10 @@ def install_sil_program(name: str, program: bytes, root: Path | None = None) -> 
     if not target.is_file():
         target.parent.mkdir(parents=True, exist_ok=True)
         partial = target.with_name(f".{SIL_PROGRAM}-{os.getpid()}")
-        partial.write_bytes(program)
-        partial.chmod(0o755)
-        os.replace(partial, target)
+        try:
+            partial.write_bytes(program)
+            partial.chmod(0o755)
+            os.replace(partial, target)
+        finally:
+            partial.unlink(missing_ok=True)
     return target

@@ -221,6 +221,10 @@ class PoseFilter:
         self.n_reacquired = 0
         self.n_invalid = 0
 
+    def __getstate__(self) -> dict:
+        """Plain data: the kernel's buffers do not pickle (rebuilt on the next fix)."""
+        return {**self.__dict__, "_kernel": None}
+
     @property
     def initialised(self) -> bool:
         return self._t is not None

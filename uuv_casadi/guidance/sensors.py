@@ -94,10 +94,11 @@ class UsblConfig:
     def __post_init__(self) -> None:
         require(self.rate_hz > 0, "rate_hz", "expected a positive rate")
         for start, end in self.outages_s:
+            window = [start, end]
             require(
                 0 <= start < end,
                 "outages_s",
-                f"expected windows [start, end] with 0 <= start < end (s), got {[start, end]}",
+                f"expected windows [start, end] s with 0 <= start < end, got {window}",
             )
         require(
             0 <= self.processing_latency_s <= 10.0,

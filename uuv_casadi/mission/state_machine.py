@@ -183,7 +183,7 @@ class Setpoint:
 
     vertical_offset_m: float | None
     hold_depth: bool = False
-    climb: bool = False  # ACQUIRE without an estimate: climb towards acoustic coverage
+    climb: bool = False  # ACQUIRE: climb towards coverage (used while there is no estimate)
 
 
 class MissionStateMachine:

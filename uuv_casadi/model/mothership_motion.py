@@ -320,13 +320,13 @@ class DriftingTrajectory(MothershipTrajectory):
         return 2.0 * math.pi * tt / self._m.period_s + self._m.phase_rad
 
     def _way(self, tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Distance made good through the water [m] north and east since t = 0:
-        the integral of U [cos, sin](psi0 + r t)."""
+        """Distance made good through the water [m] north and east since t = 0: the
+        integral of U [cos, sin](psi0 + r t), the chord 2 U sin(r t / 2) / r along the
+        mean heading psi0 + r t / 2 (exact, and well conditioned as r -> 0)."""
         u, psi0, r = self._m.speed_m_s, self._psi0, self._r
-        if r == 0.0:
-            return u * tt * math.cos(psi0), u * tt * math.sin(psi0)
-        psi = psi0 + r * tt
-        return u / r * (np.sin(psi) - math.sin(psi0)), -u / r * (np.cos(psi) - math.cos(psi0))
+        chord = u * tt * np.sinc(r * tt / (2.0 * math.pi))  # 2 u sin(r t / 2) / r, any r
+        mid = psi0 + r * tt / 2.0
+        return chord * np.cos(mid), chord * np.sin(mid)
 
     def poses(self, times: np.ndarray) -> np.ndarray:
         tt, m = np.asarray(times, dtype=float).reshape(-1), self._m

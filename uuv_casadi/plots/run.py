@@ -72,8 +72,8 @@ def _shade_close_range(ax: Axes, ts: Timeseries, label: bool = False) -> None:
 def tracking_figure(ts: Timeseries, tolerance_m: float = 0.5) -> Figure:
     """x, y, depth and heading of the UUV (truth, estimate), its reference and the mother
     ship (truth and the UUV's estimate of it), then the rod tip's error from the fork
-    (horizontal and vertical) against the docking tolerance, and the mission's stages in
-    a strip below, close range shaded throughout: a reference that follows a
+    (horizontal and vertical) against the docking tolerance, close range shaded, and the
+    mission's stages in a strip below: a reference that follows a
     wrong ship estimate shows as the two ship lines parting, not as a controller fault."""
     fig = Figure(figsize=(10, 12), layout="constrained")
     axes = fig.subplots(6, 1, sharex=True, height_ratios=[3, 3, 3, 3, 3, 1.2])

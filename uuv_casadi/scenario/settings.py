@@ -146,7 +146,11 @@ class ScenarioFile:
     title: str = ""  # one line naming the scenario in suite tables (default: the file's stem)
 
     def __post_init__(self) -> None:
-        require(len(self.title) <= 80 and "\n" not in self.title, "title", "expected one line")
+        require(
+            len(self.title) <= 80 and not {"\n", "|"} & set(self.title),
+            "title",
+            "expected one line of at most 80 characters, without '|' (a table's separator)",
+        )
 
 
 @dataclass(frozen=True)
