@@ -15,6 +15,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "uuv_casadi.config",
             "uuv_casadi.frames",
             "uuv_casadi.buffered",
+            "uuv_casadi.memo",
         ),
     ),
     ("model", ("uuv_casadi.model",)),

@@ -212,7 +212,8 @@ def sensor_ticks(dt: float, tick_s: float) -> int:
 def plant_integrator(scenario: Scenario) -> PlantIntegrator:
     """The scenario's plant integrator (compiled when its backend is C)."""
     sim, backend = scenario.settings.simulation, scenario.settings.controllers.qlpv_backend
-    return PlantIntegrator(build_plant(scenario.vehicle), sim.plant_step_s, backend is Execution.C)
+    compiled, name = backend is Execution.C, repr(scenario.vehicle)
+    return PlantIntegrator(build_plant(scenario.vehicle), sim.plant_step_s, compiled, name)
 
 
 def run_mission(

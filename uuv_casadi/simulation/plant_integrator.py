@@ -18,20 +18,32 @@ import casadi as ca
 import numpy as np
 
 from uuv_casadi.buffered import BufferedCall
+from uuv_casadi.codegen.cache import build_root
 from uuv_casadi.codegen.compiled import compiled_function
 from uuv_casadi.codegen.compiler import CodegenError, compiler_available
+from uuv_casadi.memo import BuildCache
 from uuv_casadi.model.plant import PlantModel
+
+#: Compiled grids by (plant, step, backend, cache folder, grid), kept per process.
+_GRIDS: BuildCache[tuple[ca.Function, Path | None]] = BuildCache(16)
 
 
 class PlantIntegrator:
     """x(t + dt) for a ramped thrust command; one Function per grid, built once."""
 
-    def __init__(self, plant: PlantModel, max_step_s: float = 0.02, compiled: bool = False):
+    def __init__(
+        self,
+        plant: PlantModel,
+        max_step_s: float = 0.02,
+        compiled: bool = False,
+        cache_key: str | None = None,
+    ):
         if not max_step_s > 0:
             raise ValueError(f"max_step_s must be positive, got {max_step_s}")
         self.plant = plant
         self.max_step_s = max_step_s
         self.compiled = compiled
+        self.cache_key = cache_key  # names the plant: its grids are then kept per process
         self._grids: dict[tuple[int, int], BufferedCall] = {}
         self._libraries: list[Path] = []
 
@@ -47,17 +59,29 @@ class PlantIntegrator:
     def _grid(self, steps: int, outputs: int) -> BufferedCall:
         key = (steps, outputs)
         if key not in self._grids:
-            function = self._build(steps, outputs)
-            if self.compiled:
-                try:
-                    function, library = compiled_function(function)
-                    self._libraries.append(library)
-                except CodegenError:
-                    if compiler_available():
-                        raise
-                    # no compiler and nothing cached: the same graph in the VM
-            self._grids[key] = BufferedCall(function)
+            if self.cache_key is None:
+                function, library = self._function(steps, outputs)
+            else:
+                name = repr((self.cache_key, self.max_step_s, self.compiled, str(build_root())))
+                function, library = _GRIDS.get(
+                    f"{name} {steps}x{outputs}", lambda: self._function(steps, outputs)
+                )
+            if library is not None:
+                self._libraries.append(library)
+            self._grids[key] = BufferedCall(function)  # this integrator's own buffers
         return self._grids[key]
+
+    def _function(self, steps: int, outputs: int) -> tuple[ca.Function, Path | None]:
+        """The grid's Function, compiled (with its library) when asked and possible."""
+        function = self._build(steps, outputs)
+        if self.compiled:
+            try:
+                return compiled_function(function)
+            except CodegenError:
+                if compiler_available():
+                    raise
+                # no compiler and nothing cached: the same graph in the VM
+        return function, None
 
     def _build(self, steps: int, outputs: int) -> ca.Function:
         n, k = self.plant.n_states, self.plant.n_thrusters

@@ -6,9 +6,11 @@ object with the `Controller` protocol), and one `@register` builder here.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 
+from uuv_casadi.codegen.cache import build_root
 from uuv_casadi.codegen.compiled import compiled_solver
 from uuv_casadi.codegen.controller_export import sil_program
 from uuv_casadi.controller.interface import Controller, ControllerKind
@@ -17,7 +19,8 @@ from uuv_casadi.controller.pid import PidBaseline
 from uuv_casadi.controller.sil import SilController
 from uuv_casadi.formulation.phase import MpcConfig, Phase, PredictionModel
 from uuv_casadi.formulation.qp import Formulation
-from uuv_casadi.formulation.solvers import Execution, build_phase_solvers
+from uuv_casadi.formulation.solvers import Execution, PhaseSolver, build_phase_solvers
+from uuv_casadi.memo import BuildCache
 from uuv_casadi.scenario import Scenario
 
 Builder = Callable[[Scenario, Execution], Controller]
@@ -59,10 +62,21 @@ def traditional_mpc_config(scenario: Scenario) -> MpcConfig:
     )
 
 
+#: Phase solvers by (vehicle, MPC, execution, cache folder): formulating and loading them
+#: takes ~0.3 s, once per process instead of once per campaign trial.
+_SOLVERS: BuildCache[dict[Phase, PhaseSolver]] = BuildCache()
+
+
 def _condensed_mpc(scenario: Scenario, mpc: MpcConfig, execution: Execution) -> MpcController:
-    solvers = build_phase_solvers(scenario.vehicle, mpc)
-    if execution is Execution.C:
-        solvers = {phase: compiled_solver(s) for phase, s in solvers.items()}
+    def build() -> dict[Phase, PhaseSolver]:
+        solvers = build_phase_solvers(scenario.vehicle, mpc)
+        if execution is Execution.C:
+            solvers = {phase: compiled_solver(s) for phase, s in solvers.items()}
+        return solvers
+
+    key = repr((scenario.vehicle, mpc, execution, str(build_root())))
+    built = _SOLVERS.get(key, build)
+    solvers = {phase: dataclasses.replace(s) for phase, s in built.items()}  # own buffers
     lag = scenario.vehicle.thrusters.lag if mpc.with_lag else None
     return MpcController(solvers, lag)
 
