@@ -106,26 +106,9 @@ class EstimatorConfig:
             require_range(getattr(self, name), name, 1e-9, 100.0)
 
 
-@functools.lru_cache(maxsize=64)
-def _cv_model(dt: float, n_axes: int, acc_noise: float) -> tuple[np.ndarray, np.ndarray]:
-    """F and Q of n_axes decoupled constant-velocity axes, state [positions, velocities].
-
-    Cached (read-only): fixes on the sensor grid repeat the same few steps."""
-    pos, vel = np.arange(n_axes), np.arange(n_axes, 2 * n_axes)
-    f = np.eye(2 * n_axes)
-    f[pos, vel] = dt
-    q = np.zeros((2 * n_axes, 2 * n_axes))
-    a = acc_noise**2
-    q[pos, pos] = a * (dt**3 / 3.0)
-    q[pos, vel] = q[vel, pos] = a * (dt**2 / 2.0)
-    q[vel, vel] = a * dt
-    f.flags.writeable = False
-    q.flags.writeable = False
-    return f, q
-
-
 def _cv_symbolic(dt: ca.SX, n_axes: int, acc_noise: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """`_cv_model` in CasADi symbols (F and Q of n_axes constant-velocity axes)."""
+    """F and Q of n_axes decoupled constant-velocity (white-acceleration) axes over dt,
+    state [positions, velocities], in CasADi symbols."""
     eye, zero = ca.SX.eye(n_axes), ca.SX.zeros(n_axes, n_axes)
     f = ca.blockcat([[eye, dt * eye], [zero, eye]])
     a = acc_noise**2
@@ -271,16 +254,9 @@ class PoseFilter:
         """Propagate the estimate to time t (s); a time not after the filter's is a no-op."""
         if self._t is None or t <= self._t:
             return
-        dt = t - self._t
-        f, q = _cv_model(dt, 3, self.config.process_noise_acc)
-        self._x = f @ self._x
-        self._p = f @ self._p @ f.T + q
-        if self._h is not None:
-            fh, qh = _cv_model(dt, 1, self.config.heading_process_noise_acc)
-            self._h = fh @ self._h
-            self._h[0] = wrap_angle(self._h[0])
-            self._ph = fh @ self._ph @ fh.T + qh
-        self._t = t
+        no_fix = self._x[:3]  # any finite fix: only the prediction is kept
+        predicted = self._fusion(t - self._t, no_fix, 1.0, None, self.config.heading_sigma_rad)[0]
+        self._take(predicted, t)
 
     def update(self, fix: PositionFix, sigma: float, heading_sigma: float | None = None) -> bool:
         """Fuse one fix at its measurement time fix.t (position noise `sigma`, m; heading
@@ -352,7 +328,8 @@ class PoseFilter:
             self._restart(fix, z, sigma, hs)
             self.n_accepted += count
             return True
-        predicted, (d2, yh, sh), updated = self._fusion(fix, z, sigma, hs)
+        dt = max(0.0, fix.t - self._t)
+        predicted, (d2, yh, sh), updated = self._fusion(dt, z, sigma, fix.heading_rad, hs)
         self._take(predicted, max(self._t, fix.t))
         use_heading = fix.heading_rad is not None and self._h is not None
         if use_heading:
@@ -379,10 +356,10 @@ class PoseFilter:
         return True
 
     def _fusion(
-        self, fix: PositionFix, z: np.ndarray, sigma: float, hs: float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(predicted, [d2, heading innovation, its variance], updated) of `fix` from the
-        filter's state (`_fusion_function`; packed x, P, h, Ph)."""
+        self, dt: float, z: np.ndarray, sigma: float, heading: float | None, hs: float
+    ) -> tuple[np.ndarray, list[float], np.ndarray]:
+        """(predicted, [d2, heading innovation, its variance], updated) of a fix `dt` s
+        after the filter's time (`_fusion_function`; packed x, P, h, Ph)."""
         call = self._kernel
         if call is None:
             call = self._kernel = BufferedCall(_fusion_function())
@@ -390,9 +367,8 @@ class PoseFilter:
         args[0:6], args[6:42] = self._x, self._p.ravel(order="F")
         if self._h is not None:
             args[42:44], args[44:48] = self._h, self._ph.ravel(order="F")
-        args[48] = max(0.0, fix.t - self._t)
-        args[49:52], args[52] = z, sigma
-        args[53] = 0.0 if fix.heading_rad is None else fix.heading_rad
+        args[48], args[49:52], args[52] = dt, z, sigma
+        args[53] = 0.0 if heading is None else heading
         args[54], args[55], args[56] = (
             hs,
             self.config.process_noise_acc,
