@@ -49,6 +49,18 @@ def seed_arg(text: str) -> int:
     return value
 
 
+def add_dask_arguments(parser: argparse.ArgumentParser) -> None:
+    """Where the tasks run (--workers K local processes | --scheduler ADDRESS) and --quiet."""
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: one per core)"
+    )
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786"
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``montecarlo`` on the CLI's subparsers; returns its parser."""
     mc = subparsers.add_parser(
@@ -72,17 +84,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--seed", type=seed_arg, default=None, help="campaign seed (default: the config's)"
     )
     mc.add_argument("--out", help="output folder (default: runs/<config>-montecarlo)")
-    where = mc.add_mutually_exclusive_group()
-    where.add_argument(
-        "--workers", type=int, default=None, help="local worker processes (default: one per core)"
-    )
-    where.add_argument(
-        "--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786"
-    )
     mc.add_argument(
         "--resume", action="store_true", help="complete OUT's campaign; finished trials stay"
     )
-    mc.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_dask_arguments(mc)
     mc.set_defaults(handler=_cmd_montecarlo)
     return mc
 
@@ -139,17 +144,10 @@ def add_suite_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         "--seeds", type=seeds_arg, default=list(range(5)), help="e.g. 0-4 (default) or 0,3,7"
     )
     suite.add_argument(
-        "--controller", default="qlpv_mpc", choices=["pid", "mpc", "qlpv_mpc"],
+        "--controller", default="qlpv_mpc", choices=["pid", "mpc", "qlpv_mpc", "sil"],
         help="the controller every flight uses (default: qlpv_mpc)",
     )  # fmt: skip
     suite.add_argument("--out", default="runs/suite", help="output folder (default: runs/suite)")
-    where = suite.add_mutually_exclusive_group()
-    where.add_argument(
-        "--workers", type=int, default=None, help="local worker processes (default: one per core)"
-    )
-    where.add_argument(
-        "--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786"
-    )
-    suite.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_dask_arguments(suite)
     suite.set_defaults(handler=_cmd_suite)
     return suite

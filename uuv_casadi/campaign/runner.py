@@ -31,7 +31,7 @@ import os
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from tqdm import tqdm
 
@@ -194,6 +194,35 @@ def dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
         cluster.close()
 
 
+K = TypeVar("K")
+
+
+@contextlib.contextmanager
+def finished_tasks(
+    client: Any, futures: dict[Any, K], failed: Callable[[K, BaseException], dict[str, Any]]
+) -> Iterator[Iterator[tuple[K, dict[str, Any]]]]:
+    """The (key, row) of each submitted task (`futures`: future -> key) as it finishes; a
+    task that died (its worker, twice) gives `failed(key, exception)` instead of raising.
+    On exit the tasks still pending are cancelled (an interrupted run leaves none)."""
+    import distributed
+
+    def rows() -> Iterator[tuple[K, dict[str, Any]]]:
+        for future in distributed.as_completed(list(futures)):
+            key = futures.pop(future)
+            try:
+                row = future.result()
+            except Exception as exc:  # the task, not the trial, failed
+                row = failed(key, exc)
+            future.release()
+            yield key, row
+
+    try:
+        yield rows()
+    finally:
+        if futures:
+            client.cancel(list(futures))
+
+
 def _error_row(campaign: CampaignConfig, name: str, index: int, exc: BaseException) -> dict:
     row: dict[str, Any] = {"controller": name, **trial_parameters(campaign, index)}
     return {**row, **error_fields(exc, None)}
@@ -301,8 +330,6 @@ def _run_pending(
     count: int,
     on_submitted: Callable[[], None] | None,
 ) -> None:
-    import distributed
-
     campaign = scenario.settings.campaign
     assert campaign is not None
     counts = {n: [0, 0] for n in dict.fromkeys(n for n, _ in pending)}
@@ -330,14 +357,12 @@ def _run_pending(
             total=len(counts) * count, initial=done_before, unit="trial", desc="montecarlo",
             disable=not progress, dynamic_ncols=True,
         )  # fmt: skip
-        try:
-            for future in distributed.as_completed(list(futures)):
-                name, index = futures.pop(future)
-                try:
-                    row = future.result()
-                except Exception as exc:  # the task died (e.g. its worker, twice)
-                    row = _error_row(campaign, name, index, exc)
-                future.release()
+
+        def dead(key: tuple[str, int], exc: BaseException) -> dict[str, Any]:
+            return _error_row(campaign, *key, exc)
+
+        with finished_tasks(client, futures, dead) as finished, bar:
+            for (name, index), row in finished:
                 trajectory = row.pop("trajectory", None)
                 append(row)
                 if trajectory is not None:
@@ -349,10 +374,6 @@ def _run_pending(
                     counts[name][1] += 1
                 bar.set_postfix_str(_postfix(counts), refresh=False)
                 bar.update(1)
-        finally:
-            bar.close()
-            if futures:
-                client.cancel(list(futures))
 
 
 def _failed_trajectories(

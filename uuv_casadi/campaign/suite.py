@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from uuv_casadi.campaign.runner import TrialLog, dask_client
+from uuv_casadi.campaign.runner import TrialLog, dask_client, finished_tasks
 from uuv_casadi.campaign.shipment import Shipment, pack, unpack
 from uuv_casadi.campaign.summary import Table, markdown_table
 from uuv_casadi.campaign.trials import RESULT_FIELDS, error_fields, fly
@@ -88,8 +88,6 @@ def run_suite(
     out.mkdir(parents=True, exist_ok=True)
     log = TrialLog(out / SUITE_CSV, COLUMNS)
     log.path.unlink(missing_ok=True)  # a suite is flown whole: no resume
-    import distributed
-
     with dask_client(workers, scheduler) as client, log.appender() as append:
         shipped = {
             name: client.scatter(pack(scenario, [controller]), broadcast=True, hash=False)
@@ -102,21 +100,16 @@ def run_suite(
             for name in scenarios
             for seed in seeds
         }
+
+        def dead(key: tuple[str, int], exc: BaseException) -> dict[str, Any]:
+            return {"scenario": key[0], "seed": key[1], "controller": controller,
+                    **error_fields(exc, None)}  # fmt: skip
+
         bar = tqdm(total=len(futures), unit="flight", desc="suite", disable=not progress)
-        try:
-            for future in distributed.as_completed(list(futures)):
-                name, seed = futures.pop(future)
-                try:
-                    row = future.result()
-                except Exception as exc:  # the task died (e.g. its worker, twice)
-                    row = {"scenario": name, "seed": seed, "controller": controller}
-                    row.update(error_fields(exc, None))
+        with finished_tasks(client, futures, dead) as finished, bar:
+            for _, row in finished:
                 append(row)
                 bar.update(1)
-        finally:
-            bar.close()
-            if futures:
-                client.cancel(list(futures))
     order = list(scenarios)
     rows = sorted(log.read(), key=lambda r: (order.index(r["scenario"]), r["seed"]))
     for row in rows:  # titles from the files (the CSV reader would turn "1e3" into a number)
