@@ -54,9 +54,10 @@ class MetricBands:
         return math.radians(self.heading_deg) if axis == "psi" else self.position_m
 
 
-def tracking_errors(ts: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """UUV-minus-reference errors per axis: x, y, z (m), psi (rad, wrapped)."""
-    errors = {a: np.asarray(ts[a], float) - np.asarray(ts[f"ref_{a}"], float) for a in AXES}
+def tracking_errors(ts: Mapping[str, np.ndarray], prefix: str = "ref_") -> dict[str, np.ndarray]:
+    """UUV-minus-reference errors per axis: x, y, z (m), psi (rad, wrapped), against the
+    reference with perfect guidance (``ref_*``) or another (``trk_*``: the one tracked)."""
+    errors = {a: np.asarray(ts[a], float) - np.asarray(ts[f"{prefix}{a}"], float) for a in AXES}
     errors["psi"] = np.atleast_1d(wrap_angle(errors["psi"]))
     return errors
 
@@ -193,8 +194,7 @@ def _tracked_terminal(ts, t, end_s, window, scale, unit) -> dict[str, float | No
     means the guidance, not the controller, failed. None without those columns."""
     if not all(f"trk_{a}" in ts for a in AXES):
         return None
-    tracked = {a: np.asarray(ts[a], float) - np.asarray(ts[f"trk_{a}"], float) for a in AXES}
-    tracked["psi"] = np.atleast_1d(wrap_angle(tracked["psi"]))
+    tracked = tracking_errors(ts, "trk_")
     out = {}
     for a in AXES:
         finite = np.isfinite(tracked[a])
