@@ -111,9 +111,10 @@ def tracking_figure(ts: Timeseries, tolerance_m: float = 0.5) -> Figure:
 
 def _stage_strip(ax: Axes, ts: Timeseries) -> None:
     """The mission's stage over time: one row of bars per stage the run visited."""
-    visited = [s for s in Stage if _phase_spans(ts, s.value, "stage")]
+    spans_of = {s: _phase_spans(ts, s.value, "stage") for s in Stage}
+    visited = [s for s in Stage if spans_of[s]]
     for row, stage in enumerate(visited):
-        spans = _phase_spans(ts, stage.value, "stage")
+        spans = spans_of[stage]
         ax.broken_barh(
             [(a, max(b - a, 1e-9)) for a, b in spans], (row - 0.4, 0.8), label=stage.value
         )

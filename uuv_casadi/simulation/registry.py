@@ -67,7 +67,12 @@ def traditional_mpc_config(scenario: Scenario) -> MpcConfig:
 _SOLVERS: BuildCache[dict[Phase, PhaseSolver]] = BuildCache()
 
 
-def _condensed_mpc(scenario: Scenario, mpc: MpcConfig, execution: Execution) -> MpcController:
+def _phase_solvers(
+    scenario: Scenario, mpc: MpcConfig, execution: Execution
+) -> dict[Phase, PhaseSolver]:
+    """The condensed-QP phase solvers of `mpc` (compiled for Execution.C), from the
+    process's cache: each call gets its own copies (their own call buffers)."""
+
     def build() -> dict[Phase, PhaseSolver]:
         solvers = build_phase_solvers(scenario.vehicle, mpc)
         if execution is Execution.C:
@@ -75,10 +80,12 @@ def _condensed_mpc(scenario: Scenario, mpc: MpcConfig, execution: Execution) -> 
         return solvers
 
     key = repr((scenario.vehicle, mpc, execution, str(build_root())))
-    built = _SOLVERS.get(key, build)
-    solvers = {phase: dataclasses.replace(s) for phase, s in built.items()}  # own buffers
+    return {phase: dataclasses.replace(s) for phase, s in _SOLVERS.get(key, build).items()}
+
+
+def _condensed_mpc(scenario: Scenario, mpc: MpcConfig, execution: Execution) -> MpcController:
     lag = scenario.vehicle.thrusters.lag if mpc.with_lag else None
-    return MpcController(solvers, lag)
+    return MpcController(_phase_solvers(scenario, mpc, execution), lag)
 
 
 @register(ControllerKind.PID)
@@ -115,5 +122,5 @@ def _sil(scenario: Scenario, execution: Execution) -> Controller:
 def sil_build(scenario: Scenario) -> Path:
     """The scenario's `uuv_sil` program (from the cache, built if missing)."""
     mpc = scenario.mpc
-    solvers = build_phase_solvers(scenario.vehicle, mpc)
+    solvers = _phase_solvers(scenario, mpc, Execution.CASADI)  # the graphs it is built from
     return sil_program(solvers, scenario.vehicle, mpc.with_lag, str(scenario.path))
