@@ -42,17 +42,24 @@ def backends(qp_solvers, tmp_path_factory):
 
 @pytest.mark.parametrize("name", STEP_INPUTS)
 def test_every_non_finite_step_input_is_flagged_by_every_backend(backends, name):
-    """NaN or +-inf anywhere in any input gives residual +inf (in CasADi and in the generated
-    C alike); with 1e300 the residual is never NaN, and an answer it accepts is finite."""
+    """NaN, +-inf or 1e300 anywhere in any input: the generated C refuses the step (status
+    INPUT_REFUSED, so casadi.external raises; `test_input_rule` reads the status itself).
+    CasADi's step answers residual +inf for NaN or +-inf; with 1e300 its residual is never
+    NaN, and an answer it accepts is finite."""
     for (phase, where), solver in backends.items():
         good = example_inputs(solver, 3)[1]
         assert call_step(solver.function, good).residual.item() <= 1e-6
         for bad in BAD:
             value = np.array(getattr(good, name), dtype=float, copy=True)
             value.flat[value.size // 2] = bad
-            out = call_step(solver.function, dataclasses.replace(good, **{name: value}))
-            residual = out.residual.item()
+            inputs = dataclasses.replace(good, **{name: value})
             context = f"{phase.value}/{where}: {name} = {bad}"
+            if where == "c":
+                with pytest.raises(RuntimeError, match="Evaluation failed"):
+                    call_step(solver.function, inputs)
+                continue
+            out = call_step(solver.function, inputs)
+            residual = out.residual.item()
             if math.isfinite(bad):  # huge but finite: an answer that claims success is finite
                 finite = all(np.all(np.isfinite(v)) for v in out.values())
                 assert not math.isnan(residual) and (residual > 1e-4 or finite), context

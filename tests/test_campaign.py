@@ -26,7 +26,7 @@ from uuv_casadi.campaign.summary import summarise, summary_markdown, wilson_inte
 from uuv_casadi.campaign.trials import replay_scenario, run_trial, trial_parameters, trial_scenario
 from uuv_casadi.cli import main
 from uuv_casadi.codegen.compiled import cache_entry, install_cache_entry
-from uuv_casadi.codegen.controller_export import install_sil_program
+from uuv_casadi.codegen.controller_export import install_sil_program, shipped_sil_program
 from uuv_casadi.errors import ConfigError, UserError
 from uuv_casadi.reporting import mission_metrics
 from uuv_casadi.scenario import load_scenario
@@ -513,7 +513,7 @@ def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
     for solver in controller.solvers.values():  # the parent's cache: just these entries
         install_cache_entry(solver.library.parent.name, cache_entry(solver.library), parent_cache)
     program = sil_build(load_scenario(config))
-    install_sil_program(program.parent.parent.name, program.read_bytes(), parent_cache)
+    install_sil_program(program.parents[1].name, shipped_sil_program(program), parent_cache)
     monkeypatch.setenv("UUV_CASADI_BUILD_DIR", str(parent_cache))
     worker_home = tmp_path / "worker-home"
     worker_home.mkdir()
@@ -568,13 +568,17 @@ def test_dask_worker_without_shared_file_system_runs_trials_identical_to_local(
 def test_a_shipped_solver_that_does_not_verify_is_refused(tmp_path):
     scenario = load_scenario(_write_config(tmp_path))
     solver = next(iter(build_controller(scenario, "qlpv_mpc").solvers.values()))
-    files = cache_entry(solver.library)
+    entry = cache_entry(solver.library)
     name = solver.library.parent.name
     library = solver.library.name
-    garbled = {**files, library: files[library][:-1] + bytes([files[library][-1] ^ 1])}
-    with pytest.raises(UserError, match=r"does not verify"):
+    data = entry.files[library]
+    garbled = dataclasses.replace(
+        entry, files={**entry.files, library: data[:-1] + bytes([data[-1] ^ 1])}
+    )
+    with pytest.raises(UserError, match=r"does not verify: " + library):
         install_cache_entry(name, garbled, tmp_path / "cache")
-    with pytest.raises(UserError, match=r"not a solver cache entry"):
-        install_cache_entry("../elsewhere", files, tmp_path / "cache")
-    folder = install_cache_entry(name, files, tmp_path / "cache")
-    assert sorted(p.name for p in folder.iterdir()) == sorted(files)
+    with pytest.raises(UserError, match=r"not a cache entry name: '../elsewhere'"):
+        install_cache_entry("../elsewhere", entry, tmp_path / "cache")
+    assert list((tmp_path / "cache").iterdir()) == []  # nothing left behind
+    folder = install_cache_entry(name, entry, tmp_path / "cache")
+    assert sorted(p.name for p in folder.iterdir()) == sorted([*entry.files, "manifest.json"])

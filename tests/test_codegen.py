@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 from uuv_casadi.bench import backend_name
-from uuv_casadi.codegen.compiled import MANIFEST, compiled_solver
+from uuv_casadi.codegen.compiled import compiled_solver
 from uuv_casadi.codegen.compiler import CodegenError
+from uuv_casadi.codegen.entries import MANIFEST
 from uuv_casadi.codegen.example import make, run_example
 from uuv_casadi.codegen.export import (
     EXAMPLE_STEPS,
@@ -83,7 +84,7 @@ def _truncate_and_rehash(folder):
     library.unlink()  # a new inode: a loaded copy stays mapped
     library.write_bytes(data[: len(data) // 2])
     manifest = json.loads((folder / MANIFEST).read_text())
-    manifest["library_sha256"] = hashlib.sha256(library.read_bytes()).hexdigest()
+    manifest["files"][library.name] = hashlib.sha256(library.read_bytes()).hexdigest()
     (folder / MANIFEST).write_text(json.dumps(manifest))
 
 

@@ -7,6 +7,7 @@ import csv
 import dataclasses
 import json
 import shutil
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -23,8 +24,19 @@ from uuv_casadi.controller.interface import (
     Reference,
 )
 from uuv_casadi.controller.mpc import MpcController
-from uuv_casadi.controller.sil import SilController
+from uuv_casadi.controller.sil import (
+    HELLO,
+    MAGIC_REQUEST,
+    MAGIC_RESPONSE,
+    SHUTDOWN,
+    STEP,
+    VERSION,
+    SilController,
+    request_values,
+    response_values,
+)
 from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.signature import INPUT_LIMIT
 from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE
 from uuv_casadi.model.thrusters import allocation_pinv
 from uuv_casadi.simulation.mission_loop import run_mission
@@ -34,6 +46,7 @@ from .conftest import PAPER
 
 pytestmark = pytest.mark.slow
 REL = 1e-9
+BAD = (np.nan, np.inf, -np.inf, 1e300, -1e300, 10 * INPUT_LIMIT, -10 * INPUT_LIMIT)
 
 
 @pytest.fixture(scope="module")
@@ -147,8 +160,9 @@ def test_runtime_equals_mpc_controller_across_a_swap_and_failures(
 
 
 def test_bad_input_never_becomes_thrust(scenario, program, recorded):
-    """NaN, inf and 1e300 in every measurement field and in every reference entry: a
-    non-OK command that is finite and within the thrust limits, every time."""
+    """NaN, +-inf, +-1e300 and +-10 INPUT_LIMIT in every measurement field and in every
+    reference entry: a non-OK command that is finite and within the thrust limits, every
+    time."""
     pinv = allocation_pinv(scenario.vehicle.thrusters)
     limit = scenario.vehicle.thrusters.max_thrust_N + RESIDUAL_TOLERANCE
     _, m0, r0 = recorded[5]
@@ -156,7 +170,7 @@ def test_bad_input_never_becomes_thrust(scenario, program, recorded):
     cases = 0
     try:
         fly(controller, recorded[:5])
-        for value in (np.nan, np.inf, -np.inf, 1e300):
+        for value in BAD:
             fields = [("state", i) for i in range(m0.state.size)]
             fields += [("lag", i) for i in range(10)] + [("current", i) for i in range(3)]
             fields += [("pose", i) for i in range(r0.pose.size)]
@@ -190,7 +204,7 @@ def test_bad_input_never_becomes_thrust(scenario, program, recorded):
                 assert controller.step(m0, r0).ok or controller.step(m0, r0).ok
     finally:
         controller.close()
-    assert cases > 1000
+    assert cases > 2500
 
 
 def test_zero_force_after_the_configured_failures(program, recorded):
@@ -227,6 +241,138 @@ def test_sanitizers_and_valgrind_are_clean(program, recorded, tmp_path):
     fly(controller, steps[:30])
     controller.close()
     assert controller._proc.returncode == 0, log.read_text()[-2000:]
+
+
+# -- raw frames against the sanitizer build --------------------------------------------
+
+REJECTED, BAD_ARGUMENT = 2, 16  # uuv_controller.h's status flags
+RESPONSE = struct.Struct("<IHHIi")
+
+
+def frame(kind: int, seq: int = 1, arg: int = 0, values=None) -> bytes:
+    """A request frame (header, then the values as little-endian float64)."""
+    head = struct.pack("<IHHII", MAGIC_REQUEST, VERSION, kind, seq, arg)
+    return head + (b"" if values is None else np.asarray(values, "<f8").tobytes())
+
+
+def step_request(m: Measurement, r: Reference, max_horizon: int) -> tuple[int, np.ndarray]:
+    """(arg, values) of a STEP request for phase 0, as `SilController.step` lays it out."""
+    values = np.zeros(request_values(max_horizon))
+    n = r.pose.shape[1]
+    values[0] = n
+    values[1:11] = m.state
+    values[11:21] = np.zeros(10) if m.lag is None else m.lag
+    values[21:24] = np.zeros(3) if m.current is None else m.current
+    values[24] = r.psi_ms
+    values[25 : 25 + 5 * n] = np.ravel(r.pose, order="F")
+    values[25 + 5 * max_horizon : 25 + 5 * max_horizon + n] = r.depth_limit
+    return (m.lag is not None) | (m.current is not None) << 1, values
+
+
+def run_frames(program: Path, stream: bytes) -> subprocess.CompletedProcess:
+    """`program` on `stream` as its whole stdin, within 20 s; no sanitizer report."""
+    proc = subprocess.run([str(program)], input=stream, capture_output=True, timeout=20)
+    text = proc.stderr.decode(errors="replace")
+    assert "Sanitizer" not in text and "runtime error" not in text, text[-2000:]
+    assert proc.returncode in (0, 3), (proc.returncode, text[-2000:])
+    if proc.returncode == 3:  # a bad frame: one line that says so
+        assert text.startswith("uuv_sil: ") and text.count("\n") == 1, text
+    return proc
+
+
+def responses(stdout: bytes, max_horizon: int, max_slack: int):
+    """The well-formed responses in `stdout`: (kind, seq, status, values) each."""
+    size = RESPONSE.size + 8 * response_values(max_horizon, max_slack)
+    assert len(stdout) % size == 0, len(stdout)
+    out = []
+    for start in range(0, len(stdout), size):
+        magic, version, kind, seq, status = RESPONSE.unpack_from(stdout, start)
+        assert (magic, version) == (MAGIC_RESPONSE, VERSION)
+        values = np.frombuffer(stdout, "<f8", size // 8 - 2, start + RESPONSE.size)
+        out.append((kind, seq, status, values))
+    return out
+
+
+@pytest.fixture(scope="module")
+def asan(program) -> tuple[Path, int, int]:
+    """uuv_sil_asan, and its build's maximum horizon and slack count (from HELLO)."""
+    make(program.parent, "sanitize")
+    path = program.parent / "uuv_sil_asan"
+    controller = sil(path, timeout_s=30.0)
+    controller.close()
+    return path, controller.max_horizon, controller.max_slack
+
+
+def test_well_formed_requests_with_bad_values_get_a_non_zero_status(asan, recorded):
+    """One sanitizer process, well-formed STEP requests: horizon 0, -1, H+1, NaN, 1.5, inf,
+    -1e300; phase bits out of range; all-NaN, all-inf, all -1e300 and random-bit payloads.
+    Each gets a well-formed answer with a non-zero status (refused or a bad argument) and a
+    finite command; a pose at INPUT_LIMIT is not refused, the next double beyond it is; the
+    process answers a good request after them all and shuts down cleanly."""
+    program, h, s = asan
+    _, m, r = recorded[5]
+    arg, good = step_request(m, r, h)
+    bad = []
+    for horizon in (0, -1, h + 1, np.nan, 1.5, np.inf, -1e300):
+        values = good.copy()
+        values[0] = horizon
+        bad.append((arg, values))
+    bad += [(arg | phase << 8, good) for phase in (2, 255)] + [(0xFFFFFFFF, good)]
+    bad += [(arg, np.full(good.size, x)) for x in (np.nan, np.inf, -1e300)]
+    rng = np.random.default_rng(0)
+    bad += [(arg, rng.integers(0, 2**64, good.size, np.uint64).view("<f8")) for _ in range(5)]
+    at_limit, beyond = good.copy(), good.copy()
+    at_limit[25], beyond[25] = INPUT_LIMIT, np.nextafter(INPUT_LIMIT, np.inf)  # pose x, step 1
+    requests = [(arg, good), (arg, at_limit), (arg, beyond), *bad, (arg, good)]
+    stream = b"".join(frame(STEP, k, a, v) for k, (a, v) in enumerate(requests))
+    proc = run_frames(program, stream + frame(SHUTDOWN, 999))
+    assert proc.returncode == 0
+    answers = responses(proc.stdout, h, s)
+    expected = [(STEP, k) for k in range(len(requests))] + [(SHUTDOWN, 999)]
+    assert [(kind, seq) for kind, seq, _, _ in answers] == expected
+    status = [st for _, _, st, _ in answers[:-1]]
+    assert status[0] == 0 and answers[0][3][2] == 1  # solved and applied
+    assert not status[1] & REJECTED and status[2] & REJECTED, status[:3]
+    assert all(st & (REJECTED | BAD_ARGUMENT) for st in status[3:-1]), status
+    assert all(np.all(np.isfinite(values[10:20])) for _, _, _, values in answers[:-1])
+
+
+def test_truncated_or_foreign_frames_end_the_process_cleanly(asan):
+    """A frame cut short is end of input (exit 0, the answers so far complete); a wrong
+    magic, version or kind after a good HELLO exits 3 with one stderr line."""
+    program, h, s = asan
+    hello = frame(HELLO)
+    step = frame(STEP, 2, 0, np.zeros(request_values(h)))
+    cut = [hello[:n] for n in (1, 8, 15)] + [step[:n] for n in (16, 24, len(step) - 1)]
+    for stream, answered in [(b"", 0), *((c, 0) for c in cut), (hello + step[:40], 1)]:
+        proc = run_frames(program, stream)
+        assert proc.returncode == 0 and len(responses(proc.stdout, h, s)) == answered, stream
+    foreign = [frame(kind) for kind in (0, 4, 0xFFFF)]
+    for offset, field in ((0, b"UUVR"), (0, bytes(4)), (4, b"\x02\x00"), (4, bytes(2))):
+        foreign.append(hello[:offset] + field + hello[offset + len(field) :])
+    for stream in foreign:
+        proc = run_frames(program, hello + stream + hello)
+        assert proc.returncode == 3 and len(responses(proc.stdout, h, s)) == 1, stream
+
+
+def test_random_streams_never_crash_the_sanitizer_build(asan, recorded):
+    """300 seeded streams: random bytes, or good frames with random bytes changed, some cut
+    short: each ends with exit 0 or 3 (`run_frames`) and only well-formed answers."""
+    program, h, s = asan
+    _, m, r = recorded[5]
+    arg, good = step_request(m, r, h)
+    frames = [frame(HELLO), frame(STEP, 7, arg, good), frame(SHUTDOWN)]
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        flavour = rng.integers(3)
+        if flavour == 0:
+            stream = rng.bytes(rng.integers(0, 400))
+        else:
+            data = bytearray(b"".join(frames[k] for k in rng.integers(0, 3, rng.integers(1, 4))))
+            for at in rng.integers(0, len(data), rng.integers(1, 4)):
+                data[at] = rng.integers(256)
+            stream = bytes(data[: rng.integers(0, len(data) + 1)] if flavour == 2 else data)
+        responses(run_frames(program, stream).stdout, h, s)
 
 
 def test_a_killed_controller_ends_the_run_as_controller_lost(scenario, program):

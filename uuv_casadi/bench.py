@@ -13,6 +13,7 @@ and through the exported example program (pure C, no Python call overhead; the f
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import time
@@ -30,7 +31,7 @@ from uuv_casadi.codegen.package import step_memory
 from uuv_casadi.controller.mpc import RESIDUAL_TOLERANCE
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.qp import Formulation
-from uuv_casadi.formulation.signature import STEP_INPUTS, StepInputs
+from uuv_casadi.formulation.signature import STEP_INPUTS, StepInputs, StepOutputs
 from uuv_casadi.formulation.solvers import Execution, PhaseSolver, build_phase_solvers
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.tracking import tracking_run
@@ -108,16 +109,26 @@ def recorded_inputs(
     return per_phase
 
 
+def _call(solver: PhaseSolver, step: StepInputs) -> StepOutputs | None:
+    """The step's outputs; None if the compiled step refused the input or could not solve
+    it (a non-zero `StepStatus`, raised as RuntimeError)."""
+    try:
+        return solver.caller(step)
+    except RuntimeError:
+        return None
+
+
 def time_backend(solver: PhaseSolver, steps: list[StepInputs]) -> dict[str, Any]:
-    """Per-step wall time [ms] of `solver` over recorded `steps`, and QP iterations if known."""
+    """Per-step wall time [ms] of `solver` over recorded `steps`, QP iterations if known,
+    and the steps that failed (refused, or an answer the controllers would not apply)."""
     times, iterations, failures = [], [], 0
-    solver.caller(steps[0])  # load / warm the code
+    _call(solver, steps[0])  # load / warm the code
     for step in steps:
         t0 = time.perf_counter()
-        out = solver.caller(step)
+        out = _call(solver, step)
         times.append((time.perf_counter() - t0) * 1e3)
-        residual = float(np.ravel(out.residual)[0])
-        if not (np.all(np.isfinite(out.du)) and residual <= RESIDUAL_TOLERANCE):
+        residual = math.inf if out is None else float(np.ravel(out.residual)[0])
+        if out is None or not (np.all(np.isfinite(out.du)) and residual <= RESIDUAL_TOLERANCE):
             failures += 1
         try:
             count = solver.function.stats().get("iter_count", -1)

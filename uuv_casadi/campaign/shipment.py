@@ -20,7 +20,9 @@ from pathlib import Path
 
 from uuv_casadi.codegen.cache import build_root
 from uuv_casadi.codegen.compiled import cache_entry, install_cache_entry
-from uuv_casadi.codegen.controller_export import install_sil_program
+from uuv_casadi.codegen.compiler import CodegenError
+from uuv_casadi.codegen.controller_export import install_sil_program, shipped_sil_program
+from uuv_casadi.codegen.entries import ShippedEntry
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.mission_loop import plant_integrator, sensor_ticks
@@ -29,12 +31,13 @@ from uuv_casadi.simulation.registry import build_controller, sil_build
 
 @dataclass(frozen=True)
 class Shipment:
-    """The base scenario of a campaign (its seed applied) and its solver cache entries
-    (folder name -> file name -> bytes)."""
+    """The base scenario of a campaign (its seed applied) and its cache entries by folder
+    name: the solver libraries and the `uuv_sil` programs, each with the SHA-256 of every
+    file as the parent built it (checked by the worker before anything is written)."""
 
     scenario: Scenario
-    solvers: dict[str, dict[str, bytes]] = field(default_factory=dict)
-    programs: dict[str, bytes] = field(default_factory=dict)  # cache folder -> uuv_sil
+    solvers: dict[str, ShippedEntry] = field(default_factory=dict)
+    programs: dict[str, ShippedEntry] = field(default_factory=dict)
 
 
 def pack(scenario: Scenario, controllers: Sequence[str]) -> Shipment:
@@ -43,11 +46,11 @@ def pack(scenario: Scenario, controllers: Sequence[str]) -> Shipment:
     entries they were loaded from, and the SIL program."""
     libraries: list[Path] = []
     periods: set[float] = set()
-    programs: dict[str, bytes] = {}
+    programs: dict[str, ShippedEntry] = {}
     for name in controllers:
         if ControllerKind(name) is ControllerKind.SIL:
             program = sil_build(scenario)  # its own process: the program, not a library
-            programs[program.parent.parent.name] = program.read_bytes()
+            programs[program.parents[1].name] = shipped_sil_program(program)
             periods |= {spec.dt for spec in scenario.mpc.phases.values()}
             continue
         controller = build_controller(scenario, ControllerKind(name))
@@ -69,15 +72,18 @@ _lock = threading.Lock()
 
 def unpack(shipment: Shipment) -> Scenario:
     """Install the shipped solvers and programs into this process's cache (once per
-    process and folder); returns the scenario."""
+    process and folder); returns the scenario. A malformed or altered entry is a one-line
+    `CodegenError` naming it, and leaves nothing behind."""
     root = build_root()
     with _lock:
-        for name, files in shipment.solvers.items():
-            if (root, name) not in _installed:
-                install_cache_entry(name, files, root)
-                _installed.add((root, name))
-        for name, program in shipment.programs.items():
-            if (root, name) not in _installed:
-                install_sil_program(name, program, root)
-                _installed.add((root, name))
+        for entries, install in (
+            (shipment.solvers, install_cache_entry),
+            (shipment.programs, install_sil_program),
+        ):
+            if not isinstance(entries, dict):
+                raise CodegenError(f"a malformed shipment ({type(entries).__name__} of entries)")
+            for name, entry in entries.items():
+                if (root, name) not in _installed:
+                    install(name, entry, root)
+                    _installed.add((root, name))
     return shipment.scenario

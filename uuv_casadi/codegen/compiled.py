@@ -12,17 +12,16 @@ share this file system (a campaign's Dask workers).
 
 from __future__ import annotations
 
-import json
+import hashlib
 import os
 import shutil
 import struct
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
 
-from uuv_casadi.codegen.cache import build_root, content_key, file_sha256
+from uuv_casadi.codegen.cache import content_key, file_sha256
 from uuv_casadi.codegen.compiler import (
     OPTIMISE_FLAGS,
     WARNING_FLAGS,
@@ -30,12 +29,20 @@ from uuv_casadi.codegen.compiler import (
     compile_shared,
     compiler_name,
 )
+from uuv_casadi.codegen.entries import (
+    CacheRoot,
+    ShippedEntry,
+    check_shipped,
+    entry_name,
+    split_entry_name,
+    tree_sha256,
+    verified_files,
+    write_manifest,
+)
 from uuv_casadi.codegen.generate import generate_c, write_step_sources
 from uuv_casadi.formulation.phase import QpSolver
 from uuv_casadi.formulation.signature import check_signature
 from uuv_casadi.formulation.solvers import Execution, PhaseSolver
-
-MANIFEST = "manifest.json"
 
 
 def solver_key(solver: PhaseSolver) -> str:
@@ -79,29 +86,22 @@ def _cached_library(
 ) -> Path:
     """The verified library of `symbol` for the sources `write_sources` writes into a
     staging folder (built into the cache unless an entry with the same key verifies)."""
-    root = root or build_root()
-    try:
-        root.mkdir(parents=True, exist_ok=True)
-        staging = Path(
-            tempfile.mkdtemp(prefix=f".{symbol}-", dir=root)
-        )  # "-": CasADi rejects a path containing "<symbol>.c"
-    except OSError as exc:
-        raise CodegenError(f"cannot create the solver cache in {root} ({exc.strerror})") from None
+    cache = CacheRoot.open(root)
+    staging = cache.staging(symbol)
     try:
         sources = write_sources(staging)
         key = content_key(
             [file_sha256(s) for s in sources], WARNING_FLAGS, OPTIMISE_FLAGS, compiler_name()
         )
-        folder = root / f"{symbol}-{key}"
-        library = _verified_library(folder, symbol)
+        folder = cache.entry(entry_name(symbol, key))
+        library = _verified_library(folder, symbol, key)
         if library is None:
-            _discard(folder)
-            _build(symbol, sources, qp_solver, folder, key)
-            library = _verified_library(folder, symbol)
+            _build(cache, symbol, sources, qp_solver, folder, key)
+            library = _verified_library(folder, symbol, key)
             if library is None:
                 raise CodegenError(f"the solver cache {folder} is not usable after a rebuild")
     finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        cache.remove(staging)
     return library
 
 
@@ -115,77 +115,63 @@ def _load(symbol: str, library: Path) -> ca.Function:
         ) from None
 
 
-def cache_entry(library: Path) -> dict[str, bytes]:
+def cache_entry(library: Path) -> ShippedEntry:
     """The files of the verified cache entry holding `library`, by name: what a process
     without this file system needs to load the same solver (`install_cache_entry`)."""
     folder = library.parent
-    symbol = library.name.removeprefix("lib").removesuffix(".so")
-    if _verified_library(folder, symbol) != library:
+    symbol, key = split_entry_name(folder.name)
+    if _verified_library(folder, symbol, key) != library:
         raise CodegenError(f"the solver cache {folder} is not usable; delete it to rebuild it")
-    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+    hashes = verified_files(folder, symbol, key) or {}
+    files = {name: (folder / name).read_bytes() for name in hashes}
+    if {name: hashlib.sha256(data).hexdigest() for name, data in files.items()} != hashes:
+        raise CodegenError(f"the solver cache {folder} changed while it was read")
+    return ShippedEntry(files, hashes)
 
 
-def install_cache_entry(name: str, files: dict[str, bytes], root: Path | None = None) -> Path:
-    """Put a cache entry (`cache_entry`'s files) into this process's solver cache as folder
-    `name`, atomically, unless a verified one is there; returns the folder. A later
-    `compiled_solver` of the same solver loads it instead of compiling (the key is the
-    same wherever the same code, flags and compiler path generate it)."""
-    root = root or build_root()
-    folder = root / name
-    symbol = files.get(MANIFEST) and json.loads(files[MANIFEST]).get("symbol")
-    if not isinstance(symbol, str) or Path(name).name != name or not name.startswith(symbol):
-        raise CodegenError(f"not a solver cache entry: {name}")
-    if _verified_library(folder, symbol) is not None:
+def install_cache_entry(name: str, entry: ShippedEntry, root: Path | None = None) -> Path:
+    """Put a shipped cache entry into this process's solver cache as folder `name`,
+    atomically, unless a verified one is there; returns the folder. Its name, file names
+    and bytes are checked against the pattern and the parent's hashes before anything is
+    written; a failed install leaves nothing behind. A later `compiled_solver` of the same
+    solver loads it instead of compiling (the key is the same wherever the same code,
+    flags and compiler path generate it)."""
+    cache = CacheRoot.open(root)
+    folder = cache.entry(name)
+    symbol, key = split_entry_name(name)
+    if not isinstance(entry, ShippedEntry):
+        raise CodegenError(f"the shipped entry {name!r} is malformed ({type(entry).__name__})")
+    check_shipped(name, entry.files, entry.sha256, (f"{symbol}.c", f"lib{symbol}.so"))
+    if _verified_library(folder, symbol, key) is not None:
         return folder
+    staging = cache.staging(symbol)
     try:
-        root.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{symbol}-", dir=root))
-        for file_name, data in files.items():
-            (staging / Path(file_name).name).write_bytes(data)
-        _discard(folder)
-        try:
-            os.replace(staging, folder)
-        except OSError:
-            shutil.rmtree(staging, ignore_errors=True)
-            if _verified_library(folder, symbol) is None:  # not a concurrent install
-                raise
+        for file_name, data in entry.files.items():
+            (staging / file_name).write_bytes(data)
+        if not whole_elf(staging / f"lib{symbol}.so"):
+            raise CodegenError(f"the shipped solver {name} is not a whole shared object")
+        write_manifest(staging, symbol, key, entry.sha256)
+        cache.publish(staging, folder, lambda: _verified_library(folder, symbol, key) is not None)
     except OSError as exc:
         raise CodegenError(f"cannot write the solver cache {folder} ({exc})") from None
-    if _verified_library(folder, symbol) is None:
-        raise CodegenError(f"the shipped solver {name} does not verify (corrupt in transit?)")
+    finally:
+        cache.remove(staging)
+    if _verified_library(folder, symbol, key) is None:
+        raise CodegenError(f"the shipped solver {name} does not verify after installing")
     return folder
 
 
-def _discard(folder: Path) -> None:
-    """Remove a cache entry that failed verification (a folder, or a file in its place)."""
-    try:
-        if folder.is_dir() and not folder.is_symlink():
-            shutil.rmtree(folder)
-        elif folder.exists() or folder.is_symlink():
-            folder.unlink()
-    except OSError as exc:
-        raise CodegenError(f"cannot remove the corrupt solver cache {folder} ({exc})") from None
-
-
-def _build(symbol: str, sources: list[Path], qp_solver: QpSolver, folder: Path, key: str) -> None:
-    """Compile the generated sources (in one staging folder) and move the folder into
-    place atomically."""
+def _build(
+    cache: CacheRoot, symbol: str, sources: list[Path], qp_solver: QpSolver, folder: Path, key: str
+) -> None:
+    """Compile the generated sources (in one staging folder), sign its manifest and move
+    the folder into place atomically."""
     staging = sources[0].parent
     try:
         library = staging / f"lib{symbol}.so"
         compile_shared(sources, library, qp_solver, staging / "build.log")
-        manifest = {
-            "symbol": symbol,
-            "key": key,
-            "sources_sha256": _source_hashes(staging),
-            "library_sha256": file_sha256(library),
-        }
-        (staging / MANIFEST).write_text(json.dumps(manifest, indent=2))
-        try:
-            os.replace(staging, folder)
-        except OSError:
-            if _verified_library(folder, symbol) is None:  # not a concurrent success
-                raise
+        write_manifest(staging, symbol, key, tree_sha256(staging))
+        cache.publish(staging, folder, lambda: _verified_library(folder, symbol, key) is not None)
     except CodegenError as exc:
         log = folder.parent / f"{folder.name}.build.log"
         if (staging / "build.log").is_file():
@@ -195,27 +181,17 @@ def _build(symbol: str, sources: list[Path], qp_solver: QpSolver, folder: Path, 
         raise CodegenError(f"cannot write the solver cache {folder} ({exc})") from None
 
 
-def _verified_library(folder: Path, symbol: str) -> Path | None:
-    """The entry's library if manifest, source, library and ELF structure all agree."""
-    try:
-        manifest = json.loads((folder / MANIFEST).read_text())
-        library = folder / f"lib{symbol}.so"
-        fresh = (
-            isinstance(manifest, dict)
-            and manifest.get("symbol") == symbol
-            and (folder / f"{symbol}.c").is_file()
-            and _source_hashes(folder) == manifest.get("sources_sha256")
-            and file_sha256(library) == manifest.get("library_sha256")
-            and whole_elf(library)
-        )
-    except (OSError, ValueError, TypeError):
+def _verified_library(folder: Path, symbol: str, key: str) -> Path | None:
+    """The entry's library if its signed manifest lists the library and the source and
+    every listed file verifies, and the library is a whole ELF file."""
+    library = folder / f"lib{symbol}.so"
+    files = verified_files(folder, symbol, key)
+    if files is None or not {library.name, f"{symbol}.c"} <= set(files):
         return None
-    return library if fresh else None
-
-
-def _source_hashes(folder: Path) -> dict[str, str]:
-    """SHA-256 of every C source and header in a cache folder, by file name."""
-    return {p.name: file_sha256(p) for p in sorted(folder.iterdir()) if p.suffix in (".c", ".h")}
+    try:
+        return library if whole_elf(library) else None
+    except OSError:
+        return None
 
 
 def whole_elf(path: Path) -> bool:

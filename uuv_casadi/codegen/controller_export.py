@@ -12,15 +12,16 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from uuv_casadi.codegen.cache import build_root, content_key, file_sha256
+from uuv_casadi.codegen import entries
+from uuv_casadi.codegen.cache import content_key, file_sha256
 from uuv_casadi.codegen.compiled import solver_key
-from uuv_casadi.codegen.compiler import compiler_name, find_compiler
+from uuv_casadi.codegen.compiler import CodegenError, compiler_name, find_compiler
 from uuv_casadi.codegen.daqp_source import DAQP_SDIST_SHA256
+from uuv_casadi.codegen.entries import CacheRoot, ShippedEntry
 from uuv_casadi.codegen.example import make
 from uuv_casadi.codegen.export import export_solvers
 from uuv_casadi.codegen.generate import step_work_sizes, templates_dir
@@ -36,7 +37,8 @@ RUNTIME_FILES = ("uuv_controller.h", "uuv_controller.c", "uuv_sil.c")
 #: DAQP's files the step links (api.c, bnb.c and daqp_prox.c are never called).
 DAQP_LINKED = ("auxiliary.c", "daqp.c", "factorization.c", "utils.c")
 SIL_PROGRAM = "uuv_sil"
-SIL_PREFIX = "sil-"  # the program's cache folder: sil-<sil_key>
+SIL_SYMBOL = "sil"  # the program's cache folder: sil-<sil_key>
+PROGRAM_PATH = f"controller/{SIL_PROGRAM}"  # inside that folder
 _MAKE_VARIABLES = ("CFLAGS", "LDFLAGS", "AR")  # the export's Makefile takes them from the env
 
 _MAKEFILE = """\
@@ -86,6 +88,11 @@ def _c_array(values) -> str:
 
 
 def _config_header(solvers: dict[Phase, PhaseSolver], with_lag: bool, n_thrusters: int) -> str:
+    """uuv_controller_config.h: the sizes, the phases' step headers and the input rule's
+    limit, UUV_INPUT_LIMIT (`INPUT_LIMIT` exactly: repr keeps every digit and a '.' or
+    exponent, so C reads it as the same double)."""
+    from uuv_casadi.formulation.signature import INPUT_LIMIT
+
     sizes = [step_work_sizes(s) for s in solvers.values()]
     includes = "\n".join(f'#include "{s.symbol}.h"' for s in solvers.values())
     max_h = max(s.spec.horizon for s in solvers.values())
@@ -104,6 +111,7 @@ def _config_header(solvers: dict[Phase, PhaseSolver], with_lag: bool, n_thruster
         "UUV_MAX_MOVES": max_m,
         "UUV_MAX_SLACK": max_s,
         **{f"UUV_SZ_{k[3:].upper()}": max(z[k] for z in sizes) for k in sizes[0]},
+        "UUV_INPUT_LIMIT": repr(float(INPUT_LIMIT)),
     }
     phases = "\n".join(f"#define UUV_PHASE_{phase.name} {i}" for i, phase in enumerate(solvers))
     lines = "\n".join(f"#define {k} {v}" for k, v in defines.items())
@@ -210,43 +218,74 @@ def sil_program(
 ) -> Path:
     """The `uuv_sil` program of these solvers, built once per `sil_key` into the build
     cache (phases, DAQP's sources and the runtime, exactly as `uuv-casadi codegen` writes
-    them; `config` names the scenario in the export's comments). A program shipped to
-    this machine has no export beside it; `with_sources` rebuilds such a folder whole."""
-    root = build_root()
-    folder = root / f"{SIL_PREFIX}{sil_key(solvers, vehicle, with_lag)}"
-    program = folder / "controller" / SIL_PROGRAM
-    if program.is_file() and (not with_sources or (program.parent / "Makefile").is_file()):
+    them; `config` names the scenario in the export's comments). The folder's signed
+    manifest covers every file of the build: a program or source changed since is rebuilt,
+    never run. A program shipped to this machine has no export beside it;
+    `with_sources` rebuilds such a folder whole."""
+    cache = CacheRoot.open()
+    key = sil_key(solvers, vehicle, with_lag)
+    folder = cache.entry(entries.entry_name(SIL_SYMBOL, key))
+    program = folder / PROGRAM_PATH
+    if _verified_program(folder, key, with_sources):
         return program
     find_compiler()  # a clear error before anything is written
-    shutil.rmtree(folder, ignore_errors=True)  # incomplete (a dead install, `make clean`)
-    root.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".sil-", dir=root))  # one per concurrent build
+    staging = cache.staging(SIL_SYMBOL)  # one per concurrent build
     try:
         export_solvers(solvers, staging, config, {phase: "sil" for phase in solvers})
         make(write_controller(staging, solvers, vehicle, with_lag), SIL_PROGRAM)
-        try:
-            os.replace(staging, folder)
-        except OSError:  # another process finished the same build first
-            if not program.is_file():
-                raise
+        entries.write_manifest(staging, SIL_SYMBOL, key, entries.tree_sha256(staging))
+        # replaces an incomplete or changed one (a dead install, `make clean`, an edit)
+        cache.publish(staging, folder, lambda: _verified_program(folder, key, with_sources))
     finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        cache.remove(staging)
     return program
 
 
-def install_sil_program(name: str, program: bytes, root: Path | None = None) -> Path:
-    """Put a shipped `uuv_sil` (the bytes of cache folder `name`'s program) into this
-    process's build cache, atomically, unless it is there; returns its path."""
-    if not name.startswith(SIL_PREFIX) or Path(name).name != name:
-        raise ValueError(f"not a SIL program's cache folder: {name!r}")
-    target = (root or build_root()) / name / "controller" / SIL_PROGRAM
-    if not target.is_file():
-        target.parent.mkdir(parents=True, exist_ok=True)
-        partial = target.with_name(f".{SIL_PROGRAM}-{os.getpid()}")
-        try:
-            partial.write_bytes(program)
-            partial.chmod(0o755)
-            os.replace(partial, target)
-        finally:
-            partial.unlink(missing_ok=True)
-    return target
+def _verified_program(folder: Path, key: str, with_sources: bool) -> bool:
+    """True if the folder's signed manifest verifies and lists the program (and, with
+    `with_sources`, the export's Makefile)."""
+    files = entries.verified_files(folder, SIL_SYMBOL, key)
+    needed = {PROGRAM_PATH} | ({"controller/Makefile"} if with_sources else set())
+    return files is not None and needed <= set(files)
+
+
+def shipped_sil_program(program: Path) -> ShippedEntry:
+    """The verified `uuv_sil` at `program` (a cache folder's) as a shipment entry."""
+    folder = program.parents[1]
+    _, key = entries.split_entry_name(folder.name)
+    files = entries.verified_files(folder, SIL_SYMBOL, key)
+    if files is None or PROGRAM_PATH not in files:
+        raise CodegenError(f"the SIL build {folder} does not verify; delete it to rebuild it")
+    data = program.read_bytes()
+    entry = ShippedEntry({SIL_PROGRAM: data}, {SIL_PROGRAM: files[PROGRAM_PATH]})
+    entries.check_shipped(folder.name, entry.files, entry.sha256, (SIL_PROGRAM,))
+    return entry
+
+
+def install_sil_program(name: str, entry: ShippedEntry, root: Path | None = None) -> Path:
+    """Put a shipped `uuv_sil` (cache folder `name`'s program, checked against the hash
+    the parent recorded) into this process's build cache, atomically, unless a verified
+    one is there; returns its path. A failed install leaves nothing behind."""
+    cache = CacheRoot.open(root)
+    folder = cache.entry(name)
+    symbol, key = entries.split_entry_name(name)
+    if symbol != SIL_SYMBOL or not isinstance(entry, ShippedEntry):
+        raise CodegenError(f"not a SIL program's cache entry: {name!r}")
+    entries.check_shipped(name, entry.files, entry.sha256, (SIL_PROGRAM,))
+    if set(entry.files) != {SIL_PROGRAM}:
+        raise CodegenError(f"the shipped SIL entry {name!r} holds more than {SIL_PROGRAM}")
+    if _verified_program(folder, key, with_sources=False):
+        return folder / PROGRAM_PATH
+    staging = cache.staging(SIL_SYMBOL)
+    try:
+        target = staging / PROGRAM_PATH
+        target.parent.mkdir()
+        target.write_bytes(entry.files[SIL_PROGRAM])
+        target.chmod(0o755)
+        entries.write_manifest(staging, SIL_SYMBOL, key, {PROGRAM_PATH: entry.sha256[SIL_PROGRAM]})
+        cache.publish(staging, folder, lambda: _verified_program(folder, key, False))
+    except OSError as exc:
+        raise CodegenError(f"cannot write the build cache {folder} ({exc})") from None
+    finally:
+        cache.remove(staging)
+    return folder / PROGRAM_PATH

@@ -24,13 +24,15 @@ from uuv_casadi.codegen.generate import (
 from uuv_casadi.codegen.generate import templates_dir as templates_dir
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.signature import (
+    INPUT_LIMIT,
     INPUT_MEANING,
     OUTPUT_MEANING,
+    STATUS_MEANING,
     STEP_INPUTS,
     STEP_OUTPUTS,
     StepInputs,
 )
-from uuv_casadi.formulation.solvers import PhaseSolver
+from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE, PhaseSolver
 from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS, POSE
 
 #: Records in the export's example input.
@@ -128,6 +130,12 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
             f"| {i} | `{n}` | {_shape(fn.sparsity_out(i))} | {OUTPUT_MEANING[n]} |"
             for i, n in enumerate(STEP_OUTPUTS)
         ),
+        "status_table": "\n".join(
+            f"| {status.value} | `UUV_STEP_{status.name}` | {meaning} |"
+            for status, meaning in STATUS_MEANING.items()
+        ),
+        "input_limit": f"{INPUT_LIMIT:g}",
+        "residual_tolerance": f"{RESIDUAL_TOLERANCE:g}",
     }
     for template, target in (
         ("Makefile.in", "Makefile"),

@@ -28,8 +28,14 @@ from uuv_casadi.controller.interface import Command, Measurement, Reference, Ste
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.discretisation.lag import lag_discrete
 from uuv_casadi.formulation.phase import Phase
-from uuv_casadi.formulation.signature import STEP_OUTPUTS, StepInputs, StepOutputs
-from uuv_casadi.formulation.solvers import INPUT_LIMIT, RESIDUAL_TOLERANCE, PhaseSolver
+from uuv_casadi.formulation.signature import (
+    INPUT_LIMIT,
+    STEP_OUTPUTS,
+    StepInputs,
+    StepOutputs,
+    admissible,
+)
+from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE, PhaseSolver
 from uuv_casadi.model.layout import N_INPUTS, N_OUTPUTS, controller_layout
 from uuv_casadi.model.params import RpmLag
 
@@ -62,7 +68,7 @@ class MpcController:
         )
         self.phase = initial_phase
         self._failures = 0
-        self.rejected_inputs = 0  # steps whose measurement or reference was not finite
+        self.rejected_inputs = 0  # steps whose inputs broke the rule (`admissible`)
         tau0 = np.zeros(N_INPUTS) if tau0 is None else np.asarray(tau0, dtype=float)
         self._u_start = tau0.copy()
         self._u_end = tau0.copy()
@@ -117,7 +123,7 @@ class MpcController:
         bad_lag = False
         if measurement.lag is not None and self.with_lag:
             lag = np.asarray(measurement.lag, dtype=float)
-            bad_lag = not bool((np.abs(lag) <= INPUT_LIMIT).all())  # never into the estimate
+            bad_lag = not admissible(lag)  # never into the estimate
             if not bad_lag:
                 self._lag_state = lag
         if self._pending_swap is not None:

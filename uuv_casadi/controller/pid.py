@@ -33,6 +33,7 @@ from uuv_casadi.config import require
 from uuv_casadi.controller.interface import Command, Measurement, Reference, StepSpec
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.signature import admissible
 from uuv_casadi.frames import earth_to_heading_xy, wrap_angle
 from uuv_casadi.model.layout import ETA, N_INPUTS, POSE, POSE_NAMES
 
@@ -170,21 +171,24 @@ class PidBaseline:
 
     @property
     def failures(self) -> int:
-        """Steps with a non-finite pose, target or force (the last command held)."""
+        """Steps with a refused pose or target, or a non-finite force (the last command
+        held)."""
         return self._failures
 
     def set_phase(self, phase: Phase) -> None:
         self.phase = phase
 
     def step(self, measurement: Measurement, reference: Reference) -> Command:
-        """The PID on the level pose; a non-finite pose, target or force is a failed step that
-        holds the last good command (zero at first) and leaves the loops untouched."""
+        """The PID on the level pose. A pose or target that breaks the input rule (not
+        finite or beyond +-INPUT_LIMIT, `admissible`: the MPC's rule) or a non-finite force
+        is a failed step that holds the last good command (zero at first) and leaves the
+        loops untouched."""
         started = time.perf_counter()
-        eta, target = measurement.eta, reference.pose[:, 0]
-        ok = bool(np.all(np.isfinite(eta)) and np.all(np.isfinite(target)))
+        pose, target = measurement.pose, reference.pose[:, 0]
+        ok = admissible(pose, target)
         if ok:
             saved = self.pid.state()
-            tau = self.pid.step(eta, target)
+            tau = self.pid.step(measurement.eta, target)
             ok = bool(np.all(np.isfinite(tau)))
             if not ok:
                 self.pid.restore(saved)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import Any, Generic, TypeVar
 
 import casadi as ca
@@ -17,6 +18,41 @@ import numpy as np
 from uuv_casadi.buffered import BufferedCall
 
 T = TypeVar("T")
+
+#: The input rule of every controller (Python, the C runtime, the exported C step): a step
+#: input that is not finite or beyond this magnitude (in its own SI unit) is refused, not
+#: solved. No measurement, reference or command of this vehicle comes near it, and it is the
+#: config loader's bound on any number too; rendered exactly into the generated C.
+INPUT_LIMIT = 1e12
+
+
+def admissible(*arrays: Any) -> bool:
+    """True if every value of every array (or number) is finite and within +-INPUT_LIMIT:
+    the one test a step's inputs pass before anything is solved (NaN fails it)."""
+    return all(bool((np.abs(np.asarray(a, dtype=float)) <= INPUT_LIMIT).all()) for a in arrays)
+
+
+class StepStatus(IntEnum):
+    """What the exported C step returns (`casadi.external` raises RuntimeError on any
+    non-zero one). Only SOLVED may be applied, and only once `residual` is within the
+    tolerance; on any other status the outputs are made safe for a caller that applies
+    them anyway: du = 0 (the current command held), d = 0, residual = +inf, y_pred and
+    slack NaN. `STATUS_MEANING` says what each means."""
+
+    SOLVED = 0
+    SETUP_FAILED = 1
+    INPUT_REFUSED = 2
+    NOT_FINITE = 3
+
+
+#: One line per `StepStatus`, for the generated header and README.
+STATUS_MEANING = {
+    StepStatus.SOLVED: "solved: apply du only if `residual` is within the tolerance",
+    StepStatus.SETUP_FAILED: "the QP could not be set up: do not apply",
+    StepStatus.INPUT_REFUSED: "an input entry is NaN, infinite or beyond the input limit: "
+    "nothing solved, do not apply",
+    StepStatus.NOT_FINITE: "the answer (du, d or the residual) is not finite: do not apply",
+}
 
 INPUT_MEANING = {
     "x": "estimated controller state (velocities, pose, lag states) now",
@@ -130,7 +166,8 @@ class StepCaller:
         self, inputs: StepInputs[Any], within: float | None = None
     ) -> StepOutputs[np.ndarray] | None:
         """The step's outputs; None (nothing evaluated) if `within` is given and an input
-        is not finite or beyond +-within."""
+        is not finite or beyond +-within (`INPUT_LIMIT`: the `admissible` test on the
+        loaded buffer, one reduction)."""
         self._call.load(**inputs.as_dict())
         if within is not None and not bool((np.abs(self._call.inputs) <= within).all()):
             return None

@@ -12,6 +12,7 @@ import casadi as ca
 
 from uuv_casadi.formulation.phase import MpcConfig, Phase, PhaseSpec
 from uuv_casadi.formulation.qp import Formulation, StepProblem, build_step_function
+from uuv_casadi.formulation.signature import INPUT_LIMIT as INPUT_LIMIT
 from uuv_casadi.formulation.signature import StepCaller, check_signature
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import allocation_pinv
@@ -20,9 +21,6 @@ from uuv_casadi.scheduling.qlpv import ControllerModel, build_controller_model
 #: A step's answer whose constraint residual exceeds this fails [N, m, rad] (every
 #: controller that runs a step, Python or C, applies the same test).
 RESIDUAL_TOLERANCE = 1e-4
-#: A step input beyond this magnitude is refused like a NaN: no measurement or reference of
-#: this vehicle is (the config loader's bound on any number, too).
-INPUT_LIMIT = 1e12
 
 
 class Execution(str, Enum):

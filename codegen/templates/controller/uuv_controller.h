@@ -5,9 +5,10 @@
  * Per control period the caller passes the measured state and the reference over the
  * phase's horizon; `uuv_controller_step` returns the command for the next period and a
  * status. Bad input never becomes thrust: a non-finite measurement or reference (or one
- * beyond +-UUV_INPUT_LIMIT) is not solved, a failed or non-finite solve is not applied, and the command is then the
- * previous plan's next move (zero force after `max_consecutive_failures`, if set); a
- * command beyond the thrust limits is scaled back inside them.
+ * beyond +-UUV_INPUT_LIMIT) is not solved, a failed or non-finite solve is not applied,
+ * and the command is then the previous plan's next move (zero force after
+ * `max_consecutive_failures`, if set); a command beyond the thrust limits is scaled back
+ * inside them.
  *
  * Units: SI (N, N m, m, rad, s); arrays column-major like the step functions'.
  */
@@ -22,8 +23,9 @@ extern "C" {
 
 typedef enum { UUV_ZOH = 0, UUV_FOH = 1 } uuv_hold;
 
-/* An input beyond this magnitude is refused like a NaN (no measurement or reference is). */
-#define UUV_INPUT_LIMIT 1e12
+/* UUV_INPUT_LIMIT (uuv_controller_config.h, rendered from Python's INPUT_LIMIT, one rule
+ * for every controller): an input beyond this magnitude is refused like a NaN (no
+ * measurement or reference is). */
 
 /* Status of one step (bit flags; 0 = the new solution is applied). */
 enum {

@@ -1,0 +1,260 @@
+"""The build cache's trust boundary: entry names, the only paths it touches, signed manifests.
+
+Every compiled artefact lives in one folder of the cache root named ``<symbol>-<key>`` (a
+symbol of ``[A-Za-z0-9_]``, the 16-hex-digit content key). `CacheRoot` is the one place
+that creates, replaces or removes anything there: every path is checked to lie strictly
+inside the resolved root first, so no name from a shipment, a manifest or a folder listing
+can reach a file outside it (a symlink inside the root is removed as a link, never
+followed).
+
+A manifest lists the SHA-256 of every file of its entry and is signed (HMAC-SHA256) with
+this user's cache key, a random secret kept in ``$XDG_CONFIG_HOME/uuv_casadi`` (mode 0600),
+not in the cache. An entry is loaded only if its signature and every listed hash verify:
+a library or program edited in place, even with its manifest's hashes updated, or a
+folder planted with a self-consistent manifest, is rebuilt, never loaded. Where that
+folder cannot be written the key lives only in this process (every process then builds
+its own entries). Reading a manifest is total: any bytes give "not verified".
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import hmac
+import json
+import os
+import re
+import shutil
+import stat
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from uuv_casadi.codegen.cache import build_root
+from uuv_casadi.codegen.compiler import CodegenError
+
+MANIFEST = "manifest.json"
+ENTRY_NAME = re.compile(r"(?P<symbol>[A-Za-z0-9_]+)-(?P<key>[0-9a-f]{16})")
+#: A file of a shipped entry: plain names only (no separator, no leading dot).
+FILE_NAME = re.compile(r"[A-Za-z0-9_]+(?:\.[A-Za-z0-9_]+)*")
+_SHA256 = re.compile(r"[0-9a-f]{64}")
+_KEY_FILE = "cache-signing.key"
+
+
+def split_entry_name(name: object) -> tuple[str, str]:
+    """(symbol, key) of a cache folder name; CodegenError unless it is `<symbol>-<key>`."""
+    match = ENTRY_NAME.fullmatch(name) if isinstance(name, str) else None
+    if match is None:
+        raise CodegenError(f"not a cache entry name: {name!r} (expected <symbol>-<16 hex>)")
+    return match["symbol"], match["key"]
+
+
+def entry_name(symbol: str, key: str) -> str:
+    name = f"{symbol}-{key}"
+    split_entry_name(name)
+    return name
+
+
+@dataclass(frozen=True)
+class CacheRoot:
+    """The resolved cache root and the only file operations the cache performs in it."""
+
+    path: Path
+
+    @classmethod
+    def open(cls, root: Path | None = None) -> CacheRoot:
+        """`root` (default `build_root()`), created if missing, with symlinks resolved."""
+        root = root or build_root()
+        try:
+            root.mkdir(parents=True, exist_ok=True)
+            return cls(root.resolve(strict=True))
+        except OSError as exc:
+            raise CodegenError(
+                f"cannot create the solver cache in {root} ({exc.strerror})"
+            ) from None
+
+    def entry(self, name: str) -> Path:
+        """The folder of entry `name` (validated: `<symbol>-<key>`)."""
+        split_entry_name(name)
+        return self.path / name
+
+    def staging(self, symbol: str) -> Path:
+        """A new private folder inside the root to build or unpack an entry in."""
+        split_entry_name(f"{symbol}-{'0' * 16}")
+        try:
+            # "-": CasADi rejects a path containing "<symbol>.c"
+            return Path(tempfile.mkdtemp(prefix=f".{symbol}-", dir=self.path))
+        except OSError as exc:
+            raise CodegenError(f"cannot write the solver cache {self.path} ({exc})") from None
+
+    def check_inside(self, path: Path) -> Path:
+        """`path` if it lies strictly inside the root (its last component not followed);
+        else CodegenError, before anything is touched."""
+        parent = Path(os.path.realpath(path.parent))
+        if path.name in ("", ".", "..") or not (
+            parent == self.path or parent.is_relative_to(self.path)
+        ):
+            raise CodegenError(f"refusing to touch {path}: it is outside the cache {self.path}")
+        return parent / path.name
+
+    def remove(self, path: Path) -> None:
+        """Remove a file, a symlink (not its target) or a folder inside the root."""
+        path = self.check_inside(path)
+        try:
+            if path.is_symlink() or path.is_file():
+                path.unlink()
+            elif path.is_dir():
+                shutil.rmtree(path)
+        except FileNotFoundError:
+            pass
+        except OSError as exc:
+            raise CodegenError(f"cannot remove {path} from the cache ({exc})") from None
+
+    def replace(self, source: Path, target: Path) -> None:
+        """Move `source` onto `target` atomically (both inside the root)."""
+        os.replace(self.check_inside(source), self.check_inside(target))
+
+    def publish(self, staging: Path, folder: Path, verified: Callable[[], bool]) -> None:
+        """Put a complete staging folder in the place of entry `folder` (the old one
+        removed first); if another process published a verified entry first, keep it."""
+        self.remove(folder)
+        try:
+            self.replace(staging, folder)
+        except OSError:
+            if not verified():
+                raise
+
+
+@dataclass(frozen=True)
+class ShippedEntry:
+    """A cache entry in transit: its files by name and the SHA-256 of each as the parent
+    recorded them when it built (or verified) the entry."""
+
+    files: dict[str, bytes]
+    sha256: dict[str, str]
+
+
+def regular_file(path: Path) -> bool:
+    """True for a regular file that is not a symlink."""
+    try:
+        return stat.S_ISREG(os.lstat(path).st_mode)
+    except OSError:
+        return False
+
+
+def tree_sha256(folder: Path) -> dict[str, str]:
+    """SHA-256 of every regular file under `folder` (not the manifest), by relative path."""
+    return {
+        p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if regular_file(p) and p.relative_to(folder).as_posix() != MANIFEST
+    }
+
+
+def write_manifest(folder: Path, symbol: str, key: str, files: dict[str, str]) -> None:
+    """The signed manifest of an entry built or installed in `folder`."""
+    record = {"symbol": symbol, "key": key, "files": dict(sorted(files.items()))}
+    signed = {**record, "signature": _sign(record)}
+    (folder / MANIFEST).write_text(json.dumps(signed, indent=2))
+
+
+def verified_files(folder: Path, symbol: str, key: str) -> dict[str, str] | None:
+    """The entry's file hashes if `folder` (not a symlink) holds a manifest signed by this
+    user for exactly this symbol and key and every file it lists is a regular file with
+    that hash; None otherwise (whatever the manifest holds)."""
+    try:
+        if folder.is_symlink() or not regular_file(folder / MANIFEST):
+            return None
+        manifest = json.loads((folder / MANIFEST).read_bytes())
+        if not isinstance(manifest, dict) or set(manifest) != {
+            "symbol", "key", "files", "signature"
+        }:  # fmt: skip
+            return None
+        files, signature = manifest["files"], manifest["signature"]
+        if not (
+            isinstance(files, dict)
+            and isinstance(signature, str)
+            and all(isinstance(k, str) and isinstance(v, str) for k, v in files.items())
+        ):
+            return None
+        record = {"symbol": symbol, "key": key, "files": files}
+        if not (
+            manifest["symbol"] == symbol
+            and manifest["key"] == key
+            and hmac.compare_digest(signature, _sign(record))
+        ):
+            return None
+        for relative, digest in files.items():
+            path = folder / relative
+            if (
+                ".." in Path(relative).parts
+                or Path(relative).is_absolute()
+                or path.parent.is_symlink()
+                or not regular_file(path)
+                or hashlib.sha256(path.read_bytes()).hexdigest() != digest
+            ):
+                return None
+    except (OSError, ValueError, TypeError, RecursionError):
+        return None
+    return files
+
+
+def check_shipped(name: str, files: object, sha256: object, required: tuple[str, ...]) -> None:
+    """Validate a shipped entry before anything is written: plain file names, bytes whose
+    SHA-256 is what the parent recorded, the files the entry needs; one-line CodegenError."""
+    if not isinstance(files, dict) or not isinstance(sha256, dict) or set(files) != set(sha256):
+        raise CodegenError(f"the shipped entry {name!r} is malformed (files and hashes differ)")
+    for file_name, data in files.items():
+        if (
+            not isinstance(file_name, str)
+            or not FILE_NAME.fullmatch(file_name)
+            or file_name == MANIFEST
+        ):
+            raise CodegenError(f"the shipped entry {name!r} has a bad file name {file_name!r}")
+        digest = sha256[file_name]
+        if (
+            not isinstance(data, bytes)
+            or not isinstance(digest, str)
+            or not _SHA256.fullmatch(digest)
+        ):
+            raise CodegenError(f"the shipped entry {name!r} is malformed at {file_name!r}")
+        if hashlib.sha256(data).hexdigest() != digest:
+            raise CodegenError(
+                f"the shipped entry {name!r} does not verify: {file_name} differs from what "
+                "the parent built (corrupt in transit?)"
+            )
+    missing = [f for f in required if f not in files]
+    if missing:
+        raise CodegenError(f"the shipped entry {name!r} lacks {', '.join(missing)}")
+
+
+def _sign(record: dict) -> str:
+    text = json.dumps(record, sort_keys=True, separators=(",", ":"))
+    return hmac.new(_signing_key(), text.encode(), hashlib.sha256).hexdigest()
+
+
+@functools.cache
+def _signing_key() -> bytes:
+    """This user's cache key (created once, 0600), or a per-process key if it cannot be
+    kept."""
+    config = Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config")
+    path = config / "uuv_casadi" / _KEY_FILE
+    try:
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+            fd, partial = tempfile.mkstemp(dir=path.parent, prefix=".key-")
+            try:
+                os.write(fd, os.urandom(32).hex().encode())
+                os.close(fd)
+                os.link(partial, path)  # atomic, and the first of two racing processes wins
+            except FileExistsError:
+                pass
+            finally:
+                os.unlink(partial)
+        key = bytes.fromhex(path.read_text().strip())
+        if len(key) == 32 and regular_file(path):
+            return key
+    except (OSError, ValueError):
+        pass
+    return os.urandom(32)
