@@ -28,6 +28,8 @@ from uuv_casadi.codegen.controller_export import (
     sil_program,
 )
 from uuv_casadi.codegen.entries import MANIFEST, CacheRoot, ShippedEntry, verified_files
+from uuv_casadi.model.plant import build_plant
+from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 
 pytestmark = pytest.mark.skipif(not compiler_available(), reason="no C compiler on PATH")
 
@@ -285,3 +287,26 @@ def test_an_altered_sil_program_is_never_run(scenario, qp_solvers, tmp_path, mon
     assert list((tmp_path / "worker").iterdir()) == []
     installed = install_sil_program(name, shipped, tmp_path / "worker")
     assert installed.read_bytes() == data and os.access(installed, os.X_OK)
+
+
+@pytest.mark.slow
+@pytest.mark.usefixtures("layout")
+def test_an_altered_plant_grid_is_rebuilt(vehicle):
+    """The plant's compiled grid (what every run with the C backend loads): its library
+    altered with the manifest rehashed is rebuilt, and the rebuilt grid steps like the VM."""
+    plant = build_plant(vehicle)
+    integrator = PlantIntegrator(plant, compiled=True)
+    integrator.grid_function(0.1, 1)
+    library = integrator.libraries()[0]
+    original = library.read_bytes()
+    library.unlink()
+    library.write_bytes(original + b"tampered")
+    manifest = json.loads((library.parent / MANIFEST).read_text())
+    manifest["files"][library.name] = _sha(library.read_bytes())
+    (library.parent / MANIFEST).write_text(json.dumps(manifest))
+    again = PlantIntegrator(plant, compiled=True)
+    x, thrust = np.zeros(plant.n_states), np.full(plant.n_thrusters, 50.0)
+    stepped = again.advance(x, thrust, thrust, np.zeros(3), 0.1)
+    assert again.libraries() == [library] and library.read_bytes() == original
+    expected = PlantIntegrator(plant).advance(x, thrust, thrust, np.zeros(3), 0.1)
+    np.testing.assert_allclose(stepped, expected, rtol=1e-12, atol=1e-12)
