@@ -149,12 +149,10 @@ def run_to_dir(
     finally:
         stream.close()
         bar.close()
-        close = getattr(controller, "close", None)  # an out-of-process controller
-        if close:
-            close()
+        controller.close()
     metrics = mission_metrics(scenario, result)
-    round_trips = getattr(controller, "round_trip_ms", None)
-    if round_trips:  # beside the solve time: what the link to the controller costs
+    round_trips = controller.round_trip_ms
+    if len(round_trips):  # beside the solve time: what the link to the controller costs
         trips = np.asarray(round_trips)
         metrics["round_trip_ms"] = {
             "median": float(np.median(trips)), "p99": float(np.percentile(trips, 99)),

@@ -78,7 +78,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--trials", type=int, default=None, help="number of trials (default: the campaign's)"
     )
     which = mc.add_mutually_exclusive_group()
-    which.add_argument("--controller", help="pid, mpc or qlpv_mpc (default: the config's)")
+    which.add_argument("--controller", help="pid, mpc, qlpv_mpc or sil (default: the config's)")
     which.add_argument("--controllers", help="several, side by side, e.g. pid,qlpv_mpc")
     mc.add_argument(
         "--seed", type=seed_arg, default=None, help="campaign seed (default: the config's)"

@@ -54,9 +54,9 @@ def pack(scenario: Scenario, controllers: Sequence[str]) -> Shipment:
             periods |= {spec.dt for spec in scenario.mpc.phases.values()}
             continue
         controller = build_controller(scenario, ControllerKind(name))
-        solvers = getattr(controller, "solvers", {})  # the MPCs' phases; the PID's one period
-        libraries += [s.library for s in solvers.values() if s.library is not None]
-        periods |= {s.spec.dt for s in solvers.values()} or {controller.next_spec.dt}
+        libraries += controller.libraries
+        periods |= controller.periods
+        controller.close()
     plant = plant_integrator(scenario)
     tick = scenario.settings.simulation.sensor_tick_s
     for dt in sorted(periods):

@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from uuv_casadi.mission.state_machine import FailureCause
+
 Z_95 = 1.959963984540054  # standard normal quantile 0.975
 PAPER_SEA_TRIALS = (19, 20)  # PAPER.md §9: 19 successes in 20 sea trials
 TERMINAL = (("x_m", "terminal_error_x_m"), ("y_m", "terminal_error_y_m"))
@@ -62,7 +64,7 @@ def _controller_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     docked = [r for r in ran if r.get("success") is True]
     failed = [r for r in ran if r.get("success") is not True]
     lo, hi = wilson_interval(len(docked), len(ran))
-    causes = Counter(str(r.get("failure_cause") or "not_docked") for r in failed)
+    causes = Counter(str(r.get("failure_cause") or FailureCause.NOT_DOCKED) for r in failed)
     terminal = {unit: _stats(r.get(key) for r in docked) for unit, key in TERMINAL_ALL}
     terminal["xy_m"] = _stats(
         math.hypot(r["terminal_error_x_m"], r["terminal_error_y_m"])

@@ -215,7 +215,11 @@ def run_trial(
 def fly(scenario: Scenario, controller: str, seed: int) -> dict[str, Any]:
     """Fly `scenario` once with `controller` and mission seed `seed`: its `RESULT_FIELDS`,
     and a failed flight's ``trajectory`` (see `run_trial`)."""
-    result = run_mission(scenario, build_controller(scenario, controller), controller, seed)
+    flown = build_controller(scenario, controller)
+    try:
+        result = run_mission(scenario, flown, controller, seed)
+    finally:
+        flown.close()
     row = _result_fields(mission_metrics(scenario, result), result)
     if not result.success and result.rows:
         row["trajectory"] = _trajectory(result)

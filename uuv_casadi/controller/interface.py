@@ -4,13 +4,16 @@ A controller is stepped once per control period with a `Measurement` (what the v
 knows of itself) and a `Reference` (what the mission asks of it over the horizon) and
 returns a `Command`. Between steps the mission may `set_phase`; `next_spec` says which
 period and horizon the next step will use, so the mission builds the reference on the
-right grid. `failures` counts steps whose solve failed (and fell back).
+right grid. `failures` counts steps whose solve failed (and fell back); `close` ends the
+controller's life (a process, for the C runtime in the loop).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
+from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -149,7 +152,13 @@ class Command:
 
 @runtime_checkable
 class Controller(Protocol):
-    """What the mission loop holds; see the module docstring."""
+    """What the mission loop holds; see the module docstring.
+
+    Besides stepping: `periods` are the control periods [s] it may ask for (the plant's
+    grids are built for them), `libraries` the compiled artefacts it loaded (a campaign
+    ships them to its workers), `round_trip_ms` the wall time of each step's exchange with
+    a controller outside this process (empty in-process), and `close` releases what it
+    holds outside this process (a no-op in-process; safe to call twice)."""
 
     @property
     def next_spec(self) -> StepSpec: ...
@@ -157,6 +166,17 @@ class Controller(Protocol):
     @property
     def failures(self) -> int: ...
 
+    @property
+    def periods(self) -> frozenset[float]: ...
+
+    @property
+    def libraries(self) -> tuple[Path, ...]: ...
+
+    @property
+    def round_trip_ms(self) -> Sequence[float]: ...
+
     def set_phase(self, phase: Phase) -> None: ...
 
     def step(self, measurement: Measurement, reference: Reference) -> Command: ...
+
+    def close(self) -> None: ...

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -88,6 +90,22 @@ class MpcController:
     def failures(self) -> int:
         """Steps whose solve failed (non-finite or constraint-violating) and fell back."""
         return self._failures
+
+    @property
+    def periods(self) -> frozenset[float]:
+        return frozenset(s.spec.dt for s in self.solvers.values())
+
+    @property
+    def libraries(self) -> tuple[Path, ...]:
+        """The compiled phase steps' libraries (none for in-process solvers)."""
+        return tuple(s.library for s in self.solvers.values() if s.library is not None)
+
+    @property
+    def round_trip_ms(self) -> Sequence[float]:
+        return ()
+
+    def close(self) -> None:
+        """Nothing to release: everything lives in this process."""
 
     @property
     def next_spec(self) -> StepSpec:

@@ -26,6 +26,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -174,6 +175,21 @@ class PidBaseline:
         """Steps with a refused pose or target, or a non-finite force (the last command
         held)."""
         return self._failures
+
+    @property
+    def periods(self) -> frozenset[float]:
+        return frozenset({self._spec.dt})
+
+    @property
+    def libraries(self) -> tuple[Path, ...]:
+        return ()
+
+    @property
+    def round_trip_ms(self) -> Sequence[float]:
+        return ()
+
+    def close(self) -> None:
+        """Nothing to release."""
 
     def set_phase(self, phase: Phase) -> None:
         self.phase = phase

@@ -27,6 +27,29 @@ class Stage(enum.Enum):
     FAILED = "failed"
 
 
+class FailureCause(str, enum.Enum):
+    """Why a mission did not dock; the value is what metrics, events and trial rows say.
+
+    The state machine decides the first five; the loop the others (`controller_lost`: an
+    out-of-process controller died or hung; `error`: any other exception mid-run;
+    `diverged`: the plant's state became non-finite; `interrupted`: Ctrl-C; `not_docked`:
+    the run ended without a cause)."""
+
+    GUIDANCE_LOST = "guidance_lost"
+    COLLISION = "collision"
+    TIMEOUT = "timeout"
+    SENSOR_FAULT = "sensor_fault"
+    CONTROLLER_FAILED = "controller_failed"
+    CONTROLLER_LOST = "controller_lost"
+    ERROR = "error"
+    DIVERGED = "diverged"
+    INTERRUPTED = "interrupted"
+    NOT_DOCKED = "not_docked"
+
+    def __str__(self) -> str:
+        return self.value
+
+
 TERMINAL_STAGES = frozenset({Stage.DOCKED, Stage.FAILED})
 _DESCENT_EVENTS = {Stage.HOVER: "hover", Stage.FOLLOW: "follow", Stage.PRESS_DOWN: "press_down"}
 
@@ -200,7 +223,7 @@ class MissionStateMachine:
         self._heave_decision: Stage | None = None
         self._stage_since = 0.0  # when the current stage began [s]
         self._offset: float | None = self.config.long_range_offset_m
-        self._failure_cause: str | None = None
+        self._failure_cause: FailureCause | None = None
 
     @property
     def stage(self) -> Stage:
@@ -216,7 +239,7 @@ class MissionStateMachine:
         return list(self._events)
 
     @property
-    def failure_cause(self) -> str | None:
+    def failure_cause(self) -> FailureCause | None:
         """'timeout', 'collision' or 'guidance_lost' once FAILED, else None."""
         return self._failure_cause
 
@@ -250,7 +273,7 @@ class MissionStateMachine:
         if self._stage is not Stage.ACQUIRE:
             self._goto(t, Stage.ACQUIRE, reason, obs)
         elif t - self._stage_since > self.config.acquire_limit_s:
-            return self._fail(t, "guidance_lost", obs)
+            return self._fail(t, FailureCause.GUIDANCE_LOST, obs)
         return self._stage
 
     def update(self, t: float, obs: MissionObservation) -> Stage:
@@ -262,17 +285,17 @@ class MissionStateMachine:
         cfg = self.config
         err_x, err_y = obs.rel_xy_error_m
         if obs.hull_collision:
-            return self._fail(t, "collision", obs)
+            return self._fail(t, FailureCause.COLLISION, obs)
         if obs.rod_in_fork and abs(err_x) < cfg.success_xy_m and abs(err_y) < cfg.success_xy_m:
             self._goto(t, Stage.DOCKED, "rod_in_fork", obs)
             self._log(t, "docked", xy_error_m=obs.rel_xy_error_m)
             return self._stage
         if t > cfg.t_max_s:
-            return self._fail(t, "timeout", obs)
+            return self._fail(t, FailureCause.TIMEOUT, obs)
         if obs.navigation_fault_s > cfg.sensor_fault_limit_s:
-            return self._fail(t, "sensor_fault", obs)
+            return self._fail(t, FailureCause.SENSOR_FAULT, obs)
         if obs.solver_fault_s > cfg.solver_failure_limit_s:
-            return self._fail(t, "controller_failed", obs)
+            return self._fail(t, FailureCause.CONTROLLER_FAILED, obs)
         if obs.time_since_fix_s > cfg.guidance_loss_limit_s:
             return self._search(t, "fix_lost", obs)
         self._track_confidence(t, obs.optical_confidence)
@@ -381,10 +404,10 @@ class MissionStateMachine:
         if floor is not None and self._offset is not None:
             self._offset = max(floor, self._offset - self.config.descent_rate_m_s * dt)
 
-    def _fail(self, t: float, cause: str, obs: MissionObservation) -> Stage:
-        self._goto(t, Stage.FAILED, cause, obs)
+    def _fail(self, t: float, cause: FailureCause, obs: MissionObservation) -> Stage:
+        self._goto(t, Stage.FAILED, cause.value, obs)
         self._failure_cause = cause
-        self._log(t, "failed", cause=cause)
+        self._log(t, "failed", cause=cause.value)
         return self._stage
 
     def _log(self, t: float, kind: str, **detail: object) -> None:

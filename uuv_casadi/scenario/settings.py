@@ -19,7 +19,7 @@ from uuv_casadi.errors import ConfigError
 from uuv_casadi.formulation.phase import MpcConfig, Phase, QpSolver
 from uuv_casadi.formulation.solvers import Execution
 from uuv_casadi.guidance.pose_filter import EstimatorConfig
-from uuv_casadi.guidance.suite import SensorSettings
+from uuv_casadi.guidance.sensor_suite import SensorSettings
 from uuv_casadi.mission.state_machine import MissionConfig
 from uuv_casadi.model.current import CurrentConfig
 from uuv_casadi.model.mothership import MothershipParams, load_mothership
@@ -62,6 +62,9 @@ class SimulationSettings:
     """Time, plant integration, start, current and mother-ship motion.
 
     plant_step_s: RK4 step of the plant (independent of the controller's).
+    plant_execution: where the plant's RK4 runs, 'c' (generated C, from the build cache) or
+    'casadi' (its virtual machine: the same numbers, about 3x slower); unset, where the
+    MPCs' steps run (`controllers.qlpv_backend`).
     sensor_tick_s: sensors and estimator run on this grid; controller periods must be
     whole multiples of it.
     """
@@ -77,6 +80,7 @@ class SimulationSettings:
             kind=MotionKind.PRESCRIBED, prescribed=PrescribedMotion()
         )
     )
+    plant_execution: Execution | None = None
 
     def __post_init__(self) -> None:
         require(

@@ -18,7 +18,7 @@ import numpy as np
 from uuv_casadi.controller.interface import Command
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.mission.geometry import depth_limit, docking_reference
-from uuv_casadi.mission.state_machine import Stage
+from uuv_casadi.mission.state_machine import FailureCause, Stage
 from uuv_casadi.model.layout import (
     ETA,
     ETA_NAMES,
@@ -254,7 +254,7 @@ class MissionResult:
     seed: int
     log: TimeseriesLog | None = None
     success: bool = False
-    failure_cause: str | None = None
+    failure_cause: FailureCause | None = None
     docking_time_s: float | None = None
     phase_switch_time_s: float | None = None
     events: list[dict] = field(default_factory=list)

@@ -30,12 +30,13 @@ from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.solvers import Execution
 from uuv_casadi.guidance.current_estimator import CurrentEstimator
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
-from uuv_casadi.guidance.suite import SensorStreams, SensorSuite
+from uuv_casadi.guidance.sensor_suite import SensorStreams, SensorSuite
 from uuv_casadi.mission.geometry import rod_tip_relative
 from uuv_casadi.mission.observation import observe
 from uuv_casadi.mission.reference import HorizonReference
 from uuv_casadi.mission.state_machine import (
     TERMINAL_STAGES,
+    FailureCause,
     MissionObservation,
     MissionStateMachine,
     Stage,
@@ -210,9 +211,11 @@ def sensor_ticks(dt: float, tick_s: float) -> int:
 
 
 def plant_integrator(scenario: Scenario) -> PlantIntegrator:
-    """The scenario's plant integrator (compiled when its backend is C)."""
-    sim, backend = scenario.settings.simulation, scenario.settings.controllers.qlpv_backend
-    compiled, name = backend is Execution.C, repr(scenario.vehicle)
+    """The scenario's plant integrator (compiled when `simulation.plant_execution`, or
+    else the MPCs' backend, is C)."""
+    sim = scenario.settings.simulation
+    where = sim.plant_execution or scenario.settings.controllers.qlpv_backend
+    compiled, name = where is Execution.C, repr(scenario.vehicle)
     return PlantIntegrator(build_plant(scenario.vehicle), sim.plant_step_s, compiled, name)
 
 
@@ -244,20 +247,24 @@ def run_mission(
             if log.pending >= LOG_BLOCK:
                 log.flush(on_row)
             if not run.advance(command):
-                result.failure_cause = "diverged"
+                result.failure_cause = FailureCause.DIVERGED
                 break
             if on_progress:
                 on_progress(run.t)
     except KeyboardInterrupt:
         result.interrupted = True
     except ControllerLost as exc:  # an out-of-process controller died or hung
-        result.failure_cause = "controller_lost"
+        result.failure_cause = FailureCause.CONTROLLER_LOST
         result.error = one_line(str(exc))
     except Exception as exc:  # a mid-run failure ends the run; its files are still written
-        result.failure_cause = "error"
+        result.failure_cause = FailureCause.ERROR
         result.error = one_line(f"{type(exc).__name__}: {exc}")
     log.flush(on_row)
     return _outcome(result, run, started)
+
+
+def _unexplained(interrupted: bool) -> FailureCause:
+    return FailureCause.INTERRUPTED if interrupted else FailureCause.NOT_DOCKED
 
 
 def _outcome(result: MissionResult, run: _DockingRun, started: float) -> MissionResult:
@@ -271,7 +278,7 @@ def _outcome(result: MissionResult, run: _DockingRun, started: float) -> Mission
     result.failure_cause = (
         machine.failure_cause
         or result.failure_cause
-        or (None if result.success else ("interrupted" if result.interrupted else "not_docked"))
+        or (None if result.success else _unexplained(result.interrupted))
     )
     result.docking_time_s = run.t if result.success else None
     result.solver_failures = run.controller.failures
