@@ -8,6 +8,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from uuv_casadi.controller.interface import ControllerKind, Measurement, Reference
+from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.solvers import Execution, build_phase_solvers
 from uuv_casadi.mission.state_machine import MissionConfig
 from uuv_casadi.model.mothership import load_mothership
@@ -19,6 +21,8 @@ from uuv_casadi.model.mothership_motion import (
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.vehicle import load_vehicle
 from uuv_casadi.scenario import InitialPose, load_scenario
+from uuv_casadi.simulation.mission_loop import run_mission
+from uuv_casadi.simulation.registry import build_controller
 
 ROOT = Path(__file__).resolve().parents[1]
 VEHICLE_FILE = ROOT / "models" / "han2025_uuv.yaml"
@@ -77,3 +81,36 @@ def scenario():
 @pytest.fixture(scope="session")
 def qp_solvers(scenario):
     return build_phase_solvers(scenario.vehicle, scenario.mpc)
+
+
+class Recording:
+    """A controller that records what the mission loop asked of it."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.steps, self._phase = inner, [], Phase.LONG
+
+    next_spec = property(lambda self: self.inner.next_spec)
+    failures = property(lambda self: self.inner.failures)
+
+    def set_phase(self, phase: Phase) -> None:
+        self._phase = phase
+        self.inner.set_phase(phase)
+
+    def step(self, measurement: Measurement, reference: Reference):
+        self.steps.append((self._phase, measurement, reference))
+        return self.inner.step(measurement, reference)
+
+
+@pytest.fixture(scope="session")
+def recorded(scenario):
+    """(phase, measurement, reference) of the paper mission's first 45 s (the phase swap is
+    at 28.75 s) as the loop handed them to the in-process C controller."""
+    simulation = dataclasses.replace(scenario.settings.simulation, duration_s=45.0)
+    short = dataclasses.replace(
+        scenario, settings=dataclasses.replace(scenario.settings, simulation=simulation)
+    )
+    recorder = Recording(build_controller(short, ControllerKind.QLPV_MPC))
+    run_mission(short, recorder, ControllerKind.QLPV_MPC)
+    phases = [p for p, _, _ in recorder.steps]
+    assert Phase.LONG in phases and Phase.SHORT in phases
+    return recorder.steps

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from uuv_casadi.codegen.abi import SIL_VERSION, sil_frames
 from uuv_casadi.codegen.controller_export import sil_key, sil_program
 from uuv_casadi.codegen.example import make
 from uuv_casadi.controller.interface import (
@@ -25,15 +26,13 @@ from uuv_casadi.controller.interface import (
 )
 from uuv_casadi.controller.mpc import MpcController
 from uuv_casadi.controller.sil import (
+    ECHO,
     HELLO,
     MAGIC_REQUEST,
     MAGIC_RESPONSE,
     SHUTDOWN,
     STEP,
-    VERSION,
     SilController,
-    request_values,
-    response_values,
 )
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.signature import INPUT_LIMIT
@@ -57,39 +56,6 @@ def program(scenario, qp_solvers) -> Path:
 
 def sil(program: Path, **kwargs) -> SilController:
     return SilController(program, (Phase.LONG, Phase.SHORT), **kwargs)
-
-
-class Recording:
-    """A controller that records what the mission loop asked of it."""
-
-    def __init__(self, inner) -> None:
-        self.inner, self.steps, self._phase = inner, [], Phase.LONG
-
-    next_spec = property(lambda self: self.inner.next_spec)
-    failures = property(lambda self: self.inner.failures)
-
-    def set_phase(self, phase: Phase) -> None:
-        self._phase = phase
-        self.inner.set_phase(phase)
-
-    def step(self, measurement: Measurement, reference: Reference):
-        self.steps.append((self._phase, measurement, reference))
-        return self.inner.step(measurement, reference)
-
-
-@pytest.fixture(scope="module")
-def recorded(scenario):
-    """(phase, measurement, reference) of the paper mission's first 45 s (the phase swap is
-    at 28.75 s) as the loop handed them to the in-process C controller."""
-    simulation = dataclasses.replace(scenario.settings.simulation, duration_s=45.0)
-    short = dataclasses.replace(
-        scenario, settings=dataclasses.replace(scenario.settings, simulation=simulation)
-    )
-    recorder = Recording(build_controller(short, ControllerKind.QLPV_MPC))
-    run_mission(short, recorder, ControllerKind.QLPV_MPC)
-    phases = [p for p, _, _ in recorder.steps]
-    assert Phase.LONG in phases and Phase.SHORT in phases
-    return recorder.steps
 
 
 def corrupt(steps, where: dict[int, tuple[str, int, float]]):
@@ -251,21 +217,23 @@ RESPONSE = struct.Struct("<IHHIi")
 
 def frame(kind: int, seq: int = 1, arg: int = 0, values=None) -> bytes:
     """A request frame (header, then the values as little-endian float64)."""
-    head = struct.pack("<IHHII", MAGIC_REQUEST, VERSION, kind, seq, arg)
+    head = struct.pack("<IHHII", MAGIC_REQUEST, SIL_VERSION, kind, seq, arg)
     return head + (b"" if values is None else np.asarray(values, "<f8").tobytes())
 
 
 def step_request(m: Measurement, r: Reference, max_horizon: int) -> tuple[int, np.ndarray]:
-    """(arg, values) of a STEP request for phase 0, as `SilController.step` lays it out."""
-    values = np.zeros(request_values(max_horizon))
+    """(arg, values) of a STEP request for phase 0, laid out by `abi.sil_frames`."""
+    layout = sil_frames(max_horizon, 1, 2).request
+    values = np.zeros(layout.size)
+    field = layout.unpack(values)
     n = r.pose.shape[1]
-    values[0] = n
-    values[1:11] = m.state
-    values[11:21] = np.zeros(10) if m.lag is None else m.lag
-    values[21:24] = np.zeros(3) if m.current is None else m.current
-    values[24] = r.psi_ms
-    values[25 : 25 + 5 * n] = np.ravel(r.pose, order="F")
-    values[25 + 5 * max_horizon : 25 + 5 * max_horizon + n] = r.depth_limit
+    field["horizon"][0] = n
+    field["state"][:] = m.state
+    field["lag"][:] = 0.0 if m.lag is None else m.lag
+    field["current"][:] = 0.0 if m.current is None else m.current
+    field["psi_ms"][0] = r.psi_ms
+    field["pose"][: 5 * n] = np.ravel(r.pose, order="F")
+    field["depth_limit"][:n] = r.depth_limit
     return (m.lag is not None) | (m.current is not None) << 1, values
 
 
@@ -282,14 +250,15 @@ def run_frames(program: Path, stream: bytes) -> subprocess.CompletedProcess:
 
 def responses(stdout: bytes, max_horizon: int, max_slack: int):
     """The well-formed responses in `stdout`: (kind, seq, status, values) each."""
-    size = RESPONSE.size + 8 * response_values(max_horizon, max_slack)
+    layout = sil_frames(max_horizon, max_slack, 2).response
+    size = RESPONSE.size + 8 * layout.size
     assert len(stdout) % size == 0, len(stdout)
     out = []
     for start in range(0, len(stdout), size):
         magic, version, kind, seq, status = RESPONSE.unpack_from(stdout, start)
-        assert (magic, version) == (MAGIC_RESPONSE, VERSION)
-        values = np.frombuffer(stdout, "<f8", size // 8 - 2, start + RESPONSE.size)
-        out.append((kind, seq, status, values))
+        assert (magic, version) == (MAGIC_RESPONSE, SIL_VERSION)
+        values = np.frombuffer(stdout, "<f8", layout.size, start + RESPONSE.size)
+        out.append((kind, seq, status, layout.unpack(values)))
     return out
 
 
@@ -313,16 +282,18 @@ def test_well_formed_requests_with_bad_values_get_a_non_zero_status(asan, record
     _, m, r = recorded[5]
     arg, good = step_request(m, r, h)
     bad = []
+    layout = sil_frames(h, s, 2).request
     for horizon in (0, -1, h + 1, np.nan, 1.5, np.inf, -1e300):
         values = good.copy()
-        values[0] = horizon
+        values[layout.offset("horizon")] = horizon
         bad.append((arg, values))
     bad += [(arg | phase << 8, good) for phase in (2, 255)] + [(0xFFFFFFFF, good)]
     bad += [(arg, np.full(good.size, x)) for x in (np.nan, np.inf, -1e300)]
     rng = np.random.default_rng(0)
     bad += [(arg, rng.integers(0, 2**64, good.size, np.uint64).view("<f8")) for _ in range(5)]
     at_limit, beyond = good.copy(), good.copy()
-    at_limit[25], beyond[25] = INPUT_LIMIT, np.nextafter(INPUT_LIMIT, np.inf)  # pose x, step 1
+    pose_x = layout.offset("pose")  # x at step 1
+    at_limit[pose_x], beyond[pose_x] = INPUT_LIMIT, np.nextafter(INPUT_LIMIT, np.inf)
     requests = [(arg, good), (arg, at_limit), (arg, beyond), *bad, (arg, good)]
     stream = b"".join(frame(STEP, k, a, v) for k, (a, v) in enumerate(requests))
     proc = run_frames(program, stream + frame(SHUTDOWN, 999))
@@ -331,10 +302,11 @@ def test_well_formed_requests_with_bad_values_get_a_non_zero_status(asan, record
     expected = [(STEP, k) for k in range(len(requests))] + [(SHUTDOWN, 999)]
     assert [(kind, seq) for kind, seq, _, _ in answers] == expected
     status = [st for _, _, st, _ in answers[:-1]]
-    assert status[0] == 0 and answers[0][3][2] == 1  # solved and applied
+    assert status[0] == 0 and answers[0][3]["ok"][0] == 1  # solved and applied
     assert not status[1] & REJECTED and status[2] & REJECTED, status[:3]
     assert all(st & (REJECTED | BAD_ARGUMENT) for st in status[3:-1]), status
-    assert all(np.all(np.isfinite(values[10:20])) for _, _, _, values in answers[:-1])
+    for _, _, _, values in answers[:-1]:
+        assert np.all(np.isfinite(values["tau_start"])) and np.all(np.isfinite(values["tau_end"]))
 
 
 def test_truncated_or_foreign_frames_end_the_process_cleanly(asan):
@@ -342,12 +314,12 @@ def test_truncated_or_foreign_frames_end_the_process_cleanly(asan):
     magic, version or kind after a good HELLO exits 3 with one stderr line."""
     program, h, s = asan
     hello = frame(HELLO)
-    step = frame(STEP, 2, 0, np.zeros(request_values(h)))
+    step = frame(STEP, 2, 0, np.zeros(sil_frames(h, s, 2).request.size))
     cut = [hello[:n] for n in (1, 8, 15)] + [step[:n] for n in (16, 24, len(step) - 1)]
     for stream, answered in [(b"", 0), *((c, 0) for c in cut), (hello + step[:40], 1)]:
         proc = run_frames(program, stream)
         assert proc.returncode == 0 and len(responses(proc.stdout, h, s)) == answered, stream
-    foreign = [frame(kind) for kind in (0, 4, 0xFFFF)]
+    foreign = [frame(kind) for kind in (0, ECHO + 1, 0xFFFF)]
     for offset, field in ((0, b"UUVR"), (0, bytes(4)), (4, b"\x02\x00"), (4, bytes(2))):
         foreign.append(hello[:offset] + field + hello[offset + len(field) :])
     for stream in foreign:

@@ -4,8 +4,9 @@
 a port of `MpcController`) and `uuv_sil.c` (the runtime as its own process, speaking the
 frame protocol of `controller.sil`). Written here per scenario: `uuv_controller_config.h`
 (sizes, the phases' step headers) and `uuv_controller_config.c` (the phases' periods,
-holds, horizons, lag discretisation, the thrust limits), and a Makefile that builds the
-runtime library, `uuv_sil`, and a sanitizer build of it from ``../<phase>`` and ``../daqp``.
+holds, horizons, lag discretisation, the thrust limits), and a Makefile
+(``codegen/templates/controller_Makefile.in``) that builds the runtime library, `uuv_sil`,
+and a sanitizer build of it from ``../<phase>`` and ``../daqp``.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from uuv_casadi.codegen import entries
+from uuv_casadi.codegen.abi import sil_frames
 from uuv_casadi.codegen.cache import content_key, file_sha256
 from uuv_casadi.codegen.compiled import solver_key
 from uuv_casadi.codegen.compiler import CodegenError, compiler_name, find_compiler
@@ -24,7 +26,7 @@ from uuv_casadi.codegen.daqp_source import DAQP_SDIST_SHA256
 from uuv_casadi.codegen.entries import CacheRoot, ShippedEntry
 from uuv_casadi.codegen.example import make
 from uuv_casadi.codegen.export import export_solvers
-from uuv_casadi.codegen.generate import step_work_sizes, templates_dir
+from uuv_casadi.codegen.generate import render, step_work_sizes, template_files, templates_dir
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.discretisation.lag import lag_discrete
 from uuv_casadi.formulation.phase import Phase
@@ -41,53 +43,17 @@ SIL_SYMBOL = "sil"  # the program's cache folder: sil-<sil_key>
 PROGRAM_PATH = f"controller/{SIL_PROGRAM}"  # inside that folder
 _MAKE_VARIABLES = ("CFLAGS", "LDFLAGS", "AR")  # the export's Makefile takes them from the env
 
-_MAKEFILE = """\
-# The controller runtime and the SIL program, written by `uuv-casadi codegen`.
-#   make            libuuv_controller.a (runtime + both phases + DAQP) and uuv_sil
-#   make sanitize   uuv_sil_asan, built with -fsanitize=address,undefined (gcc or clang)
-CC ?= cc
-AR ?= ar
-CFLAGS ?= -std=c99 -O3 -Wall -Wextra -Werror
-LDFLAGS ?=
-QUIET = -Wno-unused-parameter
-PHASES = {phases}
-PHASE_SOURCES = $(foreach p,$(PHASES),$(filter-out ../$(p)/main.c,$(wildcard ../$(p)/*.c)))
-# DAQP's files the step calls (api.c, the only one that allocates, bnb.c, daqp_prox.c: never)
-DAQP_SOURCES = $(wildcard $(addprefix ../daqp/src/,{daqp}))
-RUNTIME = uuv_controller.c uuv_controller_config.c
-INCLUDES = -I. $(foreach p,$(PHASES),-I../$(p)) -I../daqp/include
-SOURCES = $(RUNTIME) $(PHASE_SOURCES) $(DAQP_SOURCES)
-
-all: libuuv_controller.a uuv_sil
-
-libuuv_controller.a: $(SOURCES) uuv_controller.h uuv_controller_config.h
-\trm -rf obj && mkdir obj
-\tcd obj && $(CC) $(CFLAGS) $(QUIET) $(patsubst -I%,-I../%,$(INCLUDES)) \\
-\t\t$(addprefix ../,$(SOURCES)) -c
-\t$(AR) rcs $@ obj/*.o
-
-uuv_sil: uuv_sil.c libuuv_controller.a
-\t$(CC) $(CFLAGS) $(QUIET) $(INCLUDES) uuv_sil.c libuuv_controller.a $(LDFLAGS) -lm -o $@
-
-sanitize: uuv_sil_asan
-
-uuv_sil_asan: uuv_sil.c $(SOURCES) uuv_controller.h uuv_controller_config.h
-\t$(CC) -std=c99 -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined \\
-\t\t-fno-sanitize-recover=undefined -Wall -Wextra -Werror $(QUIET) $(INCLUDES) \\
-\t\tuuv_sil.c $(SOURCES) -lm -o $@
-
-clean:
-\trm -rf obj libuuv_controller.a uuv_sil uuv_sil_asan
-
-.PHONY: all sanitize clean
-"""
-
 
 def _c_array(values) -> str:
     return "{" + ", ".join(f"{float(v):.17g}" for v in np.ravel(values, order="F")) + "}"
 
 
-def _config_header(solvers: dict[Phase, PhaseSolver], with_lag: bool, n_thrusters: int) -> str:
+def _config_header(
+    solvers: dict[Phase, PhaseSolver],
+    with_lag: bool,
+    n_thrusters: int,
+    frame_order: tuple[int, ...] | None = None,
+) -> str:
     """uuv_controller_config.h: the sizes, the phases' step headers and the input rule's
     limit, UUV_INPUT_LIMIT (`INPUT_LIMIT` exactly: repr keeps every digit and a '.' or
     exponent, so C reads it as the same double)."""
@@ -118,7 +84,10 @@ def _config_header(solvers: dict[Phase, PhaseSolver], with_lag: bool, n_thruster
     return (
         "/* Sizes and phases of the exported scenario (written by `uuv-casadi codegen`). */\n"
         "#ifndef UUV_CONTROLLER_CONFIG_H\n#define UUV_CONTROLLER_CONFIG_H\n\n"
-        f"{includes}\n\n{lines}\n{phases}\n\n#endif\n"
+        f"{includes}\n\n{lines}\n{phases}\n\n"
+        "/* The SIL frames' value offsets (uuv_casadi/codegen/abi.py, as controller/sil.py\n"
+        " * packs them). */\n"
+        f"{sil_frames(max_h, max_s, len(solvers), frame_order).c_defines()}\n\n#endif\n"
     )
 
 
@@ -172,23 +141,35 @@ def _config_source(
 
 
 def write_controller(
-    out: Path, solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag: bool
+    out: Path,
+    solvers: dict[Phase, PhaseSolver],
+    vehicle: VehicleParams,
+    with_lag: bool,
+    frame_order: tuple[int, ...] | None = None,
 ) -> Path:
-    """Write ``out/controller/`` (next to the phase folders and ``out/daqp``)."""
+    """Write ``out/controller/`` (next to the phase folders and ``out/daqp``); `frame_order`
+    permutes the SIL frames' fields (`abi.sil_frames`; a test's, never a user's)."""
     folder = out / "controller"
     folder.mkdir(parents=True, exist_ok=True)
     for name in RUNTIME_FILES:
         shutil.copy(templates_dir() / "controller" / name, folder / name)
     n_thrusters = allocation_pinv(vehicle.thrusters).shape[0]
-    (folder / "uuv_controller_config.h").write_text(_config_header(solvers, with_lag, n_thrusters))
+    header = _config_header(solvers, with_lag, n_thrusters, frame_order)
+    (folder / "uuv_controller_config.h").write_text(header)
     (folder / "uuv_controller_config.c").write_text(_config_source(solvers, vehicle, with_lag))
     daqp = " ".join(DAQP_LINKED)
     phases = " ".join(p.value for p in solvers)
-    (folder / "Makefile").write_text(_MAKEFILE.format(phases=phases, daqp=daqp))
+    makefile = render("controller_Makefile.in", {"phases": phases, "daqp": daqp})
+    (folder / "Makefile").write_text(makefile)
     return folder
 
 
-def sil_key(solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag: bool) -> str:
+def sil_key(
+    solvers: dict[Phase, PhaseSolver],
+    vehicle: VehicleParams,
+    with_lag: bool,
+    frame_order: tuple[int, ...] | None = None,
+) -> str:
     """The content key of the `uuv_sil` program of these solvers, computed without writing
     the export: each phase's spec and expression graph, the runtime's generated
     configuration, every template, the generator's own source, DAQP's pinned sdist, the
@@ -198,10 +179,9 @@ def sil_key(solvers: dict[Phase, PhaseSolver], vehicle: VehicleParams, with_lag:
     templates = templates_dir()
     return content_key(
         sorted((phase.value, repr(s.spec), solver_key(s)) for phase, s in solvers.items()),
-        _config_header(solvers, with_lag, n_thrusters),
+        _config_header(solvers, with_lag, n_thrusters, frame_order),
         _config_source(solvers, vehicle, with_lag),
-        sorted((str(p.relative_to(templates)), file_sha256(p)) for p in templates.rglob("*")
-               if p.is_file()),
+        [(str(p), file_sha256(templates / p)) for p in template_files()],
         sorted((p.name, file_sha256(p)) for p in Path(__file__).parent.glob("*.py")),
         DAQP_SDIST_SHA256,
         compiler_name(),
@@ -215,6 +195,7 @@ def sil_program(
     with_lag: bool,
     config: str,
     with_sources: bool = False,
+    frame_order: tuple[int, ...] | None = None,
 ) -> Path:
     """The `uuv_sil` program of these solvers, built once per `sil_key` into the build
     cache (phases, DAQP's sources and the runtime, exactly as `uuv-casadi codegen` writes
@@ -223,7 +204,7 @@ def sil_program(
     never run. A program shipped to this machine has no export beside it;
     `with_sources` rebuilds such a folder whole."""
     cache = CacheRoot.open()
-    key = sil_key(solvers, vehicle, with_lag)
+    key = sil_key(solvers, vehicle, with_lag, frame_order)
     folder = cache.entry(entries.entry_name(SIL_SYMBOL, key))
     program = folder / PROGRAM_PATH
     if _verified_program(folder, key, with_sources):
@@ -232,7 +213,7 @@ def sil_program(
     staging = cache.staging(SIL_SYMBOL)  # one per concurrent build
     try:
         export_solvers(solvers, staging, config, {phase: "sil" for phase in solvers})
-        make(write_controller(staging, solvers, vehicle, with_lag), SIL_PROGRAM)
+        make(write_controller(staging, solvers, vehicle, with_lag, frame_order), SIL_PROGRAM)
         entries.write_manifest(staging, SIL_SYMBOL, key, entries.tree_sha256(staging))
         # replaces an incomplete or changed one (a dead install, `make clean`, an edit)
         cache.publish(staging, folder, lambda: _verified_program(folder, key, with_sources))

@@ -13,13 +13,13 @@ Function generated whole as ``<symbol>_solve`` (CasADi generates qrqp itself,
 from __future__ import annotations
 
 import string
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 
-from uuv_casadi.codegen.compiler import CodegenError
+from uuv_casadi import data_folder
+from uuv_casadi.codegen.abi import POST_EXTRA_IN, QP_DATA_OUT, STEP_IN, STEP_OUT
 from uuv_casadi.formulation.condensing import QpParts
 from uuv_casadi.formulation.phase import QpSolver
 from uuv_casadi.formulation.signature import (
@@ -35,19 +35,32 @@ class _Template(string.Template):
     delimiter = "@@"
 
 
+#: The templates' package: pyproject maps the checkout's codegen/templates to it.
+TEMPLATES_PACKAGE = "uuv_casadi.codegen.templates"
+
+
 def templates_dir() -> Path:
-    """The C templates: the checkout's codegen/templates, or the installed share/ copy."""
-    for candidate in (
-        Path(__file__).resolve().parents[2] / "codegen" / "templates",
-        Path(sys.prefix) / "share" / "uuv_casadi" / "codegen" / "templates",
-    ):
-        if (candidate / "main.c.in").is_file():
-            return candidate
-    raise CodegenError("the C templates (codegen/templates/*.in) are not installed")
+    """The export's templates (the checkout's codegen/templates), found as package data
+    wherever uuv_casadi is installed (`uuv_casadi.data_folder`)."""
+    return data_folder(TEMPLATES_PACKAGE)
+
+
+def template_files() -> list[Path]:
+    """Every template, relative to `templates_dir`, sorted: what pyproject's package-data
+    ships, not the package's ``__init__.py`` or bytecode. `sil_key` hashes these, so the
+    key is the same in an editable checkout and in an installed wheel."""
+    root = templates_dir()
+    found = (p.relative_to(root) for p in root.rglob("*") if p.is_file())
+    return sorted(
+        p for p in found if p.suffix not in (".py", ".pyc") and "__pycache__" not in p.parts
+    )
 
 
 def render(name: str, values: dict) -> str:
-    """A template of codegen/templates with its @@ placeholders filled."""
+    """The template `name` (a path under `templates_dir`, e.g. ``firmware/Makefile.in``)
+    with its @@ placeholders filled (`string.Template` with @@ for $: ``$`` is plain text,
+    ``@@@@`` a literal @@): the export's one template mechanism, for its Makefiles, READMEs
+    and C glue alike."""
     return _Template((templates_dir() / name).read_text()).substitute(values)
 
 
@@ -142,6 +155,21 @@ def status_defines() -> str:
     )
 
 
+def _glue_pointers() -> dict[str, str]:
+    """The DAQP glue's C lines pointing qp_data's results and post's extra inputs at their
+    regions of w (`step_layout` names each region after its glue name), by `abi` order."""
+    region = {"m_t": "M"}
+    results = [
+        f"    sub_res[{i}] = w + W_{region.get(name, name.upper())};"
+        for i, name in enumerate(QP_DATA_OUT.names)
+    ]
+    args = [
+        f"    sub_arg[N_IN + {i}] = w + W_{region.get(name, name.upper())};"
+        for i, name in enumerate(POST_EXTRA_IN.names)
+    ]
+    return {"qp_data_results": "\n".join(results), "post_extra_args": "\n".join(args)}
+
+
 def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
     """Write the phase's C sources into `folder`; returns the .c files to compile."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -157,7 +185,7 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
         "n_out_minus_1": len(STEP_OUTPUTS) - 1,
         "in_nnz": ", ".join(str(fn.nnz_in(i)) for i in range(fn.n_in())),
         "out_nnz": ", ".join(str(fn.nnz_out(i)) for i in range(fn.n_out())),
-        "outputs": "\n".join(f"#define OUT_{n.upper()} {i}" for i, n in enumerate(STEP_OUTPUTS)),
+        "step_order": f"{STEP_IN.c_defines()}\n{STEP_OUT.c_defines()}",
         "statuses": status_defines(),
         "input_limit": repr(float(INPUT_LIMIT)),
         **step_work_sizes(solver),
@@ -168,7 +196,7 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
         sources = [generate_c(f"{symbol}_parts.c", [parts.qp_data, parts.post], folder)]
         solve = render("step_daqp.c.in", {
             **values, "n_z": parts.n_z, "n_con": parts.n_z + parts.n_rows,
-            "layout": layout.c_defines(),
+            "layout": layout.c_defines(), **_glue_pointers(),
         })  # fmt: skip
         ends = {"inputs_from": f"{symbol}_qp", "outputs_from": f"{symbol}_post"}
     else:

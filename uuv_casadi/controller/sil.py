@@ -1,23 +1,23 @@
 """Software-in-the-loop: the C controller runtime (`uuv_sil`) as its own process.
 
 `SilController` is a `Controller` whose `step` sends the measurement and the reference to
-the `uuv_sil` process over a pipe and returns the command it answers. The protocol (also
-in README): fixed-size little-endian frames, each a 16-byte header
+the `uuv_sil` process over a pipe and returns the command it answers. The protocol:
+fixed-size little-endian frames, each a 16-byte header
 
-    u32 magic ("UUVQ" request / "UUVR" response), u16 version (1), u16 kind,
+    u32 magic ("UUVQ" request / "UUVR" response), u16 version, u16 kind,
     u32 sequence number, u32 arg (request) / i32 status (response)
 
-then float64 values (`request_values` / `response_values` of the build's maximum
-horizon H and slack count S; HELLO and SHUTDOWN requests are the header alone).
-kind 1 HELLO: the response describes the build (version, H, S, number of phases, the
-initial phase, then per phase dt, hold, horizon, moves, slack count). kind 2 STEP: arg
-bit 0 = lag measured, bit 1 = current given, bits 8-15 = the phase to fly; values
-[horizon, state (10), lag (10), current (3), psi_ms, pose (5 x H, column-major),
-depth_limit (H)]; the response values [phase, hold, ok, dt, horizon, n_slack, residual,
-failures, rejected, solve_us, tau_start (5), tau_end (5), slack (S), y_pred (5 x H)],
-status = the runtime's flags (`uuv_controller.h`). kind 3 SHUTDOWN ends the process. A
-process that exits, answers a bad frame or takes longer than the per-step timeout raises
-`ControllerLost`: the mission ends with that cause.
+then float64 values laid out as `codegen.abi.sil_frames` states them for the build's
+maximum horizon H and slack count S (the C program indexes by the #defines rendered from
+the same statement; HELLO and SHUTDOWN requests are the header alone). kind 1 HELLO: the
+response describes the build (version, H, S, number of phases, the initial phase, then
+per phase dt, hold, horizon, moves, slack count). kind 2 STEP: arg bit 0 = lag measured,
+bit 1 = current given, bits 8-15 = the phase to fly; the request holds the measurement and
+the reference, the response the command, status = the runtime's flags
+(`uuv_controller.h`). kind 3 SHUTDOWN ends the process. kind 4 ECHO answers a STEP
+request's values as the program parsed them, running nothing. A process that exits,
+answers a bad frame or takes longer than the per-step timeout raises `ControllerLost`:
+the mission ends with that cause.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uuv_casadi.codegen.abi import HELLO_HEAD, HELLO_PHASE, SIL_VERSION, SilFrames, sil_frames
 from uuv_casadi.controller.interface import (
     Command,
     ControllerLost,
@@ -41,20 +42,12 @@ from uuv_casadi.controller.interface import (
 )
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.model.layout import N_OUTPUTS
 
-VERSION = 1
 MAGIC_REQUEST, MAGIC_RESPONSE = 0x51565555, 0x52565555
-HELLO, STEP, SHUTDOWN = 1, 2, 3
+HELLO, STEP, SHUTDOWN, ECHO = 1, 2, 3, 4
 _HEADER = struct.Struct("<IHHII")
 _RESPONSE_HEADER = struct.Struct("<IHHIi")
-
-
-def request_values(max_horizon: int) -> int:
-    return 25 + 6 * max_horizon
-
-
-def response_values(max_horizon: int, max_slack: int) -> int:
-    return 20 + max_slack + 5 * max_horizon
 
 
 @dataclass(frozen=True)
@@ -64,6 +57,13 @@ class SilPhase:
     horizon: int
     moves: int
     n_slack: int
+
+    @classmethod
+    def from_hello(cls, row: np.ndarray) -> SilPhase:
+        """A phase's row of the HELLO response (`abi.HELLO_PHASE`)."""
+        v = dict(zip(HELLO_PHASE, row, strict=True))
+        hold = Hold.FOH if v["hold"] else Hold.ZOH
+        return cls(float(v["dt"]), hold, int(v["horizon"]), int(v["moves"]), int(v["n_slack"]))
 
 
 class SilController:
@@ -82,6 +82,7 @@ class SilController:
         timeout_s: float = 5.0,
         log: Path | None = None,
         max_failures: int = 0,
+        frame_order: tuple[int, ...] | None = None,
     ) -> None:
         self.program = Path(program)
         self.timeout_s = timeout_s
@@ -97,17 +98,18 @@ class SilController:
             [*runner, str(self.program), *args],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr, bufsize=0,
         )  # fmt: skip
-        values = self._exchange(HELLO, 0, np.zeros(0), hello=True)
-        self.max_horizon, self.max_slack = int(values[1]), int(values[2])
-        self._request = np.zeros(request_values(self.max_horizon))
+        self._frame_order = frame_order
+        self.frames: SilFrames | None = None  # known once HELLO says H and S
+        hello = self._exchange(HELLO, 0, np.zeros(0))
+        self._request = np.zeros(self.frames.request.size)
+        self._req = self.frames.request.unpack(self._request)
+        rows = hello["phases"].reshape(-1, len(HELLO_PHASE))
+        if len(rows) != len(phases):
+            raise ControllerLost(self._lost(f"has {len(rows)} phases, expected {len(phases)}"))
         self.phase_specs = {
-            phase: SilPhase(
-                float(values[5 + 5 * i]), Hold.FOH if values[6 + 5 * i] else Hold.ZOH,
-                int(values[7 + 5 * i]), int(values[8 + 5 * i]), int(values[9 + 5 * i]),
-            )
-            for i, phase in enumerate(phases)
-        }  # fmt: skip
-        self._phase = phases[int(values[4])]
+            phase: SilPhase.from_hello(row) for phase, row in zip(phases, rows, strict=True)
+        }
+        self._phase = phases[int(hello["initial_phase"][0])]
         self._pending: Phase | None = None
 
     # -- the Controller protocol -------------------------------------------------------
@@ -124,49 +126,74 @@ class SilController:
     def phase(self) -> Phase:
         return self._phase
 
+    @property
+    def periods(self) -> frozenset[float]:
+        return frozenset(spec.dt for spec in self.phase_specs.values())
+
+    @property
+    def libraries(self) -> tuple[Path, ...]:
+        """None loaded here: the program runs in its own process (a campaign ships it
+        separately, as a verified cache entry)."""
+        return ()
+
     def set_phase(self, phase: Phase) -> None:
         self._pending = phase if phase != self._phase else None
 
     def step(self, measurement: Measurement, reference: Reference) -> Command:
         phase = self._pending or self._phase
         horizon = self.phase_specs[phase].horizon
-        h = self.max_horizon
-        req = self._request
-        req[:] = 0.0
-        req[0] = np.asarray(reference.pose).shape[1] if np.ndim(reference.pose) == 2 else -1
-        req[1:11] = measurement.state
-        flags = self._phases.index(phase) << 8
-        if measurement.lag is not None:
-            req[11:21] = measurement.lag
-            flags |= 1
-        if measurement.current is not None:
-            req[21:24] = measurement.current
-            flags |= 2
-        req[24] = reference.psi_ms
-        n = min(int(req[0]) if req[0] > 0 else 0, h)
-        req[25 : 25 + 5 * n] = np.ravel(np.asarray(reference.pose)[:, :n], order="F")
-        req[25 + 5 * h : 25 + 5 * h + n] = np.ravel(reference.depth_limit)[:n]
-        values = self._exchange(STEP, flags, req)
-        self._phase, self._pending = self._phases[int(values[0])], None
-        self._failures = int(values[7])
-        s = self.max_slack
-        n_slack, n_out = int(values[5]), int(values[4])
-        self.solve_ms.append(values[9] * 1e-3)
-        if n_out != horizon or not 0 <= n_slack <= s:
+        flags = self._pack(measurement, reference, self._phases.index(phase))
+        out = self._exchange(STEP, flags, self._request)
+        self._phase, self._pending = self._phases[int(out["phase"][0])], None
+        self._failures = int(out["failures"][0])
+        n_slack, n_out = int(out["n_slack"][0]), int(out["horizon"][0])
+        self.solve_ms.append(out["solve_us"][0] * 1e-3)
+        if n_out != horizon or not 0 <= n_slack <= self.max_slack:
             raise ControllerLost(self._lost(f"answered horizon {n_out}, expected {horizon}"))
-        y_pred = values[20 + s : 20 + s + 5 * n_out].reshape((5, n_out), order="F")
+        y_pred = out["y_pred"][: N_OUTPUTS * n_out].reshape((N_OUTPUTS, n_out), order="F")
         return Command(
-            tau_start=values[10:15].copy(), tau_end=values[15:20].copy(), dt=float(values[3]),
-            hold=Hold.FOH if values[1] else Hold.ZOH, phase=self._phase, ok=bool(values[2]),
-            residual=float(values[6]), slack=values[20 : 20 + n_slack].copy(),
-            solve_ms=float(values[9]) * 1e-3, y_pred=y_pred.copy(),
+            tau_start=out["tau_start"].copy(), tau_end=out["tau_end"].copy(),
+            dt=float(out["dt"][0]), hold=Hold.FOH if out["hold"][0] else Hold.ZOH,
+            phase=self._phase, ok=bool(out["ok"][0]), residual=float(out["residual"][0]),
+            slack=out["slack"][:n_slack].copy(), solve_ms=float(out["solve_us"][0]) * 1e-3,
+            y_pred=y_pred.copy(),
         )  # fmt: skip
 
+    def echo(self, request: np.ndarray, flags: int) -> tuple[dict[str, np.ndarray], int]:
+        """The program's reading of raw request values (ECHO: nothing is run): its values
+        by field and the flags it parsed (a test of the frame layout on both sides)."""
+        out, status = self._exchange(ECHO, flags, request, with_status=True)
+        return out, status
+
+    def _pack(self, measurement: Measurement, reference: Reference, phase_index: int) -> int:
+        """Write the STEP request's values by field name; returns its arg flags."""
+        req = self._req
+        self._request[:] = 0.0
+        pose = np.asarray(reference.pose)
+        req["horizon"][0] = pose.shape[1] if pose.ndim == 2 else -1
+        req["state"][:] = measurement.state
+        flags = phase_index << 8
+        if measurement.lag is not None:
+            req["lag"][:] = measurement.lag
+            flags |= 1
+        if measurement.current is not None:
+            req["current"][:] = measurement.current
+            flags |= 2
+        req["psi_ms"][0] = reference.psi_ms
+        n = min(max(int(req["horizon"][0]), 0), self.max_horizon)
+        req["pose"][: N_OUTPUTS * n] = np.ravel(pose[:, :n], order="F")
+        req["depth_limit"][:n] = np.ravel(reference.depth_limit)[:n]
+        return flags
+
     # -- the process --------------------------------------------------------------------
-    def _exchange(self, kind: int, arg: int, values: np.ndarray, hello: bool = False):
+    def _exchange(
+        self, kind: int, arg: int, values: np.ndarray, with_status: bool = False
+    ) -> dict[str, np.ndarray] | tuple[dict[str, np.ndarray], int]:
+        """One request and its response's values by field (HELLO: the hello layout, which
+        also fixes `frames`; ECHO: the request layout)."""
         self._seq += 1
-        frame = _HEADER.pack(MAGIC_REQUEST, VERSION, kind, self._seq, arg)
-        if kind == STEP:
+        frame = _HEADER.pack(MAGIC_REQUEST, SIL_VERSION, kind, self._seq, arg)
+        if kind in (STEP, ECHO):
             frame += values.astype("<f8", copy=False).tobytes()
         started = time.perf_counter()
         try:
@@ -174,20 +201,27 @@ class SilController:
         except (BrokenPipeError, OSError):
             raise ControllerLost(self._lost("stopped reading requests")) from None
         header = self._read(_RESPONSE_HEADER.size, started)
-        magic, version, got_kind, seq, _status = _RESPONSE_HEADER.unpack(header)
-        if (magic, version, got_kind, seq) != (MAGIC_RESPONSE, VERSION, kind, self._seq):
+        magic, version, got_kind, seq, status = _RESPONSE_HEADER.unpack(header)
+        if (magic, version, got_kind, seq) != (MAGIC_RESPONSE, SIL_VERSION, kind, self._seq):
             raise ControllerLost(self._lost(f"answered a bad frame (kind {got_kind}, seq {seq})"))
-        if hello:  # the frame size is in the frame
-            first = self._read(8 * 3, started)
-            h, s = int(np.frombuffer(first, "<f8")[1]), int(np.frombuffer(first, "<f8")[2])
-            rest = self._read(8 * (response_values(h, s) - 3), started)
-            out = np.frombuffer(first + rest, "<f8").copy()
+        if self.frames is None:  # HELLO: its first values say how long the frame is
+            n_head = HELLO_HEAD.index("max_slack") + 1
+            first = np.frombuffer(self._read(8 * n_head, started), "<f8")
+            h, s = (int(first[HELLO_HEAD.index(k)]) for k in ("max_horizon", "max_slack"))
+            size = sil_frames(h, s, 1).response.size
+            rest = np.frombuffer(self._read(8 * (size - n_head), started), "<f8")
+            values = np.concatenate([first, rest])
+            n_phases = int(values[HELLO_HEAD.index("n_phases")])
+            self.frames = sil_frames(h, s, n_phases, self._frame_order)
+            self.max_horizon, self.max_slack = h, s
+            out = self.frames.hello.unpack(values)
         else:
-            count = response_values(self.max_horizon, self.max_slack)
-            out = np.frombuffer(self._read(8 * count, started), "<f8").copy()
+            layout = self.frames.request if kind == ECHO else self.frames.response
+            data = self._read(8 * layout.size, started)
+            out = layout.unpack(np.frombuffer(data, "<f8").copy())
         if kind == STEP:
             self.round_trip_ms.append((time.perf_counter() - started) * 1e3)
-        return out
+        return (out, status) if with_status else out
 
     def _read(self, size: int, started: float) -> bytes:
         data = b""

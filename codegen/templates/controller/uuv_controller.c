@@ -220,22 +220,22 @@ int uuv_controller_step(uuv_controller_state* s, const uuv_measurement* m,
         s->rejected += 1;
         status |= UUV_REJECTED;
     } else {
-        s->arg[0] = s->x;
-        s->arg[1] = s->x_last;
-        s->arg[2] = s->u_start_in;
-        s->arg[3] = s->u_end_in;
-        s->arg[4] = s->ref;
-        s->arg[5] = s->depth_limit;
-        s->arg[6] = &s->psi_ms;
-        s->arg[7] = s->du_guess;
-        s->arg[8] = s->d_prev;
-        s->arg[9] = &s->d_gain;
-        s->arg[10] = s->current;
-        s->res[0] = s->du;
-        s->res[1] = s->y_pred;
-        s->res[2] = s->slack;
-        s->res[3] = &s->residual;
-        s->res[4] = s->d_out;
+        s->arg[UUV_STEP_IN_X] = s->x;
+        s->arg[UUV_STEP_IN_X_PREV] = s->x_last;
+        s->arg[UUV_STEP_IN_U_START] = s->u_start_in;
+        s->arg[UUV_STEP_IN_U_END] = s->u_end_in;
+        s->arg[UUV_STEP_IN_REF] = s->ref;
+        s->arg[UUV_STEP_IN_DEPTH_LIMIT] = s->depth_limit;
+        s->arg[UUV_STEP_IN_PSI_MS] = &s->psi_ms;
+        s->arg[UUV_STEP_IN_DU_GUESS] = s->du_guess;
+        s->arg[UUV_STEP_IN_D_PREV] = s->d_prev;
+        s->arg[UUV_STEP_IN_D_GAIN] = &s->d_gain;
+        s->arg[UUV_STEP_IN_CURRENT] = s->current;
+        s->res[UUV_STEP_OUT_DU] = s->du;
+        s->res[UUV_STEP_OUT_Y_PRED] = s->y_pred;
+        s->res[UUV_STEP_OUT_SLACK] = s->slack;
+        s->res[UUV_STEP_OUT_RESIDUAL] = &s->residual;
+        s->res[UUV_STEP_OUT_D] = s->d_out;
         solved = spec->step(s->arg, s->res, s->iw, s->w, 0) == 0;
         if (!solved) {
             fill(s->du, NU * spec->moves, NAN);

@@ -2,10 +2,11 @@
  *
  * Reads request frames on stdin and answers each with one response frame on stdout, until
  * a SHUTDOWN request or end of input. Frames are fixed-size and little-endian (see
- * README.md): a 16-byte header {u32 magic, u16 version, u16 kind, u32 seq, u32 arg}, then
+ * docs/c-runtime.md): a 16-byte header {u32 magic, u16 version, u16 kind, u32 seq, u32 arg}, then
  * float64 values (STEP requests and every response; HELLO and SHUTDOWN requests are the
  * header alone). HELLO answers with the build's sizes and phases; STEP (arg: bit 0 lag
- * measured, bit 1 current given, bits 8-15 the phase to fly) runs one control period.
+ * measured, bit 1 current given, bits 8-15 the phase to fly) runs one control period;
+ * ECHO answers a STEP request's values as parsed (a test of the layout, nothing run).
  *   uuv_sil [--max-failures N]    zero force after N failed steps in a row (default never)
  */
 #define _POSIX_C_SOURCE 199309L
@@ -17,13 +18,13 @@
 
 #include "uuv_controller.h"
 
-#define SIL_VERSION 1
 #define MAGIC_REQUEST 0x51565555u  /* "UUVQ" */
 #define MAGIC_RESPONSE 0x52565555u /* "UUVR" */
-enum { KIND_HELLO = 1, KIND_STEP = 2, KIND_SHUTDOWN = 3 };
+enum { KIND_HELLO = 1, KIND_STEP = 2, KIND_SHUTDOWN = 3, KIND_ECHO = 4 };
 #define HEADER_BYTES 16
-#define REQUEST_VALUES (25 + 6 * UUV_MAX_HORIZON)
-#define RESPONSE_VALUES (20 + UUV_MAX_SLACK + UUV_N_OUTPUTS * UUV_MAX_HORIZON)
+/* SIL_VERSION and every value's offset (SIL_REQ_*, SIL_RES_*, SIL_HELLO_*): generated in
+ * uuv_controller_config.h from uuv_casadi/codegen/abi.py, as the Python client reads them. */
+#define FRAME_VALUES (SIL_REQ_VALUES > SIL_RES_VALUES ? SIL_REQ_VALUES : SIL_RES_VALUES)
 
 static uuv_controller_state state; /* the process's one controller (static: ~100 KB) */
 
@@ -51,7 +52,8 @@ static double elapsed_us(const struct timespec* t0, const struct timespec* t1) {
     return (double)(t1->tv_sec - t0->tv_sec) * 1e6 + (double)(t1->tv_nsec - t0->tv_nsec) * 1e-3;
 }
 
-static void reply(uint16_t kind, uint32_t seq, int32_t status, const double* values) {
+static void reply(uint16_t kind, uint32_t seq, int32_t status, const double* values,
+                  size_t count) {
     unsigned char header[HEADER_BYTES];
     put_u32(header, MAGIC_RESPONSE);
     header[4] = SIL_VERSION & 0xff;
@@ -61,26 +63,59 @@ static void reply(uint16_t kind, uint32_t seq, int32_t status, const double* val
     put_u32(header + 8, seq);
     put_u32(header + 12, (uint32_t)status);
     fwrite(header, 1, HEADER_BYTES, stdout);
-    fwrite(values, sizeof(double), RESPONSE_VALUES, stdout);
+    fwrite(values, sizeof(double), count, stdout);
     fflush(stdout);
 }
 
 static void hello(double* out) {
     int p;
-    out[0] = SIL_VERSION;
-    out[1] = UUV_MAX_HORIZON;
-    out[2] = UUV_MAX_SLACK;
-    out[3] = UUV_N_PHASES;
-    out[4] = state.config.initial_phase;
+    out[SIL_HELLO_VERSION] = SIL_VERSION;
+    out[SIL_HELLO_MAX_HORIZON] = UUV_MAX_HORIZON;
+    out[SIL_HELLO_MAX_SLACK] = UUV_MAX_SLACK;
+    out[SIL_HELLO_N_PHASES] = UUV_N_PHASES;
+    out[SIL_HELLO_INITIAL_PHASE] = state.config.initial_phase;
     for (p = 0; p < UUV_N_PHASES; ++p) {
         const uuv_phase_config* c = &state.config.phases[p];
-        double* row = out + 5 + 5 * p;
-        row[0] = c->dt;
-        row[1] = c->hold;
-        row[2] = c->horizon;
-        row[3] = c->moves;
-        row[4] = c->n_slack;
+        double* row = out + SIL_HELLO_PHASES + SIL_PHASE_VALUES * p;
+        row[SIL_PHASE_DT] = c->dt;
+        row[SIL_PHASE_HOLD] = c->hold;
+        row[SIL_PHASE_HORIZON] = c->horizon;
+        row[SIL_PHASE_MOVES] = c->moves;
+        row[SIL_PHASE_N_SLACK] = c->n_slack;
     }
+}
+
+/* A STEP or ECHO request's values as the runtime's measurement and reference; the phase
+ * to fly from arg (bits 8-15). */
+static int parse(uint32_t arg, const double* in, uuv_measurement* m, uuv_reference* r) {
+    double horizon = in[SIL_REQ_HORIZON];
+    m->has_lag = (arg & 1u) != 0;
+    m->has_current = (arg & 2u) != 0;
+    r->horizon = horizon >= 1 && horizon <= UUV_MAX_HORIZON ? (int)horizon : -1; /* refused */
+    memcpy(m->state, in + SIL_REQ_STATE, sizeof(m->state));
+    memcpy(m->lag, in + SIL_REQ_LAG, sizeof(m->lag));
+    memcpy(m->current, in + SIL_REQ_CURRENT, sizeof(m->current));
+    r->psi_ms = in[SIL_REQ_PSI_MS];
+    memcpy(r->pose, in + SIL_REQ_POSE, sizeof(r->pose));
+    memcpy(r->depth_limit, in + SIL_REQ_DEPTH_LIMIT, sizeof(r->depth_limit));
+    return (int)((arg >> 8) & 0xff);
+}
+
+/* ECHO: the request as parsed, written back in the request's layout (status: the flags
+ * and phase as parsed), so a test can check every field's offset on both sides. */
+static int32_t echo(uint32_t arg, const double* in, double* out) {
+    static uuv_measurement m;
+    static uuv_reference r;
+    int phase = parse(arg, in, &m, &r);
+    memset(out, 0, sizeof(double) * SIL_REQ_VALUES);
+    out[SIL_REQ_HORIZON] = r.horizon;
+    memcpy(out + SIL_REQ_STATE, m.state, sizeof(m.state));
+    memcpy(out + SIL_REQ_LAG, m.lag, sizeof(m.lag));
+    memcpy(out + SIL_REQ_CURRENT, m.current, sizeof(m.current));
+    out[SIL_REQ_PSI_MS] = r.psi_ms;
+    memcpy(out + SIL_REQ_POSE, r.pose, sizeof(r.pose));
+    memcpy(out + SIL_REQ_DEPTH_LIMIT, r.depth_limit, sizeof(r.depth_limit));
+    return (int32_t)(m.has_lag | (m.has_current << 1) | (phase << 8));
 }
 
 static int32_t step(uint32_t arg, const double* in, double* out) {
@@ -89,43 +124,31 @@ static int32_t step(uint32_t arg, const double* in, double* out) {
     static uuv_command cmd;
     struct timespec t0, t1;
     int32_t status;
-    int phase = (int)((arg >> 8) & 0xff), i;
-    m.has_lag = (arg & 1u) != 0;
-    m.has_current = (arg & 2u) != 0;
-    r.horizon = in[0] >= 1 && in[0] <= UUV_MAX_HORIZON ? (int)in[0] : -1; /* -1: refused */
-    memcpy(m.state, in + 1, sizeof(m.state));
-    memcpy(m.lag, in + 11, sizeof(m.lag));
-    memcpy(m.current, in + 21, sizeof(m.current));
-    r.psi_ms = in[24];
-    memcpy(r.pose, in + 25, sizeof(double) * UUV_N_OUTPUTS * UUV_MAX_HORIZON);
-    memcpy(r.depth_limit, in + 25 + UUV_N_OUTPUTS * UUV_MAX_HORIZON,
-           sizeof(double) * UUV_MAX_HORIZON);
+    int phase = parse(arg, in, &m, &r);
     clock_gettime(CLOCK_MONOTONIC, &t0);
     status = uuv_controller_set_phase(&state, phase);
     status |= uuv_controller_step(&state, &m, &r, &cmd);
     clock_gettime(CLOCK_MONOTONIC, &t1);
-    memset(out, 0, sizeof(double) * RESPONSE_VALUES);
-    out[0] = cmd.phase;
-    out[1] = cmd.hold;
-    out[2] = cmd.ok;
-    out[3] = cmd.dt;
-    out[4] = cmd.horizon;
-    out[5] = cmd.n_slack;
-    out[6] = cmd.residual;
-    out[7] = (double)state.failures;
-    out[8] = (double)state.rejected;
-    out[9] = elapsed_us(&t0, &t1);
-    for (i = 0; i < UUV_N_INPUTS; ++i) {
-        out[10 + i] = cmd.tau_start[i];
-        out[15 + i] = cmd.tau_end[i];
-    }
-    memcpy(out + 20, cmd.slack, sizeof(double) * cmd.n_slack);
-    memcpy(out + 20 + UUV_MAX_SLACK, cmd.y_pred, sizeof(double) * UUV_N_OUTPUTS * cmd.horizon);
+    memset(out, 0, sizeof(double) * SIL_RES_VALUES);
+    out[SIL_RES_PHASE] = cmd.phase;
+    out[SIL_RES_HOLD] = cmd.hold;
+    out[SIL_RES_OK] = cmd.ok;
+    out[SIL_RES_DT] = cmd.dt;
+    out[SIL_RES_HORIZON] = cmd.horizon;
+    out[SIL_RES_N_SLACK] = cmd.n_slack;
+    out[SIL_RES_RESIDUAL] = cmd.residual;
+    out[SIL_RES_FAILURES] = (double)state.failures;
+    out[SIL_RES_REJECTED] = (double)state.rejected;
+    out[SIL_RES_SOLVE_US] = elapsed_us(&t0, &t1);
+    memcpy(out + SIL_RES_TAU_START, cmd.tau_start, sizeof(cmd.tau_start));
+    memcpy(out + SIL_RES_TAU_END, cmd.tau_end, sizeof(cmd.tau_end));
+    memcpy(out + SIL_RES_SLACK, cmd.slack, sizeof(double) * cmd.n_slack);
+    memcpy(out + SIL_RES_Y_PRED, cmd.y_pred, sizeof(double) * UUV_N_OUTPUTS * cmd.horizon);
     return status;
 }
 
 int main(int argc, char** argv) {
-    static double in[REQUEST_VALUES], out[RESPONSE_VALUES];
+    static double in[SIL_REQ_VALUES], out[FRAME_VALUES];
     unsigned char header[HEADER_BYTES];
     uuv_controller_config config;
     if (!little_endian()) {
@@ -151,17 +174,20 @@ int main(int argc, char** argv) {
             fprintf(stderr, "uuv_sil: bad frame (magic %08x, version %u)\n", magic, version);
             return 3;
         }
-        if (kind == KIND_STEP && !read_exact(in, sizeof(in))) break;
+        if ((kind == KIND_STEP || kind == KIND_ECHO) && !read_exact(in, sizeof(in))) break;
         if (kind == KIND_HELLO) {
             memset(out, 0, sizeof(out));
             hello(out);
-            reply(KIND_HELLO, seq, 0, out);
+            reply(KIND_HELLO, seq, 0, out, SIL_RES_VALUES);
         } else if (kind == KIND_STEP) {
             int32_t status = step(arg, in, out);
-            reply(KIND_STEP, seq, status, out);
+            reply(KIND_STEP, seq, status, out, SIL_RES_VALUES);
+        } else if (kind == KIND_ECHO) {
+            int32_t parsed = echo(arg, in, out);
+            reply(KIND_ECHO, seq, parsed, out, SIL_REQ_VALUES);
         } else if (kind == KIND_SHUTDOWN) {
             memset(out, 0, sizeof(out));
-            reply(KIND_SHUTDOWN, seq, 0, out);
+            reply(KIND_SHUTDOWN, seq, 0, out, SIL_RES_VALUES);
             return 0;
         } else {
             fprintf(stderr, "uuv_sil: unknown request kind %u\n", kind);

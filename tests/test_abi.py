@@ -1,0 +1,108 @@
+"""The Python–C boundary is stated once (`codegen.abi`): no side types an index into a step
+argument, a sub-result or a SIL frame, and a `uuv_sil` built with its frames' fields
+shuffled reads every request field where Python wrote it and flies exactly as the default
+build does."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uuv_casadi.codegen.abi import STEP_IN, STEP_OUT, sil_frames
+from uuv_casadi.codegen.controller_export import sil_program
+from uuv_casadi.controller.sil import SilController
+from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.signature import STEP_INPUTS, STEP_OUTPUTS
+
+ROOT = Path(__file__).resolve().parents[1]
+SHUFFLED = (3, 1, 4, 1, 5, 9, 2, 6, 5, 3, 5, 8, 9, 7)
+
+#: A literal index into a step's arg/res, the glue's sub_arg/sub_res, or a frame's values.
+C_INDEX = re.compile(r"\b(arg|res|sub_arg|sub_res|in|out)\[(\d+|N_IN \+ \d+)\]")
+PY_INDEX = re.compile(r"\b(values|req|request|response|hello|first)\[\d+")
+
+
+def test_no_hand_typed_boundary_index_remains():
+    """grep: every boundary index in the C templates and the package comes from a name."""
+    hits = []
+    for path in (ROOT / "codegen" / "templates").rglob("*"):
+        if path.is_file():
+            hits += [f"{path}: {m.group(0)}" for m in C_INDEX.finditer(path.read_text())]
+    for layer in ("formulation", "codegen", "controller"):  # where the boundary is crossed
+        for path in (ROOT / "uuv_casadi" / layer).rglob("*.py"):
+            hits += [f"{path}: {m.group(0)}" for m in PY_INDEX.finditer(path.read_text())]
+    assert hits == []
+
+
+def test_the_orders_are_the_signature():
+    assert STEP_IN.names == STEP_INPUTS and STEP_OUT.names == STEP_OUTPUTS
+    assert "#define UUV_STEP_IN_PSI_MS 6" in STEP_IN.c_defines()
+
+
+def test_frames_tile_their_values_and_shuffle_to_another_order():
+    """Each record's fields cover 0..size-1 once; a shuffle keeps the fields and sizes."""
+    plain, shuffled = sil_frames(60, 4, 2), sil_frames(60, 4, 2, SHUFFLED)
+    for a, b in ((plain.request, shuffled.request), (plain.response, shuffled.response)):
+        covered = np.zeros(a.size, int)
+        for name, _ in a.fields:
+            covered[a.slice(name)] += 1
+        assert np.all(covered == 1) and a.size == b.size
+        assert sorted(a.fields) == sorted(b.fields) and a.fields != b.fields
+    assert plain.request.size == 25 + 6 * 60 and plain.response.size == 20 + 4 + 5 * 60
+
+
+def _random_request(layout, rng) -> tuple[np.ndarray, int]:
+    values = rng.normal(scale=100.0, size=layout.size)
+    values[layout.slice("horizon")] = rng.integers(-2, 70)
+    flags = int(rng.integers(0, 4)) | int(rng.integers(0, 3)) << 8
+    return values, flags
+
+
+def _echo_round_trip(controller: SilController, seed: int) -> int:
+    """Random requests through ECHO: every field comes back where Python put it."""
+    layout = controller.frames.request
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        values, flags = _random_request(layout, rng)
+        echoed, parsed = controller.echo(values, flags)
+        sent = layout.unpack(values)
+        horizon = sent["horizon"][0]
+        expected = horizon if 1 <= horizon <= controller.max_horizon else -1
+        assert echoed["horizon"][0] == expected
+        for name, _ in layout.fields:
+            if name != "horizon":
+                np.testing.assert_array_equal(echoed[name], sent[name], err_msg=name)
+        assert parsed == flags
+    return len(layout.fields)
+
+
+@pytest.mark.slow
+def test_a_shuffled_build_reads_and_answers_every_field_like_python(scenario, qp_solvers, recorded):
+    """The default build and one rendered with shuffled frame fields: the ECHO round trip
+    of random frames field by field on both, and the same commands over a phase swap."""
+    vehicle, with_lag = scenario.vehicle, scenario.mpc.with_lag
+    phases = (Phase.LONG, Phase.SHORT)
+    builds = {
+        order: sil_program(qp_solvers, vehicle, with_lag, "abi", frame_order=order)
+        for order in (None, SHUFFLED)
+    }
+    assert builds[None] != builds[SHUFFLED]
+    commands = {}
+    for order, program in builds.items():
+        controller = SilController(program, phases, frame_order=order)
+        try:
+            assert _echo_round_trip(controller, seed=7) == 7
+            commands[order] = []
+            for phase, m, r in recorded[100:130]:  # the swap is at step 115
+                controller.set_phase(phase)
+                commands[order].append(controller.step(m, r))
+        finally:
+            controller.close()
+    for a, b in zip(commands[None], commands[SHUFFLED], strict=True):
+        assert (a.ok, a.phase, a.dt, a.hold) == (b.ok, b.phase, b.dt, b.hold)
+        for name in ("tau_start", "tau_end", "slack", "y_pred"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert {c.phase for c in commands[None]} == set(phases)
