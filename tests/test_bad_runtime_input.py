@@ -137,8 +137,8 @@ def test_lost_navigation_is_a_sensor_fault_not_blind_flight(monkeypatch, kind):
     """From t = 10 s the navigation reads NaN: no command is ever non-finite and the mission
     fails with `sensor_fault` about a second later (MissionConfig.sensor_fault_limit_s)."""
     scenario = _short()
+    from uuv_casadi.guidance.sensor_suite import SensorSuite
     from uuv_casadi.guidance.sensors import NavigationSensor
-    from uuv_casadi.guidance.suite import SensorSuite
 
     real = NavigationSensor.measure_many
 

@@ -1,11 +1,14 @@
 """The C export on two non-x86 CPUs, under QEMU: the example program cross-compiled for
 aarch64 Linux (static, run by qemu-aarch64) and the bare-metal Cortex-M7 firmware of
 `uuv-casadi codegen` (run by qemu-system-arm on the mps2-an500 board). Every output of
-every record must equal the independent host build's to 1e-9 relative."""
+every record must equal the independent host build's to 1e-9 relative. Both are built by
+the commands of the export's README, run as written: what users are told to type is what
+CI runs."""
 
 from __future__ import annotations
 
 import math
+import os
 import re
 import shutil
 import struct
@@ -117,22 +120,79 @@ def assert_same(ours: list[np.ndarray], host: list[np.ndarray], what: str) -> No
         assert bad.size == 0, f"{what} record {k}: entries {bad}: {a[bad]} vs host {b[bad]}"
 
 
-def cross_build_example(folder: Path) -> list[str]:
-    """The phase's own Makefile, building its example for aarch64 Linux, statically linked
-    (the export README's command)."""
-    target = f"{symbol(folder.name)}_example"
-    return ["make", "-C", str(folder), f"CC={AARCH64_CC}", f"CFLAGS={AARCH64_CFLAGS}",
-            "LDFLAGS=-static", target]  # fmt: skip
+def elf_interpreter(elf: bytes) -> bool:
+    """True if a 64-bit little-endian ELF file has a PT_INTERP program header (a dynamic
+    loader: it is not statically linked)."""
+    (phoff,) = struct.unpack_from("<Q", elf, 0x20)
+    phentsize, phnum = struct.unpack_from("<HH", elf, 0x36)
+    return any(struct.unpack_from("<I", elf, phoff + i * phentsize)[0] == 3 for i in range(phnum))
+
+
+def readme_commands(readme: Path) -> list[str]:
+    """The shell commands of the export README's build block, in order (comment lines
+    dropped)."""
+    block = readme.read_text().split("\n## Build\n", 1)[1].split("```sh\n", 1)[1]
+    lines = block.split("```", 1)[0].splitlines()
+    return [line for line in lines if line.strip() and not line.lstrip().startswith("#")]
+
+
+@pytest.fixture(scope="module")
+def readme_build(export, tmp_path_factory) -> Path:
+    """A copy of the export after every command of its README's build block, run as a user
+    would: one after the other, each by ``sh -c`` in the export's folder (the README shows
+    shell lines, ``&&`` and comments included), with MAKEFLAGS=-j2."""
+    need("make", AARCH64_CC, "qemu-aarch64", "arm-none-eabi-gcc", "arm-none-eabi-size")
+    need("qemu-system-arm")
+    folder = tmp_path_factory.mktemp("readme") / "export"
+    shutil.copytree(export, folder)
+    env = {**os.environ, "MAKEFLAGS": "-j2"}
+    for k, command in enumerate(readme_commands(folder / "README.md")):
+        log = folder / f"readme-{k}.log"
+        with log.open("w") as handle:
+            proc = subprocess.run(["sh", "-c", command], cwd=folder, env=env, stdout=handle,
+                                  stderr=subprocess.STDOUT, check=False)  # fmt: skip
+        assert proc.returncode == 0, f"{command}: exit {proc.returncode}\n{log.read_text()[-3000:]}"
+    return folder
 
 
 @pytest.mark.slow
-def test_aarch64_linux_equals_host(export, host, tmp_path):
+def test_readme_build_commands_run_as_written(readme_build):
+    """Every command of the export README's build block succeeds (`readme_build`) and
+    leaves what the README says: each phase's libraries, long's example rebuilt statically
+    for aarch64 (and run), the controller runtime and uuv_sil, the Cortex-M7 firmware."""
+    commands = readme_commands(readme_build / "README.md")
+    assert len(commands) >= 7 and any(AARCH64_CC in c for c in commands), commands
+    short = readme_build / "short"
+    assert (short / "libuuv_short_step.so").is_file() and (short / "libuuv_short_step.a").is_file()
+    example = (readme_build / "long" / f"{symbol('long')}_example").read_bytes()
+    assert example[18:20] == EM_AARCH64  # ELF e_machine
+    assert not elf_interpreter(example)  # statically linked
+    assert (readme_build / "controller" / "libuuv_controller.a").is_file()
+    assert os.access(readme_build / "controller" / "uuv_sil", os.X_OK)
+    assert (readme_build / "firmware" / "firmware.elf").is_file()
+    qemu_runs = [k for k, c in enumerate(commands) if c.startswith("qemu-aarch64 ")]
+    assert qemu_runs and all(
+        (readme_build / f"readme-{k}.log").read_text().count("\n") > 1 for k in qemu_runs
+    )
+
+
+def cross_build_example(folder: Path) -> list[str]:
+    """The export README's aarch64 command for the phase in `folder`: its Makefile's
+    example program, statically linked."""
+    return ["make", "-C", str(folder), "example", f"CC={AARCH64_CC}", "LDFLAGS=-static"]
+
+
+@pytest.mark.slow
+def test_aarch64_linux_equals_host(export, host, readme_build, tmp_path):
+    """long's example as the README's command built it (`readme_build`); short's by the
+    same command in a fresh copy."""
     need(AARCH64_CC, "qemu-aarch64")
     cross = tmp_path / "aarch64"
     shutil.copytree(export, cross, ignore=shutil.ignore_patterns("*_example", "*.o", "*.a"))
-    run_all([(cross_build_example(cross / p), cross / p / "make-aarch64.log") for p in PHASES])
+    run_all([(cross_build_example(cross / "short"), cross / "short" / "make-aarch64.log")])
+    built = {"long": readme_build, "short": cross}
     for p in PHASES:
-        exe = cross / p / f"{symbol(p)}_example"
+        exe = built[p] / p / f"{symbol(p)}_example"
         assert exe.read_bytes()[18:20] == EM_AARCH64  # ELF e_machine: not a host binary
         records = export / p / "example_input.txt"
         ours = example_outputs(exe, records, runner=("qemu-aarch64",))
@@ -140,10 +200,12 @@ def test_aarch64_linux_equals_host(export, host, tmp_path):
 
 
 @pytest.mark.slow
-def test_cortex_m7_firmware_equals_host(export, host):
+def test_cortex_m7_firmware_equals_host(readme_build, host):
+    """The firmware the README's ``make -C firmware`` built (`build_firmware` finds it up
+    to date), run again to compare its outputs."""
     need("make", "arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size")
     need("qemu-system-arm")
-    folder = export / "firmware"
+    folder = readme_build / "firmware"
     elf = build_firmware(folder)
     nm = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True)
     linked = {line.split()[-1] for line in nm.stdout.splitlines()}

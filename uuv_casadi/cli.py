@@ -9,6 +9,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
+from uuv_casadi import __version__
 from uuv_casadi.campaign.command import add_parser as add_montecarlo_parser
 from uuv_casadi.campaign.command import add_suite_parser, seed_arg
 from uuv_casadi.errors import MISSION_FAILED, UserError, one_line
@@ -71,6 +72,18 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
         f"newlib); build and run with `make -C {package.firmware} run`"
     )
     print(f"{out / 'README.md'}: memory, timing and the build command of each target")
+    return 0
+
+
+def _cmd_examples(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from uuv_casadi.scenario.examples import write_examples
+
+    out = Path(args.dir)
+    written = write_examples(out, force=args.force)
+    print(f"wrote {len(written)} files into {out}/configs and {out}/models; try "
+          f"`uuv-casadi check {out / 'configs' / 'paper_docking.yaml'}`")  # fmt: skip
     return 0
 
 
@@ -218,6 +231,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="uuv-casadi", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     model = sub.add_parser("model", help="inspect vehicle parameter files")
     model_sub = model.add_subparsers(dest="model_command", required=True)
@@ -277,6 +291,17 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--out", help="output folder (default: runs/<config>-compare)")
     compare.add_argument("--quiet", action="store_true")
     compare.set_defaults(handler=_cmd_compare)
+
+    examples = sub.add_parser(
+        "examples",
+        help="write the shipped scenarios and vehicle files into a folder",
+        description="Write the shipped configs/ (incl. configs/scenarios/) and models/ into "
+        "DIR, laid out as in the repository so the files' relative paths resolve. Refuses "
+        "to overwrite an existing file unless --force.",
+    )
+    examples.add_argument("dir", metavar="DIR", help="folder to write configs/ and models/ into")
+    examples.add_argument("--force", action="store_true", help="overwrite existing files")
+    examples.set_defaults(handler=_cmd_examples)
 
     step = sub.add_parser("steptest", help="4-DOF step test: prediction error per model variant")
     step.add_argument("config", nargs="?", default="configs/step_test.yaml")

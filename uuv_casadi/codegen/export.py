@@ -2,7 +2,8 @@
 
 Each ``OUT/<phase>/`` holds the generated step function (``.c``/``.h``), a Makefile (static
 and shared library plus a timed example), ``main.c``, an example input and a README with
-the signature and work-array sizes. Templates live in the repository's ``codegen/templates``.
+the signature and work-array sizes, all rendered from ``codegen/templates``
+(`generate.render`; package data, found wherever uuv_casadi is installed).
 """
 
 from __future__ import annotations
@@ -50,21 +51,6 @@ def _shape(sp: ca.Sparsity) -> str:
     return f"{sp.size1()} x {sp.size2()}"
 
 
-#: Make variables of a DAQP phase: DAQP's sources (the export's daqp/ folder), built into
-#: a static library with the same compiler and flags.
-_DAQP_MAKE = """DAQP_DIR ?= ../daqp
-SOLVER_INC = -I$(DAQP_DIR)/include
-SOLVER_OBJECTS = $(patsubst $(DAQP_DIR)/src/%.c,daqp_%.o,$(wildcard $(DAQP_DIR)/src/*.c))
-SOLVER_LIB = libdaqp.a
-
-daqp_%.o: $(DAQP_DIR)/src/%.c
-	$(CC) $(CFLAGS) $(QUIET) -fPIC $(SOLVER_INC) -c $< -o $@
-
-$(SOLVER_LIB): $(SOLVER_OBJECTS)
-	$(AR) rcs $@ $^
-"""
-
-
 def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> ExportedPhase:
     """Write one phase's export folder (a DAQP phase builds with ``../daqp``: `export_daqp`)."""
     fn = solver.function
@@ -72,19 +58,23 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
     sizes = step_work_sizes(solver)
     real, integer, pointer = 8, 8, 8
     spec = solver.spec
+    # The Makefile's solver variables: a DAQP phase builds DAQP's sources (../daqp) into a
+    # static library with the same compiler and flags; a qrqp phase links nothing.
     if uses_daqp_glue(solver):
-        solver_vars = _DAQP_MAKE
+        solver_vars = render("Makefile_daqp.in", {})
         needs_note = " (DAQP's sources in ../daqp, compiled with the same CC and CFLAGS)"
         build_note = (
             f"The QP solver is DAQP {DAQP_VERSION}, compiled from its C sources in `../daqp` "
             "(MIT licence, copied unmodified from the PyPI sdist) into `libdaqp.a` with the "
             "same `CC` and `CFLAGS`: nothing outside this export is needed. "
             "**For another CPU**: `make CC=<cross-cc> CFLAGS='<flags>'` "
-            "(e.g. `make CC=aarch64-linux-gnu-gcc LDFLAGS=-static`). Link `libdaqp.a` next "
-            "to the static library in your firmware; `../firmware` is a bare-metal example."
+            "(e.g. `make example CC=aarch64-linux-gnu-gcc LDFLAGS=-static`: a static build "
+            "is the example program only, as a shared library cannot link `-static`). Link "
+            "`libdaqp.a` next to the static library in your firmware; `../firmware` is a "
+            "bare-metal example."
         )
     else:
-        solver_vars = "SOLVER_INC =\nSOLVER_OBJECTS =\nSOLVER_LIB =\n"
+        solver_vars = render("Makefile_qrqp.in", {})
         needs_note = " (the qrqp solver is generated C: nothing else to link)"
         build_note = (
             "The QP solver is CasADi's qrqp, generated into the C file: nothing to link "
@@ -110,7 +100,6 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
         "n_in_values": sum(in_nnz),
         "n_out_values": sum(out_nnz),
         "n_inputs": solver.problem.n_inputs,
-        "residual_index": STEP_OUTPUTS.index("residual"),
         "config": config,
         "version": uuv_casadi.__version__,
         "casadi_version": ca.__version__,

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from uuv_casadi.codegen.compiler import CodegenError
-from uuv_casadi.codegen.generate import templates_dir
+from uuv_casadi.codegen.generate import render, templates_dir
 from uuv_casadi.formulation.signature import StepInputs
 from uuv_casadi.formulation.solvers import PhaseSolver
 
@@ -170,8 +170,8 @@ def write_firmware(out: Path, phases: Sequence[FirmwarePhase]) -> Path:
     source = templates_dir() / "firmware"
     for name in STATIC_FILES:
         shutil.copyfile(source / name, folder / name)
-    makefile = (source / "Makefile.in").read_text()
-    (folder / "Makefile").write_text(makefile.replace("@@phases", " ".join(p.name for p in phases)))
+    makefile = render("firmware/Makefile.in", {"phases": " ".join(p.name for p in phases)})
+    (folder / "Makefile").write_text(makefile)
     (folder / "records.h").write_text(render_records_h(phases))
     for p in phases:
         lines = (" ".join(f"{x:.17g}" for x in record) for record in p.records)

@@ -1,0 +1,93 @@
+"""The package as pyproject builds it: every subpackage listed, the data folders mapped in
+whole (so `sil_key` hashes the same templates wherever uuv_casadi is installed),
+`uuv-casadi examples` and `uuv-casadi --version`. scripts/check_wheel.sh builds and installs
+the wheel itself."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import uuv_casadi
+from uuv_casadi import data_folder
+from uuv_casadi.cli import main
+from uuv_casadi.codegen.generate import TEMPLATES_PACKAGE, template_files, templates_dir
+from uuv_casadi.errors import UserError
+from uuv_casadi.scenario import load_scenario
+from uuv_casadi.scenario.examples import EXAMPLE_PACKAGES, example_files, write_examples
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def setuptools_config() -> dict:
+    tomllib = pytest.importorskip("tomllib")
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+
+
+def test_every_package_is_listed(setuptools_config):
+    """pyproject lists its packages (a found list cannot hold the mapped data folders): it
+    must name every code package of the tree, and the data packages at their folders."""
+    code = {
+        ".".join(p.parent.relative_to(ROOT).parts)
+        for p in (ROOT / "uuv_casadi").rglob("__init__.py")
+    }
+    mapped = setuptools_config["package-dir"]
+    assert set(setuptools_config["packages"]) == code | set(mapped)
+    assert set(mapped) == {TEMPLATES_PACKAGE, *EXAMPLE_PACKAGES.values()}
+    for package, folder in mapped.items():
+        assert data_folder(package) == ROOT / folder  # this checkout's editable install
+
+
+def test_package_data_is_every_data_file(setuptools_config):
+    """The package-data globs select exactly what the code reads: every template
+    (`template_files`, which `sil_key` hashes) and every example file."""
+    globs = setuptools_config["package-data"]
+
+    def shipped(package: str) -> set[Path]:
+        root = data_folder(package)
+        return {p.relative_to(root) for g in globs[package] for p in root.glob(g) if p.is_file()}
+
+    assert shipped(TEMPLATES_PACKAGE) == set(template_files())
+    assert {"Makefile.in", "controller/uuv_sil.c", "firmware/Makefile.in"} <= {
+        str(p) for p in template_files()
+    }
+    for folder, package in EXAMPLE_PACKAGES.items():
+        ours = {p.relative_to(folder) for p in example_files() if p.parts[0] == folder}
+        assert shipped(package) == ours and ours
+    assert templates_dir() == ROOT / "codegen" / "templates"
+
+
+def test_examples_are_written_and_resolve(tmp_path, capsys):
+    assert main(["examples", str(tmp_path / "ex")]) == 0
+    assert "wrote 15 files" in capsys.readouterr().out
+    for relative in example_files():
+        assert (tmp_path / "ex" / relative).read_bytes() == (ROOT / relative).read_bytes()
+    scenario = load_scenario(tmp_path / "ex" / "configs" / "scenarios" / "abeam.yaml")
+    assert scenario.vehicle_path == tmp_path / "ex" / "models" / "han2025_uuv.yaml"
+    assert scenario.mothership_path == tmp_path / "ex" / "models" / "mothership.yaml"
+
+
+def test_examples_refuse_to_overwrite_unless_forced(tmp_path, capsys):
+    target = tmp_path / "configs" / "scenarios" / "abeam.yaml"
+    target.parent.mkdir(parents=True)
+    target.write_text("mine\n")
+    assert main(["examples", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"uuv-casadi: error: {target} exists; pass --force to overwrite it\n"
+    assert target.read_text() == "mine\n" and not (tmp_path / "models").exists()
+    written = write_examples(tmp_path, force=True)
+    assert target in written
+    assert target.read_bytes() == (ROOT / "configs" / "scenarios" / "abeam.yaml").read_bytes()
+    (tmp_path / "models" / "mothership.yaml").unlink()
+    (tmp_path / "models" / "mothership.yaml").mkdir()
+    with pytest.raises(UserError, match=r"^cannot write .*mothership\.yaml: "):
+        write_examples(tmp_path, force=True)
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out == f"uuv-casadi {uuv_casadi.__version__}\n"
