@@ -21,14 +21,14 @@ mpc:
       # 60 steps (15 s) plan the deceleration (scripts/horizon_study.py for the short phase).
       horizon: 60
       constraint_stride: 3 # output constraints every 0.75 s and at the horizon's end (a third
-                           # of the QP rows; the paper run is unchanged to 1e-12, README)
+                           # of the QP rows; the paper run is unchanged to 1e-12, docs/mpc.md)
       moves: 4             # paper: Nc = 4
       output_weights: [1.0, 1.0, 1.0, 10.0, 50.0]   # x, y, z [1/m^2], theta, psi [1/rad^2]; assumed
       move_weight: 0.0007  # paper: r_w
       slack_weight: 0.01   # paper: rho
       slack_linear_weight: 10.0   # assumed: an exact-penalty term so soft limits hold when they can
       scheduling: frozen   # paper: A(p), B(p) at the measured state over the horizon
-      disturbance_gain: 0.1   # beyond the paper (1.0): low-pass the one-step residual, see README
+      disturbance_gain: 0.1   # beyond the paper (1.0): low-pass the one-step residual, see docs/mpc.md
       solver: daqp
       constraints:
         thrust: true       # paper: |T_i| <= tau_max = 600 N (hard here)

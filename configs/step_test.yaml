@@ -11,7 +11,7 @@ step_test:
   stride: 10                 # one prediction every 1 s
   dt: 0.1
   pid:                       # assumed: a PID that settles through the 7 s thruster lag
-    dt: 0.1                  # (the paper's gains limit-cycle with the lag, see README)
+    dt: 0.1                  # (the paper's gains limit-cycle with the lag, see docs/model.md)
     x: {p: 80, i: 0.001, d: 3000}
     y: {p: 150, i: 0.001, d: 4000}
     z: {p: 150, i: 1.0, d: 6000}

@@ -35,7 +35,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("campaign", ("uuv_casadi.campaign",)),
     ("cli", ("uuv_casadi.cli",)),
 )
-"""Layers, lowest first: (name, dotted module prefixes). README's architecture table is its spec.
+"""Layers, lowest first: (name, dotted module prefixes). docs/architecture.md's table is its spec.
 
 A module may import from its own layer or a lower one, never a higher one. A module belongs to
 the layer of its longest matching prefix; a bare package name (no dot) matches only the package's
@@ -194,14 +194,15 @@ def test_checker_reports_upward_imports_and_cycles(tmp_path: Path) -> None:
     assert find_cycle({"a": {"b"}, "b": set()}) == []
 
 
-def _readme_layers() -> list[str]:
-    """The layer column of README's architecture table, in order (continuation rows skipped)."""
-    readme = (PACKAGE_DIR.parent / "README.md").read_text()
-    section = readme.split("## Architecture", 1)[1].split("\n## ", 1)[0]
+def _documented_layers() -> list[str]:
+    """The layer column of docs/architecture.md's layer table, in order (continuation rows
+    skipped)."""
+    page = (PACKAGE_DIR.parent / "docs" / "architecture.md").read_text(encoding="utf-8")
+    section = page.split("\n## Layers\n", 1)[1].split("\n## ", 1)[0]
     rows = [line for line in section.splitlines() if line.startswith("| ")]
     cells = [row.split("|")[1].strip() for row in rows[1:]]  # skip the header
     return [cell for cell in cells if cell and not cell.startswith("---")]
 
 
-def test_readme_architecture_table_is_the_layer_table():
-    assert _readme_layers() == [name for name, _ in LAYERS]
+def test_documented_layer_table_is_the_layer_table():
+    assert _documented_layers() == [name for name, _ in LAYERS]

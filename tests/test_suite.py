@@ -1,6 +1,6 @@
 """`uuv-casadi suite`: the scenario suite flown on seeds, its table and its exit code; every
-scenario of ``configs/scenarios/`` docks with qlpv_mpc (seed 0 here; the README's table is
-seeds 0-4, from the command)."""
+scenario of ``configs/scenarios/`` docks with qlpv_mpc (seed 0 here; the table in
+docs/benchmarks.md is seeds 0-4, from the command)."""
 
 from __future__ import annotations
 
