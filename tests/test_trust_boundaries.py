@@ -172,15 +172,22 @@ def test_reading_any_manifest_is_total(tmp_path_factory, value):
     assert verified_files(folder, "x", "0" * 16) is None
 
 
-@pytest.mark.usefixtures("layout")
-def test_a_library_altered_with_its_manifest_updated_is_rebuilt():
-    _, library = compiled_function(_probe())
+def _tamper_and_rehash(library: Path) -> bytes:
+    """Append bytes to a cached library (a new inode) and update its manifest's hash to
+    match, as an attacker who can write the cache would; returns the original bytes."""
     original = library.read_bytes()
     library.unlink()
     library.write_bytes(original + b"tampered")
     manifest = json.loads((library.parent / MANIFEST).read_text())
     manifest["files"][library.name] = _sha(library.read_bytes())
     (library.parent / MANIFEST).write_text(json.dumps(manifest))
+    return original
+
+
+@pytest.mark.usefixtures("layout")
+def test_a_library_altered_with_its_manifest_updated_is_rebuilt():
+    _, library = compiled_function(_probe())
+    original = _tamper_and_rehash(library)
     function, again = compiled_function(_probe())
     assert again == library and again.read_bytes() == original
     np.testing.assert_array_equal(np.array(function(np.ones(3))).ravel(), [3, 3, 3])
@@ -298,12 +305,7 @@ def test_an_altered_plant_grid_is_rebuilt(vehicle):
     integrator = PlantIntegrator(plant, compiled=True)
     integrator.grid_function(0.1, 1)
     library = integrator.libraries()[0]
-    original = library.read_bytes()
-    library.unlink()
-    library.write_bytes(original + b"tampered")
-    manifest = json.loads((library.parent / MANIFEST).read_text())
-    manifest["files"][library.name] = _sha(library.read_bytes())
-    (library.parent / MANIFEST).write_text(json.dumps(manifest))
+    original = _tamper_and_rehash(library)
     again = PlantIntegrator(plant, compiled=True)
     x, thrust = np.zeros(plant.n_states), np.full(plant.n_thrusters, 50.0)
     stepped = again.advance(x, thrust, thrust, np.zeros(3), 0.1)
