@@ -30,6 +30,7 @@ from uuv_casadi.codegen.generate import render, step_work_sizes, template_files,
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.discretisation.lag import lag_discrete
 from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.signature import INPUT_LIMIT
 from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE, PhaseSolver
 from uuv_casadi.model.layout import CONTROLLER, LAG_NAMES, LAG_RATE_NAMES, N_INPUTS, N_OUTPUTS
 from uuv_casadi.model.params import VehicleParams
@@ -57,8 +58,6 @@ def _config_header(
     """uuv_controller_config.h: the sizes, the phases' step headers and the input rule's
     limit, UUV_INPUT_LIMIT (`INPUT_LIMIT` exactly: repr keeps every digit and a '.' or
     exponent, so C reads it as the same double)."""
-    from uuv_casadi.formulation.signature import INPUT_LIMIT
-
     sizes = [step_work_sizes(s) for s in solvers.values()]
     includes = "\n".join(f'#include "{s.symbol}.h"' for s in solvers.values())
     max_h = max(s.spec.horizon for s in solvers.values())

@@ -245,8 +245,8 @@ def _signing_key() -> bytes:
             path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
             fd, partial = tempfile.mkstemp(dir=path.parent, prefix=".key-")
             try:
-                os.write(fd, os.urandom(32).hex().encode())
-                os.close(fd)
+                with os.fdopen(fd, "w") as handle:
+                    handle.write(os.urandom(32).hex())
                 os.link(partial, path)  # atomic, and the first of two racing processes wins
             except FileExistsError:
                 pass
