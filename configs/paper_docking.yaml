@@ -19,8 +19,11 @@ mpc:
       constraint_stride: 3 # output constraints every 0.75 s and at the horizon's end (a third
                            # of the QP rows; the paper run is unchanged to 1e-12, docs/mpc.md)
       moves: 4             # paper: Nc = 4
-      output_weights: [1.0, 1.0, 1.0, 10.0, 50.0]   # x, y, z [1/m^2], theta, psi [1/rad^2]; assumed
-      move_weight: 0.0007  # paper: r_w
+      weights:             # the paper's numbers (raw; their reading by Bryson's rule and the
+        kind: raw          # scaled form other vehicles start from: docs/mpc.md "Weights")
+        raw:
+          outputs: [1.0, 1.0, 1.0, 10.0, 50.0]   # x, y, z [1/m^2], theta, psi [1/rad^2]; assumed
+          move: 0.0007     # paper: r_w, on every input [1/N^2, 1/(N m)^2]
       slack_weight: 0.01   # paper: rho
       slack_linear_weight: 10.0   # assumed: an exact-penalty term so soft limits hold when they can
       scheduling: frozen   # paper: A(p), B(p) at the measured state over the horizon
@@ -40,8 +43,9 @@ mpc:
       horizon: 60
       constraint_stride: 5 # output constraints every 0.5 s (and at the horizon's end)
       moves: 4
-      output_weights: [1.0, 1.0, 1.0, 10.0, 50.0]
-      move_weight: 0.0007
+      weights:
+        kind: raw
+        raw: {outputs: [1.0, 1.0, 1.0, 10.0, 50.0], move: 0.0007}
       slack_weight: 0.01
       slack_linear_weight: 10.0
       scheduling: frozen
@@ -85,15 +89,42 @@ estimator:
   process_noise_acc: 0.002   # assumed: the mother ship accelerates slowly (m/s^2)
   reacquire_after: 15        # > the longest misidentification (2 s at 5 Hz)
 
-mission:                     # other thresholds: uuv_casadi/mission/state_machine.py defaults
+# Every length and speed of the docking strategy (the code defaults, stated: they belong to
+# this vehicle's and mother ship's size); times and confidences: the code defaults
+# (uuv_casadi/mission/state_machine.py, docs/mission.md).
+mission:
   switch_xy_threshold_m: 1.0 # assumed: switch to close range within 1 m (paper: "thresholds")
   approach_speed_m_s: 0.2    # beyond the paper: reference governor on the initial approach
+  long_range_offset_m: 5.0   # assumed: stage 1 tracks 5 m above the fork (start ~7 m above)
+  hover_offset_m: 2.0        # assumed: the approach aligns 2 m above the fork
+  descent_band_m: 2.5        # assumed: hover / follow within 2.5 m of the fork
+  band_hysteresis_m: 0.3     # assumed: the band is left upwards only 0.3 m above its edge
+  final_threshold_m: 0.6     # assumed: press down below 0.6 m
+  press_hysteresis_m: 0.2    # assumed
+  press_offset_m: -0.2       # assumed: the reference 0.2 m below the fork mouth when pressing
+  descent_rate_m_s: 0.05     # assumed
+  align_tolerance_m: 0.5     # assumed: horizontal error to descend or press
+  success_xy_m: 0.5          # paper: longitudinal and lateral errors < 0.5 m
+  ms_vertical_speed_deadband_m_s: 0.005   # assumed: below the ship's 0.008 m/s heave rate
+  acquire_climb_rate_m_s: 0.2   # assumed: climb towards acoustic coverage
+  acquire_min_depth_m: 1.0   # assumed
+
+# How a run is scored (metrics.json; docs/mission.md "Metrics"): the paper states no band.
+metrics:
+  position_m: 0.5            # assumed: the paper's docking criterion
+  heading_deg: 2.0           # assumed
+  terminal_window_s: 30.0    # assumed: the last 30 s before docking contact
 
 controllers:
   default: qlpv_mpc
   qlpv_backend: c            # generated C, compiled on demand into build/solvers
-  pid:                       # the paper's gains (controller/pid.py defaults), discrete D
-    dt: 0.1
+  pid:                       # the paper's gains (PAPER.md §8), discrete: P, I per step, D on
+    dt: 0.1                  # the first difference (controller/pid.py); left out: derived
+    x: {p: 80.0, i: 0.001, d: 4000.0}
+    y: {p: 180.0, i: 0.001, d: 2000.0}
+    z: {p: 100.0, i: 0.001, d: 10000.0}
+    theta: {p: 100000.0, i: 8.0, d: 800000.0}
+    psi: {p: 100000.0, i: 4.5, d: 800000.0}
     # the vehicle's largest force / moment per DOF through the allocation (uuv-casadi model
     # show), so that saturation keeps the commanded direction instead of clipping thrusters;
     # as the 2026-12-14 table was measured (`max_force: vehicle` derives them: 1105.3 in heave)

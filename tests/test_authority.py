@@ -111,7 +111,8 @@ def _scenario_with(tmp_path, vehicle_text: str, weights: list[float] | None = No
     data = yaml.safe_load(PAPER.read_text())
     data["vehicle"], data["mothership"] = str(vehicle_path), str(MOTHERSHIP_FILE)
     for phase in data["mpc"]["phases"].values():
-        phase["output_weights"] = weights or phase["output_weights"]
+        raw = phase["weights"]["raw"]
+        raw["outputs"] = weights or raw["outputs"]
     path = tmp_path / "scenario.yaml"
     path.write_text(yaml.safe_dump(data))
     return path, vehicle_path

@@ -13,16 +13,20 @@ from uuv_casadi.codegen.compiled import compiled_solver
 from uuv_casadi.codegen.export import example_inputs
 from uuv_casadi.controller.interface import ControllerKind, Measurement, Reference
 from uuv_casadi.controller.mpc import MpcController
-from uuv_casadi.controller.pid import PidBaseline, PidConfig
+from uuv_casadi.controller.pid import PidBaseline
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.signature import STEP_INPUTS, call_step
 from uuv_casadi.guidance.sensors import OpticalSensor, UsblSensor
 from uuv_casadi.model.layout import PAPER_CONTROL, rpm_names
 from uuv_casadi.model.plant import build_plant
+from uuv_casadi.scenario import load_scenario
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
 
-from .conftest import short_paper_scenario
+from .conftest import PAPER, short_paper_scenario
+
+#: The paper scenario's PID (its stated gains, configs/paper_docking.yaml).
+PAPER_PID = load_scenario(PAPER).settings.controllers.pid
 
 CONTROLLER, INPUT_NAMES = PAPER_CONTROL.state, PAPER_CONTROL.input_names
 
@@ -92,7 +96,7 @@ def test_controller_never_commands_a_non_finite_force(scenario, qp_solvers):
 
 
 def test_pid_holds_its_last_force_on_non_finite_input():
-    pid = PidBaseline(PidConfig(), PAPER_CONTROL)
+    pid = PidBaseline(PAPER_PID, PAPER_CONTROL)
     pose = np.zeros(CONTROLLER.size)
     target = Reference(np.ones((5, 1)), np.array([20.0]), 0.0)
     good = pid.step(Measurement(pose), target)

@@ -4,17 +4,28 @@ code defaults the paper scenario's except where marked scenario-specific."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import subprocess
 import sys
 
 import pytest
+import yaml
 
 from uuv_casadi.config import from_mapping, load_yaml
 from uuv_casadi.scenario import load_scenario
-from uuv_casadi.scenario.resolved import SCENARIO_SPECIFIC
+from uuv_casadi.scenario.layers import scenario_mapping
+from uuv_casadi.scenario.resolved import (
+    PAPER_SCALED,
+    SCENARIO_SPECIFIC,
+    resolved_lines,
+    scale_notes,
+    settings_items,
+)
 from uuv_casadi.scenario.settings import ScenarioFile
 
-from .conftest import PAPER, scenario_variant
+from .conftest import PAPER, ROOT, scenario_variant
+
+BLUEROV2 = ROOT / "configs" / "bluerov2_docking.yaml"
 
 
 def _check(path) -> subprocess.CompletedProcess:
@@ -77,6 +88,9 @@ def test_check_prints_every_setting_and_marks_the_defaults():
     assert "      exact_substeps: 8  # default\n" in out  # left out of the paper file
     assert "      horizon: 60\n" in out  # stated
     assert "scenario-specific" not in proc.stderr
+    assert "tuned for a vehicle" not in proc.stderr  # the defaults' own vehicle
+    assert "  # from the vehicle\n" not in out  # max_force is stated
+    assert "  position_m: 0.5\n" in out  # metrics: stated
     assert "duration_s (1200 s) is shorter than mission.t_max_s (1500 s)" in proc.stderr
 
 
@@ -98,6 +112,8 @@ def test_check_flags_a_left_out_scenario_specific_key(tmp_path):
         (lambda d: d["mission"].update(min_confidence=1.5), r"mission\.min_confidence: .*\[0, 1\]"),
         (lambda d: d["mission"].update(switch_xy_threshold_m=0), r"switch_xy_threshold_m: .*> 0"),
         (lambda d: d["mission"].update(long_range_offset_m=-2), r"long_range_offset_m: .*>= 0"),
+        (lambda d: d.update(metrics={"colour": 1}), r"scenario\.yaml: metrics\.colour: unknown"),
+        (lambda d: d["metrics"].update(position_m=0), r"yaml: metrics\.position_m: .*positive"),
         (lambda d: d["sensors"]["usbl"].update(outages_s=[[50, 40]]), r"usbl\.outages_s"),
         (
             lambda d: d["mpc"]["phases"]["long"]["constraints"].update(depth_margin_m=-0.5),
@@ -112,3 +128,120 @@ def test_check_rejects_a_bad_file_in_one_line(tmp_path, edit, message):
     assert proc.returncode == 2 and proc.stdout == ""
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and re.search(message, lines[0]), proc.stderr
+
+
+def _stated(mapping, key: str) -> bool:
+    for part in key.split("."):
+        if not isinstance(mapping, dict) or part not in mapping:
+            return False
+        mapping = mapping[part]
+    return True
+
+
+def _resolved(settings, key: str):
+    """The value at a dotted key of loaded settings (dict keys by their enum's value)."""
+    value = settings
+    for part in key.split("."):
+        if value is None:
+            return None
+        if isinstance(value, dict):
+            value = {getattr(k, "value", k): v for k, v in value.items()}[part]
+        else:
+            value = getattr(value, part)
+    return value
+
+
+def test_bluerov2_check_notes_the_left_out_defaults_tuned_for_the_paper_vehicle():
+    """13.5 kg against 1440 kg (the two vehicle files): 1440 / 13.5 = 106.7, '107x lighter';
+    one note per left-out paper-scaled setting with a value, none for a stated one."""
+    masses = [load_yaml(ROOT / "models" / f)["rigid_body"]["mass_kg"]
+              for f in ("han2025_uuv.yaml", "bluerov2_heavy.yaml")]  # fmt: skip
+    assert masses == [1440, 13.5]
+    proc = _check(BLUEROV2)
+    assert proc.returncode == 0, proc.stderr
+    import re
+
+    pattern = re.compile(
+        r"note: (\S+) left to its default (\S+), tuned for a vehicle of 1440 kg "
+        r"\(this one: 13\.5 kg, 107x lighter\)$"
+    )
+    noted = dict(m.groups() for m in map(pattern.match, proc.stderr.splitlines()) if m)
+    assert noted["sensors.optical.outlier_size_m"] == "3.0"
+    given = scenario_mapping(BLUEROV2)
+    settings = load_scenario(BLUEROV2).settings
+    expected = {
+        key for key in PAPER_SCALED
+        if not _stated(given, key) and _resolved(settings, key) is not None
+    }  # fmt: skip
+    assert set(noted) == expected
+    for key in ("mission.hover_offset_m", "mission.success_xy_m", "metrics.position_m"):
+        assert _stated(given, key) and key not in noted
+
+
+def test_a_vehicle_within_ten_times_the_papers_mass_gets_no_scale_notes():
+    settings = load_scenario(PAPER).settings
+    assert scale_notes(settings, {}, 144.0, 1440.0) == []  # 10x: not more
+    assert scale_notes(settings, {}, 14400.0, 1440.0) == []
+    lighter = scale_notes(settings, {}, 143.0, 1440.0)
+    assert "mission.hover_offset_m left to its default 2.0, tuned for a vehicle of 1440 kg " \
+        "(this one: 143 kg, 10x lighter)" in lighter  # fmt: skip
+    heavier = scale_notes(settings, {}, 30000.0, 1440.0)
+    assert heavier and all(line.endswith("(this one: 30000 kg, 21x heavier)") for line in heavier)
+
+
+def test_every_paper_scaled_key_is_a_setting_check_prints(tmp_path):
+    """PAPER_SCALED names existing settings: each is one of the keys `check` prints for a
+    scenario that has every optional block (a traditional MPC, Bryson weights)."""
+    data = scenario_mapping(BLUEROV2)
+    for phase in data["mpc"]["phases"].values():
+        phase["weights"] = {"kind": "bryson"}
+    data["controllers"]["mpc"] = data["mpc"]
+    data["vehicle"] = str(ROOT / "models" / "bluerov2_heavy.yaml")
+    data["mothership"] = str(ROOT / "models" / "bluerov2_station.yaml")
+    path = tmp_path / "full.yaml"
+    path.write_text(yaml.safe_dump(data))
+    settings = load_scenario(path).settings
+    items = list(settings_items(settings, data))
+    assert len(items) == len(resolved_lines(settings, data))  # one printed line per item
+    assert PAPER_SCALED <= {key for key, _, _ in items}
+
+
+def test_a_value_derived_from_the_vehicle_is_printed_as_such():
+    """`max_force: vehicle` on the BlueROV2 Heavy: surge through four 45-degree T200s that
+    reach 39.9 N in either direction, 4 x 39.9 / sqrt(2) N; heave through four vertical
+    ones, 4 x 39.9 N."""
+    proc = _check(BLUEROV2)
+    assert proc.returncode == 0, proc.stderr
+    (line,) = [ln for ln in proc.stdout.splitlines() if ln.strip().startswith("max_force:")]
+    assert line.endswith("  # from the vehicle")
+    forces = yaml.safe_load(line.split("#")[0].split(":", 1)[1])
+    assert forces[0] == pytest.approx(4 * 39.9 / math.sqrt(2), rel=1e-12)
+    assert forces[2] == pytest.approx(4 * 39.9, rel=1e-12)
+    assert "1 from the vehicle" in proc.stderr
+
+
+def test_derived_entries_replace_a_setting_or_extend_its_block():
+    @dataclasses.dataclass(frozen=True)
+    class Inner:
+        a: float = 1.0
+
+    @dataclasses.dataclass(frozen=True)
+    class Outer:
+        inner: Inner = dataclasses.field(default_factory=Inner)
+        b: str = "vehicle"
+
+    derived = {"b": "[1.5, 2.0]", "inner.weights": "[3.0]"}
+    assert resolved_lines(Outer(), {"inner": {"a": 1.0}, "b": "vehicle"}, derived=derived) == [
+        "inner:", "  a: 1.0", "  weights: [3.0]  # from the vehicle",
+        "b: [1.5, 2.0]  # from the vehicle",
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize("path", [PAPER, ROOT / "configs" / "montecarlo_table3.yaml", BLUEROV2])
+def test_the_shipped_scenarios_state_their_mission_geometry_and_metric_band(path):
+    """Every mission length and speed and the metric position band are in the file, so a
+    reader sees the numbers (the paper's equal the code defaults: its run is unchanged)."""
+    given = scenario_mapping(path)
+    scaled = [k for k in PAPER_SCALED if k.startswith(("mission.", "metrics."))]
+    assert len(scaled) == 16
+    assert [k for k in scaled if not _stated(given, k)] == []

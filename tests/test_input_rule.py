@@ -15,7 +15,7 @@ from uuv_casadi.codegen.compiled import compiled_solver
 from uuv_casadi.codegen.export import example_inputs
 from uuv_casadi.controller.interface import Measurement, Reference
 from uuv_casadi.controller.mpc import MpcController
-from uuv_casadi.controller.pid import PidBaseline, PidConfig
+from uuv_casadi.controller.pid import PidBaseline
 from uuv_casadi.formulation.phase import Phase, QpSolver
 from uuv_casadi.formulation.signature import (
     INPUT_LIMIT,
@@ -29,6 +29,12 @@ from uuv_casadi.formulation.signature import (
 from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE, PhaseSolver, build_phase_solvers
 from uuv_casadi.model.layout import PAPER_CONTROL
 from uuv_casadi.model.thrusters import thrust_allocation
+from uuv_casadi.scenario import load_scenario
+
+from .conftest import PAPER
+
+#: The paper scenario's PID (its stated gains, configs/paper_docking.yaml).
+PAPER_PID = load_scenario(PAPER).settings.controllers.pid
 
 CONTROLLER, POSE = PAPER_CONTROL.state, PAPER_CONTROL.outputs
 
@@ -55,7 +61,7 @@ def _entries(size: int) -> list[int]:
 
 
 def _pid_case():
-    pid = PidBaseline(PidConfig(), PAPER_CONTROL)
+    pid = PidBaseline(PAPER_PID, PAPER_CONTROL)
     state = np.zeros(CONTROLLER.size)
     state[CONTROLLER["z"]] = 6.0
     target = np.array([[2.0], [-1.0], [7.0], [0.05], [0.3]])

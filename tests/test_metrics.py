@@ -168,3 +168,42 @@ def test_a_run_is_scored_against_the_truth_and_what_it_tracked():
     result = metrics(ts)
     assert result["terminal_error"]["y_m"] == pytest.approx(2.0)
     assert result["terminal_error_tracked"] == {"x_m": 0.0, "y_m": 0.0, "z_m": 0.0, "psi_deg": 0.0}
+
+
+def test_a_tighter_band_settles_later_by_hand():
+    """x error 3 e^(-t/10) m leaves |e| <= b for good at t = 10 ln(3 / b): 10 ln 6 in the
+    0.5 m band, 10 ln 60 (23 s later) in a 0.05 m one; a heading error falling linearly
+    from 10 deg at 20 s to 0 at 40 s is within 2 deg from 36 s, within 1 deg from 38 s."""
+    psi_error = np.radians(np.interp(T, [0.0, 20.0, 40.0, 100.0], [0.0, 10.0, 0.0, 0.0]))
+    ts = series(x=3.0 * np.exp(-T / 10.0), psi=psi_error)
+    paper = metrics(ts)
+    tight = metrics(ts, bands=MetricBands(position_m=0.05, heading_deg=1.0))
+    assert paper["convergence_time_s"]["x"] == pytest.approx(10.0 * math.log(6.0), abs=1e-4)
+    assert tight["convergence_time_s"]["x"] == pytest.approx(10.0 * math.log(60.0), abs=1e-4)
+    assert tight["overshoot"]["x_m"] == pytest.approx(0.05, abs=1e-4)  # monotone: the edge
+    assert paper["convergence_time_s"]["psi"] == pytest.approx(36.0, abs=1e-9)
+    assert tight["convergence_time_s"]["psi"] == pytest.approx(38.0, abs=1e-9)
+
+
+def test_a_run_is_scored_with_its_scenarios_bands(tmp_path):
+    """`mission_metrics` (run, compare, campaigns, suite) uses the scenario's `metrics:`."""
+    from uuv_casadi.reporting import mission_metrics
+    from uuv_casadi.scenario import load_scenario
+    from uuv_casadi.simulation.log import MissionResult
+
+    from .conftest import scenario_variant
+
+    ts = series(x=3.0 * np.exp(-T / 10.0))
+    for column in ("depth_violation_m", "theta", "phi", "slack"):
+        ts[column] = np.zeros_like(T)
+
+    class Flown(MissionResult):
+        def timeseries(self) -> dict[str, np.ndarray]:
+            return ts
+
+    result = Flown(controller="qlpv_mpc", seed=0, success=True, docking_time_s=90.0)
+    bands = {"position_m": 0.05, "heading_deg": 2.0, "terminal_window_s": 30.0}
+    scenario = load_scenario(scenario_variant(tmp_path, lambda d: d.update(metrics=bands)))
+    assert scenario.settings.metrics == MetricBands(0.05, 2.0, 30.0)
+    scored = mission_metrics(scenario, result)
+    assert scored["convergence_time_s"]["x"] == pytest.approx(10.0 * math.log(60.0), abs=1e-4)

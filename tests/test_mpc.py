@@ -162,8 +162,8 @@ def test_solver_failure_falls_back_to_previous_plan(scenario, qp_solvers, record
             r"phases\.long\.hold: expected one of",
         ),
         (
-            lambda d: d["mpc"]["phases"]["long"].update(move_weight=0),
-            r"move_weight: expected r_w > 0",
+            lambda d: d["mpc"]["phases"]["long"]["weights"]["raw"].update(move=0),
+            r"phases\.long\.weights\.raw\.move: expected weights in \(0, ",
         ),
         (
             lambda d: d["mpc"].update(model="fancy"),

@@ -138,3 +138,31 @@ def _bar_spans(bars) -> list[tuple[float, float]]:
         xs = path.vertices[:, 0]
         spans.append((float(xs.min()), float(xs.max() - xs.min())))
     return spans
+
+
+def test_thrust_limits_come_from_the_vehicle_and_may_be_left_out(tmp_path):
+    """The limit lines are the vehicle file's per-thruster forward / reverse maxima (T200:
+    51.5 N forward, 39.9 N reverse), no paper default; None draws the force alone."""
+    from uuv_casadi.model.vehicle import load_vehicle
+    from uuv_casadi.plots.run import thrust_figure, thrust_limits_of
+
+    root = Path(__file__).resolve().parents[1]
+    limits = thrust_limits_of(load_vehicle(root / "models" / "bluerov2_heavy.yaml").thrusters)
+    assert limits["T1"] == (-39.9, 51.5) and len(limits) == 8
+    ts = synthetic_run(full=False)
+    ts["T1"] = ts["T2"] = np.zeros_like(ts["t"])
+    fig = thrust_figure(ts, {"T1": limits["T1"], "T2": None})
+    first, second = fig.get_axes()[:2]
+    assert sorted(float(ln.get_ydata()[0]) for ln in first.get_lines()[1:]) == [-39.9, 51.5]
+    assert len(second.get_lines()) == 1  # the force only
+    (path,) = plot_thrust(ts, tmp_path, {"T1": limits["T1"], "T2": None})
+    assert_png(path)
+
+
+def test_no_docking_tolerance_line_without_a_tolerance():
+    from uuv_casadi.plots import tracking_figure
+
+    ts = synthetic_run()
+    ts["rel_x_m"] = ts["rel_y_m"] = ts["rel_height_m"] = np.exp(-ts["t"] / 50)
+    labels = [ln.get_label() for ln in tracking_figure(ts).get_axes()[4].get_lines()]
+    assert "docking tolerance" not in labels and "rod tip to fork, horizontal" in labels

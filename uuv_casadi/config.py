@@ -223,6 +223,19 @@ def _describe(value: Any) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
+def _same_shape(tp: Any, value: Any) -> bool:
+    """Whether `value` is written in the form `tp` reads (a mapping for a dataclass or a
+    dict, a list for a tuple, a number, a string), whatever its content."""
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp) or origin is dict:
+        return isinstance(value, dict)
+    if origin is tuple:
+        return isinstance(value, list | tuple)
+    if tp in (float, int):
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    return isinstance(value, str)
+
+
 def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
     origin = typing.get_origin(tp)
     args = typing.get_args(tp)
@@ -234,11 +247,15 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
         inner = [a for a in args if a is not type(None)]
         if len(inner) == 1:
             return _convert(inner[0], value, source, key)
+        errors = []
         for candidate in inner:
             try:
                 return _convert(candidate, value, source, key)
-            except ConfigError:
-                continue
+            except ConfigError as exc:
+                errors.append((candidate, exc))
+        shaped = [exc for candidate, exc in errors if _same_shape(candidate, value)]
+        if len(shaped) == 1:  # the one form the value was written in: its own error
+            raise shaped[0]
         raise ConfigError(source, key, f"expected one of {inner}, got {_describe(value)}")
     if origin is typing.Literal:
         if value not in args:

@@ -18,7 +18,7 @@ from tqdm import tqdm
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.metrics.docking import attitude_metrics, compute_metrics, write_metrics
-from uuv_casadi.plots.run import plot_comparison, plot_run
+from uuv_casadi.plots.run import plot_comparison, plot_run, thrust_limits_of
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.log import MissionResult, vehicle_columns
 from uuv_casadi.simulation.mission_loop import run_mission
@@ -104,6 +104,7 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
         docking_time_s=result.docking_time_s,
         phase_switch_time_s=result.phase_switch_time_s,
         wall_time_s=result.wall_time_s,
+        bands=scenario.settings.metrics,
     )
     pitch_max = math.radians(scenario.mpc.phases[Phase.SHORT].constraints.pitch_max_deg or 90.0)
     metrics["output_constraint_violation"] = {
@@ -174,15 +175,11 @@ def run_to_dir(
     (out_dir / "events.json").write_text(json.dumps(result.events, indent=2) + "\n")
     write_metrics(out_dir / "metrics.json", metrics)
     if plots and result.rows:
-        thr = scenario.vehicle.thrusters
         plot_run(
             result.timeseries(),
             out_dir,
-            {
-                u.name: (lo, hi)
-                for u, lo, hi in zip(thr.units, thr.lower_N, thr.upper_N, strict=True)
-            },
-            tolerance_m=scenario.settings.mission.success_xy_m,
+            thrust_limits_of(scenario.vehicle.thrusters),
+            tolerance_m=scenario.settings.mission.success_xy_m,  # the docking criterion
             attitude_limits_deg={
                 "phi": _limit(scenario, "roll_max_deg"),
                 "theta": _limit(scenario, "pitch_max_deg"),

@@ -20,6 +20,38 @@ does not command has no loop. The integral and difference act on these
 body-axis errors. Signs (NED, Fossen): positive tau_w pushes down and increases the depth z,
 positive tau_q is nose-up and increases theta, positive tau_r increases psi, so positive gains
 on ref - pose are stabilising.
+
+Gains derived from the vehicle (`derived_gains`; a gain a scenario leaves out or states as
+`vehicle`). Each commanded DOF i is taken alone and linear about rest: the diagonal effective
+inertia m_i = (M_RB + M_A)_ii [kg, kg m^2], the linear damping d_i = (D_L)_ii [N s/m,
+N m s/rad] and the hydrostatic stiffness k_i [N m/rad] (roll h_T, pitch h_L; zero in the
+other DOFs), m_i e'' + d_i e' + k_i e = tau. The continuous PID places the closed loop's
+three poles at a pair of natural frequency omega and damping ratio zeta and a real integral
+pole at omega / n_i:
+
+    (m_i s^3 + (d_i + Kd) s^2 + (k_i + Kp) s + Ki) = m_i (s^2 + 2 zeta omega s + omega^2)
+                                                        (s + omega / n_i),
+    Kd = m_i (2 zeta omega + omega / n_i) - d_i,   Kp = m_i (omega^2 + 2 zeta omega^2 / n_i)
+    - k_i,   Ki = m_i omega^3 / n_i,
+
+with Kp or Kd that would be negative set to 0 (the vehicle's own stiffness or damping
+already exceeds the placement's; the polynomial's coefficients only grow, which keeps
+Routh's condition (d_i + Kd)(k_i + Kp) > m_i Ki). One bandwidth for every DOF, as fast as
+the actuators and the sampling allow:
+
+    omega = min(lag_fraction * omega_lag, sample_fraction / dt),
+
+omega_lag [rad/s] the slowest thruster rpm lag's natural frequency (sqrt(a0)), dt the
+control period [s]. The default `GainRule`: zeta = 0.7, the integral pole 5x slower than
+omega, omega at a quarter of the lag (its phase there below ~26 deg for lag damping ratios
+0.75-0.9) and omega dt <= 0.05. Stability alone would allow a larger omega dt (the
+first-difference D term's Kd dt / m_i = (2 zeta + 1 / n_i) omega dt is 0.08 here, against
+PidConfig's caveat of ~1.8 on a pure inertia); the bound is set by measurement noise, which
+the first difference passes into the force as ~sqrt(2) (Kd / dt) sigma: in the BlueROV2
+docking (configs/bluerov2_docking.yaml, the paper's navigation noise) omega dt = 0.2 drove
+the thrusters with ~16 N rms of noise, saturating them and rolling the vehicle by 10 deg,
+0.05 flew level (< 5 deg) and docked. The discrete gains are P = Kp, I = Ki dt, D = Kd / dt.
+Only mass, damping, stiffness, lag and dt enter: nothing of the vehicle is written in code.
 """
 
 from __future__ import annotations
@@ -41,11 +73,14 @@ from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.signature import admissible
 from uuv_casadi.frames import earth_to_heading_xy, wrap_angle
 from uuv_casadi.model.derived import max_generalised_force
+from uuv_casadi.model.dynamics import mass_matrix
 from uuv_casadi.model.layout import ETA, ControlLayout
 from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.thrusters import control_layout
 
-#: The error that drives each DOF's loop, by DOF index (surge .. yaw) and PidConfig gain.
-_AXIS_OF_DOF = ("x", "y", "z", "phi", "theta", "psi")
+#: The error that drives each DOF's loop, by DOF index (surge .. yaw): its PidConfig gain.
+AXES = ("x", "y", "z", "phi", "theta", "psi")
+_AXIS_OF_DOF = AXES
 
 
 @dataclass(frozen=True)
@@ -67,32 +102,99 @@ class PidGains:
 
 
 @dataclass(frozen=True)
+class GainRule:
+    """The constants of the gain derivation (module docstring): omega at `lag_fraction` of
+    the slowest thruster lag's natural frequency and at most `sample_fraction` / dt [rad/s],
+    damping ratio `damping_ratio` of the dominant pair, integral pole `integral_ratio` times
+    slower than omega."""
+
+    lag_fraction: float = 0.25
+    sample_fraction: float = 0.05
+    damping_ratio: float = 0.7
+    integral_ratio: float = 5.0
+
+    def __post_init__(self) -> None:
+        require(0 < self.lag_fraction <= 1, "lag_fraction", "expected 0 < lag_fraction <= 1")
+        require(0 < self.sample_fraction <= 1, "sample_fraction", "expected 0 < fraction <= 1")
+        require(0 < self.damping_ratio <= 2, "damping_ratio", "expected 0 < zeta <= 2")
+        require(self.integral_ratio >= 1, "integral_ratio", "expected a ratio >= 1")
+
+    def bandwidth(self, vehicle: VehicleParams, dt: float) -> float:
+        """omega = min(lag_fraction * omega_lag, sample_fraction / dt) [rad/s]."""
+        omega_lag = min(lag.natural_frequency_rad_s for lag in vehicle.thrusters.lags)
+        return min(self.lag_fraction * omega_lag, self.sample_fraction / dt)
+
+
+def dof_plant(vehicle: VehicleParams, dof: int) -> tuple[float, float, float]:
+    """(m_i, d_i, k_i) of DOF `dof` (0..5) taken alone about rest: the diagonal of
+    M_RB + M_A [kg, kg m^2], of D_L [N s/m, N m s/rad] and the restoring stiffness
+    [N m/rad] (roll h_T, pitch h_L, else 0)."""
+    m = float(mass_matrix(vehicle)[dof, dof])
+    d = float(vehicle.linear_damping_matrix_array[dof, dof])
+    _, _, h_t, h_l = vehicle.restoring_arms()
+    k = {3: h_t, 4: h_l}.get(dof, 0.0)
+    return m, d, float(k)
+
+
+def derived_gains(
+    vehicle: VehicleParams, layout: ControlLayout, dt: float, rule: GainRule = GainRule()
+) -> dict[str, PidGains]:
+    """The discrete gains of every commanded DOF of `layout` (by PidConfig axis: x, y, z,
+    phi, theta, psi) from the vehicle's inertia, damping, stiffness and thruster lag at
+    control period dt [s]: the pole placement of the module docstring, P = Kp [N/m, N m/rad],
+    I = Ki dt, D = Kd / dt."""
+    omega, zeta = rule.bandwidth(vehicle, dt), rule.damping_ratio
+    slow = omega / rule.integral_ratio
+    gains = {}
+    for dof in layout.controlled:
+        m, d, k = dof_plant(vehicle, dof)
+        kd = max(0.0, m * (2 * zeta * omega + slow) - d)
+        kp = max(0.0, m * (omega**2 + 2 * zeta * omega * slow) - k)
+        ki = m * slow * omega**2
+        gains[_AXIS_OF_DOF[dof]] = PidGains(kp, ki * dt, kd / dt)
+    return gains
+
+
+#: A gain or force limit derived from the vehicle (`PidConfig.for_vehicle`).
+Derived = Literal["vehicle"]
+
+
+@dataclass(frozen=True)
 class PidConfig:
-    """PID baseline: control period dt (s) and the paper's gains per axis (PAPER.md §8).
+    """PID baseline: control period dt (s), gains per axis, anti-windup and force clip.
+
+    Each axis' gains (x, y, z, phi, theta, psi) are either stated, {p, i, d} in the discrete
+    form of the module docstring, or `vehicle` (the default, so also when left out): derived
+    from the vehicle's inertia, damping, stiffness and thruster lag at this dt by
+    `derived_gains` (module docstring: a pole placement at the bandwidth the lag and the
+    sampling allow). A DOF the vehicle does not command is never read. The paper scenario
+    states the paper's gains (PAPER.md §8); a scenario layered on it states `vehicle` to
+    derive its own.
 
     `integral_limit` (N or N m) clamps each integral term |I sum e| (anti-windup; None: off).
     `max_force` optionally clips the commanded forces to +-max_force (N, N m, one per
     commanded DOF), or to the vehicle's own largest ones through its allocation
     (`max_force: vehicle`, `model.derived.max_generalised_force`: what `uuv-casadi model
     show` prints, derived rather than copied); the thruster saturation itself is the
-    plant's. `phi` (roll) has no default: the paper's vehicle does not command roll.
+    plant's. `for_vehicle` resolves every `vehicle`.
 
     Caveat: on a pure inertia J the first-difference D loop is stable only while D dt^2 / J
     is small enough; with the paper's theta / psi gains at dt = 0.1 s the linear loop needs
     J > ~4530 kg m^2 (~4380 with 2000 N m s/rad damping). The assumed added inertias of
     models/han2025_uuv.yaml (strip theory) give I_y - M_qdot = 4900 and I_z - N_rdot = 5300,
-    inside that margin; a lighter vehicle would oscillate at the Nyquist rate.
+    inside that margin; a lighter vehicle would oscillate at the Nyquist rate. Derived gains
+    keep D dt^2 / J = Kd dt / J <= 0.08 (module docstring).
     """
 
     dt: float = 0.1
-    x: PidGains = PidGains(80.0, 0.001, 4000.0)
-    y: PidGains = PidGains(180.0, 0.001, 2000.0)
-    z: PidGains = PidGains(100.0, 0.001, 10000.0)
-    theta: PidGains = PidGains(100000.0, 8.0, 800000.0)
-    psi: PidGains = PidGains(100000.0, 4.5, 800000.0)
-    phi: PidGains | None = None
+    x: PidGains | Derived = "vehicle"
+    y: PidGains | Derived = "vehicle"
+    z: PidGains | Derived = "vehicle"
+    phi: PidGains | Derived = "vehicle"
+    theta: PidGains | Derived = "vehicle"
+    psi: PidGains | Derived = "vehicle"
     integral_limit: float | None = None
-    max_force: tuple[float, ...] | Literal["vehicle"] | None = None
+    max_force: tuple[float, ...] | Derived | None = None
 
     def __post_init__(self) -> None:
         require(self.dt > 0 and math.isfinite(self.dt), "dt", "expected a positive period (s)")
@@ -101,24 +203,28 @@ class PidConfig:
         if isinstance(self.max_force, tuple):
             require(all(f > 0 for f in self.max_force), "max_force", "expected limits > 0")
 
-    def for_vehicle(self, vehicle: VehicleParams) -> PidConfig:
-        """This config with `max_force: vehicle` resolved to the vehicle's largest
-        generalised force per commanded DOF [N, N m]."""
-        if self.max_force != "vehicle":
-            return self
-        limits = tuple(max_generalised_force(vehicle).values())
-        return dataclasses.replace(self, max_force=limits)
+    def for_vehicle(self, vehicle: VehicleParams, rule: GainRule = GainRule()) -> PidConfig:
+        """This config with every `vehicle` resolved: the gains of each commanded DOF by
+        `derived_gains` (at this dt, with `rule`) and `max_force` to the vehicle's largest
+        generalised force per commanded DOF [N, N m]. Stated values are kept; the axes the
+        vehicle does not command stay as they are."""
+        derived = derived_gains(vehicle, control_layout(vehicle), self.dt, rule)
+        changes: dict[str, object] = {
+            axis: gains for axis, gains in derived.items() if getattr(self, axis) == "vehicle"
+        }
+        if self.max_force == "vehicle":
+            changes["max_force"] = tuple(max_generalised_force(vehicle).values())
+        return dataclasses.replace(self, **changes) if changes else self
 
     def gain_vectors(self, layout: ControlLayout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(P, I, D), one entry per commanded DOF of `layout`; ValueError for a commanded DOF
-        without gains or a `max_force` of the wrong length."""
-        gains = [getattr(self, _AXIS_OF_DOF[dof]) for dof in layout.controlled]
-        missing = [
-            _AXIS_OF_DOF[d] for d, g in zip(layout.controlled, gains, strict=True) if g is None
-        ]
-        if missing:
+        """(P, I, D), one entry per commanded DOF of `layout`; ValueError for a gain or a
+        `max_force` still `vehicle` (see `for_vehicle`) or a `max_force` of the wrong
+        length."""
+        axes = [_AXIS_OF_DOF[dof] for dof in layout.controlled]
+        unresolved = [axis for axis in axes if getattr(self, axis) == "vehicle"]
+        if unresolved:
             raise ValueError(
-                f"controllers.pid: no gains for {', '.join(missing)} (expected pid.{missing[0]})"
+                f"controllers.pid.{unresolved[0]}: 'vehicle' gains are resolved by for_vehicle"
             )
         if self.max_force == "vehicle":
             raise ValueError("controllers.pid.max_force: 'vehicle' is resolved by for_vehicle")
@@ -127,6 +233,7 @@ class PidConfig:
                 f"controllers.pid.max_force: expected {layout.n_inputs} limits "
                 f"({', '.join(layout.input_names)}), got {len(self.max_force)}"
             )
+        gains = [getattr(self, axis) for axis in axes]
         p, i, d = (np.array([getattr(g, k) for g in gains]) for k in ("p", "i", "d"))
         return p, i, d
 

@@ -95,7 +95,13 @@ def discrete_model(model, phase: PhaseSpec) -> ca.Function:
 
 
 def _stage_kernel(
-    model, phase: PhaseSpec, families, sparsity, constrained: bool, name: str
+    model,
+    phase: PhaseSpec,
+    output_weights: tuple[float, ...],
+    families,
+    sparsity,
+    constrained: bool,
+    name: str,
 ) -> ca.Function:
     """One prediction step of the condensing (see the module docstring), in SX."""
     n, m, p, moves = model.n_states, model.n_inputs, model.n_outputs, phase.moves
@@ -109,7 +115,7 @@ def _stage_kernel(
     window = ca.SX.sym("window", p, m * (moves - 1))
     hsum = ca.SX.sym("hsum", m, m * moves)
     grad = ca.SX.sym("grad", m, moves)
-    w = ca.diag(ca.DM(phase.output_weights))
+    w = ca.diag(ca.DM(output_weights))
 
     q0_new = q0 + g @ b0
     q1_new = q1 + g @ b1 if foh else q1
@@ -202,7 +208,7 @@ def _finish(model, phase: PhaseSpec, problem, n_upper: int) -> ca.Function:
             block[k][k + d] = f_d
             block[k + d][k] = f_d.T
     hess = 2 * ca.vertcat(*[ca.horzcat(*row) for row in block])
-    hess = hess + 2 * phase.move_weight * ca.DM.eye(n_du)
+    hess = hess + ca.diag(ca.DM(2 * problem.weights.move_diagonal(moves)))
     h = ca.diagcat(hess, 2 * phase.slack_weight * ca.DM.eye(n_soft))
     f = ca.vertcat(2 * ca.vec(grad), phase.slack_linear_weight * ca.DM.ones(n_soft))
     rinv = _upper_inverse(ca.chol(h))
@@ -265,7 +271,15 @@ def build_qp_parts(name: str, model, phase: PhaseSpec, problem, inputs) -> QpPar
     sparsity = tuple(prologue.sparsity_out(i) for i in range(3))
     steps = set(constrained_steps(phase))
     kernels = {
-        flag: _stage_kernel(model, phase, families, sparsity, flag, f"{name}_stage{int(flag)}")
+        flag: _stage_kernel(
+            model,
+            phase,
+            problem.weights.outputs,
+            families,
+            sparsity,
+            flag,
+            f"{name}_stage{int(flag)}",
+        )
         for flag in (False, True)
     }
     foh = phase.hold is Hold.FOH

@@ -8,6 +8,7 @@ from enum import Enum
 
 from uuv_casadi.config import require, require_range
 from uuv_casadi.discretisation.hold import Hold, Method
+from uuv_casadi.formulation.weights import Weights
 from uuv_casadi.model.dynamics import Restoring
 
 #: Largest prediction horizon and number of moves a phase may have (build time and memory).
@@ -95,9 +96,10 @@ class ConstraintSpec:
 class PhaseSpec:
     """One docking phase's MPC: step, hold, horizon Np, moves Nc, weights, constraints, solver.
 
-    Cost: sum_k (y_k - r_k)' W (y_k - r_k) + move_weight |dU|^2 + slack_weight |eps|^2
+    Cost: sum_k (y_k - r_k)' Q (y_k - r_k) + dU' R dU + slack_weight |eps|^2
     + slack_linear_weight sum(eps), y the vehicle's outputs (`ControlLayout.outputs`, for the
-    paper's vehicle [x, y, z, theta, psi]) [m, rad], one output weight each, dU [N, N m].
+    paper's vehicle [x, y, z, theta, psi]) [m, rad], dU the moves [N, N m]; Q and R diagonal,
+    from `weights` (Bryson's rule by default, scaled to the vehicle: `formulation.weights`).
     Output constraints are imposed every `constraint_stride`-th prediction step (and at
     the last); the thrust limits on every move. `disturbance_gain` g in (0, 1] low-passes the
     incremental model's one-step residual (1 = the paper; see formulation/qp.py).
@@ -108,8 +110,7 @@ class PhaseSpec:
     discretisation: Method = Method.SERIES
     horizon: int = 30
     moves: int = 4
-    output_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 10.0, 50.0)
-    move_weight: float = 0.0007
+    weights: Weights = field(default_factory=Weights)
     slack_weight: float = 0.01
     slack_linear_weight: float = 0.0
     scheduling: Scheduling = Scheduling.FROZEN
@@ -134,18 +135,11 @@ class PhaseSpec:
             f"expected 1 <= Nc <= Np = {self.horizon}, got Nc = {self.moves}",
         )
         require(self.moves <= MAX_MOVES, "moves", f"expected Nc <= {MAX_MOVES}, got {self.moves}")
-        require(all(w >= 0 for w in self.output_weights), "output_weights", "expected >= 0")
-        require(
-            self.move_weight > 0,
-            "move_weight",
-            "expected r_w > 0 (it makes the condensed Hessian positive definite)",
-        )
         require(self.slack_weight > 0, "slack_weight", "expected rho > 0")
         require(self.slack_linear_weight >= 0, "slack_linear_weight", "expected >= 0")
         require(1 <= self.exact_substeps <= 64, "exact_substeps", "expected 1 <= substeps <= 64")
-        for name in ("move_weight", "slack_weight", "slack_linear_weight"):
+        for name in ("slack_weight", "slack_linear_weight"):
             require_range(getattr(self, name), name, 0.0, 1e12)
-        require(all(w <= 1e12 for w in self.output_weights), "output_weights", "expected <= 1e12")
         require(
             0 < self.disturbance_gain <= 1,
             "disturbance_gain",

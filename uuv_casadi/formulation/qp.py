@@ -62,6 +62,8 @@ from uuv_casadi.formulation.soft_constraints import (
     active_families,
     soft_rows,
 )
+from uuv_casadi.formulation.weights import ResolvedWeights
+from uuv_casadi.model.derived import largest_force
 from uuv_casadi.model.layout import ControlLayout, StateLayout
 from uuv_casadi.scheduling.qlpv import ControllerModel
 
@@ -93,6 +95,8 @@ class StepProblem:
     allocation_pinv: np.ndarray
     thrust_lower_N: np.ndarray
     thrust_upper_N: np.ndarray
+    #: The cost's weights, resolved for this vehicle (`formulation.weights`).
+    weights: ResolvedWeights
     #: The condensed QP's two halves (`Formulation.CONDENSED_QP` only): what the C export
     #: compiles around DAQP.
     qp_parts: QpParts | None = None
@@ -131,6 +135,7 @@ def build_step_function(
         )
     if not (np.all(lower <= 0) and np.all(upper >= 0)):
         raise ValueError(f"expected lower <= 0 <= upper [N], got {lower} and {upper}")
+    authority = [largest_force(pinv[:, j], lower, upper) for j in range(pinv.shape[1])]
     problem = StepProblem(
         model.layout,
         model.control,
@@ -140,6 +145,7 @@ def build_step_function(
         pinv,
         lower,
         upper,
+        phase.weights.resolve(model.control.outputs.names, authority),
     )
     formulation = Formulation(formulation)
     if formulation is Formulation.CONDENSED_QP:
@@ -285,8 +291,8 @@ def _opti_formulation(name, model, phase, problem, nonlinear: bool) -> ca.Functi
     )
     y_pred = prediction.outputs(model.output_matrix, x_pred)
     err = y_pred - inp.ref
-    cost = ca.sum2(ca.sum1(ca.DM(phase.output_weights) * err**2))
-    cost += phase.move_weight * ca.sumsqr(du)
+    cost = ca.sum2(ca.sum1(ca.DM(problem.weights.outputs) * err**2))
+    cost += ca.sum2(ca.sum1(ca.DM(problem.weights.moves) * du**2))
     if families:
         cost += phase.slack_weight * ca.sumsqr(slack) + phase.slack_linear_weight * ca.sum1(slack)
     opti.minimize(cost)

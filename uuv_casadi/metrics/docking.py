@@ -3,8 +3,9 @@
 The errors are the earth-frame x, y, depth and heading differences UUV minus reference (the
 docking point plus the approach offset), the heading error wrapped to [-pi, pi).
 
-* convergence time: the first time after which |error| stays within the band (0.5 m for
-  x, y, z; 2 deg for psi) for the rest of the run, on the run's clock (column ``t``),
+* convergence time: the first time after which |error| stays within the band
+  (`MetricBands`, the scenario's ``metrics:``; the paper's 0.5 m for x, y, z and 2 deg for
+  psi by default) for the rest of the run, on the run's clock (column ``t``),
   linearly interpolated between the last sample outside and the first inside; ``t[0]`` if
   the error never leaves the band, None if it is outside at the last sample.
 * overshoot: the largest |error| from the first sample inside the band on (for psi, which
@@ -12,10 +13,11 @@ docking point plus the approach offset), the heading error wrapped to [-pi, pi).
 * overshoot past target (an extra key): the classic measure, the largest excursion beyond
   the reference on the far side of the initial error (0 without a crossing); for psi on
   the continuous heading error (`continuous_heading`), so the +-180 deg wrap is no crossing.
-* terminal error: the RMS error over the window before docking contact (or before the last
-  sample if the run never docks), time-weighted (trapezoidal), so mixed step sizes count
-  by duration; against the reference with perfect guidance (``terminal_error``, the truth)
-  and against the reference the controller tracked (``terminal_error_tracked``).
+* terminal error: the RMS error over the window (`MetricBands.terminal_window_s`) before
+  docking contact (or before the last sample if the run never docks), time-weighted
+  (trapezoidal), so mixed step sizes count by duration; against the reference with perfect
+  guidance (``terminal_error``, the truth) and against the reference the controller tracked
+  (``terminal_error_tracked``).
 """
 
 from __future__ import annotations
@@ -23,35 +25,18 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uuv_casadi.config import require
 from uuv_casadi.frames import wrap_angle
+from uuv_casadi.mission.state_machine import MetricBands
 
 AXES = ("x", "y", "z", "psi")
 REQUIRED = ("t", *AXES, *(f"ref_{a}" for a in AXES), "solve_ms", "constraint_violation")
-
-
-@dataclass(frozen=True)
-class MetricBands:
-    """Convergence bands (m, deg) and the terminal-error window (s)."""
-
-    position_m: float = 0.5
-    heading_deg: float = 2.0
-    terminal_window_s: float = 30.0
-
-    def __post_init__(self) -> None:
-        require(self.position_m > 0, "position_m", "expected a positive band (m)")
-        require(self.heading_deg > 0, "heading_deg", "expected a positive band (deg)")
-        require(self.terminal_window_s > 0, "terminal_window_s", "expected a positive window")
-
-    def band(self, axis: str) -> float:
-        """The band for `axis` in the error's own unit (m, or rad for psi)."""
-        return math.radians(self.heading_deg) if axis == "psi" else self.position_m
+#: The bands of `compute_metrics` when none are given: the paper scenario's.
+PAPER_BANDS = MetricBands()
 
 
 def tracking_errors(ts: Mapping[str, np.ndarray], prefix: str = "ref_") -> dict[str, np.ndarray]:
@@ -138,14 +123,15 @@ def compute_metrics(
     docking_time_s: float | None,
     phase_switch_time_s: float | None,
     wall_time_s: float,
-    bands: MetricBands = MetricBands(),
+    bands: MetricBands = PAPER_BANDS,
 ) -> dict[str, Any]:
     """The metrics of one run as plain, JSON-serialisable Python values (None for null).
 
     `ts` holds equal-length columns: t (s), x, y, z (m), psi (rad) of the UUV truth, the
     same with a ``ref_`` prefix, solve_ms (NaN where no solve happened) and
-    constraint_violation (>= 0). Beyond the paper's Table-2 figures, x/z overshoot and z
-    terminal error are included.
+    constraint_violation (>= 0). `bands` are the scenario's (``metrics:``; the default is
+    the paper's). Beyond the paper's Table-2 figures, x/z overshoot and z terminal error are
+    included.
     """
     missing = [c for c in REQUIRED if c not in ts]
     if missing:

@@ -155,6 +155,31 @@ class MissionConfig:
 
 
 @dataclass(frozen=True)
+class MetricBands:
+    """How a docking run is scored (`metrics.docking`, the scenario's ``metrics:``): the
+    convergence bands on the position errors [m] and the heading error [deg], and the
+    window of the terminal RMS error before docking contact [s].
+
+    Defined here, beside the mission's own thresholds, so that the scenario (a layer below
+    the metrics) can state it. The defaults are the paper's (PAPER.md §9); the position band
+    belongs to the vehicle's scale like `MissionConfig.success_xy_m`.
+    """
+
+    position_m: float = 0.5
+    heading_deg: float = 2.0
+    terminal_window_s: float = 30.0
+
+    def __post_init__(self) -> None:
+        require(self.position_m > 0, "position_m", "expected a positive band (m)")
+        require(0 < self.heading_deg <= 180, "heading_deg", "expected a band in (0, 180] deg")
+        require(self.terminal_window_s > 0, "terminal_window_s", "expected a positive window")
+
+    def band(self, axis: str) -> float:
+        """The band for `axis` in the error's own unit (m, or rad for psi)."""
+        return math.radians(self.heading_deg) if axis == "psi" else self.position_m
+
+
+@dataclass(frozen=True)
 class MissionObservation:
     """What the mission logic sees at one instant (from the estimator and the simulator).
 

@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 
 from uuv_casadi.metrics.docking import tracking_errors
 from uuv_casadi.mission.state_machine import Stage
+from uuv_casadi.model.params import Thrusters
 
 Timeseries = Mapping[str, np.ndarray]
 _AXES = (("x", "longitudinal x [m]"), ("y", "lateral y [m]"), ("z", "depth z [m]"))
@@ -71,13 +72,14 @@ def _shade_close_range(ax: Axes, ts: Timeseries, label: bool = False) -> None:
 
 def tracking_figure(
     ts: Timeseries,
-    tolerance_m: float = 0.5,
+    tolerance_m: float | None = None,
     attitude_limits_deg: Mapping[str, float | None] | None = None,
 ) -> Figure:
     """x, y, depth and heading of the UUV (truth, estimate), its reference and the mother
     ship (truth and the UUV's estimate of it), then the rod tip's error from the fork
-    (horizontal and vertical) against the docking tolerance, roll and pitch against their
-    limits (`attitude_limits_deg`: "phi", "theta"), close range shaded, and the mission's
+    (horizontal and vertical) against the docking tolerance (`tolerance_m`, the scenario's
+    `mission.success_xy_m`; None: no line), roll and pitch against their limits
+    (`attitude_limits_deg`: "phi", "theta"), close range shaded, and the mission's
     stages in a strip below: a reference that follows a wrong ship estimate shows as the
     two ship lines parting, not as a controller fault."""
     fig = Figure(figsize=(10, 14), layout="constrained")
@@ -104,7 +106,8 @@ def tracking_figure(
     if all(c is not None for c in rel):
         ax.plot(t, np.hypot(rel[0], rel[1]), lw=1.0, label="rod tip to fork, horizontal")
         ax.plot(t, rel[2], lw=1.0, label="rod tip above the fork mouth")
-        ax.axhline(tolerance_m, color="red", ls="--", lw=0.8, label="docking tolerance")
+        if tolerance_m is not None:
+            ax.axhline(tolerance_m, color="red", ls="--", lw=0.8, label="docking tolerance")
         ax.axhline(0.0, color="black", lw=0.5)
         ax.set_yscale("symlog", linthresh=0.1)
         ax.legend(loc="best", fontsize="small")
@@ -153,7 +156,7 @@ def _stage_strip(ax: Axes, ts: Timeseries) -> None:
 def plot_tracking(
     ts: Timeseries,
     out_dir: str | Path,
-    tolerance_m: float = 0.5,
+    tolerance_m: float | None = None,
     attitude_limits_deg: Mapping[str, float | None] | None = None,
 ) -> list[Path]:
     """``tracking.png`` (`tracking_figure`)."""
@@ -200,21 +203,30 @@ def plot_trajectory_3d(ts: Timeseries, out_dir: str | Path) -> list[Path]:
     return _save(trajectory_figure(ts), out_dir, "trajectory_3d.png")
 
 
-def plot_thrust(
-    ts: Timeseries, out_dir: str | Path, limits_N: Mapping[str, tuple[float, float]]
-) -> list[Path]:
-    """``thrust.png``: each thruster's force (N, the columns named in `limits_N`) with its
-    (reverse, forward) limit lines."""
+ThrustLimits = Mapping[str, tuple[float, float] | None]
+
+
+def thrust_limits_of(thrusters: Thrusters) -> dict[str, tuple[float, float]]:
+    """The `plot_thrust` limits of a vehicle's thrusters: name -> (reverse, forward) [N],
+    from its parameters (`Thrusters.lower_N`, `upper_N`)."""
+    pairs = zip(thrusters.units, thrusters.lower_N, thrusters.upper_N, strict=True)
+    return {unit.name: (float(lo), float(hi)) for unit, lo, hi in pairs}
+
+
+def thrust_figure(ts: Timeseries, limits_N: ThrustLimits) -> Figure | None:
+    """Each thruster's force (N, the columns named in `limits_N`) with its (reverse,
+    forward) limit lines, the vehicle's (`thrust_limits_of`); a thruster whose limits are
+    None is drawn without them. None when `ts` has none of the columns."""
     present = [n for n in limits_N if n in ts]
     if not present:
-        return []
+        return None
     rows = (len(present) + 1) // 2
     fig = Figure(figsize=(10, 2.2 * rows + 0.6), layout="constrained")
     axes = np.atleast_1d(fig.subplots(rows, 2, sharex=True, sharey=True, squeeze=False)).ravel()
     t = np.asarray(ts["t"], dtype=float)
     for ax, name in zip(axes, present, strict=False):
         ax.plot(t, np.asarray(ts[name], dtype=float), lw=0.8)
-        for limit in limits_N[name]:
+        for limit in limits_N[name] or ():
             ax.axhline(limit, color="red", ls="--", lw=0.8)
         _mark_switches(ax, ts)
         ax.set_ylabel(f"{name} [N]")
@@ -223,7 +235,13 @@ def plot_thrust(
         ax.set_visible(False)
     for ax in axes[-2:]:
         ax.set_xlabel("time [s]")
-    return _save(fig, out_dir, "thrust.png")
+    return fig
+
+
+def plot_thrust(ts: Timeseries, out_dir: str | Path, limits_N: ThrustLimits) -> list[Path]:
+    """``thrust.png`` (`thrust_figure`); nothing without a thruster column."""
+    fig = thrust_figure(ts, limits_N)
+    return [] if fig is None else _save(fig, out_dir, "thrust.png")
 
 
 def plot_solve_time(ts: Timeseries, out_dir: str | Path) -> list[Path]:
@@ -271,11 +289,13 @@ def plot_comparison(runs: Mapping[str, Timeseries], out_dir: str | Path) -> list
 def plot_run(
     ts: Timeseries,
     out_dir: str | Path,
-    thrust_limits_N: Mapping[str, tuple[float, float]],
-    tolerance_m: float = 0.5,
+    thrust_limits_N: ThrustLimits,
+    tolerance_m: float | None = None,
     attitude_limits_deg: Mapping[str, float | None] | None = None,
 ) -> list[Path]:
-    """All single-run figures: tracking, 3-D trajectory, thrust and solve time."""
+    """All single-run figures: tracking, 3-D trajectory, thrust and solve time. The limits
+    drawn are the caller's: the vehicle's thrust limits (`thrust_limits_of`), the mission's
+    docking tolerance; None draws none."""
     return [
         *plot_tracking(ts, out_dir, tolerance_m, attitude_limits_deg),
         *plot_trajectory_3d(ts, out_dir),

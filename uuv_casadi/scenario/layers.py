@@ -3,7 +3,9 @@
 A scenario may name one base file (its path relative to the scenario). The base is loaded
 first (it may have a base of its own) and the scenario's keys are laid over it: mappings
 merge key by key, anything else (numbers, strings, lists, null) replaces the base's value,
-so ``prescribed: null`` removes a block the base gives. The base's `vehicle` and
+so ``prescribed: null`` removes a block the base gives. A mapping that names a different
+``kind`` than the base's (``weights: {kind: bryson}`` over ``{kind: raw, raw: ...}``)
+replaces it whole: the base's blocks belong to the other kind. The base's `vehicle` and
 `mothership` paths keep pointing at the base's files. The merged mapping is then validated
 like any scenario, so an unknown key is an error whichever file it came from.
 """
@@ -55,8 +57,14 @@ def _layered(path: Path, chain: tuple[Path, ...]) -> dict[str, Any]:
 def _merge(under: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     merged = dict(under)
     for key, value in over.items():
-        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+        base = merged.get(key)
+        if isinstance(value, dict) and isinstance(base, dict) and _same_kind(base, value):
             merged[key] = _merge(merged[key], value)
         else:
             merged[key] = value
     return merged
+
+
+def _same_kind(under: dict[str, Any], over: dict[str, Any]) -> bool:
+    """False when both name a ``kind`` and they differ (a tagged block of another kind)."""
+    return "kind" not in over or "kind" not in under or over["kind"] == under["kind"]

@@ -1,4 +1,5 @@
-"""The scenario file (``configs/*.yaml``): vehicles, MPC, simulation, sensors, mission.
+"""The scenario file (``configs/*.yaml``): vehicles, MPC, simulation, sensors, mission,
+metric bands.
 
 Paths inside a scenario are relative to the scenario file; a scenario may start from another
 (``base:``, `layers`). Loaded and validated once; every
@@ -22,9 +23,10 @@ from uuv_casadi.formulation.phase import MpcConfig, Phase, QpSolver
 from uuv_casadi.formulation.solvers import Execution
 from uuv_casadi.guidance.pose_filter import EstimatorConfig
 from uuv_casadi.guidance.sensor_suite import SensorSettings
-from uuv_casadi.mission.state_machine import MissionConfig
+from uuv_casadi.mission.state_machine import MetricBands, MissionConfig
 from uuv_casadi.model.authority import authority_findings
 from uuv_casadi.model.current import CurrentConfig
+from uuv_casadi.model.derived import max_generalised_force
 from uuv_casadi.model.layout import ControlLayout
 from uuv_casadi.model.mothership import MothershipParams, load_mothership
 from uuv_casadi.model.mothership_motion import (
@@ -141,7 +143,9 @@ class ControllerSettings:
 
 @dataclass(frozen=True)
 class ScenarioFile:
-    """The scenario mapping, typed."""
+    """The scenario mapping, typed. `metrics` are the bands a run is scored with
+    (`metrics.docking`); the docking tolerance the figures draw is `mission.success_xy_m`,
+    the criterion the mission docks on."""
 
     vehicle: str
     mothership: str
@@ -150,6 +154,7 @@ class ScenarioFile:
     sensors: SensorSettings = field(default_factory=SensorSettings)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     mission: MissionConfig = field(default_factory=MissionConfig)
+    metrics: MetricBands = field(default_factory=MetricBands)
     controllers: ControllerSettings = field(default_factory=ControllerSettings)
     campaign: CampaignConfig | None = None
     title: str = ""  # one line naming the scenario in suite tables (default: the file's stem)
@@ -206,18 +211,20 @@ def _check_phases(source: str, key: str, mpc: MpcConfig, tick: float) -> None:
             )  # fmt: skip
 
 
-def _check_outputs(source: str, key: str, mpc: MpcConfig, control: ControlLayout) -> None:
-    """One output weight per output of the vehicle's controller, and an attitude limit only
-    on an attitude it predicts."""
+def _check_outputs(
+    source: str, key: str, mpc: MpcConfig, control: ControlLayout, vehicle: VehicleParams
+) -> None:
+    """Weights that fit the vehicle's controller (one per output and input; Bryson's rule
+    needs authority in every input), and an attitude limit only on an attitude it predicts."""
     names = control.outputs.names
+    authority = list(max_generalised_force(vehicle).values())
     for phase, spec in mpc.phases.items():
         where = f"{key}.phases.{phase.value}"
-        if len(spec.output_weights) != len(names):
-            raise ConfigError(
-                source, f"{where}.output_weights",
-                f"expected {len(names)} weights ({', '.join(names)}) for this vehicle, "
-                f"got {len(spec.output_weights)}",
-            )  # fmt: skip
+        try:
+            spec.weights.resolve(names, authority)
+        except ValueError as exc:
+            block, _, problem = str(exc).partition(": ")
+            raise ConfigError(source, f"{where}.weights.{block}", problem) from None
         for field_name, row in (("pitch_max_deg", "theta"), ("roll_max_deg", "phi")):
             if getattr(spec.constraints, field_name) is not None and row not in names:
                 raise ConfigError(
@@ -257,9 +264,9 @@ def load_scenario(path: str | Path) -> Scenario:
     mothership_path = _resolve(source, "mothership", path.parent / settings.mothership)
     vehicle = load_vehicle(vehicle_path)
     control = control_layout(vehicle)
-    _check_outputs(source, "mpc", settings.mpc, control)
+    _check_outputs(source, "mpc", settings.mpc, control, vehicle)
     if settings.controllers.mpc is not None:
-        _check_outputs(source, "controllers.mpc", settings.controllers.mpc, control)
+        _check_outputs(source, "controllers.mpc", settings.controllers.mpc, control, vehicle)
     speed = speed_through_water(settings)
     errors, warnings = authority_findings(vehicle, speed)
     if errors:
