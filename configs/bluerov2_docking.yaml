@@ -18,10 +18,9 @@ mpc:
       horizon: 40             # assumed: 10 s, several of the vehicle's ~1.5 s time constants
       constraint_stride: 4
       moves: 4
-      # x, y, z [1/m^2], phi, theta, psi [1/rad^2]; the move weight on [N^2, (N m)^2] is the
-      # paper's scaled by (the paper's largest force / this vehicle's)^2 = (1200 / 113)^2
-      output_weights: [1.0, 1.0, 1.0, 10.0, 10.0, 50.0]
-      move_weight: 0.08
+      # Bryson's rule with its defaults (docs/mpc.md "Weights"): the weights follow this
+      # vehicle's thrusters; `uuv-casadi check` prints the numbers they resolve to
+      weights: {kind: bryson}
       constraints:
         thrust: true
         depth_margin_m: 0.0
@@ -34,8 +33,7 @@ mpc:
       horizon: 40             # assumed: 4 s
       constraint_stride: 5
       moves: 4
-      output_weights: [1.0, 1.0, 1.0, 10.0, 10.0, 50.0]
-      move_weight: 0.08
+      weights: {kind: bryson}
       constraints:
         thrust: true
         depth_margin_m: 0.0
@@ -62,6 +60,12 @@ sensors:                      # assumed: the paper's scaled to a 0.5 m vehicle
   usbl: {rate_hz: 1.0, noise_base_m: 0.03, noise_per_m: 0.005, dropout_prob: 0.05}
   optical: {rate_hz: 5.0, max_range_m: 3.0, noise_m: 0.005, outlier_rate_hz: 0.0}
 
+estimator:
+  # the 5 mm camera is finer than the 2 cm navigation its fixes reach the earth frame
+  # through: without this the filter trusts them 4x too much and its gate rejects most
+  navigation_in_fix_noise: true
+  init_vel_sigma_m_s: 0.05    # assumed: the station moves at <= 0.03 m/s (2 cm/s drift and heave)
+
 mission:                      # assumed: the paper's geometry scaled to the station (~1/5)
   switch_xy_threshold_m: 0.3
   hover_offset_m: 0.5
@@ -77,16 +81,48 @@ mission:                      # assumed: the paper's geometry scaled to the stat
   approach_speed_m_s: 0.2
   approach_time_constant_s: 5.0
   acquire_min_depth_m: 0.5
+  ms_vertical_speed_deadband_m_s: 0.005   # a quarter of the station's 0.02 m/s heave rate
+  acquire_climb_rate_m_s: 0.2  # as the approach speed
+
+metrics:                      # assumed: scored like the paper's, the band at its criterion
+  position_m: 0.05            # = mission.success_xy_m
+  heading_deg: 2.0
+  terminal_window_s: 30.0     # about the final descent (0.6 m band at 0.02 m/s)
 
 controllers:
   qlpv_backend: casadi
-  pid:                        # assumed: the PID is the paper's baseline; these are a start
-    dt: 0.1
-    x: {p: 40.0, i: 0.0, d: 300.0}
-    y: {p: 40.0, i: 0.0, d: 300.0}
-    z: {p: 60.0, i: 0.0, d: 400.0}
-    phi: {p: 5.0, i: 0.0, d: 20.0}
-    theta: {p: 5.0, i: 0.0, d: 20.0}
-    psi: {p: 5.0, i: 0.0, d: 30.0}
+  pid:                        # the paper's baseline with gains derived from this vehicle
+    dt: 0.1                   # (controller/pid.py: pole placement at the bandwidth its
+    x: vehicle                # thruster lag and dt allow; `uuv-casadi check` prints them),
+    y: vehicle                # not the paper's, which paper_docking.yaml states
+    z: vehicle
+    phi: vehicle
+    theta: vehicle
+    psi: vehicle
     max_force: vehicle        # the vehicle's largest forces through its allocation
     integral_limit: 10
+
+# What varies per trial (uuv-casadi montecarlo; uuv_casadi/scenario/sampling.py): the
+# paper's Table-3 campaign scaled to this vehicle and station. Currents in any direction up
+# to 0.7 kn = 0.36 m/s, half its 0.72 m/s top sway speed at full thrust (model show): with
+# the station's 2 cm/s and the 0.2 m/s approach, what its thrusters hold with a margin.
+campaign:
+  seed: 2025
+  trials: 200
+  current: {direction_deg: [0.0, 360.0], speed_kn: [0.0, 0.7]}
+  mothership_heave:           # depth = 5 - A sin(2 pi t / T + phase) [m]
+    mean_depth_m: 5.0         # the station's (bluerov2_station.yaml motion above)
+    amplitude_m: [0.1, 0.3]   # assumed: around the scenario's 0.2 m
+    period_s: [40.0, 90.0]    # assumed: around the scenario's 63 s
+    phase_rad: [0.0, 6.2832]
+  uuv_start_offset:           # added to simulation.uuv_start (0, 0, 2 m, heading 0 deg)
+    x_m: [-0.6, 0.6]          # the paper's +-3 m scaled to the station (~1/5)
+    y_m: [-0.6, 0.6]
+    depth_m: [-0.2, 0.2]
+    heading_deg: [-30.0, 30.0]
+  noise_scale: {usbl: [0.5, 2.0], optical: [0.5, 2.0], navigation: [0.5, 2.0]}
+  usbl_dropout_prob: [0.05, 0.3]
+  optical_faults:             # misidentified objects, the paper's sizes scaled (~1/5)
+    rate_hz: [0.005, 0.02]
+    size_m: [0.2, 0.8]
+    duration_s: [0.5, 2.0]

@@ -621,3 +621,87 @@ def test_nis_of_a_consistent_filter_is_one_per_degree_of_freedom() -> None:
     assert summary["fixes"] == 499  # the first fix starts the filter: no innovation
     assert summary["nis_per_dof_mean"] == pytest.approx(1.0, abs=0.15)
     assert summary["nis_above_95"] == pytest.approx(0.05, abs=0.03)
+
+
+def test_a_per_axis_noise_weights_each_axis_by_its_own_variance() -> None:
+    """Two fixes at one time: per axis the estimate is the inverse-variance weighted mean
+    (first fix 0.1 m; second 0.1, 0.01 and 1 m), and a scalar noise equals it given per axis."""
+    first, second = np.array([1.0, 2.0, 3.0]), np.array([2.0, 4.0, 6.0])
+    s1, s2 = np.full(3, 0.1), np.array([0.1, 0.01, 1.0])
+    est = PoseFilter(EstimatorConfig(gating=False))
+    est.update(PositionFix(0.0, FixSource.OPTICAL, first, None, 0.9), s1)
+    est.update(PositionFix(0.0, FixSource.OPTICAL, second, None, 0.9), s2)
+    weight = s1**2 / (s1**2 + s2**2)
+    np.testing.assert_allclose(est.position, first + weight * (second - first), rtol=1e-12)
+    np.testing.assert_allclose(np.diag(est.covariance)[:3], weight * s2**2, rtol=1e-12)
+    scalar, per_axis = PoseFilter(), PoseFilter()
+    for fix in _fixes(30):
+        scalar.update(fix, 0.03)
+        per_axis.update(fix, np.full(3, 0.03))
+    np.testing.assert_array_equal(scalar.position, per_axis.position)
+    assert not PoseFilter().update(_fixes(1)[0], np.array([0.03, 0.03]))  # wrong shape
+
+
+@pytest.mark.parametrize("with_navigation", [True, False])
+def test_fix_noise_includes_the_navigation_the_fix_reaches_the_earth_frame_through(
+    with_navigation: bool,
+) -> None:
+    """A still ship seen by a 5 mm camera from a UUV whose navigation has 2 cm (1 cm in
+    depth) white noise: the earth-frame fix carries both. With navigation_in_fix_noise the
+    filter is consistent (NIS 1 per degree of freedom; 0.03 standard error on 1000 fixes,
+    tolerance 0.1), its 4-sigma gate rejects ~0.1 % of true fixes and the estimate is
+    within 4 of its sigmas; with the camera's noise alone it sees 4-sigma innovations,
+    rejects most fixes and re-initialises on true ones."""
+    nav_config = NavConfig(position_noise_m=0.02, depth_noise_m=0.01)
+    navigation = NavigationSensor(nav_config, np.random.default_rng(51))
+    tracker = MothershipTracker(EstimatorConfig(navigation_in_fix_noise=with_navigation))
+    optical = OpticalSensor(OpticalConfig(noise_m=0.005), np.random.default_rng(52))
+    rng = np.random.default_rng(53)
+    ship = np.array([3.0, 2.0, 5.0])
+    sigma = nav_config.position_sigma_m()
+    for k in range(1001):
+        t = 0.2 * k
+        true_own = eta(2.9, 2.1, 4.5, psi=0.2)
+        own = navigation.measure(np.concatenate([true_own, np.zeros(6)]))[:6]
+        rel = ship - true_own[:3] + rng.normal(0, 0.005, 3)
+        fix = RelativeFix(t, FixSource.OPTICAL, rel, None, 0.9)
+        tracker.predict(t)
+        tracker.fuse_optical(fix, optical, own, sigma)
+    counts = tracker.counts()
+    if with_navigation:
+        assert counts["rejected"] <= 5 and counts["reacquired"] == 0
+        assert counts["consistency"]["nis_per_dof_mean"] == pytest.approx(1.0, abs=0.1)
+        error, variance = tracker.filter.position - ship, np.diag(tracker.filter.covariance)
+        assert (np.abs(error) < 4 * np.sqrt(variance[:3])).all()
+        np.testing.assert_allclose(tracker.fix_sigma(0.005, sigma), np.hypot(0.005, sigma))
+    else:
+        assert counts["rejected"] > 500 and counts["reacquired"] > 0  # on true fixes
+        assert tracker.fix_sigma(0.005, sigma) == 0.005
+
+
+def test_a_fix_measured_before_the_first_tick_maps_with_the_oldest_navigation() -> None:
+    """Sensor ticks start at 0.05 s; the UUV runs at 1 m/s over a still ship and each USBL fix
+    describes the geometry 2 s before it arrives, the sensor clamping it to its first tick.
+    The tracker clamps its navigation there too, so every early fix lands on the ship
+    (1 mm noise: within 1 cm); the latest navigation instead puts the second fix ~1 m off."""
+    usbl = UsblSensor(
+        UsblConfig(noise_base_m=1e-3, noise_per_m=0.0, dropout_prob=0.0, processing_latency_s=2.0),
+        np.random.default_rng(54),
+    )
+    tracker = MothershipTracker(EstimatorConfig(gating=False))
+    ship = eta(10.0, 0.0, 20.0)
+    fused = 0
+    for k in range(1, 62):
+        t = 0.05 * k
+        own = eta(1.0 * t, 0.0, 5.0)
+        tracker.record_navigation(t, own)
+        fix = usbl.step(t, own, ship)
+        if fix is not None:
+            mapped = tracker.navigation_at(fix.time_measured, own)
+            np.testing.assert_allclose(mapped[:3] + fix.rel_pos, ship[:3], atol=0.01)
+            tracker.fuse_usbl(fix, usbl, own, 0.0)
+            fused += 1
+            np.testing.assert_allclose(tracker.filter.position, ship[:3], atol=0.01)
+    assert fused == 4  # at 0.05, 1.05, 2.05 and 3.05 s: the first two measured before 0.05 s
+    np.testing.assert_array_equal(tracker.navigation_at(-1.0, ship), eta(0.05, 0.0, 5.0))
+    np.testing.assert_array_equal(tracker.navigation_at(99.0, ship), ship)

@@ -47,10 +47,13 @@ class MothershipTracker:
 
     def navigation_at(self, t: float, fallback: np.ndarray) -> np.ndarray:
         """Own eta at t [s], interpolated in the recorded history (heading across the wrap);
-        `fallback` (the latest) if t is outside it."""
+        before it the oldest (the USBL clamps its geometry there too: a fix measured before
+        the first tick), after it or without one `fallback` (the latest)."""
         kept = self._navigation
-        if len(kept) < 2 or not kept[0][0] <= t <= kept[-1][0]:
+        if len(kept) < 2 or t > kept[-1][0]:
             return fallback
+        if t < kept[0][0]:
+            return kept[0][1]
         k = bisect.bisect_left(kept, t, key=lambda entry: entry[0])
         (t1, eta1) = kept[k]
         if t1 == t or k == 0:
@@ -71,31 +74,54 @@ class MothershipTracker:
         self.filter.predict(t)
 
     def fuse_usbl(
-        self, fix: RelativeFix, usbl: UsblSensor, own_eta: np.ndarray, reported_heading: float
+        self,
+        fix: RelativeFix,
+        usbl: UsblSensor,
+        own_eta: np.ndarray,
+        reported_heading: float,
+        navigation_sigma_m: np.ndarray | None = None,
     ) -> bool:
         """Fuse a USBL fix at its measurement time, with own navigation of that time; the
         mother ship's heading [rad, earth] is the fix's (reported with it) or, if it has
-        none, `reported_heading`."""
+        none, `reported_heading`. navigation_sigma_m: own navigation's position noise
+        [x, y, z] (m), added to the fix's when the config says so (`fix_sigma`)."""
         own_eta = self.navigation_at(fix.time_measured, own_eta)
         if not self._navigation_ok(own_eta):
             return False
         heading = reported_heading if fix.ship_heading is None else fix.ship_heading
         relative = wrap_angle(heading - own_eta[ETA["psi"]])
         fix = dataclasses.replace(fix, rel_heading=relative)
-        return self.filter.update(
-            fix.in_earth_frame(own_eta), usbl.sigma_m(fix), USBL_HEADING_SIGMA_RAD
-        )
+        sigma = self.fix_sigma(usbl.sigma_m(fix), navigation_sigma_m)
+        return self.filter.update(fix.in_earth_frame(own_eta), sigma, USBL_HEADING_SIGMA_RAD)
 
-    def fuse_optical(self, fix: RelativeFix, optical: OpticalSensor, own_eta: np.ndarray) -> bool:
-        """Fuse a camera fix; once the estimator accepts it, it counts as optical guidance
-        (time, confidence): a camera the gate disagrees with guides nothing."""
+    def fuse_optical(
+        self,
+        fix: RelativeFix,
+        optical: OpticalSensor,
+        own_eta: np.ndarray,
+        navigation_sigma_m: np.ndarray | None = None,
+    ) -> bool:
+        """Fuse a camera fix (navigation_sigma_m as for `fuse_usbl`); once the estimator
+        accepts it, it counts as optical guidance (time, confidence): a camera the gate
+        disagrees with guides nothing."""
         if not self._navigation_ok(own_eta):
             return False
-        used = self.filter.update(fix.in_earth_frame(own_eta), optical.sigma_m(fix))
+        sigma = self.fix_sigma(optical.sigma_m(fix), navigation_sigma_m)
+        used = self.filter.update(fix.in_earth_frame(own_eta), sigma)
         if used:
             self.last_optical_t = fix.t
             self.last_optical_confidence = fix.confidence
         return used
+
+    def fix_sigma(
+        self, sensor_sigma_m: float, navigation_sigma_m: np.ndarray | None
+    ) -> float | np.ndarray:
+        """The noise of an earth-frame fix (m): the sensor's (every axis) and, with
+        `navigation_in_fix_noise`, own navigation's position noise per axis in quadrature
+        (the relative fix plus the navigated position); the sensor's alone otherwise."""
+        if not self.filter.config.navigation_in_fix_noise or navigation_sigma_m is None:
+            return sensor_sigma_m
+        return np.hypot(sensor_sigma_m, np.asarray(navigation_sigma_m, dtype=float))
 
     def _navigation_ok(self, own_eta: np.ndarray) -> bool:
         """A relative fix maps into the earth frame only with finite own navigation."""

@@ -69,6 +69,11 @@ class EstimatorConfig:
     restart starts at rest (a velocity learned before the jump is not kept).
     history_s: how far back a late fix (measured before the filter's time: acoustic
     latency) is fused at its measurement time, the later fixes re-fused after it.
+    navigation_in_fix_noise: a relative fix reaches the filter's (earth) frame through own
+    navigation (`MothershipTracker`), so its noise per axis is the sensor's and the
+    navigation position's in quadrature. False (the paper's filter) takes the sensor's
+    alone: consistent only while it dominates; a camera finer than the navigation then
+    looks 4 sigma off and the gate rejects it.
     """
 
     gating: bool = True
@@ -82,6 +87,7 @@ class EstimatorConfig:
     init_heading_rate_sigma_rad_s: float = math.radians(1.0)
     reacquire_after_s: float = 5.0
     history_s: float = 15.0
+    navigation_in_fix_noise: bool = False
 
     def __post_init__(self) -> None:
         require(self.reacquire_after_s > 0, "reacquire_after_s", "expected a positive time (s)")
@@ -130,8 +136,9 @@ def _wrap_symbolic(angle: ca.SX) -> ca.SX:
 
 
 #: The fusion kernel's packed input: state, covariance (column-major), heading state and
-#: covariance, the step to the fix, the fix's position, noise and heading, the noise levels.
-_FUSION_IN = {"x": 6, "p": 36, "h": 2, "ph": 4, "dt": 1, "z": 3, "sigma": 1,
+#: covariance, the step to the fix, the fix's position, noise per axis and heading, the
+#: noise levels.
+_FUSION_IN = {"x": 6, "p": 36, "h": 2, "ph": 4, "dt": 1, "z": 3, "sigma": 3,
               "heading": 1, "hs": 1, "q": 1, "qh": 1}  # fmt: skip
 
 
@@ -153,7 +160,7 @@ def _fusion_function() -> ca.Function:
     h = fh @ h
     h = ca.vertcat(_wrap_symbolic(h[0]), h[1])
     ph = fh @ ph @ fh.T + qh
-    r = parts["sigma"] ** 2 * ca.SX.eye(3)
+    r = ca.diag(parts["sigma"] ** 2)
     y = parts["z"] - x[:3]
     s_inv = ca.inv(p[:3, :3] + r)
     d2 = ca.dot(y, s_inv @ y)
@@ -177,9 +184,10 @@ def _fusion_function() -> ca.Function:
 class PoseFilter:
     """Constant-velocity Kalman filter on one point's position and heading.
 
-    Call `update(fix, sigma)` with each fix (sigma: the fix's 1-sigma position noise per axis,
-    m, e.g. `UsblSensor.sigma_m`); it predicts to fix.t first. Call `predict(t)` before
-    reading the estimate at a time without a fix. The first fix initialises the filter.
+    Call `update(fix, sigma)` with each fix (sigma: the fix's 1-sigma position noise, m, one
+    for every axis, e.g. `UsblSensor.sigma_m`, or one per axis); it predicts to fix.t first.
+    Call `predict(t)` before reading the estimate at a time without a fix. The first fix
+    initialises the filter.
     Counters: n_accepted (including the first), n_rejected (failed the gate, not used),
     n_reacquired (re-initialisations) and n_invalid (a non-finite or absurd fix, or
     noise: never used, whatever the gating); ignored low-confidence fixes are in none.
@@ -194,7 +202,7 @@ class PoseFilter:
         self._ph = np.zeros((2, 2))
         self._last_fix_time: float | None = None
         self._consecutive_rejected = 0
-        self._history: list[tuple[PositionFix, float, float | None, tuple]] = []
+        self._history: list[tuple[PositionFix, np.ndarray, float | None, tuple]] = []
         self._nis: list[tuple[float, int]] = []  # (y' S^-1 y, dof) of each accepted fix
         self._kernel: BufferedCall | None = None  # `_fusion_function`, on this filter's buffers
         self.n_late = 0  # fixes fused at their (earlier) measurement time
@@ -255,20 +263,25 @@ class PoseFilter:
         if self._t is None or t <= self._t:
             return
         no_fix = self._x[:3]  # any finite fix: only the prediction is kept
-        predicted = self._fusion(t - self._t, no_fix, 1.0, None, self.config.heading_sigma_rad)[0]
+        hs = self.config.heading_sigma_rad
+        predicted = self._fusion(t - self._t, no_fix, np.ones(3), None, hs)[0]
         self._take(predicted, t)
 
-    def update(self, fix: PositionFix, sigma: float, heading_sigma: float | None = None) -> bool:
-        """Fuse one fix at its measurement time fix.t (position noise `sigma`, m; heading
-        noise in rad, default from the config). A fix measured before the filter's time
-        (a late acoustic fix) is fused where it belongs: the filter returns to its state
-        before the first later fix, fuses it, then fuses the later fixes again (counted
-        once, when they first arrived). Returns True if the fix was used."""
+    def update(
+        self, fix: PositionFix, sigma: float | np.ndarray, heading_sigma: float | None = None
+    ) -> bool:
+        """Fuse one fix at its measurement time fix.t (position noise `sigma`, m, for every
+        axis or per axis (3,); heading noise in rad, default from the config). A fix
+        measured before the filter's time (a late acoustic fix) is fused where it belongs:
+        the filter returns to its state before the first later fix, fuses it, then fuses
+        the later fixes again (counted once, when they first arrived). Returns True if the
+        fix was used."""
+        sigma = _per_axis(sigma)
         if self._t is not None and math.isfinite(fix.t) and fix.t < self._t:
             return self._fuse_late(fix, sigma, heading_sigma)
         return self._fuse(fix, sigma, heading_sigma, count=True)
 
-    def _fuse_late(self, fix: PositionFix, sigma: float, heading_sigma: float | None) -> bool:
+    def _fuse_late(self, fix: PositionFix, sigma: np.ndarray, heading_sigma: float | None) -> bool:
         history = self._history
         first = next((k for k, entry in enumerate(history) if entry[0].t > fix.t), len(history))
         if first == len(history) and history:
@@ -297,14 +310,16 @@ class PoseFilter:
         self._x, self._p, self._ph = x.copy(), p.copy(), ph.copy()
         self._h = None if h is None else h.copy()
 
-    def _remember(self, fix: PositionFix, sigma: float, hs: float | None, before: tuple) -> None:
+    def _remember(
+        self, fix: PositionFix, sigma: np.ndarray, hs: float | None, before: tuple
+    ) -> None:
         self._history.append((fix, sigma, hs, before))
         horizon = fix.t - self.config.history_s
         while len(self._history) > 1 and self._history[1][0].t < horizon:
             del self._history[0]
 
     def _fuse(
-        self, fix: PositionFix, sigma: float, heading_sigma: float | None, count: bool
+        self, fix: PositionFix, sigma: np.ndarray, heading_sigma: float | None, count: bool
     ) -> bool:
         before = self._snapshot()
         used = self._fuse_now(fix, sigma, heading_sigma, count)
@@ -313,7 +328,7 @@ class PoseFilter:
         return used
 
     def _fuse_now(
-        self, fix: PositionFix, sigma: float, heading_sigma: float | None, count: bool
+        self, fix: PositionFix, sigma: np.ndarray, heading_sigma: float | None, count: bool
     ) -> bool:
         """The fix at its time (not before the filter's): predict, gate, update."""
         cfg = self.config
@@ -356,7 +371,7 @@ class PoseFilter:
         return True
 
     def _fusion(
-        self, dt: float, z: np.ndarray, sigma: float, heading: float | None, hs: float
+        self, dt: float, z: np.ndarray, sigma: np.ndarray, heading: float | None, hs: float
     ) -> tuple[np.ndarray, list[float], np.ndarray]:
         """(predicted, [d2, heading innovation, its variance], updated) of a fix `dt` s
         after the filter's time (`_fusion_function`; packed x, P, h, Ph)."""
@@ -367,9 +382,9 @@ class PoseFilter:
         args[0:6], args[6:42] = self._x, self._p.ravel(order="F")
         if self._h is not None:
             args[42:44], args[44:48] = self._h, self._ph.ravel(order="F")
-        args[48], args[49:52], args[52] = dt, z, sigma
-        args[53] = 0.0 if heading is None else heading
-        args[54], args[55], args[56] = (
+        args[48], args[49:52], args[52:55] = dt, z, sigma
+        args[55] = 0.0 if heading is None else heading
+        args[56], args[57], args[58] = (
             hs,
             self.config.process_noise_acc,
             self.config.heading_process_noise_acc,
@@ -385,13 +400,13 @@ class PoseFilter:
             self._h, self._ph = packed[42:44], packed[44:48].reshape(2, 2, order="F")
         self._t = t
 
-    def _restart(self, fix: PositionFix, z: np.ndarray, sigma: float, hs: float) -> None:
+    def _restart(self, fix: PositionFix, z: np.ndarray, sigma: np.ndarray, hs: float) -> None:
         """(Re)start on one fix, at rest: a velocity learned before a jump is not evidence
         after it (kept, it turned the jump into a runaway ship)."""
         self._t = fix.t if self._t is None else max(self._t, fix.t)
         self._x = np.concatenate([z, np.zeros(3)])
         vel_var = self.config.init_vel_sigma_m_s**2
-        self._p = np.diag([sigma**2] * 3 + [vel_var] * 3)
+        self._p = np.diag(np.concatenate([sigma**2, np.full(3, vel_var)]))
         if fix.heading_rad is not None:
             self._start_heading(fix.heading_rad, hs)
         self._consecutive_rejected = 0
@@ -420,7 +435,16 @@ class PoseFilter:
             raise RuntimeError("the estimator has no fix yet; check `initialised` first")
 
 
-def _valid(fix: PositionFix, sigma: float, heading_sigma: float | None) -> bool:
+def _per_axis(sigma: float | np.ndarray) -> np.ndarray:
+    """A position noise (m) per axis (3,): a scalar for every axis; a wrong shape gives NaN
+    (an invalid fix)."""
+    sigma = np.asarray(sigma, dtype=float)
+    if sigma.ndim == 0:
+        return np.full(3, float(sigma))
+    return sigma.copy() if sigma.shape == (3,) else np.full(3, math.nan)
+
+
+def _valid(fix: PositionFix, sigma: np.ndarray, heading_sigma: float | None) -> bool:
     """A usable fix: finite time, position within MAX_POSITION_M, finite heading if any,
     confidence in [0, 1], and positive finite noise levels."""
     position = np.asarray(fix.position_m, dtype=float)
@@ -431,7 +455,7 @@ def _valid(fix: PositionFix, sigma: float, heading_sigma: float | None) -> bool:
         and (fix.heading_rad is None or math.isfinite(fix.heading_rad))
         and 0.0 <= fix.confidence <= 1.0
     )
-    noise = math.isfinite(sigma) and sigma > 0
+    noise = bool(np.isfinite(sigma).all() and (sigma > 0).all())
     if heading_sigma is not None:
         noise = noise and math.isfinite(heading_sigma) and heading_sigma > 0
     return finite and noise

@@ -60,6 +60,7 @@ class SensorSuite:
             settings.optical, streams.optical, vehicle.docking.camera_m, mothership.light_array_m
         )
         self.navigation = NavigationSensor(settings.navigation, streams.navigation)
+        self._navigation_sigma_m = settings.navigation.position_sigma_m()
 
     def navigate(self, nav_truth: np.ndarray) -> np.ndarray:
         """Own-ship navigation [eta; nu] (`NAVIGATION` layout) from the true state in it."""
@@ -84,8 +85,8 @@ class SensorSuite:
             tracker.record_navigation(t, own_eta)
             fix = self.usbl.step(t, eta, ship)
             if fix is not None:  # the acoustic link also reports the ship's heading (assumed)
-                tracker.fuse_usbl(fix, self.usbl, own_eta, ship[psi])
+                tracker.fuse_usbl(fix, self.usbl, own_eta, ship[psi], self._navigation_sigma_m)
             fix = self.optical.step(t, eta, ship)
             if fix is not None:
-                tracker.fuse_optical(fix, self.optical, own_eta)
+                tracker.fuse_optical(fix, self.optical, own_eta, self._navigation_sigma_m)
         return owns[-1]

@@ -328,6 +328,10 @@ class NavConfig:
         for name, value in vars(self).items():
             require(value >= 0, name, "expected a noise >= 0")
 
+    def position_sigma_m(self) -> np.ndarray:
+        """1-sigma of the navigated position [x, y, z] (m)."""
+        return np.array([self.position_noise_m, self.position_noise_m, self.depth_noise_m])
+
     def sigmas(self) -> np.ndarray:
         """1-sigma per component of the `NAVIGATION` layout [eta; nu] (m, rad, m/s, rad/s)."""
         pos, att = self.position_noise_m, math.radians(self.attitude_noise_deg)
