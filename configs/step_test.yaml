@@ -1,7 +1,8 @@
-# The 4-DOF step test of the paper's Fig. 10/11 (PAPER.md §8): from rest at (0, 0, 9 m),
-# zero attitude, steps in x, y, z and psi under one PID; each prediction model variant
-# predicts the vehicle `horizon` steps ahead with the commands actually applied.
-vehicle: ../models/han2025_uuv.yaml
+# The 4-DOF step test of the paper's Fig. 10/11 (PAPER.md §8) on the paper scenario's vehicle:
+# from rest at (0, 0, 9 m), zero attitude, steps in x, y, z and psi under one PID; each
+# prediction model variant predicts the vehicle `horizon` steps ahead with the commands
+# actually applied, discretised as the scenario's short phase is (`uuv-casadi steptest`).
+base: paper_docking.yaml
 step_test:
   start_m: [0.0, 0.0, 9.0]   # paper: (0, 0, 9 m), at rest, zero attitude
   step_m: [3.0, 3.0, 1.5]    # assumed: the paper's step sizes are not given

@@ -47,14 +47,13 @@ from typing import Any
 
 import yaml
 
-from uuv_casadi.config import from_mapping, load_yaml
 from uuv_casadi.errors import MAX_MESSAGE_CHARS, UserError
 from uuv_casadi.model.derived import summary
 from uuv_casadi.model.mothership import MothershipParams, load_mothership
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.vehicle import load_vehicle
 from uuv_casadi.scenario import ScenarioFile, load_scenario
-from uuv_casadi.simulation.step_response import StepTestFile
+from uuv_casadi.simulation.step_response import StepTest, StepTestConfig, load_step_test
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -96,6 +95,14 @@ class Target:
     schema: type  # the dataclass its top-level mapping fills
 
 
+@dataclass(frozen=True)
+class StepTestKeys:
+    """The keys configs/step_test.yaml states itself (the rest comes from its base)."""
+
+    base: str
+    step_test: StepTestConfig
+
+
 TARGETS: dict[str, Target] = {
     t.name: t
     for t in (
@@ -106,7 +113,7 @@ TARGETS: dict[str, Target] = {
             Kind.SCENARIO,
             ScenarioFile,
         ),
-        Target("step_test", ROOT / "configs/step_test.yaml", Kind.STEP_TEST, StepTestFile),
+        Target("step_test", ROOT / "configs/step_test.yaml", Kind.STEP_TEST, StepTestKeys),
         Target("han2025_uuv", ROOT / "models/han2025_uuv.yaml", Kind.VEHICLE, VehicleParams),
         Target("mothership", ROOT / "models/mothership.yaml", Kind.MOTHERSHIP, MothershipParams),
     )
@@ -117,7 +124,7 @@ TARGETS: dict[str, Target] = {
 CARRIER = "paper_docking"
 CARRIER_DURATION_S = 60.0
 
-_MODEL_LINE = re.compile(r"^(vehicle|mothership):[ \t]*(\S+)(.*)$", re.MULTILINE)
+_MODEL_LINE = re.compile(r"^(vehicle|mothership|base):[ \t]*(\S+)(.*)$", re.MULTILINE)
 
 
 @functools.cache
@@ -799,10 +806,9 @@ class Step:
     needs: tuple[str, ...] = ()
 
 
-def _load_step_test(path: Path) -> tuple[StepTestFile, VehicleParams]:
-    """configs/step_test.yaml as the CLI loads it: the test settings, then its vehicle."""
-    settings = from_mapping(StepTestFile, load_yaml(path), str(path))
-    return settings, load_vehicle(path.parent / settings.vehicle)
+def _load_step_test(path: Path) -> StepTest:
+    """configs/step_test.yaml as the CLI loads it: its scenario, section and vehicle."""
+    return load_step_test(path)
 
 
 def materialize(case: Case, folder: Path) -> list[Step]:
@@ -877,12 +883,11 @@ def run_loaded(loaded: Any, run_seconds: float, out_dir: Path) -> str:
     from uuv_casadi.reporting import run_to_dir
     from uuv_casadi.simulation.step_response import run_step_test
 
-    if isinstance(loaded, tuple):  # the step test: (settings, vehicle)
-        settings, vehicle = loaded
+    if isinstance(loaded, StepTest):
         config = dataclasses.replace(
-            settings.step_test, duration_s=_step_test_duration(settings.step_test, run_seconds)
+            loaded.config, duration_s=_step_test_duration(loaded.config, run_seconds)
         )
-        result = run_step_test(vehicle, config)
+        result = run_step_test(dataclasses.replace(loaded, config=config))
         error = short_repr(result["final_pose_error"])
         return f"step test {config.duration_s:g} s, final pose error {error}"
     scenario = loaded

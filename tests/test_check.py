@@ -217,7 +217,10 @@ def test_a_value_derived_from_the_vehicle_is_printed_as_such():
     forces = yaml.safe_load(line.split("#")[0].split(":", 1)[1])
     assert forces[0] == pytest.approx(4 * 39.9 / math.sqrt(2), rel=1e-12)
     assert forces[2] == pytest.approx(4 * 39.9, rel=1e-12)
-    assert "1 from the vehicle" in proc.stderr
+    # max_force, the six PID gains (`vehicle`) and each phase's Bryson weights
+    assert ", 9 from the vehicle" in proc.stderr
+    weights = [ln for ln in proc.stdout.splitlines() if ln.strip().startswith("resolved:")]
+    assert len(weights) == 2 and all(ln.endswith("# from the vehicle") for ln in weights)
 
 
 def test_derived_entries_replace_a_setting_or_extend_its_block():

@@ -1,8 +1,10 @@
 """`uuv-casadi bench`: per-step solve time of every phase and backend on recorded states.
 
-A closed-loop tracking run (`uuv_casadi.simulation.tracking`, PAPER.md §8 mother ship,
-started from rest) is recorded once per content hash; its step-function inputs are then
-replayed through each backend in this process, on the same states:
+A closed-loop tracking run of the scenario (`uuv_casadi.simulation.tracking`: its vehicle
+from its start, under its mean current, after its mother ship, `mission.hover_offset_m`
+above the docking point; the paper scenario's is PAPER.md §8) is recorded once per content
+hash; its step-function inputs are then replayed through each backend in this process, on
+the same states:
   c       the generated C, compiled and loaded with casadi.external (the default backend)
   casadi  the same Function evaluated by CasADi's virtual machine
   ipopt   the reference formulation (uncondensed, Opti + IPOPT)
@@ -23,7 +25,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from uuv_casadi.codegen.cache import build_root, content_key
+from uuv_casadi.codegen.cache import build_root, content_key, file_sha256
 from uuv_casadi.codegen.compiled import compiled_solver, solver_key
 from uuv_casadi.codegen.example import make, run_example
 from uuv_casadi.codegen.export import export_solvers, write_example_input
@@ -42,8 +44,9 @@ BACKENDS = {
     "casadi": (Formulation.CONDENSED_QP, Execution.CASADI),
     "ipopt": (Formulation.IPOPT_REFERENCE, Execution.CASADI),
 }
+#: Simulated time of the recording [s] (at most the scenario's `simulation.duration_s`);
+#: the `long` phase flies its first half, `short` the second.
 RECORD_DURATION_S = 240.0
-RECORD_SWITCH_S = 120.0
 
 
 IPOPT_STEPS = 200  # recorded steps IPOPT is timed on (it takes ~40 ms each)
@@ -76,14 +79,37 @@ def machine_info() -> dict[str, Any]:
     }
 
 
-def recorded_inputs(
-    scenario: Scenario, solvers: dict[Phase, PhaseSolver]
-) -> dict[Phase, list[StepInputs]]:
-    """Step-function inputs per phase from the recorded tracking run (cached on disk)."""
-    key = content_key(
-        "record-by-name", RECORD_DURATION_S, RECORD_SWITCH_S,
-        *(solver_key(s) for s in solvers.values()),
+def record_span(scenario: Scenario, duration_s: float = RECORD_DURATION_S) -> tuple[float, float]:
+    """(duration, switch time) [s] of the scenario's recording: `duration_s`, at most the
+    scenario's simulated time (the span its mother-ship motion is checked over), switching
+    from `long` to `short` halfway."""
+    duration = min(duration_s, scenario.settings.simulation.duration_s)
+    return duration, duration / 2
+
+
+def recording_key(
+    scenario: Scenario, solvers: dict[Phase, PhaseSolver], duration_s: float = RECORD_DURATION_S
+) -> str:
+    """The content key of the scenario's recording: everything `tracking_run` reads (span,
+    start, current, mother-ship motion, offset, plant step, the vehicle and mother-ship
+    files' bytes) and the phase solvers that fly it."""
+    sim = scenario.settings.simulation
+    return content_key(
+        "record", record_span(scenario, duration_s), sim.uuv_start, sim.current,
+        sim.mothership_motion, sim.plant_step_s, scenario.settings.mission.hover_offset_m,
+        file_sha256(scenario.vehicle_path), file_sha256(scenario.mothership_path),
+        scenario.mpc.with_lag, *(solver_key(s) for s in solvers.values()),
     )  # fmt: skip
+
+
+def recorded_inputs(
+    scenario: Scenario,
+    solvers: dict[Phase, PhaseSolver],
+    duration_s: float = RECORD_DURATION_S,
+) -> dict[Phase, list[StepInputs]]:
+    """Step-function inputs per phase from the scenario's recorded tracking run of
+    `duration_s` [s] (`record_span`), cached on disk by `recording_key`."""
+    key = recording_key(scenario, solvers, duration_s)
     path = build_root() / f"record-{key}.npz"
     if path.is_file():
         with np.load(path) as data:  # each array decompressed once, then indexed
@@ -95,7 +121,7 @@ def recorded_inputs(
             ]
             for phase in solvers
         }
-    record = tracking_run(scenario, solvers, RECORD_DURATION_S, RECORD_SWITCH_S)
+    record = tracking_run(scenario, solvers, *record_span(scenario, duration_s))
     per_phase = {p: record.phase_inputs(p) for p in solvers}
     arrays = {
         f"{phase.value}_{name}": np.array(

@@ -19,29 +19,34 @@ def _cmd_model_show(args: argparse.Namespace) -> int:
     from uuv_casadi.model.derived import summary
     from uuv_casadi.model.vehicle import load_vehicle
 
+    def num(value: float) -> str:
+        """Four significant digits (0.2634, 30, 1105), whole numbers from 10^4 up (14126)."""
+        return f"{value:.0f}" if 1e4 <= abs(value) < 1e15 else f"{value:.4g}"
+
     info = summary(load_vehicle(args.file))
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
-    print(f"vehicle {info['name']}: W = {info['weight_N']:.1f} N, B = {info['buoyancy_N']:.1f} N")
-    diag = ", ".join(f"{v:.4g}" for v in info["mass_matrix_diag"])
+    print(f"vehicle {info['name']}: W = {num(info['weight_N'])} N, "
+          f"B = {num(info['buoyancy_N'])} N")  # fmt: skip
+    diag = ", ".join(num(v) for v in info["mass_matrix_diag"])
     print(f"  mass matrix diagonal [kg, kg m^2]: {diag}")
     for dof, force in info["max_generalised_force"].items():
-        print(f"  max {dof}: {force:8.1f}", end="")
+        print(f"  max {dof}: {num(force):>8}", end="")
     print("  [N, N m]")
-    speeds = ", ".join(f"{k} {v:.3f}" for k, v in info["max_speed"].items())
+    speeds = ", ".join(f"{k} {num(v)}" for k, v in info["max_speed"].items())
     print(f"  steady top speed at full thrust [m/s, rad/s]: {speeds}")
-    print(f"  free ascent speed (net buoyancy only): {info['free_ascent_speed_m_s']:.3f} m/s")
+    print(f"  free ascent speed (net buoyancy only): {num(info['free_ascent_speed_m_s'])} m/s")
     period = info["pitch_restoring_period_s"]
-    print(f"  pitch restoring period: {period:.1f} s" if period else "  no pitch restoring")
+    print(f"  pitch restoring period: {num(period)} s" if period else "  no pitch restoring")
     print(f"  control: {info['control']}")
     for line in info["passive"]:
         print(f"  {line}")
     lag = info["lag"]
     print(
-        f"  rpm lag: omega_n = {lag['natural_frequency_rad_s']:.3f} rad/s, "
-        f"zeta = {lag['damping_ratio']:.3f}, DC gain = {lag['dc_gain']:.3f}, "
-        f"2 % settling = {lag['settling_time_2pct_s']:.1f} s"
+        f"  rpm lag: omega_n = {num(lag['natural_frequency_rad_s'])} rad/s, "
+        f"zeta = {num(lag['damping_ratio'])}, DC gain = {num(lag['dc_gain'])}, "
+        f"2 % settling = {num(lag['settling_time_2pct_s'])} s"
     )
     return 0
 
@@ -93,9 +98,11 @@ def _cmd_examples(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from uuv_casadi import data_folder
     from uuv_casadi.bench import BACKENDS, format_table, run_bench, write_json
     from uuv_casadi.formulation.phase import QpSolver
     from uuv_casadi.scenario import load_scenario, with_qp_solver
+    from uuv_casadi.scenario.examples import EXAMPLE_PACKAGES
 
     if args.backend not in (*BACKENDS, "all"):
         raise UserError(
@@ -104,7 +111,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     backends = tuple(BACKENDS) if args.backend == "all" else (args.backend,)
     if args.steps is not None and args.steps < 1:
         raise UserError(f"--steps: expected a positive number of steps, got {args.steps}")
-    scenario = load_scenario(args.config)
+    shipped = data_folder(EXAMPLE_PACKAGES["configs"]) / "paper_docking.yaml"
+    scenario = load_scenario(args.config or shipped)
     if args.qp_solver:
         scenario = with_qp_solver(scenario, QpSolver(args.qp_solver))
     doc = run_bench(
@@ -164,29 +172,40 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from uuv_casadi.scenario import load_scenario
+    from uuv_casadi.scenario.derived import derived_values
     from uuv_casadi.scenario.layers import scenario_mapping
     from uuv_casadi.scenario.resolved import (
         DEFAULT_MARK,
+        DERIVED_MARK,
         SPECIFIC_MARK,
+        paper_vehicle_mass_kg,
         resolved_lines,
+        scale_notes,
         scenario_notes,
     )
 
     scenario = load_scenario(args.config)  # every check a run makes before it starts
-    lines = resolved_lines(scenario.settings, scenario_mapping(args.config))
+    given = scenario_mapping(args.config)
+    lines = resolved_lines(scenario.settings, given, derived=derived_values(scenario))
     print(f"# {args.config}: valid (vehicle {scenario.vehicle_path}, "
           f"mother ship {scenario.mothership_path})")  # fmt: skip
-    print(f"# every setting a run uses; '{DEFAULT_MARK.strip()}' marks what the file leaves out")
+    print(f"# every setting a run uses; '{DEFAULT_MARK.strip()}' marks what the file leaves "
+          f"out, '{DERIVED_MARK.strip()}' what follows from the vehicle file")  # fmt: skip
     print("\n".join(lines))
     defaults = sum(DEFAULT_MARK in line for line in lines)
+    derived = sum(line.endswith(DERIVED_MARK) for line in lines)
     specific = [line.rsplit("(", 1)[1][:-1] for line in lines if SPECIFIC_MARK in line]
-    print(f"# {defaults} of {len(lines)} settings are code defaults", file=sys.stderr)
+    print(f"# {defaults} of {len(lines)} settings are code defaults, {derived} from the vehicle",
+          file=sys.stderr)  # fmt: skip
     if specific:
         print(
             f"note: {len(specific)} scenario-specific settings left to generic code defaults, "
             f"not the paper scenario's: {', '.join(specific)}",
             file=sys.stderr,
         )
+    mass = scenario.vehicle.rigid_body.mass_kg
+    for note in scale_notes(scenario.settings, given, mass, paper_vehicle_mass_kg()):
+        print(f"note: {note}", file=sys.stderr)
     for note in scenario_notes(scenario.settings):
         print(f"note: {note}", file=sys.stderr)
     _print_warnings(scenario.warnings)
@@ -214,14 +233,13 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 def _cmd_steptest(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from uuv_casadi.config import from_mapping, load_yaml
-    from uuv_casadi.model.vehicle import load_vehicle
-    from uuv_casadi.simulation.step_response import StepTestFile, format_step_test, run_step_test
+    from uuv_casadi import data_folder
+    from uuv_casadi.scenario.examples import EXAMPLE_PACKAGES
+    from uuv_casadi.simulation.step_response import format_step_test, load_step_test, run_step_test
 
-    path = Path(args.config)
-    settings = from_mapping(StepTestFile, load_yaml(path), str(path))
-    vehicle = load_vehicle((path.parent / settings.vehicle).resolve())
-    result = run_step_test(vehicle, settings.step_test)
+    shipped = data_folder(EXAMPLE_PACKAGES["configs"]) / "step_test.yaml"
+    path = Path(args.config) if args.config else shipped
+    result = run_step_test(load_step_test(path))
     out = Path(args.out or f"runs/{path.stem}")
     out.mkdir(parents=True, exist_ok=True)
     table = format_step_test(result)
@@ -313,13 +331,25 @@ def build_parser() -> argparse.ArgumentParser:
     examples.add_argument("--force", action="store_true", help="overwrite existing files")
     examples.set_defaults(handler=_cmd_examples)
 
-    step = sub.add_parser("steptest", help="4-DOF step test: prediction error per model variant")
-    step.add_argument("config", nargs="?", default="configs/step_test.yaml")
+    step = sub.add_parser(
+        "steptest",
+        help="4-DOF step test: prediction error per model variant",
+        description="Fly the step test of CONFIG (a scenario with a step_test: section) and "
+        "print each prediction model variant's RMS error.",
+    )
+    step.add_argument(
+        "config", nargs="?", default=None,
+        help="step-test scenario YAML (default: the shipped configs/step_test.yaml)",
+    )  # fmt: skip
     step.add_argument("--out", help="output folder (default: runs/<config>)")
     step.set_defaults(handler=_cmd_steptest)
 
     bench = sub.add_parser("bench", help="per-step solve time per phase and backend")
-    bench.add_argument("config", nargs="?", default="configs/paper_docking.yaml")
+    bench.add_argument(
+        "config", nargs="?", default=None,
+        help="scenario YAML; its vehicle's flight is recorded and timed "
+        "(default: the shipped configs/paper_docking.yaml)",
+    )  # fmt: skip
     bench.add_argument("--backend", default="all", help="c, casadi, ipopt or all")
     bench.add_argument("--steps", type=int, default=None, help="recorded steps per phase")
     bench.add_argument("--json", metavar="FILE", help="also write the results as JSON")

@@ -15,6 +15,7 @@ from typing import Any
 
 from uuv_casadi.controller.pid import AXES
 from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.weights import WeightRule
 from uuv_casadi.model.derived import max_generalised_force
 from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.scenario.resolved import plain
@@ -50,13 +51,13 @@ def _pid_gains(axis: str) -> Derivation:
 
 
 def _weights(phase: Phase) -> Derivation:
-    """The numbers a phase's weights resolve to (`formulation.weights`), with the move per
-    input that costs 1 [N, N m]."""
+    """The numbers a phase's Bryson weights resolve to (`formulation.weights`), with the
+    move per input that costs 1 [N, N m]."""
 
     def derive(scenario: Scenario) -> str | None:
         spec = scenario.mpc.phases.get(phase)
-        if spec is None:
-            return None
+        if spec is None or spec.weights.kind is not WeightRule.BRYSON:
+            return None  # raw weights are the file's own numbers
         names = control_layout(scenario.vehicle).outputs.names
         authority = list(max_generalised_force(scenario.vehicle).values())
         resolved = spec.weights.resolve(names, authority)

@@ -11,7 +11,6 @@ where the sensors see the truth and the tracker fuses their fixes.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Callable
 
@@ -47,9 +46,9 @@ from uuv_casadi.model.layout import NAVIGATION
 from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import control_layout, thrust_allocation
 from uuv_casadi.scenario import Scenario
-from uuv_casadi.scenario.settings import VelocityFrame
 from uuv_casadi.simulation.log import LOG_BLOCK, MissionResult, TimeseriesLog, plain
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
+from uuv_casadi.simulation.tracking import initial_state
 
 
 class _DockingRun:
@@ -90,16 +89,7 @@ class _DockingRun:
             else None
         )
         self.rpm_feedback = ctrl.rpm_feedback
-        start = sim.uuv_start
-        self.x = np.zeros(self.plant.n_states)
-        self.x[self.layout.position] = start.position_m
-        psi0 = self.x[self.layout["psi"]] = math.radians(start.heading_deg)
-        velocity = np.asarray(start.velocity_m_s, dtype=float)
-        if start.velocity_frame is VelocityFrame.WATER:  # nu = nu_r + the current, body frame
-            c, s = math.cos(psi0), math.sin(psi0)
-            north, east, down = self.current_ned
-            velocity = velocity + np.array([c * north + s * east, -s * north + c * east, down])
-        self.x[self.layout.index(("u", "v", "w"))] = velocity
+        self.x = initial_state(self.plant, sim.uuv_start, self.current_ned)
         self.t = 0.0
         self._to_navigation = self.layout.index(NAVIGATION.names)
         self.own = self.sensors.navigate(self.x[self._to_navigation])

@@ -1,29 +1,42 @@
 """The 4-DOF step test of the paper's Fig. 10/11: how well each prediction model variant
 predicts the vehicle.
 
-A PID (controller/pid.py, gains from the step-test section) drives the full plant through
-steps in x, y, z and psi from rest at `start`. Every `stride` control periods, each model
-variant predicts the next `horizon` steps from the measured state with the commands the
-PID actually applied (its frozen QLPV discretisation, exactly as the MPC predicts, with
-the incremental residual of the previous step), and the prediction is compared with the
-plant. Variants: traditional (no lag, no restoring terms), lag only, the improved model
-(lag + restoring, sinc factorisation) and the paper's divide-by-u restoring factorisation.
+A step-test file is a scenario (``base:`` allowed; its `vehicle` is the one tested, its
+short phase's `discretisation` the one the predictions use) with a ``step_test:`` section
+(`StepTestConfig`); `load_step_test` reads it. A PID (controller/pid.py, gains from the
+section, or derived from the vehicle) drives the full plant through steps in x, y, z and
+psi from rest at `start_m`, every other commanded DOF held at zero. Every `stride` control
+periods, each model variant predicts the next `horizon` steps from the measured state with
+the commands the PID actually applied (its frozen QLPV discretisation, ZOH as the commands
+were held, exactly as the MPC predicts, with the incremental residual of the previous
+step), and the prediction is compared with the plant. Variants: traditional (no lag, no
+restoring terms), lag only, the improved model (lag + restoring, sinc factorisation) and
+the paper's divide-by-u restoring factorisation.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from uuv_casadi.config import require, require_range
-from uuv_casadi.controller.pid import PidConfig, PidController, PidGains
-from uuv_casadi.discretisation.hold import Hold, Method, discretise
+from uuv_casadi.config import from_mapping, require, require_range
+from uuv_casadi.controller.pid import PidConfig, PidController
+from uuv_casadi.discretisation.hold import Hold
+from uuv_casadi.errors import ConfigError
+from uuv_casadi.formulation.condensing import discrete_model
+from uuv_casadi.formulation.phase import Phase, PhaseSpec
 from uuv_casadi.model.dynamics import Restoring
 from uuv_casadi.model.layout import ETA
+from uuv_casadi.model.params import Vec3, VehicleParams
 from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import control_layout, thrust_allocation
+from uuv_casadi.model.vehicle import load_vehicle
+from uuv_casadi.scenario import ScenarioFile
+from uuv_casadi.scenario.layers import scenario_mapping
 from uuv_casadi.scheduling.qlpv import build_controller_model
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 
@@ -40,27 +53,20 @@ VARIANTS = {
 
 @dataclass(frozen=True)
 class StepTestConfig:
-    """Steps [m, deg] applied at t = 0 from rest at `start_m`, tracked for duration_s."""
+    """The ``step_test:`` section: steps `step_m` [m] and `step_psi_deg` [deg] applied at
+    t = 0 from rest at `start_m` (NED [m], level, heading 0), tracked for `duration_s` [s]
+    by `pid` (a gain or `max_force` left out or stated as `vehicle` is derived from the
+    vehicle, `PidConfig`) called every `dt` [s]; every `stride` periods each variant
+    predicts `horizon` periods ahead."""
 
-    start_m: tuple[float, float, float] = (0.0, 0.0, 9.0)
-    step_m: tuple[float, float, float] = (3.0, 3.0, 1.5)
+    start_m: Vec3
+    step_m: Vec3
     step_psi_deg: float = 20.0
     duration_s: float = 120.0
     horizon: int = 60
     stride: int = 10
     dt: float = 0.1
-    pid: PidConfig = field(
-        default_factory=lambda: PidConfig(
-            dt=0.1,
-            x=PidGains(80.0, 0.001, 3000.0),
-            y=PidGains(150.0, 0.001, 4000.0),
-            z=PidGains(150.0, 1.0, 6000.0),
-            theta=PidGains(2000.0, 0.0, 20000.0),
-            psi=PidGains(1500.0, 0.3, 30000.0),
-            max_force=(1200.0, 1110.0, 1105.0, 2100.0, 2220.0),
-            integral_limit=400.0,
-        )
-    )
+    pid: PidConfig = field(default_factory=PidConfig)
 
     def __post_init__(self) -> None:
         require(self.duration_s > 0, "duration_s", "expected a positive duration")
@@ -74,15 +80,77 @@ class StepTestConfig:
             "horizon",
             "expected a prediction horizon (horizon * dt) shorter than duration_s",
         )
+        require(
+            abs(self.pid.dt - self.dt) <= 1e-9 * self.dt,
+            "pid",
+            f"expected pid.dt = dt = {self.dt} s (the PID is called every dt)",
+        )
 
 
-def run_step_test(vehicle, config: StepTestConfig) -> dict:
+@dataclass(frozen=True)
+class StepTest:
+    """A loaded step-test file: the vehicle tested, the test, how its predictions are
+    discretised (the scenario's short phase at the test's dt, ZOH: the commands are held)
+    and the plant's RK4 step [s] (the scenario's `simulation.plant_step_s`)."""
+
+    vehicle: VehicleParams
+    config: StepTestConfig
+    prediction: PhaseSpec
+    plant_step_s: float
+
+
+def load_step_test(path: str | Path) -> StepTest:
+    """Read a step-test file: the scenario mapping (bases laid under it) without its
+    ``step_test:`` section must be a valid scenario (`ScenarioFile`: an unknown key is a
+    `ConfigError` as in any scenario); the section is `StepTestConfig`; the vehicle is the
+    scenario's `vehicle` (relative to the file that names it)."""
+    path = Path(path)
+    source = str(path)
+    data = scenario_mapping(path)
+    if "step_test" not in data:
+        raise ConfigError(
+            source, "step_test",
+            "expected a step_test: section (steps, duration, PID; configs/step_test.yaml)",
+        )  # fmt: skip
+    section = data.pop("step_test")
+    settings = from_mapping(ScenarioFile, data, source)
+    config = from_mapping(StepTestConfig, section, source, "step_test")
+    try:
+        vehicle_path = (path.parent / settings.vehicle).resolve()
+    except (OSError, RuntimeError, ValueError) as exc:
+        raise ConfigError(source, "vehicle", f"cannot resolve the path ({exc})") from None
+    vehicle = load_vehicle(vehicle_path)
+    control = control_layout(vehicle)
+    missing = [name for name in STEPPED if name not in control.outputs.names]
+    if missing:
+        raise ConfigError(
+            source, "vehicle",
+            f"the step test steps {', '.join(STEPPED)}; this vehicle's controller does not "
+            f"predict {', '.join(missing)}",
+        )  # fmt: skip
+    limits = config.pid.max_force
+    if isinstance(limits, tuple) and len(limits) != control.n_inputs:
+        raise ConfigError(
+            source, "step_test.pid.max_force",
+            f"expected {control.n_inputs} limits ({', '.join(control.input_names)}) for this "
+            f"vehicle, got {len(limits)}",
+        )  # fmt: skip
+    short = settings.mpc.phases.get(Phase.SHORT)
+    if short is None:
+        raise ConfigError(source, "mpc.phases", "expected a 'short' phase (the step test "
+                          "discretises its predictions as that phase does)")  # fmt: skip
+    prediction = dataclasses.replace(short, dt=config.dt, hold=Hold.ZOH)
+    return StepTest(vehicle, config, prediction, settings.simulation.plant_step_s)
+
+
+def run_step_test(test: StepTest) -> dict:
     """Fly the step test; return per-variant RMS prediction errors and the recorded run."""
+    vehicle, config = test.vehicle, test.config
     plant = build_plant(vehicle)
-    integrator = PlantIntegrator(plant)
+    integrator = PlantIntegrator(plant, test.plant_step_s)
     pinv = thrust_allocation(vehicle)
     control = control_layout(vehicle)
-    pid = PidController(config.pid, control)
+    pid = PidController(config.pid.for_vehicle(vehicle), control)
     layout = plant.layout
     x = np.zeros(plant.n_states)
     x[layout.position] = config.start_m
@@ -103,8 +171,9 @@ def run_step_test(vehicle, config: StepTestConfig) -> dict:
     forces = np.array(forces)
     results = {}
     for name, (restoring, with_lag) in VARIANTS.items():
+        model = build_controller_model(vehicle, restoring, with_lag)
         results[name] = _prediction_errors(
-            vehicle, restoring, with_lag, states, commands, forces, config
+            model, test.prediction, with_lag, states, commands, forces, config
         )
     return {
         "variants": results,
@@ -117,8 +186,10 @@ def run_step_test(vehicle, config: StepTestConfig) -> dict:
     }
 
 
-def _prediction_errors(vehicle, restoring, with_lag, states, commands, forces, config) -> dict:
-    model = build_controller_model(vehicle, restoring, with_lag)
+def _prediction_errors(model, prediction, with_lag, states, commands, forces, config) -> dict:
+    """RMS error [m, deg] of the stepped axes of `model`'s predictions, discretised as the
+    MPC's `prediction` phase discretises (`formulation.condensing.discrete_model`)."""
+    step_model = discrete_model(model, prediction)
     c = model.output_matrix
     in_plant = np.asarray(model.control.in_rigid_body)  # the plant's layout starts [nu; eta]
     stepped_in_outputs = model.control.outputs.index(STEPPED)
@@ -128,13 +199,11 @@ def _prediction_errors(vehicle, restoring, with_lag, states, commands, forces, c
     for k in range(1, n - config.horizon, config.stride):
         xk = _full(states[k][in_plant], forces[k], with_lag)
         xprev = _full(states[k - 1][in_plant], forces[k - 1], with_lag)
-        a = np.array(model.a_matrix(xk, np.zeros(3)))
-        b = np.array(model.b_matrix(xk))
-        disc = discretise(a, b, config.dt, Hold.ZOH, Method.SERIES)
-        residual = xk - disc.A @ xprev - disc.B0 @ commands[k - 1]
+        a, b0, _ = (np.array(m) for m in step_model(xk, np.zeros(3)))
+        residual = xk - a @ xprev - b0 @ commands[k - 1]
         pred = xk
         for j in range(config.horizon):
-            pred = disc.A @ pred + disc.B0 @ commands[k + j] + residual
+            pred = a @ pred + b0 @ commands[k + j] + residual
         truth = states[k + config.horizon][in_plant]
         errors.append((c @ pred)[stepped_in_outputs] - truth[stepped_in_state])
     err = np.array(errors)
@@ -150,14 +219,6 @@ def _prediction_errors(vehicle, restoring, with_lag, states, commands, forces, c
 
 def _full(state: np.ndarray, forces: np.ndarray, with_lag: bool) -> np.ndarray:
     return np.concatenate([state, forces]) if with_lag else state
-
-
-@dataclass(frozen=True)
-class StepTestFile:
-    """``configs/step_test.yaml``: the vehicle file (relative to the YAML) and the test."""
-
-    vehicle: str
-    step_test: StepTestConfig = field(default_factory=StepTestConfig)
 
 
 def format_step_test(result: dict) -> str:
