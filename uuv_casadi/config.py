@@ -182,6 +182,22 @@ def require_range(value: float, field: str, lo: float, hi: float, unit: str = ""
         raise FieldError(field, f"expected {lo:g} <= {field} <= {hi:g}{unit}, got {value:g}")
 
 
+def require_tagged_block(config: Any, kinds: type[enum.Enum]) -> None:
+    """A tagged block: `config.kind` (one of `kinds`, coerced in place) names which of its
+    optional fields, one per kind and named by its value, is given; that one must be, and
+    no other (`FieldError` naming the field)."""
+    kind = kinds(config.kind)
+    object.__setattr__(config, "kind", kind)
+    require(getattr(config, kind.value) is not None, kind.value, f"missing for kind {kind.value!r}")
+    for other in kinds:
+        if other is not kind:
+            require(
+                getattr(config, other.value) is None,
+                other.value,
+                f"not used with kind {kind.value!r}; remove",
+            )
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
     """Parse a YAML file whose top level is a mapping (see the module docstring)."""
     source = str(path)

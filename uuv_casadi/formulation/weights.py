@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uuv_casadi.config import require
+from uuv_casadi.config import require, require_tagged_block
 
 #: Largest weight either form may produce (the QP's data must stay well scaled).
 MAX_WEIGHT = 1e12
@@ -129,20 +129,9 @@ class Weights:
     raw: RawWeights | None = None
 
     def __post_init__(self) -> None:
-        kind = WeightRule(self.kind)
-        object.__setattr__(self, "kind", kind)
-        if kind is WeightRule.BRYSON and self.bryson is None:
+        if WeightRule(self.kind) is WeightRule.BRYSON and self.bryson is None:
             object.__setattr__(self, "bryson", BrysonWeights())
-        require(
-            getattr(self, kind.value) is not None, kind.value, f"missing for kind {kind.value!r}"
-        )
-        for other in WeightRule:
-            if other is not kind:
-                require(
-                    getattr(self, other.value) is None,
-                    other.value,
-                    f"not used with kind {kind.value!r}; remove",
-                )
+        require_tagged_block(self, WeightRule)
 
     def resolve(self, outputs: Sequence[str], authority: Sequence[float]) -> ResolvedWeights:
         """The numbers for a controller with these `outputs` (x .. psi) and inputs of this

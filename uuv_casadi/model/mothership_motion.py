@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from uuv_casadi.buffered import BufferedCall
-from uuv_casadi.config import FieldError, require
+from uuv_casadi.config import FieldError, require, require_tagged_block
 
 MAX_EXPRESSION_CHARS = 1000
 MAX_CHECK_POINTS = 200_000  # times at which `check_span` evaluates an expression
@@ -414,18 +414,7 @@ class MothershipMotionConfig:
     drifting: DriftingMotion | None = None
 
     def __post_init__(self) -> None:
-        kind = MotionKind(self.kind)
-        object.__setattr__(self, "kind", kind)
-        require(
-            getattr(self, kind.value) is not None, kind.value, f"missing for kind {kind.value!r}"
-        )
-        for other in MotionKind:
-            if other is not kind:
-                require(
-                    getattr(self, other.value) is None,
-                    other.value,
-                    f"not used with kind {kind.value!r}; remove",
-                )
+        require_tagged_block(self, MotionKind)
 
     def check_span(self, t_end: float, step: float) -> None:
         """Prescribed motion: finite over [0, t_end] (`PrescribedMotion.check_span`)."""
