@@ -68,6 +68,25 @@ def test_bryson_weights_follow_their_definition():
     np.testing.assert_allclose(weights.acceptable_moves(), 0.05 * np.array(authority), rtol=1e-9)
 
 
+def test_left_out_attitude_errors_are_the_phase_limits():
+    """Roll and pitch left out: Bryson's acceptable error is the phase's own limit on them
+    (the BlueROV2 scenario's 5 deg: 1 / 0.0873^2 = 131 1/rad^2), else 18 deg."""
+    scenario = load_scenario(ROV_SCENARIO)
+    names = control_layout(scenario.vehicle).outputs.names
+    authority = list(max_generalised_force(scenario.vehicle).values())
+    spec = scenario.mpc.phases[Phase.LONG]
+    assert spec.constraints.roll_max_deg == spec.constraints.pitch_max_deg == 5
+    q = dict(zip(names, spec.resolved_weights(names, authority).outputs, strict=True))
+    assert q["phi"] == q["theta"] == pytest.approx(1 / math.radians(5) ** 2, rel=1e-12)
+    assert q["psi"] == pytest.approx(1 / math.radians(8) ** 2, rel=1e-12)
+    free = dataclasses.replace(spec.constraints, roll_max_deg=None, pitch_max_deg=None)
+    q = dataclasses.replace(spec, constraints=free).resolved_weights(names, authority).outputs
+    assert q[3] == q[4] == pytest.approx(1 / math.radians(18) ** 2, rel=1e-12)
+    stated = Weights(bryson=BrysonWeights(AcceptableError(phi_deg=2.0)))
+    q = dataclasses.replace(spec, weights=stated).resolved_weights(names, authority).outputs
+    assert q[3] == pytest.approx(1 / math.radians(2) ** 2, rel=1e-12)  # the file's wins
+
+
 @settings(max_examples=30, deadline=None)
 @given(scale=st.floats(0.01, 100.0), fraction=st.floats(1e-3, 1.0))
 def test_bryson_move_weights_scale_with_the_thrusters(scale, fraction):

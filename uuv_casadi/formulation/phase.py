@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 
 from uuv_casadi.config import require, require_range
 from uuv_casadi.discretisation.hold import Hold, Method
-from uuv_casadi.formulation.weights import Weights
+from uuv_casadi.formulation.weights import ResolvedWeights, Weights
 from uuv_casadi.model.dynamics import Restoring
 
 #: Largest prediction horizon and number of moves a phase may have (build time and memory).
@@ -150,6 +151,15 @@ class PhaseSpec:
             "constraint_stride",
             f"expected 1 <= stride <= Np = {self.horizon}, got {self.constraint_stride}",
         )
+
+    def resolved_weights(
+        self, outputs: Sequence[str], authority: Sequence[float]
+    ) -> ResolvedWeights:
+        """The cost's numbers for a controller with these `outputs` and inputs of this
+        `authority` [N, N m] (`Weights.resolve`), the phase's roll and pitch limits being
+        Bryson's acceptable errors where the file states none."""
+        limits = {"phi": self.constraints.roll_max_deg, "theta": self.constraints.pitch_max_deg}
+        return self.weights.resolve(outputs, authority, limits)
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,6 +37,9 @@ from uuv_casadi.config import require, require_tagged_block
 
 #: Largest weight either form may produce (the QP's data must stay well scaled).
 MAX_WEIGHT = 1e12
+#: Acceptable roll or pitch error of a phase without a limit on it [deg]: the paper's pitch
+#: weight (10 1/rad^2) read by the rule, rounded.
+UNLIMITED_ATTITUDE_DEG = 18.0
 
 
 class WeightRule(str, enum.Enum):
@@ -49,14 +52,16 @@ class WeightRule(str, enum.Enum):
 @dataclass(frozen=True)
 class AcceptableError:
     """Bryson's acceptable tracking error per output: positions [m], angles [deg]. The
-    defaults are the paper's raw output weights read by the rule (module docstring), rounded;
-    a vehicle uses the entries of the outputs its controller has."""
+    defaults are the paper's raw output weights read by the rule (module docstring), rounded,
+    except roll and pitch: left out, their acceptable error is the phase's own limit on
+    them (`roll_max_deg`, `pitch_max_deg`: Bryson's "largest acceptable value"), or
+    `UNLIMITED_ATTITUDE_DEG` without one. A vehicle uses the entries of its outputs."""
 
     x_m: float = 1.0
     y_m: float = 1.0
     z_m: float = 1.0
-    phi_deg: float = 18.0
-    theta_deg: float = 18.0
+    phi_deg: float | None = None
+    theta_deg: float | None = None
     psi_deg: float = 8.0
 
     def __post_init__(self) -> None:
@@ -66,14 +71,20 @@ class AcceptableError:
         for name in ("phi_deg", "theta_deg", "psi_deg"):
             value = getattr(self, name)
             require(
-                0.01 <= value <= 180, name, f"expected an angle in [0.01, 180] deg, got {value}"
+                value is None or 0.01 <= value <= 180,
+                name,
+                f"expected an angle in [0.01, 180] deg, got {value}",
             )
 
-    def of(self, output: str) -> float:
-        """The acceptable error of output `output` (x .. psi) in SI units [m, rad]."""
+    def of(self, output: str, limits_deg: Mapping[str, float | None]) -> float:
+        """The acceptable error of output `output` (x .. psi) in SI units [m, rad];
+        `limits_deg`: the phase's limit on an angle output [deg], if any."""
         if output in ("x", "y", "z"):
             return getattr(self, f"{output}_m")
-        return math.radians(getattr(self, f"{output}_deg"))
+        stated = getattr(self, f"{output}_deg")
+        if stated is None:
+            stated = limits_deg.get(output) or UNLIMITED_ATTITUDE_DEG
+        return math.radians(stated)
 
 
 @dataclass(frozen=True)
@@ -133,9 +144,16 @@ class Weights:
             object.__setattr__(self, "bryson", BrysonWeights())
         require_tagged_block(self, WeightRule)
 
-    def resolve(self, outputs: Sequence[str], authority: Sequence[float]) -> ResolvedWeights:
+    def resolve(
+        self,
+        outputs: Sequence[str],
+        authority: Sequence[float],
+        limits_deg: Mapping[str, float | None] | None = None,
+    ) -> ResolvedWeights:
         """The numbers for a controller with these `outputs` (x .. psi) and inputs of this
-        `authority` [N, N m]; ValueError naming the key when they do not fit."""
+        `authority` [N, N m], under the phase's limits on its angle outputs (`limits_deg`,
+        by output name [deg]; `PhaseSpec.resolved_weights`); ValueError naming the key when
+        they do not fit."""
         n_in = len(authority)
         if self.kind is WeightRule.RAW:
             assert self.raw is not None
@@ -153,7 +171,7 @@ class Weights:
         if any(not (f > 0 and math.isfinite(f)) for f in authority):
             raise ValueError(f"bryson: expected every input's authority > 0 N, got {authority}")
         error = self.bryson.acceptable_error
-        q = tuple(1.0 / error.of(name) ** 2 for name in outputs)
+        q = tuple(1.0 / error.of(name, limits_deg or {}) ** 2 for name in outputs)
         f = self.bryson.acceptable_move_fraction
         r = tuple(1.0 / (f * a) ** 2 for a in authority)
         if max(*q, *r) > MAX_WEIGHT:

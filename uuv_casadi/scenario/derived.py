@@ -60,7 +60,7 @@ def _weights(phase: Phase) -> Derivation:
             return None  # raw weights are the file's own numbers
         names = control_layout(scenario.vehicle).outputs.names
         authority = list(max_generalised_force(scenario.vehicle).values())
-        resolved = spec.weights.resolve(names, authority)
+        resolved = spec.resolved_weights(names, authority)
         digits = ", ".join
         return (
             f"{{outputs: [{digits(f'{w:.4g}' for w in resolved.outputs)}], "
