@@ -28,8 +28,9 @@ from uuv_casadi.cli import main
 from uuv_casadi.codegen.compiled import cache_entry, install_cache_entry
 from uuv_casadi.codegen.controller_export import install_sil_program, shipped_sil_program
 from uuv_casadi.errors import ConfigError, UserError
-from uuv_casadi.reporting import mission_metrics
+from uuv_casadi.reporting import comparison_table, mission_metrics
 from uuv_casadi.scenario import load_scenario
+from uuv_casadi.scenario.resolved import flies_the_paper_vehicle
 from uuv_casadi.scenario.sampling import TABLE3_CURRENTS, CampaignConfig, CurrentSampling
 from uuv_casadi.scenario.sampling import OpticalFaultSampling as Faults
 from uuv_casadi.simulation.mission_loop import run_mission
@@ -582,3 +583,21 @@ def test_a_shipped_solver_that_does_not_verify_is_refused(tmp_path):
     assert list((tmp_path / "cache").iterdir()) == []  # nothing left behind
     folder = install_cache_entry(name, entry, tmp_path / "cache")
     assert sorted(p.name for p in folder.iterdir()) == sorted([*entry.files, "manifest.json"])
+
+
+def test_the_papers_figures_stand_only_beside_its_own_vehicle():
+    """The paper's sea trials (summary) and its "new MPC" column (compare) describe its
+    1440 kg vehicle: a campaign or comparison of another vehicle has no such column."""
+    assert flies_the_paper_vehicle(load_scenario(TABLE3_CONFIG).vehicle)
+    assert not flies_the_paper_vehicle(
+        load_scenario(ROOT / "configs" / "bluerov2_docking.yaml").vehicle
+    )
+    rows = [{"controller": "qlpv_mpc", "trial": 0, "success": True}]
+    other = summarise(rows, ["qlpv_mpc"], paper_reference=False)
+    assert "paper_sea_trials" not in other
+    assert "paper" not in summary_markdown(other)
+    assert "paper sea trials" in summary_markdown(summarise(rows, ["qlpv_mpc"]))
+    metrics = {"qlpv_mpc": {"success": True}}
+    assert "paper new MPC" not in comparison_table(metrics, paper_reference=False)
+    header = comparison_table(metrics).splitlines()[0]
+    assert header == "| metric | qlpv_mpc | paper new MPC |"

@@ -20,6 +20,7 @@ from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.metrics.docking import attitude_metrics, compute_metrics, write_metrics
 from uuv_casadi.plots.run import plot_comparison, plot_run, thrust_limits_of
 from uuv_casadi.scenario import Scenario
+from uuv_casadi.scenario.resolved import flies_the_paper_vehicle
 from uuv_casadi.simulation.log import MissionResult, vehicle_columns
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
@@ -195,30 +196,29 @@ def _lookup(metrics: dict, path: tuple[str, ...]) -> Any:
     return value
 
 
-def comparison_table(all_metrics: dict[str, dict[str, Any]]) -> str:
-    """A Table-2-style Markdown table, with the paper's "new MPC" column for reference."""
+def comparison_table(all_metrics: dict[str, dict[str, Any]], paper_reference: bool = True) -> str:
+    """A Table-2-style Markdown table, with the paper's "new MPC" column for reference when
+    `paper_reference` (a run of the paper's vehicle: its figures belong to no other)."""
     names = list(all_metrics)
+    extra = ["paper new MPC"] if paper_reference else []
     lines = [
-        "| metric | " + " | ".join(names) + " | paper new MPC |",
-        "| --- |" + " --- |" * (len(names) + 1),
+        "| " + " | ".join(["metric", *names, *extra]) + " |",
+        "| --- |" + " --- |" * (len(names) + len(extra)),
     ]
+    docked = ["yes" if m.get("success") else f"no ({m.get('failure_cause')})"
+              for m in all_metrics.values()]  # fmt: skip
     lines.append(
-        "| docked | "
-        + " | ".join(
-            "yes" if m.get("success") else f"no ({m.get('failure_cause')})"
-            for m in all_metrics.values()
-        )
-        + " | yes |"
+        "| " + " | ".join(["docked", *docked, *(["yes"] if paper_reference else [])]) + " |"
     )
     for label, path in METRIC_ROWS:
         cells = []
         for m in all_metrics.values():
             value = _lookup(m, path)
             cells.append("-" if value is None else f"{value:.3g}")
-        paper = PAPER_NEW_MPC.get(label)
-        lines.append(
-            f"| {label} | " + " | ".join(cells) + f" | {'-' if paper is None else paper} |"
-        )
+        if paper_reference:
+            paper = PAPER_NEW_MPC.get(label)
+            cells.append("-" if paper is None else str(paper))
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -238,7 +238,8 @@ def compare_to_dir(
         if result.rows:
             series[name] = result.timeseries()
     (out_dir / "comparison.json").write_text(json.dumps(all_metrics, indent=2) + "\n")
-    (out_dir / "comparison.md").write_text(comparison_table(all_metrics))
+    paper_reference = flies_the_paper_vehicle(scenario.vehicle)
+    (out_dir / "comparison.md").write_text(comparison_table(all_metrics, paper_reference))
     if series:
         plot_comparison(series, out_dir)
     return all_metrics

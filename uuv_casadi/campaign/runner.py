@@ -53,6 +53,7 @@ from uuv_casadi.codegen.cache import content_key
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.errors import UserError
 from uuv_casadi.scenario import Scenario, load_scenario
+from uuv_casadi.scenario.resolved import flies_the_paper_vehicle
 from uuv_casadi.scenario.sampling import CampaignConfig
 
 RUNNABLE = tuple(k.value for k in ControllerKind if k is not ControllerKind.NMPC)
@@ -306,7 +307,7 @@ def run_campaign(
         )
         _run_pending(scenario, pending, log, out, workers, scheduler, progress, count, on_submitted)
     rows = [r for r in log.read() if r["controller"] in names and 0 <= r["trial"] < count]
-    summary = summarise(rows, names, meta)
+    summary = summarise(rows, names, meta, flies_the_paper_vehicle(scenario.vehicle))
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
     (out / "summary.md").write_text(summary_markdown(summary))
     figures = [

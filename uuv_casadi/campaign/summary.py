@@ -124,24 +124,30 @@ def _by_condition(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 
 
 def summarise(
-    rows: Sequence[dict[str, Any]], controllers: Sequence[str], meta: dict[str, Any] | None = None
+    rows: Sequence[dict[str, Any]],
+    controllers: Sequence[str],
+    meta: dict[str, Any] | None = None,
+    paper_reference: bool = True,
 ) -> dict[str, Any]:
     """summary.json: per controller (in the given order) trials, successes, success rate and
     Wilson 95 % interval, failures by cause, terminal-error, docking-time and solve-time
-    statistics, and successes per current condition; `meta` is copied under ``campaign``."""
+    statistics, and successes per current condition; `meta` is copied under ``campaign``;
+    the paper's sea trials beside them when `paper_reference` (a campaign of its vehicle)."""
     per = {name: [r for r in rows if r.get("controller") == name] for name in controllers}
     k, n = PAPER_SEA_TRIALS
-    return {
+    summary: dict[str, Any] = {
         "campaign": dict(meta or {}),
         "controllers": {name: _controller_summary(rs) for name, rs in per.items()},
         "by_condition": {name: _by_condition(rs) for name, rs in per.items()},
-        "paper_sea_trials": {
+    }
+    if paper_reference:
+        summary["paper_sea_trials"] = {
             "trials": n,
             "successes": k,
             "success_rate": k / n,
             "wilson_95": list(wilson_interval(k, n)),
-        },
-    }
+        }
+    return summary
 
 
 def _fmt(value: Any, digits: int = 3) -> str:
@@ -171,11 +177,11 @@ def summary_tables(summary: dict[str, Any]) -> tuple[Table, Table | None]:
     condition or None): the cells of summary.md and summary.html."""
     per = summary["controllers"]
     names = list(per)
-    paper = summary["paper_sea_trials"]
+    paper = summary.get("paper_sea_trials")
     rows: list[tuple[str, list[str], str]] = [
-        ("trials", [str(per[c]["trials"]) for c in names], str(paper["trials"])),
-        ("successes", [str(per[c]["successes"]) for c in names], str(paper["successes"])),
-        ("success rate [Wilson 95 %]", [_rate(per[c]) for c in names], _rate(paper)),
+        ("trials", [str(per[c]["trials"]) for c in names], str(paper and paper["trials"])),
+        ("successes", [str(per[c]["successes"]) for c in names], str(paper and paper["successes"])),
+        ("success rate [Wilson 95 %]", [_rate(per[c]) for c in names], paper and _rate(paper)),
         ("failures by cause", [_causes(per[c]) for c in names], "misidentified light array 1"),
         ("errors (trial raised)", [str(per[c]["errors"]) for c in names], "-"),
     ]
@@ -229,7 +235,10 @@ def summary_tables(summary: dict[str, Any]) -> tuple[Table, Table | None]:
             "-",
         ),
     ]
-    main: Table = (["", *names, "paper sea trials"], [[a, *b, c] for a, b, c in rows])
+    if paper is None:
+        main: Table = (["", *names], [[a, *b] for a, b, _ in rows])
+    else:
+        main = (["", *names, "paper sea trials"], [[a, *b, c] for a, b, c in rows])
     conditions = summary.get("by_condition", {})
     keys = sorted({k for table in conditions.values() for k in table}, key=int)
     if not keys:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 import os
 from collections.abc import Iterator, Mapping
@@ -23,6 +24,7 @@ from pathlib import PurePosixPath
 from typing import Any
 
 from uuv_casadi import data_folder
+from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.vehicle import load_vehicle
 from uuv_casadi.scenario.examples import EXAMPLE_PACKAGES
 from uuv_casadi.scenario.layers import scenario_mapping
@@ -160,14 +162,25 @@ def settings_items(settings: Any, given: Any, path: str = "") -> Iterator[tuple[
                 yield from settings_items(item, sub.get(name), f"{key}.{name}.")
 
 
-def paper_vehicle_mass_kg() -> float:
-    """The mass of the vehicle the code defaults were tuned for [kg]: the one the packaged
-    paper scenario (`PAPER_SCENARIO`) names, read from the packaged vehicle file."""
+@functools.lru_cache(maxsize=1)
+def paper_vehicle() -> VehicleParams:
+    """The vehicle the code defaults were tuned for: the one the packaged paper scenario
+    (`PAPER_SCENARIO`) names, read from the packaged vehicle file."""
     configs = data_folder(EXAMPLE_PACKAGES["configs"])
     named = scenario_mapping(configs / PAPER_SCENARIO)["vehicle"]
     folder, *rest = PurePosixPath(os.path.normpath(PurePosixPath("configs") / named)).parts
-    vehicle = load_vehicle(data_folder(EXAMPLE_PACKAGES[folder]).joinpath(*rest))
-    return vehicle.rigid_body.mass_kg
+    return load_vehicle(data_folder(EXAMPLE_PACKAGES[folder]).joinpath(*rest))
+
+
+def paper_vehicle_mass_kg() -> float:
+    """The mass of `paper_vehicle` [kg]."""
+    return paper_vehicle().rigid_body.mass_kg
+
+
+def flies_the_paper_vehicle(vehicle: VehicleParams) -> bool:
+    """Whether `vehicle` is the paper's (its parameters, whatever the file's path): only
+    then do the paper's reported figures belong beside a run's or a campaign's."""
+    return vehicle == paper_vehicle()
 
 
 def scale_notes(settings: Any, given: Any, mass_kg: float, paper_mass_kg: float) -> list[str]:
