@@ -69,22 +69,36 @@ def test_bryson_weights_follow_their_definition():
 
 
 def test_left_out_attitude_errors_are_the_phase_limits():
-    """Roll and pitch left out: Bryson's acceptable error is the phase's own limit on them
-    (the BlueROV2 scenario's 5 deg: 1 / 0.0873^2 = 131 1/rad^2), else 18 deg."""
+    """Roll and pitch left out: Bryson's acceptable error of a commanded one is the phase's
+    own limit on it (the BlueROV2 scenario's 5 deg: 1 / 0.0873^2 = 131 1/rad^2), else (no
+    limit, or a passive angle the controller only predicts) 18 deg."""
     scenario = load_scenario(ROV_SCENARIO)
-    names = control_layout(scenario.vehicle).outputs.names
+    control = control_layout(scenario.vehicle)
+    names = control.outputs.names
     authority = list(max_generalised_force(scenario.vehicle).values())
     spec = scenario.mpc.phases[Phase.LONG]
     assert spec.constraints.roll_max_deg == spec.constraints.pitch_max_deg == 5
-    q = dict(zip(names, spec.resolved_weights(names, authority).outputs, strict=True))
+    q = dict(zip(names, spec.resolved_weights(control, authority).outputs, strict=True))
     assert q["phi"] == q["theta"] == pytest.approx(1 / math.radians(5) ** 2, rel=1e-12)
     assert q["psi"] == pytest.approx(1 / math.radians(8) ** 2, rel=1e-12)
     free = dataclasses.replace(spec.constraints, roll_max_deg=None, pitch_max_deg=None)
-    q = dataclasses.replace(spec, constraints=free).resolved_weights(names, authority).outputs
+    q = dataclasses.replace(spec, constraints=free).resolved_weights(control, authority).outputs
     assert q[3] == q[4] == pytest.approx(1 / math.radians(18) ** 2, rel=1e-12)
     stated = Weights(bryson=BrysonWeights(AcceptableError(phi_deg=2.0)))
-    q = dataclasses.replace(spec, weights=stated).resolved_weights(names, authority).outputs
+    q = dataclasses.replace(spec, weights=stated).resolved_weights(control, authority).outputs
     assert q[3] == pytest.approx(1 / math.radians(2) ** 2, rel=1e-12)  # the file's wins
+    six = load_scenario(ROOT / "configs" / "bluerov2_six_thrusters.yaml")  # pitch passive
+    six_control = control_layout(six.vehicle)
+    six_authority = list(max_generalised_force(six.vehicle).values())
+    q = dict(
+        zip(
+            six_control.outputs.names,
+            six.mpc.phases[Phase.LONG].resolved_weights(six_control, six_authority).outputs,
+            strict=True,
+        )
+    )
+    assert q["phi"] == pytest.approx(1 / math.radians(5) ** 2, rel=1e-12)  # commanded
+    assert q["theta"] == pytest.approx(1 / math.radians(18) ** 2, rel=1e-12)  # predicted only
 
 
 @settings(max_examples=30, deadline=None)

@@ -11,6 +11,9 @@ from uuv_casadi.config import require, require_range
 from uuv_casadi.discretisation.hold import Hold, Method
 from uuv_casadi.formulation.weights import ResolvedWeights, Weights
 from uuv_casadi.model.dynamics import Restoring
+from uuv_casadi.model.layout import DOF_NAMES, ControlLayout
+
+_ROLL, _PITCH = DOF_NAMES.index("roll"), DOF_NAMES.index("pitch")
 
 #: Largest prediction horizon and number of moves a phase may have (build time and memory).
 MAX_HORIZON = 300
@@ -153,13 +156,18 @@ class PhaseSpec:
         )
 
     def resolved_weights(
-        self, outputs: Sequence[str], authority: Sequence[float]
+        self, control: ControlLayout, authority: Sequence[float]
     ) -> ResolvedWeights:
-        """The cost's numbers for a controller with these `outputs` and inputs of this
-        `authority` [N, N m] (`Weights.resolve`), the phase's roll and pitch limits being
-        Bryson's acceptable errors where the file states none."""
-        limits = {"phi": self.constraints.roll_max_deg, "theta": self.constraints.pitch_max_deg}
-        return self.weights.resolve(outputs, authority, limits)
+        """The cost's numbers for the controller `control` with inputs of this `authority`
+        [N, N m] (`Weights.resolve`): where the file states none, the acceptable error of a
+        *commanded* roll or pitch is the phase's limit on it; a passive one the controller
+        only predicts keeps the default (weighting it at its limit trades the commanded
+        DOFs' tracking for an angle no input drives directly)."""
+        limits = {
+            "phi": self.constraints.roll_max_deg if _ROLL in control.controlled else None,
+            "theta": self.constraints.pitch_max_deg if _PITCH in control.controlled else None,
+        }
+        return self.weights.resolve(control.outputs.names, authority, limits)
 
 
 @dataclass(frozen=True)

@@ -145,7 +145,7 @@ def build_step_function(
         pinv,
         lower,
         upper,
-        phase.resolved_weights(model.control.outputs.names, authority),
+        phase.resolved_weights(model.control, authority),
     )
     formulation = Formulation(formulation)
     if formulation is Formulation.CONDENSED_QP:

@@ -58,9 +58,8 @@ def _weights(phase: Phase) -> Derivation:
         spec = scenario.mpc.phases.get(phase)
         if spec is None or spec.weights.kind is not WeightRule.BRYSON:
             return None  # raw weights are the file's own numbers
-        names = control_layout(scenario.vehicle).outputs.names
         authority = list(max_generalised_force(scenario.vehicle).values())
-        resolved = spec.resolved_weights(names, authority)
+        resolved = spec.resolved_weights(control_layout(scenario.vehicle), authority)
         digits = ", ".join
         return (
             f"{{outputs: [{digits(f'{w:.4g}' for w in resolved.outputs)}], "

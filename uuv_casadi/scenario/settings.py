@@ -221,7 +221,7 @@ def _check_outputs(
     for phase, spec in mpc.phases.items():
         where = f"{key}.phases.{phase.value}"
         try:
-            spec.resolved_weights(names, authority)
+            spec.resolved_weights(control, authority)
         except ValueError as exc:
             block, _, problem = str(exc).partition(": ")
             raise ConfigError(source, f"{where}.weights.{block}", problem) from None
