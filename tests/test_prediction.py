@@ -14,6 +14,7 @@ from uuv_casadi.formulation.phase import ConstraintSpec, PhaseSpec
 from uuv_casadi.formulation.qp import Formulation, build_step_function
 from uuv_casadi.formulation.signature import StepInputs, call_step
 from uuv_casadi.formulation.solvers import thrust_limits
+from uuv_casadi.formulation.weights import RawWeights, WeightRule, Weights
 from uuv_casadi.model.thrusters import thrust_allocation
 from uuv_casadi.scheduling.qlpv import build_controller_model
 
@@ -248,7 +249,15 @@ def test_condensed_qp_keeps_per_thruster_per_sign_limits(vehicle, hold):
     one (numpy on the returned moves), reaches at least one, and agrees with IPOPT on the
     uncondensed problem."""
     model = build_controller_model(vehicle)
-    spec = PhaseSpec(dt=DT, hold=hold, horizon=24, moves=MOVES, constraints=ConstraintSpec())
+    # the paper's weights: with them the far reference saturates a thruster
+    spec = PhaseSpec(
+        dt=DT,
+        hold=hold,
+        horizon=24,
+        moves=MOVES,
+        constraints=ConstraintSpec(),
+        weights=Weights(WeightRule.RAW, raw=RawWeights((1.0, 1.0, 1.0, 10.0, 50.0), 0.0007)),
+    )
     pinv = thrust_allocation(vehicle)
     n_thr = pinv.shape[0]
     upper = np.linspace(150.0, 400.0, n_thr)
