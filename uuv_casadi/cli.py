@@ -98,11 +98,10 @@ def _cmd_examples(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from uuv_casadi import data_folder
     from uuv_casadi.bench import BACKENDS, format_table, run_bench, write_json
     from uuv_casadi.formulation.phase import QpSolver
     from uuv_casadi.scenario import load_scenario, with_qp_solver
-    from uuv_casadi.scenario.examples import EXAMPLE_PACKAGES
+    from uuv_casadi.scenario.examples import shipped_config
 
     if args.backend not in (*BACKENDS, "all"):
         raise UserError(
@@ -111,8 +110,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     backends = tuple(BACKENDS) if args.backend == "all" else (args.backend,)
     if args.steps is not None and args.steps < 1:
         raise UserError(f"--steps: expected a positive number of steps, got {args.steps}")
-    shipped = data_folder(EXAMPLE_PACKAGES["configs"]) / "paper_docking.yaml"
-    scenario = load_scenario(args.config or shipped)
+    scenario = load_scenario(args.config or shipped_config("paper_docking.yaml"))
     if args.qp_solver:
         scenario = with_qp_solver(scenario, QpSolver(args.qp_solver))
     doc = run_bench(
@@ -233,12 +231,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 def _cmd_steptest(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from uuv_casadi import data_folder
-    from uuv_casadi.scenario.examples import EXAMPLE_PACKAGES
+    from uuv_casadi.scenario.examples import shipped_config
     from uuv_casadi.simulation.step_response import format_step_test, load_step_test, run_step_test
 
-    shipped = data_folder(EXAMPLE_PACKAGES["configs"]) / "step_test.yaml"
-    path = Path(args.config) if args.config else shipped
+    path = Path(args.config) if args.config else shipped_config("step_test.yaml")
     result = run_step_test(load_step_test(path))
     out = Path(args.out or f"runs/{path.stem}")
     out.mkdir(parents=True, exist_ok=True)

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uuv_casadi.config import require, require_tagged_block
+from uuv_casadi.config import FieldError, require, require_tagged_block
 
 #: Largest weight either form may produce (the QP's data must stay well scaled).
 MAX_WEIGHT = 1e12
@@ -152,30 +152,31 @@ class Weights:
     ) -> ResolvedWeights:
         """The numbers for a controller with these `outputs` (x .. psi) and inputs of this
         `authority` [N, N m], under the phase's limits on its angle outputs (`limits_deg`,
-        by output name [deg]; `PhaseSpec.resolved_weights`); ValueError naming the key when
-        they do not fit."""
+        by output name [deg]; `PhaseSpec.resolved_weights`); `FieldError` naming the key
+        below `weights` when they do not fit."""
         n_in = len(authority)
         if self.kind is WeightRule.RAW:
             assert self.raw is not None
             if len(self.raw.outputs) != len(outputs):
-                raise ValueError(
-                    f"raw.outputs: expected {len(outputs)} weights ({', '.join(outputs)}) for "
-                    f"this vehicle, got {len(self.raw.outputs)}"
+                raise FieldError(
+                    "raw.outputs",
+                    f"expected {len(outputs)} weights ({', '.join(outputs)}) for this vehicle, "
+                    f"got {len(self.raw.outputs)}",
                 )
             move = self.raw.move
             moves = move if isinstance(move, tuple) else (move,) * n_in
             if len(moves) != n_in:
-                raise ValueError(f"raw.move: expected 1 or {n_in} weights, got {len(moves)}")
+                raise FieldError("raw.move", f"expected 1 or {n_in} weights, got {len(moves)}")
             return ResolvedWeights(tuple(self.raw.outputs), tuple(moves))
         assert self.bryson is not None
         if any(not (f > 0 and math.isfinite(f)) for f in authority):
-            raise ValueError(f"bryson: expected every input's authority > 0 N, got {authority}")
+            raise FieldError("bryson", f"expected every input's authority > 0 N, got {authority}")
         error = self.bryson.acceptable_error
         q = tuple(1.0 / error.of(name, limits_deg or {}) ** 2 for name in outputs)
         f = self.bryson.acceptable_move_fraction
         r = tuple(1.0 / (f * a) ** 2 for a in authority)
         if max(*q, *r) > MAX_WEIGHT:
-            raise ValueError(f"bryson: the weights reach {max(*q, *r):.3g} > {MAX_WEIGHT:g}")
+            raise FieldError("bryson", f"the weights reach {max(*q, *r):.3g} > {MAX_WEIGHT:g}")
         return ResolvedWeights(q, r)
 
 

@@ -20,6 +20,12 @@ from uuv_casadi.errors import UserError
 EXAMPLE_PACKAGES = {"configs": "uuv_casadi.example_configs", "models": "uuv_casadi.example_models"}
 
 
+def shipped_config(name: str) -> Path:
+    """The packaged example config `name` (e.g. ``paper_docking.yaml``): a command's default
+    wherever it is run from."""
+    return data_folder(EXAMPLE_PACKAGES["configs"]) / name
+
+
 def example_files() -> dict[Path, Path]:
     """Every example file: its path under DIR -> the shipped file, in a stable order."""
     files = {}

@@ -26,7 +26,7 @@ from typing import Any
 from uuv_casadi import data_folder
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.vehicle import load_vehicle
-from uuv_casadi.scenario.examples import EXAMPLE_PACKAGES
+from uuv_casadi.scenario.examples import EXAMPLE_PACKAGES, shipped_config
 from uuv_casadi.scenario.layers import scenario_mapping
 
 DEFAULT_MARK = "  # default"
@@ -166,8 +166,7 @@ def settings_items(settings: Any, given: Any, path: str = "") -> Iterator[tuple[
 def paper_vehicle() -> VehicleParams:
     """The vehicle the code defaults were tuned for: the one the packaged paper scenario
     (`PAPER_SCENARIO`) names, read from the packaged vehicle file."""
-    configs = data_folder(EXAMPLE_PACKAGES["configs"])
-    named = scenario_mapping(configs / PAPER_SCENARIO)["vehicle"]
+    named = scenario_mapping(shipped_config(PAPER_SCENARIO))["vehicle"]
     folder, *rest = PurePosixPath(os.path.normpath(PurePosixPath("configs") / named)).parts
     return load_vehicle(data_folder(EXAMPLE_PACKAGES[folder]).joinpath(*rest))
 

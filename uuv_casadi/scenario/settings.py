@@ -222,9 +222,8 @@ def _check_outputs(
         where = f"{key}.phases.{phase.value}"
         try:
             spec.resolved_weights(control, authority)
-        except ValueError as exc:
-            block, _, problem = str(exc).partition(": ")
-            raise ConfigError(source, f"{where}.weights.{block}", problem) from None
+        except FieldError as exc:
+            raise ConfigError(source, f"{where}.weights.{exc.field}", str(exc)) from None
         for field_name, row in (("pitch_max_deg", "theta"), ("roll_max_deg", "phi")):
             if getattr(spec.constraints, field_name) is not None and row not in names:
                 raise ConfigError(
@@ -234,7 +233,7 @@ def _check_outputs(
                 )  # fmt: skip
 
 
-def _resolve(source: str, key: str, path: Path) -> Path:
+def resolve_file(source: str, key: str, path: Path) -> Path:
     """An absolute path for a file the scenario names (a loop or a NUL byte is an error)."""
     try:
         return path.resolve()
@@ -260,8 +259,8 @@ def load_scenario(path: str | Path) -> Scenario:
     except FieldError as exc:
         key = f"simulation.mothership_motion.{exc.field}"
         raise ConfigError(source, key, f"{exc} (within simulation.duration_s)") from None
-    vehicle_path = _resolve(source, "vehicle", path.parent / settings.vehicle)
-    mothership_path = _resolve(source, "mothership", path.parent / settings.mothership)
+    vehicle_path = resolve_file(source, "vehicle", path.parent / settings.vehicle)
+    mothership_path = resolve_file(source, "mothership", path.parent / settings.mothership)
     vehicle = load_vehicle(vehicle_path)
     control = control_layout(vehicle)
     _check_outputs(source, "mpc", settings.mpc, control, vehicle)

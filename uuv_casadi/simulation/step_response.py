@@ -37,6 +37,7 @@ from uuv_casadi.model.thrusters import control_layout, thrust_allocation
 from uuv_casadi.model.vehicle import load_vehicle
 from uuv_casadi.scenario import ScenarioFile
 from uuv_casadi.scenario.layers import scenario_mapping
+from uuv_casadi.scenario.settings import resolve_file
 from uuv_casadi.scheduling.qlpv import build_controller_model
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 
@@ -115,11 +116,7 @@ def load_step_test(path: str | Path) -> StepTest:
     section = data.pop("step_test")
     settings = from_mapping(ScenarioFile, data, source)
     config = from_mapping(StepTestConfig, section, source, "step_test")
-    try:
-        vehicle_path = (path.parent / settings.vehicle).resolve()
-    except (OSError, RuntimeError, ValueError) as exc:
-        raise ConfigError(source, "vehicle", f"cannot resolve the path ({exc})") from None
-    vehicle = load_vehicle(vehicle_path)
+    vehicle = load_vehicle(resolve_file(source, "vehicle", path.parent / settings.vehicle))
     control = control_layout(vehicle)
     missing = [name for name in STEPPED if name not in control.outputs.names]
     if missing:
