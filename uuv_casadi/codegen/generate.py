@@ -20,8 +20,8 @@ from pathlib import Path
 import casadi as ca
 
 from uuv_casadi import data_folder
-from uuv_casadi.codegen.abi import POST_EXTRA_IN, QP_DATA_OUT, STEP_IN, STEP_OUT
-from uuv_casadi.formulation.condensing import QpParts
+from uuv_casadi.codegen.abi import POST_EXTRA_IN, STEP_IN, STEP_OUT
+from uuv_casadi.formulation.condensing import QP_DATA_LIMIT, QpParts
 from uuv_casadi.formulation.phase import QpSolver
 from uuv_casadi.formulation.signature import (
     INPUT_LIMIT,
@@ -129,6 +129,34 @@ class StepLayout:
         return "\n".join(lines)
 
 
+def _regions(start: int, sizes: list[tuple[str, int]]) -> tuple[list[tuple[str, int, int]], int]:
+    """(name, offset, size) of consecutive regions from `start`, and the end offset."""
+    regions, offset = [], start
+    for name, size in sizes:
+        regions.append((name, offset, size))
+        offset += size
+    return regions, offset
+
+
+def _qp_data_regions(parts: QpParts) -> list[tuple[str, int]]:
+    """The compact qp_data's scratch (``qp_data.c.in``): the discrete model, the carries of
+    the horizon loop in alternating buffers (Nc + 1 for the Hessian sums, whose last Nc
+    are its snapshots), the ring of the last Nc blocks R_j, the Hessian and its factor,
+    and the kernels' own work."""
+    k = parts.kernels
+    n, m, p, moves, n_z = k.n, k.m, k.p, k.moves, parts.n_z
+    nnz_a, nnz_b0, nnz_b1 = k.nnz_discrete()
+    work = max(int(f.sz_w()) for f in k.functions)
+    return [
+        ("QD_A", nnz_a), ("QD_B0", nnz_b0), ("QD_B1", nnz_b1), ("QD_DRIVE", n),
+        ("QD_G", 2 * n * p), ("QD_Q0", 2 * m * p), ("QD_Q1", 2 * m * p if k.foh else 0),
+        ("QD_XF", 2 * n), ("QD_FREE", p), ("QD_RING", moves * m * p),
+        ("QD_HSUM", (moves + 1) * m * m * moves), ("QD_GRAD", 2 * m * moves),
+        ("QD_H", n_z * n_z), ("QD_F", n_z), ("QD_TMP", n_z), ("QD_LDW", n_z),
+        ("QD_DIAGONAL", n_z), ("QD_WORK", work),
+    ]  # fmt: skip
+
+
 def step_layout(parts: QpParts, n_states: int) -> StepLayout:
     """The DAQP step's memory map (see `StepLayout`)."""
     n, rows = parts.n_z, parts.n_rows
@@ -142,17 +170,14 @@ def step_layout(parts: QpParts, n_states: int) -> StepLayout:
         ("LAM_STAR", n + 1), ("D", n + 1), ("XLDL", n + 1), ("ZLDL", n + 1),
         ("L", (n + 1) * (n + 2) // 2), ("U", n), ("XOLD", n),
     ]  # fmt: skip
-    doubles, offset = [], 0
-    for name, size in persistent:
-        doubles.append((name, offset, size))
-        offset += size
-    w_scratch = offset
-    for name, size in daqp:
-        doubles.append((name, offset, size))
-        offset += size
-    daqp_doubles = offset - w_scratch
-    sub = WorkSizes.largest(WorkSizes.of(f) for f in (parts.qp_data, parts.post))
-    scratch = max(daqp_doubles, sub.w)
+    doubles, w_scratch = _regions(0, persistent)
+    daqp_regions, daqp_end = _regions(w_scratch, daqp)
+    qp_regions, qp_end = _regions(w_scratch, _qp_data_regions(parts))
+    doubles += daqp_regions + qp_regions
+    daqp_doubles = daqp_end - w_scratch
+    functions = [parts.post, *parts.kernels.functions]
+    sub = WorkSizes.largest(WorkSizes.of(f) for f in functions)
+    scratch = max(daqp_doubles, qp_end - w_scratch, int(parts.post.sz_w()))
     ints = 2 * con + n + 1
     iw_scratch = (ints + 1) // 2
     return StepLayout(
@@ -187,18 +212,25 @@ def status_defines() -> str:
 
 
 def _glue_pointers() -> dict[str, str]:
-    """The DAQP glue's C lines pointing qp_data's results and post's extra inputs at their
-    regions of w (`step_layout` names each region after its glue name), by `abi` order."""
+    """The DAQP glue's C lines pointing post's extra inputs at their regions of w
+    (`step_layout` names each region after its glue name), by `abi` order."""
     region = {"m_t": "M"}
-    results = [
-        f"    sub_res[{i}] = w + W_{region.get(name, name.upper())};"
-        for i, name in enumerate(QP_DATA_OUT.names)
-    ]
     args = [
         f"    sub_arg[N_IN + {i}] = w + W_{region.get(name, name.upper())};"
         for i, name in enumerate(POST_EXTRA_IN.names)
     ]
-    return {"qp_data_results": "\n".join(results), "post_extra_args": "\n".join(args)}
+    return {"post_extra_args": "\n".join(args)}
+
+
+def _qp_data_values(parts: QpParts) -> dict[str, object]:
+    """``qp_data.c.in``'s sizes (`CompactKernels`)."""
+    k = parts.kernels
+    return {
+        "n_x": k.n, "n_u": k.m, "n_y": k.p, "n_moves": k.moves, "n_horizon": k.horizon,
+        "stride": k.stride, "rows_per_step": k.rows_per_step, "n_thrust": k.n_thrust,
+        "n_soft": k.n_soft, "n_rows": parts.n_rows, "q1_row": k.m if k.foh else 0,
+        "qp_data_limit": repr(QP_DATA_LIMIT),
+    }  # fmt: skip
 
 
 def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
@@ -224,12 +256,14 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
     if uses_daqp_glue(solver):
         parts = solver.problem.qp_parts
         layout = step_layout(parts, solver.problem.n_states)
-        sources = [generate_c(f"{symbol}_parts.c", [parts.qp_data, parts.post], folder)]
+        functions = [*parts.kernels.functions, parts.post]
+        sources = [generate_c(f"{symbol}_parts.c", functions, folder)]
+        qp_data = render("qp_data.c.in", {**values, **_qp_data_values(parts)})
         solve = render("step_daqp.c.in", {
             **values, "n_z": parts.n_z, "n_con": parts.n_z + parts.n_rows,
-            "layout": layout.c_defines(), **_glue_pointers(),
+            "layout": layout.c_defines(), "qp_data": qp_data, **_glue_pointers(),
         })  # fmt: skip
-        ends = {"inputs_from": f"{symbol}_qp", "outputs_from": f"{symbol}_post"}
+        ends = {"inputs_from": f"{symbol}_post", "outputs_from": f"{symbol}_post"}
     else:
         sources = [generate_c(f"{symbol}_parts.c", [_solve_function(solver)], folder)]
         solve = render("step_qrqp.c.in", values)

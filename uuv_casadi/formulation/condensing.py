@@ -33,6 +33,7 @@ exactly, and the slacks' bounds z_s >= 0 become rows of R^-1.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -42,6 +43,9 @@ from uuv_casadi.formulation import prediction
 from uuv_casadi.formulation.phase import PhaseSpec
 from uuv_casadi.formulation.signature import STEP_OUTPUTS, StepOutputs
 from uuv_casadi.formulation.soft_constraints import RowContext, SoftFamily, soft_rows
+
+if TYPE_CHECKING:
+    from uuv_casadi.formulation.compact import CompactKernels
 
 #: QP data beyond this magnitude is not a physical problem (an overflow on the way) [-].
 QP_DATA_LIMIT = 1e100
@@ -61,13 +65,15 @@ class QpParts:
     s.t. lower <= [y; M y] <= upper, with z = rinv y: m_t (n_z x n_rows: M transposed, i.e.
     M row-major), f (n_z), lower/upper (n_z + n_rows), skip (1 if the data are not a sane
     QP: do not solve), rinv (n_z x n_z, upper triangular), offset (n: the output d).
-    post: step inputs + POST_EXTRA_INPUTS -> step outputs.
+    post: step inputs + POST_EXTRA_INPUTS -> step outputs. kernels: qp_data cut into
+    per-step kernels for the compact C step (`formulation.compact`).
     """
 
     qp_data: ca.Function
     post: ca.Function
     n_z: int
     n_rows: int
+    kernels: CompactKernels | None = None
 
 
 def constrained_steps(phase: PhaseSpec) -> list[int]:
@@ -105,7 +111,6 @@ def _stage_kernel(
 ) -> ca.Function:
     """One prediction step of the condensing (see the module docstring), in SX."""
     n, m, p, moves = model.n_states, model.n_inputs, model.n_outputs, phase.moves
-    n_du, n_soft = m * moves, len(families)
     foh = phase.hold is Hold.FOH
     a, b0, b1 = (ca.SX.sym(k, sp) for k, sp in zip(("A", "B0", "B1"), sparsity, strict=True))
     drive, ref = ca.SX.sym("drive", n), ca.SX.sym("ref", p)
@@ -137,20 +142,28 @@ def _stage_kernel(
     outputs = [g_new, x_free_new, q0_new, q1_new, window_new, hsum_new, grad_new]
     outputs = [ca.densify(o) for o in outputs]
     if constrained:
-        linear_ctx = RowContext(model.control.outputs, phase.constraints, psi_ms)
-        affine_ctx = RowContext(model.control.outputs, phase.constraints, psi_ms, ref, depth_limit)
-        columns, upper = [], []
-        for i, fam in enumerate(families):
-            indicator = ca.DM.zeros(n_soft, 1)
-            indicator[i] = -1
-            for lin, base in zip(
-                soft_rows(fam, theta, linear_ctx), soft_rows(fam, free, affine_ctx), strict=True
-            ):
-                columns.append(ca.vertcat(lin.T, indicator))
-                upper.append(-base)
-        outputs += [ca.densify(ca.horzcat(*columns)), ca.densify(ca.vertcat(*upper))]
-        assert ca.horzcat(*columns).shape[0] == n_du + n_soft
+        outputs += soft_row_block(model, phase, families, theta, free, psi_ms, ref, depth_limit)
     return ca.Function(name, inputs, outputs)
+
+
+def soft_row_block(model, phase: PhaseSpec, families, theta, free, psi_ms, ref, depth_limit):
+    """[columns, upper] of one constrained step's soft-constraint rows: the rows of A as
+    columns (n_du + n_soft x rows: the moves' part from theta = [R_j, ..., R_{j-Nc+1}], -1
+    at the row's slack) and their upper bounds (rows), from the free response `free`."""
+    n_du, n_soft = model.n_inputs * phase.moves, len(families)
+    linear_ctx = RowContext(model.control.outputs, phase.constraints, psi_ms)
+    affine_ctx = RowContext(model.control.outputs, phase.constraints, psi_ms, ref, depth_limit)
+    columns, upper = [], []
+    for i, fam in enumerate(families):
+        indicator = ca.DM.zeros(n_soft, 1)
+        indicator[i] = -1
+        for lin, base in zip(
+            soft_rows(fam, theta, linear_ctx), soft_rows(fam, free, affine_ctx), strict=True
+        ):
+            columns.append(ca.vertcat(lin.T, indicator))
+            upper.append(-base)
+    assert ca.horzcat(*columns).shape[0] == n_du + n_soft
+    return [ca.densify(ca.horzcat(*columns)), ca.densify(ca.vertcat(*upper))]
 
 
 def _rows_per_step(model, families: tuple[SoftFamily, ...], phase: PhaseSpec) -> int:
@@ -159,7 +172,7 @@ def _rows_per_step(model, families: tuple[SoftFamily, ...], phase: PhaseSpec) ->
     return sum(len(soft_rows(f, y, ctx)) for f in families)
 
 
-def _prologue(model, phase: PhaseSpec) -> ca.Function:
+def prologue_function(model, phase: PhaseSpec, name: str = "prologue") -> ca.Function:
     """(x, x_prev, u_start, u_end, d_prev, d_gain, current) -> (A, B0, B1, offset, drive):
     the model discretised at p = x, the filtered one-step residual d and the free
     response's constant drive d + (B0 + B1) u_end (module docstring)."""
@@ -174,7 +187,7 @@ def _prologue(model, phase: PhaseSpec) -> ca.Function:
     offset = prediction.filtered_residual(raw, d_prev, d_gain)
     drive = offset + (b0 + b1) @ u_end
     return ca.Function(
-        "prologue",
+        name,
         [x, x_prev, u_start, u_end, d_prev, d_gain, current],
         [a, b0, b1, ca.densify(offset), ca.densify(drive)],
     )
@@ -264,7 +277,7 @@ def build_qp_parts(name: str, model, phase: PhaseSpec, problem, inputs) -> QpPar
     n_z = m * moves + len(families)
     inp = inputs
 
-    prologue = _prologue(model, phase)
+    prologue = prologue_function(model, phase)
     a, b0, b1, offset, drive = prologue(
         inp.x, inp.x_prev, inp.u_start, inp.u_end, inp.d_prev, inp.d_gain, inp.current
     )

@@ -1,0 +1,188 @@
+"""The condensed QP's per-step kernels for the compact C step: small SX Functions that the
+generated C (``codegen/templates/qp_data.c.in``) calls in loops over the horizon.
+
+`condensing.build_qp_parts` chains one big kernel per prediction step in an MX graph; its C
+is straight-line code of ~270 KB a phase, far beyond an instruction cache or a small
+microcontroller's flash. The same arithmetic is cut here into kernels of a few KB each,
+every entry computed by the same sums in the same order, so the C step's QP is the
+in-process one to the last bit:
+
+- `output_row`: one output row of the carried (G, Q, Q') times the phase's (A, B0, B1) and
+  the row's R_j (called p times a step: row i of G A only needs row i of G);
+- `free_response`: x_free <- A x_free + drive and its outputs C x_free;
+- `cost`: the Hessian's and gradient's sums F_d += R_j' W R_{j-d}, grad_k += R_{j-k}' W e_j;
+- `soft_rows`: a constrained step's rows of A and their upper bounds;
+- `ldp_row`: one row of M = A R^-1 (called once per row);
+- `thrust_bounds`: the thrust rows' bounds less the held thrust; `constants`: the initial G
+  (= C), the thrust rows of A, the Hessian's constant diagonal and f's slack part.
+
+Blocks of R are passed transposed (m x p: row i of R_j is contiguous), so `output_row`
+writes R_j's row i where `cost` and `soft_rows` read it. The C between them holds the
+carries in alternating buffers, factors H = R'R (LDL', as CasADi's `chol`) and inverts R.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from uuv_casadi.discretisation.hold import Hold
+from uuv_casadi.formulation import prediction
+from uuv_casadi.formulation.condensing import (
+    _thrust_rows,
+    constrained_steps,
+    prologue_function,
+    soft_row_block,
+)
+from uuv_casadi.formulation.phase import PhaseSpec
+
+
+@dataclass(frozen=True)
+class CompactKernels:
+    """A phase's kernels (module docstring) and the sizes the C loop needs: n states, m
+    inputs, p outputs, Nc moves, Np steps, every `stride`-th step constrained (the last
+    included), `rows_per_step` soft rows at each, `n_thrust` thrust rows, `n_soft` slacks.
+    `functions`: the kernels to generate."""
+
+    prologue: ca.Function
+    output_row: ca.Function
+    free_response: ca.Function
+    cost: ca.Function
+    soft_rows: ca.Function | None
+    ldp_row: ca.Function
+    thrust_bounds: ca.Function | None
+    constants: ca.Function
+    n: int
+    m: int
+    p: int
+    moves: int
+    horizon: int
+    stride: int
+    rows_per_step: int
+    n_thrust: int
+    n_soft: int
+    foh: bool
+
+    @property
+    def functions(self) -> list[ca.Function]:
+        fs = [self.prologue, self.output_row, self.free_response, self.cost, self.soft_rows]
+        fs += [self.ldp_row, self.thrust_bounds, self.constants]
+        return [f for f in fs if f is not None]
+
+    @property
+    def n_z(self) -> int:
+        return self.m * self.moves + self.n_soft
+
+    def nnz_discrete(self) -> tuple[int, int, int]:
+        """Stored entries of A, B0, B1 (the prologue's sparse outputs)."""
+        return tuple(int(self.prologue.nnz_out(i)) for i in range(3))
+
+
+def build_compact_kernels(name: str, model, phase: PhaseSpec, problem) -> CompactKernels:
+    """The kernels of phase `name` (module docstring), named ``<name>_<kernel>``."""
+    n, m, p, moves = model.n_states, model.n_inputs, model.n_outputs, phase.moves
+    families = problem.soft_families
+    n_du, n_soft = m * moves, len(families)
+    n_z = n_du + n_soft
+    foh = phase.hold is Hold.FOH
+    prologue = prologue_function(model, phase, f"{name}_prologue")
+    sparsity = [prologue.sparsity_out(i) for i in range(3)]
+    a, b0, b1 = (ca.SX.sym(k, sp) for k, sp in zip(("A", "B0", "B1"), sparsity, strict=True))
+
+    g, q0, q1 = ca.SX.sym("g", 1, n), ca.SX.sym("q0", 1, m), ca.SX.sym("q1", 1, m if foh else 0)
+    q0_new = q0 + g @ b0
+    q1_new = q1 + g @ b1 if foh else q1
+    gain = q0 + q1_new if foh else q0_new
+    output_row = ca.Function(
+        f"{name}_output_row",
+        [g, q0, q1, a, b0, b1],
+        [ca.densify(v) for v in (g @ a, q0_new, q1_new, gain)],
+    )
+
+    x_free, drive = ca.SX.sym("x_free", n), ca.SX.sym("drive", n)
+    x_free_new = a @ x_free + drive
+    free_response = ca.Function(
+        f"{name}_free_response",
+        [x_free, a, drive],
+        [ca.densify(x_free_new), ca.densify(ca.DM(model.output_matrix) @ x_free_new)],
+    )
+
+    blocks_t = [ca.SX.sym(f"r{k}", m, p) for k in range(moves)]
+    blocks = [b.T for b in blocks_t]
+    free, ref = ca.SX.sym("free", p), ca.SX.sym("ref", p)
+    hsum, grad = ca.SX.sym("hsum", m, m * moves), ca.SX.sym("grad", m, moves)
+    w = ca.diag(ca.DM(problem.weights.outputs))
+    weighted = w @ blocks[0]
+    same_lag = ca.tril2symm(ca.tril(weighted.T @ blocks[0]))
+    lags = [same_lag] + [weighted.T @ blocks[d] for d in range(1, moves)]
+    err = w @ (free - ref)
+    cost = ca.Function(
+        f"{name}_cost",
+        [*blocks_t, free, ref, hsum, grad],
+        [
+            ca.densify(hsum + ca.horzcat(*lags)),
+            ca.densify(grad + ca.horzcat(*[blocks[k].T @ err for k in range(moves)])),
+        ],
+    )
+
+    psi_ms = ca.SX.sym("psi_ms")
+    depth = ca.SX.sym("depth_limit")
+    soft = None
+    rows_per_step = 0
+    if families:
+        theta = ca.horzcat(*blocks)
+        block = soft_row_block(model, phase, families, theta, free, psi_ms, ref, depth)
+        rows_per_step = block[0].shape[1]
+        soft = ca.Function(f"{name}_soft_rows", [*blocks_t, free, ref, psi_ms, depth], block)
+
+    rinv = ca.SX.sym("rinv", n_z, n_z)
+    row = ca.SX.sym("a", n_z)
+    ldp_row = ca.Function(f"{name}_ldp_row", [row, rinv], [ca.densify(ca.triu(rinv).T @ row)])
+
+    thrust_bounds = None
+    n_thrust = 0
+    constant_outputs = [ca.densify(ca.DM(model.output_matrix).T)]
+    if phase.constraints.thrust:
+        u_end = ca.SX.sym("u_end", m)
+        held = prediction.thrust(problem.allocation_pinv, prediction.plan(u_end, ca.SX(m, moves)))
+        low, high = prediction.thrust_bounds(problem.thrust_lower_N, problem.thrust_upper_N, moves)
+        thrust_bounds = ca.Function(
+            f"{name}_thrust_bounds",
+            [u_end],
+            [ca.densify(ca.DM(low) - held), ca.densify(ca.DM(high) - held)],
+        )
+        rows = _thrust_rows(model, phase, problem)
+        n_thrust = rows.shape[1]
+        constant_outputs.append(ca.densify(rows))
+    hess_diag = ca.vertcat(
+        ca.DM(2 * problem.weights.move_diagonal(moves)), 2 * phase.slack_weight * ca.DM.ones(n_soft)
+    )
+    constant_outputs += [
+        ca.densify(hess_diag),
+        ca.densify(phase.slack_linear_weight * ca.DM.ones(n_soft)),
+    ]
+    constants = ca.Function(f"{name}_constants", [], constant_outputs)
+
+    steps = constrained_steps(phase)
+    assert steps == list(range(phase.horizon - 1, -1, -phase.constraint_stride))[::-1]
+    return CompactKernels(
+        prologue=prologue,
+        output_row=output_row,
+        free_response=free_response,
+        cost=cost,
+        soft_rows=soft,
+        ldp_row=ldp_row,
+        thrust_bounds=thrust_bounds,
+        constants=constants,
+        n=n,
+        m=m,
+        p=p,
+        moves=moves,
+        horizon=phase.horizon,
+        stride=phase.constraint_stride,
+        rows_per_step=rows_per_step,
+        n_thrust=n_thrust,
+        n_soft=n_soft,
+        foh=foh,
+    )
