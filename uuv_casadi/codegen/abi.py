@@ -2,8 +2,8 @@
 
 Python packs and unpacks by the names here, and the C side indexes by the #defines
 rendered from the same statement, so neither side types an index: the step's inputs and
-outputs (`formulation.signature`), the QP glue's sub-function orders
-(`formulation.condensing`), the C runtime's public structs (`runtime_structs`: the
+outputs (`formulation.signature`), the compact post's inputs (`formulation.compact`),
+the C runtime's public structs (`runtime_structs`: the
 measurement, reference and command of `uuv_controller.h`, whose declarations are rendered
 into the generated ``uuv_controller_types.h`` with its status flags and hold codes), and
 the SIL frames that `uuv_sil` and `controller.sil` exchange (their fields are the structs'
@@ -19,7 +19,7 @@ from enum import Enum, IntFlag
 import numpy as np
 
 from uuv_casadi.discretisation.hold import Hold
-from uuv_casadi.formulation.condensing import POST_EXTRA_INPUTS, QP_OUTPUTS
+from uuv_casadi.formulation.compact import POST_INPUTS
 from uuv_casadi.formulation.signature import STEP_INPUTS, STEP_OUTPUTS
 from uuv_casadi.model.layout import ControlLayout
 
@@ -63,9 +63,8 @@ class Order:
 #: The step Function's inputs and outputs (`StepInputs`, `StepOutputs`).
 STEP_IN = Order("UUV_STEP_IN", STEP_INPUTS)
 STEP_OUT = Order("UUV_STEP_OUT", STEP_OUTPUTS)
-#: The condensed QP's glue: qp_data's outputs, and post's inputs after the step's own.
-QP_DATA_OUT = Order("QP_DATA_OUT", QP_OUTPUTS)
-POST_EXTRA_IN = Order("POST_EXTRA_IN", POST_EXTRA_INPUTS)
+#: The compact step's glue: post's inputs after the step's own (`compact.POST_INPUTS`).
+POST_EXTRA_IN = Order("POST_EXTRA_IN", POST_INPUTS)
 
 
 class CType(str, Enum):

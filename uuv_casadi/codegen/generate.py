@@ -145,10 +145,9 @@ def _qp_data_regions(parts: QpParts) -> list[tuple[str, int]]:
     and the kernels' own work."""
     k = parts.kernels
     n, m, p, moves, n_z = k.n, k.m, k.p, k.moves, parts.n_z
-    nnz_a, nnz_b0, nnz_b1 = k.nnz_discrete()
-    work = max(int(f.sz_w()) for f in k.functions)
+    work = max(int(f.sz_w()) for f in k.functions if f is not k.post)
     return [
-        ("QD_A", nnz_a), ("QD_B0", nnz_b0), ("QD_B1", nnz_b1), ("QD_DRIVE", n),
+        ("QD_DRIVE", n),
         ("QD_G", 2 * n * p), ("QD_Q0", 2 * m * p), ("QD_Q1", 2 * m * p if k.foh else 0),
         ("QD_XF", 2 * n), ("QD_FREE", p), ("QD_RING", moves * m * p),
         ("QD_HSUM", (moves + 1) * m * m * moves), ("QD_GRAD", 2 * m * moves),
@@ -161,9 +160,11 @@ def step_layout(parts: QpParts, n_states: int) -> StepLayout:
     """The DAQP step's memory map (see `StepLayout`)."""
     n, rows = parts.n_z, parts.n_rows
     con = n + rows
+    nnz_a, nnz_b0, nnz_b1 = parts.kernels.nnz_discrete()
     persistent = [
         ("M", n * rows), ("F", n), ("LOWER", con), ("UPPER", con), ("SKIP", 1),
-        ("RINV", n * n), ("OFFSET", n_states), ("Y", n),
+        ("RINV", n * n), ("OFFSET", n_states), ("Y", n), ("Z", n), ("A", nnz_a),
+        ("B0", nnz_b0), ("B1", nnz_b1),
     ]  # fmt: skip
     daqp = [
         ("DUPPER", con), ("DLOWER", con), ("SCALING", con), ("V", n), ("LAM", n + 1),
@@ -175,9 +176,8 @@ def step_layout(parts: QpParts, n_states: int) -> StepLayout:
     qp_regions, qp_end = _regions(w_scratch, _qp_data_regions(parts))
     doubles += daqp_regions + qp_regions
     daqp_doubles = daqp_end - w_scratch
-    functions = [parts.post, *parts.kernels.functions]
-    sub = WorkSizes.largest(WorkSizes.of(f) for f in functions)
-    scratch = max(daqp_doubles, qp_end - w_scratch, int(parts.post.sz_w()))
+    sub = WorkSizes.largest(WorkSizes.of(f) for f in parts.kernels.functions)
+    scratch = max(daqp_doubles, qp_end - w_scratch, int(parts.kernels.post.sz_w()))
     ints = 2 * con + n + 1
     iw_scratch = (ints + 1) // 2
     return StepLayout(
@@ -214,9 +214,8 @@ def status_defines() -> str:
 def _glue_pointers() -> dict[str, str]:
     """The DAQP glue's C lines pointing post's extra inputs at their regions of w
     (`step_layout` names each region after its glue name), by `abi` order."""
-    region = {"m_t": "M"}
     args = [
-        f"    sub_arg[N_IN + {i}] = w + W_{region.get(name, name.upper())};"
+        f"    sub_arg[N_IN + {i}] = w + W_{name.upper()};"
         for i, name in enumerate(POST_EXTRA_IN.names)
     ]
     return {"post_extra_args": "\n".join(args)}
@@ -256,8 +255,7 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
     if uses_daqp_glue(solver):
         parts = solver.problem.qp_parts
         layout = step_layout(parts, solver.problem.n_states)
-        functions = [*parts.kernels.functions, parts.post]
-        sources = [generate_c(f"{symbol}_parts.c", functions, folder)]
+        sources = [generate_c(f"{symbol}_parts.c", parts.kernels.functions, folder)]
         qp_data = render("qp_data.c.in", {**values, **_qp_data_values(parts)})
         solve = render("step_daqp.c.in", {
             **values, "n_z": parts.n_z, "n_con": parts.n_z + parts.n_rows,

@@ -14,7 +14,8 @@ in-process one to the last bit:
 - `soft_rows`: a constrained step's rows of A and their upper bounds;
 - `ldp_row`: one row of M = A R^-1 (called once per row);
 - `thrust_bounds`: the thrust rows' bounds less the held thrust; `constants`: the initial G
-  (= C), the thrust rows of A, the Hessian's constant diagonal and f's slack part.
+  (= C), the thrust rows of A, the Hessian's constant diagonal and f's slack part;
+- `post`: `condensing.post_graph` on z = R^-1 y and the prologue's (A, B0, B1).
 
 Blocks of R are passed transposed (m x p: row i of R_j is contiguous), so `output_row`
 writes R_j's row i where `cost` and `soft_rows` read it. The C between them holds the
@@ -32,10 +33,16 @@ from uuv_casadi.formulation import prediction
 from uuv_casadi.formulation.condensing import (
     _thrust_rows,
     constrained_steps,
+    post_graph,
     prologue_function,
     soft_row_block,
 )
 from uuv_casadi.formulation.phase import PhaseSpec
+from uuv_casadi.formulation.signature import STEP_OUTPUTS
+
+#: The compact post's inputs after the step's own: the QP's solution z = R^-1 y, the skip
+#: flag, the output d and the prologue's (A, B0, B1), which post would otherwise recompute.
+POST_INPUTS = ("z", "skip", "offset", "a", "b0", "b1")
 
 
 @dataclass(frozen=True)
@@ -53,6 +60,7 @@ class CompactKernels:
     ldp_row: ca.Function
     thrust_bounds: ca.Function | None
     constants: ca.Function
+    post: ca.Function
     n: int
     m: int
     p: int
@@ -67,7 +75,7 @@ class CompactKernels:
     @property
     def functions(self) -> list[ca.Function]:
         fs = [self.prologue, self.output_row, self.free_response, self.cost, self.soft_rows]
-        fs += [self.ldp_row, self.thrust_bounds, self.constants]
+        fs += [self.ldp_row, self.thrust_bounds, self.constants, self.post]
         return [f for f in fs if f is not None]
 
     @property
@@ -79,8 +87,9 @@ class CompactKernels:
         return tuple(int(self.prologue.nnz_out(i)) for i in range(3))
 
 
-def build_compact_kernels(name: str, model, phase: PhaseSpec, problem) -> CompactKernels:
-    """The kernels of phase `name` (module docstring), named ``<name>_<kernel>``."""
+def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> CompactKernels:
+    """The kernels of phase `name` (module docstring), named ``<name>_<kernel>``; `inp`: the
+    step's MX symbols (`StepInputs`)."""
     n, m, p, moves = model.n_states, model.n_inputs, model.n_outputs, phase.moves
     families = problem.soft_families
     n_du, n_soft = m * moves, len(families)
@@ -164,6 +173,17 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem) -> Compac
     ]
     constants = ca.Function(f"{name}_constants", [], constant_outputs)
 
+    z, skip = ca.MX.sym("z", n_z), ca.MX.sym("skip")
+    offset = ca.MX.sym("offset", n)
+    discrete = [ca.MX.sym(k, sp) for k, sp in zip(("A", "B0", "B1"), sparsity, strict=True)]
+    post = ca.Function(
+        f"{name}_post",
+        [*inp.values(), z, skip, offset, *discrete],
+        post_graph(model, phase, problem, inp, z, skip, offset, discrete).values(),
+        [*inp.as_dict(), *POST_INPUTS],
+        list(STEP_OUTPUTS),
+    )
+
     steps = constrained_steps(phase)
     assert steps == list(range(phase.horizon - 1, -1, -phase.constraint_stride))[::-1]
     return CompactKernels(
@@ -175,6 +195,7 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem) -> Compac
         ldp_row=ldp_row,
         thrust_bounds=thrust_bounds,
         constants=constants,
+        post=post,
         n=n,
         m=m,
         p=p,

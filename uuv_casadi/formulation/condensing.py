@@ -362,23 +362,35 @@ def _step_kernel(model, sparsity) -> ca.Function:
 
 
 def _post_function(name, model, phase, problem, inp, n_z: int, horizon: int) -> ca.Function:
-    """(step inputs, y, skip, rinv, offset) -> step outputs, z = rinv y. The prediction is
-    recomputed by the one-step recursion (`prediction.rollout`), not from the condensed
-    matrices, so the residual (the largest violation of the returned point) also checks
-    the condensing."""
-    m, moves = model.n_inputs, phase.moves
+    """(step inputs, y, skip, rinv, offset) -> step outputs, z = rinv y (`post_graph`)."""
+    y_ldp, rinv = ca.MX.sym("y", n_z), ca.MX.sym("rinv", n_z, n_z)
+    skip, offset = ca.MX.sym("skip"), ca.MX.sym("offset", model.n_states)
+    z = ca.project(rinv, ca.Sparsity.upper(n_z)) @ y_ldp
+    disc = discrete_model(model, phase)
+    outputs = post_graph(model, phase, problem, inp, z, skip, offset, disc(inp.x, inp.current))
+    return ca.Function(
+        f"{name}_post",
+        [*inp.values(), y_ldp, skip, rinv, offset],
+        outputs.values(),
+        [*inp.as_dict(), *POST_EXTRA_INPUTS],
+        list(STEP_OUTPUTS),
+    )
+
+
+def post_graph(model, phase, problem, inp, z, skip, offset, discrete) -> StepOutputs:
+    """The step's outputs from the QP's solution z = (vec dU, slack), the skip flag, the
+    output d (`offset`) and the discrete model (A, B0, B1) at the step's inputs `inp`. The
+    prediction is recomputed by the one-step recursion (`prediction.rollout`), not from the
+    condensed matrices, so the residual (the largest violation of the returned point) also
+    checks the condensing."""
+    m, moves, horizon = model.n_inputs, phase.moves, phase.horizon
     n_du = m * moves
     families = problem.soft_families
-    y_ldp, skip = ca.MX.sym("y", n_z), ca.MX.sym("skip")
-    rinv = ca.MX.sym("rinv", n_z, n_z)
-    offset = ca.MX.sym("offset", model.n_states)
-    z = ca.project(rinv, ca.Sparsity.upper(n_z)) @ y_ldp
     du = ca.reshape(z[:n_du], m, moves)
     slack = z[n_du:]
 
-    disc = discrete_model(model, phase)
-    a, b0, b1 = disc(inp.x, inp.current)
-    kernel = _step_kernel(model, tuple(disc.sparsity_out(i) for i in range(3)))
+    a, b0, b1 = discrete
+    kernel = _step_kernel(model, tuple(v.sparsity() for v in discrete))
     y_pred = prediction.rollout(
         lambda x, u0, u1: tuple(kernel(x, u0, u1, a, b0, b1, offset)),
         inp.x,
@@ -405,14 +417,7 @@ def _post_function(name, model, phase, problem, inp, n_z: int, horizon: int) -> 
     residual = ca.fmax(ca.mmax(ca.vertcat(*rows, ca.DM(-1.0))), 0)
     residual = ca.if_else(skip, ca.inf, residual)
     residual = inf_unless_finite(residual, inp, [z, offset])  # y_pred: from these
-    outputs = StepOutputs(du, y_pred, slack, residual, offset)
-    return ca.Function(
-        f"{name}_post",
-        [*inp.values(), y_ldp, skip, rinv, offset],
-        outputs.values(),
-        [*inp.as_dict(), *POST_EXTRA_INPUTS],
-        list(STEP_OUTPUTS),
-    )
+    return StepOutputs(du, y_pred, slack, residual, offset)
 
 
 def inf_unless_finite(residual: ca.MX, inp, outputs: list) -> ca.MX:

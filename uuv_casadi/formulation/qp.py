@@ -197,7 +197,9 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem):
     behind the ill-posed-data switch, and post, composed into one MX Function."""
     inp = StepInputs(**{k: ca.MX.sym(k, *s) for k, s in _input_shapes(model, phase).items()})
     parts = build_qp_parts(name, model, phase, problem, inp)
-    parts = dataclasses.replace(parts, kernels=build_compact_kernels(name, model, phase, problem))
+    parts = dataclasses.replace(
+        parts, kernels=build_compact_kernels(name, model, phase, problem, inp)
+    )
     data = dict(zip(QP_OUTPUTS, parts.qp_data(*inp.values()), strict=True))
     n_z, n_rows = parts.n_z, parts.n_rows
     qp = ca.conic(
