@@ -10,7 +10,8 @@ in-process one to the last bit:
 - `output_row`: one output row of the carried (G, Q, Q') times the phase's (A, B0, B1) and
   the row's R_j (called p times a step: row i of G A only needs row i of G);
 - `free_response`: x_free <- A x_free + drive and its outputs C x_free;
-- `cost`: the Hessian's and gradient's sums F_d += R_j' W R_{j-d}, grad_k += R_{j-k}' W e_j;
+- `same_lag`, `lag`, `gradient`: the Hessian's and gradient's sums F_0 += R_j' W R_j,
+  F_d += R_j' W R_{j-d} (called for d = 1..Nc-1), grad_k += R_{j-k}' W e_j (k = 0..Nc-1);
 - `soft_rows`: a constrained step's rows of A and their upper bounds;
 - `ldp_row`: one row of M = A R^-1 (called once per row);
 - `thrust_bounds`: the thrust rows' bounds less the held thrust; `constants`: the initial G
@@ -55,7 +56,9 @@ class CompactKernels:
     prologue: ca.Function
     output_row: ca.Function
     free_response: ca.Function
-    cost: ca.Function
+    same_lag: ca.Function
+    lag: ca.Function
+    gradient: ca.Function
     soft_rows: ca.Function | None
     ldp_row: ca.Function
     thrust_bounds: ca.Function | None
@@ -74,7 +77,8 @@ class CompactKernels:
 
     @property
     def functions(self) -> list[ca.Function]:
-        fs = [self.prologue, self.output_row, self.free_response, self.cost, self.soft_rows]
+        fs = [self.prologue, self.output_row, self.free_response, self.same_lag, self.lag]
+        fs += [self.gradient, self.soft_rows]
         fs += [self.ldp_row, self.thrust_bounds, self.constants, self.post]
         return [f for f in fs if f is not None]
 
@@ -120,19 +124,23 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
     blocks_t = [ca.SX.sym(f"r{k}", m, p) for k in range(moves)]
     blocks = [b.T for b in blocks_t]
     free, ref = ca.SX.sym("free", p), ca.SX.sym("ref", p)
-    hsum, grad = ca.SX.sym("hsum", m, m * moves), ca.SX.sym("grad", m, moves)
+    block_sum, grad = ca.SX.sym("f_d", m, m), ca.SX.sym("grad_k", m)
     w = ca.diag(ca.DM(problem.weights.outputs))
     weighted = w @ blocks[0]
-    same_lag = ca.tril2symm(ca.tril(weighted.T @ blocks[0]))
-    lags = [same_lag] + [weighted.T @ blocks[d] for d in range(1, moves)]
-    err = w @ (free - ref)
-    cost = ca.Function(
-        f"{name}_cost",
-        [*blocks_t, free, ref, hsum, grad],
-        [
-            ca.densify(hsum + ca.horzcat(*lags)),
-            ca.densify(grad + ca.horzcat(*[blocks[k].T @ err for k in range(moves)])),
-        ],
+    same_lag = ca.Function(
+        f"{name}_same_lag",
+        [blocks_t[0], block_sum],
+        [ca.densify(block_sum + ca.tril2symm(ca.tril(weighted.T @ blocks[0])))],
+    )
+    lag = ca.Function(
+        f"{name}_lag",
+        [blocks_t[0], blocks_t[1], block_sum],
+        [ca.densify(block_sum + weighted.T @ blocks[1])],
+    )
+    gradient = ca.Function(
+        f"{name}_gradient",
+        [blocks_t[0], free, ref, grad],
+        [ca.densify(grad + blocks[0].T @ (w @ (free - ref)))],
     )
 
     psi_ms = ca.SX.sym("psi_ms")
@@ -190,7 +198,9 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
         prologue=prologue,
         output_row=output_row,
         free_response=free_response,
-        cost=cost,
+        same_lag=same_lag,
+        lag=lag,
+        gradient=gradient,
         soft_rows=soft,
         ldp_row=ldp_row,
         thrust_bounds=thrust_bounds,
