@@ -14,7 +14,7 @@ and the build's horizon and slack count.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum, IntFlag
+from enum import Enum, IntEnum, IntFlag
 
 import numpy as np
 
@@ -65,6 +65,24 @@ STEP_IN = Order("UUV_STEP_IN", STEP_INPUTS)
 STEP_OUT = Order("UUV_STEP_OUT", STEP_OUTPUTS)
 #: The compact step's glue: post's inputs after the step's own (`compact.POST_INPUTS`).
 POST_EXTRA_IN = Order("POST_EXTRA_IN", POST_INPUTS)
+#: The first entries of a DAQP step's iw, kept by the caller between the steps of a phase:
+#: `warm` marks a working set the last solve left in iw (the phase's own tag, else
+#: anything: zero it to start cold), `iterations` counts DAQP's iterations of the last
+#: step, `start` says how it started (`WarmStart`).
+STEP_IW = Order("UUV_STEP_IW", ("warm", "iterations", "start"))
+
+
+class WarmStart(IntEnum):
+    """How the last step's QP started (iw[UUV_STEP_IW_START])."""
+
+    SKIPPED = 0  # no QP solved: ill-posed data or a failed setup
+    COLD = 1  # from the equality constraints alone
+    WARM = 2  # from the previous step's working set
+    FALLBACK = 3  # the warm start failed or reached its bound: solved cold
+
+    @classmethod
+    def c_defines(cls) -> str:
+        return "\n".join(f"#define UUV_STEP_START_{k.name} {k.value}" for k in cls)
 
 
 class CType(str, Enum):

@@ -123,6 +123,7 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
         ),
         "input_limit": f"{INPUT_LIMIT:g}",
         "residual_tolerance": f"{RESIDUAL_TOLERANCE:g}",
+        "warm_start": int(uses_daqp_glue(solver)),
     }
     for template, target in (
         ("Makefile.in", "Makefile"),

@@ -13,6 +13,7 @@ Function generated whole as ``<symbol>_solve`` (CasADi generates qrqp itself,
 from __future__ import annotations
 
 import string
+import zlib
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +21,7 @@ from pathlib import Path
 import casadi as ca
 
 from uuv_casadi import data_folder
-from uuv_casadi.codegen.abi import POST_EXTRA_IN, STEP_IN, STEP_OUT
+from uuv_casadi.codegen.abi import POST_EXTRA_IN, STEP_IN, STEP_IW, STEP_OUT, WarmStart
 from uuv_casadi.formulation.condensing import QP_DATA_LIMIT, QpParts
 from uuv_casadi.formulation.phase import QpSolver
 from uuv_casadi.formulation.signature import (
@@ -123,7 +124,7 @@ class StepLayout:
         lines = [f"#define W_{name} {offset}" for name, offset, _ in self.doubles]
         lines += [
             f"#define W_SCRATCH {self.w_scratch}",
-            "#define IW_INTS 0",
+            f"#define IW_INTS {len(STEP_IW.names)}",
             f"#define IW_SCRATCH {self.iw_scratch}",
         ]
         return "\n".join(lines)
@@ -179,7 +180,7 @@ def step_layout(parts: QpParts, n_states: int) -> StepLayout:
     sub = WorkSizes.largest(WorkSizes.of(f) for f in parts.kernels.functions)
     scratch = max(daqp_doubles, qp_end - w_scratch, int(parts.kernels.post.sz_w()))
     ints = 2 * con + n + 1
-    iw_scratch = (ints + 1) // 2
+    iw_scratch = len(STEP_IW.names) + (ints + 1) // 2
     return StepLayout(
         doubles=tuple(doubles),
         sizes=WorkSizes(
@@ -221,6 +222,19 @@ def _glue_pointers() -> dict[str, str]:
     return {"post_extra_args": "\n".join(args)}
 
 
+def warm_tag(symbol: str, parts: QpParts) -> int:
+    """The phase's mark on a working set it leaves in iw (`STEP_IW`): non-zero, and another
+    phase's (another symbol or size) reads it as "cold"."""
+    return zlib.crc32(f"{symbol}:{parts.n_z}:{parts.n_rows}".encode()) & 0x3FFFFFFF | 1
+
+
+def warm_iteration_limit(parts: QpParts) -> int:
+    """DAQP iterations a warm start may take before the step solves cold instead: twice the
+    variables (each iteration adds or removes one constraint, and a working set holds at
+    most n_z)."""
+    return 2 * parts.n_z
+
+
 def _qp_data_values(parts: QpParts) -> dict[str, object]:
     """``qp_data.c.in``'s sizes (`CompactKernels`)."""
     k = parts.kernels
@@ -247,7 +261,9 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
         "n_out_minus_1": len(STEP_OUTPUTS) - 1,
         "in_nnz": ", ".join(str(fn.nnz_in(i)) for i in range(fn.n_in())),
         "out_nnz": ", ".join(str(fn.nnz_out(i)) for i in range(fn.n_out())),
-        "step_order": f"{STEP_IN.c_defines()}\n{STEP_OUT.c_defines()}",
+        "step_order": "\n".join(
+            (STEP_IN.c_defines(), STEP_OUT.c_defines(), STEP_IW.c_defines(), WarmStart.c_defines())
+        ),
         "statuses": status_defines(),
         "input_limit": repr(float(INPUT_LIMIT)),
         **work_size_values(step_work_sizes(solver)),
@@ -260,6 +276,7 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
         solve = render("step_daqp.c.in", {
             **values, "n_z": parts.n_z, "n_con": parts.n_z + parts.n_rows,
             "layout": layout.c_defines(), "qp_data": qp_data, **_glue_pointers(),
+            "warm_tag": warm_tag(symbol, parts), "warm_iter_limit": warm_iteration_limit(parts),
         })  # fmt: skip
         ends = {"inputs_from": f"{symbol}_post", "outputs_from": f"{symbol}_post"}
     else:
