@@ -24,8 +24,16 @@ class BufferedCall:
         )
         if not dense:
             raise ValueError(f"{function.name()}: a buffered call needs dense inputs and outputs")
-        self.function = function
+        self._allocate(function)
         self._buffer, self._trigger = function.buffer()
+        for i, name in enumerate(function.name_in()):
+            self._buffer.set_arg(i, memoryview(self._in[name]))
+        for i, name in enumerate(function.name_out()):
+            self._buffer.set_res(i, memoryview(self._out[name]))
+
+    def _allocate(self, function: ca.Function) -> None:
+        """The numpy buffers of `function`'s inputs (one array, `inputs`) and outputs."""
+        self.function = function
         sizes = [function.nnz_in(i) for i in range(function.n_in())]
         self.inputs = np.zeros(sum(sizes))
         ends = np.cumsum(sizes)
@@ -43,10 +51,6 @@ class BufferedCall:
                 views[()] = flat
             self._views[name] = views
         self._out = {n: np.zeros(function.nnz_out(n)) for n in function.name_out()}
-        for i, name in enumerate(function.name_in()):
-            self._buffer.set_arg(i, memoryview(self._in[name]))
-        for i, name in enumerate(function.name_out()):
-            self._buffer.set_res(i, memoryview(self._out[name]))
 
     def __call__(self, **inputs: Any) -> dict[str, np.ndarray]:
         self.load(**inputs)
@@ -61,6 +65,12 @@ class BufferedCall:
                 view[...] = value
             else:
                 self._in[name][:] = np.ravel(value, order="F")
+
+    #: The QP iterations of the last run, where the Function reports them (`codegen.loaded`).
+    iterations: int | None = None
+
+    def reset(self) -> None:
+        """Forget what one run leaves for the next: nothing, for a CasADi Function."""
 
     def run(self) -> dict[str, np.ndarray]:
         """Evaluate on the loaded inputs; the outputs by name (overwritten by the next)."""

@@ -6,12 +6,14 @@ and the compiler's name ($CC or cc): any change to any of them gives a new folde
 cached library can never be out of date with the code (generating the C takes ~25 ms;
 compiling, seconds). The compiled Function keeps the in-process one's signature
 (`casadi.external`), so the controller and the benchmark do not know where their step
-runs. `cache_entry` and `install_cache_entry` move an entry to a process that does not
-share this file system (a campaign's Dask workers).
+runs; they call it through `codegen.loaded` (work arrays of their own, so the DAQP step
+starts from the last working set). `cache_entry` and `install_cache_entry` move an entry
+to a process that does not share this file system (a campaign's Dask workers).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shutil
@@ -39,7 +41,8 @@ from uuv_casadi.codegen.entries import (
     verified_files,
     write_manifest,
 )
-from uuv_casadi.codegen.generate import generate_c, write_step_sources
+from uuv_casadi.codegen.generate import generate_c, uses_daqp_glue, write_step_sources
+from uuv_casadi.codegen.loaded import LoadedCall
 from uuv_casadi.formulation.phase import QpSolver
 from uuv_casadi.formulation.signature import check_signature
 from uuv_casadi.formulation.solvers import Execution, PhaseSolver
@@ -64,7 +67,8 @@ def compiled_solver(solver: PhaseSolver, root: Path | None = None) -> PhaseSolve
     )
     function = _load(solver.symbol, library)
     check_signature(function)
-    return solver.running(Execution.C, function, library)
+    buffered = functools.partial(LoadedCall, library=library, warm_start=uses_daqp_glue(solver))
+    return solver.running(Execution.C, function, library, buffered)
 
 
 def compiled_function(function: ca.Function, root: Path | None = None) -> tuple[ca.Function, Path]:

@@ -157,10 +157,10 @@ class StepCaller:
     and output shapes as `call_step`; raises RuntimeError if the Function reports a
     failure."""
 
-    def __init__(self, function: ca.Function) -> None:
+    def __init__(self, function: ca.Function, call: BufferedCall | None = None) -> None:
         check_signature(function)
         self.function = function
-        self._call = BufferedCall(function)
+        self._call = BufferedCall(function) if call is None else call
         self._shapes = [function.size_out(i) for i in range(function.n_out())]
 
     def __call__(
@@ -175,3 +175,15 @@ class StepCaller:
         out = self._call.run()
         pairs = zip(STEP_OUTPUTS, self._shapes, strict=True)
         return StepOutputs(*(out[n].reshape(shape, order="F").copy() for n, shape in pairs))
+
+    @property
+    def iterations(self) -> int | None:
+        """The QP solver's iterations in the last call, if the step reports them (the
+        compiled DAQP step does: `codegen.loaded`)."""
+        return self._call.iterations
+
+    def reset(self) -> None:
+        """Forget what the last calls leave for the next one (the compiled DAQP step's
+        working set): the next call starts cold. A controller calls it when it starts, on a
+        phase swap and after a failed step."""
+        self._call.reset()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
@@ -11,6 +12,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from uuv_casadi.buffered import BufferedCall
 from uuv_casadi.formulation.phase import MpcConfig, Phase, PhaseSpec
 from uuv_casadi.formulation.qp import Formulation, StepProblem, build_step_function
 from uuv_casadi.formulation.signature import INPUT_LIMIT as INPUT_LIMIT
@@ -43,6 +45,9 @@ class PhaseSolver:
     formulation: Formulation
     execution: Execution = Execution.CASADI
     library: Path | None = None  # the compiled shared object it was loaded from (C only)
+    #: How `caller` runs `function` (None: CasADi's FunctionBuffer; a compiled DAQP step:
+    #: `codegen.loaded.LoadedCall`, which keeps the working set between calls).
+    buffered: Callable[[ca.Function], BufferedCall] | None = None
 
     def __post_init__(self) -> None:
         check_signature(self.function)
@@ -50,7 +55,9 @@ class PhaseSolver:
     @functools.cached_property
     def caller(self) -> StepCaller:
         """The fast call of `function` (preallocated buffers; see `StepCaller`)."""
-        return StepCaller(self.function)
+        return StepCaller(
+            self.function, None if self.buffered is None else self.buffered(self.function)
+        )
 
     @property
     def symbol(self) -> str:
@@ -62,14 +69,16 @@ class PhaseSolver:
         execution: Execution,
         function: ca.Function | None = None,
         library: Path | None = None,
+        buffered: Callable[[ca.Function], BufferedCall] | None = None,
     ) -> PhaseSolver:
         """The same solver marked as running on `execution` (with its loaded `function`,
-        from `library`)."""
+        from `library`, called through `buffered`)."""
         return dataclasses.replace(
             self,
             execution=execution,
             function=self.function if function is None else function,
             library=library,
+            buffered=buffered,
         )
 
 

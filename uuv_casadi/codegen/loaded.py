@@ -1,0 +1,70 @@
+"""A compiled step called directly through ctypes, on work arrays this process owns.
+
+`casadi.external` hands the step fresh work arrays on every call, so the DAQP step could not
+keep its working set from one step to the next. `LoadedCall` owns them (numpy arrays, like
+`BufferedCall`'s inputs and outputs), so the step starts each QP from the last one's
+working set (`abi.STEP_IW`); `reset` zeroes the tag that allows it, and `iterations` reads
+DAQP's iteration count of the last call from iw. The numbers are those of the same C
+through `casadi.external` started cold (the warm and the cold solution agree to the
+solver's tolerance: tests/test_compact_step.py).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from uuv_casadi.buffered import BufferedCall
+from uuv_casadi.codegen.abi import STEP_IW
+from uuv_casadi.codegen.compiler import CodegenError
+
+_WARM = STEP_IW.index("warm")
+_ITERATIONS = STEP_IW.index("iterations")
+
+
+class LoadedCall(BufferedCall):
+    """`function` (the step as loaded by `casadi.external`, for its signature) run from
+    `library` by its C symbol; `warm_start`: the step keeps DAQP's working set in iw."""
+
+    def __init__(self, function: ca.Function, library: Path, warm_start: bool) -> None:
+        self._allocate(function)
+        symbol = function.name()
+        try:
+            lib = ctypes.CDLL(str(library))
+            step, work = getattr(lib, symbol), getattr(lib, f"{symbol}_work")
+        except (OSError, AttributeError) as exc:
+            raise CodegenError(f"cannot load {symbol} from {library} ({exc})") from None
+        sizes = [ctypes.c_longlong() for _ in range(4)]
+        work.restype = ctypes.c_int
+        if work(*(ctypes.byref(s) for s in sizes)) != 0:
+            raise CodegenError(f"{symbol}_work in {library} failed")
+        sz_arg, sz_res, sz_iw, sz_w = (max(1, s.value) for s in sizes)
+        self._iw = np.zeros(sz_iw, dtype=np.int64)  # casadi_int: long long
+        self._w = np.zeros(sz_w)
+        self._arg = (ctypes.c_void_p * sz_arg)(*(v.ctypes.data for v in self._in.values()))
+        self._res = (ctypes.c_void_p * sz_res)(*(v.ctypes.data for v in self._out.values()))
+        step.restype = ctypes.c_int
+        step.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int]
+        self._step = step
+        self._pointers = (self._arg, self._res, self._iw.ctypes.data, self._w.ctypes.data, 0)
+        self._library = lib  # keeps the shared object mapped
+        self._warm_start = warm_start
+
+    @property
+    def iterations(self) -> int | None:
+        """DAQP's iterations in the last call (None for a step that does not report them)."""
+        return int(self._iw[_ITERATIONS]) if self._warm_start else None
+
+    def reset(self) -> None:
+        """Start the next call cold (zero the working set's tag)."""
+        if self._warm_start:
+            self._iw[_WARM] = 0
+
+    def run(self) -> dict[str, np.ndarray]:
+        status = self._step(*self._pointers)
+        if status != 0:
+            raise RuntimeError(f"{self.function.name()} failed (status {status})")
+        return self._out
