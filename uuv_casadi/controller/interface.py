@@ -10,6 +10,7 @@ controller's life (a process, for the C runtime in the loop).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
@@ -117,7 +118,8 @@ class Command:
     tau_*: the commanded generalised forces (`ControlLayout.input_names`; N, N m); ok: the
     solve succeeded (else the command is a fallback); residual: its constraint violation;
     slack: per soft family; y_pred: the predicted outputs (rows x Np, NaN on failure);
-    inputs: the step Function's inputs of this step (MPCs only).
+    inputs: the step Function's inputs of this step (MPCs only); qp_iterations: the QP
+    solver's iterations, where the step reports them (the compiled DAQP step), else NaN.
     """
 
     tau_start: np.ndarray
@@ -131,6 +133,7 @@ class Command:
     solve_ms: float
     y_pred: np.ndarray
     inputs: StepInputs | None = field(repr=False, default=None)
+    qp_iterations: float = math.nan
 
 
 class InProcess:

@@ -91,6 +91,8 @@ class MpcController(InProcess):
         self.control = control
         n_inputs = self.n_inputs = control.n_inputs
         self.solvers = solvers
+        for solver in solvers.values():
+            solver.caller.reset()  # nothing carried over from another controller's run
         self.with_lag = lag is not None
         self.lags = phase_lags(lag, solvers)  # the C configuration's too
         self.thrust_limits = ThrustLimits.of(solvers)
@@ -207,6 +209,7 @@ class MpcController(InProcess):
         except RuntimeError:
             pass
         solve_ms = (time.perf_counter() - started) * 1e3
+        iterations = self.solver.caller.iterations
         du, y_pred, slack, residual, d = out.values()
         residual = float(residual.flat[0]) if residual.size else float("nan")
         ok = bool(
@@ -220,6 +223,7 @@ class MpcController(InProcess):
         else:
             self._failures += 1
             self._consecutive_failures += 1
+            self.solver.caller.reset()  # no working set to start the next QP from
             move = self._fallback_move()
             y_pred = np.full((self.control.n_outputs, spec.horizon), np.nan)
         u_new = self._u_end + move
@@ -237,6 +241,7 @@ class MpcController(InProcess):
             tau_start=tau_start, tau_end=u_new.copy(), dt=spec.dt, hold=spec.hold,
             phase=self.phase, ok=ok, residual=residual, slack=slack.ravel(), solve_ms=solve_ms,
             y_pred=y_pred, inputs=inputs,
+            qp_iterations=math.nan if iterations is None else float(iterations),
         )  # fmt: skip
 
     def _warm_start(self, moves: int) -> np.ndarray:
@@ -283,6 +288,7 @@ class MpcController(InProcess):
             self._plan_age = 0
         self.phase = name
         self._pending_swap = None
+        self.solver.caller.reset()  # the new phase's QP starts cold
         if self._d is not None:  # a per-step residual: rescale to the new period
             self._d = self._d * ratio
 

@@ -115,6 +115,16 @@ def _solve_stats(solve_ms: np.ndarray) -> dict[str, float | None]:
     }
 
 
+def _iteration_stats(iterations) -> dict[str, float | None]:
+    """Median and largest QP iterations per solve (None where the controller does not
+    report them: NaN in the column, or no column)."""
+    done = np.asarray([] if iterations is None else iterations, dtype=float)
+    done = done[np.isfinite(done)]
+    if done.size == 0:
+        return {"median": None, "max": None}
+    return {"median": float(np.median(done)), "max": float(done.max())}
+
+
 def compute_metrics(
     ts: Mapping[str, np.ndarray],
     *,
@@ -128,9 +138,9 @@ def compute_metrics(
     """The metrics of one run as plain, JSON-serialisable Python values (None for null).
 
     `ts` holds equal-length columns: t (s), x, y, z (m), psi (rad) of the UUV truth, the
-    same with a ``ref_`` prefix, solve_ms (NaN where no solve happened) and
-    constraint_violation (>= 0). `bands` are the scenario's (``metrics:``; the default is
-    the paper's). Beyond the paper's Table-2 figures, x/z overshoot and z terminal error are
+    same with a ``ref_`` prefix, solve_ms (NaN where no solve happened),
+    constraint_violation (>= 0) and optionally qp_iterations (NaN where not reported).
+    `bands` are the scenario's (``metrics:``; the default is the paper's). Beyond the paper's Table-2 figures, x/z overshoot and z terminal error are
     included.
     """
     missing = [c for c in REQUIRED if c not in ts]
@@ -170,6 +180,7 @@ def compute_metrics(
         "terminal_error_tracked": _tracked_terminal(ts, t, end_s, window, scale, unit),
         "max_constraint_violation": float(violation.max()) if violation.size else 0.0,
         "solve_time_ms": _solve_stats(np.asarray(ts["solve_ms"], dtype=float)),
+        "qp_iterations": _iteration_stats(ts.get("qp_iterations")),
         "wall_time_s": float(wall_time_s),
     }
 

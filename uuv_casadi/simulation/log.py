@@ -33,7 +33,8 @@ _HEAD = (
     "ref_x", "ref_y", "ref_z", "ref_psi", "trk_x", "trk_y", "trk_z", "trk_psi",
 )  # fmt: skip
 _TAIL = (
-    "slack", "solve_ms", "solver_ok", "constraint_violation", "depth_violation_m",
+    "slack", "solve_ms", "qp_iterations", "solver_ok", "constraint_violation",
+    "depth_violation_m",
     "rel_x_m", "rel_y_m", "rel_height_m", "optical_confidence",
 )  # fmt: skip
 
@@ -87,8 +88,8 @@ class TimeseriesLog:
         widths = {
             "t": 1, "phase": 1, "stage": 1, "x": plant.n_states, "nav": NAVIGATION.size,
             "ms": ETA.size, "ms_est": ETA.size, "tau": len(self._inputs), "slack": 1,
-            "solve_ms": 1, "ok": 1, "rod": 3, "confidence": 1, "offset": 1, "hold": 1,
-            "tracked": 4,
+            "solve_ms": 1, "qp_iterations": 1, "ok": 1, "rod": 3, "confidence": 1, "offset": 1,
+            "hold": 1, "tracked": 4,
         }  # fmt: skip
         self._at: dict[str, slice] = {}
         start = 0
@@ -142,6 +143,7 @@ class TimeseriesLog:
         slack = command.slack
         r[at["slack"]] = slack.max() if slack.size else 0.0
         r[at["solve_ms"]] = command.solve_ms
+        r[at["qp_iterations"]] = command.qp_iterations
         r[at["ok"]] = command.ok
         r[at["rod"]] = rod_tip_true
         r[at["confidence"]] = optical_confidence
@@ -196,6 +198,7 @@ class TimeseriesLog:
         block.update({f"T{i + 1}": thrust[:, i] for i in range(thrust.shape[1])})
         block["slack"] = raw[:, at["slack"]][:, 0]
         block["solve_ms"] = raw[:, at["solve_ms"]][:, 0]
+        block["qp_iterations"] = raw[:, at["qp_iterations"]][:, 0]
         block["solver_ok"] = raw[:, at["ok"]][:, 0]
         block["constraint_violation"] = np.maximum(0.0, excess.max(axis=1))
         block["depth_violation_m"] = np.maximum(0.0, x[:, self._z] - limit)
