@@ -22,8 +22,10 @@ import casadi as ca
 
 from uuv_casadi import data_folder
 from uuv_casadi.codegen.abi import POST_EXTRA_IN, STEP_IN, STEP_IW, STEP_OUT, WarmStart
+from uuv_casadi.formulation.compact import CompactKernels
 from uuv_casadi.formulation.condensing import QP_DATA_LIMIT, QpParts
 from uuv_casadi.formulation.phase import QpSolver
+from uuv_casadi.formulation.qp import StepProblem
 from uuv_casadi.formulation.signature import (
     INPUT_LIMIT,
     STATUS_MEANING,
@@ -139,12 +141,12 @@ def _regions(start: int, sizes: list[tuple[str, int]]) -> tuple[list[tuple[str, 
     return regions, offset
 
 
-def _qp_data_regions(parts: QpParts) -> list[tuple[str, int]]:
+def _qp_data_regions(parts: QpParts, kernels: CompactKernels) -> list[tuple[str, int]]:
     """The compact qp_data's scratch (``qp_data.c.in``): the discrete model, the carries of
     the horizon loop in alternating buffers (Nc + 1 for the Hessian sums, whose last Nc
     are its snapshots), the ring of the last Nc blocks R_j, the Hessian and its factor,
     and the kernels' own work."""
-    k = parts.kernels
+    k = kernels
     n, m, p, moves, n_z = k.n, k.m, k.p, k.moves, parts.n_z
     work = max(int(f.sz_w()) for f in k.functions if f is not k.post)
     return [
@@ -157,11 +159,12 @@ def _qp_data_regions(parts: QpParts) -> list[tuple[str, int]]:
     ]  # fmt: skip
 
 
-def step_layout(parts: QpParts, n_states: int) -> StepLayout:
+def step_layout(problem: StepProblem) -> StepLayout:
     """The DAQP step's memory map (see `StepLayout`)."""
+    parts, kernels, n_states = problem.qp_parts, problem.kernels, problem.n_states
     n, rows = parts.n_z, parts.n_rows
     con = n + rows
-    nnz_a, nnz_b0, nnz_b1 = parts.kernels.nnz_discrete()
+    nnz_a, nnz_b0, nnz_b1 = kernels.nnz_discrete()
     persistent = [
         ("M", n * rows), ("F", n), ("LOWER", con), ("UPPER", con), ("SKIP", 1),
         ("RINV", n * n), ("OFFSET", n_states), ("Y", n), ("Z", n), ("A", nnz_a),
@@ -174,11 +177,11 @@ def step_layout(parts: QpParts, n_states: int) -> StepLayout:
     ]  # fmt: skip
     doubles, w_scratch = _regions(0, persistent)
     daqp_regions, daqp_end = _regions(w_scratch, daqp)
-    qp_regions, qp_end = _regions(w_scratch, _qp_data_regions(parts))
+    qp_regions, qp_end = _regions(w_scratch, _qp_data_regions(parts, kernels))
     doubles += daqp_regions + qp_regions
     daqp_doubles = daqp_end - w_scratch
-    sub = WorkSizes.largest(WorkSizes.of(f) for f in parts.kernels.functions)
-    scratch = max(daqp_doubles, qp_end - w_scratch, int(parts.kernels.post.sz_w()))
+    sub = WorkSizes.largest(WorkSizes.of(f) for f in kernels.functions)
+    scratch = max(daqp_doubles, qp_end - w_scratch, int(kernels.post.sz_w()))
     ints = 2 * con + n + 1
     iw_scratch = len(STEP_IW.names) + (ints + 1) // 2
     return StepLayout(
@@ -196,7 +199,12 @@ def step_layout(parts: QpParts, n_states: int) -> StepLayout:
 
 
 def uses_daqp_glue(solver: PhaseSolver) -> bool:
-    return solver.spec.solver is QpSolver.DAQP and solver.problem.qp_parts is not None
+    problem = solver.problem
+    return (
+        solver.spec.solver is QpSolver.DAQP
+        and problem.qp_parts is not None
+        and problem.kernels is not None
+    )
 
 
 def _solve_function(solver: PhaseSolver) -> ca.Function:
@@ -235,9 +243,9 @@ def warm_iteration_limit(parts: QpParts) -> int:
     return 2 * parts.n_z
 
 
-def _qp_data_values(parts: QpParts) -> dict[str, object]:
+def _qp_data_values(parts: QpParts, kernels: CompactKernels) -> dict[str, object]:
     """``qp_data.c.in``'s sizes (`CompactKernels`)."""
-    k = parts.kernels
+    k = kernels
     return {
         "n_x": k.n, "n_u": k.m, "n_y": k.p, "n_moves": k.moves, "n_horizon": k.horizon,
         "stride": k.stride, "rows_per_step": k.rows_per_step, "n_thrust": k.n_thrust,
@@ -270,9 +278,10 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
     }
     if uses_daqp_glue(solver):
         parts = solver.problem.qp_parts
-        layout = step_layout(parts, solver.problem.n_states)
-        sources = [generate_c(f"{symbol}_parts.c", parts.kernels.functions, folder)]
-        qp_data = render("qp_data.c.in", {**values, **_qp_data_values(parts)})
+        kernels = solver.problem.kernels
+        layout = step_layout(solver.problem)
+        sources = [generate_c(f"{symbol}_parts.c", kernels.functions, folder)]
+        qp_data = render("qp_data.c.in", {**values, **_qp_data_values(parts, kernels)})
         solve = render("step_daqp.c.in", {
             **values, "n_z": parts.n_z, "n_con": parts.n_z + parts.n_rows,
             "layout": layout.c_defines(), "qp_data": qp_data, **_glue_pointers(),
@@ -308,4 +317,4 @@ def step_work_sizes(solver: PhaseSolver) -> WorkSizes:
     Function's for qrqp (the glue passes its arrays through)."""
     if not uses_daqp_glue(solver):
         return WorkSizes.of(_solve_function(solver))
-    return step_layout(solver.problem.qp_parts, solver.problem.n_states).sizes
+    return step_layout(solver.problem).sizes

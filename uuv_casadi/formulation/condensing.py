@@ -33,7 +33,6 @@ exactly, and the slacks' bounds z_s >= 0 become rows of R^-1.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -43,9 +42,6 @@ from uuv_casadi.formulation import prediction
 from uuv_casadi.formulation.phase import PhaseSpec
 from uuv_casadi.formulation.signature import STEP_OUTPUTS, StepOutputs
 from uuv_casadi.formulation.soft_constraints import RowContext, SoftFamily, soft_rows
-
-if TYPE_CHECKING:
-    from uuv_casadi.formulation.compact import CompactKernels
 
 #: QP data beyond this magnitude is not a physical problem (an overflow on the way) [-].
 QP_DATA_LIMIT = 1e100
@@ -65,15 +61,13 @@ class QpParts:
     s.t. lower <= [y; M y] <= upper, with z = rinv y: m_t (n_z x n_rows: M transposed, i.e.
     M row-major), f (n_z), lower/upper (n_z + n_rows), skip (1 if the data are not a sane
     QP: do not solve), rinv (n_z x n_z, upper triangular), offset (n: the output d).
-    post: step inputs + POST_EXTRA_INPUTS -> step outputs. kernels: qp_data cut into
-    per-step kernels for the compact C step (`formulation.compact`).
+    post: step inputs + POST_EXTRA_INPUTS -> step outputs.
     """
 
     qp_data: ca.Function
     post: ca.Function
     n_z: int
     n_rows: int
-    kernels: CompactKernels | None = None
 
 
 def constrained_steps(phase: PhaseSpec) -> list[int]:

@@ -46,7 +46,7 @@ import numpy as np
 
 from uuv_casadi.discretisation.hold import DiscreteModel, discretise
 from uuv_casadi.formulation import prediction
-from uuv_casadi.formulation.compact import build_compact_kernels
+from uuv_casadi.formulation.compact import CompactKernels, build_compact_kernels
 from uuv_casadi.formulation.condensing import (
     POST_EXTRA_INPUTS,
     QP_OUTPUTS,
@@ -101,6 +101,7 @@ class StepProblem:
     #: The condensed QP's two halves (`Formulation.CONDENSED_QP` only): what the C export
     #: compiles around DAQP.
     qp_parts: QpParts | None = None
+    kernels: CompactKernels | None = None  # qp_parts cut for the compact C step
 
     @property
     def n_states(self) -> int:
@@ -150,8 +151,8 @@ def build_step_function(
     )
     formulation = Formulation(formulation)
     if formulation is Formulation.CONDENSED_QP:
-        fn, parts = _condensed_formulation(name, model, phase, problem)
-        return fn, dataclasses.replace(problem, qp_parts=parts)
+        fn, parts, kernels = _condensed_formulation(name, model, phase, problem)
+        return fn, dataclasses.replace(problem, qp_parts=parts, kernels=kernels)
     build = {
         Formulation.IPOPT_REFERENCE: _reference_formulation,
         Formulation.NMPC: _nonlinear_formulation,
@@ -197,9 +198,6 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem):
     behind the ill-posed-data switch, and post, composed into one MX Function."""
     inp = StepInputs(**{k: ca.MX.sym(k, *s) for k, s in _input_shapes(model, phase).items()})
     parts = build_qp_parts(name, model, phase, problem, inp)
-    parts = dataclasses.replace(
-        parts, kernels=build_compact_kernels(name, model, phase, problem, inp)
-    )
     data = dict(zip(QP_OUTPUTS, parts.qp_data(*inp.values()), strict=True))
     n_z, n_rows = parts.n_z, parts.n_rows
     qp = ca.conic(
@@ -216,7 +214,8 @@ def _condensed_formulation(name, model, phase: PhaseSpec, problem: StepProblem):
     )[0]  # fmt: skip
     extra = [y] + [data[k] for k in POST_EXTRA_INPUTS[1:]]
     outputs = StepOutputs(*parts.post(*inp.values(), *extra))
-    return step_function(name, inp, outputs), parts
+    kernels = build_compact_kernels(name, model, phase, problem, inp)
+    return step_function(name, inp, outputs), parts, kernels
 
 
 def _skippable(qp: ca.Function) -> ca.Function:

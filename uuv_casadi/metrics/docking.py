@@ -140,8 +140,8 @@ def compute_metrics(
     `ts` holds equal-length columns: t (s), x, y, z (m), psi (rad) of the UUV truth, the
     same with a ``ref_`` prefix, solve_ms (NaN where no solve happened),
     constraint_violation (>= 0) and optionally qp_iterations (NaN where not reported).
-    `bands` are the scenario's (``metrics:``; the default is the paper's). Beyond the paper's Table-2 figures, x/z overshoot and z terminal error are
-    included.
+    `bands` are the scenario's (``metrics:``; the default is the paper's). Beyond the
+    paper's Table-2 figures, x/z overshoot and z terminal error are included.
     """
     missing = [c for c in REQUIRED if c not in ts]
     if missing:
