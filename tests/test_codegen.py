@@ -62,6 +62,7 @@ def test_compiled_equals_in_process(solvers, compiled, record, phase):
     for step in steps[:: max(1, len(steps) // 8)] + example_inputs(solvers[phase], 3):
         ours = call_step(solvers[phase].function, step)
         theirs = call_step(compiled[phase].function, step)
+        compiled[phase].caller.reset()  # cold, as casadi.external's fresh work arrays
         fast = compiled[phase].caller(step)  # the controller's buffered call
         for name in STEP_OUTPUTS:
             np.testing.assert_allclose(

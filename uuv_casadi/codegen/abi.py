@@ -24,7 +24,7 @@ from uuv_casadi.formulation.signature import STEP_INPUTS, STEP_OUTPUTS
 from uuv_casadi.model.layout import ControlLayout
 
 #: The SIL protocol's version (in every frame header); bump it when a layout changes.
-SIL_VERSION = 2
+SIL_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -252,6 +252,7 @@ def runtime_structs(max_horizon: int, max_slack: int, sizes: RuntimeSizes) -> Ru
         Field("phase", ctype=i, scalar=True),
         Field("ok", ctype=i, scalar=True, note="the new solution was applied"),
         Field("residual", scalar=True),
+        Field("qp_iterations", ctype=i, scalar=True, note="DAQP's iterations; -1: not reported"),
         Field("n_slack", ctype=i, scalar=True),
         Field("slack", max_slack),
         Field("horizon", ctype=i, scalar=True),
@@ -325,6 +326,7 @@ def sil_frames(
     ]  # fmt: skip
     response = [
         *_values(c, "phase", "hold", "ok", "dt", "horizon", "n_slack", "residual"),
+        *_values(c, "qp_iterations"),
         Field("failures"), Field("rejected"), Field("solve_us"),
         *_values(c, "tau_start", "tau_end", "slack", "y_pred"),
     ]  # fmt: skip

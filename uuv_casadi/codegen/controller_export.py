@@ -36,6 +36,7 @@ from uuv_casadi.codegen.generate import (
     step_work_sizes,
     template_files,
     templates_dir,
+    uses_daqp_glue,
 )
 from uuv_casadi.formulation.command_rule import MAX_CONSECUTIVE_FAILURES, ThrustLimits, phase_lags
 from uuv_casadi.formulation.phase import Phase
@@ -154,6 +155,7 @@ def _config_source(
             f"        memcpy(p->lag_b0, b0, sizeof(b0));\n"
             f"        memcpy(p->lag_b1, b1, sizeof(b1));\n"
             f"        p->step = {solver.symbol};\n"
+            f"        p->warm_start = {int(uses_daqp_glue(solver))};\n"
             f"    }}"
         )
     return (

@@ -18,11 +18,12 @@ import casadi as ca
 import numpy as np
 
 from uuv_casadi.buffered import BufferedCall
-from uuv_casadi.codegen.abi import STEP_IW
+from uuv_casadi.codegen.abi import STEP_IW, WarmStart
 from uuv_casadi.codegen.compiler import CodegenError
 
 _WARM = STEP_IW.index("warm")
 _ITERATIONS = STEP_IW.index("iterations")
+_START = STEP_IW.index("start")
 
 
 class LoadedCall(BufferedCall):
@@ -58,6 +59,11 @@ class LoadedCall(BufferedCall):
         """DAQP's iterations in the last call (None for a step that does not report them)."""
         return int(self._iw[_ITERATIONS]) if self._warm_start else None
 
+    @property
+    def start(self) -> WarmStart | None:
+        """How the last call's QP started (None for a step that does not say)."""
+        return WarmStart(int(self._iw[_START])) if self._warm_start else None
+
     def reset(self) -> None:
         """Start the next call cold (zero the working set's tag)."""
         if self._warm_start:
@@ -65,6 +71,7 @@ class LoadedCall(BufferedCall):
 
     def run(self) -> dict[str, np.ndarray]:
         status = self._step(*self._pointers)
-        if status != 0:
+        if status != 0:  # refused or failed: no working set to start the next QP from
+            self.reset()
             raise RuntimeError(f"{self.function.name()} failed (status {status})")
         return self._out

@@ -22,6 +22,7 @@ the mission ends with that cause.
 
 from __future__ import annotations
 
+import math
 import os
 import select
 import struct
@@ -177,7 +178,7 @@ class SilController:
             dt=float(out["dt"][0]), hold=hold_of(out["hold"][0]),
             phase=self._phase, ok=bool(out["ok"][0]), residual=float(out["residual"][0]),
             slack=out["slack"][:n_slack].copy(), solve_ms=float(out["solve_us"][0]) * 1e-3,
-            y_pred=y_pred.copy(),
+            y_pred=y_pred.copy(), qp_iterations=_iterations(out["qp_iterations"][0]),
         )  # fmt: skip
 
     def echo(self, request: np.ndarray, flags: int) -> tuple[dict[str, np.ndarray], int]:
@@ -287,3 +288,8 @@ class SilController:
         proc = getattr(self, "_proc", None)
         if proc is not None and proc.poll() is None:
             proc.kill()
+
+
+def _iterations(value: float) -> float:
+    """A command's QP iterations (the runtime's -1: not reported -> NaN)."""
+    return float(value) if value >= 0 else math.nan

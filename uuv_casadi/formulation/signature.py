@@ -177,6 +177,11 @@ class StepCaller:
         return StepOutputs(*(out[n].reshape(shape, order="F").copy() for n, shape in pairs))
 
     @property
+    def buffered(self) -> BufferedCall:
+        """The call on the buffers (`BufferedCall`, or the compiled step's `LoadedCall`)."""
+        return self._call
+
+    @property
     def iterations(self) -> int | None:
         """The QP solver's iterations in the last call, if the step reports them (the
         compiled DAQP step does: `codegen.loaded`)."""

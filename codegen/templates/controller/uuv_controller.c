@@ -78,6 +78,7 @@ static void swap_phase(uuv_controller_state* s, int next, const double* measured
     }
     s->phase = next;
     s->pending_phase = -1;
+    s->iw[UUV_STEP_IW_WARM] = 0; /* the new phase's QP starts cold */
     if (s->has_d) {
         for (i = 0; i < NX; ++i) s->d[i] = s->d[i] * ratio;
     }
@@ -178,7 +179,7 @@ int uuv_controller_step(uuv_controller_state* s, const uuv_measurement* m,
                         const uuv_reference* r, uuv_command* cmd) {
     const uuv_phase_config* spec;
     double move[NU], u_new[NU], tau_start[NU];
-    int status = UUV_OK, solved = 0, bad_lag = 0, ok, i, n_ref;
+    int status = UUV_OK, solved = 0, bad_lag = 0, ok, i, n_ref, iterations = -1;
     if (!s || !m || !cmd) {
         if (cmd) memset(cmd, 0, sizeof(*cmd));
         return UUV_BAD_ARGUMENT;
@@ -247,6 +248,7 @@ int uuv_controller_step(uuv_controller_state* s, const uuv_measurement* m,
         s->res[UUV_STEP_OUT_RESIDUAL] = &s->residual;
         s->res[UUV_STEP_OUT_D] = s->d_out;
         solved = spec->step(s->arg, s->res, s->iw, s->w, 0) == 0;
+        if (spec->warm_start) iterations = (int)s->iw[UUV_STEP_IW_ITERATIONS];
         if (!solved) {
             fill(s->du, NU * spec->moves, NAN);
             fill(s->slack, spec->n_slack, NAN);
@@ -267,6 +269,7 @@ int uuv_controller_step(uuv_controller_state* s, const uuv_measurement* m,
     } else {
         s->failures += 1;
         s->consecutive_failures += 1;
+        if (spec->warm_start) s->iw[UUV_STEP_IW_WARM] = 0; /* no working set to start from */
         status |= UUV_FALLBACK;
         fallback_move(s, move);
         fill(s->y_pred, UUV_N_OUTPUTS * n_ref, NAN);
@@ -292,6 +295,7 @@ int uuv_controller_step(uuv_controller_state* s, const uuv_measurement* m,
     cmd->phase = s->phase;
     cmd->ok = ok;
     cmd->residual = s->residual;
+    cmd->qp_iterations = iterations;
     cmd->n_slack = spec->n_slack;
     memcpy(cmd->slack, s->slack, sizeof(double) * spec->n_slack);
     cmd->horizon = n_ref;

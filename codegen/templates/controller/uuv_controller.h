@@ -56,6 +56,7 @@ typedef struct {
     double lag_b0[2];          /* (A row-major) */
     double lag_b1[2];
     uuv_step_function step;
+    int warm_start;            /* the step keeps DAQP's working set in iw (UUV_STEP_IW_*) */
 } uuv_phase_config;
 
 typedef struct {

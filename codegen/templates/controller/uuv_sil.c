@@ -141,6 +141,7 @@ static int32_t step(uint32_t arg, const double* in, double* out) {
     out[SIL_RES_HORIZON] = cmd.horizon;
     out[SIL_RES_N_SLACK] = cmd.n_slack;
     out[SIL_RES_RESIDUAL] = cmd.residual;
+    out[SIL_RES_QP_ITERATIONS] = cmd.qp_iterations;
     out[SIL_RES_FAILURES] = (double)state.failures;
     out[SIL_RES_REJECTED] = (double)state.rejected;
     out[SIL_RES_SOLVE_US] = elapsed_us(&t0, &t1);
