@@ -244,7 +244,14 @@ def test_cli_codegen_and_bench_json(build_cache, tmp_path):
         (p, b) for p in ("long", "short") for b in ("c", "casadi", "ipopt")
     }
     assert all(keys <= set(r) for r in doc["results"])
+    compiled = [r for r in doc["results"] if r["backend"] == "c"]
+    assert all(r["median_iterations"] >= 1 and r["max_iterations"] >= 1 for r in compiled)
     assert {r["phase"] for r in doc["pure_c"]} == {"long", "short"}
+    for row in doc["pure_c"]:  # DAQP's iterations, warm along the recording and cold
+        warm, cold = row["iterations"]["warm"], row["iterations"]["cold"]
+        assert warm["cold"] == 1 and warm["warm"] + warm["fallback"] == row["steps"] - 1
+        assert cold["cold"] == row["steps"] and cold["median"] >= warm["median"] >= 1
+        assert row["cold_median_ms"] > 0
 
 
 def test_cli_codegen_bad_config_is_one_line(tmp_path):

@@ -14,6 +14,7 @@ and through the exported example program (pure C, no Python call overhead; the f
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -27,7 +28,7 @@ import numpy as np
 
 from uuv_casadi.codegen.cache import build_root, content_key, file_sha256
 from uuv_casadi.codegen.compiled import compiled_solver, solver_key
-from uuv_casadi.codegen.example import make, run_example
+from uuv_casadi.codegen.example import Iterations, make, run_example
 from uuv_casadi.codegen.export import export_solvers, write_example_input
 from uuv_casadi.codegen.package import step_memory
 from uuv_casadi.controller.mpc import RESIDUAL_TOLERANCE
@@ -149,6 +150,7 @@ def time_backend(solver: PhaseSolver, steps: list[StepInputs]) -> dict[str, Any]
     and the steps that failed (refused, or an answer the controllers would not apply)."""
     times, iterations, failures = [], [], 0
     _call(solver, steps[0])  # load / warm the code
+    solver.caller.reset()  # the recording's first QP starts cold, as in the mission
     for step in steps:
         t0 = time.perf_counter()
         out = _call(solver, step)
@@ -156,10 +158,12 @@ def time_backend(solver: PhaseSolver, steps: list[StepInputs]) -> dict[str, Any]
         residual = math.inf if out is None else float(np.ravel(out.residual)[0])
         if out is None or not (np.all(np.isfinite(out.du)) and residual <= RESIDUAL_TOLERANCE):
             failures += 1
-        try:
-            count = solver.function.stats().get("iter_count", -1)
-        except RuntimeError:
-            count = -1
+        count = solver.caller.iterations
+        if count is None:
+            try:
+                count = solver.function.stats().get("iter_count", -1)
+            except RuntimeError:
+                count = -1
         if count is not None and count >= 0:
             iterations.append(count)
     t = np.array(times)
@@ -172,6 +176,8 @@ def time_backend(solver: PhaseSolver, steps: list[StepInputs]) -> dict[str, Any]
         "p99_ms": float(np.percentile(t, 99)),
         "max_ms": float(t.max()),
         "mean_iterations": float(np.mean(iterations)) if iterations else None,
+        "median_iterations": float(np.median(iterations)) if iterations else None,
+        "max_iterations": float(np.max(iterations)) if iterations else None,
         "realtime_margin": float(solver.spec.dt * 1e3 / np.percentile(t, 99)),
         "failures": failures,
     }
@@ -217,7 +223,11 @@ def run_bench(
             records = write_example_input(folder, recorded[phase][:n], "records.txt")
             make(folder)
             runs = [run_example(folder, solver.symbol, records) for _ in range(PURE_C_RUNS)]
+            colds = [
+                run_example(folder, solver.symbol, records, cold=True) for _ in range(PURE_C_RUNS)
+            ]
             timing = min(runs, key=lambda t: t.median_ms)
+            cold = min(colds, key=lambda t: t.median_ms)
             pure_c.append(
                 {
                     "phase": phase.value,
@@ -225,11 +235,22 @@ def run_bench(
                     "median_ms": timing.median_ms,
                     "p99_ms": timing.p99_ms,
                     "max_ms": timing.max_ms,
+                    "cold_median_ms": cold.median_ms,
+                    "cold_p99_ms": cold.p99_ms,
                     "steps": timing.calls,
+                    "iterations": {
+                        "warm": _iterations_doc(timing.iterations),
+                        "cold": _iterations_doc(cold.iterations),
+                    },
                     **step_memory(exported[phase]),
                 }
             )
     return {"machine": machine_info(), "results": results, "pure_c": pure_c}
+
+
+def _iterations_doc(iterations: Iterations | None) -> dict[str, Any] | None:
+    """The JSON of an example run's DAQP iterations (None: the step does not report them)."""
+    return None if iterations is None else dataclasses.asdict(iterations)
 
 
 def format_table(doc: dict[str, Any]) -> str:
@@ -252,6 +273,15 @@ def format_table(doc: dict[str, Any]) -> str:
             f"{r['phase']:6} {'pure C':7} {r['steps']:5d} {r['median_ms']:8.3f} {'':>8} "
             f"{r['p99_ms']:8.3f} {r['max_ms']:8.3f}   (exported example program, no Python)"
         )
+    for r in doc["pure_c"]:
+        warm, cold = r["iterations"]["warm"], r["iterations"]["cold"]
+        if warm and cold:
+            lines.append(
+                f"{r['phase']:6} DAQP iterations per step: warm median {warm['median']:g} / "
+                f"max {warm['max']:g} ({warm['fallback']} fallbacks), cold median "
+                f"{cold['median']:g} / max {cold['max']:g}; pure C cold median "
+                f"{r['cold_median_ms']:.3f} ms"
+            )
     for r in doc["pure_c"]:
         arm, step = r.get("cortex_m7"), ""
         if arm and "error" in arm:

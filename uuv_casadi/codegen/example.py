@@ -19,15 +19,35 @@ _TIMING = re.compile(
     r"timing: records=(\d+) calls=(\d+) median_ms=([\d.eE+-]+) p99_ms=([\d.eE+-]+) "
     r"max_ms=([\d.eE+-]+)"
 )
+_ITERATIONS = re.compile(
+    r"iterations: median=([\d.eE+-]+) max=([\d.eE+-]+) skipped=(\d+) cold=(\d+) warm=(\d+) "
+    r"fallback=(\d+)"
+)
+
+
+@dataclass(frozen=True)
+class Iterations:
+    """DAQP's iterations per call of a run (median, max) and how the calls started
+    (`abi.WarmStart`: counts of skipped, cold, warm and fallback calls)."""
+
+    median: float
+    max: float
+    skipped: int
+    cold: int
+    warm: int
+    fallback: int
 
 
 @dataclass(frozen=True)
 class PureCTiming:
+    """The example program's per-call times [ms] and, for a DAQP step, its iterations."""
+
     records: int
     calls: int
     median_ms: float
     p99_ms: float
     max_ms: float
+    iterations: Iterations | None = None
 
 
 def make(folder: Path, target: str = "all", env: dict[str, str] | None = None) -> None:
@@ -52,11 +72,15 @@ def make(folder: Path, target: str = "all", env: dict[str, str] | None = None) -
         )
 
 
-def run_example(folder: Path, symbol: str, records: Path, reps: int = 1) -> PureCTiming:
-    """Run ``<symbol>_example records reps`` and parse its timing line."""
+def run_example(
+    folder: Path, symbol: str, records: Path, reps: int = 1, cold: bool = False
+) -> PureCTiming:
+    """Run ``<symbol>_example [-c] records reps`` and parse its timing and iterations lines
+    (`cold`: every call starts its QP cold, as from a fresh iw)."""
     exe = folder / f"{symbol}_example"
+    flags = ["-c"] if cold else []
     proc = subprocess.run(
-        [str(exe), str(records), str(reps)], capture_output=True, text=True, check=False
+        [str(exe), *flags, str(records), str(reps)], capture_output=True, text=True, check=False
     )
     match = _TIMING.search(proc.stdout)
     if proc.returncode != 0 or match is None:
@@ -64,7 +88,14 @@ def run_example(folder: Path, symbol: str, records: Path, reps: int = 1) -> Pure
             f"{exe} failed (exit {proc.returncode}): {(proc.stderr or proc.stdout).strip()[:200]}"
         )
     records_n, calls, median, p99, worst = match.groups()
-    return PureCTiming(int(records_n), int(calls), float(median), float(p99), float(worst))
+    found = _ITERATIONS.search(proc.stdout)
+    iterations = None
+    if found is not None:
+        i_median, i_max, *starts = found.groups()
+        iterations = Iterations(float(i_median), float(i_max), *(int(n) for n in starts))
+    return PureCTiming(
+        int(records_n), int(calls), float(median), float(p99), float(worst), iterations
+    )
 
 
 def parse_outputs(text: str) -> list[np.ndarray]:
