@@ -2,11 +2,13 @@
 depend on what else the machine is doing.
 
 Each phase is exported, built with its Makefile and run on the benchmark's recorded
-closed-loop inputs (`uuv-casadi bench`'s recording, cached) twice, with 1 and with 11
-repetitions per record; the difference over 10 x records calls is the cost of one step
-without the file parsing. The 11-repetition profile is then split by where the
-instructions go: the horizon's condensing kernels, the LDP transform (Cholesky, M = A R^-1),
-DAQP itself, the recursion and checks of post, and the rest (the step's glue, copies).
+closed-loop inputs (`uuv-casadi bench`'s recording, cached): once reading the records
+only, then solving each record once, warm (each QP from the last one's working set, as in
+the mission) and cold (``-c``: every QP from scratch). The difference over the records is
+the cost of one step without the file parsing. The warm profile is then split by where
+the instructions go: the condensing kernels over the horizon, the LDP rows (M = A R^-1),
+DAQP itself, post's recursion and checks, and the step's own C (the horizon loop, the
+Hessian, its factor and inverse, the glue).
 
     python scripts/instruction_counts.py [configs/paper_docking.yaml] [--steps N]
 """
@@ -31,10 +33,11 @@ _TOTAL = re.compile(r"^summary:\s*(\d+)", re.MULTILINE)
 _FUNCTION = re.compile(r"^/\* (\w+):\(.*\n(?:.*\n)?static int (casadi_f\d+)\(", re.MULTILINE)
 _COST = re.compile(r"^\s*([\d,]+) \([^)]*\)\s+\S*:(\w+?)(?:\.\S+)? \[(.+)\]$", re.MULTILINE)
 _GROUPS = (
-    ("condensing kernels", ("stage",)),
-    ("LDP transform", ("ldp", "finish")),
-    ("post", ("post", "rollout")),
-)
+    ("condensing kernels", ("prologue", "output_row", "free_response", "lag", "gradient",
+                            "soft_rows", "thrust_bounds", "constants")),
+    ("LDP rows", ("ldp_row",)),
+    ("post", ("post", "rollout", "discrete_model")),
+)  # fmt: skip
 
 
 def where_it_goes(profile: Path, folder: Path, symbol: str) -> dict[str, float]:
@@ -57,7 +60,7 @@ def where_it_goes(profile: Path, folder: Path, symbol: str) -> dict[str, float]:
         if "libc" in binary or "ld-linux" in binary or function == "main":
             continue
         name = names.get(function, function)
-        group = "DAQP" if function in daqp else "glue and copies"
+        group = "DAQP" if function in daqp else "the step's C (loop, factor, glue)"
         for label, keys in _GROUPS:
             if any(k in name for k in keys):
                 group = label
@@ -66,11 +69,11 @@ def where_it_goes(profile: Path, folder: Path, symbol: str) -> dict[str, float]:
     return {group: value / whole for group, value in sorted(totals.items(), key=lambda x: -x[1])}
 
 
-def instructions(program: Path, records: Path, reps: int, out: Path) -> int:
+def instructions(program: Path, records: Path, reps: int, out: Path, cold: bool) -> int:
     """Total instructions of one run of the example program under callgrind."""
     subprocess.run(
         ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(program),
-         str(records), str(reps)],
+         *(["-c"] if cold else []), str(records), str(reps)],
         check=True, capture_output=True, cwd=program.parent,
     )  # fmt: skip
     return int(_TOTAL.search(out.read_text()).group(1))
@@ -95,14 +98,18 @@ def main() -> None:
             records = write_example_input(exported.folder, steps, "records.txt")
             make(exported.folder)
             program = exported.folder / f"{solver.symbol}_example"
-            once = instructions(program, records, 1, Path(tmp) / "once.out")
-            more = instructions(program, records, 11, Path(tmp) / "more.out")
-            per_step = (more - once) / (10 * len(steps))
+            reading = instructions(program, records, 0, Path(tmp) / "read.out", cold=False)
+            per_step = {}
+            for mode in ("cold", "warm"):
+                profile = Path(tmp) / f"{mode}.out"
+                total = instructions(program, records, 1, profile, cold=mode == "cold")
+                per_step[mode] = (total - reading) / len(steps)
             print(
-                f"{phase.value:5} {per_step / 1e6:.3f} M instructions per step "
-                f"({len(steps)} recorded steps; sz_w = {exported.sizes.w * 8} B)"
+                f"{phase.value:5} {per_step['warm'] / 1e6:.3f} M instructions per step warm, "
+                f"{per_step['cold'] / 1e6:.3f} M cold ({len(steps)} recorded steps; "
+                f"sz_w = {exported.sizes.w * 8} B)"
             )
-            shares = where_it_goes(Path(tmp) / "more.out", exported.folder, solver.symbol)
+            shares = where_it_goes(Path(tmp) / "warm.out", exported.folder, solver.symbol)
             print("      " + ", ".join(f"{g} {100 * v:.0f} %" for g, v in shares.items()))
 
 

@@ -9,6 +9,10 @@ import casadi as ca
 import numpy as np
 
 
+class InputRefused(RuntimeError):
+    """The Function refused its inputs by its own input rule (nothing was evaluated)."""
+
+
 class BufferedCall:
     """A numeric CasADi Function called on preallocated numpy buffers (its FunctionBuffer):
     inputs by name (the others stay zero), outputs by name as flat column-major arrays
@@ -51,10 +55,27 @@ class BufferedCall:
                 views[()] = flat
             self._views[name] = views
         self._out = {n: np.zeros(function.nnz_out(n)) for n in function.name_out()}
+        self._view_list = list(self._views.items())
 
     def __call__(self, **inputs: Any) -> dict[str, np.ndarray]:
         self.load(**inputs)
         return self.run()
+
+    def load_inputs(self, inputs: Any) -> None:
+        """`load` from a dataclass of inputs (`StepInputs`), field by field in order."""
+        for name, views in self._view_list:
+            value = getattr(inputs, name)
+            shape = value.shape if isinstance(value, np.ndarray) else np.shape(value)
+            view = views.get(shape)
+            if view is not None:
+                view[...] = value
+            else:
+                self._in[name][:] = np.ravel(value, order="F")
+
+    @property
+    def outputs(self) -> dict[str, np.ndarray]:
+        """The output buffers by name (flat, column-major; `run` overwrites them)."""
+        return self._out
 
     def load(self, **inputs: Any) -> None:
         """Copy inputs (by name, column-major) into the buffers; the others keep theirs."""
@@ -68,6 +89,9 @@ class BufferedCall:
 
     #: The QP iterations of the last run, where the Function reports them (`codegen.loaded`).
     iterations: int | None = None
+    #: The input magnitude beyond which `run` raises `InputRefused` by itself (None: the
+    #: Function has no input rule of its own).
+    refuses_beyond: float | None = None
 
     def reset(self) -> None:
         """Forget what one run leaves for the next: nothing, for a CasADi Function."""

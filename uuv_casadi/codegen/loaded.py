@@ -17,9 +17,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from uuv_casadi.buffered import BufferedCall
+from uuv_casadi.buffered import BufferedCall, InputRefused
 from uuv_casadi.codegen.abi import STEP_IW, WarmStart
 from uuv_casadi.codegen.compiler import CodegenError
+from uuv_casadi.formulation.signature import INPUT_LIMIT, StepStatus
 
 _WARM = STEP_IW.index("warm")
 _ITERATIONS = STEP_IW.index("iterations")
@@ -28,7 +29,11 @@ _START = STEP_IW.index("start")
 
 class LoadedCall(BufferedCall):
     """`function` (the step as loaded by `casadi.external`, for its signature) run from
-    `library` by its C symbol; `warm_start`: the step keeps DAQP's working set in iw."""
+    `library` by its C symbol; `warm_start`: the step keeps DAQP's working set in iw. The
+    step applies the input rule itself (`INPUT_LIMIT`): a refused call raises
+    `InputRefused`."""
+
+    refuses_beyond = INPUT_LIMIT
 
     def __init__(self, function: ca.Function, library: Path, warm_start: bool) -> None:
         self._allocate(function)
@@ -73,5 +78,6 @@ class LoadedCall(BufferedCall):
         status = self._step(*self._pointers)
         if status != 0:  # refused or failed: no working set to start the next QP from
             self.reset()
-            raise RuntimeError(f"{self.function.name()} failed (status {status})")
+            error = InputRefused if status == StepStatus.INPUT_REFUSED else RuntimeError
+            raise error(f"{self.function.name()} failed (status {status})")
         return self._out

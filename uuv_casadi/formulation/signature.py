@@ -15,7 +15,7 @@ from typing import Any, Generic, TypeVar
 import casadi as ca
 import numpy as np
 
-from uuv_casadi.buffered import BufferedCall
+from uuv_casadi.buffered import BufferedCall, InputRefused
 
 T = TypeVar("T")
 
@@ -162,19 +162,31 @@ class StepCaller:
         self.function = function
         self._call = BufferedCall(function) if call is None else call
         self._shapes = [function.size_out(i) for i in range(function.n_out())]
+        self._outputs = [  # the output buffers as shaped views (a call copies them)
+            self._call.outputs[name].reshape(shape, order="F")
+            for name, shape in zip(STEP_OUTPUTS, self._shapes, strict=True)
+        ]
 
     def __call__(
         self, inputs: StepInputs[Any], within: float | None = None
     ) -> StepOutputs[np.ndarray] | None:
-        """The step's outputs; None (nothing evaluated) if `within` is given and an input
-        is not finite or beyond +-within (`INPUT_LIMIT`: the `admissible` test on the
-        loaded buffer, one reduction)."""
-        self._call.load(**inputs.as_dict())
-        if within is not None and not bool((np.abs(self._call.inputs) <= within).all()):
-            return None
-        out = self._call.run()
-        pairs = zip(STEP_OUTPUTS, self._shapes, strict=True)
-        return StepOutputs(*(out[n].reshape(shape, order="F").copy() for n, shape in pairs))
+        """The step's outputs; None (nothing solved) if `within` is given and an input is
+        not finite or beyond +-within (`INPUT_LIMIT`: the `admissible` test on the loaded
+        buffer, one reduction, or the compiled step's own test of the same rule)."""
+        call = self._call
+        call.load_inputs(inputs)
+        refuses = call.refuses_beyond is not None and within == call.refuses_beyond
+        if within is not None and not refuses:
+            if not bool((np.abs(call.inputs) <= within).all()):
+                return None
+        try:
+            call.run()
+        except InputRefused:
+            if refuses:
+                return None
+            raise
+        du, y_pred, slack, residual, d = self._outputs
+        return StepOutputs(du.copy(), y_pred.copy(), slack.copy(), residual.copy(), d.copy())
 
     @property
     def buffered(self) -> BufferedCall:
