@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 import uuv_casadi
+from uuv_casadi.codegen.abi import STEP_IW
 from uuv_casadi.codegen.daqp_source import DAQP_VERSION, copy_daqp, daqp_source
 from uuv_casadi.codegen.generate import (
     WorkSizes,
@@ -124,6 +125,7 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
         "input_limit": f"{INPUT_LIMIT:g}",
         "residual_tolerance": f"{RESIDUAL_TOLERANCE:g}",
         "warm_start": int(uses_daqp_glue(solver)),
+        "warm_start_section": _warm_start_section(solver),
     }
     for template, target in (
         ("Makefile.in", "Makefile"),
@@ -132,6 +134,26 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
     ):
         (folder / target).write_text(render(template, values))
     return ExportedPhase(solver.phase, folder, sizes)
+
+
+def _warm_start_section(solver: PhaseSolver) -> str:
+    """The phase README's "Warm start" section (`abi.STEP_IW`): DAQP phases only."""
+    if not uses_daqp_glue(solver):
+        return ""
+    words = ", ".join(f"`iw[UUV_STEP_IW_{name.upper()}]`" for name in STEP_IW.names)
+    return (
+        "## Warm start\n\n"
+        f"The step keeps DAQP's working set in `iw` ({words}: the first entries) and starts "
+        "the next QP from it, at most `WARM_ITER_LIMIT` (2 n_z) iterations before it solves "
+        "cold instead; the warm and the cold solution agree to the solver's tolerance. Keep "
+        "`iw` between the steps of this phase, and set `iw[UUV_STEP_IW_WARM] = 0` to start "
+        "cold: on a phase swap, after a step whose answer you did not apply, and before the "
+        "first step if `iw` is not zeroed (anything but this phase's own tag there starts "
+        "cold, and a stale tag only costs iterations). After a call, "
+        "`iw[UUV_STEP_IW_ITERATIONS]` holds DAQP's iterations and `iw[UUV_STEP_IW_START]` how "
+        "the QP started (`UUV_STEP_START_*`: skipped, cold, warm, or warm then cold). A call "
+        "the step refuses leaves `iw` as it was. `main.c -c` runs every call cold.\n"
+    )
 
 
 def export_daqp(out: Path, source: Path | None = None) -> Path:
