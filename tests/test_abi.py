@@ -57,7 +57,7 @@ def test_frames_tile_their_values_and_shuffle_to_another_order():
             covered[a.slice(name)] += 1
         assert np.all(covered == 1) and a.size == b.size
         assert set(a.fields) == set(b.fields) and a.fields != b.fields
-    assert plain.request.size == 25 + 6 * 60 and plain.response.size == 20 + 4 + 5 * 60
+    assert plain.request.size == 25 + 6 * 60 and plain.response.size == 21 + 4 + 5 * 60
 
 
 def test_frames_carry_the_runtime_structs_fields():

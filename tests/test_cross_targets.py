@@ -251,7 +251,8 @@ def test_cortex_m7_firmware_equals_host(readme_build, host):
     members = link_map.split("Discarded input sections")[0]
     image = link_map.split("Linker script and memory map")[1]
     assert "libm.a(" in members and "libc.a(" in members  # newlib is what is linked
-    assert not re.search(r"malloc|_sbrk|_free_r", image)
+    mapped = set(re.findall(r"[A-Za-z_]\w*", image))  # identifiers, not substrings of them
+    assert not mapped & HEAP_SYMBOLS, mapped & HEAP_SYMBOLS
     sizes = firmware_size(elf)
     assert sizes["text"] > 10_000 and sizes["bss"] > 64 * 1024, sizes  # code; stack + work
     run = run_firmware(folder, timeout_s=120)

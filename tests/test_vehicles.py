@@ -72,6 +72,10 @@ def test_the_c_runtime_flies_the_heavy_as_the_in_process_controller():
     a, b = ours.timeseries(), theirs.timeseries()
     assert len(a["t"]) == len(b["t"]) > 100
     for name, column in a.items():
-        if name in ("solve_ms",) or column.dtype.kind not in "fb":
+        if name in ("solve_ms", "qp_iterations") or column.dtype.kind not in "fb":
             continue
         np.testing.assert_allclose(b[name], column, rtol=1e-6, atol=1e-6, err_msg=name)
+    # The runtime warm-starts DAQP; the in-process step (CasADi's VM here) reports none.
+    in_vm = scenario.settings.controllers.qlpv_backend is not Execution.C
+    assert np.isnan(a["qp_iterations"]).all() == in_vm
+    assert (b["qp_iterations"] >= 0).all() and np.median(b["qp_iterations"]) <= 5
