@@ -166,6 +166,8 @@ def run_to_dir(
     metrics = mission_metrics(scenario, result)
     if controller.runtime_bytes is not None:
         metrics["runtime_state_bytes"] = controller.runtime_bytes
+    if controller.target is not None:
+        metrics["target"] = controller.target
     round_trips = controller.round_trip_ms
     if len(round_trips):  # beside the solve time: what the link to the controller costs
         trips = np.asarray(round_trips)

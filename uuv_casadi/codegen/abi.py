@@ -24,7 +24,7 @@ from uuv_casadi.formulation.signature import STEP_INPUTS, STEP_OUTPUTS
 from uuv_casadi.model.layout import ControlLayout
 
 #: The SIL protocol's version (in every frame header); bump it when a layout changes.
-SIL_VERSION = 3
+SIL_VERSION = 4
 
 
 @dataclass(frozen=True)
@@ -303,7 +303,7 @@ HELLO_PHASE = ("dt", "hold", "horizon", "moves", "n_slack")
 #: A HELLO response's head: every size the frames are laid out from comes first.
 HELLO_HEAD = (
     "version", "max_horizon", "max_slack", "n_measured", "n_inputs", "n_outputs",
-    "n_phases", "initial_phase", "state_bytes",
+    "n_phases", "initial_phase", "state_bytes", "stack_bytes",
 )  # fmt: skip
 
 

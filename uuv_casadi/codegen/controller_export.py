@@ -44,7 +44,7 @@ from uuv_casadi.formulation.signature import INPUT_LIMIT
 from uuv_casadi.formulation.solvers import PhaseSolver
 from uuv_casadi.model.params import VehicleParams
 
-RUNTIME_FILES = ("uuv_controller.h", "uuv_controller.c", "uuv_sil.c")
+RUNTIME_FILES = ("uuv_controller.h", "uuv_controller.c", "uuv_link.h", "uuv_link.c", "uuv_sil.c")
 #: DAQP's files the step links (api.c, bnb.c and daqp_prox.c are never called).
 DAQP_LINKED = ("auxiliary.c", "daqp.c", "factorization.c", "utils.c")
 SIL_PROGRAM = "uuv_sil"

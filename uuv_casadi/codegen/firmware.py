@@ -35,10 +35,12 @@ from uuv_casadi.formulation.solvers import PhaseSolver
 FIRMWARE_RECORDS = 4
 
 #: Copied verbatim from codegen/templates/firmware.
-STATIC_FILES = ("firmware.h", "startup.c", "main.c", "mps2_an500.ld")
+STATIC_FILES = ("firmware.h", "startup.c", "main.c", "pil_main.c", "mps2_an500.ld")
 
 #: The tools `make` and `make run` call.
 CROSS_TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm")
+#: The Debian packages that provide them (and newlib, the C library the images link).
+CROSS_PACKAGES = ("gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "qemu-system-arm")
 
 _OUT_LINE = re.compile(r"^out (\S+) (\d+) (-?\d+):((?: [0-9a-f]{16})*)$")
 _DONE_LINE = re.compile(r"^done: (\d+)$")
@@ -165,17 +167,24 @@ def write_firmware(out: Path, phases: Sequence[FirmwarePhase]) -> Path:
     for p in phases:
         if any(len(r) != len(p.records[0]) for r in p.records):
             raise CodegenError(f"firmware phase {p.name}: records of different lengths")
+    folder = write_firmware_sources(out, [p.name for p in phases])
+    (folder / "records.h").write_text(render_records_h(phases))
+    for p in phases:
+        lines = (" ".join(f"{x:.17g}" for x in record) for record in p.records)
+        (folder / f"records_{p.name}.txt").write_text("\n".join(lines) + "\n")
+    return folder
+
+
+def write_firmware_sources(out: Path, phase_names: Sequence[str]) -> Path:
+    """``out/firmware/``'s fixed sources and Makefile for the phases in ``out/<name>/``
+    (all the processor-in-the-loop image needs; the test image also needs records.h)."""
     folder = out / "firmware"
     folder.mkdir(parents=True, exist_ok=True)
     source = templates_dir() / "firmware"
     for name in STATIC_FILES:
         shutil.copyfile(source / name, folder / name)
-    makefile = render("firmware/Makefile.in", {"phases": " ".join(p.name for p in phases)})
+    makefile = render("firmware/Makefile.in", {"phases": " ".join(phase_names)})
     (folder / "Makefile").write_text(makefile)
-    (folder / "records.h").write_text(render_records_h(phases))
-    for p in phases:
-        lines = (" ".join(f"{x:.17g}" for x in record) for record in p.records)
-        (folder / f"records_{p.name}.txt").write_text("\n".join(lines) + "\n")
     return folder
 
 
@@ -184,20 +193,24 @@ def missing_tools() -> list[str]:
     return [tool for tool in CROSS_TOOLS if shutil.which(tool) is None]
 
 
-def build_firmware(folder: Path, jobs: int = 2) -> Path:
-    """`make` in the firmware folder (output in folder/make.log); returns firmware.elf."""
+def build_firmware(folder: Path, jobs: int = 2, image: str = "firmware.elf") -> Path:
+    """`make IMAGE` in the firmware folder (output in folder/make.log); returns the image
+    (firmware.elf, the test image, or pil.elf, the processor-in-the-loop one)."""
     missing = missing_tools() + ([] if shutil.which("make") else ["make"])
     if missing:
-        raise CodegenError(f"building the firmware needs {', '.join(missing)} on PATH")
+        raise CodegenError(
+            f"building the firmware needs {', '.join(missing)} on PATH (Debian: apt-get "
+            f"install {' '.join(CROSS_PACKAGES)})"
+        )
     log = folder / "make.log"
     with log.open("w") as handle:
         proc = subprocess.run(
-            ["make", "-C", str(folder), f"-j{jobs}", "firmware.elf"],
+            ["make", "-C", str(folder), f"-j{jobs}", image],
             stdout=handle,
             stderr=subprocess.STDOUT,
             check=False,
         )
-    elf = folder / "firmware.elf"
+    elf = folder / image
     if proc.returncode != 0 or not elf.is_file():
         raise CodegenError(f"building the firmware failed (exit {proc.returncode}); see {log}")
     return elf

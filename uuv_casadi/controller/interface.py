@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -35,7 +35,9 @@ class ControllerKind(str, Enum):
     PID: the paper's PID; MPC: the traditional MPC (fixed step, no lag, no restoring
     terms); QLPV_MPC: the proposed per-phase QLPV-MPC; NMPC: the same phases on the
     nonlinear model with IPOPT (a slow reference upper bound); SIL: the QLPV-MPC as the C
-    runtime in its own process (`controller.sil`, software-in-the-loop).
+    runtime in its own process (`controller.sil`, software-in-the-loop); PIL: the same
+    runtime on the emulated Cortex-M7 board, over its UART (`controller.pil`,
+    processor-in-the-loop).
     """
 
     PID = "pid"
@@ -43,6 +45,7 @@ class ControllerKind(str, Enum):
     QLPV_MPC = "qlpv_mpc"
     NMPC = "nmpc"
     SIL = "sil"
+    PIL = "pil"
 
 
 @dataclass(frozen=True)
@@ -148,6 +151,10 @@ class InProcess:
     def runtime_bytes(self) -> int | None:
         return None
 
+    @property
+    def target(self) -> dict[str, Any] | None:
+        return None
+
     def close(self) -> None:
         """Nothing to release: everything lives in this process."""
 
@@ -160,7 +167,8 @@ class Controller(Protocol):
     grids are built for them), `libraries` the compiled artefacts it loaded (a campaign
     ships them to its workers), `round_trip_ms` the wall time of each step's exchange with
     a controller outside this process (empty in-process), `runtime_bytes` the memory of a
-    C runtime's state (`uuv_controller_state`; None in-process), and `close` releases what
+    C runtime's state (`uuv_controller_state`; None in-process), `target` the figures of
+    a run on an embedded target (`controller.pil`; None elsewhere), and `close` releases what
     it holds outside this process (a no-op in-process; safe to call twice)."""
 
     @property
@@ -180,6 +188,9 @@ class Controller(Protocol):
 
     @property
     def runtime_bytes(self) -> int | None: ...
+
+    @property
+    def target(self) -> dict[str, Any] | None: ...
 
     def set_phase(self, phase: Phase) -> None: ...
 

@@ -80,6 +80,7 @@ class SilController:
     """The C runtime in a child process, driven frame by frame (see the module docstring).
 
     `runner` prefixes the command (e.g. ``("qemu-aarch64",)`` for an aarch64 build);
+    `command`, if given, is the whole command line instead (a board's emulator: `pil`);
     `timeout_s` bounds each step's round trip. `round_trip_ms` and `solve_ms` record, per
     step, the wall time seen here and the solve time the runtime measured itself.
     `max_consecutive_failures` configures the runtime's command rule (``--max-failures``;
@@ -96,6 +97,7 @@ class SilController:
         log: Path | None = None,
         max_consecutive_failures: int = MAX_CONSECUTIVE_FAILURES,
         frame_order: tuple[int, ...] | None = None,
+        command: tuple[str, ...] | None = None,
     ) -> None:
         self.program = Path(program)
         self.timeout_s = timeout_s
@@ -108,9 +110,12 @@ class SilController:
         self.zeroed = 0
         self.clamped = 0
         self._stderr = open(log, "wb") if log else subprocess.DEVNULL
+        if command is None:
+            failures = str(int(max_consecutive_failures))
+            command = (*runner, str(self.program), "--max-failures", failures)
         self._proc = subprocess.Popen(
-            [*runner, str(self.program), "--max-failures", str(int(max_consecutive_failures))],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr, bufsize=0,
+            command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
+            bufsize=0,
         )  # fmt: skip
         self._frame_order = frame_order
         self.frames: SilFrames | None = None  # known once HELLO says H and S
@@ -154,6 +159,18 @@ class SilController:
     def runtime_bytes(self) -> int:
         """sizeof(uuv_controller_state) in the program (its HELLO says) [B]."""
         return self._state_bytes
+
+    @property
+    def target(self) -> dict | None:
+        """None: the host is no embedded target (`controller.pil` is)."""
+        return None
+
+    def stack_bytes(self) -> int | None:
+        """The program's stack high-water mark so far [B] (a HELLO now; None where the
+        program does not measure it, as on the host)."""
+        hello = self._exchange(HELLO, 0, np.zeros(0))
+        used = int(hello["stack_bytes"][0])
+        return used if used >= 0 else None
 
     def set_phase(self, phase: Phase) -> None:
         self._pending = phase if phase != self._phase else None
@@ -239,6 +256,9 @@ class SilController:
             self.max_horizon, self.max_slack, self.sizes = h, s, sizes
             self._state_bytes = head["state_bytes"]
             out = self.frames.hello.unpack(values)
+        elif kind == HELLO:  # again: the same layout, with the stack's high-water mark now
+            data = self._read(8 * self.frames.response.size, started)
+            out = self.frames.hello.unpack(np.frombuffer(data, "<f8").copy())
         else:
             layout = self.frames.request if kind == ECHO else self.frames.response
             data = self._read(8 * layout.size, started)

@@ -13,9 +13,11 @@ from pathlib import Path
 from uuv_casadi.codegen.cache import build_root
 from uuv_casadi.codegen.compiled import compiled_solver
 from uuv_casadi.codegen.controller_export import sil_program
+from uuv_casadi.codegen.pil import pil_image
 from uuv_casadi.controller.interface import Controller, ControllerKind
 from uuv_casadi.controller.mpc import MpcController
 from uuv_casadi.controller.pid import PidBaseline
+from uuv_casadi.controller.pil import PilController
 from uuv_casadi.controller.sil import SilController
 from uuv_casadi.errors import UserError
 from uuv_casadi.formulation.phase import MpcConfig, Phase, PredictionModel
@@ -123,6 +125,16 @@ def _sil(scenario: Scenario, execution: Execution) -> Controller:
     content hash from the same export `uuv-casadi codegen` writes)."""
     program = sil_build(scenario)
     return SilController(program, tuple(scenario.mpc.phases), log=program.parent / "uuv_sil.log")
+
+
+@register(ControllerKind.PIL)
+def _pil(scenario: Scenario, execution: Execution) -> Controller:
+    """The QLPV-MPC as the C runtime on the emulated Cortex-M7 board (`codegen.pil`),
+    its image built once per content hash."""
+    mpc = scenario.mpc
+    solvers = _phase_solvers(scenario, mpc, Execution.CASADI)
+    image = pil_image(solvers, scenario.vehicle, mpc.with_lag, str(scenario.path))
+    return PilController(image, tuple(mpc.phases), log=image.elf.parent / "pil.log")
 
 
 def sil_build(scenario: Scenario) -> Path:

@@ -54,6 +54,7 @@ SECTIONS
 
     .stack (NOLOAD) : ALIGN(8)
     {
+        __stack_bottom__ = .;
         . += STACK_SIZE;
         __stack_top__ = .;
     } > SSRAM23
