@@ -287,7 +287,9 @@ def build_parser() -> argparse.ArgumentParser:
         "failed (not docked, or ended by a failure cause), 2 bad input, 130 interrupted.",
     )
     run.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
-    run.add_argument("--controller", help="pid, mpc, qlpv_mpc, nmpc or sil (default: the config's)")
+    run.add_argument(
+        "--controller", help="pid, mpc, qlpv_mpc, nmpc, sil or pil (default: the config's)"
+    )
     run.add_argument(
         "--seed", type=seed_arg, default=None, help="random seed (default: the config's)"
     )

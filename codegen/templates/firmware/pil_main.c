@@ -24,6 +24,10 @@
 #define UART_STATE_RX_FULL 2u
 #define UART_CTRL_TX_RX 3u
 #define UART_MIN_BAUDDIV 16u
+/* Idle iterations between two polls of an empty receiver: each poll takes QEMU's I/O lock,
+ * which its main loop needs to hand over the next byte (a tight loop slows the link 1.4x);
+ * the step's own time is not affected. */
+#define UART_POLL_SPIN 2000
 
 /* SysTick on the processor clock, counting down over its full 24 bits. */
 #define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
@@ -47,6 +51,9 @@ static int uart_read(void *context, void *buffer, size_t bytes) {
     (void)context;
     while (bytes--) {
         while (!(UART_STATE & UART_STATE_RX_FULL)) {
+            volatile int spin;
+            for (spin = 0; spin < UART_POLL_SPIN; ++spin) {
+            }
         }
         *p++ = (unsigned char)(UART_DATA & 0xFFu);
     }

@@ -1,0 +1,103 @@
+"""The paper mission flown processor-in-the-loop, beside the same mission under `uuv_sil`.
+
+Flies the scenario with ``--controller sil`` (the C runtime on the host) and ``--controller
+pil`` (the same runtime on QEMU's Cortex-M7 board, over its UART), writes both runs'
+folders under runs/, and prints whether the board docked, its largest difference from the
+host in every logged column and metric, its instructions per step per phase (median, p99,
+max) with the estimate at the reference clock and the share of the period, its image and
+stack, and the wall time (README's PIL table is this output).
+
+    python scripts/pil_mission.py [configs/paper_docking.yaml] [--duration S]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from uuv_casadi.controller.interface import ControllerKind
+from uuv_casadi.reporting import run_to_dir
+from uuv_casadi.scenario import load_scenario
+
+TIMING = {"solve_ms", "solve_time_ms", "round_trip_ms", "wall_time_s", "target"}
+
+
+def _columns(folder: Path) -> dict[str, np.ndarray]:
+    with (folder / "timeseries.csv").open() as handle:
+        rows = list(csv.reader(handle))
+    values = {}
+    for k, name in enumerate(rows[0]):
+        try:
+            values[name] = np.array([float(r[k]) if r[k] else np.nan for r in rows[1:]])
+        except ValueError:
+            continue  # a text column (the phase, the failure cause): compared as metrics
+    return values
+
+
+def _numbers(doc, path=()):
+    """Every number in a metrics document, by its key path (timings left out)."""
+    if isinstance(doc, dict):
+        for key, value in doc.items():
+            if key not in TIMING:
+                yield from _numbers(value, (*path, key))
+    elif isinstance(doc, bool | int | float):
+        yield path, float(doc)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("config", nargs="?", default="configs/paper_docking.yaml")
+    parser.add_argument("--duration", type=float, help="fly only the first S seconds")
+    args = parser.parse_args()
+    scenario = load_scenario(args.config)
+    if args.duration:
+        sim = dataclasses.replace(scenario.settings.simulation, duration_s=args.duration)
+        settings = dataclasses.replace(scenario.settings, simulation=sim)
+        scenario = dataclasses.replace(scenario, settings=settings)
+    runs, walls = {}, {}
+    for kind in (ControllerKind.SIL, ControllerKind.PIL):
+        folder = Path("runs") / f"{scenario.path.stem}-{kind.value}-pil-mission"
+        started = time.perf_counter()
+        _, metrics = run_to_dir(scenario, kind, folder, progress=False, plots=False)
+        walls[kind], runs[kind] = time.perf_counter() - started, (folder, metrics)
+    (sil_dir, sil), (pil_dir, pil) = runs[ControllerKind.SIL], runs[ControllerKind.PIL]
+    a, b = _columns(sil_dir), _columns(pil_dir)
+    column_diff = max(
+        float(np.nanmax(np.abs(a[n] - b[n]), initial=0.0))
+        for n in a
+        if n not in TIMING and n in b and np.isfinite(a[n]).any()
+    )
+    theirs = dict(_numbers(sil))
+    metric_diff = max(abs(v - theirs[p]) for p, v in _numbers(pil) if p in theirs)
+    target = pil["target"]
+    print(f"docked: {pil.get('success')} (sil: {sil.get('success')})")
+    print(f"largest difference from sil: columns {column_diff:.3g}, metrics {metric_diff:.3g}")
+    clock = target["reference_clock_hz"] / 1e6
+    for phase, f in target["phases"].items():
+        c = f["instructions"]
+        print(
+            f"{phase:6} {f['steps']} steps: instructions median {c['median'] / 1e6:.3f} M, "
+            f"p99 {c['p99'] / 1e6:.3f} M, max {c['max'] / 1e6:.3f} M; at {clock:g} MHz "
+            f"{f['max_ms_at_reference_clock']:.2f} ms max, "
+            f"{100 * f['max_share_of_period']:.2f} % of the period"
+        )
+    sizes = target["image_bytes"]
+    print(
+        f"image text {sizes['text']} B, data {sizes['data']} B, bss {sizes['bss']} B; "
+        f"stack high water {target['stack_high_water_bytes']} B; runtime state "
+        f"{pil.get('runtime_state_bytes')} B"
+    )
+    print(
+        f"wall time: pil {walls[ControllerKind.PIL]:.0f} s, sil {walls[ControllerKind.SIL]:.0f} s"
+    )
+    print(json.dumps({"pil_round_trip_ms": pil.get("round_trip_ms")}))
+
+
+if __name__ == "__main__":
+    main()
