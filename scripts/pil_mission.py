@@ -25,7 +25,11 @@ from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.reporting import run_to_dir
 from uuv_casadi.scenario import load_scenario
 
-TIMING = {"solve_ms", "solve_time_ms", "round_trip_ms", "wall_time_s", "target"}
+#: Left out of the comparison: timings, the board's own figures, and the runtime state's
+#: size (a 32-bit build's pointers are half the host's).
+TIMING = {
+    "solve_ms", "solve_time_ms", "round_trip_ms", "wall_time_s", "target", "runtime_state_bytes",
+}  # fmt: skip
 
 
 def _columns(folder: Path) -> dict[str, np.ndarray]:
@@ -87,6 +91,13 @@ def main() -> None:
             f"{f['max_ms_at_reference_clock']:.2f} ms max, "
             f"{100 * f['max_share_of_period']:.2f} % of the period"
         )
+        if "worst_case_instructions" in f:
+            print(
+                f"       at the iteration limit ({f['iteration_limit']}; "
+                f"{f['instructions_per_iteration'] / 1e3:.1f} k instructions per iteration "
+                f"fitted): {f['worst_case_instructions'] / 1e6:.1f} M instructions, "
+                f"{100 * f['worst_case_share_of_period']:.0f} % of the period at {clock:g} MHz"
+            )
     sizes = target["image_bytes"]
     print(
         f"image text {sizes['text']} B, data {sizes['data']} B, bss {sizes['bss']} B; "

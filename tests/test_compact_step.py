@@ -18,6 +18,7 @@ from uuv_casadi.codegen.export import export_solvers, write_example_input
 from uuv_casadi.codegen.package import step_memory
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.signature import STEP_OUTPUTS
+from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE
 from uuv_casadi.simulation.tracking import tracking_run
 
 from .conftest import PAPER
@@ -133,3 +134,47 @@ def test_cortex_m7_step_fits_the_budget(qp_solvers, tmp_path):
             step,
         )
         assert memory["work_bytes"] <= BUDGET_BYTES, (phase, memory["work_bytes"])
+
+
+def _limited_run(solver, records, folder, warm: int, cold: int):
+    """The example built with its iteration limits lowered, run on `records`: every
+    record's outputs (rows) and the iterations line's counts."""
+    flags = f"-std=c99 -O2 -Wall -Wextra -Werror -DWARM_ITER_LIMIT={warm} -DCOLD_ITER_LIMIT={cold}"
+    subprocess.run(["make", "-C", str(folder), "clean"], capture_output=True, check=True)
+    make(folder, env={"CFLAGS": flags})
+    program = str(folder / f"{solver.symbol}_example")
+    out = subprocess.run([program, "-p", str(records)], capture_output=True, text=True, check=True)
+    lines = [line for line in out.stdout.splitlines() if line.startswith("out:")]
+    values = np.array([[float.fromhex(v) for v in line.split()[1:]] for line in lines])
+    stats = dict(kv.split("=") for kv in out.stdout.split("iterations:")[1].splitlines()[0].split())
+    return values, {k: int(v) for k, v in stats.items()}
+
+
+def test_a_step_at_its_iteration_limits_stops_there_and_says_so(qp_solvers, record, tmp_path):
+    """With no warm iteration allowed (-DWARM_ITER_LIMIT=0), every warm start falls back
+    to a cold solve and reaches the unlimited step's answer; with the cold solve cut short
+    too (-DCOLD_ITER_LIMIT=3: the short phase's cold solves take 5), no step runs more than
+    3 iterations and each returns DAQP's last iterate: finite, not the solution, and
+    judged by its constraint residual as any answer is (the command rule applies a plan
+    within the tolerance, feasible though not optimal, and falls back on any other)."""
+    solver = qp_solvers[Phase.SHORT]
+    keys = {Phase.SHORT: "limits"}
+    folder = export_solvers({Phase.SHORT: solver}, tmp_path, str(PAPER), keys)[Phase.SHORT].folder
+    steps = record.phase_inputs(Phase.SHORT)
+    records = write_example_input(folder, steps, "records.txt")
+    fn = solver.function
+    ends = np.cumsum([fn.nnz_out(i) for i in range(fn.n_out())])
+    residual = ends[fn.name_out().index("residual")] - 1
+    free, _ = _limited_run(solver, records, folder, warm=100, cold=1000)
+    fallen, stats = _limited_run(solver, records, folder, warm=0, cold=1000)
+    assert stats["fallback"] == len(steps) - 1 and stats["warm"] == 0, stats
+    np.testing.assert_allclose(fallen, free, rtol=0, atol=1e-9)
+    cut, stats = _limited_run(solver, records, folder, warm=0, cold=3)
+    assert stats["max"] <= 3 and stats["cold"] == len(steps), stats
+    assert np.isfinite(cut).all() and (free[:, residual] <= RESIDUAL_TOLERANCE).all()
+    k = fn.name_out().index("du")
+    du = slice(ends[k] - fn.nnz_out(k), ends[k])
+    moved = np.abs(cut[:, du] - free[:, du]).max(axis=1)
+    assert (moved > 1e-6).all(), moved  # the limit binds on every step
+    # the iterate is judged as any answer: here some are feasible, some not
+    assert 0 < (cut[:, residual] <= RESIDUAL_TOLERANCE).sum() < len(steps), cut[:, residual]

@@ -74,6 +74,11 @@ def test_the_board_reports_its_budget_and_memory(flights):
         period = board.phase_specs[Phase(phase)].dt
         share = counts["max"] / target["reference_clock_hz"] / period
         assert figures["max_share_of_period"] == pytest.approx(share)
+        # the worst case, at the step's iteration limit, still fits the period
+        assert figures["instructions_per_iteration"] > 0, figures
+        assert figures["instructions_without_iterations"] < counts["median"]
+        assert figures["iteration_limit"] == board.iteration_limits[Phase(phase)]
+        assert figures["worst_case_share_of_period"] < 1.0, figures
     assert 0 < target["stack_high_water_bytes"] < STACK_BYTES
     sizes = target["image_bytes"]
     assert sizes["text"] > 50_000 and sizes["bss"] > STACK_BYTES, sizes

@@ -243,6 +243,19 @@ def warm_iteration_limit(parts: QpParts) -> int:
     return 2 * parts.n_z
 
 
+#: DAQP iterations a cold solve may take (DAQP's own default): with the warm bound, the
+#: most iterations one step runs (`tests/test_compact_step.py` runs a step at its limits).
+COLD_ITER_LIMIT = 1000
+
+
+def step_iteration_limit(solver: PhaseSolver) -> int:
+    """The most DAQP iterations one exported step runs: a warm start's bound, then the
+    cold solve's (0 for a step with another QP solver)."""
+    if not uses_daqp_glue(solver):
+        return 0
+    return warm_iteration_limit(solver.problem.qp_parts) + COLD_ITER_LIMIT
+
+
 def _qp_data_values(parts: QpParts, kernels: CompactKernels) -> dict[str, object]:
     """``qp_data.c.in``'s sizes (`CompactKernels`)."""
     k = kernels
@@ -286,6 +299,7 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
             **values, "n_z": parts.n_z, "n_con": parts.n_z + parts.n_rows,
             "layout": layout.c_defines(), "qp_data": qp_data, **_glue_pointers(),
             "warm_tag": warm_tag(symbol, parts), "warm_iter_limit": warm_iteration_limit(parts),
+            "cold_iter_limit": COLD_ITER_LIMIT,
         })  # fmt: skip
         ends = {"inputs_from": f"{symbol}_post", "outputs_from": f"{symbol}_post"}
     else:

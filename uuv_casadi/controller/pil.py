@@ -31,17 +31,24 @@ PIL_TIMEOUT_S = 30.0
 class PilController(SilController):
     """The runtime on the emulated board (`image`: `codegen.pil.pil_image`)."""
 
-    def __init__(self, image: PilImage, phases: tuple[Phase, ...], log=None) -> None:
+    def __init__(
+        self,
+        image: PilImage,
+        phases: tuple[Phase, ...],
+        iteration_limits: dict[Phase, int],
+        log=None,
+    ) -> None:
         super().__init__(
             image.elf, phases, timeout_s=PIL_TIMEOUT_S, log=log, command=qemu_command(image.elf)
         )
         self.image = image
-        self._instructions: dict[Phase, list[int]] = defaultdict(list)
+        self.iteration_limits = iteration_limits
+        self._counts: dict[Phase, list[tuple[int, float]]] = defaultdict(list)
 
     def step(self, measurement: Measurement, reference: Reference) -> Command:
         command = super().step(measurement, reference)
         count = round(command.solve_ms * 1e6 / NS_PER_INSTRUCTION)
-        self._instructions[command.phase].append(count)
+        self._counts[command.phase].append((count, command.qp_iterations))
         return command
 
     def close(self) -> None:
@@ -53,13 +60,31 @@ class PilController(SilController):
                 self._stack = None
         super().close()
 
+    @staticmethod
+    def _bound(counts: np.ndarray, iterations: np.ndarray, limit: int, period: float) -> dict:
+        """The worst case at the step's iteration limit: the run's instructions fitted
+        linearly in DAQP's iterations (least squares; the step around DAQP costs the same
+        every time), extrapolated to `limit`. Empty if the run did not vary its iterations."""
+        known = np.isfinite(iterations)
+        if len(np.unique(iterations[known])) < 2:
+            return {}
+        per_iteration, fixed = np.polyfit(iterations[known], counts[known], 1)
+        worst = fixed + per_iteration * limit
+        return {
+            "instructions_per_iteration": float(per_iteration),
+            "instructions_without_iterations": float(fixed),
+            "iteration_limit": int(limit),
+            "worst_case_instructions": float(worst),
+            "worst_case_share_of_period": float(worst / REFERENCE_CLOCK_HZ / period),
+        }
+
     @property
     def target(self) -> dict[str, Any]:
         """The run's figures on the target (metrics.json's ``target``): instructions per
         step per phase and their budget at `REFERENCE_CLOCK_HZ`, memory, stack."""
         phases = {}
-        for phase, counts in self._instructions.items():
-            c = np.asarray(counts, dtype=float)
+        for phase, steps in self._counts.items():
+            c, iterations = np.asarray(steps, dtype=float).T
             worst_s = c.max() / REFERENCE_CLOCK_HZ
             period = self.phase_specs[phase].dt
             phases[phase.value] = {
@@ -71,6 +96,7 @@ class PilController(SilController):
                 },
                 "max_ms_at_reference_clock": float(worst_s * 1e3),
                 "max_share_of_period": float(worst_s / period),
+                **self._bound(c, iterations, self.iteration_limits[phase], period),
             }
         return {
             "board": "QEMU mps2-an500 (Cortex-M7), -icount shift=0: 1 ns per instruction",

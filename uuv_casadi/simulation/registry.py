@@ -13,6 +13,7 @@ from pathlib import Path
 from uuv_casadi.codegen.cache import build_root
 from uuv_casadi.codegen.compiled import compiled_solver
 from uuv_casadi.codegen.controller_export import sil_program
+from uuv_casadi.codegen.generate import step_iteration_limit
 from uuv_casadi.codegen.pil import pil_image
 from uuv_casadi.controller.interface import Controller, ControllerKind
 from uuv_casadi.controller.mpc import MpcController
@@ -134,7 +135,8 @@ def _pil(scenario: Scenario, execution: Execution) -> Controller:
     mpc = scenario.mpc
     solvers = _phase_solvers(scenario, mpc, Execution.CASADI)
     image = pil_image(solvers, scenario.vehicle, mpc.with_lag, str(scenario.path))
-    return PilController(image, tuple(mpc.phases), log=image.elf.parent / "pil.log")
+    limits = {phase: step_iteration_limit(solver) for phase, solver in solvers.items()}
+    return PilController(image, tuple(mpc.phases), limits, log=image.elf.parent / "pil.log")
 
 
 def sil_build(scenario: Scenario) -> Path:
