@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from uuv_casadi.codegen.compiler import CodegenError
-from uuv_casadi.codegen.pil import pil_image
-from uuv_casadi.controller.interface import ControllerKind
+from uuv_casadi.codegen.pil import PilImage, pil_image
+from uuv_casadi.controller.interface import ControllerKind, ControllerLost
+from uuv_casadi.controller.pil import PilController
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
@@ -108,3 +109,23 @@ def test_a_missing_cross_tool_is_one_line(scenario, qp_solvers, monkeypatch):
     message = str(error.value)
     assert "\n" not in message and "qemu-system-arm" in message
     assert "gcc-arm-none-eabi" in message and "libnewlib-arm-none-eabi" in message
+
+
+def test_a_dead_or_killed_board_ends_the_run_as_controller_lost(scenario, flights, tmp_path):
+    """An image QEMU cannot boot is lost at the handshake; a board killed mid-flight ends
+    the mission as `controller_lost`, its rows up to then kept."""
+    _, board = flights[ControllerKind.PIL]
+    dead = tmp_path / "dead.elf"
+    dead.write_bytes(b"not an image")
+    with pytest.raises(ControllerLost, match=r"dead\.elf"):
+        PilController(PilImage(dead, {}), tuple(scenario.mpc.phases), board.iteration_limits)
+    controller = PilController(board.image, tuple(scenario.mpc.phases), board.iteration_limits)
+
+    def kill_at_5_s(t: float) -> None:
+        if t > 5.0 and controller._proc.poll() is None:
+            controller._proc.kill()
+
+    result = run_mission(scenario, controller, ControllerKind.PIL, on_progress=kill_at_5_s)
+    controller.close()
+    assert result.failure_cause == "controller_lost" and not result.success
+    assert "pil.elf" in result.error and 4.5 < result.rows[-1]["t"] <= 5.5
