@@ -13,6 +13,7 @@ phase's control period.
 from __future__ import annotations
 
 from collections import defaultdict
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,14 +30,16 @@ PIL_TIMEOUT_S = 30.0
 
 
 class PilController(SilController):
-    """The runtime on the emulated board (`image`: `codegen.pil.pil_image`)."""
+    """The runtime on the emulated board (`image`: `codegen.pil.pil_image`);
+    `iteration_limits`: the most DAQP iterations a step of each phase runs
+    (`generate.step_iteration_limit`), where `target` bounds the worst case."""
 
     def __init__(
         self,
         image: PilImage,
         phases: tuple[Phase, ...],
         iteration_limits: dict[Phase, int],
-        log=None,
+        log: Path | None = None,
     ) -> None:
         super().__init__(
             image.elf, phases, timeout_s=PIL_TIMEOUT_S, log=log, command=qemu_command(image.elf)
@@ -44,6 +47,7 @@ class PilController(SilController):
         self.image = image
         self.iteration_limits = iteration_limits
         self._counts: dict[Phase, list[tuple[int, float]]] = defaultdict(list)
+        self._stack: int | None = None  # read by `close`
 
     def step(self, measurement: Measurement, reference: Reference) -> Command:
         command = super().step(measurement, reference)
@@ -104,5 +108,5 @@ class PilController(SilController):
             "estimate": "instructions / reference clock: one instruction per cycle assumed",
             "phases": phases,
             "image_bytes": dict(self.image.sizes),
-            "stack_high_water_bytes": getattr(self, "_stack", None),
+            "stack_high_water_bytes": self._stack,
         }
