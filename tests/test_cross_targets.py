@@ -192,7 +192,8 @@ def readme_build(export, cross_builds, tmp_path_factory) -> Path:
         log = folder / f"readme-{k}.log"
         with log.open("w") as handle:
             proc = subprocess.run(["sh", "-c", command], cwd=folder, env=env, stdout=handle,
-                                  stderr=subprocess.STDOUT, check=False)  # fmt: skip
+                                  stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                  timeout=900, check=False)  # fmt: skip
         assert proc.returncode == 0, f"{command}: exit {proc.returncode}\n{log.read_text()[-3000:]}"
     return folder
 
