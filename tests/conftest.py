@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -181,3 +183,27 @@ def recorded(scenario):
     phases = [p for p, _, _ in recorder.steps]
     assert Phase.LONG in phases and Phase.SHORT in phases
     return recorder.steps
+
+
+#: newlib's allocator: none of these may be linked into a firmware image.
+HEAP_SYMBOLS = {"malloc", "_malloc_r", "calloc", "realloc", "free", "_free_r", "_sbrk", "_sbrk_r"}
+
+
+def image_identifiers(elf: Path, link_map: Path) -> tuple[set[str], set[str]]:
+    """An image's symbols (``arm-none-eabi-nm``) and the identifiers its link map places
+    in the image (whole identifiers: `free_response` is no `_free_r`)."""
+    nm = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True)
+    linked = {line.split()[-1] for line in nm.stdout.splitlines() if line.strip()}
+    image = link_map.read_text().split("Linker script and memory map")[1]
+    return linked, set(re.findall(r"[A-Za-z_]\w*", image))
+
+
+def kill_after(controller, t_kill: float):
+    """An `on_progress` callback that kills an out-of-process controller's process once
+    the mission passes `t_kill` [s]."""
+
+    def kill(t: float) -> None:
+        if t > t_kill and controller._proc.poll() is None:
+            controller._proc.kill()
+
+    return kill

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import shutil
 import struct
 import subprocess
@@ -33,13 +32,14 @@ from uuv_casadi.codegen.firmware import (
 from uuv_casadi.codegen.generate import WorkSizes
 from uuv_casadi.formulation.phase import Phase
 
+from .conftest import HEAP_SYMBOLS, image_identifiers
+
 #: |ours - host| <= REL * max(1, |host|), entry by entry.
 REL = 1e-9
 AARCH64_CC = "aarch64-linux-gnu-gcc"
 AARCH64_CFLAGS = "-std=c99 -O2 -Wall -Wextra -Werror"
 EM_AARCH64 = (183).to_bytes(2, "little")
 PHASES = [phase.value for phase in Phase]
-HEAP_SYMBOLS = {"malloc", "_malloc_r", "calloc", "realloc", "free", "_free_r", "_sbrk", "_sbrk_r"}
 
 
 def symbol(phase: str) -> str:
@@ -243,16 +243,12 @@ def test_cortex_m7_firmware_equals_host(readme_build, host):
     need("qemu-system-arm")
     folder = readme_build / "firmware"
     elf = build_firmware(folder)
-    nm = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True)
-    linked = {line.split()[-1] for line in nm.stdout.splitlines()}
+    linked, mapped = image_identifiers(elf, folder / "firmware.map")
     assert not linked & HEAP_SYMBOLS, linked & HEAP_SYMBOLS
     # DAQP's setup functions call malloc, so the archive-member list may name newlib's
     # malloc.o; --gc-sections must have dropped every section of it from the image.
-    link_map = (folder / "firmware.map").read_text()
-    members = link_map.split("Discarded input sections")[0]
-    image = link_map.split("Linker script and memory map")[1]
+    members = (folder / "firmware.map").read_text().split("Discarded input sections")[0]
     assert "libm.a(" in members and "libc.a(" in members  # newlib is what is linked
-    mapped = set(re.findall(r"[A-Za-z_]\w*", image))  # identifiers, not substrings of them
     assert not mapped & HEAP_SYMBOLS, mapped & HEAP_SYMBOLS
     sizes = firmware_size(elf)
     assert sizes["text"] > 10_000 and sizes["bss"] > 64 * 1024, sizes  # code; stack + work

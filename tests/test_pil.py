@@ -5,9 +5,7 @@ on the host, with its memory static and its steps counted on the target."""
 from __future__ import annotations
 
 import dataclasses
-import re
 import shutil
-import subprocess
 
 import numpy as np
 import pytest
@@ -20,9 +18,10 @@ from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
 
+from .conftest import HEAP_SYMBOLS, image_identifiers, kill_after
+
 pytestmark = pytest.mark.slow
 TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm", "qemu-system-arm")
-HEAP_SYMBOLS = {"malloc", "_malloc_r", "calloc", "realloc", "free", "_free_r", "_sbrk", "_sbrk_r"}
 STACK_BYTES = 64 * 1024  # the linker script's STACK_SIZE
 
 
@@ -89,11 +88,8 @@ def test_the_image_links_no_heap(flights):
     """No allocator in the image: not among its symbols, nor in its link map's image."""
     _, board = flights[ControllerKind.PIL]
     elf = board.image.elf
-    nm = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True)
-    linked = {line.split()[-1] for line in nm.stdout.splitlines() if line.strip()}
+    linked, mapped = image_identifiers(elf, elf.parent / "pil.map")
     assert linked and not linked & HEAP_SYMBOLS, linked & HEAP_SYMBOLS
-    image = (elf.parent / "pil.map").read_text().split("Linker script and memory map")[1]
-    mapped = set(re.findall(r"[A-Za-z_]\w*", image))
     assert "uuv_controller_step" in mapped and not mapped & HEAP_SYMBOLS
 
 
@@ -120,12 +116,9 @@ def test_a_dead_or_killed_board_ends_the_run_as_controller_lost(scenario, flight
     with pytest.raises(ControllerLost, match=r"dead\.elf"):
         PilController(PilImage(dead, {}), tuple(scenario.mpc.phases), board.iteration_limits)
     controller = PilController(board.image, tuple(scenario.mpc.phases), board.iteration_limits)
-
-    def kill_at_5_s(t: float) -> None:
-        if t > 5.0 and controller._proc.poll() is None:
-            controller._proc.kill()
-
-    result = run_mission(scenario, controller, ControllerKind.PIL, on_progress=kill_at_5_s)
+    result = run_mission(
+        scenario, controller, ControllerKind.PIL, on_progress=kill_after(controller, 5.0)
+    )
     controller.close()
     assert result.failure_cause == "controller_lost" and not result.success
     assert "pil.elf" in result.error and 4.5 < result.rows[-1]["t"] <= 5.5

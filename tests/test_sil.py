@@ -45,7 +45,7 @@ from uuv_casadi.model.thrusters import thrust_allocation
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
 
-from .conftest import PAPER
+from .conftest import PAPER, kill_after
 
 PAPER_SIZES = RuntimeSizes.of(PAPER_CONTROL)
 
@@ -272,12 +272,9 @@ def test_thrust_limits_scale_back_like_the_runtime(scenario, qp_solvers):
 
 def test_a_killed_controller_ends_the_run_as_controller_lost(scenario, program):
     controller = sil(program, timeout_s=2.0)
-
-    def kill_at_10_s(t: float) -> None:
-        if t > 10.0 and controller._proc.poll() is None:
-            controller._proc.kill()
-
-    result = run_mission(scenario, controller, ControllerKind.SIL, on_progress=kill_at_10_s)
+    result = run_mission(
+        scenario, controller, ControllerKind.SIL, on_progress=kill_after(controller, 10.0)
+    )
     controller.close()
     assert result.failure_cause == "controller_lost" and not result.success
     assert "uuv_sil" in result.error and 9.5 < result.rows[-1]["t"] <= 10.5
