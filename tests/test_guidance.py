@@ -493,7 +493,9 @@ def test_tracker_follows_a_still_ship_in_the_earth_frame_while_the_uuv_moves() -
         rel = ship - own[:3] + rng.normal(0, 0.03, 3)
         heading = float((psi_ms - own[5] + math.pi) % (2 * math.pi) - math.pi)
         tracker.predict(t)
-        tracker.fuse_optical(RelativeFix(t, FixSource.OPTICAL, rel, heading, 0.9), optical, own)
+        tracker.fuse_optical(
+            RelativeFix(t, FixSource.OPTICAL, rel, heading, 0.9), optical.config.noise_m, own
+        )
     now = tracker.poses_at(t, np.array([t]), fallback_psi=0.0)[0]
     np.testing.assert_allclose(now[:3], ship, atol=0.1)
     assert abs(now[5] - psi_ms) < 0.01
@@ -532,7 +534,7 @@ def test_a_stationary_ship_seen_with_constant_latency_is_estimated_without_bias(
             assert fix.measured_t == pytest.approx(
                 t - 2.0 - np.linalg.norm(ship[:3] - own[:3]) / 1500
             )
-            tracker.fuse_usbl(fix, usbl, own, ship[5])
+            tracker.fuse_usbl(fix, usbl.sigma_m(fix), own, ship[5])
     error = tracker.filter.position - ship[:3]
     if compensated:
         assert np.abs(error).max() < 0.01 and np.abs(tracker.filter.velocity).max() < 0.01
@@ -666,7 +668,7 @@ def test_fix_noise_includes_the_navigation_the_fix_reaches_the_earth_frame_throu
         rel = ship - true_own[:3] + rng.normal(0, 0.005, 3)
         fix = RelativeFix(t, FixSource.OPTICAL, rel, None, 0.9)
         tracker.predict(t)
-        tracker.fuse_optical(fix, optical, own, sigma)
+        tracker.fuse_optical(fix, optical.sigma_m(fix), own, sigma)
     counts = tracker.counts()
     if with_navigation:
         assert counts["rejected"] <= 5 and counts["reacquired"] == 0
@@ -699,7 +701,7 @@ def test_a_fix_measured_before_the_first_tick_maps_with_the_oldest_navigation() 
         if fix is not None:
             mapped = tracker.navigation_at(fix.time_measured, own)
             np.testing.assert_allclose(mapped[:3] + fix.rel_pos, ship[:3], atol=0.01)
-            tracker.fuse_usbl(fix, usbl, own, 0.0)
+            tracker.fuse_usbl(fix, usbl.sigma_m(fix), own, 0.0)
             fused += 1
             np.testing.assert_allclose(tracker.filter.position, ship[:3], atol=0.01)
     assert fused == 4  # at 0.05, 1.05, 2.05 and 3.05 s: the first two measured before 0.05 s

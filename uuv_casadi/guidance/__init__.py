@@ -1,7 +1,7 @@
 """Guidance: simulated USBL / optical / navigation sensors, the pose filter, the
 earth-frame mother-ship tracker and the DVL current estimate."""
 
-from uuv_casadi.guidance.current_estimator import CurrentEstimator
+from uuv_casadi.guidance.current_estimator import CurrentEstimator, CurrentSensor
 from uuv_casadi.guidance.mothership_tracker import MothershipTracker
 from uuv_casadi.guidance.pose_filter import EstimatorConfig, FixSource, PoseFilter, PositionFix
 from uuv_casadi.guidance.sensors import (
@@ -16,6 +16,7 @@ from uuv_casadi.guidance.sensors import (
 
 __all__ = [
     "CurrentEstimator",
+    "CurrentSensor",
     "EstimatorConfig",
     "FixSource",
     "MothershipTracker",

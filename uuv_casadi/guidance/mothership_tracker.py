@@ -19,7 +19,7 @@ import numpy as np
 
 from uuv_casadi.frames import wrap_angle
 from uuv_casadi.guidance.pose_filter import EstimatorConfig, PoseFilter
-from uuv_casadi.guidance.sensors import OpticalSensor, RelativeFix, UsblSensor
+from uuv_casadi.guidance.sensors import RelativeFix
 from uuv_casadi.model.layout import ETA
 
 USBL_HEADING_SIGMA_RAD = math.radians(1.0)  # assumed: reported heading over the acoustic link
@@ -76,37 +76,39 @@ class MothershipTracker:
     def fuse_usbl(
         self,
         fix: RelativeFix,
-        usbl: UsblSensor,
+        sensor_sigma_m: float | np.ndarray,
         own_eta: np.ndarray,
         reported_heading: float,
         navigation_sigma_m: np.ndarray | None = None,
     ) -> bool:
         """Fuse a USBL fix at its measurement time, with own navigation of that time; the
         mother ship's heading [rad, earth] is the fix's (reported with it) or, if it has
-        none, `reported_heading`. navigation_sigma_m: own navigation's position noise
-        [x, y, z] (m), added to the fix's when the config says so (`fix_sigma`)."""
+        none, `reported_heading`. sensor_sigma_m: the fix's 1-sigma noise [m] (every axis,
+        or per axis), as the sensor states it (`UsblSensor.sigma_m`); navigation_sigma_m:
+        own navigation's position noise [x, y, z] (m), added to the fix's when the config
+        says so (`fix_sigma`)."""
         own_eta = self.navigation_at(fix.time_measured, own_eta)
         if not self._navigation_ok(own_eta):
             return False
         heading = reported_heading if fix.ship_heading is None else fix.ship_heading
         relative = wrap_angle(heading - own_eta[ETA["psi"]])
         fix = dataclasses.replace(fix, rel_heading=relative)
-        sigma = self.fix_sigma(usbl.sigma_m(fix), navigation_sigma_m)
+        sigma = self.fix_sigma(sensor_sigma_m, navigation_sigma_m)
         return self.filter.update(fix.in_earth_frame(own_eta), sigma, USBL_HEADING_SIGMA_RAD)
 
     def fuse_optical(
         self,
         fix: RelativeFix,
-        optical: OpticalSensor,
+        sensor_sigma_m: float | np.ndarray,
         own_eta: np.ndarray,
         navigation_sigma_m: np.ndarray | None = None,
     ) -> bool:
-        """Fuse a camera fix (navigation_sigma_m as for `fuse_usbl`); once the estimator
+        """Fuse a camera fix (the sigmas as for `fuse_usbl`); once the estimator
         accepts it, it counts as optical guidance (time, confidence): a camera the gate
         disagrees with guides nothing."""
         if not self._navigation_ok(own_eta):
             return False
-        sigma = self.fix_sigma(optical.sigma_m(fix), navigation_sigma_m)
+        sigma = self.fix_sigma(sensor_sigma_m, navigation_sigma_m)
         used = self.filter.update(fix.in_earth_frame(own_eta), sigma)
         if used:
             self.last_optical_t = fix.t
@@ -114,7 +116,7 @@ class MothershipTracker:
         return used
 
     def fix_sigma(
-        self, sensor_sigma_m: float, navigation_sigma_m: np.ndarray | None
+        self, sensor_sigma_m: float | np.ndarray, navigation_sigma_m: np.ndarray | None
     ) -> float | np.ndarray:
         """The noise of an earth-frame fix (m): the sensor's (every axis) and, with
         `navigation_in_fix_noise`, own navigation's position noise per axis in quadrature

@@ -10,9 +10,9 @@ where the sensors see the truth and the tracker fuses their fixes.
 
 from __future__ import annotations
 
-import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -23,24 +23,16 @@ from uuv_casadi.controller.interface import (
     ControllerKind,
     ControllerLost,
     Measurement,
+    Reference,
 )
 from uuv_casadi.errors import one_line
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.solvers import Execution
-from uuv_casadi.guidance.current_estimator import CurrentEstimator
-from uuv_casadi.guidance.mothership_tracker import MothershipTracker
-from uuv_casadi.guidance.sensor_suite import SensorStreams, SensorSuite
+from uuv_casadi.guidance.current_estimator import CurrentEstimator, CurrentSensor
+from uuv_casadi.guidance.sensor_suite import SensorStreams, SensorSuite, SensorTick
 from uuv_casadi.mission.geometry import rod_tip_relative
-from uuv_casadi.mission.observation import observe
-from uuv_casadi.mission.reference import HorizonReference
-from uuv_casadi.mission.state_machine import (
-    TERMINAL_STAGES,
-    FailureCause,
-    MissionObservation,
-    MissionStateMachine,
-    Stage,
-    blind_observation,
-)
+from uuv_casadi.mission.onboard import Onboard
+from uuv_casadi.mission.state_machine import TERMINAL_STAGES, FailureCause, Stage
 from uuv_casadi.model.current import CurrentProcess
 from uuv_casadi.model.layout import NAVIGATION
 from uuv_casadi.model.plant import build_plant
@@ -51,14 +43,52 @@ from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 from uuv_casadi.simulation.tracking import initial_state
 
 
+class RunObserver(Protocol):
+    """What a run shows as it flies, beside its timeseries rows (a recorder's hooks)."""
+
+    def started(self, navigation: np.ndarray) -> None:
+        """Own navigation [eta; nu] at t = 0, before the first sensor tick."""
+
+    def sensed(self, tick: SensorTick, used: Sequence[bool]) -> None:
+        """One sensor instant, and per fix whether the estimator used it."""
+
+    def current_measured(self, t: float, measured: np.ndarray) -> None:
+        """One DVL current measurement [m/s, NED] at t [s]."""
+
+    def stepped(self, t: float, command: Command, reference: Reference, onboard: Onboard) -> None:
+        """The controller's step at t [s]: its command and reference, and the vehicle's
+        software after it (estimates, stage)."""
+
+
+def build_onboard(scenario: Scenario, initial_current: np.ndarray) -> Onboard:
+    """The scenario's vehicle software (`Onboard`); the current estimate, when the scenario
+    uses one, starts at `initial_current` [m/s, NED]."""
+    cfg = scenario.settings
+    ctrl = cfg.controllers
+    current = (
+        CurrentEstimator(initial_current, ctrl.current_filter_s) if ctrl.current_estimate else None
+    )
+    return Onboard(
+        scenario.vehicle, scenario.mothership, cfg.mission, cfg.estimator,
+        cfg.sensors.navigation.position_sigma_m(), current,
+    )  # fmt: skip
+
+
 class _DockingRun:
     """The state of one run: the world (plant, current, mother ship, sensors) and the
-    vehicle's software (navigation, tracker, mission logic, reference, controller)."""
+    vehicle's software (`Onboard`: navigation, tracker, mission logic, reference) and
+    controller."""
 
-    def __init__(self, scenario: Scenario, controller: Controller, seed: int) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        controller: Controller,
+        seed: int,
+        observer: RunObserver | None = None,
+    ) -> None:
         cfg = scenario.settings
         sim = cfg.simulation
-        self.scenario, self.controller = scenario, controller
+        self.scenario, self.controller, self.observer = scenario, controller, observer
         self.vehicle, self.mothership = scenario.vehicle, scenario.mothership
         seeds = np.random.SeedSequence(seed).spawn(5)  # one stream each, in this fixed order
         current_rng, usbl_rng, optical_rng, nav_rng, dvl_rng = map(np.random.default_rng, seeds)
@@ -77,87 +107,60 @@ class _DockingRun:
             self.vehicle,
             self.mothership,
         )
-        self.tracker = MothershipTracker(cfg.estimator)
-        self.machine = MissionStateMachine(cfg.mission)
-        self.reference = HorizonReference(self.vehicle, self.mothership, cfg.mission)
-        ctrl = cfg.controllers
-        self.current_estimator = (
-            CurrentEstimator(
-                self.current_ned, ctrl.current_noise_m_s, ctrl.current_filter_s, dvl_rng
-            )
-            if ctrl.current_estimate
-            else None
-        )
-        self.rpm_feedback = ctrl.rpm_feedback
+        self.onboard = build_onboard(scenario, self.current_ned)
+        self.dvl = CurrentSensor(cfg.controllers.current_noise_m_s, dvl_rng)
+        self.machine = self.onboard.machine
+        self.rpm_feedback = cfg.controllers.rpm_feedback
         self.x = initial_state(self.plant, sim.uuv_start, self.current_ned)
         self.t = 0.0
         self._to_navigation = self.layout.index(NAVIGATION.names)
-        self.own = self.sensors.navigate(self.x[self._to_navigation])
+        self.onboard.start(self.sensors.navigate(self.x[self._to_navigation]))
+        if observer is not None:
+            observer.started(self.onboard.own)
         self.rod_tip_true = np.zeros(3)
         self.ms_predicted: np.ndarray | None = None  # the estimated ship at t + dt
         self.tracked: np.ndarray | None = None  # the controller's reference [x, y, z, psi]
-        self.navigation_bad_since: float | None = None  # own navigation non-finite since [s]
         self.solver_fault_s = 0.0  # failed controller steps in a row [s]
-        self.last_observation: MissionObservation | None = None
         self.ms_true = self.motion.pose(0.0)  # the true mother ship at t, set by `decide`
         self._ship_at = (0.0, self.ms_true)  # the last sensor tick's (t, ship pose)
         self._forces = BufferedCall(self.plant.forces)
 
+    @property
+    def own(self) -> np.ndarray:
+        """Own navigation [eta; nu], the latest."""
+        return self.onboard.own
+
     def _eta(self, x: np.ndarray) -> np.ndarray:
         return x[self.layout.eta]
 
-    def decide(self) -> Stage:
-        """The mission logic's step on the estimated geometry (contact from the truth).
+    def _sense(self, ticks: list[SensorTick]) -> None:
+        for tick in ticks:
+            used = self.onboard.sense(tick)
+            if self.observer is not None:
+                self.observer.sensed(tick, used)
 
-        Without finite own navigation the last good observation stands in (its geometry is
-        stale), carrying how long navigation has been bad, so the logic can fail on it."""
-        t, machine = self.t, self.machine
+    def decide(self) -> Stage:
+        """The mission logic's step (`Onboard.decide`), contact from the truth."""
+        t = self.t
         known_t, known_pose = self._ship_at
         ms_true = self.ms_true = known_pose if known_t == t else self.motion.pose(t)
         self.rod_tip_true = rod_tip_relative(
             self._eta(self.x), ms_true, self.mothership, self.vehicle
         )
-        nav_ok = bool(np.isfinite(self.own).all())
-        if nav_ok:
-            self.navigation_bad_since = None
-        elif self.navigation_bad_since is None:
-            self.navigation_bad_since = t
-        faults = {
-            "navigation_fault_s": 0.0 if nav_ok else t - self.navigation_bad_since,
-            "solver_fault_s": self.solver_fault_s,
-        }
-        faulty = any(v > 0 for v in faults.values())
-        if self.tracker.initialised and nav_ok:
-            obs = observe(
-                t, self.own[NAVIGATION.eta], self.tracker, self.rod_tip_true, self.vehicle,
-                self.mothership, self.scenario.settings.mission,
-            )  # fmt: skip
-            self.last_observation = obs
-            return machine.update(t, dataclasses.replace(obs, **faults) if faulty else obs)
-        if self.tracker.initialised and self.last_observation is not None:
-            stale = dataclasses.replace(
-                self.last_observation, time_since_fix_s=self.tracker.time_since_fix(t), **faults
-            )
-            return machine.update(t, stale)
-        if faulty:
-            return machine.update(t, dataclasses.replace(blind_observation(t), **faults))
-        if t >= self.scenario.settings.mission.acquire_after_s:  # no fix yet: go and find one
-            return machine.acquire(t)
-        return machine.stage
+        return self.onboard.decide(t, self.rod_tip_true, self.solver_fault_s)
 
     def control(self) -> Command:
         """The controller's step in the mission's phase, on the reference over its horizon."""
         self.controller.set_phase(self.machine.phase)
-        reference, self.ms_predicted = self.reference.build(
-            self.t, self.controller.next_spec, self.machine.setpoint,
-            self.own[NAVIGATION.eta], self.tracker,
-        )  # fmt: skip
+        reference, self.ms_predicted = self.onboard.plan(self.t, self.controller.next_spec)
         self.tracked = reference.pose[self._tracked, 0]
         lag = self._forces(x=self.x)["tau_and_rate"].copy() if self.rpm_feedback else None
-        current = None if self.current_estimator is None else self.current_estimator.estimate
+        current = None if self.onboard.current is None else self.onboard.current.estimate
         measurement = Measurement.from_navigation(self.own, self.control_layout, lag, current)
         command = self.controller.step(measurement, reference)
         self.solver_fault_s = 0.0 if command.ok else self.solver_fault_s + command.dt
+        if self.observer is not None:
+            self.observer.stepped(self.t, command, reference, self.onboard)
         return command
 
     def record(self, log: TimeseriesLog, command: Command) -> None:
@@ -165,8 +168,8 @@ class _DockingRun:
         log.append(
             self.t, self.machine.stage, self.x, self.own, self.ms_true,
             self.ms_predicted, command,
-            self.rod_tip_true, self.tracker.last_optical_confidence,
-            self.machine.setpoint.vertical_offset_m or 0.0, self.reference.hold_depth,
+            self.rod_tip_true, self.onboard.tracker.last_optical_confidence,
+            self.machine.setpoint.vertical_offset_m or 0.0, self.onboard.reference.hold_depth,
             self.tracked,
         )  # fmt: skip
 
@@ -183,15 +186,18 @@ class _DockingRun:
             times = self.t + (np.arange(ticks) + 1) * command.dt / ticks
             ships = self.motion.poses(times)  # the period's ship poses in one call
             truths = states[self._to_navigation].T
-            self.own = self.sensors.period(times.tolist(), truths, ships, self.tracker)
+            self._sense(self.sensors.period(times.tolist(), truths, ships))
             self._ship_at = (float(times[-1]), ships[-1])
         self.x = states[:, -1]
         self.t += command.dt
         if diverged:
             return False
         self.current_ned = self.current.step(command.dt)
-        if self.current_estimator is not None:
-            self.current_estimator.update(self.current_ned, command.dt)
+        if self.onboard.current is not None:
+            measured = self.dvl.measure(self.current_ned)
+            self.onboard.measure_current(measured, command.dt)
+            if self.observer is not None:
+                self.observer.current_measured(self.t, measured)
         return True
 
 
@@ -216,12 +222,14 @@ def run_mission(
     seed: int | None = None,
     on_row: Callable[[dict], None] | None = None,
     on_progress: Callable[[float], None] | None = None,
+    observer: RunObserver | None = None,
 ) -> MissionResult:
     """Fly one docking attempt. `on_row` receives each timeseries row, in blocks of
-    `LOG_BLOCK` steps and at the end (also of a run that fails midway)."""
+    `LOG_BLOCK` steps and at the end (also of a run that fails midway); `observer` sees the
+    sensors, the current measurements and each control step as they happen."""
     sim = scenario.settings.simulation
     seed = sim.seed if seed is None else seed
-    run = _DockingRun(scenario, controller, seed)
+    run = _DockingRun(scenario, controller, seed, observer)
     log = TimeseriesLog(run.plant, scenario.vehicle, scenario.mothership)
     result = MissionResult(controller=ControllerKind(kind).value, seed=seed, log=log)
     started = time.perf_counter()
@@ -272,5 +280,5 @@ def _outcome(result: MissionResult, run: _DockingRun, started: float) -> Mission
     )
     result.docking_time_s = run.t if result.success else None
     result.solver_failures = run.controller.failures
-    result.estimator = run.tracker.counts()
+    result.estimator = run.onboard.tracker.counts()
     return result
