@@ -65,3 +65,28 @@ def earth_to_heading_xy(psi: float, dx: float, dy: float) -> tuple[float, float]
     psi (rad): (forward, starboard)."""
     c, s = math.cos(psi), math.sin(psi)
     return c * dx + s * dy, -s * dx + c * dy
+
+
+def quaternion(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """The unit quaternion (x, y, z, w) of zyx Euler angles in rad: the same rotation as
+    `rotation_matrix` (Fossen 2011, eq. 2.38, scalar last as ROS orders it)."""
+    cf, sf = math.cos(phi / 2), math.sin(phi / 2)
+    ct, st = math.cos(theta / 2), math.sin(theta / 2)
+    cp, sp = math.cos(psi / 2), math.sin(psi / 2)
+    return (
+        sf * ct * cp - cf * st * sp,
+        cf * st * cp + sf * ct * sp,
+        cf * ct * sp - sf * st * cp,
+        cf * ct * cp + sf * st * sp,
+    )
+
+
+def euler_angles(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    """(phi, theta, psi) [rad] of a quaternion (x, y, z, w, any norm > 0): `quaternion`'s
+    inverse, psi in [-pi, pi]."""
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    phi = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    theta = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    psi = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return phi, theta, psi

@@ -12,6 +12,7 @@ same estimates and the same decisions.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -69,9 +70,13 @@ class Onboard:
         """Take one instant's navigation and fuse its fixes in order; per fix, whether the
         estimator used it."""
         self.own = tick.navigation
-        own_eta = tick.navigation[NAVIGATION.eta]
-        self.tracker.record_navigation(tick.t, own_eta)
-        return [self._fuse(reading, own_eta) for reading in tick.fixes]
+        self.tracker.record_navigation(tick.t, tick.navigation[NAVIGATION.eta])
+        return self.fuse(tick.fixes)
+
+    def fuse(self, fixes: Sequence[FixReading]) -> list[bool]:
+        """Fuse fixes with the latest own navigation; per fix, whether it was used."""
+        own_eta = self.own[NAVIGATION.eta]
+        return [self._fuse(reading, own_eta) for reading in fixes]
 
     def _fuse(self, reading: FixReading, own_eta: np.ndarray) -> bool:
         fix, sigma, nav_sigma = reading.fix, reading.sigma_m, self.navigation_sigma_m

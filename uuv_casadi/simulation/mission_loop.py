@@ -46,14 +46,19 @@ from uuv_casadi.simulation.tracking import initial_state
 class RunObserver(Protocol):
     """What a run shows as it flies, beside its timeseries rows (a recorder's hooks)."""
 
-    def started(self, navigation: np.ndarray) -> None:
-        """Own navigation [eta; nu] at t = 0, before the first sensor tick."""
+    def started(self, onboard: Onboard) -> None:
+        """The vehicle's software at t = 0, before the first sensor tick (its own
+        navigation and current estimate)."""
 
     def sensed(self, tick: SensorTick, used: Sequence[bool]) -> None:
         """One sensor instant, and per fix whether the estimator used it."""
 
     def current_measured(self, t: float, measured: np.ndarray) -> None:
         """One DVL current measurement [m/s, NED] at t [s]."""
+
+    def decided(self, t: float, rod_tip: np.ndarray, onboard: Onboard) -> None:
+        """The mission logic's decision at t [s] (every one, the last included), on the
+        rod tip relative to the fork [m] (contact)."""
 
     def stepped(self, t: float, command: Command, reference: Reference, onboard: Onboard) -> None:
         """The controller's step at t [s]: its command and reference, and the vehicle's
@@ -116,7 +121,7 @@ class _DockingRun:
         self._to_navigation = self.layout.index(NAVIGATION.names)
         self.onboard.start(self.sensors.navigate(self.x[self._to_navigation]))
         if observer is not None:
-            observer.started(self.onboard.own)
+            observer.started(self.onboard)
         self.rod_tip_true = np.zeros(3)
         self.ms_predicted: np.ndarray | None = None  # the estimated ship at t + dt
         self.tracked: np.ndarray | None = None  # the controller's reference [x, y, z, psi]
@@ -147,7 +152,10 @@ class _DockingRun:
         self.rod_tip_true = rod_tip_relative(
             self._eta(self.x), ms_true, self.mothership, self.vehicle
         )
-        return self.onboard.decide(t, self.rod_tip_true, self.solver_fault_s)
+        stage = self.onboard.decide(t, self.rod_tip_true, self.solver_fault_s)
+        if self.observer is not None:
+            self.observer.decided(t, self.rod_tip_true, self.onboard)
+        return stage
 
     def control(self) -> Command:
         """The controller's step in the mission's phase, on the reference over its horizon."""

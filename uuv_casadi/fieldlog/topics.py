@@ -1,0 +1,164 @@
+"""The log's topics and frames, and the map that tells `uuv-casadi replay` where a log
+written by someone else keeps its inputs.
+
+Frames (docs/fieldlog.md): ``map`` (ENU, z up, for viewers) is the root, ``earth`` the NED
+frame every pose is in (a static transform from ``map``), ``uuv`` and ``mothership`` their
+true bodies (x forward, y starboard, z down), ``uuv_nav`` the UUV as it navigates,
+``uuv_ned`` a frame at ``uuv_nav``'s origin with earth axes (where relative fixes live),
+``mothership_estimate`` the tracked mother ship, ``fork`` the fork mouth in the mother
+ship's level frame (the rod tip's frame).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from uuv_casadi.errors import UserError
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of a run's log: name, ROS 2 type, when it is written, frame, meaning."""
+
+    name: str
+    type: str
+    rate: str
+    frame: str
+    meaning: str
+
+
+NAVIGATION = "/uuv/navigation"
+USBL_FIX, USBL_REJECTED, USBL_DETAIL = (
+    "/uuv/usbl/fix",
+    "/uuv/usbl/fix_rejected",
+    "/uuv/usbl/fix_detail",
+)
+CAMERA_FIX, CAMERA_REJECTED, CAMERA_DETAIL = (
+    "/uuv/camera/fix", "/uuv/camera/fix_rejected", "/uuv/camera/fix_detail",
+)  # fmt: skip
+CURRENT = "/uuv/dvl/current"
+ROD_TIP = "/dock/rod_tip"
+DIAGNOSTICS = "/controller/diagnostics"
+
+ODOMETRY, POSE, POSE_COV = (
+    "nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped",
+    "geometry_msgs/msg/PoseWithCovarianceStamped",
+)  # fmt: skip
+FLOATS = "std_msgs/msg/Float64MultiArray"
+
+TOPICS: tuple[Topic, ...] = (
+    Topic(NAVIGATION, ODOMETRY, "sensor tick, and t = 0", "earth > uuv_nav",
+          "own navigation (INS/DVL), what the vehicle's software sees"),
+    Topic(USBL_FIX, POSE_COV, "each USBL fix the estimator used", "uuv_ned",
+          "mother ship's point minus the UUV, its reported heading; stamp: measurement time"),
+    Topic(USBL_REJECTED, POSE_COV, "each USBL fix it did not use", "uuv_ned", "as above"),
+    Topic(USBL_DETAIL, FLOATS, "each USBL fix", "-",
+          "[delivered_s, measured_s, confidence]: the fix's times as floats"),
+    Topic(CAMERA_FIX, POSE_COV, "each camera fix the estimator used", "uuv_ned",
+          "light array's point minus the UUV, the mother ship's heading"),
+    Topic(CAMERA_REJECTED, POSE_COV, "each camera fix it did not use", "uuv_ned", "as above"),
+    Topic(CAMERA_DETAIL, FLOATS, "each camera fix", "-", "[delivered_s, measured_s, confidence]"),
+    Topic(CURRENT, "geometry_msgs/msg/Vector3Stamped", "control step", "earth",
+          "the DVL's current measurement [m/s]"),
+    Topic(ROD_TIP, "geometry_msgs/msg/PointStamped", "each decision", "fork",
+          "the rod tip from the fork mouth (the truth: contact)"),
+    Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "control step", "-",
+          "solver ok, solve time, QP iterations, slack, residual; phase and stage"),
+    Topic("/uuv/odometry/truth", ODOMETRY, "control step", "earth > uuv", "the true UUV"),
+    Topic("/mothership/pose/truth", POSE, "control step", "earth", "the true mother ship"),
+    Topic("/mothership/estimate", ODOMETRY, "control step", "earth > mothership_estimate",
+          "the tracked mother ship at t, velocity and covariance"),
+    Topic("/controller/wrench", "geometry_msgs/msg/WrenchStamped", "control step", "uuv",
+          "the commanded generalised force [N, N m]"),
+    Topic("/uuv/thrusters", FLOATS, "control step", "-", "actual thrust per thruster [N]"),
+    Topic("/mission/stage", "std_msgs/msg/String", "when it changes", "-", "the mission stage"),
+    Topic("/mission/phase", "std_msgs/msg/String", "when it changes", "-", "the MPC phase"),
+    Topic("/controller/reference", "nav_msgs/msg/Path", "control step", "earth",
+          "the reference over the horizon"),
+    Topic("/scene/markers", "visualization_msgs/msg/MarkerArray", "control step",
+          "mothership, uuv, earth", "hulls, fork, light array, rod tip, predicted trajectory"),
+    Topic("/tf", "tf2_msgs/msg/TFMessage", "control step", "earth >",
+          "uuv, uuv_nav, uuv_ned, mothership, mothership_estimate"),
+    Topic("/tf_static", "tf2_msgs/msg/TFMessage", "t = 0", "map > earth", "ENU to NED"),
+)  # fmt: skip
+TYPES = {topic.name: topic.type for topic in TOPICS}
+
+#: Message types a replay input may come in.
+READABLE = {
+    "navigation": (ODOMETRY, POSE_COV, POSE),
+    "usbl": (POSE_COV, ODOMETRY, POSE),
+    "camera": (POSE_COV, ODOMETRY, POSE),
+    "usbl_detail": (FLOATS,),
+    "camera_detail": (FLOATS,),
+    "current": ("geometry_msgs/msg/Vector3Stamped",),
+    "rod_tip": ("geometry_msgs/msg/PointStamped",),
+    "diagnostics": ("diagnostic_msgs/msg/DiagnosticArray",),
+}
+
+
+@dataclass(frozen=True)
+class TopicMap:
+    """Which topics of a log hold each replay input (`READABLE`'s keys); the toolkit's own
+    names by default. `earth_frame`: the frame_id of fixes given as absolute positions in
+    the earth (NED) frame (their relative position is taken from own navigation)."""
+
+    navigation: tuple[str, ...] = (NAVIGATION,)
+    usbl: tuple[str, ...] = (USBL_FIX, USBL_REJECTED)
+    camera: tuple[str, ...] = (CAMERA_FIX, CAMERA_REJECTED)
+    usbl_detail: tuple[str, ...] = (USBL_DETAIL,)
+    camera_detail: tuple[str, ...] = (CAMERA_DETAIL,)
+    current: tuple[str, ...] = (CURRENT,)
+    rod_tip: tuple[str, ...] = (ROD_TIP,)
+    diagnostics: tuple[str, ...] = (DIAGNOSTICS,)
+    earth_frame: str = "earth"
+    types: dict[str, str] = field(default_factory=dict)  # topic -> the type the map expects
+
+    def inputs(self) -> dict[str, tuple[str, ...]]:
+        return {kind: getattr(self, kind) for kind in READABLE}
+
+
+def load_topic_map(path: Path | str) -> TopicMap:
+    """A topic map from YAML: per input a topic, a list of topics, or entries
+    ``{topic: NAME, type: pkg/msg/Type}`` (the type, if given, must be the log's)."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read the topic map ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        raise UserError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise UserError(f"{path}: expected a mapping of inputs to topics")
+    known = set(READABLE) | {"earth_frame"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise UserError(f"{path}: unknown key {unknown[0]!r}; expected one of {sorted(known)}")
+    fields: dict = {}
+    types: dict[str, str] = {}
+    for kind, value in data.items():
+        if kind == "earth_frame":
+            if not isinstance(value, str):
+                raise UserError(f"{path}: earth_frame: expected a frame name")
+            fields[kind] = value
+            continue
+        entries = value if isinstance(value, list) else [] if value is None else [value]
+        topics = []
+        for entry in entries:
+            if isinstance(entry, dict) and isinstance(entry.get("topic"), str):
+                topics.append(entry["topic"])
+                if "type" in entry:
+                    if entry["type"] not in READABLE[kind]:
+                        raise UserError(
+                            f"{path}: {kind}: type {entry['type']!r} cannot be read as "
+                            f"{kind}; expected one of {list(READABLE[kind])}"
+                        )
+                    types[entry["topic"]] = entry["type"]
+            elif isinstance(entry, str):
+                topics.append(entry)
+            else:
+                raise UserError(f"{path}: {kind}: expected a topic name or {{topic, type}}")
+        fields[kind] = tuple(topics)
+    return TopicMap(**fields, types=types)
