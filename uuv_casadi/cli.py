@@ -157,7 +157,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scenario, seed = replay_scenario(scenario, args.trial, args.seed)
         stem = f"{stem}-trial{args.trial}"
     out = Path(args.out or f"runs/{stem}-{names[0].value}")
-    result, metrics = run_to_dir(scenario, names[0], out, seed, progress=not args.quiet)
+    result, metrics = run_to_dir(
+        scenario, names[0], out, seed, progress=not args.quiet, record=not args.no_mcap
+    )
     name = names[0].value
     if metrics.get("success"):
         print(f"{name}: docked at {metrics['docking_time_s']:.2f} s; wrote {out}/")
@@ -166,6 +168,32 @@ def _cmd_run(args: argparse.Namespace) -> int:
     simulated = metrics.get("simulated_s", 0.0)
     print(f"{name}: not docked ({cause}) after {simulated:.1f} s; wrote {out}/")
     return 130 if result.interrupted else MISSION_FAILED
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from uuv_casadi.fieldlog.topics import load_topic_map
+    from uuv_casadi.reporting import replay_to_dir
+    from uuv_casadi.scenario import load_scenario
+
+    scenario = load_scenario(args.config)
+    _print_warnings(scenario.warnings)
+    log = Path(args.log)
+    if not log.is_file():
+        raise UserError(f"{log}: no such log file")
+    topic_map = load_topic_map(args.topics) if args.topics else None
+    out = Path(args.out or f"runs/{log.stem}-replay")
+    result = replay_to_dir(log, scenario, out, topic_map)
+    for warning, count in result.warnings.items():
+        print(f"warning: {warning}" + (f" ({count}x)" if count > 1 else ""), file=sys.stderr)
+    counts = result.estimator
+    print(
+        f"replayed {len(result.rows)} decisions to t = {result.rows[-1]['t']:.2f} s: "
+        f"final stage {result.final_stage}, fixes {counts['accepted']} used, "
+        f"{counts['rejected']} rejected; wrote {out}/"
+    )
+    return 0
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -299,7 +327,24 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     run.add_argument("--out", help="output folder (default: runs/<config>-<controller>)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--no-mcap", action="store_true", help="do not write run.mcap")
     run.set_defaults(handler=_cmd_run)
+
+    replay = sub.add_parser(
+        "replay",
+        help="feed a recorded log through the estimator and mission logic",
+        description="Replay LOG.mcap's navigation, USBL and camera fixes, DVL current and "
+        "contact at their timestamps through CONFIG's pose filter, mother-ship tracker, current "
+        "estimate and mission state machine; write the estimates, the stage decisions, the NIS "
+        "consistency and the fixes used or rejected into OUT.",
+    )
+    replay.add_argument("log", metavar="LOG.mcap", help="an MCAP log (a run's run.mcap, a bag)")
+    replay.add_argument("--config", required=True, help="scenario YAML of the vehicle")
+    replay.add_argument(
+        "--topics", metavar="MAP.yaml", help="which topics hold the inputs (default: the toolkit's)"
+    )
+    replay.add_argument("--out", help="output folder (default: runs/<log>-replay)")
+    replay.set_defaults(handler=_cmd_replay)
 
     check = sub.add_parser(
         "check",

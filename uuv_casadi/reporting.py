@@ -1,7 +1,8 @@
 """`uuv-casadi run` and `compare`: fly the mission, stream results to a folder, plot.
 
 Written to the output folder: timeseries.csv (streamed row by row, so an interrupted run
-leaves a readable file), events.json, metrics.json and the PNG figures.
+leaves a readable file), run.mcap (the run in ROS 2 messages, with the `[mcap]` extra),
+events.json, metrics.json and the PNG figures. `replay_to_dir` writes a replay's files.
 """
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -16,12 +19,18 @@ import numpy as np
 from tqdm import tqdm
 
 from uuv_casadi.controller.interface import ControllerKind
+from uuv_casadi.fieldlog.reader import read_inputs
+from uuv_casadi.fieldlog.recorder import McapRecorder, mcap_available
+from uuv_casadi.fieldlog.replay import COLUMNS as REPLAY_COLUMNS
+from uuv_casadi.fieldlog.replay import ReplayResult, replay
+from uuv_casadi.fieldlog.topics import TopicMap
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.metrics.docking import attitude_metrics, compute_metrics, write_metrics
+from uuv_casadi.plots.replay import plot_replay
 from uuv_casadi.plots.run import plot_comparison, plot_run, thrust_limits_of
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.scenario.resolved import flies_the_paper_vehicle
-from uuv_casadi.simulation.log import MissionResult, vehicle_columns
+from uuv_casadi.simulation.log import MissionResult, plain, vehicle_columns
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
 
@@ -140,14 +149,18 @@ def run_to_dir(
     seed: int | None = None,
     progress: bool = True,
     plots: bool = True,
+    record: bool = True,
 ) -> tuple[MissionResult, dict[str, Any]]:
-    """Fly one mission and write its files into out_dir."""
+    """Fly one mission and write its files into out_dir (with `record`, run.mcap too,
+    when the `[mcap]` extra is installed; said once per process when it is not)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     kind = ControllerKind(kind)
     controller = build_controller(scenario, kind)
     duration = scenario.settings.simulation.duration_s
     fieldnames = vehicle_columns(scenario.vehicle)
     stream = _CsvStream(out_dir / "timeseries.csv", fieldnames)
+    recorder = _recorder(scenario, kind, out_dir, seed) if record else None
+    on_row = stream if recorder is None else _both(stream, recorder.row)
     bar = tqdm(total=round(duration), unit="s", desc=kind.value, disable=not progress)
     shown = [0]
 
@@ -158,9 +171,11 @@ def run_to_dir(
             shown[0] += step
 
     try:
-        result = run_mission(scenario, controller, kind, seed, stream, advance)
+        result = run_mission(scenario, controller, kind, seed, on_row, advance, recorder)
     finally:
         stream.close()
+        if recorder is not None:
+            recorder.close()
         bar.close()
         controller.close()
     metrics = mission_metrics(scenario, result)
@@ -189,6 +204,67 @@ def run_to_dir(
             },
         )
     return result, metrics
+
+
+_said_no_mcap = []
+
+
+def _recorder(
+    scenario: Scenario, kind: ControllerKind, out_dir: Path, seed: int | None
+) -> McapRecorder | None:
+    if not mcap_available():
+        if not _said_no_mcap:
+            _said_no_mcap.append(True)
+            print(
+                "note: run.mcap skipped (install the extra: pip install 'uuv_casadi[mcap]')",
+                file=sys.stderr,
+            )
+        return None
+    seed = scenario.settings.simulation.seed if seed is None else seed
+    return McapRecorder(out_dir / "run.mcap", scenario, kind.value, seed)
+
+
+def _both(first: Callable[[dict], None], second: Callable[[dict], None]):
+    def both(row: dict) -> None:
+        first(row)
+        second(row)
+
+    return both
+
+
+def replay_to_dir(
+    log: Path, scenario: Scenario, out_dir: Path, topic_map: TopicMap | None = None
+) -> ReplayResult:
+    """Replay `log` through `scenario`'s vehicle software into out_dir: replay.csv (per
+    decision), fixes.csv (each fix, used or not), events.json (the stage decisions),
+    estimator.json (counts, NIS consistency, the reader's warnings, topics not replayed),
+    replay.png."""
+    inputs = read_inputs(log, topic_map)
+    result = replay(inputs, scenario)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for name, rows, columns in (
+        ("replay.csv", result.rows, REPLAY_COLUMNS),
+        ("fixes.csv", result.fixes, ("t", "measured_t", "source", "used")),
+    ):
+        with (out_dir / name).open("w", newline="") as file:
+            writer = csv.DictWriter(file, fieldnames=columns)
+            writer.writeheader()
+            writer.writerows({k: _fmt_exact(v) for k, v in row.items()} for row in rows)
+    events = [{k: plain(v) for k, v in e.items()} for e in result.events]
+    (out_dir / "events.json").write_text(json.dumps(events, indent=2) + "\n")
+    summary = {
+        "final_stage": result.final_stage, "decisions": len(result.rows),
+        "estimator": result.estimator, "warnings": result.warnings,
+        "not_replayed": inputs.not_replayed,
+    }  # fmt: skip
+    (out_dir / "estimator.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if result.rows:
+        plot_replay(result.rows, result.fixes, out_dir)
+    return result
+
+
+def _fmt_exact(value: Any) -> Any:
+    return repr(value) if isinstance(value, float) else value
 
 
 def _lookup(metrics: dict, path: tuple[str, ...]) -> Any:

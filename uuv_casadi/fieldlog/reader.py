@@ -127,7 +127,8 @@ def read_inputs(path: Path | str, topic_map: TopicMap | None = None) -> Inputs:
         except (ValueError, EOFError, OSError) as exc:
             inputs.warnings[f"truncated after the last whole record ({type(exc).__name__})"] += 1
     if not channels and not inputs.navigation:
-        raise UserError(f"{path}: not an MCAP log with any channel (empty or not MCAP)")
+        why = "truncated before its first message" if inputs.warnings else "empty or not MCAP"
+        raise UserError(f"{path}: not an MCAP log with any channel ({why})")
     present = {c.topic: schemas[c.schema_id].name if c.schema_id in schemas else "?"
                for c in channels.values()}  # fmt: skip
     for kind, topics in topic_map.inputs().items():

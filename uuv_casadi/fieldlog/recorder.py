@@ -198,9 +198,10 @@ class McapRecorder:
         predicted = command.y_pred[self._outputs].T
         line = m.marker(ns, "earth", "predicted", 4, (0.0,) * 6, (0.05, 0, 0), (0.2, 0.6, 1.0, 1.0),
                         [p for p in predicted if np.isfinite(p).all()])  # fmt: skip
-        for marker in (*self._scene, line):
-            marker["header"]["stamp"] = m.header(ns, "")["stamp"]
-        self._write("/scene/markers", ns, {"markers": [*self._scene, line]})
+        scene = [line]
+        if self._scene:  # the bodies once, frame-locked for the whole log
+            scene, self._scene = [*self._scene, line], []
+        self._write("/scene/markers", ns, {"markers": scene})
 
     def row(self, row: dict) -> None:
         """One timeseries row (`simulation.log.columns`): the truth, the thrust, contact."""
