@@ -3,22 +3,28 @@
 The approach height is raised above the descent band (hover_offset_m = 5 m), so the UUV
 tracks the mother ship for the whole duration instead of docking after ~430 s.
 
-    python scripts/wall_time.py [configs/paper_docking.yaml]
+    python scripts/wall_time.py [configs/paper_docking.yaml] [--record]
+
+With --record the run also writes its MCAP log (`fieldlog.recorder`, to a temporary file):
+the difference is what recording costs.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 from uuv_casadi.controller.interface import ControllerKind
+from uuv_casadi.fieldlog.recorder import McapRecorder
 from uuv_casadi.scenario import load_scenario
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
 
 
-def main(path: str = "configs/paper_docking.yaml") -> None:
+def main(path: str = "configs/paper_docking.yaml", record: bool = False) -> None:
     scenario = load_scenario(path)
     mission = dataclasses.replace(scenario.settings.mission, hover_offset_m=5.0)
     scenario = dataclasses.replace(
@@ -26,16 +32,25 @@ def main(path: str = "configs/paper_docking.yaml") -> None:
     )
     kind = ControllerKind.QLPV_MPC
     controller = build_controller(scenario, kind)  # compiles (cached) before timing
+    folder = tempfile.TemporaryDirectory()
+    recorder = (
+        McapRecorder(Path(folder.name) / "run.mcap", scenario, kind.value, 0) if record else None
+    )
     started = time.perf_counter()
-    result = run_mission(scenario, controller, kind)
+    rows = None if recorder is None else recorder.row
+    result = run_mission(scenario, controller, kind, on_row=rows, observer=recorder)
+    if recorder is not None:
+        recorder.close()
     wall = time.perf_counter() - started
+    folder.cleanup()
     simulated = result.rows[-1]["t"] if result.rows else 0.0
     print(
         f"simulated {simulated:.0f} s in {wall:.1f} s wall time "
         f"({simulated / wall:.0f}x real time), {len(result.rows)} control steps, "
-        f"outcome: {result.failure_cause or 'docked'}"
+        f"outcome: {result.failure_cause or 'docked'}" + (", recorded" if record else "")
     )
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    args = [a for a in sys.argv[1:] if a != "--record"]
+    main(*args, record="--record" in sys.argv[1:])

@@ -30,6 +30,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("simulation", ("uuv_casadi.simulation",)),
     ("metrics", ("uuv_casadi.metrics",)),
     ("plots", ("uuv_casadi.plots",)),
+    ("fieldlog", ("uuv_casadi.fieldlog",)),
     ("reporting", ("uuv_casadi.reporting",)),
     ("bench", ("uuv_casadi.bench",)),
     ("campaign", ("uuv_casadi.campaign",)),

@@ -11,6 +11,7 @@ time order), duplicates (dropped), messages missing a field (dropped), a truncat
 from __future__ import annotations
 
 import json
+import struct
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -122,12 +123,11 @@ def read_inputs(path: Path | str, topic_map: TopicMap | None = None) -> Inputs:
                 elif isinstance(record, Message):
                     _take(record, channels, schemas, decoders, factory, kind_of, topic_map,
                           inputs, last, seen)  # fmt: skip
-        except McapError as exc:
-            inputs.warnings[f"truncated or corrupt after the last whole record ({exc})"] += 1
-        except (ValueError, EOFError, OSError) as exc:
-            inputs.warnings[f"truncated after the last whole record ({type(exc).__name__})"] += 1
+        except (McapError, struct.error, ValueError, EOFError, OSError) as exc:
+            why = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+            inputs.warnings[f"truncated or corrupt after the last whole record ({why})"] += 1
     if not channels and not inputs.navigation:
-        why = "truncated before its first message" if inputs.warnings else "empty or not MCAP"
+        why = "not MCAP, or cut before its first message" if inputs.warnings else "empty"
         raise UserError(f"{path}: not an MCAP log with any channel ({why})")
     present = {c.topic: schemas[c.schema_id].name if c.schema_id in schemas else "?"
                for c in channels.values()}  # fmt: skip
