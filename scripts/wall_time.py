@@ -37,8 +37,7 @@ def main(path: str = "configs/paper_docking.yaml", record: bool = False) -> None
         McapRecorder(Path(folder.name) / "run.mcap", scenario, kind.value, 0) if record else None
     )
     started = time.perf_counter()
-    rows = None if recorder is None else recorder.row
-    result = run_mission(scenario, controller, kind, on_row=rows, observer=recorder)
+    result = run_mission(scenario, controller, kind, observer=recorder)
     if recorder is not None:
         recorder.close()
     wall = time.perf_counter() - started

@@ -154,9 +154,9 @@ def test_lost_navigation_is_a_sensor_fault_not_blind_flight(monkeypatch, kind):
     broken.t = 0.0
     real_period = SensorSuite.period
 
-    def period(self, times, nav_truths, ms_etas, tracker):
+    def period(self, times, nav_truths, ms_etas):
         broken.t = times[0]
-        return real_period(self, times, nav_truths, ms_etas, tracker)
+        return real_period(self, times, nav_truths, ms_etas)
 
     monkeypatch.setattr(NavigationSensor, "measure_many", broken)
     monkeypatch.setattr(SensorSuite, "period", period)

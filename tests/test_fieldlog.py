@@ -40,9 +40,7 @@ def recorded_run(scenario, tmp_path_factory):
     controller = build_controller(scenario, "qlpv_mpc")
     recorder = McapRecorder(path, scenario, "qlpv_mpc", scenario.settings.simulation.seed)
     try:
-        result = run_mission(
-            scenario, controller, "qlpv_mpc", on_row=recorder.row, observer=recorder
-        )
+        result = run_mission(scenario, controller, "qlpv_mpc", observer=recorder)
     finally:
         recorder.close()
         controller.close()

@@ -11,7 +11,6 @@ import csv
 import json
 import math
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -160,7 +159,7 @@ def run_to_dir(
     fieldnames = vehicle_columns(scenario.vehicle)
     stream = _CsvStream(out_dir / "timeseries.csv", fieldnames)
     recorder = _recorder(scenario, kind, out_dir, seed) if record else None
-    on_row = stream if recorder is None else _both(stream, recorder.row)
+
     bar = tqdm(total=round(duration), unit="s", desc=kind.value, disable=not progress)
     shown = [0]
 
@@ -171,7 +170,7 @@ def run_to_dir(
             shown[0] += step
 
     try:
-        result = run_mission(scenario, controller, kind, seed, on_row, advance, recorder)
+        result = run_mission(scenario, controller, kind, seed, stream, advance, recorder)
     finally:
         stream.close()
         if recorder is not None:
@@ -222,14 +221,6 @@ def _recorder(
         return None
     seed = scenario.settings.simulation.seed if seed is None else seed
     return McapRecorder(out_dir / "run.mcap", scenario, kind.value, seed)
-
-
-def _both(first: Callable[[dict], None], second: Callable[[dict], None]):
-    def both(row: dict) -> None:
-        first(row)
-        second(row)
-
-    return both
 
 
 def replay_to_dir(

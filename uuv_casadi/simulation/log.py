@@ -157,12 +157,21 @@ class TimeseriesLog:
         """Rows appended but not yet finished."""
         return self._n - self._finished
 
-    def flush(self, on_row: Callable[[dict], None] | None = None) -> None:
-        """Finish the rows appended since the last flush (and hand them to `on_row`)."""
+    def flush(
+        self,
+        on_row: Callable[[dict], None] | None = None,
+        on_block: Callable[[dict[str, np.ndarray]], None] | None = None,
+    ) -> None:
+        """Finish the rows appended since the last flush (and hand them to `on_row`, and
+        to `on_block` as columns: numbers, phase and stage as their indices in `Phase` and
+        `Stage`)."""
         lo, hi = self._finished, self._n
         if hi == lo:
             return
-        for name, values in self._block(self._raw[lo:hi]).items():
+        block = self._block(self._raw[lo:hi])
+        if on_block is not None:
+            on_block(block)
+        for name, values in block.items():
             column = self._data[name]
             if len(column) < hi:
                 grown = np.zeros(max(2 * len(column), hi))

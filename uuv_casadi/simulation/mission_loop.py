@@ -56,6 +56,9 @@ class RunObserver(Protocol):
     def current_measured(self, t: float, measured: np.ndarray) -> None:
         """One DVL current measurement [m/s, NED] at t [s]."""
 
+    def finished(self, block: dict[str, np.ndarray]) -> None:
+        """Timeseries rows finished (`TimeseriesLog.flush`), as columns."""
+
     def decided(self, t: float, rod_tip: np.ndarray, onboard: Onboard) -> None:
         """The mission logic's decision at t [s] (every one, the last included), on the
         rod tip relative to the fork [m] (contact)."""
@@ -238,6 +241,7 @@ def run_mission(
     sim = scenario.settings.simulation
     seed = sim.seed if seed is None else seed
     run = _DockingRun(scenario, controller, seed, observer)
+    on_block = None if observer is None else observer.finished
     log = TimeseriesLog(run.plant, scenario.vehicle, scenario.mothership)
     result = MissionResult(controller=ControllerKind(kind).value, seed=seed, log=log)
     started = time.perf_counter()
@@ -251,7 +255,7 @@ def run_mission(
             command = run.control()
             run.record(log, command)
             if log.pending >= LOG_BLOCK:
-                log.flush(on_row)
+                log.flush(on_row, on_block)
             if not run.advance(command):
                 result.failure_cause = FailureCause.DIVERGED
                 break
@@ -265,7 +269,7 @@ def run_mission(
     except Exception as exc:  # a mid-run failure ends the run; its files are still written
         result.failure_cause = FailureCause.ERROR
         result.error = one_line(f"{type(exc).__name__}: {exc}")
-    log.flush(on_row)
+    log.flush(on_row, on_block)
     return _outcome(result, run, started)
 
 
