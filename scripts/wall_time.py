@@ -6,7 +6,8 @@ tracks the mother ship for the whole duration instead of docking after ~430 s.
     python scripts/wall_time.py [configs/paper_docking.yaml] [--record]
 
 With --record the run also writes its MCAP log (`fieldlog.recorder`, to a temporary file):
-the difference is what recording costs.
+the difference is what recording costs. The CPU time is this process's (the log's writer
+runs in its own): steadier than the wall time on a shared machine.
 """
 
 from __future__ import annotations
@@ -36,15 +37,15 @@ def main(path: str = "configs/paper_docking.yaml", record: bool = False) -> None
     recorder = (
         McapRecorder(Path(folder.name) / "run.mcap", scenario, kind.value, 0) if record else None
     )
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     result = run_mission(scenario, controller, kind, observer=recorder)
     if recorder is not None:
         recorder.close()
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu
     folder.cleanup()
     simulated = result.rows[-1]["t"] if result.rows else 0.0
     print(
-        f"simulated {simulated:.0f} s in {wall:.1f} s wall time "
+        f"simulated {simulated:.0f} s in {wall:.1f} s wall time ({cpu:.1f} s CPU in this process) "
         f"({simulated / wall:.0f}x real time), {len(result.rows)} control steps, "
         f"outcome: {result.failure_cause or 'docked'}" + (", recorded" if record else "")
     )

@@ -315,3 +315,56 @@ def test_quaternions_are_scipys_zyx_euler_angles():
         expected = Rotation.from_euler("ZYX", [psi, theta, phi]).as_quat()
         np.testing.assert_allclose(np.abs(q), np.abs(expected), atol=1e-14)
         np.testing.assert_allclose(euler_angles(*q), (phi, theta, psi), atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "kind", ["nav_msgs/msg/Odometry", "nav_msgs/msg/Path", "diagnostic_msgs/msg/DiagnosticArray"]
+)
+def test_a_template_writes_the_bytes_the_library_writes(kind):
+    """Numbers, stamps and texts patched into a template equal the library's own encoding
+    of the same message, for random values (a stamp's sec and nanosec, a text's width)."""
+    from uuv_casadi.fieldlog.encoding import Template
+
+    encode = serialize_dynamic(kind, schema_text(kind))[kind]
+    rng = np.random.default_rng(7)
+
+    def odometry(f, s):
+        return {"header": {"stamp": {"sec": s[0][0], "nanosec": s[0][1]}, "frame_id": "earth"},
+                "child_frame_id": "uuv",
+                "pose": {"pose": {"position": {"x": f[0], "y": f[1], "z": f[2]},
+                                  "orientation": {"x": f[3], "y": f[4], "z": f[5], "w": f[6]}},
+                         "covariance": [f[7]] + [0.0] * 35},
+                "twist": {"twist": {"linear": {"x": f[8], "y": f[9], "z": f[10]},
+                                    "angular": {"x": f[11], "y": f[12], "z": f[13]}},
+                          "covariance": [0.0] * 36}}  # fmt: skip
+
+    def path(f, s):
+        poses = [{"header": {"stamp": {"sec": s[k + 1][0], "nanosec": s[k + 1][1]},
+                             "frame_id": "earth"},
+                  "pose": {"position": {"x": f[7 * k], "y": f[7 * k + 1], "z": f[7 * k + 2]},
+                           "orientation": {"x": f[7 * k + 3], "y": f[7 * k + 4],
+                                           "z": f[7 * k + 5], "w": f[7 * k + 6]}}}
+                 for k in range(30)]  # fmt: skip
+        return {"header": {"stamp": {"sec": s[0][0], "nanosec": s[0][1]}, "frame_id": "earth"},
+                "poses": poses}  # fmt: skip
+
+    def status(f, s, texts):
+        values = [{"key": f"k{i}", "value": t} for i, t in enumerate(texts)]
+        return {"header": {"stamp": {"sec": s[0][0], "nanosec": s[0][1]}, "frame_id": ""},
+                "status": [{"level": 0, "name": "n", "message": "ok", "hardware_id": "",
+                            "values": values}]}  # fmt: skip
+
+    shapes = {
+        "nav_msgs/msg/Odometry": (odometry, 14, 1, ()),
+        "nav_msgs/msg/Path": (path, 210, 31, ()),
+        "diagnostic_msgs/msg/DiagnosticArray": (status, 0, 1, (13, 13, 5)),
+    }
+    build, n_floats, n_stamps, widths = shapes[kind]
+    template = Template(encode, build, n_floats, n_stamps, widths)
+    for _ in range(20):
+        floats = rng.normal(0, 1e3, n_floats).tolist()
+        stamps_ns = rng.integers(0, 2**31 * 10**9 // 2, n_stamps).tolist()
+        texts = [f"{rng.normal():>{w}.3g}"[-w:] for w in widths]
+        pairs = [divmod(ns, 1_000_000_000) for ns in stamps_ns]
+        expected = bytes(encode(build(floats, pairs, texts) if widths else build(floats, pairs)))
+        assert template(floats, stamps_ns, texts) == expected

@@ -67,12 +67,17 @@ def earth_to_heading_xy(psi: float, dx: float, dy: float) -> tuple[float, float]
     return c * dx + s * dy, -s * dx + c * dy
 
 
-def quaternion(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+def quaternion(phi, theta, psi):
     """The unit quaternion (x, y, z, w) of zyx Euler angles in rad: the same rotation as
-    `rotation_matrix` (Fossen 2011, eq. 2.38, scalar last as ROS orders it)."""
-    cf, sf = math.cos(phi / 2), math.sin(phi / 2)
-    ct, st = math.cos(theta / 2), math.sin(theta / 2)
-    cp, sp = math.cos(psi / 2), math.sin(psi / 2)
+    `rotation_matrix` (Fossen 2011, eq. 2.38, scalar last as ROS orders it). Floats, or
+    arrays (one quaternion per element)."""
+    if isinstance(phi, float | int) and isinstance(theta, float | int):
+        cos, sin, half = math.cos, math.sin, 0.5  # scalars: math's, 10x faster than numpy's
+    else:
+        cos, sin, half = np.cos, np.sin, 0.5
+    cf, sf = cos(phi * half), sin(phi * half)
+    ct, st = cos(theta * half), sin(theta * half)
+    cp, sp = cos(psi * half), sin(psi * half)
     return (
         sf * ct * cp - cf * st * sp,
         cf * st * cp + sf * ct * sp,

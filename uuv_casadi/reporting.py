@@ -178,6 +178,9 @@ def run_to_dir(
         bar.close()
         controller.close()
     metrics = mission_metrics(scenario, result)
+    if recorder is not None and recorder.error:  # the run stands; its log is incomplete
+        metrics["mcap_error"] = recorder.error
+        print(f"note: run.mcap is incomplete: {recorder.error}", file=sys.stderr)
     if controller.runtime_bytes is not None:
         metrics["runtime_state_bytes"] = controller.runtime_bytes
     if controller.target is not None:

@@ -39,7 +39,7 @@ def vector(v: Sequence[float]) -> dict:
 
 
 def orientation(phi: float, theta: float, psi: float) -> dict:
-    x, y, z, w = quaternion(float(phi), float(theta), float(psi))
+    x, y, z, w = (float(v) for v in quaternion(float(phi), float(theta), float(psi)))
     return {"x": x, "y": y, "z": z, "w": w}
 
 

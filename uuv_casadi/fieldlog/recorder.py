@@ -36,7 +36,7 @@ from uuv_casadi.scenario import Scenario
 
 #: `metadata` record of the toolkit's own logs: what the replay needs besides the topics.
 METADATA = "uuv_casadi"
-BATCH = 256  # items handed to the writer at a time
+BATCH = 128  # control steps handed to the writer at a time
 _MISSING = (
     "the MCAP log needs the optional extra: pip install 'uuv_casadi[mcap]' "
     "(the libraries mcap and mcap-ros2-support)"
@@ -79,7 +79,12 @@ class McapRecorder:
         self._grid: dict[str, dict[str, float]] = {}
         self._stage: str | None = None
         self._phase: str | None = None
-        self._items: list[tuple] = []
+        self._items: list[tuple] = []  # fixes and row blocks, as they come
+        self._navs: list[tuple[int, np.ndarray]] = []
+        self._currents: list[tuple[int, np.ndarray]] = []
+        self._decisions: list[tuple[int, np.ndarray, str | None]] = []
+        self._steps: list[tuple] = []
+        self._no_ship = np.full(12, np.nan)
         plan = {
             "path": str(self.path), "thrusters": self._thrusters, "scene": _scene(scenario),
             "dofs": list(layout.controlled),  # the DOF of each command input
@@ -114,28 +119,48 @@ class McapRecorder:
 
     def _put(self, item: tuple) -> None:
         self._items.append(item)
-        if len(self._items) >= BATCH:
-            self._flush()
 
     def _flush(self) -> None:
-        if not self._items:
+        """Hand over what was collected, each kind as arrays (a few pickles per block)."""
+        items, self._items = self._items, []
+        if self._navs:
+            ns, navs = zip(*self._navs, strict=True)
+            items.append(("navs", np.array(ns, dtype=np.int64), np.stack(navs)))
+        if self._currents:
+            ns, values = zip(*self._currents, strict=True)
+            items.append(("currents", np.array(ns, dtype=np.int64), np.stack(values)))
+        if self._decisions:
+            ns, rods, changes = zip(*self._decisions, strict=True)
+            items.append(("decisions", np.array(ns, dtype=np.int64), np.stack(rods), changes))
+        start = 0
+        steps = self._steps
+        for k in range(1, len(steps) + 1):  # one item per horizon length (phase)
+            if k == len(steps) or steps[k][4].shape != steps[start][4].shape:
+                group = steps[start:k]
+                numbers = np.array([g[0] for g in group])
+                tau, pose, y_pred, ship = (np.stack([g[i] for g in group]) for i in (3, 4, 5, 6))
+                changes = [(g[0][0], g[1]) for g in group if g[1] is not None]  # phases
+                stages = [g[2] for g in group]
+                items.append(("steps", numbers, changes, stages, tau, pose, y_pred, ship))
+                start = k
+        self._navs, self._currents, self._decisions, self._steps = [], [], [], []
+        if not items:
             return
         if self._process is None:
-            for item in self._items:
+            for item in items:
                 self._writer.take(item)
         else:
-            self._outbox.put(self._items)
-        self._items = []
+            self._outbox.put(items)
 
     # RunObserver
     def started(self, onboard: Onboard) -> None:
-        self._put(("nav", 0, onboard.own.tolist()))
+        self._navs.append((0, onboard.own))
         if onboard.current is not None:  # the estimate's start: the replay's too
             self.current_measured(0.0, onboard.current.estimate)
 
     def sensed(self, tick: SensorTick, used: Sequence[bool]) -> None:
         ns = m.nanoseconds(tick.t)
-        self._put(("nav", ns, tick.navigation.tolist()))
+        self._navs.append((ns, tick.navigation))
         for reading, ok in zip(tick.fixes, used, strict=True):
             fix = reading.fix
             usbl = fix.source is FixSource.USBL
@@ -151,37 +176,38 @@ class McapRecorder:
             ))  # fmt: skip
 
     def current_measured(self, t: float, measured: np.ndarray) -> None:
-        self._put(("current", m.nanoseconds(t), np.asarray(measured, dtype=float).tolist()))
+        self._currents.append((m.nanoseconds(t), np.array(measured, dtype=float)))
 
     def decided(self, t: float, rod_tip: np.ndarray, onboard: Onboard) -> None:
         stage = onboard.machine.stage.value
         change = None
         if stage != self._stage:  # a state topic: written when it changes
             self._stage = change = stage
-        self._put(("decided", m.nanoseconds(t), np.asarray(rod_tip, float).tolist(), change))
+        self._decisions.append((m.nanoseconds(t), np.array(rod_tip, dtype=float), change))
 
     def stepped(self, t: float, command: Command, reference: Reference, onboard: Onboard) -> None:
-        ns = m.nanoseconds(t)
         phase = command.phase.value
         self._grid.setdefault(phase, {"dt": command.dt, "horizon": reference.pose.shape[1]})
         change = None
         if phase != self._phase:
             self._phase = change = phase
         tracker = onboard.tracker
-        ship = None
+        ship = self._no_ship
         if tracker.initialised:
             f = tracker.filter
             eta = tracker.pose_at(t, float(onboard.own[NAVIGATION["psi"]]))
-            ship = (eta, f.velocity.copy(), np.diag(f.covariance)[:3].copy())
+            ship = np.concatenate([eta, f.velocity, np.diag(f.covariance)[:3]])
         slack = float(command.slack.max()) if command.slack.size else 0.0
-        status = (
-            bool(command.ok), command.solve_ms, command.qp_iterations, slack, command.residual,
-            phase, onboard.machine.stage.value,
+        numbers = (
+            m.nanoseconds(t), command.dt, float(command.ok), command.solve_ms,
+            command.qp_iterations, slack, command.residual,
         )  # fmt: skip
-        self._put((
-            "stepped", ns, command.dt, change, status, command.tau_end.copy(), reference.pose,
-            command.y_pred.copy(), ship,
+        self._steps.append((
+            numbers, change, onboard.machine.stage.value, command.tau_end.copy(),
+            reference.pose, command.y_pred.copy(), ship,
         ))  # fmt: skip
+        if len(self._steps) >= BATCH:
+            self._flush()
 
     def finished(self, block: dict[str, np.ndarray]) -> None:
         """Timeseries rows, as columns: the truth and the thrust."""

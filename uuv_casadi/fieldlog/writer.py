@@ -12,12 +12,15 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from uuv_casadi.fieldlog import messages as m
 from uuv_casadi.fieldlog import topics as tp
 from uuv_casadi.fieldlog.encoding import Template
 from uuv_casadi.fieldlog.schemas import schema_text
 from uuv_casadi.frames import quaternion
 
+_WIDTH = 13  # characters of a number in the diagnostics: "%13.6g", right-aligned
 #: ENU ("map", viewers' z up) to NED ("earth"): x north = y_ENU, y east = x_ENU, z down.
 _MAP_TO_EARTH = {"x": math.sqrt(0.5), "y": math.sqrt(0.5), "z": 0.0, "w": 0.0}
 
@@ -47,19 +50,25 @@ def _cov(f=None, i: int = 0) -> list:
 
 def _eta7(eta: Sequence[float]) -> list[float]:
     """[x, y, z, qx, qy, qz, qw] of eta = [x, y, z, phi, theta, psi]."""
-    return [eta[0], eta[1], eta[2], *quaternion(eta[3], eta[4], eta[5])]
+    return [eta[0], eta[1], eta[2], *(float(q) for q in quaternion(eta[3], eta[4], eta[5]))]
+
+
+def _poses7(etas: np.ndarray) -> np.ndarray:
+    """[x, y, z, qx, qy, qz, qw] per row of etas (n x 6), in one numpy pass."""
+    q = quaternion(etas[:, 3], etas[:, 4], etas[:, 5])
+    return np.column_stack([etas[:, :3], *q])
 
 
 class LogWriter:
     """Writes one log: `take` each collected item in order, then `finish`."""
 
     def __init__(self, plan: dict[str, Any]) -> None:
-        from mcap.writer import Writer
+        from mcap.writer import CompressionType, Writer
         from mcap_ros2._dynamic import serialize_dynamic
 
         self.plan = plan
         self._file = open(plan["path"], "wb")
-        self._writer = Writer(self._file)
+        self._writer = Writer(self._file, compression=CompressionType.LZ4)
         self._writer.start(profile="ros2", library=f"uuv_casadi {plan['meta']['toolkit']}")
         self._channels: dict[str, int] = {}
         self._encoders: dict[str, Any] = {}
@@ -74,6 +83,7 @@ class LogWriter:
                 topic.name, "cdr", schemas[name]
             )
         self.counts: dict[str, int] = {}
+        self._phase = ""
         self._templates: dict[tuple, Template] = {}
         self._scene: list[dict] | None = plan["scene"]
         static = m.transform(0, "map", "earth", (0.0, 0.0, 0.0))
@@ -87,11 +97,14 @@ class LogWriter:
     def _library(self, topic: str, ns: int, message: dict) -> None:
         self._add(topic, ns, self._encoders[tp.TYPES[topic]](message))
 
-    def _template(self, key: tuple, topic: str, build, n_floats: int, n_stamps: int) -> Template:
+    def _template(
+        self, key: tuple, topic: str, build, n_floats: int, n_stamps: int, widths=()
+    ) -> Template:
         template = self._templates.get(key)
         if template is None:
             encode = self._encoders[tp.TYPES[topic]]
-            template = self._templates[key] = Template(encode, build, n_floats, n_stamps)
+            template = Template(encode, build, n_floats, n_stamps, widths)
+            self._templates[key] = template
         return template
 
     def _odometry(self, topic: str, ns: int, frame: str, child: str, floats: list, cov: bool):
@@ -111,8 +124,73 @@ class LogWriter:
     def take(self, item: tuple) -> None:
         getattr(self, "_" + item[0])(*item[1:])
 
-    def _nav(self, ns: int, nav: list[float]) -> None:
-        self._odometry(tp.NAVIGATION, ns, "earth", "uuv_nav", _eta7(nav[:6]) + nav[6:12], False)
+    def _navs(self, ns, navs) -> None:
+        poses = _poses7(navs[:, :6]).tolist()
+        for t, pose, nav in zip(ns.tolist(), poses, navs[:, 6:12].tolist(), strict=True):
+            self._odometry(tp.NAVIGATION, t, "earth", "uuv_nav", pose + nav, False)
+
+    def _currents(self, ns, values) -> None:
+        for t, value in zip(ns.tolist(), values.tolist(), strict=True):
+            self._current(t, value)
+
+    def _decisions(self, ns, rods, changes) -> None:
+        for t, rod, change in zip(ns.tolist(), rods.tolist(), changes, strict=True):
+            self._decided(t, rod, change)
+
+    def _steps(self, numbers, changes, stages, tau, pose, y_pred, ship) -> None:
+        """A block of K control steps of one horizon length Np, each array per step:
+        numbers [ns, dt, ok, solve_ms, QP iterations, slack, residual]; tau (K x inputs),
+        pose and y_pred (K x outputs x Np: the reference and the prediction as the
+        controller has them); ship [eta, velocity, position variance] (NaN: no guidance).
+        Vectorised over the block; per step only the templates' fill."""
+        plan = self.plan
+        k_steps, _, n = pose.shape
+        etas = np.zeros((k_steps, n, 6))
+        etas[:, :, plan["outputs_in_eta"]] = pose.transpose(0, 2, 1)
+        paths = _poses7(etas.reshape(-1, 6)).reshape(k_steps, 7 * n).tolist()
+        ns_all = numbers[:, 0].astype(np.int64)
+        offsets = numbers[:, 1:2] * np.arange(1, n + 1)[None, :]
+        stamps = np.empty((k_steps, n + 1), dtype=np.int64)
+        stamps[:, 0] = ns_all
+        stamps[:, 1:] = np.rint((ns_all[:, None] / 1e9 + offsets) * 1e9)
+        stamps = stamps.tolist()
+        predicted = y_pred[:, plan["xyz_in_outputs"], :].transpose(0, 2, 1)  # K x Np x 3
+        finite = np.isfinite(predicted).all(axis=(1, 2)).tolist()
+        points = predicted.reshape(k_steps, 3 * n).tolist()
+        wrench = np.zeros((k_steps, 6))
+        wrench[:, plan["dofs"]] = tau
+        wrench = wrench.tolist()
+        guided = np.isfinite(ship[:, 0]).tolist()
+        ships = np.zeros((k_steps, 16))
+        ships[:, :7] = _poses7(ship[:, :6])
+        ships[:, 7:10], ships[:, 13:16] = ship[:, 6:9], ship[:, 9:12]
+        ships = ships.tolist()
+        texts = [[f"{v:>{_WIDTH}.6g}"[-_WIDTH:] for v in row] for row in numbers[:, 3:7].tolist()]
+        changed = dict(changes)
+        path = self._path_template(n)
+        line = self._line_template(n)
+        for k, ns in enumerate(ns_all.tolist()):
+            if ns in changed:
+                self._phase = changed[ns]
+                self._library("/mission/phase", ns, {"data": self._phase})
+            if guided[k]:
+                self._odometry(
+                    "/mothership/estimate", ns, "earth", "mothership_estimate", ships[k], True
+                )
+                self._transforms(ns, [("mothership_estimate", ships[k][:7])])
+            self._add("/controller/wrench", ns, self._wrench(wrench[k], (ns,)))
+            ok = bool(numbers[k, 2])
+            status = self._status_template(ok, self._phase, stages[k])
+            self._add(tp.DIAGNOSTICS, ns, status((), (ns,), texts[k]))
+            self._add("/controller/reference", ns, path(paths[k], stamps[k]))
+            if self._scene is not None or not finite[k]:  # the bodies once, frame-locked
+                shown = predicted[k].tolist() if finite[k] else []
+                one = m.marker(ns, "earth", "predicted", 4, (0.0,) * 6, (0.05, 0, 0),
+                               (0.2, 0.6, 1, 1), shown)  # fmt: skip
+                scene, self._scene = [*(self._scene or []), one], None
+                self._library("/scene/markers", ns, {"markers": scene})
+            else:
+                self._add("/scene/markers", ns, line(points[k], (ns,)))
 
     def _fix(self, ns, usbl, used, measured_ns, rel, heading, sigma, detail) -> None:
         if usbl:
@@ -124,7 +202,7 @@ class LogWriter:
             return {"header": _head(s, 0, "uuv_ned"),
                     "pose": {"pose": _pose(f, 0), "covariance": _cov(f, 7)}}  # fmt: skip
 
-        floats = [*rel, *quaternion(0.0, 0.0, heading), *(v * v for v in sigma)]
+        floats = [*rel, *_eta7([0, 0, 0, 0.0, 0.0, heading])[3:], *(v * v for v in sigma)]
         self._add(topic, ns, self._template(("fix",), topic, build, 10, 1)(floats, (measured_ns,)))
         labels = ("delivered_s", "measured_s", "confidence")
         floats_of = self._template(
@@ -146,80 +224,46 @@ class LogWriter:
         if stage is not None:
             self._library("/mission/stage", ns, {"data": stage})
 
-    def _stepped(self, ns, dt, phase_change, status, tau, pose, y_pred, ship) -> None:
-        """One control step: the estimate, command, status, reference and prediction
-        (tau, pose and y_pred as the controller has them: its inputs and outputs)."""
-        if ship is not None:  # (eta, velocity, position variance)
-            eta, velocity, variance = (v.tolist() for v in ship)
-            floats = _eta7(eta) + velocity + [0.0, 0.0, 0.0] + variance
-            self._odometry("/mothership/estimate", ns, "earth", "mothership_estimate", floats, True)
-            self._transforms(ns, [("mothership_estimate", _eta7(eta))])
-        wrench = [0.0] * 6
-        for dof, value in zip(self.plan["dofs"], tau.tolist(), strict=True):
-            wrench[dof] = value
-        ok, solve_ms, iterations, slack, residual, phase, stage = status
-        values = {
-            "ok": str(ok).lower(), "solve_ms": f"{solve_ms:.6g}",
-            "qp_iterations": f"{iterations:g}", "slack": f"{slack:.6g}",
-            "residual": f"{residual:.6g}", "phase": phase, "stage": stage,
-        }  # fmt: skip
-        in_eta = self.plan["outputs_in_eta"]
-        reference = []
-        for column in pose.T.tolist():
-            eta = [0.0] * 6
-            for i, value in zip(in_eta, column, strict=True):
-                eta[i] = value
-            reference.append(eta)
-        predicted = y_pred[self.plan["xyz_in_outputs"]].T.tolist()
-
-        def build_wrench(f, s):
+    def _wrench(self, floats, stamps) -> bytes:
+        def build(f, s):
             return {"header": _head(s, 0, "uuv"),
                     "wrench": {"force": _xyz(f, 0), "torque": _xyz(f, 3)}}  # fmt: skip
 
-        topic = "/controller/wrench"
-        self._add(topic, ns, self._template(("wrench",), topic, build_wrench, 6, 1)(wrench, (ns,)))
-        status = {
-            "level": 0 if ok else 2, "name": "uuv_casadi/controller",
-            "message": "ok" if ok else "failed", "hardware_id": "",
-            "values": [{"key": k, "value": v} for k, v in values.items()],
-        }  # fmt: skip
-        self._library(tp.DIAGNOSTICS, ns, {"header": m.header(ns, ""), "status": [status]})
-        if phase_change is not None:
-            self._library("/mission/phase", ns, {"data": phase_change})
-        n = len(reference)  # the horizon: Np poses, each eta
+        return self._template(("wrench",), "/controller/wrench", build, 6, 1)(floats, stamps)
 
-        def build_path(f, s):
+    def _status_template(self, ok: bool, phase: str, stage: str) -> Template:
+        keys = ("solve_ms", "qp_iterations", "slack", "residual")
+
+        def build(f, s, texts):
+            values = {"ok": str(ok).lower(), **dict(zip(keys, texts, strict=True)),
+                      "phase": phase, "stage": stage}  # fmt: skip
+            status = {
+                "level": 0 if ok else 2, "name": "uuv_casadi/controller",
+                "message": "ok" if ok else "failed", "hardware_id": "",
+                "values": [{"key": k, "value": v} for k, v in values.items()],
+            }  # fmt: skip
+            return {"header": _head(s, 0, ""), "status": [status]}
+
+        key = ("status", ok, phase, stage)
+        return self._template(key, tp.DIAGNOSTICS, build, 0, 1, (_WIDTH,) * 4)
+
+    def _path_template(self, n: int) -> Template:
+        def build(f, s):
             poses = [{"header": _head(s, k + 1, "earth"), "pose": _pose(f, 7 * k)}
                      for k in range(n)]  # fmt: skip
             return {"header": _head(s, 0, "earth"), "poses": poses}
 
-        topic = "/controller/reference"
-        path = self._template(("path", n), topic, build_path, 7 * n, n + 1)
-        floats = [v for eta in reference for v in _eta7(eta)]
-        stamps = [ns] + [m.nanoseconds(ns / 1e9 + dt * (k + 1)) for k in range(n)]
-        self._add(topic, ns, path(floats, stamps))
-        self._markers(ns, predicted)
+        return self._template(("path", n), "/controller/reference", build, 7 * n, n + 1)
 
-    def _markers(self, ns: int, predicted: list[list[float]]) -> None:
-        topic = "/scene/markers"
-        finite = all(math.isfinite(v) for p in predicted for v in p)
-        line = m.marker(ns, "earth", "predicted", 4, (0.0,) * 6, (0.05, 0, 0), (0.2, 0.6, 1, 1),
-                        predicted if finite else [])  # fmt: skip
-        if self._scene is not None or not finite:  # the bodies once, frame-locked
-            scene, self._scene = [*(self._scene or []), line], None
-            self._library(topic, ns, {"markers": scene})
-            return
-        n = len(predicted)
-
+    def _line_template(self, n: int) -> Template:
         def build(f, s):
-            points = [_xyz(f, 3 * k) for k in range(n)]
             one = m.marker(0, "earth", "predicted", 4, (0.0,) * 6, (0.05, 0, 0),
                            (0.2, 0.6, 1, 1), ())  # fmt: skip
-            one["header"]["stamp"], one["points"] = _stamp(s, 0), points
+            one["header"]["stamp"] = _stamp(s, 0)
+            one["points"] = [_xyz(f, 3 * k) for k in range(n)]
             return {"markers": [one]}
 
-        template = self._template(("predicted", n), topic, build, 3 * n, 1)
-        self._add(topic, ns, template([v for p in predicted for v in p], (ns,)))
+        return self._template(("predicted", n), "/scene/markers", build, 3 * n, 1)
 
     def _transforms(self, ns: int, frames: list[tuple[str, list[float]]]) -> None:
         children = tuple(child for child, _ in frames)
@@ -238,19 +282,24 @@ class LogWriter:
     def _rows(self, table) -> None:
         """Timeseries rows [t, eta, nu, ship x y z psi, thrust, navigation eta] (n x cols)."""
         n = len(self.plan["thrusters"])
-        for row in table.tolist():
-            ship = [row[13], row[14], row[15], 0.0, 0.0, row[16]]
-            thrust, nav = row[17 : 17 + n], row[17 + n : 23 + n]
-            self._row(m.nanoseconds(row[0]), row[1:7], row[7:13], ship, thrust, nav)
+        ships = np.zeros((len(table), 6))
+        ships[:, [0, 1, 2, 5]] = table[:, 13:17]
+        truth, ship7, nav7 = (
+            _poses7(etas).tolist() for etas in (table[:, 1:7], ships, table[:, 17 + n : 23 + n])
+        )
+        for k, row in enumerate(table.tolist()):
+            self._row(
+                m.nanoseconds(row[0]), truth[k], row[7:13], ship7[k], row[17 : 17 + n], nav7[k]
+            )
 
-    def _row(self, ns: int, eta, nu, ship, thrust, nav) -> None:
-        self._odometry("/uuv/odometry/truth", ns, "earth", "uuv", _eta7(eta) + nu, False)
+    def _row(self, ns: int, truth7, nu, ship7, thrust, nav7) -> None:
+        """One row: the true UUV, mother ship and navigation as [position, quaternion]."""
+        self._odometry("/uuv/odometry/truth", ns, "earth", "uuv", truth7 + nu, False)
 
         def build_pose(f, s):
             return {"header": _head(s, 0, "earth"), "pose": _pose(f, 0)}
 
         topic = "/mothership/pose/truth"
-        ship7 = _eta7(ship)
         self._add(topic, ns, self._template(("pose", topic), topic, build_pose, 7, 1)(ship7, (ns,)))
         labels = self.plan["thrusters"]
         topic = "/uuv/thrusters"
@@ -258,9 +307,8 @@ class LogWriter:
             ("thrust",), topic, lambda f, s: m.floats(f, labels), len(labels), 0
         )
         self._add(topic, ns, floats_of(thrust))
-        level = [*nav[:3], 0.0, 0.0, 0.0, 1.0]
-        frames = [("uuv", _eta7(eta)), ("mothership", ship7), ("uuv_nav", _eta7(nav)),
-                  ("uuv_ned", level)]  # fmt: skip
+        level = [*nav7[:3], 0.0, 0.0, 0.0, 1.0]
+        frames = [("uuv", truth7), ("mothership", ship7), ("uuv_nav", nav7), ("uuv_ned", level)]
         self._transforms(ns, frames)
 
     def finish(self, grid: dict) -> dict[str, int]:
@@ -279,8 +327,10 @@ def serve(stream, out) -> None:
     items, then {"grid": ...}); prints one JSON line to `out`: {"counts": ...} or
     {"error": one line}."""
     import json
+    import os
     import pickle
 
+    os.nice(10)  # the run first: the writer only has to keep up
     try:
         writer = LogWriter(pickle.load(stream))
         while True:
