@@ -306,8 +306,10 @@ def test_local_cluster_campaign_writes_rows_summary_and_figures(tmp_path):
 
     config = _write_config(tmp_path, short)
     out = tmp_path / "out"
-    summary = run_campaign(config, 3, ["pid"], out, workers=1, progress=False)
+    summary = run_campaign(config, 3, ["pid"], out, workers=1, progress=False, record="all")
     assert summary["controllers"]["pid"]["trials"] == 3
+    logs = sorted(p.name for p in (out / "logs").iterdir())
+    assert logs == ["pid-0.mcap", "pid-1.mcap", "pid-2.mcap"]  # --record all: every trial
     assert summary["controllers"]["pid"]["failures_by_cause"] == {"not_docked": 3}
     rows = (out / "trials.csv").read_text().splitlines()
     assert len(rows) == 4 and rows[0].startswith("trial,controller,mission_seed,condition,")

@@ -14,6 +14,7 @@ import pytest
 from uuv_casadi.campaign.command import seeds_arg
 from uuv_casadi.campaign.suite import run_suite, suite_files, suite_table
 from uuv_casadi.errors import UserError
+from uuv_casadi.fieldlog.reader import read_inputs
 
 from .conftest import PAPER, ROOT, scenario_variant
 
@@ -74,7 +75,7 @@ def test_suite_command_prints_the_table_and_exits_3_when_a_flight_fails(tmp_path
     out = tmp_path / "out"
     proc = subprocess.run(
         [sys.executable, "-m", "uuv_casadi.cli", "suite", str(PAPER), str(short_file),
-         "--seeds", "0", "--out", str(out), "--quiet", "--workers", "2"],
+         "--seeds", "0", "--out", str(out), "--quiet", "--workers", "2", "--record", "failed"],
         capture_output=True, text=True, check=False,
     )  # fmt: skip
     assert proc.returncode == 3, proc.stderr
@@ -88,6 +89,10 @@ def test_suite_command_prints_the_table_and_exits_3_when_a_flight_fails(tmp_path
         ("too_short", "False"),
     ]
     assert (out / "suite.md").read_text().startswith("| scenario | docked |")
+    # --record failed: the failed flight's log, flown again on its worker, and only that one
+    assert sorted(p.name for p in (out / "logs").iterdir()) == ["too_short-0.mcap"]
+    inputs = read_inputs(out / "logs" / "too_short-0.mcap")
+    assert not inputs.warnings and inputs.navigation[-1][0] == pytest.approx(20e9, abs=1e8)
 
 
 @pytest.mark.slow

@@ -30,6 +30,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
         resume=args.resume,
         progress=not args.quiet,
         seed=args.seed,
+        record=args.record,
     )
     print(summary_markdown(summary), end="")
     out = args.out or f"runs/{Path(args.config).stem}-montecarlo"
@@ -50,7 +51,12 @@ def seed_arg(text: str) -> int:
 
 
 def add_dask_arguments(parser: argparse.ArgumentParser) -> None:
-    """Where the tasks run (--workers K local processes | --scheduler ADDRESS) and --quiet."""
+    """Where the tasks run (--workers K local processes | --scheduler ADDRESS), --quiet and
+    --record."""
+    parser.add_argument(
+        "--record", choices=["failed", "all"], default=None,
+        help="write those flights' MCAP logs into OUT/logs/ (failed: flown again, recorded)",
+    )  # fmt: skip
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
         "--workers", type=int, default=None, help="local worker processes (default: one per core)"
@@ -117,6 +123,7 @@ def _cmd_suite(args: argparse.Namespace) -> int:
     rows = run_suite(
         args.scenarios, args.seeds, args.controller, args.out,
         workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+        record=args.record,
     )  # fmt: skip
     print(markdown_table(suite_table(rows)))
     docked = sum(r.get("success") is True for r in rows)

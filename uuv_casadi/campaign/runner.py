@@ -52,6 +52,7 @@ from uuv_casadi.campaign.trials import RESULT_FIELDS, error_fields, run_trial, t
 from uuv_casadi.codegen.cache import content_key
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.errors import UserError
+from uuv_casadi.fieldlog.recorder import require_mcap
 from uuv_casadi.scenario import Scenario, load_scenario
 from uuv_casadi.scenario.resolved import flies_the_paper_vehicle
 from uuv_casadi.scenario.sampling import CampaignConfig
@@ -247,6 +248,7 @@ def run_campaign(
     progress: bool = True,
     seed: int | None = None,
     on_submitted: Callable[[], None] | None = None,
+    record: str | None = None,
 ) -> dict[str, Any]:
     """Run (or, with `resume`, complete) the campaign of the scenario at `config_path`.
 
@@ -255,8 +257,9 @@ def run_campaign(
     default runs/<config stem>-montecarlo. workers: LocalCluster size (default: one per
     core); scheduler: address of an existing Dask scheduler instead. seed: overrides the
     campaign seed. `on_submitted` is called once every pending trial is submitted (from
-    then on nothing reads the config, the model files or the solver cache). Returns
-    summary.json's content.
+    then on nothing reads the config, the model files or the solver cache). `record`
+    ("failed" or "all"): each such trial's MCAP log, shipped back from its worker, in
+    OUT/logs/<controller>-<trial>.mcap. Returns summary.json's content.
     """
     config = Path(config_path).resolve()
     scenario = load_scenario(config)  # a malformed file fails here, before anything runs
@@ -277,6 +280,7 @@ def run_campaign(
         raise UserError(f"--trials: expected a positive number of trials, got {count}")
     if workers is not None and workers < 1:
         raise UserError(f"--workers: expected a positive number of workers, got {workers}")
+    check_record(record)
     names = list(controllers or [scenario.settings.controllers.default.value])
     for name in names:
         if name not in RUNNABLE:
@@ -305,7 +309,10 @@ def run_campaign(
         scenario = dataclasses.replace(
             scenario, settings=dataclasses.replace(scenario.settings, campaign=campaign)
         )
-        _run_pending(scenario, pending, log, out, workers, scheduler, progress, count, on_submitted)
+        _run_pending(
+            scenario, pending, log, out, workers, scheduler, progress, count, on_submitted,
+            record,
+        )  # fmt: skip
     rows = [r for r in log.read() if r["controller"] in names and 0 <= r["trial"] < count]
     summary = summarise(rows, names, meta, flies_the_paper_vehicle(scenario.vehicle))
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
@@ -330,6 +337,7 @@ def _run_pending(
     progress: bool,
     count: int,
     on_submitted: Callable[[], None] | None,
+    record: str | None = None,
 ) -> None:
     campaign = scenario.settings.campaign
     assert campaign is not None
@@ -347,7 +355,7 @@ def _run_pending(
         del shipment
         futures = {
             client.submit(
-                run_trial, shipped, index, name,
+                run_trial, shipped, index, name, None, record,
                 key=f"trial-{name}-{index}-{token}", pure=False, retries=1,
             ): (name, index)
             for name, index in pending
@@ -365,6 +373,7 @@ def _run_pending(
         with finished_tasks(client, futures, dead) as finished, bar:
             for (name, index), row in finished:
                 trajectory = row.pop("trajectory", None)
+                save_log(row.pop("mcap", None), out / "logs" / f"{name}-{index}.mcap")
                 append(row)
                 if trajectory is not None:
                     failed_dir.mkdir(exist_ok=True)
@@ -375,6 +384,22 @@ def _run_pending(
                     counts[name][1] += 1
                 bar.set_postfix_str(_postfix(counts), refresh=False)
                 bar.update(1)
+
+
+def check_record(record: str | None) -> None:
+    """A --record value: None, "failed" or "all"; "failed"/"all" need the `[mcap]` extra."""
+    if record is None:
+        return
+    if record not in ("failed", "all"):
+        raise UserError(f"--record: expected failed or all, got {record!r}")
+    require_mcap()
+
+
+def save_log(data: bytes | None, path: Path) -> None:
+    """A flight's MCAP log, as its worker shipped it, at `path` (nothing without one)."""
+    if data is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
 
 
 def _failed_trajectories(

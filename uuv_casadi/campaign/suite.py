@@ -18,7 +18,13 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from uuv_casadi.campaign.runner import TrialLog, dask_client, finished_tasks
+from uuv_casadi.campaign.runner import (
+    TrialLog,
+    check_record,
+    dask_client,
+    finished_tasks,
+    save_log,
+)
 from uuv_casadi.campaign.shipment import Shipment, pack, unpack
 from uuv_casadi.campaign.summary import Table, markdown_table
 from uuv_casadi.campaign.trials import RESULT_FIELDS, error_fields, fly
@@ -50,14 +56,17 @@ def suite_files(paths: Sequence[str | Path]) -> list[Path]:
     return files
 
 
-def fly_scenario(shipment: Shipment, name: str, controller: str, seed: int) -> dict[str, Any]:
-    """One flight of a suite; never raises (an exception becomes the row's ``error``)."""
+def fly_scenario(
+    shipment: Shipment, name: str, controller: str, seed: int, record: str | None = None
+) -> dict[str, Any]:
+    """One flight of a suite; never raises (an exception becomes the row's ``error``);
+    `record` as for `trials.fly`."""
     row: dict[str, Any] = {"scenario": name, "seed": int(seed), "controller": controller}
     started = time.perf_counter()
     try:
         scenario = unpack(shipment)
         row["title"] = scenario.settings.title or name
-        row.update(fly(scenario, controller, seed))
+        row.update(fly(scenario, controller, seed, record))
     except Exception as exc:  # recorded: one flight must not stop the suite
         row.update(error_fields(exc, time.perf_counter() - started))
     row.pop("trajectory", None)
@@ -72,15 +81,18 @@ def run_suite(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: bool = True,
+    record: str | None = None,
 ) -> list[dict[str, Any]]:
     """Fly every scenario of `paths` on every seed with `controller`; returns the rows
     (sorted by scenario, then seed) and writes suite.csv and suite.md into `out_dir`. Every
-    file is validated before anything flies."""
+    file is validated before anything flies. `record` ("failed" or "all"): those flights'
+    MCAP logs in OUT/logs/<scenario>-<seed>.mcap."""
     files = suite_files(paths)
     if not seeds:
         raise UserError("--seeds: expected at least one seed")
     if workers is not None and workers < 1:
         raise UserError(f"--workers: expected a positive number of workers, got {workers}")
+    check_record(record)
     scenarios = {f.stem: load_scenario(f) for f in files}  # a malformed file fails here
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -95,7 +107,14 @@ def run_suite(
         }
         futures = {
             client.submit(
-                fly_scenario, shipped[name], name, controller, seed, pure=False, retries=1
+                fly_scenario,
+                shipped[name],
+                name,
+                controller,
+                seed,
+                record,
+                pure=False,
+                retries=1,
             ): (name, seed)
             for name in scenarios
             for seed in seeds
@@ -107,7 +126,8 @@ def run_suite(
 
         bar = tqdm(total=len(futures), unit="flight", desc="suite", disable=not progress)
         with finished_tasks(client, futures, dead) as finished, bar:
-            for _, row in finished:
+            for (name, seed), row in finished:
+                save_log(row.pop("mcap", None), out / "logs" / f"{name}-{seed}.mcap")
                 append(row)
                 bar.update(1)
     order = list(scenarios)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ import numpy as np
 
 from uuv_casadi.campaign.shipment import Shipment, unpack
 from uuv_casadi.errors import UserError
+from uuv_casadi.fieldlog.recorder import McapRecorder
 from uuv_casadi.model.mothership_motion import (
     MothershipMotionConfig,
     MotionKind,
@@ -183,6 +185,7 @@ def run_trial(
     index: int,
     controller: str,
     seed: int | None = None,
+    record: str | None = None,
 ) -> dict[str, Any]:
     """Fly campaign trial `index` of a scenario with `controller`.
 
@@ -192,7 +195,8 @@ def run_trial(
     errors in m and deg, solve times in ms, times in s). A failed trial also carries
     ``trajectory`` (the rod tip relative to the fork: t, rel_x_m, rel_y_m, rel_height_m,
     at most TRAJECTORY_POINTS samples). Never raises: an exception becomes a row whose
-    ``error`` is its one-line message. `seed` overrides the campaign seed.
+    ``error`` is its one-line message. `seed` overrides the campaign seed; `record` as for
+    `fly` (the log's bytes under ``mcap``).
     """
     row: dict[str, Any] = {"trial": int(index), "controller": controller}
     started = time.perf_counter()
@@ -206,24 +210,52 @@ def run_trial(
         params = trial_parameters(campaign, index)
         row.update(params)
         scenario, mission_seed = trial_scenario(base, params)
-        row.update(fly(scenario, controller, mission_seed))
+        row.update(fly(scenario, controller, mission_seed, record))
     except Exception as exc:  # recorded, never raised: one trial must not stop a campaign
         row.update(error_fields(exc, time.perf_counter() - started))
     return row
 
 
-def fly(scenario: Scenario, controller: str, seed: int) -> dict[str, Any]:
+def fly(
+    scenario: Scenario, controller: str, seed: int, record: str | None = None
+) -> dict[str, Any]:
     """Fly `scenario` once with `controller` and mission seed `seed`: its `RESULT_FIELDS`,
-    and a failed flight's ``trajectory`` (see `run_trial`)."""
-    flown = build_controller(scenario, controller)
-    try:
-        result = run_mission(scenario, flown, controller, seed)
-    finally:
-        flown.close()
+    and a failed flight's ``trajectory`` (see `run_trial`). `record` ("failed" or "all"):
+    the flight's MCAP log as bytes under ``mcap``, for every flight or for a failed one
+    (flown again with the recorder: a flight is reproducible from its seed)."""
+    if record not in (None, "failed", "all"):
+        raise ValueError(f"record: expected failed or all, got {record!r}")
+    result, log = _flight(scenario, controller, seed, record == "all")
     row = _result_fields(mission_metrics(scenario, result), result)
     if not result.success and result.rows:
         row["trajectory"] = _trajectory(result)
+    if record == "failed" and not result.success:
+        _, log = _flight(scenario, controller, seed, True)
+    if log is not None:
+        row["mcap"] = log
     return row
+
+
+def _flight(
+    scenario: Scenario, controller: str, seed: int, record: bool
+) -> tuple[MissionResult, bytes | None]:
+    """One flight, and with `record` its MCAP log's bytes (written to a temporary file)."""
+    flown = build_controller(scenario, controller)
+    try:
+        if not record:
+            return run_mission(scenario, flown, controller, seed), None
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "run.mcap"
+            recorder = McapRecorder(path, scenario, controller, seed)
+            try:
+                result = run_mission(scenario, flown, controller, seed, observer=recorder)
+            finally:
+                recorder.close()
+            if recorder.error:
+                raise RuntimeError(f"the flight's MCAP log is incomplete: {recorder.error}")
+            return result, path.read_bytes()
+    finally:
+        flown.close()
 
 
 def error_fields(exc: BaseException, wall_time_s: float | None) -> dict[str, Any]:
