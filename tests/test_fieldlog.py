@@ -72,7 +72,7 @@ def test_a_runs_log_reads_back_as_its_timeseries_says(recorded_run):
     counts = summary.statistics.channel_message_counts
     per_step = ("/uuv/odometry/truth", "/mothership/pose/truth", "/controller/wrench",
                 "/uuv/thrusters", "/controller/diagnostics", "/controller/reference",
-                "/scene/markers")  # fmt: skip
+                "/scene/markers", tp.FEEDBACK)  # fmt: skip
     stamps = [m.nanoseconds(t) for t in ts["t"]]
     for topic in per_step:
         assert [ns for ns, _ in by_topic[topic]] == stamps, topic
@@ -120,6 +120,45 @@ def test_replaying_a_runs_log_reproduces_its_estimates_and_decisions(recorded_ru
     assert counts == original
     assert nis["fixes"] == nis0["fixes"]
     assert math.isclose(nis["nis_per_dof_mean"], nis0["nis_per_dof_mean"], rel_tol=1e-12)
+
+
+@pytest.mark.slow
+def test_the_controller_open_loop_on_a_replay_gives_the_runs_commands(recorded_run, scenario):
+    """The same controller on the replayed navigation, reference, current estimate and rpm
+    feedback: the run's commands to 1e-9 N (the angles pass through quaternions, 1e-16
+    rad), every step solved, the same stages."""
+    result, path = recorded_run
+    ts = result.timeseries()
+    n = len(ts["t"])
+    controller = build_controller(scenario, "qlpv_mpc")
+    try:
+        out = replay(read_inputs(path), scenario, controller)
+    finally:
+        controller.close()
+    for name in ("tau_u", "tau_v", "tau_w", "tau_q", "tau_r"):
+        commands = np.array([r[name] for r in out.rows[:n]])
+        np.testing.assert_allclose(commands, ts[name], rtol=0, atol=1e-9, err_msg=name)
+    assert all(r["solver_ok"] for r in out.rows[:n])
+    assert [r["stage"] for r in out.rows[:n]] == ts["stage"].tolist()
+
+
+def test_the_replay_command_writes_its_files_and_a_log(recorded_run, tmp_path, capsys):
+    _, path = recorded_run
+    out = tmp_path / "replay"
+    assert (
+        main(["replay", str(path), "--config", "configs/paper_docking.yaml", "--out", str(out)])
+        == 0
+    )
+    said = capsys.readouterr().out
+    assert "final stage docked" in said
+    for name in ("replay.csv", "fixes.csv", "events.json", "estimator.json", "replay.png"):
+        assert (out / name).is_file(), name
+    _, decoded = _messages(out / "replay.mcap")
+    stages = [ros.data for topic, _, ros in decoded if topic == "/replay/mission/stage"]
+    assert stages[0] == "long_range" and stages[-1] == "docked"
+    rows = (out / "replay.csv").read_text().splitlines()
+    references = sum(1 for t, _, _ in decoded if t == "/replay/reference")
+    assert len(rows) == 1 + references + 1  # header, every planned step, the docking decision
 
 
 def _write_log(path: Path, messages: list[tuple[str, str, int, dict]], cut: int | None = None):

@@ -184,7 +184,18 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         raise UserError(f"{log}: no such log file")
     topic_map = load_topic_map(args.topics) if args.topics else None
     out = Path(args.out or f"runs/{log.stem}-replay")
-    result = replay_to_dir(log, scenario, out, topic_map)
+    kind = None
+    if args.controller is not None:
+        from uuv_casadi.controller.interface import ControllerKind
+
+        known = [k.value for k in ControllerKind]
+        if args.controller not in known:
+            raise UserError(
+                f"--controller: unknown controller {args.controller!r}; "
+                f"expected one of {', '.join(known)}"
+            )
+        kind = ControllerKind(args.controller)
+    result = replay_to_dir(log, scenario, out, topic_map, kind)
     for warning, count in result.warnings.items():
         print(f"warning: {warning}" + (f" ({count}x)" if count > 1 else ""), file=sys.stderr)
     counts = result.estimator
@@ -342,6 +353,9 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--config", required=True, help="scenario YAML of the vehicle")
     replay.add_argument(
         "--topics", metavar="MAP.yaml", help="which topics hold the inputs (default: the toolkit's)"
+    )
+    replay.add_argument(
+        "--controller", help="also step this controller open loop (pid, mpc, qlpv_mpc, ...)"
     )
     replay.add_argument("--out", help="output folder (default: runs/<log>-replay)")
     replay.set_defaults(handler=_cmd_replay)

@@ -21,7 +21,7 @@ from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.fieldlog.reader import read_inputs
 from uuv_casadi.fieldlog.recorder import McapRecorder, mcap_available
 from uuv_casadi.fieldlog.replay import COLUMNS as REPLAY_COLUMNS
-from uuv_casadi.fieldlog.replay import ReplayResult, replay
+from uuv_casadi.fieldlog.replay import ReplayResult, replay, write_replay_log
 from uuv_casadi.fieldlog.topics import TopicMap
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.metrics.docking import attitude_metrics, compute_metrics, write_metrics
@@ -227,21 +227,32 @@ def _recorder(
 
 
 def replay_to_dir(
-    log: Path, scenario: Scenario, out_dir: Path, topic_map: TopicMap | None = None
+    log: Path,
+    scenario: Scenario,
+    out_dir: Path,
+    topic_map: TopicMap | None = None,
+    kind: ControllerKind | None = None,
 ) -> ReplayResult:
     """Replay `log` through `scenario`'s vehicle software into out_dir: replay.csv (per
-    decision), fixes.csv (each fix, used or not), events.json (the stage decisions),
-    estimator.json (counts, NIS consistency, the reader's warnings, topics not replayed),
-    replay.png."""
+    decision; with a controller `kind`, also the commands it would have given), fixes.csv
+    (each fix, used or not), events.json (the stage decisions), estimator.json (counts,
+    NIS consistency, the reader's warnings, topics not replayed), replay.png, replay.mcap."""
     inputs = read_inputs(log, topic_map)
-    result = replay(inputs, scenario)
+    controller = None if kind is None else build_controller(scenario, ControllerKind(kind))
+    try:
+        result = replay(inputs, scenario, controller)
+    finally:
+        if controller is not None:
+            controller.close()
     out_dir.mkdir(parents=True, exist_ok=True)
-    for name, rows, columns in (
-        ("replay.csv", result.rows, REPLAY_COLUMNS),
-        ("fixes.csv", result.fixes, ("t", "measured_t", "source", "used")),
+    columns = [*REPLAY_COLUMNS, *(k for k in result.rows[0] if k not in REPLAY_COLUMNS)]
+    fix_columns = ("t", "measured_t", "source", "used", "x", "y", "z", "heading")
+    for name, rows, fields in (
+        ("replay.csv", result.rows, columns),
+        ("fixes.csv", result.fixes, fix_columns),
     ):
         with (out_dir / name).open("w", newline="") as file:
-            writer = csv.DictWriter(file, fieldnames=columns)
+            writer = csv.DictWriter(file, fieldnames=fields, restval="")
             writer.writeheader()
             writer.writerows({k: _fmt_exact(v) for k, v in row.items()} for row in rows)
     events = [{k: plain(v) for k, v in e.items()} for e in result.events]
@@ -252,13 +263,13 @@ def replay_to_dir(
         "not_replayed": inputs.not_replayed,
     }  # fmt: skip
     (out_dir / "estimator.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if result.rows:
-        plot_replay(result.rows, result.fixes, out_dir)
+    plot_replay(result.rows, result.fixes, out_dir)
+    write_replay_log(out_dir / "replay.mcap", result)
     return result
 
 
 def _fmt_exact(value: Any) -> Any:
-    return repr(value) if isinstance(value, float) else value
+    return repr(float(value)) if isinstance(value, float) else value
 
 
 def _lookup(metrics: dict, path: tuple[str, ...]) -> Any:

@@ -51,6 +51,7 @@ class Inputs:
     current: list[tuple[int, np.ndarray]] = field(default_factory=list)
     rod_tip: dict[int, np.ndarray] = field(default_factory=dict)
     solver_ok: dict[int, bool] = field(default_factory=dict)
+    rpm_feedback: dict[int, np.ndarray] = field(default_factory=dict)
     metadata: dict[str, str] = field(default_factory=dict)
     warnings: Counter = field(default_factory=Counter)
     not_replayed: dict[str, str] = field(default_factory=dict)  # topic -> type
@@ -196,6 +197,8 @@ def _take(record, channels, schemas, decoders, factory, kind_of, topic_map, inpu
         elif kind == "rod_tip":
             p = message.point
             inputs.rod_tip[ns] = np.array([p.x, p.y, p.z], dtype=float)
+        elif kind == "rpm_feedback":
+            inputs.rpm_feedback[ns] = np.array(message.data, dtype=float)
         elif kind == "diagnostics":
             values = {kv.key: kv.value for s in message.status for kv in s.values}
             inputs.solver_ok[ns] = values.get("ok", "true") == "true"

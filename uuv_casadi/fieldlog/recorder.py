@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from uuv_casadi import __version__
-from uuv_casadi.controller.interface import Command, Reference
+from uuv_casadi.controller.interface import Command, Measurement, Reference
 from uuv_casadi.errors import UserError
 from uuv_casadi.fieldlog import messages as m
 from uuv_casadi.frames import wrap_angle
@@ -85,11 +85,13 @@ class McapRecorder:
         self._decisions: list[tuple[int, np.ndarray, str | None]] = []
         self._steps: list[tuple] = []
         self._no_ship = np.full(12, np.nan)
+        self._no_lag = np.full(2 * len(layout.input_names), np.nan)
         plan = {
             "path": str(self.path), "thrusters": self._thrusters, "scene": _scene(scenario),
             "dofs": list(layout.controlled),  # the DOF of each command input
             "outputs_in_eta": [int(ETA[name]) for name in layout.outputs.names],
             "xyz_in_outputs": layout.outputs.index(("x", "y", "z")).tolist(),
+            "feedback": [*layout.input_names, *(f"rate_{n}" for n in layout.input_names)],
             "meta": {"toolkit": __version__, "controller": controller, "seed": str(seed)},
         }  # fmt: skip
         self._process: subprocess.Popen | None = None
@@ -138,10 +140,12 @@ class McapRecorder:
             if k == len(steps) or steps[k][4].shape != steps[start][4].shape:
                 group = steps[start:k]
                 numbers = np.array([g[0] for g in group])
-                tau, pose, y_pred, ship = (np.stack([g[i] for g in group]) for i in (3, 4, 5, 6))
+                tau, pose, y_pred, ship, lag = (
+                    np.stack([g[i] for g in group]) for i in (3, 4, 5, 6, 7)
+                )
                 changes = [(g[0][0], g[1]) for g in group if g[1] is not None]  # phases
                 stages = [g[2] for g in group]
-                items.append(("steps", numbers, changes, stages, tau, pose, y_pred, ship))
+                items.append(("steps", numbers, changes, stages, tau, pose, y_pred, ship, lag))
                 start = k
         self._navs, self._currents, self._decisions, self._steps = [], [], [], []
         if not items:
@@ -185,7 +189,14 @@ class McapRecorder:
             self._stage = change = stage
         self._decisions.append((m.nanoseconds(t), np.array(rod_tip, dtype=float), change))
 
-    def stepped(self, t: float, command: Command, reference: Reference, onboard: Onboard) -> None:
+    def stepped(
+        self,
+        t: float,
+        measurement: Measurement,
+        command: Command,
+        reference: Reference,
+        onboard: Onboard,
+    ) -> None:
         phase = command.phase.value
         self._grid.setdefault(phase, {"dt": command.dt, "horizon": reference.pose.shape[1]})
         change = None
@@ -202,9 +213,10 @@ class McapRecorder:
             m.nanoseconds(t), command.dt, float(command.ok), command.solve_ms,
             command.qp_iterations, slack, command.residual,
         )  # fmt: skip
+        lag = self._no_lag if measurement.lag is None else measurement.lag.copy()
         self._steps.append((
             numbers, change, onboard.machine.stage.value, command.tau_end.copy(),
-            reference.pose, command.y_pred.copy(), ship,
+            reference.pose, command.y_pred.copy(), ship, lag,
         ))  # fmt: skip
         if len(self._steps) >= BATCH:
             self._flush()

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from uuv_casadi.controller.interface import StepSpec
+from uuv_casadi.controller.interface import Controller, Measurement, StepSpec
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.fieldlog import messages as m
 from uuv_casadi.fieldlog.reader import Inputs, RecordedFix
@@ -30,6 +30,7 @@ from uuv_casadi.guidance.sensor_suite import FixReading, SensorTick
 from uuv_casadi.guidance.sensors import RelativeFix
 from uuv_casadi.mission.state_machine import TERMINAL_STAGES
 from uuv_casadi.model.layout import ETA, NAVIGATION
+from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.mission_loop import build_onboard, sensor_ticks
 
@@ -110,8 +111,14 @@ class _Feed:
         return out
 
 
-def replay(inputs: Inputs, scenario: Scenario) -> ReplayResult:
-    """Feed `inputs` through `scenario`'s vehicle software; what it estimated and decided."""
+def replay(
+    inputs: Inputs, scenario: Scenario, controller: Controller | None = None
+) -> ReplayResult:
+    """Feed `inputs` through `scenario`'s vehicle software; what it estimated and decided.
+
+    With a `controller`, it steps open loop on the replayed navigation and reference (its
+    own grid, its own solver faults): each row also holds the command it would have given
+    (the vehicle's input names, N and N m) and whether its step succeeded."""
     feed = _Feed(inputs)
     grid = _grid(inputs, scenario)
     cfg = scenario.settings
@@ -122,6 +129,7 @@ def replay(inputs: Inputs, scenario: Scenario) -> ReplayResult:
     result = ReplayResult(warnings=dict(inputs.warnings))
     if cfg.controllers.current_estimate and initial is None:
         result.warnings["current: no measurement at the start (the estimate starts at 0)"] = 1
+    layout = control_layout(scenario.vehicle)
     outputs = onboard.reference.outputs
     tracked = outputs.index(("x", "y", "z", "psi"))
     t, fault_s, last_current_t = 0.0, 0.0, 0.0
@@ -136,14 +144,24 @@ def replay(inputs: Inputs, scenario: Scenario) -> ReplayResult:
         if stage in TERMINAL_STAGES or t_ns >= feed.end_ns:
             result.rows.append(_finish(row, onboard, t))
             break
-        spec = grid[machine.phase]
+        if controller is not None:
+            controller.set_phase(machine.phase)
+        spec = grid[machine.phase] if controller is None else controller.next_spec
         reference, ship = onboard.plan(t, spec)
         first = (math.nan,) * 4 if ship is None else ship[_SHIP]
         row.update(zip(("est_ms_x", "est_ms_y", "est_ms_z", "est_ms_psi"), first, strict=True))
         track = reference.pose[tracked, 0]
         row.update(zip(("trk_x", "trk_y", "trk_z", "trk_psi"), track, strict=True))
+        if controller is not None:
+            current = None if onboard.current is None else onboard.current.estimate
+            lag = inputs.rpm_feedback.get(t_ns + feed.ns0)  # None: the controller's estimate
+            measurement = Measurement.from_navigation(onboard.own, layout, lag, current)
+            command = controller.step(measurement, reference)
+            row.update(zip(layout.input_names, command.tau_end.tolist(), strict=True))
+            row["solver_ok"] = ok = command.ok
+        else:
+            ok = inputs.solver_ok.get(t_ns + feed.ns0, True)
         result.rows.append(_finish(row, onboard, t))
-        ok = inputs.solver_ok.get(t_ns + feed.ns0, True)
         fault_s = 0.0 if ok else fault_s + spec.dt
         ticks = sensor_ticks(spec.dt, cfg.simulation.sensor_tick_s)
         times = t + (np.arange(ticks) + 1) * spec.dt / ticks
@@ -158,9 +176,12 @@ def replay(inputs: Inputs, scenario: Scenario) -> ReplayResult:
                 else onboard.sense(SensorTick(at, nav, tuple(readings)))
             )  # fmt: skip
             for fix, reading, ok_fix in zip(fixes, readings, used, strict=True):
+                rel = reading.fix.rel_pos
                 result.fixes.append({
                     "t": reading.fix.t, "measured_t": reading.fix.time_measured,
                     "source": fix.source.value, "used": ok_fix,
+                    "x": float(rel[0]), "y": float(rel[1]), "z": float(rel[2]),
+                    "heading": fix.heading_rad,
                 })  # fmt: skip
         for ns, measured in feed.currents(until):
             at = on_grid.get(ns, m.seconds(ns))
@@ -171,6 +192,65 @@ def replay(inputs: Inputs, scenario: Scenario) -> ReplayResult:
     result.estimator = tracker.counts()
     result.final_stage = machine.stage.value
     return result
+
+
+REPLAY_TOPICS = {
+    "/replay/mothership/estimate": "geometry_msgs/msg/PoseStamped",
+    "/replay/reference": "geometry_msgs/msg/PoseStamped",
+    "/replay/mission/stage": "std_msgs/msg/String",
+    "/replay/usbl/fix": "geometry_msgs/msg/PoseWithCovarianceStamped",
+    "/replay/usbl/fix_rejected": "geometry_msgs/msg/PoseWithCovarianceStamped",
+    "/replay/camera/fix": "geometry_msgs/msg/PoseWithCovarianceStamped",
+    "/replay/camera/fix_rejected": "geometry_msgs/msg/PoseWithCovarianceStamped",
+}
+
+
+def write_replay_log(path, result: ReplayResult) -> None:
+    """replay.mcap: per decision the predicted ship (est_ms_*) and the tracked reference
+    (trk_*) in `earth`, the stage when it changes, and every fix on its used or rejected
+    topic (`uuv_ned`, stamp: measurement time): beside the original in a viewer."""
+    from mcap.writer import Writer
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    from uuv_casadi.fieldlog.schemas import schema_text
+
+    with open(path, "wb") as file:
+        writer = Writer(file)
+        writer.start(profile="ros2", library="uuv_casadi replay")
+        schemas, encoders, channels = {}, {}, {}
+        for topic, kind in REPLAY_TOPICS.items():
+            if kind not in schemas:
+                text = schema_text(kind)
+                schemas[kind] = writer.register_schema(kind, "ros2msg", text.encode())
+                encoders[kind] = serialize_dynamic(kind, text)[kind]
+            channels[topic] = writer.register_channel(topic, "cdr", schemas[kind])
+
+        def write(topic: str, ns: int, message: dict) -> None:
+            data = encoders[REPLAY_TOPICS[topic]](message)
+            writer.add_message(channels[topic], ns, data, ns)
+
+        stage = None
+        for row in result.rows:
+            ns = m.nanoseconds(row["t"])
+            if row["stage"] != stage:
+                stage = row["stage"]
+                write("/replay/mission/stage", ns, {"data": stage})
+            for topic, prefix in (("/replay/mothership/estimate", "est_ms"),
+                                  ("/replay/reference", "trk")):  # fmt: skip
+                x, y, z, psi = (row[f"{prefix}_{k}"] for k in ("x", "y", "z", "psi"))
+                if math.isfinite(x):
+                    pose = m.pose((x, y, z, 0.0, 0.0, psi))
+                    write(topic, ns, {"header": m.header(ns, "earth"), "pose": pose})
+        for fix in result.fixes:
+            sensor = "usbl" if fix["source"] == FixSource.USBL.value else "camera"
+            topic = f"/replay/{sensor}/fix" + ("" if fix["used"] else "_rejected")
+            pose = m.pose((fix["x"], fix["y"], fix["z"], 0.0, 0.0, fix["heading"]))
+            message = {
+                "header": m.header(m.nanoseconds(fix["measured_t"]), "uuv_ned"),
+                "pose": {"pose": pose, "covariance": [0.0] * 36},
+            }
+            write(topic, m.nanoseconds(fix["t"]), message)
+        writer.finish()
 
 
 def _finish(row: dict[str, Any], onboard, t: float) -> dict[str, Any]:

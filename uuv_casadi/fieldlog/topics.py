@@ -42,6 +42,7 @@ CAMERA_FIX, CAMERA_REJECTED, CAMERA_DETAIL = (
 CURRENT = "/uuv/dvl/current"
 ROD_TIP = "/dock/rod_tip"
 DIAGNOSTICS = "/controller/diagnostics"
+FEEDBACK = "/uuv/thrusters/feedback"
 
 ODOMETRY, POSE, POSE_COV = (
     "nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped",
@@ -67,6 +68,8 @@ TOPICS: tuple[Topic, ...] = (
           "the rod tip from the fork mouth (the truth: contact)"),
     Topic(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "control step", "-",
           "solver ok, solve time, QP iterations, slack, residual; phase and stage"),
+    Topic(FEEDBACK, FLOATS, "control step, with rpm feedback", "-",
+          "the commanded DOFs' force [N, N m] and its rate, from the thrusters' rpm"),
     Topic("/uuv/odometry/truth", ODOMETRY, "control step", "earth > uuv", "the true UUV"),
     Topic("/mothership/pose/truth", POSE, "control step", "earth", "the true mother ship"),
     Topic("/mothership/estimate", ODOMETRY, "control step", "earth > mothership_estimate",
@@ -97,6 +100,7 @@ READABLE = {
     "current": ("geometry_msgs/msg/Vector3Stamped",),
     "rod_tip": ("geometry_msgs/msg/PointStamped",),
     "diagnostics": ("diagnostic_msgs/msg/DiagnosticArray",),
+    "rpm_feedback": (FLOATS,),
 }
 
 
@@ -114,6 +118,7 @@ class TopicMap:
     current: tuple[str, ...] = (CURRENT,)
     rod_tip: tuple[str, ...] = (ROD_TIP,)
     diagnostics: tuple[str, ...] = (DIAGNOSTICS,)
+    rpm_feedback: tuple[str, ...] = (FEEDBACK,)
     earth_frame: str = "earth"
     types: dict[str, str] = field(default_factory=dict)  # topic -> the type the map expects
 

@@ -137,12 +137,13 @@ class LogWriter:
         for t, rod, change in zip(ns.tolist(), rods.tolist(), changes, strict=True):
             self._decided(t, rod, change)
 
-    def _steps(self, numbers, changes, stages, tau, pose, y_pred, ship) -> None:
+    def _steps(self, numbers, changes, stages, tau, pose, y_pred, ship, lag) -> None:
         """A block of K control steps of one horizon length Np, each array per step:
         numbers [ns, dt, ok, solve_ms, QP iterations, slack, residual]; tau (K x inputs),
         pose and y_pred (K x outputs x Np: the reference and the prediction as the
-        controller has them); ship [eta, velocity, position variance] (NaN: no guidance).
-        Vectorised over the block; per step only the templates' fill."""
+        controller has them); ship [eta, velocity, position variance] (NaN: no guidance);
+        lag: the rpm feedback [tau; its rate] (NaN: none). Vectorised over the block; per
+        step only the templates' fill."""
         plan = self.plan
         k_steps, _, n = pose.shape
         etas = np.zeros((k_steps, n, 6))
@@ -166,6 +167,12 @@ class LogWriter:
         ships[:, 7:10], ships[:, 13:16] = ship[:, 6:9], ship[:, 9:12]
         ships = ships.tolist()
         texts = [[f"{v:>{_WIDTH}.6g}"[-_WIDTH:] for v in row] for row in numbers[:, 3:7].tolist()]
+        feedback = lag.tolist()
+        has_feedback = np.isfinite(lag[:, 0]).tolist()
+        labels = self.plan["feedback"]
+        feedback_of = self._template(
+            ("feedback",), tp.FEEDBACK, lambda f, s: m.floats(f, labels), len(labels), 0
+        )
         changed = dict(changes)
         path = self._path_template(n)
         line = self._line_template(n)
@@ -179,6 +186,8 @@ class LogWriter:
                 )
                 self._transforms(ns, [("mothership_estimate", ships[k][:7])])
             self._add("/controller/wrench", ns, self._wrench(wrench[k], (ns,)))
+            if has_feedback[k]:
+                self._add(tp.FEEDBACK, ns, feedback_of(feedback[k]))
             ok = bool(numbers[k, 2])
             status = self._status_template(ok, self._phase, stages[k])
             self._add(tp.DIAGNOSTICS, ns, status((), (ns,), texts[k]))

@@ -63,9 +63,16 @@ class RunObserver(Protocol):
         """The mission logic's decision at t [s] (every one, the last included), on the
         rod tip relative to the fork [m] (contact)."""
 
-    def stepped(self, t: float, command: Command, reference: Reference, onboard: Onboard) -> None:
-        """The controller's step at t [s]: its command and reference, and the vehicle's
-        software after it (estimates, stage)."""
+    def stepped(
+        self,
+        t: float,
+        measurement: Measurement,
+        command: Command,
+        reference: Reference,
+        onboard: Onboard,
+    ) -> None:
+        """The controller's step at t [s]: what it measured (the thrusters' rpm feedback
+        among it), its command and reference, and the vehicle's software after it."""
 
 
 def build_onboard(scenario: Scenario, initial_current: np.ndarray) -> Onboard:
@@ -171,7 +178,7 @@ class _DockingRun:
         command = self.controller.step(measurement, reference)
         self.solver_fault_s = 0.0 if command.ok else self.solver_fault_s + command.dt
         if self.observer is not None:
-            self.observer.stepped(self.t, command, reference, self.onboard)
+            self.observer.stepped(self.t, measurement, command, reference, self.onboard)
         return command
 
     def record(self, log: TimeseriesLog, command: Command) -> None:
