@@ -12,6 +12,8 @@ import sys
 import numpy as np
 import pytest
 
+from uuv_casadi.fieldlog.reader import read_inputs
+from uuv_casadi.fieldlog.recorder import mcap_available
 from uuv_casadi.reporting import run_to_dir
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
@@ -81,6 +83,9 @@ def test_interrupted_run_keeps_readable_files(short_scenario, tmp_path, monkeypa
     rows = list(csv.DictReader((tmp_path / "timeseries.csv").open()))
     assert len(rows) == 50 and float(rows[-1]["t"]) > 0
     assert json.loads((tmp_path / "metrics.json").read_text())["failure_cause"] == "interrupted"
+    if mcap_available():  # the log too: finished, its 50 steps in it
+        inputs = read_inputs(tmp_path / "run.mcap")
+        assert not inputs.warnings and len(inputs.solver_ok) == 50
 
 
 def _cli(*args):

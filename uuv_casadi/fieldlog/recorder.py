@@ -15,6 +15,7 @@ import pickle
 import queue
 import subprocess
 import sys
+import tempfile
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -100,9 +101,10 @@ class McapRecorder:
 
             self._writer = LogWriter(plan)
         else:  # a fresh interpreter fed pickles on stdin by a thread: the run never waits
+            self._stderr = tempfile.TemporaryFile()  # read only if the writer fails
             self._process = subprocess.Popen(
                 [sys.executable, "-m", "uuv_casadi.fieldlog.writer"],
-                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
             )  # fmt: skip
             self._outbox: queue.SimpleQueue = queue.SimpleQueue()
             self._feeder = threading.Thread(target=self._feed, daemon=True)
@@ -238,9 +240,10 @@ class McapRecorder:
             self._outbox.put(None)
             self._feeder.join(timeout_s)
             self._process.wait(timeout_s)
-            out, err = self._process.stdout.read(), self._process.stderr.read()
-            lines = out.decode().strip().splitlines()
-            said = err.decode().strip().splitlines()
+            lines = self._process.stdout.read().decode().strip().splitlines()
+            self._stderr.seek(0)
+            said = self._stderr.read().decode(errors="replace").strip().splitlines()
+            self._stderr.close()
             last = said[-1] if said else f"exit code {self._process.returncode}"
             answer = json.loads(lines[-1]) if lines else {"error": f"the writer failed: {last}"}
             self.counts, self.error = answer.get("counts", {}), answer.get("error")

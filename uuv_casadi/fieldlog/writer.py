@@ -338,8 +338,10 @@ def serve(stream, out) -> None:
     import json
     import os
     import pickle
+    import signal
 
     os.nice(10)  # the run first: the writer only has to keep up
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the run; its log is finished
     try:
         writer = LogWriter(pickle.load(stream))
         while True:
