@@ -307,6 +307,19 @@ def test_a_type_that_is_not_its_input_is_one_line(tmp_path):
         read_inputs(log, TopicMap(usbl=("/usbl",)))
 
 
+def test_a_topic_in_another_encoding_is_one_line(tmp_path):
+    log = tmp_path / "log.mcap"
+    with log.open("wb") as f:
+        writer = Writer(f)
+        writer.start(profile="", library="test")
+        schema = writer.register_schema(tp.ODOMETRY, "jsonschema", b"{}")
+        channel = writer.register_channel(tp.NAVIGATION, "json", schema)
+        writer.add_message(channel, 0, b"{}", 0)
+        writer.finish()
+    with pytest.raises(UserError, match=r"encoding json / jsonschema cannot be decoded"):
+        read_inputs(log)
+
+
 def test_a_truncated_log_replays_what_it_holds_and_says_so(recorded_run, scenario, tmp_path):
     _, path = recorded_run
     cut = tmp_path / "cut.mcap"

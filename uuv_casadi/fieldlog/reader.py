@@ -179,6 +179,12 @@ def _take(record, channels, schemas, decoders, factory, kind_of, topic_map, inpu
         decoder = decoders[channel.schema_id] = factory.decoder_for(
             channel.message_encoding, schema
         )
+        if decoder is None:
+            encoding = f"{channel.message_encoding} / {schema.encoding if schema else 'none'}"
+            raise UserError(
+                f"topic {channel.topic}: encoding {encoding} cannot be decoded; expected "
+                "cdr messages with a ros2msg schema (ROS 2)"
+            )
     ns = record.log_time
     try:
         message = decoder(record.data)
