@@ -3,7 +3,7 @@
 The approach height is raised above the descent band (hover_offset_m = 5 m), so the UUV
 tracks the mother ship for the whole duration instead of docking after ~430 s.
 
-    python scripts/wall_time.py [configs/paper_docking.yaml] [--record]
+    python scripts/wall_time.py [configs/paper_docking.yaml] [--record] [--duration S]
 
 With --record the run also writes its MCAP log (`fieldlog.recorder`, to a temporary file):
 the difference is what recording costs. The CPU time is this process's (the log's writer
@@ -12,8 +12,8 @@ runs in its own): steadier than the wall time on a shared machine.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -25,12 +25,16 @@ from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
 
 
-def main(path: str = "configs/paper_docking.yaml", record: bool = False) -> None:
+def main(
+    path: str = "configs/paper_docking.yaml", record: bool = False, duration_s: float | None = None
+) -> None:
     scenario = load_scenario(path)
     mission = dataclasses.replace(scenario.settings.mission, hover_offset_m=5.0)
-    scenario = dataclasses.replace(
-        scenario, settings=dataclasses.replace(scenario.settings, mission=mission)
-    )
+    simulation = scenario.settings.simulation
+    if duration_s is not None:  # a shorter run, e.g. under valgrind
+        simulation = dataclasses.replace(simulation, duration_s=duration_s)
+    settings = dataclasses.replace(scenario.settings, mission=mission, simulation=simulation)
+    scenario = dataclasses.replace(scenario, settings=settings)
     kind = ControllerKind.QLPV_MPC
     controller = build_controller(scenario, kind)  # compiles (cached) before timing
     folder = tempfile.TemporaryDirectory()
@@ -52,5 +56,9 @@ def main(path: str = "configs/paper_docking.yaml", record: bool = False) -> None
 
 
 if __name__ == "__main__":
-    args = [a for a in sys.argv[1:] if a != "--record"]
-    main(*args, record="--record" in sys.argv[1:])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("config", nargs="?", default="configs/paper_docking.yaml")
+    parser.add_argument("--record", action="store_true", help="also write the MCAP log")
+    parser.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    args = parser.parse_args()
+    main(args.config, args.record, args.duration)

@@ -91,6 +91,9 @@ def test_a_runs_log_reads_back_as_its_timeseries_says(recorded_run):
     assert abs(len(by_topic[tp.NAVIGATION]) - 1 - ticks) <= 2
     used = len(by_topic[tp.USBL_FIX]) + len(by_topic[tp.CAMERA_FIX])
     assert used == result.estimator["accepted"]
+    estimates = by_topic["/mothership/estimate"]  # one per instant with a used fix
+    assert 0.5 * used < len(estimates) <= used
+    assert all(m.stamp_ns(ros) <= ns for ns, ros in estimates)  # at the filter's own time
     assert counts[summary_channel(summary, tp.USBL_DETAIL)] == len(by_topic[tp.USBL_FIX]) + len(
         by_topic.get(tp.USBL_REJECTED, [])
     )

@@ -11,6 +11,7 @@ gives readers time order across them. Needs the `[mcap]` extra.
 from __future__ import annotations
 
 import json
+import math
 import pickle
 import queue
 import subprocess
@@ -85,7 +86,6 @@ class McapRecorder:
         self._currents: list[tuple[int, np.ndarray]] = []
         self._decisions: list[tuple[int, np.ndarray, str | None]] = []
         self._steps: list[tuple] = []
-        self._no_ship = np.full(12, np.nan)
         self._no_lag = np.full(2 * len(layout.input_names), np.nan)
         plan = {
             "path": str(self.path), "thrusters": self._thrusters, "scene": _scene(scenario),
@@ -128,8 +128,8 @@ class McapRecorder:
         """Hand over what was collected, each kind as arrays (a few pickles per block)."""
         items, self._items = self._items, []
         if self._navs:
-            ns, navs = zip(*self._navs, strict=True)
-            items.append(("navs", np.array(ns, dtype=np.int64), np.stack(navs)))
+            times, navs = zip(*self._navs, strict=True)
+            items.append(("navs", _nanoseconds(times), np.stack(navs)))
         if self._currents:
             ns, values = zip(*self._currents, strict=True)
             items.append(("currents", np.array(ns, dtype=np.int64), np.stack(values)))
@@ -142,12 +142,10 @@ class McapRecorder:
             if k == len(steps) or steps[k][4].shape != steps[start][4].shape:
                 group = steps[start:k]
                 numbers = np.array([g[0] for g in group])
-                tau, pose, y_pred, ship, lag = (
-                    np.stack([g[i] for g in group]) for i in (3, 4, 5, 6, 7)
-                )
+                tau, pose, y_pred, lag = (np.stack([g[i] for g in group]) for i in (3, 4, 5, 6))
                 changes = [(g[0][0], g[1]) for g in group if g[1] is not None]  # phases
                 stages = [g[2] for g in group]
-                items.append(("steps", numbers, changes, stages, tau, pose, y_pred, ship, lag))
+                items.append(("steps", numbers, changes, stages, tau, pose, y_pred, lag))
                 start = k
         self._navs, self._currents, self._decisions, self._steps = [], [], [], []
         if not items:
@@ -160,13 +158,21 @@ class McapRecorder:
 
     # RunObserver
     def started(self, onboard: Onboard) -> None:
-        self._navs.append((0, onboard.own))
+        self._navs.append((0.0, onboard.own))
         if onboard.current is not None:  # the estimate's start: the replay's too
             self.current_measured(0.0, onboard.current.estimate)
 
-    def sensed(self, tick: SensorTick, used: Sequence[bool]) -> None:
+    def sensed(self, tick: SensorTick, used: Sequence[bool], onboard: Onboard) -> None:
+        self._navs.append((tick.t, tick.navigation))
+        if not tick.fixes:
+            return
         ns = m.nanoseconds(tick.t)
-        self._navs.append((ns, tick.navigation))
+        if any(used):  # the estimate changed: as the filter holds it, at its own time
+            f = onboard.tracker.filter
+            heading = math.nan if f.heading is None else f.heading
+            variance = f.covariance.diagonal()[:3]
+            state = np.concatenate((f.position, f.velocity, (heading, f.time), variance))
+            self._put(("estimate", ns, state))
         for reading, ok in zip(tick.fixes, used, strict=True):
             fix = reading.fix
             usbl = fix.source is FixSource.USBL
@@ -200,17 +206,11 @@ class McapRecorder:
         onboard: Onboard,
     ) -> None:
         phase = command.phase.value
-        self._grid.setdefault(phase, {"dt": command.dt, "horizon": reference.pose.shape[1]})
         change = None
         if phase != self._phase:
             self._phase = change = phase
-        tracker = onboard.tracker
-        ship = self._no_ship
-        if tracker.initialised:
-            f = tracker.filter
-            eta = tracker.pose_at(t, float(onboard.own[NAVIGATION["psi"]]))
-            ship = np.concatenate([eta, f.velocity, np.diag(f.covariance)[:3]])
-        slack = float(command.slack.max()) if command.slack.size else 0.0
+            self._grid.setdefault(phase, {"dt": command.dt, "horizon": reference.pose.shape[1]})
+        slack = max(command.slack.tolist(), default=0.0)
         numbers = (
             m.nanoseconds(t), command.dt, float(command.ok), command.solve_ms,
             command.qp_iterations, slack, command.residual,
@@ -218,7 +218,7 @@ class McapRecorder:
         lag = self._no_lag if measurement.lag is None else measurement.lag.copy()
         self._steps.append((
             numbers, change, onboard.machine.stage.value, command.tau_end.copy(),
-            reference.pose, command.y_pred.copy(), ship, lag,
+            reference.pose, command.y_pred.copy(), lag,
         ))  # fmt: skip
         if len(self._steps) >= BATCH:
             self._flush()
@@ -253,10 +253,13 @@ class McapRecorder:
                 self._process.kill()
 
 
+def _nanoseconds(times) -> np.ndarray:
+    """`messages.nanoseconds` of many times [s] at once (the same rounding: half to even)."""
+    return np.rint(np.asarray(times, dtype=float) * 1e9).astype(np.int64)
+
+
 def _scene(scenario: Scenario) -> list[dict[str, Any]]:
     """Hulls, fork, light array and rod tip, each fixed in its body's frame."""
-    import math
-
     ship, vehicle = scenario.mothership, scenario.vehicle
     body = vehicle.rigid_body
     along_x = (0.0, math.pi / 2, 0.0)  # a cylinder's axis is its z: turned onto x

@@ -107,8 +107,11 @@ class LogWriter:
             self._templates[key] = template
         return template
 
-    def _odometry(self, topic: str, ns: int, frame: str, child: str, floats: list, cov: bool):
-        """Odometry: pose (7), twist (6) and, with `cov`, the position variance (3)."""
+    def _odometry(
+        self, topic: str, ns: int, frame: str, child: str, floats: list, cov: bool, stamp=None
+    ):
+        """Odometry logged at ns: pose (7), twist (6) and, with `cov`, the position variance
+        (3); its header stamped `stamp` [ns] (default: ns)."""
 
         def build(f, s):
             return {
@@ -119,7 +122,7 @@ class LogWriter:
             }  # fmt: skip
 
         template = self._template(("odometry", topic), topic, build, 16 if cov else 13, 1)
-        self._add(topic, ns, template(floats, (ns,)))
+        self._add(topic, ns, template(floats, (ns if stamp is None else stamp,)))
 
     def take(self, item: tuple) -> None:
         getattr(self, "_" + item[0])(*item[1:])
@@ -137,13 +140,25 @@ class LogWriter:
         for t, rod, change in zip(ns.tolist(), rods.tolist(), changes, strict=True):
             self._decided(t, rod, change)
 
-    def _steps(self, numbers, changes, stages, tau, pose, y_pred, ship, lag) -> None:
+    def _estimate(self, ns: int, state) -> None:
+        """The tracker's estimate after a used fix at ns: state [position, velocity, heading
+        (NaN: none yet), the filter's time [s], position variance]."""
+        p, v, heading, time_s, variance = state[:3], state[3:6], state[6], state[7], state[8:]
+        eta = [*p.tolist(), 0.0, 0.0, 0.0 if math.isnan(heading) else float(heading)]
+        pose7 = _eta7(eta)
+        floats = pose7 + v.tolist() + [0.0, 0.0, 0.0] + variance.tolist()
+        stamp = m.nanoseconds(time_s)
+        self._odometry(
+            "/mothership/estimate", ns, "earth", "mothership_estimate", floats, True, stamp
+        )
+        self._transforms(ns, [("mothership_estimate", pose7)])
+
+    def _steps(self, numbers, changes, stages, tau, pose, y_pred, lag) -> None:
         """A block of K control steps of one horizon length Np, each array per step:
         numbers [ns, dt, ok, solve_ms, QP iterations, slack, residual]; tau (K x inputs),
         pose and y_pred (K x outputs x Np: the reference and the prediction as the
-        controller has them); ship [eta, velocity, position variance] (NaN: no guidance);
-        lag: the rpm feedback [tau; its rate] (NaN: none). Vectorised over the block; per
-        step only the templates' fill."""
+        controller has them); lag: the rpm feedback [tau; its rate] (NaN: none).
+        Vectorised over the block; per step only the templates' fill."""
         plan = self.plan
         k_steps, _, n = pose.shape
         etas = np.zeros((k_steps, n, 6))
@@ -161,11 +176,6 @@ class LogWriter:
         wrench = np.zeros((k_steps, 6))
         wrench[:, plan["dofs"]] = tau
         wrench = wrench.tolist()
-        guided = np.isfinite(ship[:, 0]).tolist()
-        ships = np.zeros((k_steps, 16))
-        ships[:, :7] = _poses7(ship[:, :6])
-        ships[:, 7:10], ships[:, 13:16] = ship[:, 6:9], ship[:, 9:12]
-        ships = ships.tolist()
         texts = [[f"{v:>{_WIDTH}.6g}"[-_WIDTH:] for v in row] for row in numbers[:, 3:7].tolist()]
         feedback = lag.tolist()
         has_feedback = np.isfinite(lag[:, 0]).tolist()
@@ -180,11 +190,6 @@ class LogWriter:
             if ns in changed:
                 self._phase = changed[ns]
                 self._library("/mission/phase", ns, {"data": self._phase})
-            if guided[k]:
-                self._odometry(
-                    "/mothership/estimate", ns, "earth", "mothership_estimate", ships[k], True
-                )
-                self._transforms(ns, [("mothership_estimate", ships[k][:7])])
             self._add("/controller/wrench", ns, self._wrench(wrench[k], (ns,)))
             if has_feedback[k]:
                 self._add(tp.FEEDBACK, ns, feedback_of(feedback[k]))

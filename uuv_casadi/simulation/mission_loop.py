@@ -50,8 +50,9 @@ class RunObserver(Protocol):
         """The vehicle's software at t = 0, before the first sensor tick (its own
         navigation and current estimate)."""
 
-    def sensed(self, tick: SensorTick, used: Sequence[bool]) -> None:
-        """One sensor instant, and per fix whether the estimator used it."""
+    def sensed(self, tick: SensorTick, used: Sequence[bool], onboard: Onboard) -> None:
+        """One sensor instant, per fix whether the estimator used it, and the vehicle's
+        software after it (its estimates)."""
 
     def current_measured(self, t: float, measured: np.ndarray) -> None:
         """One DVL current measurement [m/s, NED] at t [s]."""
@@ -152,7 +153,7 @@ class _DockingRun:
         for tick in ticks:
             used = self.onboard.sense(tick)
             if self.observer is not None:
-                self.observer.sensed(tick, used)
+                self.observer.sensed(tick, used, self.onboard)
 
     def decide(self) -> Stage:
         """The mission logic's step (`Onboard.decide`), contact from the truth."""
