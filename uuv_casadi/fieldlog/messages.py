@@ -19,6 +19,11 @@ def nanoseconds(t: float) -> int:
     return round(t * 1e9)
 
 
+def nanoseconds_of(times) -> np.ndarray:
+    """`nanoseconds` of many times [s] at once (the same rounding: half to even), int64."""
+    return np.rint(np.asarray(times, dtype=float) * 1e9).astype(np.int64)
+
+
 def seconds(ns: int) -> float:
     return ns / 1e9
 

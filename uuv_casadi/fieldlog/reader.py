@@ -30,7 +30,7 @@ from uuv_casadi.model.layout import NAVIGATION
 class RecordedFix:
     """One fix as logged: delivery and stamp [ns], source, relative position [m, NED axes
     from the UUV] or absolute (`absolute`), the mother ship's heading [rad, NED], 1-sigma
-    per axis [m] (NaN: not stated), and its detail (exact times [s], confidence) if any."""
+    per axis [m] (NaN: not stated). Its detail, if logged, is `Inputs.details`."""
 
     ns: int
     stamp_ns: int

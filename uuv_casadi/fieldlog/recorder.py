@@ -129,7 +129,7 @@ class McapRecorder:
         items, self._items = self._items, []
         if self._navs:
             times, navs = zip(*self._navs, strict=True)
-            items.append(("navs", _nanoseconds(times), np.stack(navs)))
+            items.append(("navs", m.nanoseconds_of(times), np.stack(navs)))
         if self._currents:
             ns, values = zip(*self._currents, strict=True)
             items.append(("currents", np.array(ns, dtype=np.int64), np.stack(values)))
@@ -251,11 +251,6 @@ class McapRecorder:
             self.error = f"{type(exc).__name__}: {exc}"
             if self._process is not None:
                 self._process.kill()
-
-
-def _nanoseconds(times) -> np.ndarray:
-    """`messages.nanoseconds` of many times [s] at once (the same rounding: half to even)."""
-    return np.rint(np.asarray(times, dtype=float) * 1e9).astype(np.int64)
 
 
 def _scene(scenario: Scenario) -> list[dict[str, Any]]:

@@ -210,20 +210,13 @@ def write_replay_log(path, result: ReplayResult) -> None:
     (trk_*) in `earth`, the stage when it changes, and every fix on its used or rejected
     topic (`uuv_ned`, stamp: measurement time): beside the original in a viewer."""
     from mcap.writer import Writer
-    from mcap_ros2._dynamic import serialize_dynamic
 
-    from uuv_casadi.fieldlog.schemas import schema_text
+    from uuv_casadi.fieldlog.writer import declare
 
     with open(path, "wb") as file:
         writer = Writer(file)
         writer.start(profile="ros2", library="uuv_casadi replay")
-        schemas, encoders, channels = {}, {}, {}
-        for topic, kind in REPLAY_TOPICS.items():
-            if kind not in schemas:
-                text = schema_text(kind)
-                schemas[kind] = writer.register_schema(kind, "ros2msg", text.encode())
-                encoders[kind] = serialize_dynamic(kind, text)[kind]
-            channels[topic] = writer.register_channel(topic, "cdr", schemas[kind])
+        channels, encoders = declare(writer, REPLAY_TOPICS)
 
         def write(topic: str, ns: int, message: dict) -> None:
             data = encoders[REPLAY_TOPICS[topic]](message)

@@ -59,29 +59,35 @@ def _poses7(etas: np.ndarray) -> np.ndarray:
     return np.column_stack([etas[:, :3], *q])
 
 
+def declare(writer, topics: dict[str, str]) -> tuple[dict[str, int], dict[str, Any]]:
+    """Declare `topics` (name -> ROS 2 type) on a started `mcap.writer.Writer`: each type's
+    schema once, each topic's channel (also one that stays empty). Returns (channel ids by
+    topic, the library's encoder by type)."""
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    channels: dict[str, int] = {}
+    encoders: dict[str, Any] = {}
+    schemas: dict[str, int] = {}
+    for topic, name in topics.items():
+        if name not in schemas:
+            text = schema_text(name)
+            schemas[name] = writer.register_schema(name, "ros2msg", text.encode())
+            encoders[name] = serialize_dynamic(name, text)[name]
+        channels[topic] = writer.register_channel(topic, "cdr", schemas[name])
+    return channels, encoders
+
+
 class LogWriter:
     """Writes one log: `take` each collected item in order, then `finish`."""
 
     def __init__(self, plan: dict[str, Any]) -> None:
         from mcap.writer import CompressionType, Writer
-        from mcap_ros2._dynamic import serialize_dynamic
 
         self.plan = plan
         self._file = open(plan["path"], "wb")
         self._writer = Writer(self._file, compression=CompressionType.LZ4)
         self._writer.start(profile="ros2", library=f"uuv_casadi {plan['meta']['toolkit']}")
-        self._channels: dict[str, int] = {}
-        self._encoders: dict[str, Any] = {}
-        schemas: dict[str, int] = {}
-        for topic in tp.TOPICS:  # every topic declared, also one that stays empty
-            name = topic.type
-            if name not in schemas:
-                text = schema_text(name)
-                schemas[name] = self._writer.register_schema(name, "ros2msg", text.encode())
-                self._encoders[name] = serialize_dynamic(name, text)[name]
-            self._channels[topic.name] = self._writer.register_channel(
-                topic.name, "cdr", schemas[name]
-            )
+        self._channels, self._encoders = declare(self._writer, tp.TYPES)
         self.counts: dict[str, int] = {}
         self._phase = ""
         self._templates: dict[tuple, Template] = {}
@@ -168,7 +174,7 @@ class LogWriter:
         offsets = numbers[:, 1:2] * np.arange(1, n + 1)[None, :]
         stamps = np.empty((k_steps, n + 1), dtype=np.int64)
         stamps[:, 0] = ns_all
-        stamps[:, 1:] = np.rint((ns_all[:, None] / 1e9 + offsets) * 1e9)
+        stamps[:, 1:] = m.nanoseconds_of(ns_all[:, None] / 1e9 + offsets)
         stamps = stamps.tolist()
         predicted = y_pred[:, plan["xyz_in_outputs"], :].transpose(0, 2, 1)  # K x Np x 3
         finite = np.isfinite(predicted).all(axis=(1, 2)).tolist()
