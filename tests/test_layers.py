@@ -16,6 +16,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "uuv_casadi.frames",
             "uuv_casadi.buffered",
             "uuv_casadi.memo",
+            "uuv_casadi.safe_files",
         ),
     ),
     ("model", ("uuv_casadi.model",)),
