@@ -141,3 +141,22 @@ def read_regular_file(path: str | Path, max_bytes: int) -> bytes:
     if total > max_bytes:
         raise UnsafePathError(path, f"is larger than {max_bytes} bytes")
     return b"".join(chunks)
+
+
+def open_regular_file(path: str | Path) -> tuple[BinaryIO, int]:
+    """`path` opened for reading and its size [bytes], for a caller that streams a file
+    too big to hold (a replayed log): a regular file only (a FIFO, a device or a directory
+    is refused without blocking). The caller bounds what it reads by the size."""
+    try:
+        fd = os.open(path, os.O_RDONLY | _NONBLOCK | _CLOEXEC)
+    except OSError as exc:
+        raise UnsafePathError(path, f"cannot read ({exc.strerror})") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise UnsafePathError(path, "is not a regular file")
+        os.set_blocking(fd, True)
+    except BaseException:
+        os.close(fd)
+        raise
+    return os.fdopen(fd, "rb"), info.st_size
