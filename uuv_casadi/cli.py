@@ -19,13 +19,16 @@ def _cmd_model_show(args: argparse.Namespace) -> int:
     from uuv_casadi.model.derived import summary
     from uuv_casadi.model.vehicle import load_vehicle
 
-    def num(value: float) -> str:
-        """Four significant digits (0.2634, 30, 1105), whole numbers from 10^4 up (14126)."""
+    def num(value: float | None) -> str:
+        """Four significant digits (0.2634, 30, 1105), whole numbers from 10^4 up (14126);
+        None (a speed nothing damps) is "unbounded"."""
+        if value is None:
+            return "unbounded"
         return f"{value:.0f}" if 1e4 <= abs(value) < 1e15 else f"{value:.4g}"
 
     info = summary(load_vehicle(args.file))
     if args.json:
-        print(json.dumps(info, indent=2))
+        print(json.dumps(info, indent=2, allow_nan=False))
         return 0
     print(f"vehicle {info['name']}: W = {num(info['weight_N'])} N, "
           f"B = {num(info['buoyancy_N'])} N")  # fmt: skip

@@ -47,15 +47,23 @@ def steady_speed(linear: float, quadratic: float, force: float) -> float:
     return math.copysign(speed, force)
 
 
+def _bounded(speed: float) -> float | None:
+    """A steady speed, or None where nothing damps it (strict JSON has no infinity)."""
+    return speed if math.isfinite(speed) else None
+
+
 def summary(params: VehicleParams) -> dict[str, Any]:
-    """Parameters and derived quantities: mass diagonal, top speeds, restoring period, lag."""
-    lin = params.linear_damping.vector()
+    """Parameters and derived quantities: mass diagonal, top speeds (None: undamped, no
+    bound), restoring period, lag. Every value a finite number, a string or None, for any
+    vehicle `load_vehicle` accepts (either form of M_A and D_L; the top speeds from D_L's
+    diagonal and the quadratic derivatives)."""
+    lin = -np.diag(params.linear_damping_matrix_array)  # X_u ... N_r, either form
     quad = params.quadratic_damping.vector()
     forces = max_generalised_force(params)
     speed_names = dict(zip(FORCE_NAMES, NU_NAMES, strict=True))
     max_speed = {
-        speed_names[name]: steady_speed(
-            lin[FORCE_NAMES.index(name)], quad[FORCE_NAMES.index(name)], f
+        speed_names[name]: _bounded(
+            steady_speed(lin[FORCE_NAMES.index(name)], quad[FORCE_NAMES.index(name)], f)
         )
         for name, f in forces.items()
     }
@@ -72,8 +80,8 @@ def summary(params: VehicleParams) -> dict[str, Any]:
         "buoyancy_N": params.buoyancy_N,
         "max_generalised_force": forces,
         "max_speed": max_speed,
-        "free_ascent_speed_m_s": steady_speed(
-            lin[heave], quad[heave], params.hydrostatics.net_buoyancy_N
+        "free_ascent_speed_m_s": _bounded(
+            steady_speed(lin[heave], quad[heave], params.hydrostatics.net_buoyancy_N)
         ),
         "pitch_restoring_period_s": (
             2 * math.pi * math.sqrt(pitch_inertia / pitch_stiffness)

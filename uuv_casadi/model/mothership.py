@@ -1,4 +1,9 @@
-"""Mother-ship geometry (``models/mothership.yaml``): fork, light array, USBL transponder."""
+"""Mother-ship geometry (``models/mothership.yaml``): fork, light array, USBL transponder.
+
+Plausibility bounds as for a vehicle (`model.params`): length and diameter within
+`MIN_LENGTH_M`..`MAX_LENGTH_M`, every position on it and the fork's mouth height within
+its size, max(length, diameter), of its CG in each axis.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from uuv_casadi.config import from_mapping, load_yaml, require
-from uuv_casadi.model.params import Vec3
+from uuv_casadi.model.params import Vec3, require_length, require_within
 
 
 @dataclass(frozen=True)
@@ -38,8 +43,19 @@ class MothershipParams:
     usbl_transponder_m: Vec3
 
     def __post_init__(self) -> None:
-        require(self.length_m > 0, "length_m", "expected a positive length")
-        require(self.diameter_m > 0, "diameter_m", "expected a positive diameter")
+        require_length(self.length_m, "length_m")
+        require_length(self.diameter_m, "diameter_m")
+        size = max(self.length_m, self.diameter_m)
+        what = "the mother ship's size"
+        for key in ("fork.position_m", "light_array_m", "usbl_transponder_m"):
+            owner, _, name = key.rpartition(".")
+            position = getattr(self.fork if owner else self, name)
+            require_within(position, key, size, what)
+        require(
+            self.fork.entry_height_m <= size,
+            "fork.entry_height_m",
+            f"expected a height within {what} ({size:g} m), got {self.fork.entry_height_m:g}",
+        )
 
 
 def load_mothership(path: str | Path) -> MothershipParams:

@@ -6,19 +6,71 @@ matrices (`added_mass_matrix`, `linear_damping_matrix`) are Fossen's M_A and D_L
 positive (semi-)definite, rows and columns in the order surge, sway, heave, roll, pitch, yaw.
 Positions are from the body origin (the point the state's position and velocities refer
 to), body frame x forward, y starboard, z down [m].
+
+Plausibility bounds (a value outside them is a typo or a unit slip, and would make the
+plant stiff or the flight diverge, so it is refused at load time, naming its key):
+lengths and sizes `MIN_LENGTH_M`..`MAX_LENGTH_M`; every position (CG, CB, thrusters,
+docking hardware) and metacentric height within the vehicle's size, max(length,
+diameter), of the origin in each axis; each entry of M_A and D_L at most
+`ADDED_MASS_RATIO` and `LINEAR_DAMPING_RATE` x the rigid-body term sqrt(S_i S_j), S the
+mass (surge, sway, heave) or moment of inertia about the CG (roll, pitch, yaw); each
+quadratic derivative dissipative (<= 0) and at most `QUADRATIC_DAMPING_RATIO` x S_i; each
+thrust limit at most `THRUST_TO_WEIGHT` x the weight; the lag's DC gain within
+`LAG_DC_GAIN`; buoyancy 0..`BUOYANCY_TO_WEIGHT` x the weight.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from uuv_casadi.config import require, require_range
+from uuv_casadi.model.layout import DOF_NAMES
 
 Vec3 = tuple[float, float, float]
 Vec6 = tuple[float, float, float, float, float, float]
 Matrix6 = tuple[Vec6, Vec6, Vec6, Vec6, Vec6, Vec6]
+
+#: Shortest and longest length or size a vehicle or mother-ship file may state [m].
+MIN_LENGTH_M = 1e-3
+MAX_LENGTH_M = 1e3
+#: |M_A[i, j]| <= ADDED_MASS_RATIO sqrt(S_i S_j) (S: mass or moment of inertia). Added mass
+#: is of the order of the displaced water's mass (a neutral hull: ~ its own); a thin plate
+#: moving normal to itself reaches ~ its span over its thickness; 1e3 is beyond both.
+ADDED_MASS_RATIO = 1e3
+#: |D_L[i, j]| <= LINEAR_DAMPING_RATE sqrt(S_i S_j) [1/s]: a time constant of damping alone
+#: of at least 1 ms (shipped vehicles: <= 4 1/s; a plant step is >= 0.1 ms).
+LINEAR_DAMPING_RATE = 1e3
+#: |quadratic_i| <= QUADRATIC_DAMPING_RATIO S_i [1/m in surge, sway, heave; per rad^2 in
+#: roll, pitch, yaw] (shipped vehicles: <= 16).
+QUADRATIC_DAMPING_RATIO = 1e3
+#: A thrust limit of at most this many times the vehicle's weight (1000 g).
+THRUST_TO_WEIGHT = 1e3
+#: The rpm lag's DC gain (gain / a0): commanded rpm in, about that rpm out (paper: 0.98).
+LAG_DC_GAIN = (0.5, 2.0)
+#: Buoyancy B = W + net_buoyancy_N between 0 and this many times the weight W.
+BUOYANCY_TO_WEIGHT = 10.0
+#: Density of the water the vehicle floats in [kg/m^3]: fresh 1000, sea ~1025, brine ~1240.
+WATER_DENSITY_KG_M3 = (900.0, 1300.0)
+
+
+def require_within(position: tuple[float, ...], field: str, bound_m: float, what: str) -> None:
+    """Raise `FieldError` for `field` unless every component of `position` lies within
+    +-`bound_m` [m] (`what` names the bound, e.g. "the vehicle's size")."""
+    worst = max((abs(c) for c in position), default=0.0)
+    require(
+        worst <= bound_m,
+        field,
+        f"expected each coordinate within {what} ({bound_m:g} m) of the origin, "
+        f"got {[float(c) for c in position]}",
+    )
+
+
+def require_length(value: float, field: str) -> None:
+    """A length or size in [`MIN_LENGTH_M`, `MAX_LENGTH_M`] (`FieldError` otherwise)."""
+    require(value > 0, field, f"expected a positive length, got {value:g}")
+    require_range(value, field, MIN_LENGTH_M, MAX_LENGTH_M, " m")
 
 
 @dataclass(frozen=True)
@@ -47,19 +99,34 @@ class RigidBody:
             "inertia_kg_m2",
             f"expected three positive moments of inertia, got {list(self.inertia_kg_m2)}",
         )
-        require(self.length_m > 0, "length_m", "expected a positive length")
-        require(self.diameter_m > 0, "diameter_m", "expected a positive diameter")
+        require_length(self.length_m, "length_m")
+        require_length(self.diameter_m, "diameter_m")
         eig = np.linalg.eigvalsh(self.inertia_matrix())
         require(
             eig.min() > 0,
             "inertia_products_kg_m2",
             f"expected a positive-definite inertia tensor (smallest eigenvalue {eig.min():g})",
         )
+        slack = 1e-9 * float(eig.max())
         require(
-            max(abs(c) for c in self.cg_m) <= self.length_m,
-            "cg_m",
-            f"expected a CG within the hull's length {self.length_m:g} m, got {list(self.cg_m)}",
+            2 * eig.max() <= eig.sum() + slack,
+            "inertia_kg_m2",
+            "expected a rigid body's inertia: each principal moment at most the sum of the "
+            f"other two, got principal moments {[float(f'{e:.6g}') for e in eig]}",
         )
+        require_within(self.cg_m, "cg_m", self.size_m, "the vehicle's size")
+
+    @property
+    def size_m(self) -> float:
+        """The vehicle's largest stated dimension, max(length, diameter) [m]: the bound on
+        every position in its file (module docstring)."""
+        return max(self.length_m, self.diameter_m)
+
+    @property
+    def scale(self) -> np.ndarray:
+        """S per DOF: the mass [kg] (surge, sway, heave), the moments of inertia about the
+        CG [kg m^2] (roll, pitch, yaw); the yardstick of the hydrodynamic bounds."""
+        return np.array([self.mass_kg] * 3 + [float(i) for i in self.inertia_kg_m2])
 
 
 @dataclass(frozen=True)
@@ -81,6 +148,9 @@ class Hydrostatics:
         require_range(self.gravity_m_s2, "gravity_m_s2", 0.1, 100.0, " m/s^2")
         require_range(self.net_buoyancy_N, "net_buoyancy_N", -1e7, 1e7, " N")
         require(self.water_density_kg_m3 > 0, "water_density_kg_m3", "expected a positive number")
+        require_range(
+            self.water_density_kg_m3, "water_density_kg_m3", *WATER_DENSITY_KG_M3, " kg/m^3"
+        )
         shorthand = (self.gm_longitudinal_m, self.gm_transverse_m)
         if self.cb_m is None:
             for name, gm in zip(("gm_longitudinal_m", "gm_transverse_m"), shorthand, strict=True):
@@ -188,6 +258,13 @@ class RpmLag:
         require(self.gain > 0, "gain", "expected a positive gain")
         for name in ("gain", "a1", "a0"):
             require_range(getattr(self, name), name, 1e-6, 1e4)
+        lo, hi = LAG_DC_GAIN
+        require(
+            lo <= self.dc_gain <= hi,
+            "gain",
+            f"expected a DC gain gain / a0 in [{lo:g}, {hi:g}] (rpm out per rpm commanded), "
+            f"got {self.dc_gain:g}",
+        )
 
     @property
     def natural_frequency_rad_s(self) -> float:
@@ -314,6 +391,9 @@ class VehicleParams:
         ):
             given = [k for k in (short, full) if getattr(self, k) is not None]
             require(len(given) == 1, short, f"expected exactly one of {short} or {full}")
+        self._check_dof_names()
+        self._check_positions()
+        self._check_coefficients()
         m_a = self.added_mass_matrix_array
         require(
             np.allclose(m_a, m_a.T, rtol=0, atol=1e-9 * max(1.0, float(np.abs(m_a).max()))),
@@ -326,6 +406,101 @@ class VehicleParams:
             eig >= -1e-9 * max(1.0, float(np.abs(d_l).max())),
             "linear_damping" if self.linear_damping is not None else "linear_damping_matrix",
             f"expected damping that dissipates (x' D_L x >= 0; smallest eigenvalue {eig:g})",
+        )
+
+    def _check_dof_names(self) -> None:
+        """`controlled_dofs` and `predicted_dofs`: known, distinct DOF names, each error
+        under its own key."""
+        for key in ("controlled_dofs", "predicted_dofs"):
+            names = getattr(self, key)
+            if names is None:
+                continue
+            for i, name in enumerate(names):
+                require(
+                    name in DOF_NAMES,
+                    f"{key}[{i}]",
+                    f"unknown DOF {name!r} (expected one of {', '.join(DOF_NAMES)})",
+                )
+                require(name not in names[:i], f"{key}[{i}]", f"{name} is listed twice")
+        require(
+            self.controlled_dofs is None or len(self.controlled_dofs) > 0,
+            "controlled_dofs",
+            "expected at least one DOF (or leave it out: the DOFs the thrusters act on)",
+        )
+
+    def _check_positions(self) -> None:
+        """Every position and metacentric height within the vehicle's size of the origin."""
+        size = self.rigid_body.size_m
+        what = "the vehicle's size"
+        hs = self.hydrostatics
+        if hs.cb_m is not None:
+            require_within(hs.cb_m, "hydrostatics.cb_m", size, what)
+        for key in ("gm_longitudinal_m", "gm_transverse_m"):
+            value = getattr(hs, key)
+            require(
+                value is None or value <= size,
+                f"hydrostatics.{key}",
+                f"expected a metacentric height within {what} ({size:g} m), got {value}",
+            )
+        for i, unit in enumerate(self.thrusters.units):
+            require_within(unit.position_m, f"thrusters.units[{i}].position_m", size, what)
+        for key in ("rod_tip_m", "camera_m"):
+            require_within(getattr(self.docking, key), f"docking.{key}", size, what)
+
+    def _check_coefficients(self) -> None:
+        """Added mass, damping, thrust limits and buoyancy against the rigid body's mass,
+        inertia and weight (module docstring)."""
+        scale = self.rigid_body.scale
+        pair = np.sqrt(np.outer(scale, scale))
+        for name, array, bound, unit in (
+            ("added_mass", self.added_mass_matrix_array, ADDED_MASS_RATIO, ""),
+            ("linear_damping", self.linear_damping_matrix_array, LINEAR_DAMPING_RATE, " 1/s"),
+        ):
+            ratio = np.abs(array) / pair
+            i, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+            require(
+                ratio[i, j] <= bound,
+                _matrix_key(self, name, int(i), int(j)),
+                f"expected |entry| <= {bound:g}{unit} x the rigid-body mass or inertia "
+                f"{pair[i, j]:.4g} = {bound * pair[i, j]:.4g}, got {array[i, j]:g}",
+            )
+        quad = self.quadratic_damping.vector()
+        names = [f.name for f in fields(QuadraticDamping)]
+        for k, (name, value) in enumerate(zip(names, quad, strict=True)):
+            key = f"quadratic_damping.{name}"
+            require(value <= 0, key, f"expected <= 0 (Fossen's sign: dissipative), got {value:g}")
+            bound = QUADRATIC_DAMPING_RATIO * scale[k]
+            require(
+                abs(value) <= bound,
+                key,
+                f"expected |{name}| <= {QUADRATIC_DAMPING_RATIO:g} x the rigid-body mass or "
+                f"inertia {scale[k]:.4g} = {bound:.4g}, got {value:g}",
+            )
+        weight = self.weight_N
+        thr = self.thrusters
+        limit = THRUST_TO_WEIGHT * weight
+        if thr.max_thrust_N is not None:
+            require(
+                thr.max_thrust_N <= limit,
+                "thrusters.max_thrust_N",
+                f"expected at most {THRUST_TO_WEIGHT:g} x the weight ({limit:.4g} N), "
+                f"got {thr.max_thrust_N:g}",
+            )
+        for i, unit in enumerate(thr.units):
+            for key in ("forward_max_N", "reverse_max_N"):
+                value = getattr(unit, key)
+                require(
+                    value is None or value <= limit,
+                    f"thrusters.units[{i}].{key}",
+                    f"expected at most {THRUST_TO_WEIGHT:g} x the weight ({limit:.4g} N), "
+                    f"got {value}",
+                )
+        top = BUOYANCY_TO_WEIGHT * weight
+        require(
+            0 <= self.buoyancy_N <= top,
+            "hydrostatics.net_buoyancy_N",
+            f"expected a buoyancy W + net_buoyancy_N between 0 and {BUOYANCY_TO_WEIGHT:g} W "
+            f"(W = {weight:.4g} N), got {self.buoyancy_N:.4g} N",
         )
 
     @property
@@ -366,3 +541,12 @@ class VehicleParams:
     @property
     def buoyancy_N(self) -> float:
         return self.weight_N + self.hydrostatics.net_buoyancy_N
+
+
+def _matrix_key(params: VehicleParams, short: str, i: int, j: int) -> str:
+    """The key of entry (i, j) of M_A or D_L as the file states it: `short.<derivative>`
+    for the diagonal form (i = j), `short_matrix[i][j]` for the full one."""
+    diagonal = getattr(params, short)
+    if diagonal is not None:
+        return f"{short}.{fields(diagonal)[i].name}"
+    return f"{short}_matrix[{i}][{j}]"
