@@ -4,8 +4,9 @@ Written to the output folder:
 - campaign.json: the campaign's fingerprint (a resume must match it) and settings;
 - trials.csv: one row per (controller, trial), appended and fsync'ed as each trial
   finishes, so a killed worker, a killed campaign or Ctrl-C loses at most the trials in
-  flight; ``resume=True`` runs only the (controller, trial) pairs not in it (a row with an
-  ``error`` counts as done);
+  flight; a trial whose worker died is submitted again, and one that still gives no result
+  is a lost row (``error`` "lost: ..."); ``resume=True`` runs only the (controller, trial)
+  pairs not completed in it (a trial's own error counts as done, a lost row does not);
 - failed/<controller>-<trial>.json: the trajectory of each failed trial;
 - summary.json, summary.md and the figures of `uuv_casadi.campaign.figures`;
 - summary.html (tables and figures on one self-contained page) and, with pyarrow
@@ -27,7 +28,9 @@ import csv
 import dataclasses
 import json
 import logging
+import math
 import os
+import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -48,7 +51,13 @@ from uuv_casadi.campaign.figures import (
 )
 from uuv_casadi.campaign.shipment import pack
 from uuv_casadi.campaign.summary import summarise, summary_markdown
-from uuv_casadi.campaign.trials import RESULT_FIELDS, error_fields, run_trial, trial_parameters
+from uuv_casadi.campaign.trials import (
+    RESULT_FIELDS,
+    is_lost,
+    lost_fields,
+    run_trial,
+    trial_parameters,
+)
 from uuv_casadi.codegen.cache import content_key
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.errors import UserError
@@ -198,36 +207,156 @@ def dask_client(workers: int | None, scheduler: str | None) -> Iterator[Any]:
 
 K = TypeVar("K")
 
+#: Submissions a task gets in all: the first, then one more each time its worker died and
+#: Dask could not rerun it, or the cluster lost the data it was shipped.
+MAX_ATTEMPTS = 3
+#: Longest time tasks wait while the cluster has no worker at all [s]; then they are lost.
+WORKER_WAIT_S = 60.0
+_POLL_S = 0.05  # the wait between looks at finished tasks when none has finished [s]
+_WORKER_CHECK_S = 0.5  # the shortest time between two asks for the cluster's workers [s]
+
+
+class Broadcast:
+    """Data scattered to every worker, scattered again once the cluster has lost it (its
+    only copy was on a worker that died), so a resubmitted task finds it."""
+
+    def __init__(self, client: Any, data: Any) -> None:
+        self._client, self._data = client, data
+        self._future = client.scatter(data, broadcast=True, hash=False)
+
+    def future(self) -> Any:
+        """The scattered data's future, scattered again if it is lost."""
+        if self._future.status != "finished":
+            self._future = self._client.scatter(self._data, broadcast=True, hash=False)
+        return self._future
+
+
+def _cause(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}"
+
 
 @contextlib.contextmanager
 def finished_tasks(
-    client: Any, futures: dict[Any, K], failed: Callable[[K, BaseException], dict[str, Any]]
+    client: Any,
+    keys: Sequence[K],
+    submit: Callable[[K, int], Any],
+    lost: Callable[[K, str], dict[str, Any]],
+    worker_wait_s: float | None = None,
 ) -> Iterator[Iterator[tuple[K, dict[str, Any]]]]:
-    """The (key, row) of each submitted task (`futures`: future -> key) as it finishes; a
-    task that died (its worker, twice) gives `failed(key, exception)` instead of raising.
-    On exit the tasks still pending are cancelled (an interrupted run leaves none)."""
+    """The (key, row) of each task as it finishes; every key is submitted on entry.
+
+    `submit(key, attempt)` submits `key`'s task (attempt 1, 2, ...) and returns its future.
+    A task that gives no row (its future cancelled or erred: its worker died and Dask could
+    not rerun it, its shipped data was lost, its result did not arrive) is submitted again,
+    up to `MAX_ATTEMPTS` in all (once a worker is there to take it); after that, after a
+    `KilledWorker` (Dask already ran it on several workers that all died), or once the
+    cluster has had no worker for `worker_wait_s` (default `WORKER_WAIT_S`) seconds, its row
+    is `lost(key, cause)`. The tasks still pending on exit are cancelled.
+    """
     import distributed
 
-    def rows() -> Iterator[tuple[K, dict[str, Any]]]:
-        for future in distributed.as_completed(list(futures)):
-            key = futures.pop(future)
-            try:
-                row = future.result()
-            except Exception as exc:  # the task, not the trial, failed
-                row = failed(key, exc)
-            future.release()
-            yield key, row
+    wait_s = WORKER_WAIT_S if worker_wait_s is None else worker_wait_s
+    pending: dict[Any, K] = {}
+    attempts: dict[K, int] = {}
+    causes: dict[K, str] = {}
+    waiting: list[K] = []  # to resubmit once a worker is there
+    finished = distributed.as_completed()
+    checked = {"at": -math.inf, "workers": 0}
 
+    def workers_now() -> int:
+        now = time.monotonic()
+        if now - checked["at"] >= _WORKER_CHECK_S:
+            try:
+                checked["workers"] = len(client.nthreads())
+            except (OSError, TimeoutError):  # the scheduler is gone: no worker either
+                checked["workers"] = 0
+            checked["at"] = now
+        return checked["workers"]
+
+    def start(key: K) -> None:
+        attempts[key] = attempts.get(key, 0) + 1
+        future = submit(key, attempts[key])
+        pending[future] = key
+        finished.add(future)
+
+    def outcome(future: Any) -> tuple[K, dict[str, Any] | None]:
+        key = pending.pop(future)
+        try:
+            row = future.result()
+        except Exception as exc:  # the task, not the trial, failed: its row never came
+            causes[key] = _cause(exc)
+            if attempts[key] < MAX_ATTEMPTS and not isinstance(exc, distributed.KilledWorker):
+                waiting.append(key)
+                return key, None
+            tries = "1 attempt" if attempts[key] == 1 else f"{attempts[key]} attempts"
+            return key, lost(key, f"{tries}, {causes[key]}")
+        finally:
+            future.release()
+        return key, row
+
+    def rows() -> Iterator[tuple[K, dict[str, Any]]]:
+        idle_since: float | None = None
+        while pending or waiting:
+            batch = finished.next_batch(block=False)
+            for future in batch:
+                key, row = outcome(future)
+                if row is not None:
+                    yield key, row
+            if waiting and workers_now() > 0:
+                for key in list(waiting):
+                    start(key)
+                    waiting.remove(key)
+            if batch:
+                idle_since = None
+                continue
+            if workers_now() > 0:
+                idle_since = None
+            elif idle_since is None:
+                idle_since = time.monotonic()
+            elif time.monotonic() - idle_since > wait_s:
+                gone = f"no worker in the cluster for {wait_s:g} s"
+                client.cancel(list(pending))
+                for key in [*pending.values(), *waiting]:
+                    cause = f"{gone} (after {causes[key]})" if key in causes else gone
+                    yield key, lost(key, cause)
+                pending.clear()
+                waiting.clear()
+                return
+            time.sleep(_POLL_S)
+
+    for key in keys:
+        start(key)
     try:
         yield rows()
     finally:
-        if futures:
-            client.cancel(list(futures))
+        if pending:
+            client.cancel(list(pending))
 
 
-def _error_row(campaign: CampaignConfig, name: str, index: int, exc: BaseException) -> dict:
+def completed_rows(
+    rows: Sequence[dict[str, Any]], key: Callable[[dict[str, Any]], Any]
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """(the completed rows, the lost ones) of a log that may hold several rows of one
+    `key(row)`: a resume appends a lost trial's new row after the old one. Per key, a
+    completed row wins over a lost one (the first completed, which a resume never redoes),
+    else the last lost row stands; the rows keep their order in the log."""
+    chosen: dict[Any, dict[str, Any]] = {}
+    for row in rows:
+        k = key(row)
+        if k not in chosen or is_lost(chosen[k]):
+            chosen[k] = row
+    kept = list(chosen.values())
+    return [r for r in kept if not is_lost(r)], [r for r in kept if is_lost(r)]
+
+
+def _trial_key(row: dict[str, Any]) -> tuple[str, int]:
+    return row["controller"], row["trial"]
+
+
+def _lost_row(campaign: CampaignConfig, name: str, index: int, cause: str) -> dict:
     row: dict[str, Any] = {"controller": name, **trial_parameters(campaign, index)}
-    return {**row, **error_fields(exc, None)}
+    return {**row, **lost_fields(cause)}
 
 
 def _postfix(counts: dict[str, list[int]]) -> str:
@@ -249,6 +378,7 @@ def run_campaign(
     seed: int | None = None,
     on_submitted: Callable[[], None] | None = None,
     record: str | None = None,
+    worker_wait_s: float | None = None,
 ) -> dict[str, Any]:
     """Run (or, with `resume`, complete) the campaign of the scenario at `config_path`.
 
@@ -259,7 +389,12 @@ def run_campaign(
     campaign seed. `on_submitted` is called once every pending trial is submitted (from
     then on nothing reads the config, the model files or the solver cache). `record`
     ("failed" or "all"): each such trial's MCAP log, shipped back from its worker, in
-    OUT/logs/<controller>-<trial>.mcap. Returns summary.json's content.
+    OUT/logs/<controller>-<trial>.mcap. A trial whose worker dies is submitted again
+    (`finished_tasks`: at most `MAX_ATTEMPTS` in all, waiting at most `worker_wait_s`,
+    default `WORKER_WAIT_S`, for a worker when the cluster has none); one that still gives
+    no result is a lost row (`trials.is_lost`), not done: a resume flies it again. Returns
+    summary.json's content: the completed trials' statistics, and ``lost_trials`` (per
+    controller, the indices of the lost ones).
     """
     config = Path(config_path).resolve()
     scenario = load_scenario(config)  # a malformed file fails here, before anything runs
@@ -303,7 +438,7 @@ def run_campaign(
     }
     (out / "campaign.json").write_text(json.dumps(meta, indent=2) + "\n")
     log = TrialLog(out / TRIALS_CSV, trial_columns(campaign))
-    done = {(r["controller"], r["trial"]) for r in log.read()}
+    done = {(r["controller"], r["trial"]) for r in completed_rows(log.read(), _trial_key)[0]}
     pending = [(n, i) for i in range(count) for n in names if (n, i) not in done]
     if pending:
         scenario = dataclasses.replace(
@@ -311,10 +446,14 @@ def run_campaign(
         )
         _run_pending(
             scenario, pending, log, out, workers, scheduler, progress, count, on_submitted,
-            record,
+            record, worker_wait_s,
         )  # fmt: skip
-    rows = [r for r in log.read() if r["controller"] in names and 0 <= r["trial"] < count]
+    mine = [r for r in log.read() if r["controller"] in names and 0 <= r["trial"] < count]
+    rows, lost = completed_rows(mine, _trial_key)
     summary = summarise(rows, names, meta, flies_the_paper_vehicle(scenario.vehicle))
+    summary["lost_trials"] = {
+        n: sorted(r["trial"] for r in lost if r["controller"] == n) for n in names
+    }
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
     (out / "summary.md").write_text(summary_markdown(summary))
     figures = [
@@ -338,11 +477,12 @@ def _run_pending(
     count: int,
     on_submitted: Callable[[], None] | None,
     record: str | None = None,
+    worker_wait_s: float | None = None,
 ) -> None:
     campaign = scenario.settings.campaign
     assert campaign is not None
     counts = {n: [0, 0] for n in dict.fromkeys(n for n, _ in pending)}
-    for r in log.read():
+    for r in completed_rows(log.read(), _trial_key)[0]:
         if r["controller"] in counts and 0 <= r["trial"] < count and not r.get("error"):
             counts[r["controller"]][0] += int(r.get("success") is True)
             counts[r["controller"]][1] += 1
@@ -350,40 +490,41 @@ def _run_pending(
     token = uuid.uuid4().hex[:8]
     done_before = len(counts) * count - len(pending)
     with dask_client(workers, scheduler) as client, log.appender() as append:
-        shipment = pack(scenario, list(counts))  # connected first: a bad address fails fast
-        shipped = client.scatter(shipment, broadcast=True, hash=False)
-        del shipment
-        futures = {
-            client.submit(
-                run_trial, shipped, index, name, None, record,
-                key=f"trial-{name}-{index}-{token}", pure=False, retries=1,
-            ): (name, index)
-            for name, index in pending
-        }  # fmt: skip
-        if on_submitted is not None:
-            on_submitted()
-        bar = tqdm(
-            total=len(counts) * count, initial=done_before, unit="trial", desc="montecarlo",
-            disable=not progress, dynamic_ncols=True,
-        )  # fmt: skip
+        # connected first: a bad address fails fast
+        shipped = Broadcast(client, pack(scenario, list(counts)))
 
-        def dead(key: tuple[str, int], exc: BaseException) -> dict[str, Any]:
-            return _error_row(campaign, *key, exc)
+        def submit(key: tuple[str, int], attempt: int) -> Any:
+            name, index = key
+            return client.submit(
+                run_trial, shipped.future(), index, name, None, record,
+                key=f"trial-{name}-{index}-{token}-{attempt}", pure=False, retries=1,
+            )  # fmt: skip
 
-        with finished_tasks(client, futures, dead) as finished, bar:
-            for (name, index), row in finished:
-                trajectory = row.pop("trajectory", None)
-                save_log(row.pop("mcap", None), out / "logs" / f"{name}-{index}.mcap")
-                append(row)
-                if trajectory is not None:
-                    failed_dir.mkdir(exist_ok=True)
-                    path = failed_dir / f"{name}-{index}.json"
-                    path.write_text(json.dumps({"trial": index, "controller": name, **trajectory}))
-                if not row.get("error"):
-                    counts[name][0] += int(row.get("success") is True)
-                    counts[name][1] += 1
-                bar.set_postfix_str(_postfix(counts), refresh=False)
-                bar.update(1)
+        def lost(key: tuple[str, int], cause: str) -> dict[str, Any]:
+            return _lost_row(campaign, *key, cause)
+
+        with finished_tasks(client, pending, submit, lost, worker_wait_s) as finished:
+            if on_submitted is not None:
+                on_submitted()
+            bar = tqdm(
+                total=len(counts) * count, initial=done_before, unit="trial", desc="montecarlo",
+                disable=not progress, dynamic_ncols=True,
+            )  # fmt: skip
+            with bar:
+                for (name, index), row in finished:
+                    trajectory = row.pop("trajectory", None)
+                    save_log(row.pop("mcap", None), out / "logs" / f"{name}-{index}.mcap")
+                    append(row)
+                    if trajectory is not None:
+                        failed_dir.mkdir(exist_ok=True)
+                        path = failed_dir / f"{name}-{index}.json"
+                        trial = {"trial": index, "controller": name, **trajectory}
+                        path.write_text(json.dumps(trial))
+                    if not row.get("error"):
+                        counts[name][0] += int(row.get("success") is True)
+                        counts[name][1] += 1
+                    bar.set_postfix_str(_postfix(counts), refresh=False)
+                    bar.update(1)
 
 
 def check_record(record: str | None) -> None:

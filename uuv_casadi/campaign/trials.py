@@ -258,6 +258,33 @@ def _flight(
         flown.close()
 
 
+#: How a lost trial's ``error`` begins: its task, not the trial, failed (its worker died on
+#: every attempt, the cluster lost its shipped data, or no worker was left), so it has no
+#: result, it is not done, and a resume flies it again.
+LOST = "lost: "
+#: Dask's errors for a task its cluster lost, as campaigns before `LOST` recorded them.
+_DASK_LOSSES = frozenset(
+    {"FutureCancelledError", "CancelledError", "KilledWorker", "CommClosedError"}
+)
+
+
+def lost_fields(cause: str) -> dict[str, Any]:
+    """The `RESULT_FIELDS` of a trial whose task was lost for `cause` (one line): not a
+    success, ``error`` = `LOST` + cause."""
+    fields: dict[str, Any] = {f: None for f in RESULT_FIELDS}
+    fields.update(success=False, error=(LOST + " ".join(cause.split()))[:300])
+    return fields
+
+
+def is_lost(row: dict[str, Any]) -> bool:
+    """Whether `row` records a lost task (no result: a resume reruns it) rather than a flown
+    trial (a success, a failed mission, or an exception the trial itself raised)."""
+    error = row.get("error")
+    if not isinstance(error, str):
+        return False
+    return error.startswith(LOST) or error.split(":", 1)[0].strip() in _DASK_LOSSES
+
+
 def error_fields(exc: BaseException, wall_time_s: float | None) -> dict[str, Any]:
     """The `RESULT_FIELDS` of a flight that raised `exc`: not a success, its one-line
     message as ``error``."""
