@@ -340,7 +340,8 @@ def test_no_navigation_and_missing_topics_are_said(tmp_path, scenario):
         read_inputs(log)
     _write_log(log, [_nav(0), _nav(m.nanoseconds(0.25))])
     inputs = read_inputs(log)
-    assert inputs.warnings[f"usbl: topic {tp.USBL_FIX} is not in the log"] == 1
+    missing = f"usbl: topic {tp.USBL_FIX} is not in the log (and 1 more like it)"
+    assert inputs.warnings[missing] == 2  # one line per input, its topics counted
 
 
 @pytest.mark.parametrize(

@@ -182,8 +182,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.config)
     _print_warnings(scenario.warnings)
-    log = Path(args.log)
-    if not log.is_file():
+    log = Path(args.log)  # read as a regular file only (fieldlog.reader)
+    if not log.exists():
         raise UserError(f"{log}: no such log file")
     topic_map = load_topic_map(args.topics) if args.topics else None
     out = Path(args.out or f"runs/{log.stem}-replay")

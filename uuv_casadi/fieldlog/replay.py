@@ -9,6 +9,12 @@ order, an instant's navigation before its fixes. A message on the period's senso
 takes the grid's time, so a toolkit log replays the floats the run used; the fixes' exact
 times come with them (`/uuv/*/fix_detail`). Logs from elsewhere start at their first
 navigation message (t = 0).
+
+What a replay may cost is bounded by its log (docs/fieldlog.md#bounds): the recorded grid is
+used only if every period is a whole number (>= 1) of the scenario's sensor ticks within
+1 ms-10 s and every horizon 1..300 steps (`reader.check_grid`), so the decisions are at
+most the replayed span over the shortest period; the span ends at the last navigation
+before a gap of more than `MAX_NAVIGATION_GAP_S` and lasts at most `MAX_REPLAY_S`.
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ import numpy as np
 from uuv_casadi.controller.interface import Controller, Measurement, StepSpec
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.fieldlog import messages as m
-from uuv_casadi.fieldlog.reader import Inputs, RecordedFix
+from uuv_casadi.fieldlog.reader import Inputs, RecordedFix, Warnings
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.frames import wrap_angle
 from uuv_casadi.guidance.pose_filter import FixSource
@@ -58,27 +64,61 @@ class ReplayResult:
     final_stage: str = ""
 
 
-def _grid(inputs: Inputs, scenario: Scenario) -> dict[Phase, StepSpec]:
-    """The control grid per phase: the log's (how it was flown), else the scenario's."""
+#: Longest stretch without navigation the replay runs through [s]: the replay ends before it.
+MAX_NAVIGATION_GAP_S = 10.0
+#: Longest span replayed [s] (a scenario's longest run, one day).
+MAX_REPLAY_S = 86_400.0
+
+
+def _grid(inputs: Inputs, scenario: Scenario, warnings: Warnings) -> dict[Phase, StepSpec]:
+    """The control grid per phase: the log's (how it was flown, checked by the reader), if
+    its periods lie on the scenario's sensor grid, else the scenario's."""
     recorded = inputs.grid
+    tick = scenario.settings.simulation.sensor_tick_s
+    for name, spec in recorded.items():
+        ratio = spec["dt"] / tick
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
+            why = (
+                f"{name}: dt {spec['dt']:g} s is not a whole multiple of the sensor tick {tick:g} s"
+            )
+            warnings.add("metadata grid: {} (the scenario's phases used)", why)
+            recorded = {}
+            break
     out = {}
     for phase, spec in scenario.mpc.phases.items():
         dt, horizon = spec.dt, spec.horizon
         if phase.value in recorded:
-            dt, horizon = recorded[phase.value]["dt"], int(recorded[phase.value]["horizon"])
+            dt, horizon = recorded[phase.value]["dt"], recorded[phase.value]["horizon"]
         out[phase] = StepSpec(dt, horizon, spec.hold)
     for name, spec in recorded.items():  # a phase the scenario lacks
-        out.setdefault(Phase(name), StepSpec(spec["dt"], int(spec["horizon"]), Hold.ZOH))
+        out.setdefault(Phase(name), StepSpec(spec["dt"], spec["horizon"], Hold.ZOH))
     return out
+
+
+def _replayed_end(navigation: list[tuple[int, np.ndarray]], warnings: Warnings) -> int:
+    """The last navigation time replayed [ns]: before the first gap over
+    `MAX_NAVIGATION_GAP_S`, at most `MAX_REPLAY_S` after the first."""
+    ns0 = end = navigation[0][0]
+    gap_ns, span_ns = m.nanoseconds(MAX_NAVIGATION_GAP_S), m.nanoseconds(MAX_REPLAY_S)
+    for ns, _ in navigation[1:]:
+        if ns - end > gap_ns:
+            at = f"t = {m.seconds(end - ns0):.3f} s for {m.seconds(ns - end):.6g} s"
+            warnings.add("navigation stops at {} (the replay ends there)", at)
+            break
+        end = ns
+    if end - ns0 > span_ns:
+        warnings.add("navigation spans more than {} s (the replay ends there)", f"{MAX_REPLAY_S:g}")
+        end = ns0 + span_ns
+    return end
 
 
 class _Feed:
     """The log's messages merged in time order, taken one control period at a time."""
 
-    def __init__(self, inputs: Inputs) -> None:
+    def __init__(self, inputs: Inputs, end_ns: int) -> None:
         self.inputs = inputs
         self.ns0 = inputs.navigation[0][0]
-        self.end_ns = inputs.navigation[-1][0] - self.ns0
+        self.end_ns = end_ns - self.ns0
         self._nav = [(ns - self.ns0, nav) for ns, nav in inputs.navigation[1:]]
         self._fixes = [f for f in inputs.fixes if f.ns >= self.ns0]
         self._current = [(ns - self.ns0, v) for ns, v in inputs.current if ns > self.ns0]
@@ -119,23 +159,24 @@ def replay(
     With a `controller`, it steps open loop on the replayed navigation and reference (its
     own grid, its own solver faults): each row also holds the command it would have given
     (the vehicle's input names, N and N m) and whether its step succeeded."""
-    feed = _Feed(inputs)
-    grid = _grid(inputs, scenario)
+    warnings = inputs.warnings.copy()
+    feed = _Feed(inputs, _replayed_end(inputs.navigation, warnings))
+    grid = _grid(inputs, scenario, warnings)
     cfg = scenario.settings
     initial = feed.initial_current()
     onboard = build_onboard(scenario, np.zeros(3) if initial is None else initial)
     onboard.start(inputs.navigation[0][1])
     machine, tracker = onboard.machine, onboard.tracker
-    result = ReplayResult(warnings=dict(inputs.warnings))
+    result = ReplayResult()
     if cfg.controllers.current_estimate and initial is None:
-        result.warnings["current: no measurement at the start (the estimate starts at 0)"] = 1
+        warnings.add("current: no measurement at the start (the estimate starts at 0)")
     layout = control_layout(scenario.vehicle)
+    lag_size = len(layout.lag_names)
     outputs = onboard.reference.outputs
     tracked = outputs.index(("x", "y", "z", "psi"))
     t, fault_s, last_current_t = 0.0, 0.0, 0.0
-    rod_missing = not inputs.rod_tip
-    if rod_missing:
-        result.warnings["rod_tip: no contact topic (docking cannot be seen)"] = 1
+    if not inputs.rod_tip:
+        warnings.add("rod_tip: no contact topic (docking cannot be seen)")
     while True:
         t_ns = m.nanoseconds(t)
         rod = inputs.rod_tip.get(t_ns + feed.ns0, np.full(3, math.nan))
@@ -155,6 +196,10 @@ def replay(
         if controller is not None:
             current = None if onboard.current is None else onboard.current.estimate
             lag = inputs.rpm_feedback.get(t_ns + feed.ns0)  # None: the controller's estimate
+            if lag is not None and lag.shape != (lag_size,):
+                size = f"{lag.size} values, expected {lag_size}"
+                warnings.add("rpm feedback of {} (the controller's estimate used)", size)
+                lag = None
             measurement = Measurement.from_navigation(onboard.own, layout, lag, current)
             command = controller.step(measurement, reference)
             row.update(zip(layout.input_names, command.tau_end.tolist(), strict=True))
@@ -188,6 +233,7 @@ def replay(
             onboard.measure_current(measured, at - last_current_t)
             last_current_t = at
         t += spec.dt
+    result.warnings = dict(warnings)
     result.events = [{"t": e.t, "kind": e.kind, **e.detail} for e in machine.events]
     result.estimator = tracker.counts()
     result.final_stage = machine.stage.value

@@ -14,9 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
-from uuv_casadi.errors import UserError
+from uuv_casadi.config import load_yaml
+from uuv_casadi.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -126,45 +125,60 @@ class TopicMap:
         return {kind: getattr(self, kind) for kind in READABLE}
 
 
+#: Most topics a topic map may name, all inputs together.
+MAX_MAPPED_TOPICS = 10_000
+
+
 def load_topic_map(path: Path | str) -> TopicMap:
     """A topic map from YAML: per input a topic, a list of topics, or entries
-    ``{topic: NAME, type: pkg/msg/Type}`` (the type, if given, must be the log's)."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise UserError(f"{path}: cannot read the topic map ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise UserError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(data, dict):
-        raise UserError(f"{path}: expected a mapping of inputs to topics")
-    known = set(READABLE) | {"earth_frame"}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise UserError(f"{path}: unknown key {unknown[0]!r}; expected one of {sorted(known)}")
+    ``{topic: NAME, type: pkg/msg/Type}`` (the type, if given, must be the log's).
+
+    Read as every configuration file is (`config.load_yaml`: a regular file of at most
+    1 MB, UTF-8, strict YAML); every shape it could take is checked, each failure one
+    `UserError` line naming the file, the input and what was expected."""
+    source = str(path)
+    data = load_yaml(path)
+    known = [*READABLE, "earth_frame"]
+    for key in data:
+        if key not in known:
+            raise ConfigError(source, "", f"unknown key {key!r}; expected one of {known}")
     fields: dict = {}
     types: dict[str, str] = {}
+    total = 0
     for kind, value in data.items():
         if kind == "earth_frame":
-            if not isinstance(value, str):
-                raise UserError(f"{path}: earth_frame: expected a frame name")
+            if not isinstance(value, str) or not value:
+                raise ConfigError(source, kind, "expected a frame name")
             fields[kind] = value
             continue
         entries = value if isinstance(value, list) else [] if value is None else [value]
         topics = []
-        for entry in entries:
-            if isinstance(entry, dict) and isinstance(entry.get("topic"), str):
-                topics.append(entry["topic"])
-                if "type" in entry:
-                    if entry["type"] not in READABLE[kind]:
-                        raise UserError(
-                            f"{path}: {kind}: type {entry['type']!r} cannot be read as "
-                            f"{kind}; expected one of {list(READABLE[kind])}"
-                        )
-                    types[entry["topic"]] = entry["type"]
-            elif isinstance(entry, str):
+        for i, entry in enumerate(entries):
+            where = f"{kind}[{i}]" if isinstance(value, list) else kind
+            if isinstance(entry, dict):
+                topic, type_name = entry.get("topic"), entry.get("type")
+                extra = sorted(str(k) for k in entry if k not in ("topic", "type"))
+                if extra or not _is_topic(topic) or (type_name is not None and
+                                                     not isinstance(type_name, str)):  # fmt: skip
+                    raise ConfigError(source, where, "expected {topic: NAME, type: pkg/msg/Type}")
+                if type_name is not None:
+                    if type_name not in READABLE[kind]:
+                        raise ConfigError(
+                            source, where, f"type {type_name!r} cannot be read as {kind}; "
+                            f"expected one of {list(READABLE[kind])}",
+                        )  # fmt: skip
+                    types[topic] = type_name
+                topics.append(topic)
+            elif _is_topic(entry):
                 topics.append(entry)
             else:
-                raise UserError(f"{path}: {kind}: expected a topic name or {{topic, type}}")
+                raise ConfigError(source, where, "expected a topic name or {topic, type}")
+        total += len(topics)
+        if total > MAX_MAPPED_TOPICS:
+            raise ConfigError(source, kind, f"expected at most {MAX_MAPPED_TOPICS} topics in all")
         fields[kind] = tuple(topics)
     return TopicMap(**fields, types=types)
+
+
+def _is_topic(value: object) -> bool:
+    return isinstance(value, str) and bool(value)
