@@ -1,14 +1,16 @@
-"""Derived quantities of a vehicle parameter set (for ``uuv-casadi model show``)."""
+"""Derived quantities of a vehicle parameter set (for ``uuv-casadi model show``), and the
+plant step that resolves its fastest mode (checked by the scenario loader)."""
 
 from __future__ import annotations
 
 import math
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from uuv_casadi.model.authority import passive_moments
-from uuv_casadi.model.dynamics import mass_matrix
+from uuv_casadi.model.dynamics import mass_matrix, vehicle_rhs
 from uuv_casadi.model.layout import FORCE_NAMES, NU_NAMES, RIGID_BODY
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import control_layout, thrust_allocation
@@ -16,6 +18,49 @@ from uuv_casadi.model.thrusters import control_layout, thrust_allocation
 #: The speed through the water at which `model show` states the passive moments [m/s]
 #: (a scenario checks its own: `scenario.settings.speed_through_water`).
 AUTHORITY_SPEED_M_S = 0.5
+#: RK4 is stable for h lambda in the left half-disc of this radius (its stability region
+#: reaches -2.785 on the real axis and +-2.83i on the imaginary one; |R(z)| <= 0.88 here).
+RK4_RADIUS = 2.5
+
+
+def fastest_mode(params: VehicleParams, speed_m_s: float) -> tuple[float, str]:
+    """(|lambda| [1/s], which mode) of the plant's fastest linear mode: the 6-DOF model's
+    Jacobian (damping, added mass, restoring) at rest and at `speed_m_s` through the water
+    in surge, sway and heave (the quadratic damping's 2 |X_uu| U), or a thruster's rpm lag
+    (the roots of s^2 + a1 s + a0)."""
+    x = ca.SX.sym("x", 12)
+    jac = ca.Function(
+        "plant_jacobian", [x], [ca.jacobian(vehicle_rhs(params, x, ca.DM.zeros(6)), x)]
+    )
+    rate, mode = 0.0, "rigid body"
+    for axis in (None, 0, 1, 2):
+        state = np.zeros(12)
+        if axis is not None:
+            state[axis] = speed_m_s
+        eig = np.abs(np.linalg.eigvals(np.array(jac(state)))).max()
+        if eig > rate:
+            rate = float(eig)
+            mode = "damping and restoring" + (
+                f" at {speed_m_s:.2g} m/s" if axis is not None else ""
+            )
+    for unit, lag in zip(params.thrusters.units, params.thrusters.lags, strict=True):
+        pole = float(np.abs(np.roots([1.0, lag.a1, lag.a0])).max())
+        if pole > rate:
+            rate, mode = pole, f"thruster {unit.name}'s rpm lag"
+    return rate, mode
+
+
+def plant_step_problem(params: VehicleParams, plant_step_s: float, speed_m_s: float) -> str:
+    """Why `plant_step_s` [s] cannot integrate this vehicle with RK4 ("" if it can):
+    h |lambda| must stay within `RK4_RADIUS` for the fastest mode (`fastest_mode`), or
+    every flight diverges."""
+    rate, mode = fastest_mode(params, speed_m_s)
+    if plant_step_s * rate <= RK4_RADIUS:
+        return ""
+    return (
+        f"expected <= {RK4_RADIUS / rate:.3g} s: RK4 does not resolve the vehicle's {mode} "
+        f"({rate:.3g} 1/s; h |lambda| <= {RK4_RADIUS:g})"
+    )
 
 
 def largest_force(column: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:

@@ -26,7 +26,7 @@ from uuv_casadi.guidance.sensor_suite import SensorSettings
 from uuv_casadi.mission.state_machine import MetricBands, MissionConfig
 from uuv_casadi.model.authority import authority_findings
 from uuv_casadi.model.current import CurrentConfig
-from uuv_casadi.model.derived import max_generalised_force
+from uuv_casadi.model.derived import max_generalised_force, plant_step_problem
 from uuv_casadi.model.layout import ControlLayout
 from uuv_casadi.model.mothership import MothershipParams, load_mothership
 from uuv_casadi.model.mothership_motion import (
@@ -267,6 +267,9 @@ def load_scenario(path: str | Path) -> Scenario:
     if settings.controllers.mpc is not None:
         _check_outputs(source, "controllers.mpc", settings.controllers.mpc, control, vehicle)
     speed = speed_through_water(settings)
+    stiff = plant_step_problem(vehicle, sim.plant_step_s, speed)
+    if stiff:
+        raise ConfigError(source, "simulation.plant_step_s", f"{stiff} ({vehicle_path.name})")
     errors, warnings = authority_findings(vehicle, speed)
     if errors:
         raise ConfigError(str(vehicle_path), "controlled_dofs", errors[0])
