@@ -11,7 +11,7 @@ controller's life (a process, for the C runtime in the loop).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -157,6 +157,55 @@ class InProcess:
 
     def close(self) -> None:
         """Nothing to release: everything lives in this process."""
+
+
+class LostController:
+    """Stands in for an out-of-process controller lost before its first step (its
+    handshake unanswered or garbled): the mission flies it like any other, on the
+    configured phases' grids (`specs`), and its first step raises the `ControllerLost` it
+    was lost with, so the run ends as ``controller_lost`` with its files written."""
+
+    def __init__(self, lost: ControllerLost, specs: Mapping[Phase, StepSpec]) -> None:
+        self.lost = lost
+        self._specs = dict(specs)
+        self._phase = next(iter(self._specs))
+
+    @property
+    def next_spec(self) -> StepSpec:
+        return self._specs[self._phase]
+
+    @property
+    def failures(self) -> int:
+        return 0
+
+    @property
+    def periods(self) -> frozenset[float]:
+        return frozenset(spec.dt for spec in self._specs.values())
+
+    @property
+    def libraries(self) -> tuple[Path, ...]:
+        return ()
+
+    @property
+    def round_trip_ms(self) -> Sequence[float]:
+        return ()
+
+    @property
+    def runtime_bytes(self) -> int | None:
+        return None
+
+    @property
+    def target(self) -> dict[str, Any] | None:
+        return None
+
+    def set_phase(self, phase: Phase) -> None:
+        self._phase = phase
+
+    def step(self, measurement: Measurement, reference: Reference) -> Command:
+        raise ControllerLost(str(self.lost))
+
+    def close(self) -> None:
+        """Nothing to release: its process was stopped when it was lost."""
 
 
 @runtime_checkable

@@ -20,7 +20,7 @@ import numpy as np
 
 from uuv_casadi.codegen.pil import NS_PER_INSTRUCTION, PilImage, qemu_command
 from uuv_casadi.controller.interface import Command, ControllerLost, Measurement, Reference
-from uuv_casadi.controller.sil import SilController
+from uuv_casadi.controller.sil import RuntimeContract, SilController
 from uuv_casadi.formulation.phase import Phase
 
 #: The clock of the part the budget is estimated for: an STM32H7's Cortex-M7 [Hz].
@@ -32,7 +32,8 @@ PIL_TIMEOUT_S = 30.0
 class PilController(SilController):
     """The runtime on the emulated board (`image`: `codegen.pil.pil_image`);
     `iteration_limits`: the most DAQP iterations a step of each phase runs
-    (`generate.step_iteration_limit`), where `target` bounds the worst case."""
+    (`generate.step_iteration_limit`), where `target` bounds the worst case; `contract`
+    and `log` as for `SilController`."""
 
     def __init__(
         self,
@@ -40,10 +41,12 @@ class PilController(SilController):
         phases: tuple[Phase, ...],
         iteration_limits: dict[Phase, int],
         log: Path | None = None,
+        contract: RuntimeContract | None = None,
     ) -> None:
         super().__init__(
-            image.elf, phases, timeout_s=PIL_TIMEOUT_S, log=log, command=qemu_command(image.elf)
-        )
+            image.elf, phases, timeout_s=PIL_TIMEOUT_S, log=log,
+            command=qemu_command(image.elf), contract=contract,
+        )  # fmt: skip
         self.image = image
         self.iteration_limits = iteration_limits
         self._counts: dict[Phase, list[tuple[int, float]]] = defaultdict(list)

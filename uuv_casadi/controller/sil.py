@@ -15,9 +15,11 @@ per phase dt, hold, horizon, moves, slack count). kind 2 STEP: arg bit 0 = lag m
 bit 1 = current given, bits 8-15 = the phase to fly; the request holds the measurement and
 the reference, the response the command, status = the runtime's flags
 (`abi.RuntimeStatus`). kind 3 SHUTDOWN ends the process. kind 4 ECHO answers a STEP
-request's values as the program parsed them, running nothing. A process that exits,
-answers a bad frame or takes longer than the per-step timeout raises `ControllerLost`:
-the mission ends with that cause.
+request's values as the program parsed them, running nothing. A process that cannot
+start, exits, answers a frame that breaks its contract (`controller.sil_contract`: every
+HELLO and STEP response checked against the configuration before a value is used) or
+takes longer than the per-step timeout raises `ControllerLost`: the mission ends with
+that cause.
 """
 
 from __future__ import annotations
@@ -25,11 +27,13 @@ from __future__ import annotations
 import math
 import os
 import select
+import stat
 import struct
 import subprocess
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
@@ -40,7 +44,6 @@ from uuv_casadi.codegen.abi import (
     RuntimeSizes,
     RuntimeStatus,
     SilFrames,
-    hold_of,
     sil_frames,
 )
 from uuv_casadi.controller.interface import (
@@ -50,9 +53,20 @@ from uuv_casadi.controller.interface import (
     Reference,
     StepSpec,
 )
-from uuv_casadi.discretisation.hold import Hold
+from uuv_casadi.controller.sil_contract import (
+    BadFrame,
+    RuntimeContract,
+    SilPhase,
+    StepCounters,
+    check_hello,
+    check_hello_head,
+    check_step,
+)
 from uuv_casadi.formulation.command_rule import MAX_CONSECUTIVE_FAILURES
 from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.safe_files import open_for_write
+
+__all__ = ["RuntimeContract", "SilController", "SilPhase"]
 
 MAGIC_REQUEST, MAGIC_RESPONSE = 0x51565555, 0x52565555
 HELLO, STEP, SHUTDOWN, ECHO = 1, 2, 3, 4
@@ -60,32 +74,21 @@ _HEADER = struct.Struct("<IHHII")
 _RESPONSE_HEADER = struct.Struct("<IHHIi")
 
 
-@dataclass(frozen=True)
-class SilPhase:
-    dt: float
-    hold: Hold
-    horizon: int
-    moves: int
-    n_slack: int
-
-    @classmethod
-    def from_hello(cls, row: np.ndarray) -> SilPhase:
-        """A phase's row of the HELLO response (`abi.HELLO_PHASE`)."""
-        v = dict(zip(HELLO_PHASE, row, strict=True))
-        hold = hold_of(v["hold"])
-        return cls(float(v["dt"]), hold, int(v["horizon"]), int(v["moves"]), int(v["n_slack"]))
-
-
 class SilController:
     """The C runtime in a child process, driven frame by frame (see the module docstring).
 
     `runner` prefixes the command (e.g. ``("qemu-aarch64",)`` for an aarch64 build);
     `command`, if given, is the whole command line instead (a board's emulator: `pil`);
-    `timeout_s` bounds each step's round trip. `round_trip_ms` and `solve_ms` record, per
-    step, the wall time seen here and the solve time the runtime measured itself.
-    `max_consecutive_failures` configures the runtime's command rule (``--max-failures``;
-    the rule and its default are `MpcController`'s); `zeroed` and `clamped` count the
-    steps the runtime flagged UUV_SAFE_ZERO and UUV_CLAMPED.
+    `timeout_s` bounds each exchange's round trip. `contract` is what the build must
+    answer (`RuntimeContract.of` the phase solvers it was generated from; without one,
+    its HELLO's phases, checked plausible, and forces finite). `log` receives the
+    program's stderr (a link planted at that name is removed, never written through).
+    `round_trip_ms` and `solve_ms` record, per step, the wall time seen here and the solve
+    time the runtime measured itself. `max_consecutive_failures` configures the runtime's
+    command rule (``--max-failures``; the rule and its default are `MpcController`'s);
+    `zeroed` and `clamped` count the steps the runtime flagged UUV_SAFE_ZERO and
+    UUV_CLAMPED. A runtime lost at the handshake raises `ControllerLost` here, its
+    process stopped.
     """
 
     def __init__(
@@ -98,37 +101,44 @@ class SilController:
         max_consecutive_failures: int = MAX_CONSECUTIVE_FAILURES,
         frame_order: tuple[int, ...] | None = None,
         command: tuple[str, ...] | None = None,
+        contract: RuntimeContract | None = None,
     ) -> None:
         self.program = Path(program)
         self.timeout_s = timeout_s
         self.round_trip_ms: list[float] = []
         self.solve_ms: list[float] = []
-        self._phases = phases
+        self._phases = tuple(phases)
         self._seq = 0
-        self._phase = phases[0]
+        self._phase = self._phases[0]
         self._failures = 0
+        self._counters = StepCounters()
         self.zeroed = 0
         self.clamped = 0
-        self._stderr = open(log, "wb") if log else subprocess.DEVNULL
+        self._frame_order = frame_order
+        self._expected = contract
+        self.frames: SilFrames | None = None  # known once HELLO says H and S
+        self._proc: subprocess.Popen | None = None
+        self._stderr: BinaryIO | int = open_log(Path(log)) if log else subprocess.DEVNULL
         if command is None:
             failures = str(int(max_consecutive_failures))
             command = (*runner, str(self.program), "--max-failures", failures)
-        self._proc = subprocess.Popen(
-            command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
-            bufsize=0,
-        )  # fmt: skip
-        self._frame_order = frame_order
-        self.frames: SilFrames | None = None  # known once HELLO says H and S
-        hello = self._exchange(HELLO, 0, np.zeros(0))
+        try:
+            self._proc = subprocess.Popen(
+                command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
+                bufsize=0,
+            )  # fmt: skip
+        except OSError as exc:
+            self._close_log()
+            raise ControllerLost(f"{self.program.name} could not start: {exc.strerror}") from None
+        try:
+            hello = self._exchange(HELLO, 0, np.zeros(0))
+        except ControllerLost:
+            self._stop()
+            raise
         self._request = np.zeros(self.frames.request.size)
         self._req = self.frames.request.unpack(self._request)
-        rows = hello["phases"].reshape(-1, len(HELLO_PHASE))
-        if len(rows) != len(phases):
-            raise ControllerLost(self._lost(f"has {len(rows)} phases, expected {len(phases)}"))
-        self.phase_specs = {
-            phase: SilPhase.from_hello(row) for phase, row in zip(phases, rows, strict=True)
-        }
-        self._phase = phases[int(hello["initial_phase"][0])]
+        self.phase_specs: dict[Phase, SilPhase] = dict(self.contract.specs)
+        self._phase = self._phases[int(hello["initial_phase"][0])]
         self._pending: Phase | None = None
 
     # -- the Controller protocol -------------------------------------------------------
@@ -166,8 +176,8 @@ class SilController:
         return None
 
     def stack_bytes(self) -> int | None:
-        """The program's stack high-water mark so far [B] (a HELLO now; None where the
-        program does not measure it, as on the host)."""
+        """The program's stack high-water mark so far [B] (a HELLO now, held to the same
+        contract; None where the program does not measure it, as on the host)."""
         hello = self._exchange(HELLO, 0, np.zeros(0))
         used = int(hello["stack_bytes"][0])
         return used if used >= 0 else None
@@ -177,25 +187,27 @@ class SilController:
 
     def step(self, measurement: Measurement, reference: Reference) -> Command:
         phase = self._pending or self._phase
-        horizon = self.phase_specs[phase].horizon
-        flags = self._pack(measurement, reference, self._phases.index(phase))
+        asked = self._phases.index(phase)
+        flags = self._pack(measurement, reference, asked)
         out, status = self._exchange(STEP, flags, self._request, with_status=True)
+        spec = self._checked(
+            "STEP", check_step, out, status, self.contract, self._phases, asked,
+            self._counters, self.timeout_s,
+        )  # fmt: skip
         self.zeroed += bool(status & RuntimeStatus.SAFE_ZERO)
         self.clamped += bool(status & RuntimeStatus.CLAMPED)
-        self._phase, self._pending = self._phases[int(out["phase"][0])], None
-        self._failures = int(out["failures"][0])
-        n_slack, n_out = int(out["n_slack"][0]), int(out["horizon"][0])
-        self.solve_ms.append(out["solve_us"][0] * 1e-3)
-        if n_out != horizon or not 0 <= n_slack <= self.max_slack:
-            raise ControllerLost(self._lost(f"answered horizon {n_out}, expected {horizon}"))
-        n_y = self.sizes.n_outputs
+        self._phase, self._pending = phase, None
+        self._failures = self._counters.failures
+        solve_ms = float(out["solve_us"][0]) * 1e-3
+        self.solve_ms.append(solve_ms)
+        n_y, n_out = self.sizes.n_outputs, spec.horizon
         y_pred = out["y_pred"][: n_y * n_out].reshape((n_y, n_out), order="F")
         return Command(
             tau_start=out["tau_start"].copy(), tau_end=out["tau_end"].copy(),
-            dt=float(out["dt"][0]), hold=hold_of(out["hold"][0]),
-            phase=self._phase, ok=bool(out["ok"][0]), residual=float(out["residual"][0]),
-            slack=out["slack"][:n_slack].copy(), solve_ms=float(out["solve_us"][0]) * 1e-3,
-            y_pred=y_pred.copy(), qp_iterations=_iterations(out["qp_iterations"][0]),
+            dt=spec.dt, hold=spec.hold, phase=phase, ok=bool(out["ok"][0]),
+            residual=float(out["residual"][0]), slack=out["slack"][: spec.n_slack].copy(),
+            solve_ms=solve_ms, y_pred=y_pred.copy(),
+            qp_iterations=_iterations(out["qp_iterations"][0]),
         )  # fmt: skip
 
     def echo(self, request: np.ndarray, flags: int) -> tuple[dict[str, np.ndarray], int]:
@@ -225,11 +237,20 @@ class SilController:
         return flags
 
     # -- the process --------------------------------------------------------------------
+    def _checked(self, what: str, check: Callable, *args):
+        """`check(*args)`, a contract's violation raised as `ControllerLost`."""
+        try:
+            return check(*args)
+        except BadFrame as exc:
+            raise ControllerLost(self._lost(f"answered a bad {what} frame: {exc}")) from None
+
     def _exchange(
         self, kind: int, arg: int, values: np.ndarray, with_status: bool = False
     ) -> dict[str, np.ndarray] | tuple[dict[str, np.ndarray], int]:
-        """One request and its response's values by field (HELLO: the hello layout, which
-        also fixes `frames`; ECHO: the request layout)."""
+        """One request and its response's values by field (HELLO: the hello layout, checked
+        against the contract, and the first fixes `frames` and `contract`; ECHO: the
+        request layout). A response's header must answer this request, and no byte may
+        follow its frame."""
         self._seq += 1
         frame = _HEADER.pack(MAGIC_REQUEST, SIL_VERSION, kind, self._seq, arg)
         if kind in (STEP, ECHO):
@@ -243,29 +264,43 @@ class SilController:
         magic, version, got_kind, seq, status = _RESPONSE_HEADER.unpack(header)
         if (magic, version, got_kind, seq) != (MAGIC_RESPONSE, SIL_VERSION, kind, self._seq):
             raise ControllerLost(self._lost(f"answered a bad frame (kind {got_kind}, seq {seq})"))
-        if self.frames is None:  # HELLO: its head says how long the frame is
-            n_head = len(HELLO_HEAD)
-            first = np.frombuffer(self._read(8 * n_head, started), "<f8")
-            head = dict(zip(HELLO_HEAD, (int(v) for v in first), strict=True))
-            h, s = head["max_horizon"], head["max_slack"]
-            sizes = RuntimeSizes(head["n_measured"], head["n_inputs"], head["n_outputs"])
-            size = sil_frames(h, s, 1, sizes).response.size
-            rest = np.frombuffer(self._read(8 * (size - n_head), started), "<f8")
-            values = np.concatenate([first, rest])
-            self.frames = sil_frames(h, s, head["n_phases"], sizes, self._frame_order)
-            self.max_horizon, self.max_slack, self.sizes = h, s, sizes
-            self._state_bytes = head["state_bytes"]
-            out = self.frames.hello.unpack(values)
-        elif kind == HELLO:  # again: the same layout, with the stack's high-water mark now
-            data = self._read(8 * self.frames.response.size, started)
-            out = self.frames.hello.unpack(np.frombuffer(data, "<f8").copy())
+        if kind in (HELLO, SHUTDOWN) and status != 0:
+            raise ControllerLost(self._lost(f"answered a bad frame (status {status})"))
+        if kind == HELLO:
+            out = self._hello(started)
         else:
             layout = self.frames.request if kind == ECHO else self.frames.response
             data = self._read(8 * layout.size, started)
             out = layout.unpack(np.frombuffer(data, "<f8").copy())
+        if kind != SHUTDOWN and self._more_bytes():
+            raise ControllerLost(self._lost(f"answered more bytes than its frame (kind {kind})"))
         if kind == STEP:
             self.round_trip_ms.append((time.perf_counter() - started) * 1e3)
         return (out, status) if with_status else out
+
+    def _hello(self, started: float) -> dict[str, np.ndarray]:
+        """A HELLO response's values: its head checked before the rest is read and laid
+        out from it; the first one fixes `frames` and `contract`, a later one must state
+        the same build."""
+        n_head = len(HELLO_HEAD)
+        first = np.frombuffer(self._read(8 * n_head, started), "<f8")
+        expected = self._expected if self.frames is None else self.contract
+        head = self._checked("HELLO", check_hello_head, first, self._phases, expected)
+        sizes = RuntimeSizes(head["n_measured"], head["n_inputs"], head["n_outputs"])
+        h, s = head["max_horizon"], head["max_slack"]
+        size = sil_frames(h, s, 1, sizes).response.size
+        rest = np.frombuffer(self._read(8 * (size - n_head), started), "<f8")
+        frames = sil_frames(h, s, head["n_phases"], sizes, self._frame_order)
+        out = frames.hello.unpack(np.concatenate([first, rest]))
+        rows = out["phases"].reshape(-1, len(HELLO_PHASE))
+        contract = self._checked("HELLO", check_hello, head, rows, self._phases, expected)
+        if self.frames is None:
+            self.frames, self.contract = frames, contract
+            self.max_horizon, self.max_slack, self.sizes = h, s, sizes
+            self._state_bytes = head["state_bytes"]
+        elif head["state_bytes"] != self._state_bytes:
+            raise ControllerLost(self._lost("answered a HELLO of another build"))
+        return out
 
     def _read(self, size: int, started: float) -> bytes:
         data = b""
@@ -281,6 +316,13 @@ class SilController:
             data += chunk
         return data
 
+    def _more_bytes(self) -> bool:
+        """Whether the program wrote anything after the frame just read (one byte is read
+        to tell bytes from end of output, which the next exchange reports)."""
+        fd = self._proc.stdout.fileno()
+        ready, _, _ = select.select([fd], [], [], 0.0)
+        return bool(ready) and bool(os.read(fd, 1))
+
     def _lost(self, what: str) -> str:
         code = self._proc.poll()
         status = "still running" if code is None else f"exit code {code}"
@@ -288,7 +330,7 @@ class SilController:
 
     def close(self) -> None:
         """Stop the process (SHUTDOWN, then kill if it does not exit)."""
-        if self._proc.poll() is None:
+        if self._proc.poll() is None and self.frames is not None:
             try:
                 self._exchange(SHUTDOWN, 0, self._request)
             except ControllerLost:
@@ -296,11 +338,20 @@ class SilController:
             try:
                 self._proc.wait(timeout=2.0)
             except subprocess.TimeoutExpired:
-                self._proc.kill()
-                self._proc.wait()
+                pass
+        self._stop()
+
+    def _stop(self) -> None:
+        """Kill the process if it still runs, close its pipes and the log."""
+        if self._proc.poll() is None:
+            self._proc.kill()
+            self._proc.wait()
         for stream in (self._proc.stdin, self._proc.stdout):
             if stream:
                 stream.close()
+        self._close_log()
+
+    def _close_log(self) -> None:
         if hasattr(self._stderr, "close"):
             self._stderr.close()
 
@@ -308,6 +359,22 @@ class SilController:
         proc = getattr(self, "_proc", None)
         if proc is not None and proc.poll() is None:
             proc.kill()
+
+
+def open_log(path: Path) -> BinaryIO:
+    """A runtime's stderr log at `path`, in a folder the project owns (the build cache's
+    entry), which others may write to: a symbolic or hard link planted at that name is
+    removed (the file it points at is left as it is), then the log is opened by
+    `safe_files.open_for_write`, which refuses a link planted meanwhile
+    (`UnsafePathError`, one line)."""
+    try:
+        info = os.lstat(path)
+    except FileNotFoundError:
+        pass
+    else:
+        if stat.S_ISLNK(info.st_mode) or (stat.S_ISREG(info.st_mode) and info.st_nlink > 1):
+            os.unlink(path)
+    return open_for_write(path)
 
 
 def _iterations(value: float) -> float:

@@ -292,6 +292,8 @@ def _outcome(result: MissionResult, run: _DockingRun, started: float) -> Mission
         {"t": e.t, "kind": e.kind, **{k: plain(v) for k, v in e.detail.items()}}
         for e in machine.events
     ]
+    if result.failure_cause is FailureCause.CONTROLLER_LOST:  # the loop's cause, said once
+        result.events.append({"t": run.t, "kind": "controller_lost", "cause": result.error})
     result.success = machine.stage is Stage.DOCKED
     result.failure_cause = (
         machine.failure_cause

@@ -15,11 +15,17 @@ from uuv_casadi.codegen.compiled import compiled_solver
 from uuv_casadi.codegen.controller_export import sil_program
 from uuv_casadi.codegen.generate import step_iteration_limit
 from uuv_casadi.codegen.pil import pil_image
-from uuv_casadi.controller.interface import Controller, ControllerKind
+from uuv_casadi.controller.interface import (
+    Controller,
+    ControllerKind,
+    ControllerLost,
+    LostController,
+    StepSpec,
+)
 from uuv_casadi.controller.mpc import MpcController
 from uuv_casadi.controller.pid import PidBaseline
 from uuv_casadi.controller.pil import PilController
-from uuv_casadi.controller.sil import SilController
+from uuv_casadi.controller.sil import RuntimeContract, SilController
 from uuv_casadi.errors import UserError
 from uuv_casadi.formulation.phase import MpcConfig, Phase, PredictionModel
 from uuv_casadi.formulation.qp import Formulation
@@ -49,7 +55,9 @@ def build_controller(
     scenario: Scenario, kind: ControllerKind, execution: Execution | None = None
 ) -> Controller:
     """The `kind` controller for this scenario; `execution` overrides where its MPC steps
-    run (default: the scenario's `controllers.qlpv_backend`)."""
+    run (default: the scenario's `controllers.qlpv_backend`). An out-of-process controller
+    lost at its handshake is a `LostController`: the mission it flies ends as
+    ``controller_lost`` at its first step."""
     kind = ControllerKind(kind)
     where = Execution(execution or scenario.settings.controllers.qlpv_backend)
     return _BUILDERS[kind](scenario, where)
@@ -123,20 +131,35 @@ def _nmpc(scenario: Scenario, execution: Execution) -> Controller:
 @register(ControllerKind.SIL)
 def _sil(scenario: Scenario, execution: Execution) -> Controller:
     """The QLPV-MPC as the C runtime in its own process (`uuv_sil`, built once per
-    content hash from the same export `uuv-casadi codegen` writes)."""
+    content hash from the same export `uuv-casadi codegen` writes), every answer held to
+    the contract of the phases it was built from."""
     program = sil_build(scenario)
-    return SilController(program, tuple(scenario.mpc.phases), log=program.parent / "uuv_sil.log")
+    contract = RuntimeContract.of(_phase_solvers(scenario, scenario.mpc, Execution.CASADI))
+    phases, log = tuple(scenario.mpc.phases), program.parent / "uuv_sil.log"
+    try:
+        return SilController(program, phases, log=log, contract=contract)
+    except ControllerLost as lost:
+        return LostController(lost, _step_specs(scenario.mpc))
 
 
 @register(ControllerKind.PIL)
 def _pil(scenario: Scenario, execution: Execution) -> Controller:
     """The QLPV-MPC as the C runtime on the emulated Cortex-M7 board (`codegen.pil`),
-    its image built once per content hash."""
+    its image built once per content hash, its answers held to the same contract."""
     mpc = scenario.mpc
     solvers = _phase_solvers(scenario, mpc, Execution.CASADI)
     image = pil_image(solvers, scenario.vehicle, mpc.with_lag, str(scenario.path))
     limits = {phase: step_iteration_limit(solver) for phase, solver in solvers.items()}
-    return PilController(image, tuple(mpc.phases), limits, log=image.elf.parent / "pil.log")
+    contract, log = RuntimeContract.of(solvers), image.elf.parent / "pil.log"
+    try:
+        return PilController(image, tuple(mpc.phases), limits, log=log, contract=contract)
+    except ControllerLost as lost:
+        return LostController(lost, _step_specs(mpc))
+
+
+def _step_specs(mpc: MpcConfig) -> dict[Phase, StepSpec]:
+    """The configured phases' grids (a `LostController` flies on them)."""
+    return {phase: StepSpec(s.dt, s.horizon, s.hold) for phase, s in mpc.phases.items()}
 
 
 def sil_build(scenario: Scenario) -> Path:
