@@ -10,7 +10,11 @@ from __future__ import annotations
 import csv
 import json
 import math
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +29,7 @@ from uuv_casadi.fieldlog.replay import ReplayResult, replay, write_replay_log
 from uuv_casadi.fieldlog.topics import TopicMap
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.metrics.docking import attitude_metrics, compute_metrics, write_metrics
+from uuv_casadi.mission.state_machine import FailureCause
 from uuv_casadi.plots.replay import plot_replay
 from uuv_casadi.plots.run import plot_comparison, plot_run, thrust_limits_of
 from uuv_casadi.scenario import Scenario
@@ -152,14 +157,9 @@ def run_to_dir(
 ) -> tuple[MissionResult, dict[str, Any]]:
     """Fly one mission and write its files into out_dir (with `record`, run.mcap too,
     when the `[mcap]` extra is installed; said once per process when it is not)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
     kind = ControllerKind(kind)
-    controller = build_controller(scenario, kind)
     duration = scenario.settings.simulation.duration_s
     fieldnames = vehicle_columns(scenario.vehicle)
-    stream = _CsvStream(out_dir / "timeseries.csv", fieldnames)
-    recorder = _recorder(scenario, kind, out_dir, seed) if record else None
-
     bar = tqdm(total=round(duration), unit="s", desc=kind.value, disable=not progress)
     shown = [0]
 
@@ -169,23 +169,35 @@ def run_to_dir(
             bar.update(step)
             shown[0] += step
 
+    stream = recorder = controller = None
     try:
+        with _interrupts_held():  # the folder, its CSV and run.mcap's writer: all or none
+            out_dir.mkdir(parents=True, exist_ok=True)
+            stream = _CsvStream(out_dir / "timeseries.csv", fieldnames)
+            recorder = _recorder(scenario, kind, out_dir, seed) if record else None
+        controller = build_controller(scenario, kind)  # the log's writer starts meanwhile
         result = run_mission(scenario, controller, kind, seed, stream, advance, recorder)
+    except KeyboardInterrupt:  # before the first step (building, compiling, starting)
+        if stream is None:  # before the folder: nothing written
+            raise
+        result = _not_flown(scenario, kind, seed)
     finally:
-        stream.close()
+        if stream is not None:
+            stream.close()
         if recorder is not None:
             recorder.close()
         bar.close()
-        controller.close()
+        if controller is not None:
+            controller.close()
     metrics = mission_metrics(scenario, result)
     if recorder is not None and recorder.error:  # the run stands; its log is incomplete
         metrics["mcap_error"] = recorder.error
         print(f"note: run.mcap is incomplete: {recorder.error}", file=sys.stderr)
-    if controller.runtime_bytes is not None:
+    if controller is not None and controller.runtime_bytes is not None:
         metrics["runtime_state_bytes"] = controller.runtime_bytes
-    if controller.target is not None:
+    if controller is not None and controller.target is not None:
         metrics["target"] = controller.target
-    round_trips = controller.round_trip_ms
+    round_trips = () if controller is None else controller.round_trip_ms
     if len(round_trips):  # beside the solve time: what the link to the controller costs
         trips = np.asarray(round_trips)
         metrics["round_trip_ms"] = {
@@ -206,6 +218,32 @@ def run_to_dir(
             },
         )
     return result, metrics
+
+
+@contextmanager
+def _interrupts_held() -> Iterator[None]:
+    """Ctrl-C held back for the block, then delivered (in the main thread; elsewhere a
+    no-op): the output folder never appears without its CSV and run.mcap's writer."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, _frame: held.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if held and callable(previous):
+            previous(signal.SIGINT, None)
+
+
+def _not_flown(scenario: Scenario, kind: ControllerKind, seed: int | None) -> MissionResult:
+    """The result of a run interrupted before its first step: no rows, cause interrupted."""
+    seed = scenario.settings.simulation.seed if seed is None else seed
+    return MissionResult(
+        controller=kind.value, seed=seed, failure_cause=FailureCause.INTERRUPTED,
+        interrupted=True,
+    )  # fmt: skip
 
 
 _said_no_mcap = []

@@ -6,18 +6,26 @@ into messages and writes the file, in a second process (`writer.serve`, fed on i
 by a thread) unless told to write in line (`in_process`). Rows come in blocks
 (`LOG_BLOCK`), so topics interleave in the file, each in time order; the summary's index
 gives readers time order across them. Needs the `[mcap]` extra.
+
+The writer is its own process group (Ctrl-C at a terminal reaches the run, not it) and
+finishes the file whenever its input ends; `started` waits until the file is begun, so
+from the first step on the file holds its schemas, channels and metadata, and a run
+interrupted at any moment leaves a finished log of the steps it flew (zero, or more).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import pickle
 import queue
+import select
 import subprocess
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -28,6 +36,7 @@ from uuv_casadi import __version__
 from uuv_casadi.controller.interface import Command, Measurement, Reference
 from uuv_casadi.errors import UserError
 from uuv_casadi.fieldlog import messages as m
+from uuv_casadi.fieldlog.writer import METADATA, LogWriter
 from uuv_casadi.frames import wrap_angle
 from uuv_casadi.guidance.pose_filter import FixSource
 from uuv_casadi.guidance.sensor_suite import SensorTick
@@ -36,9 +45,10 @@ from uuv_casadi.model.layout import ETA, ETA_NAMES, NAVIGATION, NU_NAMES
 from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.scenario import Scenario
 
-#: `metadata` record of the toolkit's own logs: what the replay needs besides the topics.
-METADATA = "uuv_casadi"
+__all__ = ["METADATA", "McapRecorder", "mcap_available", "require_mcap"]
+
 BATCH = 128  # control steps handed to the writer at a time
+BEGIN_TIMEOUT_S = 30.0  # at most this long `started` waits for the file to be begun
 _MISSING = (
     "the MCAP log needs the optional extra: pip install 'uuv_casadi[mcap]' "
     "(the libraries mcap and mcap-ros2-support)"
@@ -61,7 +71,10 @@ def require_mcap() -> None:
 
 class McapRecorder:
     """Records one run into `path`; `close` finishes the file (summary, index, metadata)
-    and sets `counts` (messages per topic) or `error` (one line: the log is incomplete)."""
+    and sets `counts` (messages per topic) or `error` (one line: the log is incomplete).
+
+    Made before the controller is built, so the writer starts while it builds; `begun`
+    (called by `started`, before the first step) waits for the file's start on disk."""
 
     def __init__(
         self,
@@ -96,15 +109,16 @@ class McapRecorder:
             "meta": {"toolkit": __version__, "controller": controller, "seed": str(seed)},
         }  # fmt: skip
         self._process: subprocess.Popen | None = None
+        self._said = b""  # the writer's stdout read so far (its begun line)
+        self._begun = in_process
         if in_process:
-            from uuv_casadi.fieldlog.writer import LogWriter
-
             self._writer = LogWriter(plan)
         else:  # a fresh interpreter fed pickles on stdin by a thread: the run never waits
             self._stderr = tempfile.TemporaryFile()  # read only if the writer fails
             self._process = subprocess.Popen(
                 [sys.executable, "-m", "uuv_casadi.fieldlog.writer"],
                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr,
+                start_new_session=True,  # its own group: a terminal's Ctrl-C is the run's
             )  # fmt: skip
             self._outbox: queue.SimpleQueue = queue.SimpleQueue()
             self._feeder = threading.Thread(target=self._feed, daemon=True)
@@ -117,9 +131,29 @@ class McapRecorder:
         try:
             while (frame := self._outbox.get()) is not None:
                 pickle.dump(frame, stdin, protocol=pickle.HIGHEST_PROTOCOL)
+                stdin.flush()  # the writer takes each frame as it comes (the plan at once)
             stdin.close()
         except OSError:  # the writer died: `close` reports it
             pass
+
+    def begun(self, timeout_s: float = BEGIN_TIMEOUT_S) -> bool:
+        """Wait (at most `timeout_s`) until the writer has begun the file: its header,
+        schemas, channels and metadata on disk. False if it failed or is not there yet
+        (`close` then says why)."""
+        if self._begun or self._process is None:
+            return self._begun
+        out = self._process.stdout.fileno()
+        deadline = time.monotonic() + timeout_s
+        while b"\n" not in self._said:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([out], [], [], left)[0]:
+                return False
+            chunk = os.read(out, 4096)
+            if not chunk:  # the writer ended before beginning the file
+                return False
+            self._said += chunk
+        self._begun = self._said.startswith(b'{"begun"')
+        return self._begun
 
     def _put(self, item: tuple) -> None:
         self._items.append(item)
@@ -158,6 +192,7 @@ class McapRecorder:
 
     # RunObserver
     def started(self, onboard: Onboard) -> None:
+        self.begun()
         self._navs.append((0.0, onboard.own))
         if onboard.current is not None:  # the estimate's start: the replay's too
             self.current_measured(0.0, onboard.current.estimate)
@@ -209,7 +244,9 @@ class McapRecorder:
         change = None
         if phase != self._phase:
             self._phase = change = phase
-            self._grid.setdefault(phase, {"dt": command.dt, "horizon": reference.pose.shape[1]})
+            if phase not in self._grid:  # the writer's metadata, also if the run is cut
+                self._grid[phase] = {"dt": command.dt, "horizon": reference.pose.shape[1]}
+                self._put(("grid", dict(self._grid)))
         slack = max(command.slack.tolist(), default=0.0)
         numbers = (
             m.nanoseconds(t), command.dt, float(command.ok), command.solve_ms,
@@ -240,17 +277,31 @@ class McapRecorder:
             self._outbox.put(None)
             self._feeder.join(timeout_s)
             self._process.wait(timeout_s)
-            lines = self._process.stdout.read().decode().strip().splitlines()
+            answers = _answers(self._said + self._process.stdout.read())
             self._stderr.seek(0)
             said = self._stderr.read().decode(errors="replace").strip().splitlines()
             self._stderr.close()
             last = said[-1] if said else f"exit code {self._process.returncode}"
-            answer = json.loads(lines[-1]) if lines else {"error": f"the writer failed: {last}"}
+            answer = answers[-1] if answers else {"error": f"the writer failed: {last}"}
             self.counts, self.error = answer.get("counts", {}), answer.get("error")
         except Exception as exc:
             self.error = f"{type(exc).__name__}: {exc}"
             if self._process is not None:
                 self._process.kill()
+
+
+def _answers(said: bytes) -> list[dict]:
+    """The writer's closing JSON lines in `said` (its begun line and any other text left
+    out)."""
+    answers = []
+    for line in said.decode(errors="replace").splitlines():
+        try:
+            answer = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(answer, dict) and "begun" not in answer:
+            answers.append(answer)
+    return answers
 
 
 def _scene(scenario: Scenario) -> list[dict[str, Any]]:

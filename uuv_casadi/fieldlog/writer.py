@@ -4,10 +4,17 @@ pays for handing its values over, not for encoding them.
 
 Fixed-shape messages are encoded from `encoding.Template`s (made once per shape); the few
 with free text (diagnostics, stage and phase names, the first scene) by the library.
+
+The file is begun at once: header, every schema and channel, `/tf_static` and the
+`uuv_casadi` metadata are on disk before the run's first step, and the metadata is written
+again, with the flown grid, when the file is finished. The process ignores Ctrl-C and
+finishes the file when its input ends, however it ends (the run done, interrupted or
+killed): an interrupted run's log always has its footer, with the steps handed over.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -19,7 +26,10 @@ from uuv_casadi.fieldlog import topics as tp
 from uuv_casadi.fieldlog.encoding import Template
 from uuv_casadi.fieldlog.schemas import schema_text
 from uuv_casadi.frames import quaternion
+from uuv_casadi.safe_files import open_for_write
 
+#: `metadata` record of the toolkit's own logs: what the replay needs besides the topics.
+METADATA = "uuv_casadi"
 _WIDTH = 13  # characters of a number in the diagnostics: "%13.6g", right-aligned
 #: ENU ("map", viewers' z up) to NED ("earth"): x north = y_ENU, y east = x_ENU, z down.
 _MAP_TO_EARTH = {"x": math.sqrt(0.5), "y": math.sqrt(0.5), "z": 0.0, "w": 0.0}
@@ -84,7 +94,8 @@ class LogWriter:
         from mcap.writer import CompressionType, Writer
 
         self.plan = plan
-        self._file = open(plan["path"], "wb")
+        self.grid: dict[str, dict[str, float]] = {}  # the control grid flown, per phase
+        self._file = open_for_write(plan["path"])
         self._writer = Writer(self._file, compression=CompressionType.LZ4)
         self._writer.start(profile="ros2", library=f"uuv_casadi {plan['meta']['toolkit']}")
         self._channels, self._encoders = declare(self._writer, tp.TYPES)
@@ -95,6 +106,20 @@ class LogWriter:
         static = m.transform(0, "map", "earth", (0.0, 0.0, 0.0))
         static["transform"]["rotation"] = _MAP_TO_EARTH
         self._library("/tf_static", 0, {"transforms": [static]})
+        self._begin()
+
+    def _begin(self) -> None:
+        """Put the file's start on disk: the chunk holding the schemas, the channels and
+        `/tf_static`, then the metadata (its grid still empty), so a linear reader of a
+        file cut later finds what its messages need."""
+        flush = getattr(self._writer, "flush", None)  # mcap >= 1.6: finish the open chunk
+        if flush is not None:
+            flush()
+        self._writer.add_metadata(METADATA, self._metadata())
+        self._file.flush()
+
+    def _metadata(self) -> dict[str, str]:
+        return {**self.plan["meta"], "grid": json.dumps(self.grid)}
 
     def _add(self, topic: str, ns: int, data: bytes) -> None:
         self._writer.add_message(self._channels[topic], ns, data, ns)
@@ -132,6 +157,10 @@ class LogWriter:
 
     def take(self, item: tuple) -> None:
         getattr(self, "_" + item[0])(*item[1:])
+
+    def _grid(self, grid: dict[str, dict[str, float]]) -> None:
+        """The control grid flown so far (dt [s], horizon, per phase): the metadata's."""
+        self.grid = dict(grid)
 
     def _navs(self, ns, navs) -> None:
         poses = _poses7(navs[:, :6]).tolist()
@@ -331,12 +360,12 @@ class LogWriter:
         frames = [("uuv", truth7), ("mothership", ship7), ("uuv_nav", nav7), ("uuv_ned", level)]
         self._transforms(ns, frames)
 
-    def finish(self, grid: dict) -> dict[str, int]:
-        """Close the file (the metadata the replay reads, summary, index); the counts."""
-        import json
-
-        meta = {**self.plan["meta"], "grid": json.dumps(grid)}
-        self._writer.add_metadata("uuv_casadi", meta)
+    def finish(self, grid: dict | None = None) -> dict[str, int]:
+        """Close the file (the metadata the replay reads, with `grid` if given, else the
+        last one taken; summary, index); the counts."""
+        if grid is not None:
+            self.grid = dict(grid)
+        self._writer.add_metadata(METADATA, self._metadata())
         self._writer.finish()
         self._file.close()
         return self.counts
@@ -344,26 +373,45 @@ class LogWriter:
 
 def serve(stream, out) -> None:
     """A writer process: pickled frames from the binary `stream` (the plan, then batches of
-    items, then {"grid": ...}); prints one JSON line to `out`: {"counts": ...} or
-    {"error": one line}."""
-    import json
+    items, then {"grid": ...}); prints one JSON line to `out` once the file is begun,
+    {"begun": path}, and one when it is finished, {"counts": ...}, or {"error": one line}.
+    An input that ends early (the run killed, or cut mid-frame) finishes the file with
+    what came."""
     import os
     import pickle
     import signal
 
-    os.nice(10)  # the run first: the writer only has to keep up
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the run; its log is finished
+    os.nice(10)  # the run first: the writer only has to keep up
+    writer = None
     try:
         writer = LogWriter(pickle.load(stream))
+        _say(out, {"begun": writer.plan["path"]})
         while True:
-            batch = pickle.load(stream)
+            try:
+                batch = pickle.load(stream)
+            except (EOFError, pickle.UnpicklingError):  # the run is gone: keep what came
+                batch = {"grid": None}
             if isinstance(batch, dict):  # the end: the grid the run was flown on
                 break
             for item in batch:
                 writer.take(item)
-        print(json.dumps({"counts": writer.finish(batch["grid"])}), file=out, flush=True)
+        _say(out, {"counts": writer.finish(batch["grid"])})
     except Exception as exc:
-        print(json.dumps({"error": f"{type(exc).__name__}: {exc}"}), file=out, flush=True)
+        if writer is not None:  # what was written stays readable
+            try:
+                writer.finish()
+            except Exception:
+                pass
+        _say(out, {"error": f"{type(exc).__name__}: {exc}"})
+
+
+def _say(out, answer: dict) -> None:
+    """One JSON line to the run (gone already, if killed: then nobody listens)."""
+    try:
+        print(json.dumps(answer), file=out, flush=True)
+    except OSError:
+        pass
 
 
 if __name__ == "__main__":
