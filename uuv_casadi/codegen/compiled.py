@@ -16,7 +16,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
-import shutil
 import struct
 from collections.abc import Callable
 from pathlib import Path
@@ -43,9 +42,11 @@ from uuv_casadi.codegen.entries import (
 )
 from uuv_casadi.codegen.generate import generate_c, uses_daqp_glue, write_step_sources
 from uuv_casadi.codegen.loaded import LoadedCall
+from uuv_casadi.errors import UserError
 from uuv_casadi.formulation.phase import QpSolver
 from uuv_casadi.formulation.signature import check_signature
 from uuv_casadi.formulation.solvers import Execution, PhaseSolver
+from uuv_casadi.safe_files import write_bytes
 
 
 def solver_key(solver: PhaseSolver) -> str:
@@ -62,10 +63,9 @@ def compiled_solver(solver: PhaseSolver, root: Path | None = None) -> PhaseSolve
     and rebuilt. Problems the cache cannot repair (no compiler, a failed compile, an
     unwritable build folder) are one-line `CodegenError`s.
     """
-    library = _cached_library(
+    function, library = _load_cached(
         solver.symbol, lambda folder: write_step_sources(solver, folder), solver.spec.solver, root
     )
-    function = _load(solver.symbol, library)
     check_signature(function)
     buffered = functools.partial(LoadedCall, library=library, warm_start=uses_daqp_glue(solver))
     return solver.running(Execution.C, function, library, buffered)
@@ -76,9 +76,27 @@ def compiled_function(function: ca.Function, root: Path | None = None) -> tuple[
     content hash and loaded back, with its library: the same cache and guarantees as
     `compiled_solver`."""
     symbol = function.name()
-    library = _cached_library(
+    return _load_cached(
         symbol, lambda folder: [generate_c(f"{symbol}.c", [function], folder)], QpSolver.QRQP, root
     )
+
+
+def _load_cached(
+    symbol: str,
+    write_sources: Callable[[Path], list[Path]],
+    qp_solver: QpSolver,
+    root: Path | None,
+) -> tuple[ca.Function, Path]:
+    """The verified library of `symbol` loaded, with its path; if the entry vanished
+    between its verification and the load (another process removed a stale copy, or a
+    user cleared the cache), it is found or built again once."""
+    library = _cached_library(symbol, write_sources, qp_solver, root)
+    try:
+        return _load(symbol, library), library
+    except CodegenError:
+        if os.path.lexists(library):
+            raise
+    library = _cached_library(symbol, write_sources, qp_solver, root)
     return _load(symbol, library), library
 
 
@@ -151,7 +169,7 @@ def install_cache_entry(name: str, entry: ShippedEntry, root: Path | None = None
     staging = cache.staging(symbol)
     try:
         for file_name, data in entry.files.items():
-            (staging / file_name).write_bytes(data)
+            write_bytes(staging / file_name, data, root=staging)
         if not whole_elf(staging / f"lib{symbol}.so"):
             raise CodegenError(f"the shipped solver {name} is not a whole shared object")
         write_manifest(staging, symbol, key, entry.sha256)
@@ -177,10 +195,16 @@ def _build(
         write_manifest(staging, symbol, key, tree_sha256(staging))
         cache.publish(staging, folder, lambda: _verified_library(folder, symbol, key) is not None)
     except CodegenError as exc:
-        log = folder.parent / f"{folder.name}.build.log"
-        if (staging / "build.log").is_file():
-            shutil.copy(staging / "build.log", log)
-        raise CodegenError(str(exc).replace(str(staging / "build.log"), str(log))) from None
+        message = str(exc)
+        if (staging / "build.log").is_file():  # kept beside the entry: staging is removed
+            try:
+                log = cache.write_log(
+                    f"{folder.name}.build.log", (staging / "build.log").read_bytes()
+                )
+                message = message.replace(str(staging / "build.log"), str(log))
+            except (OSError, UserError) as log_error:
+                message += f" (the log could not be kept: {log_error})"
+        raise CodegenError(message) from None
     except OSError as exc:
         raise CodegenError(f"cannot write the solver cache {folder} ({exc})") from None
 

@@ -17,6 +17,7 @@ import casadi as ca
 
 from uuv_casadi.errors import UserError
 from uuv_casadi.formulation.phase import QpSolver
+from uuv_casadi.safe_files import open_for_write
 
 WARNING_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-Wno-unused-parameter")
 OPTIMISE_FLAGS = ("-O3",)
@@ -85,8 +86,8 @@ def compile_shared(sources: list[Path], output: Path, solver: QpSolver, log: Pat
     cmd += [str(s) for s in sources] + ["-o", str(output), f"-I{sources[0].parent}"]
     cmd += [f"-I{d}" for d in lib.include_dirs]
     cmd += [str(p) for p in lib.libraries] + ["-lm"]
-    with log.open("w") as handle:
-        handle.write(" ".join(cmd) + "\n")
+    with open_for_write(log) as handle:
+        handle.write((" ".join(cmd) + "\n").encode())
         handle.flush()
         proc = subprocess.run(cmd, stdout=handle, stderr=subprocess.STDOUT, check=False)
     if proc.returncode != 0 or not output.is_file():

@@ -18,21 +18,29 @@ its own entries). Reading a manifest is total: any bytes give "not verified".
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import fcntl
 import functools
 import hashlib
 import hmac
 import json
 import os
 import re
+import secrets
 import shutil
+import socket
 import stat
 import tempfile
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 from uuv_casadi.codegen.cache import build_root
 from uuv_casadi.codegen.compiler import CodegenError
+from uuv_casadi.errors import UserError
+from uuv_casadi.safe_files import read_regular_file, write_bytes
 
 MANIFEST = "manifest.json"
 ENTRY_NAME = re.compile(r"(?P<symbol>[A-Za-z0-9_]+)-(?P<key>[0-9a-f]{16})")
@@ -40,6 +48,17 @@ ENTRY_NAME = re.compile(r"(?P<symbol>[A-Za-z0-9_]+)-(?P<key>[0-9a-f]{16})")
 FILE_NAME = re.compile(r"[A-Za-z0-9_]+(?:\.[A-Za-z0-9_]+)*")
 _SHA256 = re.compile(r"[0-9a-f]{64}")
 _KEY_FILE = "cache-signing.key"
+#: Longest signing-key file read (64 hex digits and a newline fit many times over).
+KEY_MAX_BYTES = 256
+#: A staging folder is ``.<symbol>-stage-<host>-<pid>-<random>``: its builder's host and pid.
+STAGING_NAME = re.compile(
+    r"\.(?P<symbol>[A-Za-z0-9_]+)-stage-(?P<host>[A-Za-z0-9_]*)-(?P<pid>[0-9]+)-[A-Za-z0-9_]+"
+)
+#: A staging folder older than this (s) is removed whatever its pid says (a reused pid, or
+#: a builder on another host sharing the cache).
+STAGING_MAX_AGE_S = 24 * 3600.0
+_HOST = re.sub(r"[^A-Za-z0-9_]", "_", socket.gethostname())[:32]
+_PUBLISH_LOCK = ".publish.lock"
 
 
 def split_entry_name(name: object) -> tuple[str, str]:
@@ -80,13 +99,44 @@ class CacheRoot:
         return self.path / name
 
     def staging(self, symbol: str) -> Path:
-        """A new private folder inside the root to build or unpack an entry in."""
+        """A new private folder inside the root to build or unpack an entry in, named for
+        this builder's host and pid; staging folders of dead builders are removed first."""
         split_entry_name(f"{symbol}-{'0' * 16}")
+        self.remove_dead_staging()
         try:
             # "-": CasADi rejects a path containing "<symbol>.c"
-            return Path(tempfile.mkdtemp(prefix=f".{symbol}-", dir=self.path))
+            prefix = f".{symbol}-stage-{_HOST}-{os.getpid()}-"
+            return Path(tempfile.mkdtemp(prefix=prefix, dir=self.path))
         except OSError as exc:
             raise CodegenError(f"cannot write the solver cache {self.path} ({exc})") from None
+
+    def remove_dead_staging(self, max_age_s: float = STAGING_MAX_AGE_S) -> list[Path]:
+        """Remove this user's staging folders whose builder is dead (its pid, on this host,
+        is no process) or that are older than `max_age_s`; returns those removed. A
+        builder killed mid-build (SIGKILL, power loss) leaves its folder to the next run."""
+        removed = []
+        try:
+            names = os.listdir(self.path)
+        except OSError:
+            return removed
+        now = time.time()
+        for name in names:
+            match = STAGING_NAME.fullmatch(name)
+            if match is None:
+                continue
+            path = self.path / name
+            try:
+                info = os.lstat(path)
+            except OSError:
+                continue
+            if info.st_uid != os.getuid():
+                continue
+            dead = match["host"] == _HOST and not _alive(int(match["pid"]))
+            if dead or now - info.st_mtime > max_age_s:
+                with contextlib.suppress(CodegenError):
+                    self.remove(path)
+                    removed.append(path)
+        return removed
 
     def check_inside(self, path: Path) -> Path:
         """`path` if it lies strictly inside the root (its last component not followed);
@@ -115,15 +165,92 @@ class CacheRoot:
         """Move `source` onto `target` atomically (both inside the root)."""
         os.replace(self.check_inside(source), self.check_inside(target))
 
-    def publish(self, staging: Path, folder: Path, verified: Callable[[], bool]) -> None:
-        """Put a complete staging folder in the place of entry `folder` (the old one
-        removed first); if another process published a verified entry first, keep it."""
-        self.remove(folder)
+    def publish(self, staging: Path, folder: Path, verified: Callable[[], bool]) -> bool:
+        """Put a complete staging folder in the place of entry `folder` by one rename;
+        returns False if an entry that `verified` accepts is there already: it is kept
+        (a reader that verified it never loses it) and `staging` is left to the caller
+        to remove. An entry there that does not verify (stale, partial, a planted link or
+        file) is moved aside and removed, under the root's lock, so two builders never
+        both replace it."""
+        staging, folder = self.check_inside(staging), self.check_inside(folder)
+        if self._rename_into(staging, folder):
+            return True
+        with self._lock():
+            if verified():
+                return False
+            symbol, _ = split_entry_name(folder.name)
+            aside = self.path / f".{symbol}-stage-{_HOST}-{os.getpid()}-{secrets.token_hex(6)}"
+            with contextlib.suppress(FileNotFoundError):
+                os.rename(folder, aside)
+            self.remove(aside)
+            if self._rename_into(staging, folder):
+                return True
+        raise CodegenError(f"cannot publish {folder}: something keeps replacing it")
+
+    @staticmethod
+    def _rename_into(staging: Path, folder: Path) -> bool:
+        """True if `staging` became `folder` (absent, or an empty folder); False if
+        something is there."""
         try:
-            self.replace(staging, folder)
+            os.rename(staging, folder)
+        except OSError as exc:
+            if exc.errno in (errno.EEXIST, errno.ENOTEMPTY, errno.ENOTDIR, errno.EISDIR):
+                return False
+            raise CodegenError(f"cannot write the solver cache {folder} ({exc})") from None
+        return True
+
+    @contextlib.contextmanager
+    def _lock(self) -> Iterator[None]:
+        """The root's publish lock (`flock` on a file opened without following a link)."""
+        lock = self.path / _PUBLISH_LOCK
+        flags = os.O_RDONLY | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
+        try:
+            fd = os.open(lock, flags, 0o644)
         except OSError:
-            if not verified():
-                raise
+            self.remove(lock)  # a planted link or folder: removed as itself, not followed
+            try:
+                fd = os.open(lock, flags, 0o644)
+            except OSError as exc:
+                raise CodegenError(f"cannot lock the solver cache {lock} ({exc})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            yield
+        finally:
+            os.close(fd)
+
+    def write_log(self, name: str, data: bytes) -> Path:
+        """`data` as the file `name` in the root (a failed build's log), replacing whatever
+        is there by a rename: a link planted at that name is replaced, never written
+        through."""
+        path = self.check_inside(self.path / name)
+        fd, partial = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=self.path)
+        try:
+            with os.fdopen(fd, "wb") as stream:
+                stream.write(data)
+            os.chmod(partial, 0o644)
+            os.replace(partial, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(partial)
+            raise
+        return path
+
+
+def _alive(pid: int) -> bool:
+    """True if `pid` is a process of this host that has not exited (a zombie has)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except (OverflowError, ValueError):
+        return False
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True
+    return state not in ("Z", "X")
 
 
 @dataclass(frozen=True)
@@ -156,7 +283,7 @@ def write_manifest(folder: Path, symbol: str, key: str, files: dict[str, str]) -
     """The signed manifest of an entry built or installed in `folder`."""
     record = {"symbol": symbol, "key": key, "files": dict(sorted(files.items()))}
     signed = {**record, "signature": _sign(record)}
-    (folder / MANIFEST).write_text(json.dumps(signed, indent=2))
+    write_bytes(folder / MANIFEST, json.dumps(signed, indent=2).encode(), root=folder)
 
 
 def verified_files(folder: Path, symbol: str, key: str) -> dict[str, str] | None:
@@ -237,11 +364,11 @@ def _sign(record: dict) -> str:
 @functools.cache
 def _signing_key() -> bytes:
     """This user's cache key (created once, 0600), or a per-process key if it cannot be
-    kept."""
+    kept; an existing key file is checked before it is read (`_read_key`)."""
     config = Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config")
     path = config / "uuv_casadi" / _KEY_FILE
     try:
-        if not path.exists():
+        if not os.path.lexists(path):
             path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
             fd, partial = tempfile.mkstemp(dir=path.parent, prefix=".key-")
             try:
@@ -252,9 +379,39 @@ def _signing_key() -> bytes:
                 pass
             finally:
                 os.unlink(partial)
-        key = bytes.fromhex(path.read_text().strip())
-        if len(key) == 32 and regular_file(path):
-            return key
-    except (OSError, ValueError):
-        pass
-    return os.urandom(32)
+    except OSError:
+        return os.urandom(32)
+    return _read_key(path)
+
+
+def _read_key(path: Path) -> bytes:
+    """The 32-byte key in `path`, after checking, without opening it, that it is a regular
+    file of at most `KEY_MAX_BYTES`, owned by this user and private (no group or other
+    bits): a FIFO never blocks, a device is never read; else a one-line CodegenError."""
+    rule = "it must be a regular file of 64 hex digits, yours, mode 0600; delete it for a new key"
+
+    def refuse(why: str) -> CodegenError:
+        return CodegenError(f"the cache's signing key {path} {why}; {rule}")
+
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        raise refuse(f"cannot be read ({exc.strerror})") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise refuse("is not a regular file")
+    if info.st_size > KEY_MAX_BYTES:
+        raise refuse(f"is {info.st_size} bytes long")
+    if info.st_uid != os.getuid():
+        raise refuse(f"is owned by uid {info.st_uid}")
+    if info.st_mode & 0o077:
+        raise refuse(f"has mode {stat.S_IMODE(info.st_mode):04o}")
+    try:
+        text = read_regular_file(path, KEY_MAX_BYTES).decode("ascii").strip()
+        key = bytes.fromhex(text)
+    except UserError as exc:
+        raise refuse(f"cannot be read ({getattr(exc, 'reason', exc)})") from None
+    except ValueError:  # UnicodeDecodeError included
+        key = b""
+    if len(key) != 32:
+        raise refuse("is not 64 hex digits")
+    return key
