@@ -382,11 +382,11 @@ def serve(stream, out) -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the run; its log is finished
-    os.nice(10)  # the run first: the writer only has to keep up
     writer = None
     try:
         writer = LogWriter(pickle.load(stream))
         _say(out, {"begun": writer.plan["path"]})
+        os.nice(10)  # begun: from now on the run first, the writer only has to keep up
         while True:
             try:
                 batch = pickle.load(stream)
