@@ -3,9 +3,27 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
-from uuv_casadi.errors import MISSION_FAILED, UserError
+from uuv_casadi.errors import MISSION_FAILED, UserError, one_line
+
+#: Exit code of `montecarlo` and `suite` when some trials could not finish (their tasks were
+#: lost: the worker died on every attempt, or no worker was left); stderr says how many.
+TRIALS_LOST = 4
+
+
+def _report_lost(command: str, lost: int, total: int, where: str, rerun: str) -> int:
+    """One line on stderr about `lost` of `total` trials that could not finish; the exit
+    code (`TRIALS_LOST`, or 0 when none was lost)."""
+    if not lost:
+        return 0
+    text = (
+        f"{command}: {lost} of {total} trials could not finish (their worker was lost; "
+        f"causes in {where}); {rerun}"
+    )
+    print(one_line(text, 300), file=sys.stderr)
+    return TRIALS_LOST
 
 
 def _cmd_montecarlo(args: argparse.Namespace) -> int:
@@ -36,7 +54,9 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     out = args.out or f"runs/{Path(args.config).stem}-montecarlo"
     parquet = ", trials.parquet" if parquet_available() else ""
     print(f"wrote {out}/trials.csv{parquet}, summary.json, summary.md, summary.html")
-    return 0
+    lost = sum(len(v) for v in summary.get("lost_trials", {}).values())
+    total = summary["campaign"]["trials"] * len(summary["campaign"]["controllers"])
+    return _report_lost("montecarlo", lost, total, f"{out}/trials.csv", "--resume flies them again")
 
 
 def seed_arg(text: str) -> int:
@@ -76,7 +96,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
             "Run every (controller, trial) of the scenario's campaign: section on a Dask "
             "LocalCluster (or an existing scheduler), streaming one row per trial to "
             "OUT/trials.csv; then OUT/summary.json, summary.md, figures, summary.html "
-            "(one page) and, with pyarrow installed, trials.parquet."
+            "(one page) and, with pyarrow installed, trials.parquet. Exit code: 0, 4 when "
+            "trials could not finish (their worker was lost; --resume flies them again), 2 "
+            "bad input."
         ),
     )
     mc.add_argument("config", help="scenario YAML with a campaign: section")
@@ -119,6 +141,7 @@ def seeds_arg(text: str) -> list[int]:
 def _cmd_suite(args: argparse.Namespace) -> int:
     from uuv_casadi.campaign.suite import SUITE_CSV, SUITE_MD, run_suite, suite_table
     from uuv_casadi.campaign.summary import markdown_table
+    from uuv_casadi.campaign.trials import is_lost
 
     rows = run_suite(
         args.scenarios, args.seeds, args.controller, args.out,
@@ -128,6 +151,10 @@ def _cmd_suite(args: argparse.Namespace) -> int:
     print(markdown_table(suite_table(rows)))
     docked = sum(r.get("success") is True for r in rows)
     print(f"{docked}/{len(rows)} flights docked; wrote {args.out}/{SUITE_CSV}, {SUITE_MD}")
+    lost = sum(is_lost(r) for r in rows)
+    if lost:
+        where = f"{args.out}/{SUITE_CSV}"
+        return _report_lost("suite", lost, len(rows), where, "run the suite again")
     return 0 if docked == len(rows) else MISSION_FAILED
 
 
@@ -140,7 +167,8 @@ def add_suite_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
             "Fly each scenario file (a folder: its *.yaml) on each seed, on Dask, and print "
             "one line per scenario: docked seeds, docking times, worst terminal errors, "
             "failures. Writes OUT/suite.csv (one row per flight) and OUT/suite.md. Exit "
-            "code: 0 when every flight docked, 3 otherwise, 2 bad input."
+            "code: 0 when every flight docked, 3 otherwise, 4 when flights could not "
+            "finish (their worker was lost), 2 bad input."
         ),
     )
     suite.add_argument(

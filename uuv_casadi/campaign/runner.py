@@ -214,20 +214,24 @@ MAX_ATTEMPTS = 3
 WORKER_WAIT_S = 60.0
 _POLL_S = 0.05  # the wait between looks at finished tasks when none has finished [s]
 _WORKER_CHECK_S = 0.5  # the shortest time between two asks for the cluster's workers [s]
+_SCATTER_WAIT_S = 10.0  # how long a scatter waits for a worker before it gives up [s]
 
 
 class Broadcast:
-    """Data scattered to every worker, scattered again once the cluster has lost it (its
-    only copy was on a worker that died), so a resubmitted task finds it."""
+    """Data scattered to every worker when a task first needs it, and again once the cluster
+    has lost it (its only copy was on a worker that died), so a resubmitted task finds it."""
 
     def __init__(self, client: Any, data: Any) -> None:
         self._client, self._data = client, data
-        self._future = client.scatter(data, broadcast=True, hash=False)
+        self._future: Any = None
 
     def future(self) -> Any:
-        """The scattered data's future, scattered again if it is lost."""
-        if self._future.status != "finished":
-            self._future = self._client.scatter(self._data, broadcast=True, hash=False)
+        """The scattered data's future, scattered (again) if there is none or it is lost;
+        raises TimeoutError when no worker takes it within `_SCATTER_WAIT_S`."""
+        if self._future is None or self._future.status != "finished":
+            self._future = self._client.scatter(
+                self._data, broadcast=True, hash=False, timeout=_SCATTER_WAIT_S
+            )
         return self._future
 
 
@@ -246,13 +250,15 @@ def finished_tasks(
 ) -> Iterator[Iterator[tuple[K, dict[str, Any]]]]:
     """The (key, row) of each task as it finishes; every key is submitted on entry.
 
-    `submit(key, attempt)` submits `key`'s task (attempt 1, 2, ...) and returns its future.
-    A task that gives no row (its future cancelled or erred: its worker died and Dask could
-    not rerun it, its shipped data was lost, its result did not arrive) is submitted again,
-    up to `MAX_ATTEMPTS` in all (once a worker is there to take it); after that, after a
-    `KilledWorker` (Dask already ran it on several workers that all died), or once the
-    cluster has had no worker for `worker_wait_s` (default `WORKER_WAIT_S`) seconds, its row
-    is `lost(key, cause)`. The tasks still pending on exit are cancelled.
+    `submit(key, attempt)` submits `key`'s task (attempt 1, 2, ...) and returns its future
+    (an OSError or TimeoutError, e.g. no worker to scatter its data to: it waits and is
+    submitted again once a worker is there). A task that gives no row (its future cancelled
+    or erred: its worker died and Dask could not rerun it, its shipped data was lost, its
+    result did not arrive) is submitted again, up to `MAX_ATTEMPTS` in all (once a worker
+    is there to take it); after that, after a `KilledWorker` (Dask already ran it on several
+    workers that all died), or once the cluster has had no worker for `worker_wait_s`
+    (default `WORKER_WAIT_S`) seconds, its row is `lost(key, cause)`. The tasks still
+    pending on exit are cancelled.
     """
     import distributed
 
@@ -274,11 +280,18 @@ def finished_tasks(
             checked["at"] = now
         return checked["workers"]
 
-    def start(key: K) -> None:
-        attempts[key] = attempts.get(key, 0) + 1
-        future = submit(key, attempts[key])
-        pending[future] = key
-        finished.add(future)
+    def start(keys: Sequence[K]) -> None:
+        """Submit `keys`; those that cannot be (no worker yet) wait in `waiting`."""
+        for i, key in enumerate(keys):
+            try:
+                future = submit(key, attempts.get(key, 0) + 1)
+            except (OSError, TimeoutError) as exc:  # the rest would wait as long
+                causes.setdefault(key, _cause(exc))
+                waiting.extend(keys[i:])
+                return
+            attempts[key] = attempts.get(key, 0) + 1
+            pending[future] = key
+            finished.add(future)
 
     def outcome(future: Any) -> tuple[K, dict[str, Any] | None]:
         key = pending.pop(future)
@@ -304,9 +317,9 @@ def finished_tasks(
                 if row is not None:
                     yield key, row
             if waiting and workers_now() > 0:
-                for key in list(waiting):
-                    start(key)
-                    waiting.remove(key)
+                again = list(waiting)
+                waiting.clear()
+                start(again)
             if batch:
                 idle_since = None
                 continue
@@ -325,8 +338,7 @@ def finished_tasks(
                 return
             time.sleep(_POLL_S)
 
-    for key in keys:
-        start(key)
+    start(list(keys))
     try:
         yield rows()
     finally:

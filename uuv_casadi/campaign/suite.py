@@ -19,6 +19,7 @@ import numpy as np
 from tqdm import tqdm
 
 from uuv_casadi.campaign.runner import (
+    Broadcast,
     TrialLog,
     check_record,
     dask_client,
@@ -27,7 +28,7 @@ from uuv_casadi.campaign.runner import (
 )
 from uuv_casadi.campaign.shipment import Shipment, pack, unpack
 from uuv_casadi.campaign.summary import Table, markdown_table
-from uuv_casadi.campaign.trials import RESULT_FIELDS, error_fields, fly
+from uuv_casadi.campaign.trials import RESULT_FIELDS, error_fields, fly, lost_fields
 from uuv_casadi.errors import UserError
 from uuv_casadi.scenario import load_scenario
 
@@ -82,11 +83,14 @@ def run_suite(
     scheduler: str | None = None,
     progress: bool = True,
     record: str | None = None,
+    worker_wait_s: float | None = None,
 ) -> list[dict[str, Any]]:
     """Fly every scenario of `paths` on every seed with `controller`; returns the rows
     (sorted by scenario, then seed) and writes suite.csv and suite.md into `out_dir`. Every
     file is validated before anything flies. `record` ("failed" or "all"): those flights'
-    MCAP logs in OUT/logs/<scenario>-<seed>.mcap."""
+    MCAP logs in OUT/logs/<scenario>-<seed>.mcap. A flight whose worker dies is flown
+    again as a campaign's trial is (`runner.finished_tasks`, `worker_wait_s`); one that
+    still gives no result is a lost row (`trials.is_lost`)."""
     files = suite_files(paths)
     if not seeds:
         raise UserError("--seeds: expected at least one seed")
@@ -102,30 +106,25 @@ def run_suite(
     log.path.unlink(missing_ok=True)  # a suite is flown whole: no resume
     with dask_client(workers, scheduler) as client, log.appender() as append:
         shipped = {
-            name: client.scatter(pack(scenario, [controller]), broadcast=True, hash=False)
+            name: Broadcast(client, pack(scenario, [controller]))
             for name, scenario in scenarios.items()
         }
-        futures = {
-            client.submit(
-                fly_scenario,
-                shipped[name],
-                name,
-                controller,
-                seed,
-                record,
-                pure=False,
-                retries=1,
-            ): (name, seed)
-            for name in scenarios
-            for seed in seeds
-        }
 
-        def dead(key: tuple[str, int], exc: BaseException) -> dict[str, Any]:
+        def submit(key: tuple[str, int], attempt: int) -> Any:
+            name, seed = key
+            return client.submit(
+                fly_scenario, shipped[name].future(), name, controller, seed, record,
+                pure=False, retries=1,
+            )  # fmt: skip
+
+        def lost(key: tuple[str, int], cause: str) -> dict[str, Any]:
             return {"scenario": key[0], "seed": key[1], "controller": controller,
-                    **error_fields(exc, None)}  # fmt: skip
+                    **lost_fields(cause)}  # fmt: skip
 
-        bar = tqdm(total=len(futures), unit="flight", desc="suite", disable=not progress)
-        with finished_tasks(client, futures, dead) as finished, bar:
+        keys = [(name, seed) for name in scenarios for seed in seeds]
+        tasks = finished_tasks(client, keys, submit, lost, worker_wait_s)
+        bar = tqdm(total=len(keys), unit="flight", desc="suite", disable=not progress)
+        with tasks as finished, bar:
             for (name, seed), row in finished:
                 save_log(row.pop("mcap", None), out / "logs" / f"{name}-{seed}.mcap")
                 append(row)
