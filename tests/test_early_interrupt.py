@@ -24,7 +24,7 @@ from uuv_casadi.fieldlog import topics as tp
 from uuv_casadi.fieldlog.reader import read_inputs
 from uuv_casadi.fieldlog.writer import METADATA
 
-from .conftest import scenario_variant, tiny_mpc
+from .conftest import scenario_variant
 
 pytest.importorskip("mcap_ros2", reason="needs the [mcap] extra")
 
@@ -207,7 +207,8 @@ def test_a_killed_run_still_leaves_a_finished_log(config, tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_early_in_a_sil_run_leaves_a_finished_log(tmp_path):
-    """`--controller sil` (tiny phases): Ctrl-C reaches the C runtime's process too."""
-    config = scenario_variant(tmp_path, lambda d: (_short(d, "sil"), tiny_mpc(d)))
+    """`--controller sil`: Ctrl-C reaches the C runtime's process too. The paper's phases,
+    so the `uuv_sil` program is the one tests/test_sil.py builds (one compile a session)."""
+    config = scenario_variant(tmp_path, lambda d: _short(d, "sil"))
     proc, out = _interrupt(tmp_path, config, "step", at=3)
     assert _files_of_an_interrupted_run(proc, out, "sil") == 2
