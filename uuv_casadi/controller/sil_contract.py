@@ -23,6 +23,7 @@ controller turns it into `ControllerLost`, so the mission ends as ``controller_l
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -74,6 +75,8 @@ _KNOWN_FLAGS = int(
     | RuntimeStatus.CLAMPED
     | RuntimeStatus.BAD_ARGUMENT
 )
+_FALLBACK, _SAFE_ZERO = int(RuntimeStatus.FALLBACK), int(RuntimeStatus.SAFE_ZERO)
+_NOT_APPLIED = int(RuntimeStatus.REJECTED | RuntimeStatus.SAFE_ZERO)
 #: The most QP iterations a response may report (DAQP's cold limit is 1000 per solve).
 MAX_QP_ITERATIONS = 1_000_000
 
@@ -124,6 +127,15 @@ class RuntimeContract:
     max_slack: int
     sizes: RuntimeSizes
     limits: ThrustLimits | None = None
+
+    @functools.cached_property
+    def thrust_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The most each thruster's force may be [N] (columns): its limit + the rule's
+        tolerance, + `THRUST_MARGIN` relatively; below, the same for reverse thrust."""
+        limits = self.limits
+        lower = (limits.lower - limits.tolerance) * (1 + THRUST_MARGIN)
+        upper = (limits.upper + limits.tolerance) * (1 + THRUST_MARGIN)
+        return lower[:, None], upper[:, None]
 
     @classmethod
     def of(cls, solvers: Mapping[Phase, PhaseSolver]) -> RuntimeContract:
@@ -243,9 +255,9 @@ def check_step(
         raise BadFrame(f"phase {phase}, expected the phase asked for, {asked}")
     spec = contract.specs[phases[phase]]
     ok = _integer("ok", out["ok"][0], 0, 1)
-    if bool(status & RuntimeStatus.FALLBACK) == bool(ok):
+    if bool(status & _FALLBACK) == bool(ok):
         raise BadFrame(f"ok {ok} with status {status}: a fallback is exactly a step not ok")
-    if status & (RuntimeStatus.REJECTED | RuntimeStatus.SAFE_ZERO) and ok:
+    if status & _NOT_APPLIED and ok:
         raise BadFrame(f"ok {ok} with status {status}: refused or zeroed, yet applied")
     dt = float(out["dt"][0])
     if not abs(dt - spec.dt) <= PERIOD_TOLERANCE * spec.dt:  # NaN fails too
@@ -256,24 +268,23 @@ def check_step(
     _integer("horizon", out["horizon"][0], spec.horizon, spec.horizon)
     _integer("n_slack", out["n_slack"][0], spec.n_slack, spec.n_slack)
     _integer("qp_iterations", out["qp_iterations"][0], -1, MAX_QP_ITERATIONS)
-    failed = 1 - ok
     failures = _integer("failures", out["failures"][0], 0, 2**53)
-    if failures != counters.failures + failed:
-        raise BadFrame(f"failures {failures}, expected {counters.failures + failed}")
+    if failures != counters.failures + 1 - ok:
+        raise BadFrame(f"failures {failures}, expected {counters.failures + 1 - ok}")
     rejected = _integer("rejected", out["rejected"][0], counters.rejected, counters.rejected + 1)
     solve_us = float(out["solve_us"][0])
     if not 0.0 <= solve_us <= timeout_s * 1e6:
         raise BadFrame(f"solve_us {solve_us!r}, expected 0 to the timeout, {timeout_s:g} s")
-    for name in ("tau_start", "tau_end"):
-        _check_force(name, out[name], contract.limits)
-    if status & RuntimeStatus.SAFE_ZERO and np.any(out["tau_end"] != 0.0):
+    _check_forces(out["tau_start"], out["tau_end"], contract)
+    if status & _SAFE_ZERO and np.any(out["tau_end"] != 0.0):
         raise BadFrame("tau_end not zero with status SAFE_ZERO")
     n_y = contract.sizes.n_outputs * spec.horizon
     for name, values in (("y_pred", out["y_pred"][:n_y]), ("slack", out["slack"][: spec.n_slack])):
-        finite = np.isfinite(values)
-        if ok and not (finite.all() and np.all(np.abs(values) <= INPUT_LIMIT)):
+        if not values.size:
+            continue
+        if ok and not np.abs(values).max() <= INPUT_LIMIT:  # NaN fails too
             raise BadFrame(f"{name} not finite or beyond {INPUT_LIMIT:g} in a step ok")
-        if not ok and np.any(np.isinf(values)):
+        if not ok and np.isinf(values).any():
             raise BadFrame(f"{name} infinite, expected NaN or finite values")
     residual = float(out["residual"][0])
     if ok and not 0.0 <= residual <= RESIDUAL_TOLERANCE:
@@ -282,20 +293,23 @@ def check_step(
     return spec
 
 
-def _check_force(name: str, tau: np.ndarray, limits: ThrustLimits | None) -> None:
-    """`tau` [N, N m] finite, within ±`INPUT_LIMIT` and, with `limits`, every thruster's
-    force T = pinv tau within its limit + tolerance (+ `THRUST_MARGIN`)."""
-    if not np.all(np.isfinite(tau)) or np.any(np.abs(tau) > INPUT_LIMIT):
-        raise BadFrame(f"{name} {np.array2string(tau, precision=3)}, expected finite forces")
-    if limits is None:
+def _check_forces(tau_start: np.ndarray, tau_end: np.ndarray, contract: RuntimeContract) -> None:
+    """Both forces [N, N m] finite, within ±`INPUT_LIMIT` and, with the contract's limits,
+    every thruster's force T = pinv tau within `RuntimeContract.thrust_bounds`."""
+    taus = np.column_stack((tau_start, tau_end))
+    if not np.abs(taus).max() <= INPUT_LIMIT:  # NaN fails too
+        name = "tau_start" if not np.abs(tau_start).max() <= INPUT_LIMIT else "tau_end"
+        values = tau_start if name == "tau_start" else tau_end
+        raise BadFrame(f"{name} {np.array2string(values, precision=3)}, expected finite forces")
+    if contract.limits is None:
         return
-    thrust = limits.allocation_pinv @ tau
-    upper = (limits.upper + limits.tolerance) * (1 + THRUST_MARGIN)
-    lower = (limits.lower - limits.tolerance) * (1 + THRUST_MARGIN)
-    beyond = np.flatnonzero((thrust > upper) | (thrust < lower))
-    if beyond.size:
-        i = int(beyond[0])
+    lower, upper = contract.thrust_bounds
+    thrust = contract.limits.allocation_pinv @ taus
+    inside = (thrust <= upper) & (thrust >= lower)
+    if not inside.all():
+        i, k = (int(v[0]) for v in np.nonzero(~inside))
         raise BadFrame(
-            f"{name}: thruster {i}'s force {thrust[i]:.6g} N, expected within its limits "
-            f"[{limits.lower[i]:g}, {limits.upper[i]:g}] N"
+            f"{('tau_start', 'tau_end')[k]}: thruster {i}'s force {thrust[i, k]:.6g} N, "
+            f"expected within its limits [{contract.limits.lower[i]:g}, "
+            f"{contract.limits.upper[i]:g}] N"
         )
