@@ -4,7 +4,8 @@ appears, while its controller builds, at its first step and a few steps in; each
 exits 130 with its timeseries, events, metrics and a log that both the mcap library and
 the project's reader read whole (summary and footer, every schema and channel, the
 metadata), holding the steps that were flown (zero included). A killed run (SIGKILL) still
-leaves a finished log: the writer finishes the file when its input ends."""
+leaves a finished log: the writer finishes the file when its input ends. A link planted as
+run.mcap is not written through."""
 
 from __future__ import annotations
 
@@ -212,3 +213,21 @@ def test_ctrl_c_early_in_a_sil_run_leaves_a_finished_log(tmp_path):
     config = scenario_variant(tmp_path, lambda d: _short(d, "sil"))
     proc, out = _interrupt(tmp_path, config, "step", at=3)
     assert _files_of_an_interrupted_run(proc, out, "sil") == 2
+
+
+def test_a_link_planted_as_run_mcap_is_not_written_through(config, tmp_path, capsys):
+    """The writer opens run.mcap refusing links: the file outside stays as it was, the
+    run stands, and its log is said to be incomplete in one line."""
+    from uuv_casadi.reporting import run_to_dir
+    from uuv_casadi.scenario import load_scenario
+
+    outside = tmp_path / "outside.txt"
+    outside.write_text("keep me\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "run.mcap").symlink_to(outside)
+    _, metrics = run_to_dir(load_scenario(config), "pid", out, progress=False, plots=False)
+    assert outside.read_text() == "keep me\n"
+    assert "symbolic link" in metrics["mcap_error"], metrics["mcap_error"]
+    said = capsys.readouterr().err.strip().splitlines()
+    assert [line for line in said if "run.mcap is incomplete" in line], said
