@@ -326,3 +326,22 @@ def test_a_signing_key_of_another_user_is_refused(key_home):
     os.chown(key_home, 12345, 12345)
     with pytest.raises(CodegenError, match="is owned by uid 12345"):
         entries._signing_key()
+
+
+def test_an_entry_vanishing_between_verification_and_load_is_found_again(root, monkeypatch):
+    """Someone removes the verified folder just before the load (a cache cleared by hand,
+    a stale copy moved aside): the load looks the entry up once more and builds it."""
+    function = _probe("race_vanish")
+    compiled_function(function)
+    real_load, loads = compiled._load, []
+
+    def load(symbol, library):
+        loads.append(library)
+        if len(loads) == 1:
+            shutil.rmtree(library.parent)
+        return real_load(symbol, library)
+
+    monkeypatch.setattr(compiled, "_load", load)
+    loaded, library = compiled_function(function)
+    np.testing.assert_array_equal(np.array(loaded(np.ones(3))).ravel(), [3, 3, 3])
+    assert loads == [library, library] and library.is_file()

@@ -5,7 +5,10 @@ symbol of ``[A-Za-z0-9_]``, the 16-hex-digit content key). `CacheRoot` is the on
 that creates, replaces or removes anything there: every path is checked to lie strictly
 inside the resolved root first, so no name from a shipment, a manifest or a folder listing
 can reach a file outside it (a symlink inside the root is removed as a link, never
-followed).
+followed). An entry is built in a staging folder named for its builder's host and pid
+and published by one rename of the complete folder; a verified entry already there is
+kept, so a process never loses the entry it verified to another's publish, and the
+staging folders of dead builders are removed by the next build.
 
 A manifest lists the SHA-256 of every file of its entry and is signed (HMAC-SHA256) with
 this user's cache key, a random secret kept in ``$XDG_CONFIG_HOME/uuv_casadi`` (mode 0600),
@@ -13,7 +16,9 @@ not in the cache. An entry is loaded only if its signature and every listed hash
 a library or program edited in place, even with its manifest's hashes updated, or a
 folder planted with a self-consistent manifest, is rebuilt, never loaded. Where that
 folder cannot be written the key lives only in this process (every process then builds
-its own entries). Reading a manifest is total: any bytes give "not verified".
+its own entries); a key file that is there is checked (a regular file, small, this
+user's, mode 0600) before it is read. Reading a manifest is total: any bytes give "not
+verified".
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ from pathlib import Path
 from uuv_casadi.codegen.cache import build_root
 from uuv_casadi.codegen.compiler import CodegenError
 from uuv_casadi.errors import UserError
-from uuv_casadi.safe_files import read_regular_file, write_bytes
+from uuv_casadi.safe_files import read_regular_file, replace_file, write_bytes
 
 MANIFEST = "manifest.json"
 ENTRY_NAME = re.compile(r"(?P<symbol>[A-Za-z0-9_]+)-(?P<key>[0-9a-f]{16})")
@@ -161,10 +166,6 @@ class CacheRoot:
         except OSError as exc:
             raise CodegenError(f"cannot remove {path} from the cache ({exc})") from None
 
-    def replace(self, source: Path, target: Path) -> None:
-        """Move `source` onto `target` atomically (both inside the root)."""
-        os.replace(self.check_inside(source), self.check_inside(target))
-
     def publish(self, staging: Path, folder: Path, verified: Callable[[], bool]) -> bool:
         """Put a complete staging folder in the place of entry `folder` by one rename;
         returns False if an entry that `verified` accepts is there already: it is kept
@@ -223,16 +224,7 @@ class CacheRoot:
         is there by a rename: a link planted at that name is replaced, never written
         through."""
         path = self.check_inside(self.path / name)
-        fd, partial = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=self.path)
-        try:
-            with os.fdopen(fd, "wb") as stream:
-                stream.write(data)
-            os.chmod(partial, 0o644)
-            os.replace(partial, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(partial)
-            raise
+        replace_file(path, data)
         return path
 
 
