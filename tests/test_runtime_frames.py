@@ -296,6 +296,15 @@ def test_a_lost_or_garbled_handshake_is_lost(case, tmp_path, contract):
     assert started[0].poll() is not None  # no process left behind
 
 
+def test_a_program_that_cannot_start_is_lost(tmp_path, contract):
+    """A missing or non-executable runtime: `ControllerLost`, not an `OSError`."""
+    text = tmp_path / "uuv_sil"
+    text.write_text("not a program")
+    for program in (tmp_path / "missing", text):
+        with pytest.raises(ControllerLost, match="could not start"):
+            SilController(program, PHASES, contract=contract)
+
+
 def test_nan_fields_end_the_mission_as_controller_lost(tmp_path, contract):
     """A mission flown with the fake, whose sixth answer has a NaN phase (the run ended
     as `error` before): `controller_lost` after 5 rows, the cause in the events."""

@@ -117,6 +117,7 @@ class SilController:
         self._frame_order = frame_order
         self._expected = contract
         self.frames: SilFrames | None = None  # known once HELLO says H and S
+        self.contract: RuntimeContract | None = None  # what the steps are held to, then
         self._proc: subprocess.Popen | None = None
         self._stderr: BinaryIO | int = open_log(Path(log)) if log else subprocess.DEVNULL
         if command is None:
