@@ -169,7 +169,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         return 0
     cause = metrics.get("failure_cause")
     simulated = metrics.get("simulated_s", 0.0)
-    print(f"{name}: not docked ({cause}) after {simulated:.1f} s; wrote {out}/")
+    reason = f": {one_line(result.error, 120)}" if result.error else ""
+    print(f"{name}: not docked ({cause}{reason}) after {simulated:.1f} s; wrote {out}/")
     return 130 if result.interrupted else MISSION_FAILED
 
 
