@@ -27,7 +27,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("controller", ("uuv_casadi.controller",)),
     ("guidance", ("uuv_casadi.guidance",)),
     ("mission", ("uuv_casadi.mission",)),
-    ("scenario", ("uuv_casadi.scenario",)),
+    ("scenario", ("uuv_casadi.scenario", "uuv_casadi.examples")),
     ("simulation", ("uuv_casadi.simulation",)),
     ("metrics", ("uuv_casadi.metrics",)),
     ("plots", ("uuv_casadi.plots",)),

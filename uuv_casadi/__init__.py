@@ -20,7 +20,7 @@ __version__ = "0.1.0"
 
 def data_folder(package: str) -> Path:
     """The folder of one of the package's data-only subpackages (`uuv_casadi.codegen.templates`,
-    `uuv_casadi.example_configs`, `uuv_casadi.example_models`: folders of the checkout that
+    `uuv_casadi.examples.configs`, `uuv_casadi.examples.models`: folders of the checkout that
     pyproject maps into the package), found by the import system as any subpackage is, so
     the same lookup works in an editable install and in an installed wheel. The package is
     located, not imported: its ``__init__.py`` never runs, so no ``__pycache__`` lands

@@ -2,9 +2,11 @@
 
 The checkout's ``configs/`` (the paper scenario, the Monte Carlo and step-test configs and
 ``configs/scenarios/``) and ``models/`` (the vehicle and the mother ship) are package data
-(`uuv_casadi.example_configs`, `uuv_casadi.example_models`). They are written into
-``DIR/configs`` and ``DIR/models``, laid out as in the checkout, so every ``vehicle:``,
-``mothership:`` and ``base:`` path (relative to its file) resolves there too.
+(`uuv_casadi.examples.configs`, `uuv_casadi.examples.models`: side by side in the installed
+package as in the checkout, so the shipped files work in place as the commands' defaults).
+They are written into ``DIR/configs`` and ``DIR/models``, laid out as in the checkout, so
+every ``vehicle:``, ``mothership:`` and ``base:`` path (relative to its file) resolves there
+too.
 
 A run is all or nothing: the whole set is written into a private staging folder inside
 DIR, then each file is renamed into place; if anything fails, the files already placed
@@ -28,7 +30,7 @@ from uuv_casadi.errors import UserError
 from uuv_casadi.safe_files import check_no_links_below, write_bytes
 
 #: Folder under DIR -> the package holding its files.
-EXAMPLE_PACKAGES = {"configs": "uuv_casadi.example_configs", "models": "uuv_casadi.example_models"}
+EXAMPLE_PACKAGES = {"configs": "uuv_casadi.examples.configs", "models": "uuv_casadi.examples.models"}
 _STAGING_PREFIX = ".uuv-casadi-examples-"
 
 
