@@ -30,7 +30,10 @@ from uuv_casadi.errors import UserError
 from uuv_casadi.safe_files import check_no_links_below, write_bytes
 
 #: Folder under DIR -> the package holding its files.
-EXAMPLE_PACKAGES = {"configs": "uuv_casadi.examples.configs", "models": "uuv_casadi.examples.models"}
+EXAMPLE_PACKAGES = {
+    "configs": "uuv_casadi.examples.configs",
+    "models": "uuv_casadi.examples.models",
+}
 _STAGING_PREFIX = ".uuv-casadi-examples-"
 
 
