@@ -5,6 +5,7 @@ the wheel itself."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -91,3 +92,28 @@ def test_version(capsys):
         main(["--version"])
     assert exit_info.value.code == 0
     assert capsys.readouterr().out == f"uuv-casadi {uuv_casadi.__version__}\n"
+
+
+def test_shipped_files_resolve_in_the_wheel_layout(setuptools_config):
+    """A wheel installs package `a.b.c` at `a/b/c`: every path a shipped config names
+    (`base:`, `vehicle:`, `mothership:`, relative to its file) must land on a shipped file
+    there too, not only in the checkout (issue 32: the wheel's `bench` read
+    `uuv_casadi/models/han2025_uuv.yaml`, which it does not install)."""
+    yaml = pytest.importorskip("yaml")
+    installed: dict[Path, Path] = {}  # wheel-relative path -> checkout file
+    for package, folder in setuptools_config["package-dir"].items():
+        where = Path(*package.split("."))
+        for pattern in setuptools_config["package-data"][package]:
+            for path in (ROOT / folder).glob(pattern):
+                installed[where / path.relative_to(ROOT / folder)] = path
+    configs = [p for p in installed if p.parts[:3] == ("uuv_casadi", "examples", "configs")]
+    assert len(configs) == len(list((ROOT / "configs").rglob("*.yaml")))
+    named = 0
+    for config in configs:
+        mapping = yaml.safe_load(installed[config].read_text())
+        for key in ("base", "vehicle", "mothership"):
+            if key in mapping:
+                target = Path(os.path.normpath(config.parent / mapping[key]))
+                assert target in installed, f"{config}: {key}: {mapping[key]} is not shipped"
+                named += 1
+    assert named >= len(configs)  # every config names its base or its vehicle
