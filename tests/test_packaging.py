@@ -117,3 +117,45 @@ def test_shipped_files_resolve_in_the_wheel_layout(setuptools_config):
                 assert target in installed, f"{config}: {key}: {mapping[key]} is not shipped"
                 named += 1
     assert named >= len(configs)  # every config names its base or its vehicle
+
+
+@pytest.fixture
+def flown(monkeypatch) -> list:
+    """`suite`'s scenario arguments as `run_suite` receives them (nothing is flown)."""
+    import uuv_casadi.campaign.suite as suite
+
+    calls: list = []
+    monkeypatch.setattr(
+        suite, "run_suite", lambda scenarios, *a, **k: calls.append(scenarios) or []
+    )
+    return calls
+
+
+def test_suite_without_files_flies_the_shipped_suite_from_an_empty_folder(
+    tmp_path, monkeypatch, capsys, flown
+):
+    """From a folder with no configs/scenarios/ (an installed package's first run), `suite`
+    flies the shipped scenarios and says so in one stderr line; the old default was a
+    `configs/scenarios` relative to the current folder, which is not there."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["suite", "--out", str(tmp_path / "out")]) == 0
+    shipped = data_folder(EXAMPLE_PACKAGES["configs"]) / "scenarios"
+    assert flown == [[shipped]]
+    assert sorted(p.name for p in shipped.glob("*.yaml")) == sorted(
+        p.name for p in (ROOT / "configs" / "scenarios").glob("*.yaml")
+    )
+    err = capsys.readouterr().err
+    assert err == (
+        f"suite: no configs/scenarios/ here; flying the shipped suite ({shipped}); "
+        "`uuv-casadi examples DIR` writes it out to edit\n"
+    )
+
+
+def test_suite_without_files_prefers_the_folders_own_scenarios(tmp_path, monkeypatch, flown):
+    """A folder with its own configs/scenarios/ (a checkout, `uuv-casadi examples .`) flies
+    those, silently; files given on the command line are flown as given."""
+    (tmp_path / "configs" / "scenarios").mkdir(parents=True)
+    monkeypatch.chdir(tmp_path)
+    assert main(["suite", "--out", "out", "--quiet"]) == 0
+    assert main(["suite", "a.yaml", "--out", "out", "--quiet"]) == 0
+    assert flown == [[Path("configs/scenarios")], ["a.yaml"]]

@@ -144,7 +144,7 @@ def _cmd_suite(args: argparse.Namespace) -> int:
     from uuv_casadi.campaign.trials import is_lost
 
     rows = run_suite(
-        args.scenarios, args.seeds, args.controller, args.out,
+        args.scenarios or _default_suite(args.quiet), args.seeds, args.controller, args.out,
         workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
         record=args.record,
     )  # fmt: skip
@@ -156,6 +156,25 @@ def _cmd_suite(args: argparse.Namespace) -> int:
         where = f"{args.out}/{SUITE_CSV}"
         return _report_lost("suite", lost, len(rows), where, "run the suite again")
     return 0 if docked == len(rows) else MISSION_FAILED
+
+
+def _default_suite(quiet: bool) -> list[Path]:
+    """The suite `suite` flies when given no files: ``configs/scenarios/`` of the current
+    folder if there is one (a checkout, or `uuv-casadi examples .`), else the shipped one,
+    which the installed package carries (said on stderr unless `quiet`)."""
+    from uuv_casadi.scenario.examples import shipped_config
+
+    local = Path("configs/scenarios")
+    if local.is_dir():
+        return [local]
+    shipped = shipped_config("scenarios")
+    if not quiet:
+        print(
+            f"suite: no configs/scenarios/ here; flying the shipped suite ({shipped}); "
+            "`uuv-casadi examples DIR` writes it out to edit",
+            file=sys.stderr,
+        )
+    return [shipped]
 
 
 def add_suite_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -172,8 +191,8 @@ def add_suite_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         ),
     )
     suite.add_argument(
-        "scenarios", nargs="*", default=["configs/scenarios"],
-        help="scenario files or folders (default: configs/scenarios)",
+        "scenarios", nargs="*", default=[],
+        help="scenario files or folders (default: configs/scenarios, else the shipped suite)",
     )  # fmt: skip
     suite.add_argument(
         "--seeds", type=seeds_arg, default=list(range(5)), help="e.g. 0-4 (default) or 0,3,7"
