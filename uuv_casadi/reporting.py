@@ -28,13 +28,19 @@ from uuv_casadi.fieldlog.replay import COLUMNS as REPLAY_COLUMNS
 from uuv_casadi.fieldlog.replay import ReplayResult, replay, write_replay_log
 from uuv_casadi.fieldlog.topics import TopicMap
 from uuv_casadi.formulation.phase import Phase
-from uuv_casadi.metrics.docking import attitude_metrics, compute_metrics, write_metrics
+from uuv_casadi.metrics.docking import (
+    attitude_metrics,
+    compute_metrics,
+    saturation_metrics,
+    write_metrics,
+)
 from uuv_casadi.mission.state_machine import FailureCause
+from uuv_casadi.model.thrusters import control_layout, thrust_allocation
 from uuv_casadi.plots.replay import plot_replay
 from uuv_casadi.plots.run import plot_comparison, plot_run, thrust_limits_of
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.scenario.resolved import flies_the_paper_vehicle
-from uuv_casadi.simulation.log import MissionResult, plain, vehicle_columns
+from uuv_casadi.simulation.log import MissionResult, plain, thruster_columns, vehicle_columns
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
 
@@ -128,6 +134,7 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
     }
     limits = {"roll": _limit(scenario, "roll_max_deg"), "pitch": _limit(scenario, "pitch_max_deg")}
     metrics["attitude"] = attitude_metrics(ts, limits)
+    metrics["saturation"] = thruster_saturation(scenario, ts)
     metrics["controller"] = result.controller
     metrics["seed"] = result.seed
     metrics["solver_failures"] = int(result.solver_failures)
@@ -138,6 +145,23 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
     if result.error:
         metrics["error"] = result.error
     return metrics
+
+
+def thruster_saturation(scenario: Scenario, ts: dict[str, np.ndarray]) -> dict[str, Any]:
+    """metrics.json's ``saturation`` (`saturation_metrics`) of a run's timeseries: the
+    commanded thrust is the logged command (``tau_*``) allocated to the units as the
+    simulation allocates it, the delivered thrust the thrust columns (the vehicle's unit
+    names)."""
+    vehicle = scenario.vehicle
+    names = thruster_columns(vehicle, str(scenario.vehicle_path))
+    inputs = control_layout(vehicle).input_names
+    tau = np.column_stack([np.asarray(ts[n], dtype=float) for n in inputs])
+    commanded = tau @ thrust_allocation(vehicle).T
+    delivered = np.column_stack([np.asarray(ts[n], dtype=float) for n in names])
+    thrusters = vehicle.thrusters
+    return saturation_metrics(
+        ts["t"], commanded, delivered, thrusters.lower_N, thrusters.upper_N, names
+    )
 
 
 def _finite_max(values: np.ndarray) -> float | None:
@@ -159,7 +183,7 @@ def run_to_dir(
     when the `[mcap]` extra is installed; said once per process when it is not)."""
     kind = ControllerKind(kind)
     duration = scenario.settings.simulation.duration_s
-    fieldnames = vehicle_columns(scenario.vehicle)
+    fieldnames = vehicle_columns(scenario.vehicle, str(scenario.vehicle_path))
     bar = tqdm(total=round(duration), unit="s", desc=kind.value, disable=not progress)
     shown = [0]
 

@@ -153,11 +153,14 @@ def _worst(rows: list[dict[str, Any]], key: str, digits: int) -> str:
 def suite_table(rows: Sequence[dict[str, Any]]) -> Table:
     """One line per scenario: docked seeds, docking time median (min-max) [s], the worst
     (largest absolute) terminal x, y [m] and psi [deg] errors of the docked flights, the
-    largest |roll| and |pitch| after the first 10 s of any flight [deg], the median NIS per
+    largest |roll| and |pitch| after the first 10 s of any flight [deg], the longest time any
+    thruster's command is at a limit [s] and the largest share of its limit a thruster gave,
+    of any flight, the median NIS per
     degree of freedom, and each failed seed with its cause."""
     header = [
         "scenario", "docked", "docking time [s]", "worst x [m]", "worst y [m]",
-        "worst psi [deg]", "max roll [deg]", "max pitch [deg]", "NIS/dof", "failures",
+        "worst psi [deg]", "max roll [deg]", "max pitch [deg]", "at thrust limit [s]",
+        "peak thrust/limit", "NIS/dof", "failures",
     ]  # fmt: skip
     cells = []
     for name in dict.fromkeys(r["scenario"] for r in rows):
@@ -178,6 +181,8 @@ def suite_table(rows: Sequence[dict[str, Any]]) -> Table:
             _worst(docked, "terminal_error_psi_deg", 2),
             _worst(mine, "max_roll_deg", 2),
             _worst(mine, "max_pitch_deg", 2),
+            _worst(mine, "saturated_s", 1),
+            _worst(mine, "peak_thrust_share", 2),
             f"{np.median(nis):.2f}" if nis else "-",
             "; ".join(failed) or "-",
         ])  # fmt: skip

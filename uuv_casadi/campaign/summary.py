@@ -87,6 +87,10 @@ def _controller_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "roll": _stats(r.get("max_roll_deg") for r in ran),
             "pitch": _stats(r.get("max_pitch_deg") for r in ran),
         },
+        "saturation": {  # per trial: time any thruster's command is at a limit, peak share
+            "saturated_s": _stats(r.get("saturated_s") for r in ran),
+            "peak_thrust_share": _stats(r.get("peak_thrust_share") for r in ran),
+        },
         "solve_time_ms": {
             "median": _stats(r.get("solve_ms_median") for r in ran),
             "p99": _stats(r.get("solve_ms_p99") for r in ran),
@@ -130,8 +134,9 @@ def summarise(
     paper_reference: bool = True,
 ) -> dict[str, Any]:
     """summary.json: per controller (in the given order) trials, successes, success rate and
-    Wilson 95 % interval, failures by cause, terminal-error, docking-time and solve-time
-    statistics, and successes per current condition; `meta` is copied under ``campaign``;
+    Wilson 95 % interval, failures by cause, terminal-error, docking-time, attitude,
+    thruster-saturation and solve-time statistics, and successes per current condition;
+    `meta` is copied under ``campaign``;
     the paper's sea trials beside them when `paper_reference` (a campaign of its vehicle)."""
     per = {name: [r for r in rows if r.get("controller") == name] for name in controllers}
     k, n = PAPER_SEA_TRIALS
@@ -210,6 +215,16 @@ def summary_tables(summary: dict[str, Any]) -> tuple[Table, Table | None]:
                 "-",
             )
             for axis in ("roll", "pitch")
+        ),
+        (
+            "time at a thrust limit [s] median / p95 / max",
+            [_triple(per[c]["saturation"]["saturated_s"]) for c in names],
+            "-",
+        ),
+        (
+            "peak thrust / limit median / p95 / max",
+            [_triple(per[c]["saturation"]["peak_thrust_share"]) for c in names],
+            "-",
         ),
         (
             "solve time [ms] median / p99 (medians over trials)",

@@ -58,7 +58,7 @@ RESULT_FIELDS = (
     "success", "failure_cause", "docking_time_s", "phase_switch_time_s",
     "terminal_error_x_m", "terminal_error_y_m", "terminal_error_psi_deg",
     "overshoot_y_m", "overshoot_psi_deg", "max_roll_deg", "max_pitch_deg",
-    "solve_ms_median", "solve_ms_p99", "solver_failures",
+    "saturated_s", "peak_thrust_share", "solve_ms_median", "solve_ms_p99", "solver_failures",
     "fixes_rejected", "nis_per_dof_mean", "nis_above_95", "simulated_s", "wall_time_s", "error",
 )  # fmt: skip
 
@@ -315,6 +315,8 @@ def _result_fields(metrics: dict, result: MissionResult) -> dict[str, Any]:
         "overshoot_psi_deg": _get(metrics, "overshoot", "psi_deg"),
         "max_roll_deg": _get(metrics, "attitude", "roll", "max_deg"),
         "max_pitch_deg": _get(metrics, "attitude", "pitch", "max_deg"),
+        "saturated_s": _get(metrics, "saturation", "saturated_s"),
+        "peak_thrust_share": _get(metrics, "saturation", "peak_thrust_share"),
         "solve_ms_median": _get(metrics, "solve_time_ms", "median"),
         "solve_ms_p99": _get(metrics, "solve_time_ms", "p99"),
         "solver_failures": int(result.solver_failures),

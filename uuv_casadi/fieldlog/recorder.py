@@ -44,6 +44,7 @@ from uuv_casadi.mission.onboard import Onboard
 from uuv_casadi.model.layout import ETA, ETA_NAMES, NAVIGATION, NU_NAMES
 from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.scenario import Scenario
+from uuv_casadi.simulation.log import thruster_columns
 
 __all__ = ["METADATA", "McapRecorder", "mcap_available", "require_mcap"]
 
@@ -90,7 +91,7 @@ class McapRecorder:
         self.error: str | None = None
         vehicle = scenario.vehicle
         layout = control_layout(vehicle)
-        self._thrusters = [f"T{i + 1}" for i in range(len(vehicle.thrusters.units))]
+        self._thrusters = list(thruster_columns(vehicle, str(scenario.vehicle_path)))
         self._grid: dict[str, dict[str, float]] = {}
         self._stage: str | None = None
         self._phase: str | None = None

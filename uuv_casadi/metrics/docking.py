@@ -18,13 +18,15 @@ docking point plus the approach offset), the heading error wrapped to [-pi, pi).
   (trapezoidal), so mixed step sizes count by duration; against the reference with perfect
   guidance (``terminal_error``, the truth) and against the reference the controller tracked
   (``terminal_error_tracked``).
+* saturation (`saturation_metrics`): per thruster, the time its command is at a limit and
+  the peak share of its limit it delivered; the time any unit is at a limit.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -233,6 +235,58 @@ def attitude_metrics(
             ),
         }  # fmt: skip
     return out
+
+
+#: A command within this share of its limit counts as at the limit (relative).
+AT_LIMIT = 1e-6
+
+
+def saturation_metrics(
+    t: np.ndarray,
+    commanded_N: np.ndarray,
+    delivered_N: np.ndarray,
+    lower_N: np.ndarray,
+    upper_N: np.ndarray,
+    names: Sequence[str],
+) -> dict[str, Any]:
+    """How hard each thruster worked: per unit (by `names`, the vehicle file's) the time its
+    command is at a limit [s] and the peak share of its limit it delivered, and the time
+    any unit is at a limit (``saturated_s``) and the largest share (``peak_thrust_share``).
+
+    `commanded_N` and `delivered_N` are (samples x units) [N]: the thrust each unit is
+    commanded (the controller's forces allocated, before the plant clips them at
+    `lower_N`, `upper_N`) and the thrust it gives (after its lag and thrust map). A command
+    at or beyond ``limit * (1 - AT_LIMIT)`` of its sign's limit is at the limit; the
+    command holds from its sample to the next, so sample k counts ``t[k+1] - t[k]`` (the
+    last sample counts nothing). The share is |thrust| over the limit of its sign (1: the
+    unit gave all it has; above 1 only while the lag overshoots). NaN samples (no command,
+    no state) count as neither."""
+    t = np.asarray(t, dtype=float)
+    commanded = np.asarray(commanded_N, dtype=float).reshape(t.size, -1)
+    delivered = np.asarray(delivered_N, dtype=float).reshape(t.size, -1)
+    upper = np.asarray(upper_N, dtype=float)
+    reverse = -np.asarray(lower_N, dtype=float)
+    spacing = np.diff(t, append=t[-1]) if t.size else t
+    with np.errstate(invalid="ignore"):
+        at_limit = (commanded >= upper * (1.0 - AT_LIMIT)) | (
+            commanded <= -reverse * (1.0 - AT_LIMIT)
+        )
+        share = np.where(delivered >= 0.0, delivered / upper, -delivered / reverse)
+    share = np.where(np.isfinite(share), share, -np.inf)
+    peaks = share.max(axis=0, initial=-np.inf)
+    units = {
+        name: {
+            "time_at_limit_s": float(spacing[at_limit[:, i]].sum()),
+            "peak_share": _number(float(peaks[i])),
+        }
+        for i, name in enumerate(names)
+    }
+    peak = float(peaks.max(initial=-np.inf))
+    return {
+        "saturated_s": float(spacing[at_limit.any(axis=1)].sum()),
+        "peak_thrust_share": _number(peak),
+        "thrusters": units,
+    }
 
 
 def _scaled(value: float | None, scale: float) -> float | None:

@@ -4,7 +4,8 @@ Truth and estimate side by side: the UUV's true state and its navigation estimat
 true and the estimated mother ship, the reference the controller would have had with
 perfect guidance (the true docking point plus the mission's offset, ``ref_*``) and the one
 it tracked (its reference's first point, from the estimate, ``trk_*``), the command and the
-actual thrust, the solve's figures, and the true rod tip relative to the fork.
+actual thrust (one column per thruster, named as the vehicle file names it), the solve's
+figures, and the true rod tip relative to the fork.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uuv_casadi.controller.interface import Command
+from uuv_casadi.errors import ConfigError
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.mission.geometry import depth_limit, docking_reference
 from uuv_casadi.mission.state_machine import FailureCause, Stage
@@ -40,16 +42,38 @@ _TAIL = (
 
 
 @functools.lru_cache(maxsize=8)
-def columns(input_names: tuple[str, ...], n_thrusters: int) -> tuple[str, ...]:
+def columns(input_names: tuple[str, ...], thruster_names: tuple[str, ...]) -> tuple[str, ...]:
     """The timeseries columns for a vehicle commanding `input_names` (the commanded
-    generalised forces, `ControlLayout.input_names`) with n thrusters (actual thrust
-    T1..Tn [N])."""
-    return _HEAD + input_names + tuple(f"T{i + 1}" for i in range(n_thrusters)) + _TAIL
+    generalised forces, `ControlLayout.input_names`) with thrusters `thruster_names` (one
+    column each, the actual thrust [N], named as the vehicle file names the unit)."""
+    return _HEAD + input_names + thruster_names + _TAIL
 
 
-def vehicle_columns(vehicle: VehicleParams) -> tuple[str, ...]:
-    """The timeseries columns of `vehicle`'s runs."""
-    return columns(control_layout(vehicle).input_names, len(vehicle.thrusters.units))
+def thruster_columns(vehicle: VehicleParams, source: str = "the vehicle file") -> tuple[str, ...]:
+    """The thrust columns of `vehicle`'s timeseries: its units' names, in the file's order.
+
+    Raises `ConfigError` (naming `source`, the vehicle file, and the unit's key) for a name
+    another column of the timeseries already has (a thruster called ``x`` or ``slack``
+    would silently overwrite that column) and for one that is empty, has a comma (the MCAP
+    log's thrust labels are comma-separated) or a character that does not print."""
+    names = tuple(unit.name for unit in vehicle.thrusters.units)
+    taken = set(_HEAD) | set(_TAIL) | set(control_layout(vehicle).input_names)
+    for i, name in enumerate(names):
+        plain_label = bool(name.strip()) and name.isprintable() and "," not in name
+        expected = None
+        if not plain_label:
+            expected = "expected a printable name without a comma"
+        elif name in taken:
+            expected = "expected a name no other timeseries column has"
+        if expected is not None:
+            raise ConfigError(source, f"thrusters.units[{i}].name", f"{expected}, got {name!r}")
+    return names
+
+
+def vehicle_columns(vehicle: VehicleParams, source: str = "the vehicle file") -> tuple[str, ...]:
+    """The timeseries columns of `vehicle`'s runs (`source`: its file, for the error of
+    `thruster_columns`)."""
+    return columns(control_layout(vehicle).input_names, thruster_columns(vehicle, source))
 
 
 _MOTHERSHIP = ("x", "y", "z", "psi")
@@ -78,6 +102,7 @@ class TimeseriesLog:
         self.plant, self.vehicle, self.mothership = plant, vehicle, mothership
         self.columns = vehicle_columns(vehicle)
         self._inputs = control_layout(vehicle).input_names
+        self._thrusters = thruster_columns(vehicle)
         layout = plant.layout
         self._state = layout.index(ETA_NAMES + NU_NAMES)
         self._z = int(layout["z"])
@@ -204,7 +229,7 @@ class TimeseriesLog:
         tracked = raw[:, at["tracked"]]
         block.update({f"trk_{n}": tracked[:, i] for i, n in enumerate(("x", "y", "z", "psi"))})
         block.update(zip(self._inputs, raw[:, at["tau"]].T, strict=True))
-        block.update({f"T{i + 1}": thrust[:, i] for i in range(thrust.shape[1])})
+        block.update(zip(self._thrusters, thrust.T, strict=True))
         block["slack"] = raw[:, at["slack"]][:, 0]
         block["solve_ms"] = raw[:, at["solve_ms"]][:, 0]
         block["qp_iterations"] = raw[:, at["qp_iterations"]][:, 0]
