@@ -224,8 +224,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
         scale_notes,
         scenario_notes,
     )
+    from uuv_casadi.simulation.log import vehicle_columns
 
     scenario = load_scenario(args.config)  # every check a run makes before it starts
+    vehicle_columns(scenario.vehicle, str(scenario.vehicle_path))  # its thrusters' columns
     given = scenario_mapping(args.config)
     lines = resolved_lines(scenario.settings, given, derived=derived_values(scenario))
     print(f"# {args.config}: valid (vehicle {scenario.vehicle_path}, "
