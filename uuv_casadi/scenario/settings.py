@@ -37,7 +37,7 @@ from uuv_casadi.model.mothership_motion import (
 from uuv_casadi.model.params import Vec3, VehicleParams
 from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.model.vehicle import load_vehicle
-from uuv_casadi.scenario.layers import scenario_mapping
+from uuv_casadi.scenario.layers import layered_scenario
 from uuv_casadi.scenario.sampling import CampaignConfig
 
 
@@ -170,7 +170,8 @@ class ScenarioFile:
 @dataclass(frozen=True)
 class Scenario:
     """A loaded scenario: the file's settings plus the parameter files it names, and the
-    warnings loading found (`model.authority`: a passive rotation with a small margin)."""
+    warnings loading found (`model.authority`: a passive rotation with a small margin; the
+    base's per-vehicle numbers a layer onto another vehicle replaced, `layers`)."""
 
     path: Path
     settings: ScenarioFile
@@ -233,19 +234,26 @@ def _check_outputs(
                 )  # fmt: skip
 
 
-def resolve_file(source: str, key: str, path: Path) -> Path:
-    """An absolute path for a file the scenario names (a loop or a NUL byte is an error)."""
+def resolve_file(source: str, key: str, path: Path, named: str | None = None) -> Path:
+    """An absolute path for a file the scenario names (a loop or a NUL byte is an error, as
+    is a file that does not exist: the scenario `source`, its `key` and the path as
+    `named` there, or `path`)."""
     try:
-        return path.resolve()
+        resolved = path.resolve()
+        exists = resolved.is_file()
     except (OSError, RuntimeError, ValueError) as exc:
         raise ConfigError(source, key, f"cannot resolve the path ({exc})") from None
+    if not exists:
+        raise ConfigError(source, key, f"{named or path}: no such file")
+    return resolved
 
 
 def load_scenario(path: str | Path) -> Scenario:
     """Load a scenario YAML and the vehicle / mother-ship files it refers to."""
     path = Path(path)
     source = str(path)
-    settings = from_mapping(ScenarioFile, scenario_mapping(path), source)
+    layered = layered_scenario(path)
+    settings = from_mapping(ScenarioFile, layered.mapping, source)
     tick = settings.simulation.sensor_tick_s
     _check_phases(source, "mpc", settings.mpc, tick)
     if settings.controllers.mpc is not None:
@@ -259,8 +267,10 @@ def load_scenario(path: str | Path) -> Scenario:
     except FieldError as exc:
         key = f"simulation.mothership_motion.{exc.field}"
         raise ConfigError(source, key, f"{exc} (within simulation.duration_s)") from None
-    vehicle_path = resolve_file(source, "vehicle", path.parent / settings.vehicle)
-    mothership_path = resolve_file(source, "mothership", path.parent / settings.mothership)
+    vehicle_path = resolve_file(source, "vehicle", path.parent / settings.vehicle, settings.vehicle)
+    mothership_path = resolve_file(
+        source, "mothership", path.parent / settings.mothership, settings.mothership
+    )
     vehicle = load_vehicle(vehicle_path)
     control = control_layout(vehicle)
     _check_outputs(source, "mpc", settings.mpc, control, vehicle)
@@ -280,7 +290,7 @@ def load_scenario(path: str | Path) -> Scenario:
         mothership=load_mothership(mothership_path),
         vehicle_path=vehicle_path,
         mothership_path=mothership_path,
-        warnings=tuple(warnings),
+        warnings=(*layered.notes, *warnings),
     )
 
 
