@@ -130,14 +130,26 @@ def test_internal_error_handler_is_total(monkeypatch, capsys, exc):
     assert len(err) < 300 and type(exc).__name__ in err
 
 
-def test_config_error_is_one_printable_line_of_at_most_200_chars():
-    from uuv_casadi.errors import MAX_MESSAGE_CHARS, ConfigError
+def test_config_error_is_one_printable_line_kept_whole():
+    """A long path, key and expectation: one printable line, nothing elided from its
+    middle (issue 32: a long message was cut in the middle with '...')."""
+    from uuv_casadi.errors import ConfigError
 
-    long_key = "k" * 500
-    err = ConfigError("/tmp/" + "d/" * 100 + "x.yaml", long_key, "bad\nvalue\x00" + "y" * 500)
+    source, long_key = "/tmp/" + "d/" * 100 + "x.yaml", "k" * 500
+    err = ConfigError(source, long_key, "bad\nvalue\x00" + "y" * 500)
     text = str(err)
-    assert len(text) <= MAX_MESSAGE_CHARS and text.isprintable()
-    assert text.endswith("y") and "x.yaml" in text
+    assert text.isprintable() and "..." not in text
+    assert text == f"{source}: {long_key}: bad\\nvalue\\x00{'y' * 500}"
+
+
+def test_a_pathological_message_is_cut_only_at_its_end():
+    from uuv_casadi.errors import MAX_MESSAGE_CHARS, one_line
+
+    text = "start " + "z" * 5000 + " end"
+    cut = one_line(text)
+    assert len(cut) <= MAX_MESSAGE_CHARS and cut.startswith("start zzz")
+    assert cut.endswith(f"... (+{len(text) - cut.index('...')} characters)")
+    assert one_line("a" * MAX_MESSAGE_CHARS) == "a" * MAX_MESSAGE_CHARS
 
 
 @pytest.mark.parametrize("args", [["run", str(VEHICLE_FILE), "--seed", "-1"], ["run"], ["fly"]])

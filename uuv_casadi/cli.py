@@ -12,7 +12,7 @@ from typing import NoReturn
 from uuv_casadi import __version__
 from uuv_casadi.campaign.command import add_parser as add_montecarlo_parser
 from uuv_casadi.campaign.command import add_suite_parser, seed_arg
-from uuv_casadi.errors import MISSION_FAILED, UserError, one_line
+from uuv_casadi.errors import MAX_MESSAGE_CHARS, MISSION_FAILED, UserError, one_line
 
 
 def _cmd_model_show(args: argparse.Namespace) -> int:
@@ -295,7 +295,7 @@ class _Parser(argparse.ArgumentParser):
     """argparse with the package's one-line errors (exit code 2), usage only on --help."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"uuv-casadi: error: {one_line(f'{self.prog}: {message}', 300)}\n")
+        self.exit(2, f"uuv-casadi: error: {one_line(f'{self.prog}: {message}')}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -430,7 +430,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.handler(args)
     except UserError as exc:
-        print(f"uuv-casadi: error: {_describe_error(exc, 300)}", file=sys.stderr)
+        print(f"uuv-casadi: error: {_describe_error(exc, MAX_MESSAGE_CHARS)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("uuv-casadi: interrupted", file=sys.stderr)
