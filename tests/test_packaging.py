@@ -6,6 +6,11 @@ the wheel itself."""
 from __future__ import annotations
 
 import os
+import re
+import shutil
+import subprocess
+import sys
+import tarfile
 from pathlib import Path
 
 import pytest
@@ -159,3 +164,28 @@ def test_suite_without_files_prefers_the_folders_own_scenarios(tmp_path, monkeyp
     assert main(["suite", "--out", "out", "--quiet"]) == 0
     assert main(["suite", "a.yaml", "--out", "out", "--quiet"]) == 0
     assert flown == [[Path("configs/scenarios")], ["a.yaml"]]
+
+
+def test_the_sdist_carries_the_docs(tmp_path):
+    """The sdist (setuptools' build_sdist, as `python -m build` calls it) holds every page
+    of docs/ and every docs page the README links to (issue 32: it carried none)."""
+    source = tmp_path / "source"  # a copy: no egg-info of an earlier build to list files
+    for name in ("pyproject.toml", "MANIFEST.in", "README.md"):
+        if (ROOT / name).exists():
+            source.mkdir(exist_ok=True)
+            shutil.copy(ROOT / name, source / name)
+    for name in ("uuv_casadi", "configs", "models", "codegen", "docs"):
+        shutil.copytree(ROOT / name, source / name, ignore=shutil.ignore_patterns("__pycache__"))
+    build = "import setuptools.build_meta as b, sys; print(b.build_sdist(sys.argv[1]))"
+    done = subprocess.run(
+        [sys.executable, "-c", build, str(tmp_path)], cwd=source, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    name = done.stdout.strip().splitlines()[-1]
+    with tarfile.open(tmp_path / name) as sdist:
+        members = {Path(*Path(m).parts[1:]) for m in sdist.getnames()}
+    pages = {p.relative_to(ROOT) for p in (ROOT / "docs").glob("*.md")}
+    assert pages and pages <= members
+    linked = set(re.findall(r"\]\((docs/[\w.-]+\.md)", (ROOT / "README.md").read_text()))
+    assert linked and {Path(p) for p in linked} <= members
+    assert {Path("README.md"), Path("configs/paper_docking.yaml")} <= members
