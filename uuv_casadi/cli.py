@@ -46,10 +46,15 @@ def _cmd_model_show(args: argparse.Namespace) -> int:
     for line in info["passive"]:
         print(f"  {line}")
     lag = info["lag"]
+    shape = (
+        f"first order, tau = {num(lag['time_constant_s'])} s"
+        if lag["order"] == 1
+        else f"omega_n = {num(lag['natural_frequency_rad_s'])} rad/s, "
+        f"zeta = {num(lag['damping_ratio'])}"
+    )
     print(
-        f"  rpm lag: omega_n = {num(lag['natural_frequency_rad_s'])} rad/s, "
-        f"zeta = {num(lag['damping_ratio'])}, DC gain = {num(lag['dc_gain'])}, "
-        f"2 % settling = {num(lag['settling_time_2pct_s'])} s"
+        f"  rpm lag: {shape}, DC gain = {num(lag['dc_gain'])}, "
+        f"2 % settling = {num(lag['settling_time_2pct_s'])} s (step response)"
     )
     return 0
 
@@ -247,7 +252,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     mass = scenario.vehicle.rigid_body.mass_kg
-    for note in scale_notes(scenario.settings, given, mass, paper_vehicle_mass_kg()):
+    paper_mass = paper_vehicle_mass_kg()
+    for note in scale_notes(scenario.settings, given, mass, paper_mass, scenario.vehicle):
         print(f"note: {note}", file=sys.stderr)
     for note in scenario_notes(scenario.settings):
         print(f"note: {note}", file=sys.stderr)

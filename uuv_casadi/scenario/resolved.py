@@ -9,7 +9,7 @@ sea, so the code's generic value differs; one left out is flagged (a test keeps 
 equal to the keys where the paper scenario and the code defaults disagree). The keys of
 `PAPER_SCALED` are the paper scenario's but carry its vehicle's size; one left out of a
 scenario whose vehicle is more than `SCALE_FACTOR` times lighter or heavier than the paper's
-gets a note (`scale_notes`).
+gets a note when the vehicle uses it (`scale_notes`).
 """
 
 from __future__ import annotations
@@ -24,7 +24,9 @@ from pathlib import PurePosixPath
 from typing import Any
 
 from uuv_casadi import data_folder
+from uuv_casadi.controller.pid import AXES
 from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.model.vehicle import load_vehicle
 from uuv_casadi.scenario.examples import EXAMPLE_PACKAGES, shipped_config
 from uuv_casadi.scenario.layers import scenario_mapping
@@ -182,20 +184,46 @@ def flies_the_paper_vehicle(vehicle: VehicleParams) -> bool:
     return vehicle == paper_vehicle()
 
 
-def scale_notes(settings: Any, given: Any, mass_kg: float, paper_mass_kg: float) -> list[str]:
+def scale_notes(
+    settings: Any,
+    given: Any,
+    mass_kg: float,
+    paper_mass_kg: float,
+    vehicle: VehicleParams | None = None,
+) -> list[str]:
     """One line per `PAPER_SCALED` setting the file leaves to its default when the
     scenario's vehicle (`mass_kg`) is more than `SCALE_FACTOR` times lighter or heavier
-    than the paper's (`paper_mass_kg`); none otherwise (nor for a default of null: off)."""
+    than the paper's (`paper_mass_kg`); none otherwise, nor for a default of null (off) or
+    `vehicle` (derived from this vehicle), nor for a setting `vehicle` does not use (the
+    PID gains of a DOF it does not command, the acceptable error of an output it does not
+    predict: `unused_by`)."""
     ratio = max(mass_kg / paper_mass_kg, paper_mass_kg / mass_kg)
     if ratio <= SCALE_FACTOR:
         return []
+    unused = unused_by(vehicle) if vehicle is not None else frozenset()
     than = f"{ratio:.0f}x {'lighter' if mass_kg < paper_mass_kg else 'heavier'}"
     return [
         f"{key} left to its default {plain(value)}, tuned for a vehicle of "
         f"{paper_mass_kg:g} kg (this one: {mass_kg:g} kg, {than})"
         for key, value, stated in settings_items(settings, given)
-        if key in PAPER_SCALED and not stated and value is not None
+        if key in PAPER_SCALED - unused and not stated and value not in (None, "vehicle")
     ]
+
+
+def unused_by(vehicle: VehicleParams) -> frozenset[str]:
+    """The `PAPER_SCALED` keys `vehicle` never reads: the PID gains of the DOFs it does not
+    command and the Bryson acceptable errors of the outputs it does not predict."""
+    layout = control_layout(vehicle)
+    commanded = {AXES[dof] for dof in layout.controlled}
+    outputs = set(layout.outputs.names)
+    unused: set[str] = set()
+    for key in PAPER_SCALED:
+        *_, block, name = key.split(".")
+        if block == "pid" and name not in commanded:
+            unused.add(key)
+        if block == "acceptable_error" and name.rsplit("_", 1)[0] not in outputs:
+            unused.add(key)
+    return frozenset(unused)
 
 
 def scenario_notes(settings: Any) -> list[str]:
