@@ -46,15 +46,10 @@ def _cmd_model_show(args: argparse.Namespace) -> int:
     for line in info["passive"]:
         print(f"  {line}")
     lag = info["lag"]
-    shape = (
-        f"first order, tau = {num(lag['time_constant_s'])} s"
-        if lag["order"] == 1
-        else f"omega_n = {num(lag['natural_frequency_rad_s'])} rad/s, "
-        f"zeta = {num(lag['damping_ratio'])}"
-    )
     print(
-        f"  rpm lag: {shape}, DC gain = {num(lag['dc_gain'])}, "
-        f"2 % settling = {num(lag['settling_time_2pct_s'])} s (step response)"
+        f"  rpm lag: omega_n = {num(lag['natural_frequency_rad_s'])} rad/s, "
+        f"zeta = {num(lag['damping_ratio'])}, DC gain = {num(lag['dc_gain'])}, "
+        f"2 % settling = {num(lag['settling_time_2pct_s'])} s"
     )
     return 0
 
