@@ -147,14 +147,16 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
     return metrics
 
 
-def thruster_saturation(scenario: Scenario, ts: dict[str, np.ndarray]) -> dict[str, Any]:
+def thruster_saturation(scenario: Scenario, ts: dict[str, np.ndarray]) -> dict[str, Any] | None:
     """metrics.json's ``saturation`` (`saturation_metrics`) of a run's timeseries: the
     commanded thrust is the logged command (``tau_*``) allocated to the units as the
     simulation allocates it, the delivered thrust the thrust columns (the vehicle's unit
-    names)."""
+    names). None without those columns."""
     vehicle = scenario.vehicle
     names = thruster_columns(vehicle, str(scenario.vehicle_path))
     inputs = control_layout(vehicle).input_names
+    if any(n not in ts for n in (*inputs, *names)):
+        return None
     tau = np.column_stack([np.asarray(ts[n], dtype=float) for n in inputs])
     commanded = tau @ thrust_allocation(vehicle).T
     delivered = np.column_stack([np.asarray(ts[n], dtype=float) for n in names])
