@@ -41,9 +41,19 @@ class PlantModel:
         return self.layout.size
 
 
-def build_plant(params: VehicleParams) -> PlantModel:
-    """Build the plant's right-hand side as one SX Function."""
+def build_plant(
+    params: VehicleParams,
+    software: VehicleParams | None = None,
+    dead_band_N: tuple[float, ...] | None = None,
+) -> PlantModel:
+    """Build the plant's right-hand side as one SX Function.
+
+    `software` is the vehicle the onboard software believes in (default: `params`, the
+    truth): its limits and thrust map turn the command into rpm and the rpm feedback into
+    forces, while the water answers the rpm with `params`' map and allocation. A command
+    within a unit's `dead_band_N` [N] turns no propeller."""
     thr = params.thrusters
+    soft = thr if software is None else software.thrusters
     n = len(thr.units)
     layout = plant_layout(n)
     x = ca.SX.sym("x", layout.size)
@@ -56,14 +66,18 @@ def build_plant(params: VehicleParams) -> PlantModel:
     a10 = ca.DM([a[1, 0] for a, _, _ in lags])
     a11 = ca.DM([a[1, 1] for a, _, _ in lags])
     b10 = ca.DM([b[1, 0] for _, b, _ in lags])
-    rpm_cmd = thrust_to_rpm(thr, saturate(t_cmd, ca.DM(thr.lower_N), ca.DM(thr.upper_N)))
+    rpm_cmd = thrust_to_rpm(soft, saturate(t_cmd, ca.DM(soft.lower_N), ca.DM(soft.upper_N)))
+    if dead_band_N is not None:
+        rpm_cmd = ca.if_else(ca.fabs(t_cmd) <= ca.DM(dead_band_N), 0, rpm_cmd)
     rpm_ddot = a10 * rpm + a11 * rpm_dot + b10 * rpm_cmd
     thrust = rpm_to_thrust(thr, rpm)
     tau = ca.mtimes(ca.DM(allocation_matrix(thr)), thrust)
     x_dot = ca.vertcat(vehicle_rhs(params, x[rigid], tau, current), rpm_dot, rpm_ddot)
-    controlled = ca.DM(allocation_matrix(thr)[list(control_layout(params).controlled), :])
-    thrust_dot = thrust_rate(thr, rpm, rpm_dot)
-    forces = ca.vertcat(ca.mtimes(controlled, thrust), ca.mtimes(controlled, thrust_dot))
+    own = params if software is None else software
+    controlled = ca.DM(allocation_matrix(soft)[list(control_layout(own).controlled), :])
+    measured = thrust if software is None else rpm_to_thrust(soft, rpm)
+    thrust_dot = thrust_rate(soft, rpm, rpm_dot)
+    forces = ca.vertcat(ca.mtimes(controlled, measured), ca.mtimes(controlled, thrust_dot))
     return PlantModel(
         rhs=ca.Function(
             "plant_rhs", [x, t_cmd, current], [x_dot], ["x", "T_cmd", "current"], ["x_dot"]

@@ -35,9 +35,9 @@ from uuv_casadi.mission.onboard import Onboard
 from uuv_casadi.mission.state_machine import TERMINAL_STAGES, FailureCause, Stage
 from uuv_casadi.model.current import CurrentProcess
 from uuv_casadi.model.layout import NAVIGATION
-from uuv_casadi.model.plant import build_plant
 from uuv_casadi.model.thrusters import control_layout, thrust_allocation
 from uuv_casadi.scenario import Scenario
+from uuv_casadi.scenario.plant_truth import flown_plant
 from uuv_casadi.simulation.log import LOG_BLOCK, MissionResult, TimeseriesLog, plain
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 from uuv_casadi.simulation.tracking import initial_state
@@ -230,8 +230,8 @@ def plant_integrator(scenario: Scenario) -> PlantIntegrator:
     else the MPCs' backend, is C)."""
     sim = scenario.settings.simulation
     where = sim.plant_execution or scenario.settings.controllers.qlpv_backend
-    compiled, name = where is Execution.C, repr(scenario.vehicle)
-    return PlantIntegrator(build_plant(scenario.vehicle), sim.plant_step_s, compiled, name)
+    plant, name = flown_plant(scenario)  # the model's own plant without a plant: section
+    return PlantIntegrator(plant, sim.plant_step_s, where is Execution.C, name)
 
 
 def run_mission(
