@@ -39,6 +39,12 @@ from uuv_casadi.model.params import Vec3, VehicleParams
 from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.model.vehicle import load_vehicle
 from uuv_casadi.scenario.layers import layered_scenario
+from uuv_casadi.scenario.plant_truth import (
+    PlantConfig,
+    PlantTruth,
+    check_plant_step,
+    resolve_plant,
+)
 from uuv_casadi.scenario.sampling import CampaignConfig
 
 
@@ -158,6 +164,7 @@ class ScenarioFile:
     metrics: MetricBands = field(default_factory=MetricBands)
     controllers: ControllerSettings = field(default_factory=ControllerSettings)
     campaign: CampaignConfig | None = None
+    plant: PlantConfig | None = None  # the truth the simulation flies (`plant_truth`)
     title: str = ""  # one line naming the scenario in suite tables (default: the file's stem)
 
     def __post_init__(self) -> None:
@@ -181,6 +188,7 @@ class Scenario:
     vehicle_path: Path
     mothership_path: Path
     warnings: tuple[str, ...] = ()
+    plant: PlantTruth | None = None  # None: the plant is the model (`plant_truth`)
 
     @property
     def mpc(self) -> MpcConfig:
@@ -281,6 +289,8 @@ def load_scenario(path: str | Path) -> Scenario:
     stiff = plant_step_problem(vehicle, sim.plant_step_s, speed)
     if stiff:
         raise ConfigError(source, "simulation.plant_step_s", f"{stiff} ({vehicle_path.name})")
+    plant = resolve_plant(settings.plant, vehicle, source, path.parent)
+    check_plant_step(plant, source, sim.plant_step_s, speed)
     errors, warnings = authority_findings(vehicle, speed)
     if errors:
         raise ConfigError(str(vehicle_path), "controlled_dofs", errors[0])
@@ -292,6 +302,7 @@ def load_scenario(path: str | Path) -> Scenario:
         vehicle_path=vehicle_path,
         mothership_path=mothership_path,
         warnings=(*layered.notes, *warnings),
+        plant=plant,
     )
 
 
