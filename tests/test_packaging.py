@@ -189,3 +189,19 @@ def test_the_sdist_carries_the_docs(tmp_path):
     linked = set(re.findall(r"\]\((docs/[\w.-]+\.md)", (ROOT / "README.md").read_text()))
     assert linked and {Path(p) for p in linked} <= members
     assert {Path("README.md"), Path("configs/paper_docking.yaml")} <= members
+
+
+def test_readme_is_the_short_front_page():
+    """The README (the package's long description, pyproject's `readme`) stays within 250
+    lines and keeps what a newcomer needs first: the two fresh-machine commands, the
+    results, the CLI reference, the documentation index (with the paper's page) and the
+    layout; detail lives in docs/."""
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 250
+    headings = re.findall(r"^## (.+)$", text, flags=re.M)
+    for heading in ("Fresh machine: two commands", "Results", "CLI at a glance"):
+        assert heading in headings
+    assert {"Documentation", "Repository layout"} <= set(headings)
+    assert "pip install -e . && uuv-casadi run configs/paper_docking.yaml" in text
+    assert "pip install -e '.[test]' && python -m pytest -q" in text
+    assert "(docs/paper.md)" in text and "(docs/architecture.md)" in text
