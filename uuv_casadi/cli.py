@@ -215,6 +215,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from uuv_casadi.scenario import load_scenario
     from uuv_casadi.scenario.derived import derived_values
     from uuv_casadi.scenario.layers import scenario_mapping
+    from uuv_casadi.scenario.plant_truth import plant_lines
     from uuv_casadi.scenario.resolved import (
         DEFAULT_MARK,
         DERIVED_MARK,
@@ -235,6 +236,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
     print(f"# every setting a run uses; '{DEFAULT_MARK.strip()}' marks what the file leaves "
           f"out, '{DERIVED_MARK.strip()}' what follows from the vehicle file")  # fmt: skip
     print("\n".join(lines))
+    if scenario.plant is not None:  # the truth flown, beside the controller's model
+        print("\n".join(plant_lines(scenario)))
     defaults = sum(DEFAULT_MARK in line for line in lines)
     derived = sum(line.endswith(DERIVED_MARK) for line in lines)
     specific = [line.rsplit("(", 1)[1][:-1] for line in lines if SPECIFIC_MARK in line]

@@ -39,6 +39,7 @@ from uuv_casadi.model.thrusters import control_layout, thrust_allocation
 from uuv_casadi.plots.replay import plot_replay
 from uuv_casadi.plots.run import plot_comparison, plot_run, thrust_limits_of
 from uuv_casadi.scenario import Scenario
+from uuv_casadi.scenario.plant_truth import plant_record
 from uuv_casadi.scenario.resolved import flies_the_paper_vehicle
 from uuv_casadi.simulation.log import MissionResult, plain, thruster_columns, vehicle_columns
 from uuv_casadi.simulation.mission_loop import run_mission
@@ -216,6 +217,7 @@ def run_to_dir(
         if controller is not None:
             controller.close()
     metrics = mission_metrics(scenario, result)
+    metrics["plant"] = plant_record(scenario)  # "nominal", or what was flown instead
     if recorder is not None and recorder.error:  # the run stands; its log is incomplete
         metrics["mcap_error"] = recorder.error
         print(f"note: run.mcap is incomplete: {recorder.error}", file=sys.stderr)

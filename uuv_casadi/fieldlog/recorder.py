@@ -44,6 +44,7 @@ from uuv_casadi.mission.onboard import Onboard
 from uuv_casadi.model.layout import ETA, ETA_NAMES, NAVIGATION, NU_NAMES
 from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.scenario import Scenario
+from uuv_casadi.scenario.plant_truth import plant_record
 from uuv_casadi.simulation.log import thruster_columns
 
 __all__ = ["METADATA", "McapRecorder", "mcap_available", "require_mcap"]
@@ -107,7 +108,8 @@ class McapRecorder:
             "outputs_in_eta": [int(ETA[name]) for name in layout.outputs.names],
             "xyz_in_outputs": layout.outputs.index(("x", "y", "z")).tolist(),
             "feedback": [*layout.input_names, *(f"rate_{n}" for n in layout.input_names)],
-            "meta": {"toolkit": __version__, "controller": controller, "seed": str(seed)},
+            "meta": {"toolkit": __version__, "controller": controller, "seed": str(seed),
+                     **_plant_meta(scenario)},
         }  # fmt: skip
         self._process: subprocess.Popen | None = None
         self._said = b""  # the writer's stdout read so far (its begun line)
@@ -303,6 +305,14 @@ def _answers(said: bytes) -> list[dict]:
         if isinstance(answer, dict) and "begun" not in answer:
             answers.append(answer)
     return answers
+
+
+def _plant_meta(scenario: Scenario) -> dict[str, str]:
+    """The metadata's ``plant`` (JSON of what was flown instead of the model), only when the
+    scenario has a ``plant:`` section (a nominal log's metadata is as before)."""
+    if scenario.plant is None:
+        return {}
+    return {"plant": json.dumps(plant_record(scenario))}
 
 
 def _scene(scenario: Scenario) -> list[dict[str, Any]]:
