@@ -16,6 +16,7 @@ import yaml
 from uuv_casadi.campaign.suite import suite_table
 from uuv_casadi.campaign.summary import summarise, summary_tables
 from uuv_casadi.campaign.trials import RESULT_FIELDS, fly
+from uuv_casadi.formulation.solvers import Execution
 from uuv_casadi.metrics.docking import AT_LIMIT, saturation_metrics
 from uuv_casadi.reporting import run_to_dir
 
@@ -25,10 +26,11 @@ UPPER, LOWER = np.array([50.0, 60.0]), np.array([-40.0, -60.0])
 
 
 def _short(scenario, duration_s: float = 12.0):
+    """The first `duration_s` of the paper mission, the plant in CasADi (nothing to compile)."""
     sim = dataclasses.replace(scenario.settings.simulation, duration_s=duration_s)
-    return dataclasses.replace(
-        scenario, settings=dataclasses.replace(scenario.settings, simulation=sim)
-    )
+    controllers = dataclasses.replace(scenario.settings.controllers, qlpv_backend=Execution.CASADI)
+    settings = dataclasses.replace(scenario.settings, simulation=sim, controllers=controllers)
+    return dataclasses.replace(scenario, settings=settings)
 
 
 def test_a_held_command_counts_the_time_it_holds_the_limit():
