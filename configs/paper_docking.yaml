@@ -1,9 +1,9 @@
-# The paper's simulation scenario (Han et al. 2025, Section 5.1; PAPER.md §8).
+# The paper's simulation scenario (Han et al. 2025, Section 5.1; docs/paper.md §8).
 # Paths are relative to this file. SI units; angles in degrees where a key says _deg.
 vehicle: ../models/han2025_uuv.yaml
 mothership: ../models/mothership.yaml
 
-# The proposed per-phase QLPV-MPC (PAPER.md §6-§7).
+# The proposed per-phase QLPV-MPC (docs/paper.md §6-§7).
 mpc:
   model: improved          # thruster lag + QLPV restoring terms (the paper's "improved model")
   restoring: sinc          # singularity-free factorisation; 'paper' = divide by u (guarded)
@@ -59,7 +59,7 @@ mpc:
         cone_half_angle_deg: 45    # paper: theta_c = 90 deg opening angle
         cone_apex_offset_m: 1.0    # assumed: apex 1 m ahead of the docking point
 
-# The simulated mission (PAPER.md §8). Defaults not given by the paper are marked "assumed".
+# The simulated mission (docs/paper.md §8). Defaults not given by the paper are marked "assumed".
 simulation:
   duration_s: 1200           # paper: 1200 s simulated
   plant_step_s: 0.02         # assumed: RK4 step of the 6-DOF plant with per-thruster lag
@@ -69,7 +69,7 @@ simulation:
   current: {direction_deg: 45, speed_kn: 0.5}   # paper: 0.5 kn "downstream" (assumed 45 deg:
                                                 # the mother ship's direction of travel)
   mothership_motion:
-    kind: prescribed         # PAPER.md §8, signs restored; psi in radians via radians()
+    kind: prescribed         # docs/paper.md §8, signs restored; psi in radians via radians()
     prescribed:
       x: "5 + 0.0082*t + 0.000006*t**2"
       y: "5 + 0.0082*t + 0.000006*t**2"
@@ -118,7 +118,7 @@ metrics:
 controllers:
   default: qlpv_mpc
   qlpv_backend: c            # generated C, compiled on demand into build/solvers
-  pid:                       # the paper's gains (PAPER.md §8), discrete: P, I per step, D on
+  pid:                       # the paper's gains (docs/paper.md §8), discrete: P, I per step, D on
     dt: 0.1                  # the first difference (controller/pid.py); left out: derived
     x: {p: 80.0, i: 0.001, d: 4000.0}
     y: {p: 180.0, i: 0.001, d: 2000.0}

@@ -1,4 +1,4 @@
-# The 4-DOF step test of the paper's Fig. 10/11 (PAPER.md §8) on the paper scenario's vehicle:
+# The 4-DOF step test of the paper's Fig. 10/11 (docs/paper.md §8) on the paper scenario's vehicle:
 # from rest at (0, 0, 9 m), zero attitude, steps in x, y, z and psi under one PID; each
 # prediction model variant predicts the vehicle `horizon` steps ahead with the commands
 # actually applied, discretised as the scenario's short phase is (`uuv-casadi steptest`).

@@ -1,4 +1,4 @@
-# The 1440 kg UUV of Han et al. (2025), J. Mar. Sci. Eng. 13, 1861 (see ../shared/PAPER.md §3-§4).
+# The 1440 kg UUV of Han et al. (2025), J. Mar. Sci. Eng. 13, 1861 (see docs/paper.md §3-§4).
 # SI units; body frame x forward, y starboard, z down; Fossen's signs (derivatives negative).
 # Each value says where it comes from: "paper Table 1", "paper eq. N" or "assumed: <reason>".
 name: han2025_uuv
@@ -18,7 +18,7 @@ hydrostatics:
 
 added_mass:                             # [kg, kg m^2]
   X_udot: -217                          # paper Table 1
-  Y_vdot: -1700                         # paper Table 1 ("1,700" with its minus restored, PAPER.md §3)
+  Y_vdot: -1700                         # paper Table 1 ("1,700" with its minus restored, docs/paper.md §3)
   Z_wdot: -1700                         # paper Table 1 (as Y_vdot)
   K_pdot: -30                           # assumed: thin-walled round hull, small roll added inertia
   M_qdot: -3500                         # assumed: slender-body strip theory, Y_vdot L^2 / 12 = 3540

@@ -1,4 +1,4 @@
-# The mother ship: a large UUV carrying the Y-shaped docking fork on its back (PAPER.md §1, §7).
+# The mother ship: a large UUV carrying the Y-shaped docking fork on its back (docs/paper.md §1, §7).
 # Body frame x forward, y starboard, z down; positions from its CG [m]. Its motion is set by
 # the scenario (configs/*.yaml), not here.
 name: mothership

@@ -1,4 +1,4 @@
-"""PAPER.md §3's reduced 5-DOF equations, typed out independently of the package's code.
+"""docs/paper.md §3's reduced 5-DOF equations, typed out independently of the package's code.
 
 Used as the independent truth for the factored 6-DOF model and its QLPV form.
 """

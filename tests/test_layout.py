@@ -29,7 +29,7 @@ from uuv_casadi.model.layout import (
 )
 from uuv_casadi.simulation.registry import build_controller, registered_kinds
 
-PAPER_STATE = ("u", "v", "w", "q", "r", "x", "y", "z", "theta", "psi")  # PAPER.md §2
+PAPER_STATE = ("u", "v", "w", "q", "r", "x", "y", "z", "theta", "psi")  # docs/paper.md §2
 
 
 def _named(layout) -> np.ndarray:

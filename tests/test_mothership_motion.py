@@ -105,7 +105,7 @@ def test_paper_defaults_reproduce_the_start_pose():
     assert isinstance(trajectory, MothershipTrajectory)
     pose = trajectory.pose(0.0)
     np.testing.assert_allclose(pose, [5.0, 5.0, 12.0 - math.sin(300.0), 0, 0, 0], atol=1e-14)
-    assert pose[2] == pytest.approx(13.0, abs=3e-4)  # PAPER.md §8: 13 m depth
+    assert pose[2] == pytest.approx(13.0, abs=3e-4)  # docs/paper.md §8: 13 m depth
     np.testing.assert_allclose(
         trajectory.velocity(0.0), [0.0082, 0.0082, -0.008 * math.cos(300), 0, 0, math.radians(0.23)]
     )

@@ -30,7 +30,7 @@ from uuv_casadi.scenario import load_scenario
 from .conftest import ROOT
 
 POSE = PAPER_CONTROL.outputs
-#: The paper's gains (PAPER.md §8) as configs/paper_docking.yaml states them.
+#: The paper's gains (docs/paper.md §8) as configs/paper_docking.yaml states them.
 PAPER_GAINS = PidConfig(
     x=PidGains(80.0, 0.001, 4000.0),
     y=PidGains(180.0, 0.001, 2000.0),

@@ -72,7 +72,7 @@ def test_paper_layout_and_closed_form_allocation(vehicle):
 @given(st.lists(st.floats(-1000, 1000), min_size=5, max_size=5))
 @settings(max_examples=50, deadline=None)
 def test_allocation_equals_paper_closed_form(vehicle, tau):
-    """PAPER.md §4 with tau_q -> -tau_q (the paper counts vertical thrust positive up)."""
+    """docs/paper.md §4 with tau_q -> -tau_q (the paper counts vertical thrust positive up)."""
     tau_u, tau_v, tau_w, tau_q, tau_r = tau
     l1, l2, l3, l4 = 1.9, 1.6, 1.7, 2.0  # lever arms of models/han2025_uuv.yaml
     tq = -tau_q

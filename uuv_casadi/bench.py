@@ -2,7 +2,7 @@
 
 A closed-loop tracking run of the scenario (`uuv_casadi.simulation.tracking`: its vehicle
 from its start, under its mean current, after its mother ship, `mission.hover_offset_m`
-above the docking point; the paper scenario's is PAPER.md §8) is recorded once per content
+above the docking point; the paper scenario's is docs/paper.md §8) is recorded once per content
 hash; its step-function inputs are then replayed through each backend in this process, on
 the same states:
   c       the generated C, compiled and loaded with casadi.external (the default backend)

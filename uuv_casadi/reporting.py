@@ -67,7 +67,7 @@ METRIC_ROWS = (
     ("round trip p99 [ms]", ("round_trip_ms", "p99")),
     ("wall time [s]", ("wall_time_s",)),
 )
-PAPER_NEW_MPC = {  # PAPER.md §9, Table 2, "new MPC"
+PAPER_NEW_MPC = {  # docs/paper.md §9, Table 2, "new MPC"
     "terminal error x [m]": 0.30,
     "terminal error y [m]": 0.12,
     "terminal error psi [deg]": 0.2,

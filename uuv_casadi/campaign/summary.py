@@ -19,7 +19,7 @@ import numpy as np
 from uuv_casadi.mission.state_machine import FailureCause
 
 Z_95 = 1.959963984540054  # standard normal quantile 0.975
-PAPER_SEA_TRIALS = (19, 20)  # PAPER.md §9: 19 successes in 20 sea trials
+PAPER_SEA_TRIALS = (19, 20)  # docs/paper.md §9: 19 successes in 20 sea trials
 TERMINAL = (("x_m", "terminal_error_x_m"), ("y_m", "terminal_error_y_m"))
 TERMINAL_ALL = (*TERMINAL, ("psi_deg", "terminal_error_psi_deg"))
 

@@ -16,7 +16,7 @@ of Y' = Y M, Y(0) = [I 0 0] (CasADi's own expm needs the SLICOT plugin, which th
 lacks and which cannot be code-generated). RK4 on a linear ODE with n substeps has
 error ~ ||M dt||^5 / (120 n^4); numeric calls pick n from the norm (< 1e-13), symbolic
 calls use `substeps`.
-*series* (PAPER.md §6): ZOH A = I + dt A, B0 = dt B (one-step error O(dt^2)); FOH
+*series* (docs/paper.md §6): ZOH A = I + dt A, B0 = dt B (one-step error O(dt^2)); FOH
 A = I + dt A + (dt A)^2/2, B0 + B1 = dt B + dt^2 A B / 2, B1 = dt B / 2 (one-step error
 O(dt^3) for inputs that vary smoothly, u[k+1] - u[k] = O(dt)).
 """

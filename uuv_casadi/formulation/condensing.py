@@ -12,7 +12,7 @@ call of a scalar (SX) kernel that exploits the model's structural zeros, chained
 horizon in an MX graph: the work memory is the kernel's carry, the stacked outputs and
 the constraint rows, and the code is one loop body per kernel.
 
-Math (PAPER.md §6). With G_l = C A^l, S_j = sum_{l<j} G_l,
+Math (docs/paper.md §6). With G_l = C A^l, S_j = sum_{l<j} G_l,
 Q_s = sum_{l<s} G_l B0, Q'_s = sum_{l<s} G_l B1, the output at step j = 1..Np is
     y_j = G_j x + S_j drive + sum_k R_{j-k} dU_k,  drive = d + (B0 + B1) u_end,
 with R_s = Q_s (ZOH) or Q_{s-1} + Q'_s (FOH), R_{<=0} = 0. The kernel at step j carries

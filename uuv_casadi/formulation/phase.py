@@ -65,7 +65,7 @@ class ConstraintSpec:
     pitch_max_deg: |theta| <= pitch_max; roll_max_deg: |phi| <= roll_max (a vehicle that
     predicts roll); heading_error_max_deg: |psi - psi_ms| <= max;
     cone_half_angle_deg: the docking-fork cone, in the mother ship's frame, with its apex
-    `cone_apex_offset_m` ahead of the docking point (PAPER.md §7, apex moved ahead so the
+    `cone_apex_offset_m` ahead of the docking point (docs/paper.md §7, apex moved ahead so the
     docking point itself lies strictly inside).
     """
 

@@ -1,4 +1,4 @@
-"""The prediction's rules, each written once for every formulation (PAPER.md §6).
+"""The prediction's rules, each written once for every formulation (docs/paper.md §6).
 
 The condensed QP (`formulation.condensing`) and the Opti formulations (`formulation.qp`)
 pose one problem; these pure functions on CasADi expressions (SX, MX or DM alike) are

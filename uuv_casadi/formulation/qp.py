@@ -1,6 +1,6 @@
 """The incremental, slack-softened QLPV-MPC of one phase as one CasADi Function.
 
-Prediction (PAPER.md §6). With the model frozen at p = x[k] and discretised to
+Prediction (docs/paper.md §6). With the model frozen at p = x[k] and discretised to
 x+ = A x + B0 u[k] + B1 u[k+1], the incremental model
     x[k+1] - x[k] = A (x[k] - x[k-1]) + B0 (u[k] - u[k-1]) + B1 (u[k+1] - u[k])
 is written here in its equivalent absolute form

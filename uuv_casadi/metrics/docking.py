@@ -1,4 +1,4 @@
-"""Metrics of one docking run, as written to ``metrics.json`` (compare PAPER.md §9, Table 2).
+"""Metrics of one docking run, as written to ``metrics.json`` (compare docs/paper.md §9, Table 2).
 
 The errors are the earth-frame x, y, depth and heading differences UUV minus reference (the
 docking point plus the approach offset), the heading error wrapped to [-pi, pi).

@@ -210,7 +210,7 @@ def reduced_factored_rhs(
 ):
     """The controller's model: the rows of the 6-DOF model for `layout.state`, with the
     DOFs it does not predict held at zero (for the paper's vehicle its roll-free 5-DOF
-    model, PAPER.md §3)."""
+    model, docs/paper.md §3)."""
     full = factored_rhs(
         params,
         embed_controller_state(layout, state),

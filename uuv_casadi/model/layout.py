@@ -210,7 +210,7 @@ class ControlLayout:
         return "; ".join(parts)
 
 
-#: The paper's roll-free controller (PAPER.md §2): everything but roll, which is held at 0.
+#: The paper's roll-free controller (docs/paper.md §2): everything but roll, which is held at 0.
 PAPER_CONTROL = ControlLayout((0, 1, 2, 4, 5), (0, 1, 2, 4, 5))
 
 

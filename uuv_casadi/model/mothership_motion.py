@@ -260,7 +260,7 @@ class PrescribedMotion:
     """Mother-ship motion as expressions of t (s): x, y, z = depth (m), psi (rad); z may
     instead be a `SinusoidalHeave` (a mapping with its four numbers).
 
-    Write degrees as ``radians(...)``. The defaults are PAPER.md §8 (Han et al. 2025,
+    Write degrees as ``radians(...)``. The defaults are docs/paper.md §8 (Han et al. 2025,
     §5.1, signs restored): they reproduce the stated start (5, 5, 13 m depth), heading 0.
     The 300 in the depth law is in radians: sin(300) = -0.99976, so z(0) = 12.99976 m ~ 13 m
     (read as degrees, sin(300 deg) = -0.866 would start at 12.87 m), and z_dot(0) =
@@ -355,7 +355,7 @@ class DriftingMotion:
     speed_m_s [cos psi, sin psi] (m, closed form); z = mean_depth_m + amplitude_m
     sin(2 pi t / period_s + phase_rad) (m). A vertical current component is ignored: the
     buoyancy control holds the mean depth. The default ship has no way on and does not turn;
-    its depth law copies the paper's 12 - sin(0.008 t + 300) (PAPER.md §8): period
+    its depth law copies the paper's 12 - sin(0.008 t + 300) (docs/paper.md §8): period
     2 pi / 0.008 s, phase (300 + pi) mod 2 pi.
     """
 

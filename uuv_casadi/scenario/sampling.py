@@ -5,7 +5,7 @@ it at v); a section or key left out keeps the scenario's own value. SI units, ex
 a key says ``_deg`` (degrees) or ``_kn`` (knots).
 
 Current direction convention: the current flows *towards* ``direction_deg``, measured
-clockwise from north (`uuv_casadi.model.current.CurrentConfig`). PAPER.md §9 lists the sea
+clockwise from north (`uuv_casadi.model.current.CurrentConfig`). docs/paper.md §9 lists the sea
 trials' currents as (direction, speed) pairs without saying whether the direction is where
 the current flows to or where it comes from; the towards-convention is assumed here.
 
@@ -22,7 +22,7 @@ from uuv_casadi.config import require
 
 Range = tuple[float, float]
 
-# PAPER.md §9: the 20 sea-trial currents, (direction [deg], speed [kn]), in the paper's order.
+# docs/paper.md §9: the 20 sea-trial currents, (direction [deg], speed [kn]), in the paper's order.
 # Trial 10 (280 deg, 0.50 kn) is the one that failed (a misidentified light array).
 TABLE3_CURRENTS: tuple[tuple[float, float], ...] = (
     (46.0, 0.40), (46.0, 0.50), (46.0, 0.34), (316.0, 0.35), (45.0, 0.30),
@@ -68,7 +68,7 @@ def _check_range(
 class CurrentSampling:
     """The current of each trial: a named set of conditions, or uniform ranges.
 
-    set: 'table3' = the paper's 20 sea-trial currents (PAPER.md §9); trial i gets condition
+    set: 'table3' = the paper's 20 sea-trial currents (docs/paper.md §9); trial i gets condition
     i mod 20, so every condition runs equally often when the trial count is a multiple of 20.
     direction_deg: [lo, hi], towards-direction clockwise from north (see the module docstring).
     speed_kn: [lo, hi] in knots.
@@ -112,7 +112,7 @@ class HeaveSampling:
     """The mother ship's heave: depth = mean_depth_m - A sin(2 pi t / T + phase) [m].
 
     Replaces the prescribed depth expression (or a drifting mother ship's depth law). The
-    defaults are the paper's law 12 - sin(0.008 t + 300) (PAPER.md §8): A = 1 m,
+    defaults are the paper's law 12 - sin(0.008 t + 300) (docs/paper.md §8): A = 1 m,
     T = 2 pi / 0.008 = 785.4 s, phase 300 rad.
     amplitude_m [m], period_s [s], phase_rad [rad]: ranges.
     """
