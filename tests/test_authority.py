@@ -139,7 +139,9 @@ def test_a_capsizing_vehicle_is_refused_at_load_in_one_line(tmp_path):
 
 def test_check_warns_of_a_small_margin(tmp_path):
     path, _ = _scenario_with(tmp_path, SIX.read_text(), [1.0, 1.0, 1.0, 10.0, 10.0, 50.0])
-    assert len(load_scenario(path).warnings) == 1
+    small, step = load_scenario(path).warnings  # the approach's margin; a step's top speed
+    assert small.startswith("pitch is passive") and "approaching, forward or reversing" in small
+    assert step.startswith("passive pitch may pitch over") and "top heave speed 1.40" in step
     proc = subprocess.run(
         [sys.executable, "-m", "uuv_casadi.cli", "check", str(path)],
         capture_output=True, text=True, check=True,

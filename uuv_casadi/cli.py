@@ -16,6 +16,8 @@ from uuv_casadi.errors import MAX_MESSAGE_CHARS, MISSION_FAILED, UserError, one_
 
 
 def _cmd_model_show(args: argparse.Namespace) -> int:
+    from uuv_casadi.errors import ConfigError
+    from uuv_casadi.model.authority import authority_findings
     from uuv_casadi.model.derived import summary
     from uuv_casadi.model.vehicle import load_vehicle
 
@@ -26,7 +28,11 @@ def _cmd_model_show(args: argparse.Namespace) -> int:
             return "unbounded"
         return f"{value:.0f}" if 1e4 <= abs(value) < 1e15 else f"{value:.4g}"
 
-    info = summary(load_vehicle(args.file))
+    vehicle = load_vehicle(args.file)
+    at_rest, _ = authority_findings(vehicle, 0.0)  # a speed every vehicle must fly
+    if at_rest:
+        raise ConfigError(args.file, "controlled_dofs", at_rest[0])
+    info = summary(vehicle)
     if args.json:
         print(json.dumps(info, indent=2, allow_nan=False))
         return 0

@@ -30,7 +30,8 @@ class Stage(enum.Enum):
 class FailureCause(str, enum.Enum):
     """Why a mission did not dock; the value is what metrics, events and trial rows say.
 
-    The state machine decides the first five; the loop the others (`controller_lost`: an
+    The state machine decides the first five; the loop the others (`capsized`: the true
+    |roll| or |pitch| passed `MissionConfig.attitude_limit_deg`; `controller_lost`: an
     out-of-process controller died or hung; `error`: any other exception mid-run;
     `diverged`: the plant's state became non-finite; `interrupted`: Ctrl-C; `not_docked`:
     the run ended without a cause)."""
@@ -40,6 +41,7 @@ class FailureCause(str, enum.Enum):
     TIMEOUT = "timeout"
     SENSOR_FAULT = "sensor_fault"
     CONTROLLER_FAILED = "controller_failed"
+    CAPSIZED = "capsized"
     CONTROLLER_LOST = "controller_lost"
     ERROR = "error"
     DIVERGED = "diverged"
@@ -84,6 +86,8 @@ class MissionConfig:
     the transponder is inside acoustic coverage, and clear of the deck). guidance_lost fires
     only after acquire_limit_s in ACQUIRE without a fix; the next accepted fix resumes
     LONG_RANGE.
+    attitude_limit_deg: the true |roll| or |pitch| beyond which the vehicle has capsized
+    (or pitched over) and the run ends as `capsized` [deg, < 90: pitch is singular there].
     """
 
     optical_confident_time_s: float = 3.0
@@ -112,6 +116,7 @@ class MissionConfig:
     acquire_limit_s: float = 120.0
     acquire_climb_rate_m_s: float = 0.2
     acquire_min_depth_m: float = 1.0
+    attitude_limit_deg: float = 60.0
 
     def __post_init__(self) -> None:
         for name in ("switch_xy_threshold_m", "align_tolerance_m", "success_xy_m", "t_max_s"):
@@ -128,6 +133,11 @@ class MissionConfig:
         require(self.acquire_after_s >= 0, "acquire_after_s", "expected >= 0 s")
         require(self.acquire_climb_rate_m_s > 0, "acquire_climb_rate_m_s", "expected > 0 m/s")
         require(self.acquire_min_depth_m >= 0, "acquire_min_depth_m", "expected >= 0 m")
+        require(
+            0 < self.attitude_limit_deg < 90,
+            "attitude_limit_deg",
+            f"expected an angle in (0, 90) deg, got {self.attitude_limit_deg}",
+        )
         require(self.stage_dwell_s >= 0, "stage_dwell_s", "expected >= 0 s")
         require(self.ms_vertical_speed_sigmas >= 0, "ms_vertical_speed_sigmas", "expected >= 0")
         require(

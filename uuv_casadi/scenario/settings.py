@@ -24,6 +24,7 @@ from uuv_casadi.formulation.phase import MpcConfig, Phase, QpSolver
 from uuv_casadi.formulation.solvers import Execution
 from uuv_casadi.guidance.pose_filter import EstimatorConfig
 from uuv_casadi.guidance.sensor_suite import SensorSettings
+from uuv_casadi.mission.speeds import mission_speeds
 from uuv_casadi.mission.state_machine import MetricBands, MissionConfig
 from uuv_casadi.model.authority import authority_findings
 from uuv_casadi.model.current import CurrentConfig
@@ -291,7 +292,8 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(source, "simulation.plant_step_s", f"{stiff} ({vehicle_path.name})")
     plant = resolve_plant(settings.plant, vehicle, source, path.parent)
     check_plant_step(plant, source, sim.plant_step_s, speed)
-    errors, warnings = authority_findings(vehicle, speed)
+    water = speed - (settings.mission.approach_speed_m_s or 0.0)  # the current and station's
+    errors, warnings = authority_findings(vehicle, mission_speeds(settings.mission, water, vehicle))
     if errors:
         raise ConfigError(str(vehicle_path), "controlled_dofs", errors[0])
     return Scenario(

@@ -5,14 +5,14 @@ Per control period (the controller's own dt): the mission logic decides on the e
 geometry (and the truth only for contact), the controller steps on the navigation estimate
 and the reference built from the tracked mother ship, the row is logged, and the plant
 advances in one CasADi call that returns its state on the sensor grid (`sensor_tick_s`),
-where the sensors see the truth and the tracker fuses their fixes.
+where the sensors see the truth and the tracker fuses their fixes. A true roll or pitch
+past the mission's attitude limit on that grid ends the run as `capsized` (`capsize`).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
-from typing import Protocol
+from collections.abc import Callable
 
 import numpy as np
 
@@ -23,7 +23,6 @@ from uuv_casadi.controller.interface import (
     ControllerKind,
     ControllerLost,
     Measurement,
-    Reference,
 )
 from uuv_casadi.errors import one_line
 from uuv_casadi.formulation.phase import Phase
@@ -38,42 +37,11 @@ from uuv_casadi.model.layout import NAVIGATION
 from uuv_casadi.model.thrusters import control_layout, thrust_allocation
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.scenario.plant_truth import flown_plant
+from uuv_casadi.simulation.capsize import AttitudeWatch
 from uuv_casadi.simulation.log import LOG_BLOCK, MissionResult, TimeseriesLog, plain
+from uuv_casadi.simulation.observer import RunObserver
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 from uuv_casadi.simulation.tracking import initial_state
-
-
-class RunObserver(Protocol):
-    """What a run shows as it flies, beside its timeseries rows (a recorder's hooks)."""
-
-    def started(self, onboard: Onboard) -> None:
-        """The vehicle's software at t = 0, before the first sensor tick (its own
-        navigation and current estimate)."""
-
-    def sensed(self, tick: SensorTick, used: Sequence[bool], onboard: Onboard) -> None:
-        """One sensor instant, per fix whether the estimator used it, and the vehicle's
-        software after it (its estimates)."""
-
-    def current_measured(self, t: float, measured: np.ndarray) -> None:
-        """One DVL current measurement [m/s, NED] at t [s]."""
-
-    def finished(self, block: dict[str, np.ndarray]) -> None:
-        """Timeseries rows finished (`TimeseriesLog.flush`), as columns."""
-
-    def decided(self, t: float, rod_tip: np.ndarray, onboard: Onboard) -> None:
-        """The mission logic's decision at t [s] (every one, the last included), on the
-        rod tip relative to the fork [m] (contact)."""
-
-    def stepped(
-        self,
-        t: float,
-        measurement: Measurement,
-        command: Command,
-        reference: Reference,
-        onboard: Onboard,
-    ) -> None:
-        """The controller's step at t [s]: what it measured (the thrusters' rpm feedback
-        among it), its command and reference, and the vehicle's software after it."""
 
 
 def build_onboard(scenario: Scenario, initial_current: np.ndarray) -> Onboard:
@@ -129,6 +97,8 @@ class _DockingRun:
         self.rpm_feedback = cfg.controllers.rpm_feedback
         self.x = initial_state(self.plant, sim.uuv_start, self.current_ned)
         self.t = 0.0
+        self.watch = AttitudeWatch(self.layout, cfg.mission.attitude_limit_deg)
+        self.capsize = self.watch.first(np.zeros(1), self.x[:, None])  # set: the run ends
         self._to_navigation = self.layout.index(NAVIGATION.names)
         self.onboard.start(self.sensors.navigate(self.x[self._to_navigation]))
         if observer is not None:
@@ -207,6 +177,7 @@ class _DockingRun:
             truths = states[self._to_navigation].T
             self._sense(self.sensors.period(times.tolist(), truths, ships))
             self._ship_at = (float(times[-1]), ships[-1])
+            self.capsize = self.watch.first(times, states)
         self.x = states[:, -1]
         self.t += command.dt
         if diverged:
@@ -254,7 +225,7 @@ def run_mission(
     result = MissionResult(controller=ControllerKind(kind).value, seed=seed, log=log)
     started = time.perf_counter()
     try:
-        while True:
+        while run.capsize is None:
             stage = run.decide()
             if stage in TERMINAL_STAGES or run.t >= sim.duration_s - 1e-9:
                 break
@@ -294,6 +265,9 @@ def _outcome(result: MissionResult, run: _DockingRun, started: float) -> Mission
     ]
     if result.failure_cause is FailureCause.CONTROLLER_LOST:  # the loop's cause, said once
         result.events.append({"t": run.t, "kind": "controller_lost", "cause": result.error})
+    if run.capsize is not None:
+        result.failure_cause = FailureCause.CAPSIZED
+        result.events.append(run.capsize.event())
     result.success = machine.stage is Stage.DOCKED
     result.failure_cause = (
         machine.failure_cause
