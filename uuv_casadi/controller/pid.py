@@ -1,4 +1,4 @@
-"""The paper's PID baseline (Han et al. 2025, §5.1; PAPER.md §8): one decoupled loop per
+"""The paper's PID baseline (Han et al. 2025, §5.1; docs/paper.md §8): one decoupled loop per
 commanded DOF (the paper's vehicle: five).
 
 Discrete interpretation (a documented default, not stated by the paper). Called once every
@@ -168,7 +168,7 @@ class PidConfig:
     from the vehicle's inertia, damping, stiffness and thruster lag at this dt by
     `derived_gains` (module docstring: a pole placement at the bandwidth the lag and the
     sampling allow). A DOF the vehicle does not command is never read. The paper scenario
-    states the paper's gains (PAPER.md §8); a scenario layered on it states `vehicle` to
+    states the paper's gains (docs/paper.md §8); a scenario layered on it states `vehicle` to
     derive its own.
 
     `integral_limit` (N or N m) clamps each integral term |I sum e| (anti-windup; None: off).

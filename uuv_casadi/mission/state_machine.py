@@ -171,7 +171,7 @@ class MetricBands:
     window of the terminal RMS error before docking contact [s].
 
     Defined here, beside the mission's own thresholds, so that the scenario (a layer below
-    the metrics) can state it. The defaults are the paper's (PAPER.md §9); the position band
+    the metrics) can state it. The defaults are the paper's (docs/paper.md §9); the position band
     belongs to the vehicle's scale like `MissionConfig.success_xy_m`.
     """
 

@@ -1,6 +1,6 @@
 """Thruster allocation, saturation, thrust-rpm map and the rpm transmission lag.
 
-Allocation (PAPER.md §4): tau = B T with column i of B = [d_i; r_i x d_i] for a
+Allocation (docs/paper.md §4): tau = B T with column i of B = [d_i; r_i x d_i] for a
 thruster at r_i pointing along unit d_i (body frame). The controller commands the
 generalised forces of its controlled DOFs (`ControlLayout.controlled`); the thrusts
 realise those rows *exactly* and, among the thrusts that do, the ones whose forces in the

@@ -3,7 +3,7 @@ metric bands.
 
 Paths inside a scenario are relative to the scenario file; a scenario may start from another
 (``base:``, `layers`). Loaded and validated once; every
-section but `vehicle`, `mothership` and `mpc` has defaults (PAPER.md §8).
+section but `vehicle`, `mothership` and `mpc` has defaults (docs/paper.md §8).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The controller's prediction model and its quasi-LPV form x_dot = A(p) x + B(p) U + a(p).
 
-Controller state: the vehicle's `ControlLayout.state` (for the paper's vehicle PAPER.md §2's
+Controller state: the vehicle's `ControlLayout.state` (for the paper's vehicle docs/paper.md §2's
 chi = [u, v, w, q, r, x, y, z, theta, psi]) and, with the lag, the lagged commanded
 generalised forces and their rates. Input U: the commanded generalised forces of the
 controlled DOFs (the paper's [tau_u, tau_v, tau_w, tau_q, tau_r]).
