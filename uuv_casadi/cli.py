@@ -70,7 +70,7 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.config)
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
-    out = Path(args.out)
+    out = output_folder(args.out)
     keys = {phase: solver_key(solver) for phase, solver in solvers.items()}
     daqp = Path(args.daqp_source) if args.daqp_source else None
     runtime = (scenario.vehicle, scenario.mpc.with_lag)
@@ -128,6 +128,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     print(format_table(doc))
     if args.json:
         write_json(doc, Path(args.json))
+    if args.json:
+        json_path = Path(args.json)
+        output_folder(json_path.parent, "--json")
+        if json_path.is_dir():
+            raise UserError(f"--json: {json_path} is a folder; expected a file name")
         print(f"wrote {args.json}")
     return 0
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,7 +15,7 @@ from uuv_casadi.model.thrusters import lag_state_space
 
 @dataclass(frozen=True)
 class DiscreteLag:
-    """One lag channel [y, y_dot] over one control period dt:
+    """One lag channel [y, y_dot] (a first-order lag: [y, unused]) over one control period dt:
     x+ = a x + b0 u_k + b1 u_k+1 (a 2 x 2; b0, b1 of 2; b1 = 0 for ZOH).
 
     Each commanded generalised force [N, N m] has its own channel with the same
@@ -36,7 +37,29 @@ class DiscreteLag:
 
 
 def lag_discrete(lag: RpmLag, dt: float, hold: Hold) -> DiscreteLag:
-    """Exact discretisation of one lag channel [y, y_dot] over dt [s] (see `DiscreteLag`)."""
+    """Exact discretisation of one lag channel [y, y_dot] over dt [s] (see `DiscreteLag`).
+
+    Second order: the augmented matrix exponential (`discretisation.hold`). First order
+    (`model.thrusters.lag_state_space`: the second state unused), in closed form with
+    a = exp(-dt/tau) and g = (1 - a) tau/dt: ZOH y+ = a y + gain (1 - a) u_k; FOH
+    y+ = a y + gain (g - a) u_k + gain (1 - g) u_k+1; the unused state decays by a and
+    no input reaches it."""
+    if lag.order == 1:
+        return _first_order(lag.gain, lag.time_constant_s, dt, hold)
     a, b, _ = lag_state_space(lag)
     d = discretise(a, b, dt, hold, Method.EXACT)
     return DiscreteLag(np.asarray(d.A), np.asarray(d.B0)[:, 0], np.asarray(d.B1)[:, 0])
+
+
+def _first_order(gain: float, tau: float, dt: float, hold: Hold) -> DiscreteLag:
+    """`lag_discrete` of gain / (tau s + 1) over dt [s] (its docstring's closed form)."""
+    if not dt > 0:
+        raise ValueError(f"dt must be positive, got {dt}")
+    decay = math.exp(-dt / tau)
+    rise = -math.expm1(-dt / tau)  # 1 - a without cancellation
+    if hold is Hold.ZOH:
+        b0, b1 = gain * rise, 0.0
+    else:
+        g = rise * tau / dt
+        b0, b1 = gain * (g - decay), gain * (1.0 - g)
+    return DiscreteLag(np.diag([decay, decay]), np.array([b0, 0.0]), np.array([b1, 0.0]))

@@ -16,11 +16,13 @@ diameter), of the origin in each axis; each entry of M_A and D_L at most
 mass (surge, sway, heave) or moment of inertia about the CG (roll, pitch, yaw); each
 quadratic derivative dissipative (<= 0) and at most `QUADRATIC_DAMPING_RATIO` x S_i; each
 thrust limit at most `THRUST_TO_WEIGHT` x the weight; the lag's DC gain within
-`LAG_DC_GAIN`; buoyancy 0..`BUOYANCY_TO_WEIGHT` x the weight.
+`LAG_DC_GAIN` and a first-order lag's pole within `LAG_POLE_RAD_S`; buoyancy
+0..`BUOYANCY_TO_WEIGHT` x the weight.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -52,6 +54,9 @@ LAG_DC_GAIN = (0.5, 2.0)
 #: Buoyancy B = W + net_buoyancy_N between 0 and this many times the weight W.
 BUOYANCY_TO_WEIGHT = 10.0
 #: Density of the water the vehicle floats in [kg/m^3]: fresh 1000, sea ~1025, brine ~1240.
+#: A first-order lag's pole 1 / time_constant_s within this range [1/s] (the second-order
+#: form's a1 and a0 within 1e-6..1e4 bound its poles alike): 0.1 ms to 1000 s.
+LAG_POLE_RAD_S = (1e-3, 1e4)
 WATER_DENSITY_KG_M3 = (900.0, 1300.0)
 
 
@@ -246,35 +251,97 @@ class Thruster:
 
 @dataclass(frozen=True)
 class RpmLag:
-    """Commanded-to-actual rpm transfer function G(s) = gain / (s^2 + a1 s + a0)."""
+    """Commanded-to-actual rpm transfer function G(s), of either order:
 
-    gain: float
-    a1: float
-    a0: float
+    - second order, G(s) = gain / (s^2 + a1 s + a0) (the paper's eq. 7): `gain`, `a1` [1/s]
+      and `a0` [1/s^2];
+    - first order, G(s) = gain / (time_constant_s s + 1), as published sets state a
+      thruster (one time constant [s]): `time_constant_s`, and `gain` (the DC gain,
+      default 1).
+
+    Either form's poles lie within `LAG_POLE_RAD_S` and its DC gain within `LAG_DC_GAIN`.
+    """
+
+    gain: float | None = None
+    a1: float | None = None
+    a0: float | None = None
+    time_constant_s: float | None = None
 
     def __post_init__(self) -> None:
-        require(self.a1 > 0, "a1", f"expected a1 > 0 (a stable lag), got {self.a1}")
-        require(self.a0 > 0, "a0", f"expected a0 > 0 (a stable lag), got {self.a0}")
-        require(self.gain > 0, "gain", "expected a positive gain")
-        for name in ("gain", "a1", "a0"):
-            require_range(getattr(self, name), name, 1e-6, 1e4)
+        if self.time_constant_s is not None:
+            self._check_first_order()
+        else:
+            self._check_second_order()
         lo, hi = LAG_DC_GAIN
         require(
             lo <= self.dc_gain <= hi,
             "gain",
-            f"expected a DC gain gain / a0 in [{lo:g}, {hi:g}] (rpm out per rpm commanded), "
+            f"expected a DC gain {form} in [{lo:g}, {hi:g}] (rpm out per rpm commanded), "
             f"got {self.dc_gain:g}",
         )
 
+        form = "gain" if self.order == 1 else "gain / a0"
     @property
     def natural_frequency_rad_s(self) -> float:
         return float(np.sqrt(self.a0))
 
     @property
-    def damping_ratio(self) -> float:
+    def damping_ratio(self) -> float | None:
+        """zeta = a1 / (2 sqrt(a0)); None for a first-order lag (it has no pair)."""
+        if self.order == 1:
+            return None
         return self.a1 / (2.0 * np.sqrt(self.a0))
+    def _check_first_order(self) -> None:
+        given = [k for k in ("a1", "a0") if getattr(self, k) is not None]
+        require(
+            not given,
+            given[0] if given else "a1",
+            "expected either time_constant_s (a first-order lag) or gain, a1 and a0 (a "
+            "second-order one), not both",
+        )
+        tau = self.time_constant_s
+        require(
+            math.isfinite(tau) and tau > 0,
+            "time_constant_s",
+            f"expected a positive time constant (a stable lag), got {tau}",
+        )
+        lo, hi = LAG_POLE_RAD_S
+        require_range(tau, "time_constant_s", 1.0 / hi, 1.0 / lo, " s")
+        if self.gain is None:
+            object.__setattr__(self, "gain", 1.0)
+        require(math.isfinite(self.gain) and self.gain > 0, "gain", "expected a positive gain")
+
+    def _check_second_order(self) -> None:
+        missing = [k for k in ("gain", "a1", "a0") if getattr(self, k) is None]
+        require(
+            not missing,
+            missing[0] if missing else "gain",
+            "missing: a lag is either time_constant_s [s] (first order) or gain, a1 and a0 "
+            "of gain / (s^2 + a1 s + a0) (second order)",
+        )
+        require(self.a1 > 0, "a1", f"expected a1 > 0 (a stable lag), got {self.a1}")
+        require(self.a0 > 0, "a0", f"expected a0 > 0 (a stable lag), got {self.a0}")
+        require(self.gain > 0, "gain", "expected a positive gain")
+        for name in ("gain", "a1", "a0"):
+            require_range(getattr(self, name), name, 1e-6, 1e4)
 
     @property
+    def order(self) -> int:
+        """1 (`time_constant_s` given) or 2."""
+        return 1 if self.time_constant_s is not None else 2
+
+    @property
+    def poles(self) -> np.ndarray:
+        """The roots of G's denominator [1/s] (complex for an underdamped pair)."""
+        if self.order == 1:
+            return np.array([-1.0 / self.time_constant_s])
+        return np.roots([1.0, self.a1, self.a0])
+
+
+    @property
+        """omega_n = sqrt(a0) [rad/s]; for a first-order lag its corner frequency 1 / tau."""
+        if self.order == 1:
+            return 1.0 / self.time_constant_s
     def dc_gain(self) -> float:
         return self.gain / self.a0
 
@@ -283,6 +350,9 @@ class RpmLag:
 class Thrusters:
     """The thruster set: the shared shorthand (one limit for both signs [N], rated rpm,
     rpm lag) and the units, each of which may override it.
+        """G(0): rpm out per rpm commanded in the steady state."""
+        if self.order == 1:
+            return self.gain
 
     The thrust map of unit i is T = K_f n^2 for n >= 0 and -K_r n^2 below, with
     K_f = forward_max / rated_rpm^2 and K_r = reverse_max / rated_rpm^2: the rated rpm

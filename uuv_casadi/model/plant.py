@@ -1,6 +1,7 @@
 """The simulation plant: 6-DOF vehicle + per-thruster saturation, rpm lag and thrust map.
 
-State (24, `model.layout.plant_layout`): [nu (6); eta (6); rpm (n_thr); rpm_dot (n_thr)];
+State (`model.layout.plant_layout`): [nu (6); eta (6); rpm (n_thr); rpm_dot (n_thr)] (a
+unit with a first-order lag leaves its rpm_dot unused at 0: `thrusters.lag_state_space`);
 input: commanded thrust per thruster T_cmd [N]; parameter: NED current [m/s]. The command
 is saturated at each thruster's limits, mapped to a commanded rpm, lagged by its G(s),
 mapped back to thrust and allocated: tau = B T (`uuv_casadi.model.thrusters`).
@@ -14,10 +15,11 @@ import casadi as ca
 
 from uuv_casadi.model.dynamics import vehicle_rhs
 from uuv_casadi.model.layout import RIGID_BODY, StateLayout, plant_layout, rpm_names
-from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.params import RpmLag, VehicleParams
 from uuv_casadi.model.thrusters import (
     allocation_matrix,
     control_layout,
+    lag_rhs,
     lag_state_space,
     rpm_to_thrust,
     saturate,
@@ -62,17 +64,13 @@ def build_plant(
     rigid = slice(0, RIGID_BODY.size)
     rpm_keys, rate_keys = rpm_names(n)
     rpm, rpm_dot = x[layout.span(rpm_keys)], x[layout.span(rate_keys)]
-    lags = [lag_state_space(lag) for lag in thr.lags]
-    a10 = ca.DM([a[1, 0] for a, _, _ in lags])
-    a11 = ca.DM([a[1, 1] for a, _, _ in lags])
-    b10 = ca.DM([b[1, 0] for _, b, _ in lags])
     rpm_cmd = thrust_to_rpm(soft, saturate(t_cmd, ca.DM(soft.lower_N), ca.DM(soft.upper_N)))
     if dead_band_N is not None:
         rpm_cmd = ca.if_else(ca.fabs(t_cmd) <= ca.DM(dead_band_N), 0, rpm_cmd)
-    rpm_ddot = a10 * rpm + a11 * rpm_dot + b10 * rpm_cmd
+    rpm_rate, rpm_ddot = _lag_rhs(thr.lags, rpm, rpm_dot, rpm_cmd)
     thrust = rpm_to_thrust(thr, rpm)
     tau = ca.mtimes(ca.DM(allocation_matrix(thr)), thrust)
-    x_dot = ca.vertcat(vehicle_rhs(params, x[rigid], tau, current), rpm_dot, rpm_ddot)
+    x_dot = ca.vertcat(vehicle_rhs(params, x[rigid], tau, current), rpm_rate, rpm_ddot)
     own = params if software is None else software
     controlled = ca.DM(allocation_matrix(soft)[list(control_layout(own).controlled), :])
     measured = thrust if software is None else rpm_to_thrust(soft, rpm)
@@ -87,3 +85,15 @@ def build_plant(
         n_thrusters=n,
         layout=layout,
     )
+
+
+def _lag_rhs(lags: tuple[RpmLag, ...], rpm, rpm_dot, rpm_cmd) -> tuple:
+    """(rpm', rpm_dot') of every unit's lag (`thrusters.lag_state_space`), elementwise."""
+    if all(lag.order == 2 for lag in lags):
+        mats = [lag_state_space(lag) for lag in lags]
+        a10 = ca.DM([a[1, 0] for a, _, _ in mats])
+        a11 = ca.DM([a[1, 1] for a, _, _ in mats])
+        b10 = ca.DM([b[1, 0] for _, b, _ in mats])
+        return rpm_dot, a10 * rpm + a11 * rpm_dot + b10 * rpm_cmd
+    rows = [lag_rhs(lag, rpm[i], rpm_dot[i], rpm_cmd[i]) for i, lag in enumerate(lags)]
+    return ca.vertcat(*(r[0] for r in rows)), ca.vertcat(*(r[1] for r in rows))

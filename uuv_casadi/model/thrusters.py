@@ -164,7 +164,14 @@ def thrust_to_rpm(thrusters: Thrusters, thrust):
 
 
 def lag_state_space(lag: RpmLag) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, C) of G(s) = gain/(s^2 + a1 s + a0) with state [y, y_dot].
+    """(A, B, C) of the lag G(s) with the two-state layout [y, y_dot] every lag channel has.
+
+    Second order, G(s) = gain/(s^2 + a1 s + a0): y_dot is y's rate. First order,
+    G(s) = gain/(tau s + 1): y' = (gain u - y)/tau and the second state is unused: no input
+    drives it and y does not see it (A's second row and column are -1/tau on the diagonal
+    only, a mode that decays from its initial 0 and stays there), so the transfer function
+    from u to y is exactly first order; the layout (plant, controller state, C runtime, SIL
+    frames, logs) keeps two states per channel whichever order the vehicle states.
 
     Per thruster in the plant, y is the actual rpm and the input the commanded rpm.
     In the controller model the same block acts on each commanded generalised force:
@@ -173,7 +180,43 @@ def lag_state_space(lag: RpmLag) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     thrust-rpm map it is a small-signal approximation whose DC thrust gain is
     dc_gain (the plant's is dc_gain^2).
     """
-    a = np.array([[0.0, 1.0], [-lag.a0, -lag.a1]])
-    b = np.array([[0.0], [lag.gain]])
+    if lag.order == 1:
+        rate = 1.0 / lag.time_constant_s
+        a = np.array([[-rate, 0.0], [0.0, -rate]])
+        b = np.array([[lag.gain * rate], [0.0]])
+    else:
+        a = np.array([[0.0, 1.0], [-lag.a0, -lag.a1]])
+        b = np.array([[0.0], [lag.gain]])
     c = np.array([[1.0, 0.0]])
     return a, b, c
+
+
+def lag_rhs(lag: RpmLag, y, y_dot, u) -> tuple:
+    """(y', y_dot') of `lag_state_space` for inputs u (CasADi or NumPy, elementwise): the
+    second-order form as y' = y_dot, y_dot' = -a0 y - a1 y_dot + gain u."""
+    a, b, _ = lag_state_space(lag)
+    if lag.order == 1:
+        return a[0, 0] * y + b[0, 0] * u, a[1, 1] * y_dot
+    return y_dot, a[1, 0] * y + a[1, 1] * y_dot + b[1, 0] * u
+
+
+def lag_step_response(lag: RpmLag, t: np.ndarray) -> np.ndarray:
+    """The lag's unit-step response y(t) divided by its final value dc_gain (analytic,
+    from rest): 1 - exp(-t/tau) for a first-order lag; for a second-order one with poles
+    p1, p2 of s^2 + a1 s + a0, 1 + (p2 e^(p1 t) - p1 e^(p2 t)) / (p1 - p2) (distinct real),
+    1 - (1 + w t) e^(-w t) (double), or 1 - e^(-z w t) (cos(w_d t) + z / sqrt(1 - z^2)
+    sin(w_d t)) with w_d = w sqrt(1 - z^2) (underdamped)."""
+    t = np.asarray(t, dtype=float)
+    if lag.order == 1:
+        return -np.expm1(-t / lag.time_constant_s)
+    wn, zeta = lag.natural_frequency_rad_s, lag.damping_ratio
+    disc = lag.a1**2 - 4.0 * lag.a0
+    if disc > 0:
+        root = np.sqrt(disc)
+        p1, p2 = (-lag.a1 + root) / 2.0, (-lag.a1 - root) / 2.0
+        return 1.0 + (p2 * np.exp(p1 * t) - p1 * np.exp(p2 * t)) / (p1 - p2)
+    if disc == 0:
+        return 1.0 - (1.0 + wn * t) * np.exp(-wn * t)
+    wd = wn * np.sqrt(1.0 - zeta**2)
+    ratio = zeta / np.sqrt(1.0 - zeta**2)
+    return 1.0 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + ratio * np.sin(wd * t))

@@ -2,7 +2,8 @@
 
 Controller state: the vehicle's `ControlLayout.state` (for the paper's vehicle docs/paper.md §2's
 chi = [u, v, w, q, r, x, y, z, theta, psi]) and, with the lag, the lagged commanded
-generalised forces and their rates. Input U: the commanded generalised forces of the
+generalised forces and their rates (a first-order lag leaves the rates' states unused at 0:
+`model.thrusters.lag_state_space`). Input U: the commanded generalised forces of the
 controlled DOFs (the paper's [tau_u, tau_v, tau_w, tau_q, tau_r]).
 
 A(p), B(p) and a(p) come by *function substitution*: the model is written once in
@@ -22,7 +23,7 @@ import numpy as np
 from uuv_casadi.model.dynamics import Restoring, reduced_factored_rhs
 from uuv_casadi.model.layout import ControlLayout, StateLayout
 from uuv_casadi.model.params import VehicleParams
-from uuv_casadi.model.thrusters import control_layout, lag_state_space
+from uuv_casadi.model.thrusters import control_layout, lag_rhs
 
 
 @dataclass(frozen=True)
@@ -84,15 +85,14 @@ def build_controller_model(
     u_cmd = ca.SX.sym("U", m)
     current = ca.SX.sym("current", 3)
     if with_lag:
-        a_lag, b_lag, _ = lag_state_space(params.thrusters.lag)
         body_span = layout.span(control.state.names)
         lag_names = control.lag_names
         tau, tau_dot = x[layout.span(lag_names[:m])], x[layout.span(lag_names[m:])]
-        tau_ddot = a_lag[1, 0] * tau + a_lag[1, 1] * tau_dot + b_lag[1, 0] * u_cmd
+        tau_rate, tau_ddot = lag_rhs(params.thrusters.lag, tau, tau_dot, u_cmd)
         body = reduced_factored_rhs(
             params, control, x[body_span], tau, p[body_span], current, restoring
         )
-        factored = ca.vertcat(body, tau_dot, tau_ddot)
+        factored = ca.vertcat(body, tau_rate, tau_ddot)
     else:
         factored = reduced_factored_rhs(params, control, x, u_cmd, p, current, restoring)
     a_sym = ca.jacobian(factored, x)
