@@ -51,12 +51,12 @@ QUADRATIC_DAMPING_RATIO = 1e3
 THRUST_TO_WEIGHT = 1e3
 #: The rpm lag's DC gain (gain / a0): commanded rpm in, about that rpm out (paper: 0.98).
 LAG_DC_GAIN = (0.5, 2.0)
-#: Buoyancy B = W + net_buoyancy_N between 0 and this many times the weight W.
-BUOYANCY_TO_WEIGHT = 10.0
-#: Density of the water the vehicle floats in [kg/m^3]: fresh 1000, sea ~1025, brine ~1240.
 #: A first-order lag's pole 1 / time_constant_s within this range [1/s] (the second-order
 #: form's a1 and a0 within 1e-6..1e4 bound its poles alike): 0.1 ms to 1000 s.
 LAG_POLE_RAD_S = (1e-3, 1e4)
+#: Buoyancy B = W + net_buoyancy_N between 0 and this many times the weight W.
+BUOYANCY_TO_WEIGHT = 10.0
+#: Density of the water the vehicle floats in [kg/m^3]: fresh 1000, sea ~1025, brine ~1240.
 WATER_DENSITY_KG_M3 = (900.0, 1300.0)
 
 
@@ -273,6 +273,7 @@ class RpmLag:
         else:
             self._check_second_order()
         lo, hi = LAG_DC_GAIN
+        form = "gain" if self.order == 1 else "gain / a0"
         require(
             lo <= self.dc_gain <= hi,
             "gain",
@@ -280,17 +281,6 @@ class RpmLag:
             f"got {self.dc_gain:g}",
         )
 
-        form = "gain" if self.order == 1 else "gain / a0"
-    @property
-    def natural_frequency_rad_s(self) -> float:
-        return float(np.sqrt(self.a0))
-
-    @property
-    def damping_ratio(self) -> float | None:
-        """zeta = a1 / (2 sqrt(a0)); None for a first-order lag (it has no pair)."""
-        if self.order == 1:
-            return None
-        return self.a1 / (2.0 * np.sqrt(self.a0))
     def _check_first_order(self) -> None:
         given = [k for k in ("a1", "a0") if getattr(self, k) is not None]
         require(
@@ -337,12 +327,25 @@ class RpmLag:
             return np.array([-1.0 / self.time_constant_s])
         return np.roots([1.0, self.a1, self.a0])
 
-
     @property
+    def natural_frequency_rad_s(self) -> float:
         """omega_n = sqrt(a0) [rad/s]; for a first-order lag its corner frequency 1 / tau."""
         if self.order == 1:
             return 1.0 / self.time_constant_s
+        return float(np.sqrt(self.a0))
+
+    @property
+    def damping_ratio(self) -> float | None:
+        """zeta = a1 / (2 sqrt(a0)); None for a first-order lag (it has no pair)."""
+        if self.order == 1:
+            return None
+        return self.a1 / (2.0 * np.sqrt(self.a0))
+
+    @property
     def dc_gain(self) -> float:
+        """G(0): rpm out per rpm commanded in the steady state."""
+        if self.order == 1:
+            return self.gain
         return self.gain / self.a0
 
 
@@ -350,9 +353,6 @@ class RpmLag:
 class Thrusters:
     """The thruster set: the shared shorthand (one limit for both signs [N], rated rpm,
     rpm lag) and the units, each of which may override it.
-        """G(0): rpm out per rpm commanded in the steady state."""
-        if self.order == 1:
-            return self.gain
 
     The thrust map of unit i is T = K_f n^2 for n >= 0 and -K_r n^2 below, with
     K_f = forward_max / rated_rpm^2 and K_r = reverse_max / rated_rpm^2: the rated rpm
