@@ -7,12 +7,16 @@ Semantic checks (positive mass, ...) live in each dataclass's ``__post_init__``
 as `ValueError`s, which `from_mapping` re-raises with the key path attached.
 
 The reader is defensive: a regular UTF-8 file of at most `MAX_FILE_BYTES`, parsed with a
-nesting limit, a cap on alias expansion and no duplicate keys; every number finite.
+nesting limit, a cap on alias expansion and no duplicate keys; every number finite. A file's
+top-level ``schema:`` (its version, `SCHEMA_VERSION` today) is read here and left out of the
+mapping; `uuv_casadi.migrations` brings an older form up to date. An unknown key's message
+names the closest allowed keys and lists every one.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import enum
 import math
 import os
@@ -36,6 +40,14 @@ MAX_EXPANDED_NODES = 100_000  # YAML nodes after alias expansion (against "billi
 #: smallest one (per-key ranges in the dataclasses are tighter).
 MAX_MAGNITUDE = 1e12
 MIN_MAGNITUDE = 1e-100
+#: The top-level key a configuration file states its schema version with (``schema: 2``),
+#: the version this package writes and reads, and the one a file without the key is read
+#: as: any form written before versioning (docs/scenarios.md "Migrating files").
+SCHEMA_KEY = "schema"
+SCHEMA_VERSION = 2
+UNVERSIONED = 1
+#: An unknown key's message lists every allowed key, the closest ones first.
+CLOSEST_MATCHES = 3
 _REPR = reprlib.Repr()
 _REPR.maxlevel, _REPR.maxstring, _REPR.maxother, _REPR.maxlist, _REPR.maxdict = 2, 30, 30, 4, 4
 
@@ -199,9 +211,40 @@ def require_tagged_block(config: Any, kinds: type[enum.Enum]) -> None:
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:
-    """Parse a YAML file whose top level is a mapping (see the module docstring)."""
+    """Parse a YAML file whose top level is a mapping (see the module docstring); its
+    `SCHEMA_KEY` is checked and left out (`read_config`)."""
+    return read_config(path)[0]
+
+
+def read_config(path: str | Path) -> tuple[dict[str, Any], int]:
+    """A configuration file's mapping without its ``schema:`` key, and the schema version
+    it states (`UNVERSIONED` when it states none). The load hook: `uuv_casadi.migrations`
+    reads every scenario, vehicle and mother-ship file through here and brings an older
+    form up to `SCHEMA_VERSION`."""
     source = str(path)
-    text = read_text_file(path)
+    return split_schema(parse_yaml(read_text_file(path), source), source)
+
+
+def split_schema(data: dict[str, Any], source: str) -> tuple[dict[str, Any], int]:
+    """`data` without its `SCHEMA_KEY` (removed in place) and the version it states."""
+    version = data.pop(SCHEMA_KEY, UNVERSIONED)
+    if (
+        not isinstance(version, int)
+        or isinstance(version, bool)
+        or not (UNVERSIONED <= version <= SCHEMA_VERSION)
+    ):
+        raise ConfigError(
+            source, SCHEMA_KEY,
+            f"expected a schema version {UNVERSIONED}..{SCHEMA_VERSION} (this uuv-casadi "
+            f"reads files up to schema {SCHEMA_VERSION}; a newer one wrote this file?), "
+            f"got {_describe(version)}",
+        )  # fmt: skip
+    return data, version
+
+
+def parse_yaml(text: str, source: str) -> dict[str, Any]:
+    """Parse YAML `text` (the contents of `source`) whose top level is a mapping, strictly
+    (see the module docstring); every failure is a one-line `ConfigError`."""
     loader = None
     try:
         loader = _StrictLoader(text)  # the reader rejects control characters here already
@@ -343,6 +386,15 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
     raise TypeError(f"unsupported field type {tp!r} at {key}")  # a programming error
 
 
+def unknown_key_message(name: str, allowed: typing.Iterable[str]) -> str:
+    """``unknown key (did you mean 'b'? allowed: a, b, c)``: the closest matches of `name`
+    (difflib, at most `CLOSEST_MATCHES`) and every allowed key, whole."""
+    keys = sorted(allowed)
+    close = difflib.get_close_matches(name, keys, n=CLOSEST_MATCHES, cutoff=0.6)
+    hint = f"did you mean {' or '.join(repr(k) for k in close)}? " if close else ""
+    return f"unknown key ({hint}allowed: {', '.join(keys)})"
+
+
 def _dict_key(tp: Any, value: Any, source: str, key: str) -> Any:
     """A mapping's key: a string, or a member of an enum (an unknown one is a ConfigError)."""
     if isinstance(tp, type) and issubclass(tp, enum.Enum):
@@ -363,7 +415,7 @@ def _convert_dataclass(cls: Any, value: Any, source: str, key: str) -> Any:
     if unknown:
         name = _describe(unknown[0]) if not isinstance(unknown[0], str) else unknown[0]
         bad = f"{key}.{name}" if key else name
-        raise ConfigError(source, bad, f"unknown key (allowed: {', '.join(sorted(fields))})")
+        raise ConfigError(source, bad, unknown_key_message(name, fields))
     kwargs = {}
     for name, field in fields.items():
         sub = f"{key}.{name}" if key else name

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uuv_casadi.config import load_yaml
 from uuv_casadi.controller.pid import AXES
 from uuv_casadi.errors import ConfigError
+from uuv_casadi.migrations import FileKind, load_config
 
 MAX_BASE_CHAIN = 8  # a scenario, its base, the base's base, ...
 _PATH_KEYS = ("vehicle", "mothership")  # file paths, relative to the file that names them
@@ -54,7 +54,7 @@ def layered_scenario(path: str | Path) -> Layered:
 
 
 def _layered(path: Path, chain: tuple[Path, ...]) -> Layered:
-    data = load_yaml(path)
+    data = load_config(path, FileKind.SCENARIO)  # an older schema's keys read as today's
     if "base" not in data:
         return Layered(data)
     source, base = str(path), data.pop("base")

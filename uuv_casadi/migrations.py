@@ -1,0 +1,289 @@
+"""Older configuration files read as today's: the schema version and its migrations.
+
+A scenario, vehicle or mother-ship file states its schema version at its top level
+(``schema: 2``, `config.SCHEMA_VERSION`); a file without one is schema 1, any form written
+before versioning. Every key renamed or removed since the first release (2026-12-14):
+
+- schema 2 (2026-12-18): a phase's ``output_weights`` and ``move_weight`` (``mpc.phases.*``,
+  ``controllers.mpc.phases.*``) are its ``weights: {kind: raw, raw: {outputs, move}}``;
+- schema 2 (2026-12-18): a step-test file is a scenario. The old form (``vehicle:`` and
+  ``step_test:``, no scenario) reads as a layer over the paper scenario beside it (``base:
+  paper_docking.yaml``: the old test's series discretisation and plant step), with the
+  section's former defaults stated (``start_m: [0, 0, 9]``, ``step_m: [3, 3, 1.5]`` [m]).
+
+Vehicle and mother-ship files have had no key renamed or removed. A schema-1 file with an
+old key is read as its replacement, with one `ConfigDeprecationWarning` line per change
+(the command line prints it as ``warning: ...``); a file stating ``schema: 2`` with one is
+refused, naming the replacement. `migrate_file` rewrites a file to the current schema line
+by line, keeping its comments, or dumps the migrated mapping (comments lost) when a change
+is not line-based (a flow-style ``{...}`` mapping around it), and says which.
+"""
+
+from __future__ import annotations
+
+import copy
+import enum
+import functools
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from uuv_casadi.config import (
+    SCHEMA_KEY,
+    SCHEMA_VERSION,
+    parse_yaml,
+    read_config,
+    read_text_file,
+    split_schema,
+)
+from uuv_casadi.errors import ConfigError
+from uuv_casadi.yaml_lines import (
+    LineEdit,
+    NotLineBased,
+    apply_edits,
+    block_mapping,
+    block_root,
+    first_key_line,
+    has_key,
+    pair_span,
+)
+
+#: The scenario an old-form step-test file is read over (beside it, as shipped).
+STEP_TEST_BASE = "paper_docking.yaml"
+_STEP_TEST_DEFAULTS = {"start_m": [0.0, 0.0, 9.0], "step_m": [3.0, 3.0, 1.5]}
+_WEIGHT_KEYS = {"output_weights": "outputs", "move_weight": "move"}
+_MPC_BLOCKS = (("mpc",), ("controllers", "mpc"))
+
+
+class FileKind(str, enum.Enum):
+    """Which kind of file a mapping is (scenario covers campaign and step-test files)."""
+
+    SCENARIO = "scenario"
+    VEHICLE = "vehicle"
+    MOTHERSHIP = "mothership"
+
+
+class ConfigDeprecationWarning(FutureWarning):
+    """An old key read as its replacement; the message is one line naming both."""
+
+
+@dataclass(frozen=True)
+class Change:
+    """One old form found in a file: its dotted `key` and what replaces it (`replacement`,
+    a phrase: "renamed to ...")."""
+
+    key: str
+    replacement: str
+
+
+_TextEdit = Callable[[yaml.MappingNode, list[str]], list[LineEdit]]
+
+
+@dataclass(frozen=True)
+class Migrated:
+    """A file's mapping at the current schema (without ``schema:``), the changes made."""
+
+    mapping: dict[str, Any]
+    changes: tuple[Change, ...]
+    edits: tuple[_TextEdit, ...] = ()
+
+
+def load_config(path: str | Path, kind: FileKind) -> dict[str, Any]:
+    """The load hook: `path`'s mapping at the current schema. A schema-1 file's old keys
+    are read as their replacements, one `ConfigDeprecationWarning` each; in a file that
+    states the current schema they are a `ConfigError` naming the replacement."""
+    data, version = read_config(path)
+    migrated = migrate_mapping(data, kind, Path(path))
+    source = str(path)
+    if migrated.changes and version == SCHEMA_VERSION:
+        first = migrated.changes[0]
+        raise ConfigError(
+            source, first.key,
+            f"{first.replacement} in schema {SCHEMA_VERSION}, which this file states; write "
+            f"that (`uuv-casadi migrate {source} --in-place` rewrites the file)",
+        )  # fmt: skip
+    for change in migrated.changes:
+        warnings.warn(
+            f"{source}: {change.key}: {change.replacement} in schema {SCHEMA_VERSION}; "
+            f"read as such (`uuv-casadi migrate {source} --in-place` rewrites the file)",
+            ConfigDeprecationWarning,
+            stacklevel=2,
+        )
+    return migrated.mapping
+
+
+def migrate_mapping(data: dict[str, Any], kind: FileKind, path: Path) -> Migrated:
+    """`data` (one file's mapping, not laid over its base) at the current schema: a copy
+    with every old form of `kind` replaced (module docstring)."""
+    if kind is not FileKind.SCENARIO:
+        return Migrated(data, ())
+    data = copy.deepcopy(data)
+    changes: list[Change] = []
+    edits: list[_TextEdit] = []
+    for step in (_weights, _step_test_form):
+        data = step(data, path, changes, edits)
+    return Migrated(data, tuple(changes), tuple(edits))
+
+
+def guess_kind(data: dict[str, Any]) -> FileKind:
+    """The kind of a file by its top-level keys: a vehicle has ``rigid_body``, a mother
+    ship a ``fork``; anything else is read as a scenario (`uuv-casadi migrate --kind`)."""
+    if "rigid_body" in data:
+        return FileKind.VEHICLE
+    if "fork" in data:
+        return FileKind.MOTHERSHIP
+    return FileKind.SCENARIO
+
+
+@dataclass(frozen=True)
+class MigratedFile:
+    """A file's text at the current schema; `changes` made; `comments_kept`: rewritten
+    line by line (else the migrated mapping dumped, its comments lost)."""
+
+    text: str
+    changes: tuple[Change, ...]
+    comments_kept: bool
+
+
+def migrate_file(path: str | Path, kind: FileKind | None = None) -> MigratedFile:
+    """`path`'s text at the current schema (``schema:`` stated), its kind `guess_kind`'s
+    unless given. The line-based rewrite is kept only if it parses to exactly the migrated
+    mapping; whatever schema the file states, its old forms are rewritten."""
+    source = str(path)
+    text = read_text_file(path)
+    text = text if text.endswith("\n") else text + "\n"
+    data, _ = split_schema(parse_yaml(text, source), source)
+    migrated = migrate_mapping(data, kind or guess_kind(data), Path(path))
+    try:
+        rewritten = _rewrite(text, migrated)
+        again, version = split_schema(parse_yaml(rewritten, source), source)
+        if again != migrated.mapping or version != SCHEMA_VERSION:
+            raise NotLineBased
+    except (NotLineBased, ConfigError):
+        header = (
+            f"# rewritten to schema {SCHEMA_VERSION} by `uuv-casadi migrate` (the original's "
+            "comments are not kept)\n"
+        )
+        body = yaml.safe_dump(
+            {SCHEMA_KEY: SCHEMA_VERSION, **migrated.mapping},
+            sort_keys=False, default_flow_style=None, allow_unicode=True, width=100,
+        )  # fmt: skip
+        return MigratedFile(header + body, migrated.changes, False)
+    return MigratedFile(rewritten, migrated.changes, True)
+
+
+def _rewrite(text: str, migrated: Migrated) -> str:
+    """The line-based rewrite: `migrated`'s edits and the schema line, on `text`."""
+    lines = text.splitlines(keepends=True)
+    root = block_root(text)
+    line = f"{SCHEMA_KEY}: {SCHEMA_VERSION}\n"
+    if has_key(root, SCHEMA_KEY):
+        edits = [LineEdit(*pair_span(root, SCHEMA_KEY, lines), (line,))]
+    else:
+        edits = [LineEdit(first_key_line(root), first_key_line(root), (line,))]
+    for edit in migrated.edits:
+        edits.extend(edit(root, lines))
+    return apply_edits(lines, edits)
+
+
+def _get(data: Any, keys: tuple[str, ...]) -> Any:
+    for key in keys:
+        data = data.get(key) if isinstance(data, dict) else None
+    return data
+
+
+def _weights(
+    data: dict[str, Any], path: Path, changes: list[Change], edits: list[_TextEdit]
+) -> dict[str, Any]:
+    """A phase's ``output_weights`` / ``move_weight`` -> ``weights: {kind: raw, raw: ...}``."""
+    for block in _MPC_BLOCKS:
+        phases = _get(data, (*block, "phases"))
+        for name, spec in phases.items() if isinstance(phases, dict) else ():
+            old = [k for k in _WEIGHT_KEYS if isinstance(spec, dict) and k in spec]
+            if not old:
+                continue
+            where = ".".join((*block, "phases", str(name)))
+            if "weights" in spec:
+                raise ConfigError(
+                    str(path), f"{where}.{old[0]}",
+                    f"renamed to {where}.weights.raw.{_WEIGHT_KEYS[old[0]]} in schema "
+                    f"{SCHEMA_VERSION}, and the phase states weights too: keep one",
+                )  # fmt: skip
+            raw = {_WEIGHT_KEYS[k]: spec[k] for k in old}
+            items = list(spec.items())
+            at = min(i for i, (k, _) in enumerate(items) if k in old)
+            items = [item for item in items if item[0] not in old]
+            items.insert(at, ("weights", {"kind": "raw", "raw": raw}))
+            spec.clear()
+            spec.update(items)
+            for k in old:
+                new = f"{where}.weights.raw.{_WEIGHT_KEYS[k]}"
+                changes.append(Change(f"{where}.{k}", f"renamed to {new} (weights.kind: raw)"))
+            edits.append(functools.partial(_regroup, (*block, "phases", str(name)), old))
+    return data
+
+
+def _regroup(
+    keys: tuple[str, ...], old: list[str], root: yaml.MappingNode, lines: list[str]
+) -> list[LineEdit]:
+    """The old weight keys' lines moved into a ``weights:`` block where the first was."""
+    phase = block_mapping(root, keys)
+    spans = sorted((*pair_span(phase, k, lines), k) for k in old)
+    indent = " " * (len(lines[spans[0][0]]) - len(lines[spans[0][0]].lstrip()))
+    block = [f"{indent}weights:\n", f"{indent}  kind: raw\n", f"{indent}  raw:\n"]
+    for start, end, name in spans:
+        first = lines[start].lstrip()[len(name) :]
+        if not first.lstrip().startswith(":"):
+            raise NotLineBased  # a quoted key
+        block.append(f"{indent}    {_WEIGHT_KEYS[name]}{first}")
+        block.extend(f"    {line}" if line.strip() else line for line in lines[start + 1 : end])
+    edits = [LineEdit(spans[0][0], spans[0][1], tuple(block))]
+    return edits + [LineEdit(start, end, ()) for start, end, _ in spans[1:]]
+
+
+def _step_test_form(
+    data: dict[str, Any], path: Path, changes: list[Change], edits: list[_TextEdit]
+) -> dict[str, Any]:
+    """The step-test form without a scenario -> a layer over the paper scenario beside it."""
+    if "step_test" not in data or "mpc" in data or "base" in data:
+        return data
+    if not (path.parent / STEP_TEST_BASE).is_file():
+        raise ConfigError(
+            str(path), "step_test",
+            f"a step-test file is a scenario since schema {SCHEMA_VERSION}: add `base: "
+            f"<scenario>` (its vehicle and short phase are tested; the shipped "
+            f"configs/{STEP_TEST_BASE}, which `uuv-casadi examples DIR` writes, is the old "
+            "form's)",
+        )  # fmt: skip
+    changes.append(Change("step_test", f"became a scenario (base: {STEP_TEST_BASE})"))
+    section = data["step_test"]
+    stated: dict[str, Any] = {}
+    if isinstance(section, dict):
+        stated = {k: v for k, v in _STEP_TEST_DEFAULTS.items() if k not in section}
+        section.update(stated)
+        for name, value in stated.items():
+            changes.append(
+                Change(f"step_test.{name}", f"became required (its old default {value} m)")
+            )
+    edits.append(functools.partial(_step_test_lines, stated))
+    return {"base": STEP_TEST_BASE, **data}
+
+
+def _step_test_lines(
+    stated: dict[str, Any], root: yaml.MappingNode, lines: list[str]
+) -> list[LineEdit]:
+    at = first_key_line(root)
+    edits = [LineEdit(at, at, (f"base: {STEP_TEST_BASE}   # the scenario the test flies\n",))]
+    if stated:
+        section = block_mapping(root, ("step_test",))
+        first = section.value[0][0].start_mark
+        indent = " " * first.column
+        added = tuple(
+            f"{indent}{k}: {v}   # the default before schema 2\n" for k, v in stated.items()
+        )
+        edits.append(LineEdit(first.line, first.line, added))
+    return edits
