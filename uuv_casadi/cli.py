@@ -52,10 +52,15 @@ def _cmd_model_show(args: argparse.Namespace) -> int:
     for line in info["passive"]:
         print(f"  {line}")
     lag = info["lag"]
+    shape = (
+        f"first order, tau = {num(lag['time_constant_s'])} s"
+        if lag["order"] == 1
+        else f"omega_n = {num(lag['natural_frequency_rad_s'])} rad/s, "
+        f"zeta = {num(lag['damping_ratio'])}"
+    )
     print(
-        f"  rpm lag: omega_n = {num(lag['natural_frequency_rad_s'])} rad/s, "
-        f"zeta = {num(lag['damping_ratio'])}, DC gain = {num(lag['dc_gain'])}, "
-        f"2 % settling = {num(lag['settling_time_2pct_s'])} s"
+        f"  rpm lag: {shape}, DC gain = {num(lag['dc_gain'])}, "
+        f"2 % settling = {num(lag['settling_time_2pct_s'])} s (step response)"
     )
     return 0
 
@@ -70,7 +75,7 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.config)
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
-    out = output_folder(args.out)
+    out = Path(args.out)
     keys = {phase: solver_key(solver) for phase, solver in solvers.items()}
     daqp = Path(args.daqp_source) if args.daqp_source else None
     runtime = (scenario.vehicle, scenario.mpc.with_lag)
@@ -128,11 +133,6 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     print(format_table(doc))
     if args.json:
         write_json(doc, Path(args.json))
-    if args.json:
-        json_path = Path(args.json)
-        output_folder(json_path.parent, "--json")
-        if json_path.is_dir():
-            raise UserError(f"--json: {json_path} is a folder; expected a file name")
         print(f"wrote {args.json}")
     return 0
 
