@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from uuv_casadi.cli import main
-from uuv_casadi.errors import ConfigError
+from uuv_casadi.errors import MAX_MESSAGE_CHARS, ConfigError
 from uuv_casadi.model.derived import RK4_RADIUS, fastest_mode, plant_step_problem, summary
 from uuv_casadi.model.mothership import load_mothership
 from uuv_casadi.model.plant import build_plant
@@ -179,7 +179,7 @@ def test_an_implausible_vehicle_value_is_refused_under_its_key(tmp_path, edit, m
     with pytest.raises(ConfigError, match=message) as info:
         load_vehicle(path)
     text = str(info.value)
-    assert text.startswith(f"{path}: ") and "\n" not in text and len(text) <= 200
+    assert text.startswith(f"{path}: ") and "\n" not in text and len(text) <= MAX_MESSAGE_CHARS
 
 
 def test_a_thrust_limit_beyond_a_thousand_times_the_weight(tmp_path):

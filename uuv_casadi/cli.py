@@ -13,6 +13,7 @@ from uuv_casadi import __version__
 from uuv_casadi.campaign.command import add_parser as add_montecarlo_parser
 from uuv_casadi.campaign.command import add_suite_parser, seed_arg
 from uuv_casadi.errors import MAX_MESSAGE_CHARS, MISSION_FAILED, UserError, one_line
+from uuv_casadi.safe_files import output_folder
 
 
 def _cmd_model_show(args: argparse.Namespace) -> int:
@@ -75,7 +76,7 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.config)
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
-    out = Path(args.out)
+    out = output_folder(args.out)
     keys = {phase: solver_key(solver) for phase, solver in solvers.items()}
     daqp = Path(args.daqp_source) if args.daqp_source else None
     runtime = (scenario.vehicle, scenario.mpc.with_lag)
@@ -127,6 +128,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.config or shipped_config("paper_docking.yaml"))
     if args.qp_solver:
         scenario = with_qp_solver(scenario, QpSolver(args.qp_solver))
+    if args.json:
+        json_path = Path(args.json)
+        output_folder(json_path.parent, "--json")
+        if json_path.is_dir():
+            raise UserError(f"--json: {json_path} is a folder; expected a file name")
     doc = run_bench(
         scenario, backends, args.steps, progress=lambda s: print(f"  timed {s}", file=sys.stderr)
     )
@@ -170,7 +176,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             raise UserError(f"--trial: expected a trial index >= 0, got {args.trial}")
         scenario, seed = replay_scenario(scenario, args.trial, args.seed)
         stem = f"{stem}-trial{args.trial}"
-    out = Path(args.out or f"runs/{stem}-{names[0].value}")
+    out = output_folder(args.out or f"runs/{stem}-{names[0].value}")
     result, metrics = run_to_dir(
         scenario, names[0], out, seed, progress=not args.quiet, record=not args.no_mcap
     )
@@ -198,7 +204,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     if not log.exists():
         raise UserError(f"{log}: no such log file")
     topic_map = load_topic_map(args.topics) if args.topics else None
-    out = Path(args.out or f"runs/{log.stem}-replay")
+    out = output_folder(args.out or f"runs/{log.stem}-replay")
     kind = None
     if args.controller is not None:
         from uuv_casadi.controller.interface import ControllerKind
@@ -238,6 +244,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
     )
     from uuv_casadi.simulation.log import vehicle_columns
 
+    if "step_test" in scenario_mapping(args.config):  # a step-test file: as steptest loads it
+        return _check_step_test(args.config)
     scenario = load_scenario(args.config)  # every check a run makes before it starts
     vehicle_columns(scenario.vehicle, str(scenario.vehicle_path))  # its thrusters' columns
     given = scenario_mapping(args.config)
@@ -270,6 +278,36 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_step_test(config: str) -> int:
+    """`check` of a step-test file: every check `steptest` makes (`load_step_test`), then
+    the test's settings with the PID's as flown (a `vehicle` value resolved)."""
+    import dataclasses
+
+    from uuv_casadi.scenario.resolved import DERIVED_MARK, plain
+    from uuv_casadi.simulation.step_response import load_step_test
+
+    test = load_step_test(config)
+    pid = test.config.pid.for_vehicle(test.vehicle)
+    print(f"# {config}: valid step test (vehicle {test.vehicle.name}, flown by `uuv-casadi "
+          f"steptest`); '{DERIVED_MARK.strip()}' marks what follows from the vehicle")  # fmt: skip
+    print("step_test:")
+    for f in dataclasses.fields(test.config):
+        if f.name != "pid":
+            print(f"  {f.name}: {plain(getattr(test.config, f.name))}")
+    print("  pid:")
+    for f in dataclasses.fields(pid):
+        value, stated = getattr(pid, f.name), getattr(test.config.pid, f.name)
+        if dataclasses.is_dataclass(value):
+            value = "{" + ", ".join(f"{k}: {v:.4g}" for k, v in vars(value).items()) + "}"
+        elif isinstance(value, tuple):
+            value = "[" + ", ".join(f"{v:.4g}" for v in value) + "]"
+        mark = DERIVED_MARK if stated == "vehicle" and value != "vehicle" else ""
+        print(f"    {f.name}: {plain(value)}{mark}")
+    print(f"prediction: {{dt: {test.prediction.dt}, hold: {test.prediction.hold.value}}}")
+    print(f"plant_step_s: {test.plant_step_s}")
+    return 0
+
+
 def _print_warnings(warnings: Sequence[str]) -> None:
     for warning in warnings:
         print(f"warning: {warning}", file=sys.stderr)
@@ -281,7 +319,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from uuv_casadi.reporting import compare_to_dir
 
     scenario, names = _load_for_run(args)
-    out = Path(args.out or f"runs/{Path(args.config).stem}-compare")
+    out = output_folder(args.out or f"runs/{Path(args.config).stem}-compare")
     compare_to_dir(scenario, names, out, args.seed, progress=not args.quiet)
     print((out / "comparison.md").read_text(), end="")
     print(f"wrote {out}/comparison.md, comparison.json")
@@ -295,9 +333,9 @@ def _cmd_steptest(args: argparse.Namespace) -> int:
     from uuv_casadi.simulation.step_response import format_step_test, load_step_test, run_step_test
 
     path = Path(args.config) if args.config else shipped_config("step_test.yaml")
-    result = run_step_test(load_step_test(path))
-    out = Path(args.out or f"runs/{path.stem}")
-    out.mkdir(parents=True, exist_ok=True)
+    test = load_step_test(path)
+    out = output_folder(args.out or f"runs/{path.stem}")
+    result = run_step_test(test)
     table = format_step_test(result)
     (out / "step_test.md").write_text(table)
     (out / "step_test.json").write_text(json.dumps(result, indent=2) + "\n")

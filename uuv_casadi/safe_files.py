@@ -34,6 +34,28 @@ class UnsafePathError(UserError):
         super().__init__(f"{path}: {reason}")
 
 
+def output_folder(path: str | Path, flag: str = "--out") -> Path:
+    """The folder `path`, created (with its parents) for a command to write its outputs
+    into; a one-line `UserError` naming `flag`, the path and why when it cannot be: a file
+    where a folder should be (the path or a parent), no permission, a read-only file
+    system. Called before anything runs, so an unwritable output fails with exit 2, not
+    after the run."""
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise UserError(f"{flag}: {folder} is a file; expected a folder (or a new name)") from None
+    except NotADirectoryError:
+        file = next((p for p in folder.parents if p.exists()), folder)
+        raise UserError(f"{flag}: cannot create the folder {folder}: {file} is a file") from None
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise UserError(f"{flag}: cannot create the folder {folder} ({reason})") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UserError(f"{flag}: cannot write into the folder {folder} (no permission)")
+    return folder
+
+
 def check_no_links_below(root: str | Path, path: str | Path) -> Path:
     """`path` (absolute, or relative to `root`) as an absolute path, after checking that it
     lies inside `root` and that no existing component between `root` and it, the last one

@@ -62,6 +62,7 @@ from uuv_casadi.codegen.cache import content_key
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.errors import UserError
 from uuv_casadi.fieldlog.recorder import require_mcap
+from uuv_casadi.safe_files import output_folder
 from uuv_casadi.scenario import Scenario, load_scenario
 from uuv_casadi.scenario.resolved import flies_the_paper_vehicle
 from uuv_casadi.scenario.sampling import CampaignConfig
@@ -439,7 +440,7 @@ def run_campaign(
     out = Path(out_dir) if out_dir is not None else Path("runs") / f"{config.stem}-montecarlo"
     fingerprint = _fingerprint(scenario, campaign)
     _check_fingerprint(out, config, fingerprint, resume)
-    out.mkdir(parents=True, exist_ok=True)
+    output_folder(out)
     meta = {
         "config": str(config),
         "fingerprint": fingerprint,

@@ -30,6 +30,7 @@ from uuv_casadi.campaign.shipment import Shipment, pack, unpack
 from uuv_casadi.campaign.summary import Table, markdown_table
 from uuv_casadi.campaign.trials import RESULT_FIELDS, error_fields, fly, lost_fields
 from uuv_casadi.errors import UserError
+from uuv_casadi.safe_files import output_folder
 from uuv_casadi.scenario import load_scenario
 
 SUITE_CSV = "suite.csv"
@@ -98,10 +99,7 @@ def run_suite(
         raise UserError(f"--workers: expected a positive number of workers, got {workers}")
     check_record(record)
     scenarios = {f.stem: load_scenario(f) for f in files}  # a malformed file fails here
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out: {out} is a file; expected a folder (or a new name)")
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir)
     log = TrialLog(out / SUITE_CSV, COLUMNS)
     log.path.unlink(missing_ok=True)  # a suite is flown whole: no resume
     with dask_client(workers, scheduler) as client, log.appender() as append:

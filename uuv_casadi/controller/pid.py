@@ -66,7 +66,7 @@ from typing import Literal
 
 import numpy as np
 
-from uuv_casadi.config import require
+from uuv_casadi.config import FieldError, require
 from uuv_casadi.controller.interface import Command, InProcess, Measurement, Reference, StepSpec
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.formulation.phase import Phase
@@ -216,6 +216,19 @@ class PidConfig:
             changes["max_force"] = tuple(max_generalised_force(vehicle).values())
         return dataclasses.replace(self, **changes) if changes else self
 
+    def check_for(self, layout: ControlLayout) -> None:
+        """Raise `FieldError` (under its field) unless this config fits a vehicle whose
+        controller is `layout`: a stated `max_force` has one limit [N, N m] per commanded
+        DOF. The scenario and step-test loaders call it, so a file `check` accepts is one
+        the PID can be built from."""
+        limits = self.max_force
+        if isinstance(limits, tuple) and len(limits) != layout.n_inputs:
+            raise FieldError(
+                "max_force",
+                f"expected {layout.n_inputs} limits [N, N m], one per commanded DOF "
+                f"({', '.join(layout.input_names)}), got {len(limits)}",
+            )
+
     def gain_vectors(self, layout: ControlLayout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(P, I, D), one entry per commanded DOF of `layout`; ValueError for a gain or a
         `max_force` still `vehicle` (see `for_vehicle`) or a `max_force` of the wrong
@@ -228,11 +241,10 @@ class PidConfig:
             )
         if self.max_force == "vehicle":
             raise ValueError("controllers.pid.max_force: 'vehicle' is resolved by for_vehicle")
-        if self.max_force is not None and len(self.max_force) != layout.n_inputs:
-            raise ValueError(
-                f"controllers.pid.max_force: expected {layout.n_inputs} limits "
-                f"({', '.join(layout.input_names)}), got {len(self.max_force)}"
-            )
+        try:
+            self.check_for(layout)
+        except FieldError as exc:
+            raise ValueError(f"controllers.pid.{exc.field}: {exc}") from None
         gains = [getattr(self, axis) for axis in axes]
         p, i, d = (np.array([getattr(g, k) for g in gains]) for k in ("p", "i", "d"))
         return p, i, d

@@ -11,7 +11,10 @@ Plausibility bounds (a value outside them is a typo or a unit slip, and would ma
 plant stiff or the flight diverge, so it is refused at load time, naming its key):
 lengths and sizes `MIN_LENGTH_M`..`MAX_LENGTH_M`; every position (CG, CB, thrusters,
 docking hardware) and metacentric height within the vehicle's size, max(length,
-diameter), of the origin in each axis; each entry of M_A and D_L at most
+diameter), of the origin in each axis (a thruster beyond half of it, |x| > length / 2 or
+more than size / 2 off the x axis, outside any hull of those dimensions about the origin,
+is a note: flyable, but likely a typo); a full M_A symmetric to `SYMMETRY_TOLERANCE`
+(symmetrised with a note); each entry of M_A and D_L at most
 `ADDED_MASS_RATIO` and `LINEAR_DAMPING_RATE` x the rigid-body term sqrt(S_i S_j), S the
 mass (surge, sway, heave) or moment of inertia about the CG (roll, pitch, yaw); each
 quadratic derivative dissipative (<= 0) and at most `QUADRATIC_DAMPING_RATIO` x S_i; each
@@ -23,7 +26,7 @@ thrust limit at most `THRUST_TO_WEIGHT` x the weight; the lag's DC gain within
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -54,6 +57,10 @@ LAG_DC_GAIN = (0.5, 2.0)
 #: A first-order lag's pole 1 / time_constant_s within this range [1/s] (the second-order
 #: form's a1 and a0 within 1e-6..1e4 bound its poles alike): 0.1 ms to 1000 s.
 LAG_POLE_RAD_S = (1e-3, 1e4)
+#: A full M_A is symmetric to within this share of its largest |entry|: a published matrix
+#: rounded entry by entry (uuv_simulator's RexROV2: 10.774 against 10.775, 3e-7 of its
+#: largest) is taken as (M_A + M_A') / 2 with a note; a larger asymmetry is a typo.
+SYMMETRY_TOLERANCE = 1e-4
 #: Buoyancy B = W + net_buoyancy_N between 0 and this many times the weight W.
 BUOYANCY_TO_WEIGHT = 10.0
 #: Density of the water the vehicle floats in [kg/m^3]: fresh 1000, sea ~1025, brine ~1240.
@@ -453,8 +460,12 @@ class VehicleParams:
     linear_damping_matrix: Matrix6 | None = None
     controlled_dofs: tuple[str, ...] | None = None
     predicted_dofs: tuple[str, ...] = ()
+    #: What loading changed or found doubtful but flyable (a symmetrised M_A, a thruster
+    #: outside the stated hull), one line each; the scenario loader reports them as warnings.
+    notes: tuple[str, ...] = field(default=(), init=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "notes", ())
         for short, full in (
             ("added_mass", "added_mass_matrix"),
             ("linear_damping", "linear_damping_matrix"),
@@ -464,18 +475,43 @@ class VehicleParams:
         self._check_dof_names()
         self._check_positions()
         self._check_coefficients()
-        m_a = self.added_mass_matrix_array
-        require(
-            np.allclose(m_a, m_a.T, rtol=0, atol=1e-9 * max(1.0, float(np.abs(m_a).max()))),
-            "added_mass_matrix",
-            "expected a symmetric M_A",
-        )
+        self._symmetrise_added_mass()
         d_l = self.linear_damping_matrix_array
         eig = np.linalg.eigvalsh(0.5 * (d_l + d_l.T)).min()
         require(
             eig >= -1e-9 * max(1.0, float(np.abs(d_l).max())),
             "linear_damping" if self.linear_damping is not None else "linear_damping_matrix",
             f"expected damping that dissipates (x' D_L x >= 0; smallest eigenvalue {eig:g})",
+        )
+
+    def _note(self, text: str) -> None:
+        object.__setattr__(self, "notes", (*self.notes, text))
+
+    def _symmetrise_added_mass(self) -> None:
+        """A full M_A symmetric to `SYMMETRY_TOLERANCE` x its largest |entry|, replaced by
+        (M_A + M_A') / 2 with a note saying by how much; beyond it a `FieldError` naming the
+        entry (i, j) that differs most and both values."""
+        if self.added_mass_matrix is None:
+            return
+        m_a = np.array(self.added_mass_matrix, dtype=float)
+        gap = np.abs(m_a - m_a.T)
+        i, j = (int(k) for k in np.unravel_index(int(np.argmax(gap)), gap.shape))
+        i, j = min(i, j), max(i, j)
+        worst, scale = float(gap[i, j]), float(np.abs(m_a).max())
+        if worst == 0.0:
+            return
+        pair = f"M_A[{i}][{j}] = {m_a[i, j]:g}, M_A[{j}][{i}] = {m_a[j, i]:g}"
+        require(
+            worst <= SYMMETRY_TOLERANCE * scale,
+            f"added_mass_matrix[{i}][{j}]",
+            f"expected a symmetric M_A: {pair} differ by {worst:.4g}, more than "
+            f"{SYMMETRY_TOLERANCE:g} x its largest |entry| {scale:g}",
+        )
+        sym = 0.5 * (m_a + m_a.T)
+        object.__setattr__(self, "added_mass_matrix", tuple(tuple(map(float, r)) for r in sym))
+        self._note(
+            f"added_mass_matrix: symmetrised as (M_A + M_A')/2; the largest asymmetry, {pair}, "
+            f"is {worst:.4g} ({worst / scale:.2g} of its largest |entry| {scale:g})"
         )
 
     def _check_dof_names(self) -> None:
@@ -512,8 +548,19 @@ class VehicleParams:
                 f"hydrostatics.{key}",
                 f"expected a metacentric height within {what} ({size:g} m), got {value}",
             )
+        half_length, half_size = self.rigid_body.length_m / 2, size / 2
         for i, unit in enumerate(self.thrusters.units):
             require_within(unit.position_m, f"thrusters.units[{i}].position_m", size, what)
+            x, y, z = unit.position_m
+            radius = float(np.hypot(y, z))
+            if abs(x) > half_length * (1 + 1e-9) or radius > half_size * (1 + 1e-9):
+                self._note(
+                    f"thrusters.units[{i}].position_m: thruster {unit.name} at x = {x:g} m, "
+                    f"{radius:.4g} m off the x axis, lies outside a hull of the stated "
+                    f"length_m {self.rigid_body.length_m:g} m (|x| <= {half_length:g} m) and "
+                    f"size {size:g} m (off-axis <= {half_size:g} m) about the origin; check "
+                    "the position or the dimensions"
+                )
         for key in ("rod_tip_m", "camera_m"):
             require_within(getattr(self.docking, key), f"docking.{key}", size, what)
 

@@ -46,6 +46,7 @@ from uuv_casadi.scenario.plant_truth import (
     check_plant_step,
     resolve_plant,
 )
+from uuv_casadi.scenario.plausibility import scenario_findings
 from uuv_casadi.scenario.sampling import CampaignConfig
 
 
@@ -296,11 +297,15 @@ def load_scenario(path: str | Path) -> Scenario:
     errors, warnings = authority_findings(vehicle, mission_speeds(settings.mission, water, vehicle))
     if errors:
         raise ConfigError(str(vehicle_path), "controlled_dofs", errors[0])
+    mothership = load_mothership(mothership_path)
+    warnings += scenario_findings(
+        source, settings.controllers.pid, sim, settings.sensors, vehicle, vehicle_path, mothership
+    )
     return Scenario(
         path=path,
         settings=settings,
         vehicle=vehicle,
-        mothership=load_mothership(mothership_path),
+        mothership=mothership,
         vehicle_path=vehicle_path,
         mothership_path=mothership_path,
         warnings=(*layered.notes, *warnings),

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uuv_casadi.config import from_mapping, require, require_range
+from uuv_casadi.config import FieldError, from_mapping, require, require_range
 from uuv_casadi.controller.pid import PidConfig, PidController
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.errors import ConfigError
@@ -103,8 +103,10 @@ class StepTest:
 def load_step_test(path: str | Path) -> StepTest:
     """Read a step-test file: the scenario mapping (bases laid under it) without its
     ``step_test:`` section must be a valid scenario (`ScenarioFile`: an unknown key is a
-    `ConfigError` as in any scenario); the section is `StepTestConfig`; the vehicle is the
-    scenario's `vehicle` (relative to the file that names it)."""
+    `ConfigError` as in any scenario) but for its `mothership`, which the step test does not
+    fly and need not name; the section is `StepTestConfig`; the vehicle is the scenario's
+    `vehicle` (relative to the file that names it). `uuv-casadi check` runs this on a file
+    with a ``step_test:`` section."""
     path = Path(path)
     source = str(path)
     data = scenario_mapping(path)
@@ -114,6 +116,7 @@ def load_step_test(path: str | Path) -> StepTest:
             "expected a step_test: section (steps, duration, PID; configs/step_test.yaml)",
         )  # fmt: skip
     section = data.pop("step_test")
+    data.setdefault("mothership", "")  # the step test flies no mother ship: none is needed
     settings = from_mapping(ScenarioFile, data, source)
     config = from_mapping(StepTestConfig, section, source, "step_test")
     vehicle = load_vehicle(resolve_file(source, "vehicle", path.parent / settings.vehicle))
@@ -125,13 +128,10 @@ def load_step_test(path: str | Path) -> StepTest:
             f"the step test steps {', '.join(STEPPED)}; this vehicle's controller does not "
             f"predict {', '.join(missing)}",
         )  # fmt: skip
-    limits = config.pid.max_force
-    if isinstance(limits, tuple) and len(limits) != control.n_inputs:
-        raise ConfigError(
-            source, "step_test.pid.max_force",
-            f"expected {control.n_inputs} limits ({', '.join(control.input_names)}) for this "
-            f"vehicle, got {len(limits)}",
-        )  # fmt: skip
+    try:
+        config.pid.check_for(control)
+    except FieldError as exc:
+        raise ConfigError(source, f"step_test.pid.{exc.field}", str(exc)) from None
     short = settings.mpc.phases.get(Phase.SHORT)
     if short is None:
         raise ConfigError(source, "mpc.phases", "expected a 'short' phase (the step test "
