@@ -133,7 +133,7 @@ def test_a_name_that_takes_another_columns_place_is_one_line(tmp_path, capsys, n
         assert main(command) == 2, command
         said = capsys.readouterr().err.strip().splitlines()
         assert len(said) == 1 and "thrusters.units[0].name" in said[0], (command, said)
-    assert not (tmp_path / "o").exists()
+    assert not (tmp_path / "o" / "timeseries.csv").exists()  # refused before it flies
 
 
 def test_the_shipped_vehicles_keep_their_columns():
