@@ -68,12 +68,8 @@ def _scales(value: float | tuple[float, ...], n: int, key: str, low: float) -> n
     values = (value,) * n if isinstance(value, float) else value
     for i, k in enumerate(values):
         where = key if isinstance(value, float) else f"{key}[{i}]"
-        why = (
-            "a negative one makes the mass matrix indefinite"
-            if key == "added_mass_scale"
-            else ("a negative one is not physical")
-        )
-        require(k >= low, where, f"expected a multiplier >= {low:g} ({why}), got {k:g}")
+        why = "indefinite mass matrix" if key == "added_mass_scale" else "not physical"
+        require(k >= low, where, f"expected a multiplier >= {low:g} (below: {why}), got {k:g}")
         require(k <= MAX_SCALE, where, f"expected a multiplier <= {MAX_SCALE:g}, got {k:g}")
     return np.array(values, dtype=float)
 
@@ -214,24 +210,27 @@ def check_plant_step(truth: PlantTruth | None, source: str, step_s: float, speed
         raise ConfigError(source, "simulation.plant_step_s", f"{stiff} (the flown plant)")
 
 
-def _rigid_body(key: str) -> Callable[[VehicleParams, Any], VehicleParams]:
-    def apply(v: VehicleParams, value: Any) -> VehicleParams:
-        rb = v.rigid_body
-        if key == "mass_scale":
-            return _replace(v, key, rigid_body=_replace(rb, key, mass_kg=rb.mass_kg * value))
-        k = _scales(value, 3, key, 1e-3)
-        products = rb.inertia_products_kg_m2
-        pairs = ((0, 1), (0, 2), (1, 2))
-        body = _replace(
-            rb, key,
-            inertia_kg_m2=tuple(float(i * s) for i, s in zip(rb.inertia_kg_m2, k, strict=True)),
-            inertia_products_kg_m2=tuple(
-                float(p * np.sqrt(k[a] * k[b])) for p, (a, b) in zip(products, pairs, strict=True)
-            ),
-        )  # fmt: skip
-        return _replace(v, key, rigid_body=body)
+def _mass(v: VehicleParams, k: float) -> VehicleParams:
+    rb = v.rigid_body
+    key = "mass_scale"
+    return _replace(v, key, rigid_body=_replace(rb, key, mass_kg=rb.mass_kg * k))
 
-    return apply
+
+def _inertia(v: VehicleParams, value: float | Vec3) -> VehicleParams:
+    """Moments x k_i, products I_jk x sqrt(k_j k_k): S I S with S = diag(sqrt(k))."""
+    key = "inertia_scale"
+    rb = v.rigid_body
+    k = _scales(value, 3, key, 1e-3)
+    pairs = ((0, 1), (0, 2), (1, 2))
+    body = _replace(
+        rb, key,
+        inertia_kg_m2=tuple(float(i * s) for i, s in zip(rb.inertia_kg_m2, k, strict=True)),
+        inertia_products_kg_m2=tuple(
+            float(p * np.sqrt(k[a] * k[b]))
+            for p, (a, b) in zip(rb.inertia_products_kg_m2, pairs, strict=True)
+        ),
+    )  # fmt: skip
+    return _replace(v, key, rigid_body=body)
 
 
 def _replace(obj: Any, key: str, **changes: Any) -> Any:
@@ -304,8 +303,8 @@ def _buoyancy(v: VehicleParams, pct: float) -> VehicleParams:
 
 
 _GROUPS: tuple[tuple[str, Callable[[VehicleParams, Any], VehicleParams]], ...] = (
-    ("mass_scale", _rigid_body("mass_scale")),
-    ("inertia_scale", _rigid_body("inertia_scale")),
+    ("mass_scale", _mass),
+    ("inertia_scale", _inertia),
     ("added_mass_scale", _matrix_scale("added_mass", AddedMass)),
     ("linear_damping_scale", _matrix_scale("linear_damping", LinearDamping)),
     ("quadratic_damping_scale", _quadratic),
