@@ -6,6 +6,7 @@ import argparse
 import json
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import NoReturn
 
@@ -95,6 +96,38 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
         f"newlib); build and run with `make -C {package.firmware} run`"
     )
     print(f"{out / 'README.md'}: memory, timing and the build command of each target")
+    return 0
+
+
+def _cmd_migrate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from uuv_casadi.config import read_text_file
+    from uuv_casadi.migrations import FileKind, migrate_file
+    from uuv_casadi.safe_files import replace_file
+
+    path = Path(args.file)
+    if args.in_place and path.is_symlink():
+        raise UserError(f"{path}: is a symbolic link; migrate the file it points to")
+    result = migrate_file(path, FileKind(args.kind) if args.kind else None)
+    for change in result.changes:
+        print(f"migrated {change.key}: {change.replacement}", file=sys.stderr)
+    if not result.comments_kept:
+        print(f"note: {path}: written out whole; its comments are not kept", file=sys.stderr)
+    if not args.in_place:
+        sys.stdout.write(result.text)
+        return 0
+    original = read_text_file(path)
+    if result.text == (original if original.endswith("\n") else original + "\n"):
+        print(f"{path}: already at the current schema; unchanged")
+        return 0
+    backup = path.with_name(path.name + ".bak")
+    try:
+        replace_file(backup, original.encode("utf-8"))
+        replace_file(path, result.text.encode("utf-8"))
+    except OSError as exc:
+        raise UserError(f"{exc.filename or path}: cannot write ({exc.strerror or exc})") from None
+    print(f"{path}: migrated ({len(result.changes)} changes); the original kept as {backup}")
     return 0
 
 
@@ -447,6 +480,24 @@ def build_parser() -> argparse.ArgumentParser:
     examples.add_argument("--force", action="store_true", help="overwrite existing files")
     examples.set_defaults(handler=_cmd_examples)
 
+    migrate = sub.add_parser(
+        "migrate",
+        help="rewrite a configuration file of an older schema in today's",
+        description="Print FILE (a scenario, campaign, step-test, vehicle or mother-ship "
+        "file) rewritten to the current schema: every renamed key as its replacement, "
+        "'schema:' stated, comments kept where the rewrite is line by line. With "
+        "--in-place, rewrite FILE and keep the original as FILE.bak.",
+    )
+    migrate.add_argument("file", metavar="FILE", help="the YAML file to migrate")
+    migrate.add_argument(
+        "--in-place", action="store_true", help="rewrite FILE (the original kept as FILE.bak)"
+    )
+    migrate.add_argument(
+        "--kind", choices=["scenario", "vehicle", "mothership"],
+        help="what FILE is (default: told by its keys)",
+    )  # fmt: skip
+    migrate.set_defaults(handler=_cmd_migrate)
+
     step = sub.add_parser(
         "steptest",
         help="4-DOF step test: prediction error per model variant",
@@ -480,6 +531,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return _dispatch(args)
+
+
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: object = None,
+    line: str | None = None,
+) -> None:
+    """A configuration file's deprecation as one ``warning:`` line; others as Python's."""
+    from uuv_casadi.migrations import ConfigDeprecationWarning
+
+    if issubclass(category, ConfigDeprecationWarning):
+        print(f"warning: {one_line(message)}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
+def _dispatch(args: argparse.Namespace) -> int:
     try:
         return args.handler(args)
     except UserError as exc:
