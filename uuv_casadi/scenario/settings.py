@@ -19,6 +19,7 @@ import numpy as np
 from uuv_casadi.config import FieldError, from_mapping, require, require_range
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.controller.pid import PidConfig
+from uuv_casadi.discretisation.hold import Hold, Method
 from uuv_casadi.errors import ConfigError
 from uuv_casadi.formulation.phase import MpcConfig, Phase, QpSolver
 from uuv_casadi.formulation.solvers import Execution
@@ -245,6 +246,32 @@ def _check_outputs(
                 )  # fmt: skip
 
 
+def _check_series(source: str, key: str, mpc: MpcConfig, vehicle: VehicleParams) -> None:
+    """A truncated-series prediction (`discretisation: series`) that the thruster lag keeps
+    stable: the series maps each lag pole lambda [1/s] to 1 + z (ZOH) or 1 + z + z^2 / 2
+    (FOH), z = lambda dt, which must lie inside the unit circle, else the predicted lag
+    diverges and every QP of the phase fails (a lag fast against dt: take `exact`)."""
+    if not mpc.with_lag:
+        return
+    poles = np.concatenate([
+        [-1.0 / lag.time_constant_s] if getattr(lag, "time_constant_s", None)
+        else np.roots([1.0, lag.a1, lag.a0])
+        for lag in vehicle.thrusters.lags
+    ])  # fmt: skip
+    for phase, spec in mpc.phases.items():
+        if spec.discretisation is not Method.SERIES:
+            continue
+        z = poles * spec.dt
+        gains = np.abs(1 + z + (z**2 / 2 if spec.hold is Hold.FOH else 0))
+        worst = int(np.argmax(gains))
+        if gains[worst] >= 1.0:
+            raise ConfigError(
+                source, f"{key}.phases.{phase.value}.discretisation",
+                f"expected exact: the truncated series is unstable at dt = {spec.dt:g} s for "
+                f"the thruster lag's pole {poles[worst]:.3g} 1/s (gain {gains[worst]:.3g} >= 1)",
+            )  # fmt: skip
+
+
 def resolve_file(source: str, key: str, path: Path, named: str | None = None) -> Path:
     """An absolute path for a file the scenario names (a loop or a NUL byte is an error, as
     is a path where nothing exists: the scenario `source`, its `key` and the path as
@@ -285,8 +312,10 @@ def load_scenario(path: str | Path) -> Scenario:
     vehicle = load_vehicle(vehicle_path)
     control = control_layout(vehicle)
     _check_outputs(source, "mpc", settings.mpc, control, vehicle)
+    _check_series(source, "mpc", settings.mpc, vehicle)
     if settings.controllers.mpc is not None:
         _check_outputs(source, "controllers.mpc", settings.controllers.mpc, control, vehicle)
+        _check_series(source, "controllers.mpc", settings.controllers.mpc, vehicle)
     speed = speed_through_water(settings)
     stiff = plant_step_problem(vehicle, sim.plant_step_s, speed)
     if stiff:
