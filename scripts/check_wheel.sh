@@ -3,7 +3,9 @@
 # (`python -m build`). Installs the wheel into a fresh virtual environment (its
 # dependencies come from PyPI; pip's cache is reused). Then, from an empty folder, runs what
 # a user starts with: --version, `examples`, a 30 s run (qlpv_mpc and the SIL program),
-# `codegen`, then the export's build and its example programs.
+# `codegen`, then the export's build and its example programs; and, from a second empty
+# folder, the commands whose default is a shipped file: `bench` (5 steps, casadi),
+# `steptest` and `suite` (seed 0) with no CONFIG. The sdist must carry docs/.
 #   scripts/check_wheel.sh      exit 0 if everything passed (CI: .ci/run)
 # Nothing is left behind: the build cache (UUV_CASADI_BUILD_DIR, cold at the start), the
 # cache-signing key (XDG_CONFIG_HOME) and matplotlib's cache all live in one temporary
@@ -48,6 +50,9 @@ for data in codegen/templates/controller/uuv_sil.c configs/scenarios/abeam.yaml 
     models/han2025_uuv.yaml; do
     grep -q "/$data\$" "$work/sdist.txt" || fail "the sdist lacks $data"
 done
+for page in "$repo"/docs/*.md; do
+    grep -q "/docs/${page##*/}\$" "$work/sdist.txt" || fail "the sdist lacks docs/${page##*/}"
+done
 
 step "install the wheel into a fresh virtual environment"
 "$python" -m venv "$work/venv"
@@ -75,7 +80,7 @@ case $templates in "$work/venv/"*) ;; *) fail "templates found outside the venv:
 diff -r -x __init__.py -x __pycache__ "$repo/codegen/templates" "$templates" ||
     fail "the installed templates differ from the checkout's"
 
-step "two lanes at once: runs (qlpv_mpc, sil) | codegen, make and the examples"
+step "two lanes at once: runs (qlpv_mpc, sil) | codegen, make and the examples, the defaults"
 printf 'base: ex/configs/paper_docking.yaml\nsimulation:\n  duration_s: 30\n' >short.yaml
 runs() {
     local start=$SECONDS
@@ -84,6 +89,23 @@ runs() {
     expect_exit 3 "$cli" run short.yaml --controller sil --out run-sil --quiet
     [ -s run-mpc/metrics.json ] && [ -s run-sil/metrics.json ] || fail "runs: no metrics.json"
     echo "lane runs: $((SECONDS - start)) s"
+}
+# The defaults, from an empty folder: the shipped configs (and the models they name) in place.
+defaults() {
+    local start=$SECONDS
+    mkdir "$work/empty" && cd "$work/empty"
+    "$cli" bench --backend casadi --steps 5
+    "$cli" steptest
+    [ -s runs/step_test/step_test.json ] || fail "steptest: no runs/step_test/step_test.json"
+    "$cli" suite --seeds 0 2>suite.err || fail "suite: exit $? ($(tail -1 suite.err))"
+    grep -q "^suite: no configs/scenarios/ here; flying the shipped suite" suite.err ||
+        fail "suite: no line on the shipped suite"
+    local flights scenarios
+    flights=$(($(wc -l <runs/suite/suite.csv) - 1))
+    scenarios=$(find "$repo/configs/scenarios" -name "*.yaml" | wc -l)
+    [ "$flights" = "$scenarios" ] || fail "suite: $flights flights for $scenarios scenarios"
+    [ "$(ls -A "$work/empty")" = "runs"$'\n'"suite.err" ] || fail "defaults: wrote $(ls -A)"
+    echo "lane defaults: $((SECONDS - start)) s"
 }
 export_build() {
     local start=$SECONDS
@@ -98,9 +120,13 @@ export_build() {
     done
     echo "lane export: $((SECONDS - start)) s"
 }
+export_and_defaults() {
+    export_build
+    defaults
+}
 runs >"$work/runs.log" 2>&1 & # a subshell: set -e holds, and `fail` ends the lane only
 runs_pid=$!
-export_build >"$work/export.log" 2>&1 &
+export_and_defaults >"$work/export.log" 2>&1 &
 export_pid=$!
 status=0
 wait "$runs_pid" || { status=1 && tail -40 "$work/runs.log"; }
