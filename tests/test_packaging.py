@@ -205,3 +205,26 @@ def test_readme_is_the_short_front_page():
     assert "pip install -e . && uuv-casadi run configs/paper_docking.yaml" in text
     assert "pip install -e '.[test]' && python -m pytest -q" in text
     assert "(docs/paper.md)" in text and "(docs/architecture.md)" in text
+
+
+def test_paper_references_name_sections_of_docs_paper_md():
+    """Code, configs and docs cite the paper through docs/paper.md (the top-level file they
+    cited before was never in the repository), and every section they cite
+    (`docs/paper.md §8`, `§6-§7`) exists."""
+    sections = {
+        int(n) for n in re.findall(r"^## (\d+)\. ", (ROOT / "docs" / "paper.md").read_text(), re.M)
+    }
+    assert sections == set(range(1, 11))
+    files = [ROOT / "README.md"] + [
+        p
+        for folder in ("uuv_casadi", "configs", "models", "tests", "docs", "scripts")
+        for p in (ROOT / folder).rglob("*")
+        if p.suffix in {".py", ".md", ".yaml", ".sh"} and "__pycache__" not in p.parts
+    ]
+    cited = set()
+    for path in files:
+        text = path.read_text(encoding="utf-8")
+        assert "PAPER" + ".md" not in text, f"{path.relative_to(ROOT)} cites the missing file"
+        for refs in re.findall(r"paper\.md(?:\]\([^)]*\))?((?:[ ,\-–]*§\d+)+)", text):
+            cited |= {int(n) for n in re.findall(r"§(\d+)", refs)}
+    assert cited and cited <= sections
