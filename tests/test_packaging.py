@@ -228,3 +228,48 @@ def test_paper_references_name_sections_of_docs_paper_md():
         for refs in re.findall(r"paper\.md(?:\]\([^)]*\))?((?:[ ,\-–]*§\d+)+)", text):
             cited |= {int(n) for n in re.findall(r"§(\d+)", refs)}
     assert cited and cited <= sections
+
+
+def test_the_shipped_defaults_load_in_an_installed_layout(tmp_path, setuptools_config):
+    """The package laid out as the wheel installs it (each package at its dotted path, the
+    data per package-data; no checkout around it), imported from there in a fresh process
+    run from an empty folder: the defaults of `bench`, `steptest` and `suite` load with the
+    models they name (issue 32: `.../uuv_casadi/models/han2025_uuv.yaml: cannot read
+    file`)."""
+    site = tmp_path / "site"
+    shutil.copytree(
+        ROOT / "uuv_casadi", site / "uuv_casadi", ignore=shutil.ignore_patterns("__pycache__")
+    )
+    for package, folder in setuptools_config["package-dir"].items():
+        where = site.joinpath(*package.split("."))
+        for pattern in [*setuptools_config["package-data"][package], "__init__.py"]:
+            for path in (ROOT / folder).glob(pattern):
+                (where / path.relative_to(ROOT / folder)).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy(path, where / path.relative_to(ROOT / folder))
+    script = """
+import sys
+sys.path.insert(0, sys.argv[1])
+import uuv_casadi
+assert uuv_casadi.__file__.startswith(sys.argv[1]), uuv_casadi.__file__
+from uuv_casadi.campaign.command import _default_suite
+from uuv_casadi.campaign.suite import suite_files
+from uuv_casadi.scenario import load_scenario
+from uuv_casadi.scenario.examples import shipped_config
+from uuv_casadi.simulation.step_response import load_step_test
+paper = load_scenario(shipped_config("paper_docking.yaml"))
+print(paper.vehicle_path.relative_to(sys.argv[1]))
+load_step_test(shipped_config("step_test.yaml"))
+files = suite_files(_default_suite(quiet=True))
+for path in files:
+    load_scenario(path)
+print(len(files))
+"""
+    (tmp_path / "empty").mkdir()
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(site)],
+        cwd=tmp_path / "empty", capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    vehicle, count = done.stdout.split()
+    assert vehicle == "uuv_casadi/examples/models/han2025_uuv.yaml"
+    assert int(count) == len(list((ROOT / "configs" / "scenarios").glob("*.yaml")))
