@@ -106,7 +106,11 @@ def test_mass_and_added_mass_errors_change_the_mass_matrix(tmp_path):
     at 1000 rpm push T = 2 K n^2 and accelerate the plant by T / (1.1 m + 0.7 (-X_udot));
     the net buoyancy stays as stated (its own group)."""
     scenario = load_scenario(
-        _scenario(tmp_path, "  mass_scale: 1.1\n  added_mass_scale: [0.7, 1, 1, 1, 1, 1]\n")
+        _scenario(
+            tmp_path,
+            "  mass_scale: 1.1\n  added_mass_scale: [0.7, 1, 1, 1, 1, 1]\n"
+            "  inertia_scale: [1.1, 1, 1]\n",
+        )
     )
     flown, _ = flown_plant(scenario)
     x = np.zeros(flown.n_states)
@@ -117,6 +121,7 @@ def test_mass_and_added_mass_errors_change_the_mass_matrix(tmp_path):
     u_dot = _rhs(flown, x, np.zeros(6))[0]
     np.testing.assert_allclose(u_dot, thrust / (1.1 * MASS + 0.7 * 217), rtol=1e-12)
     assert flown_vehicle(scenario).hydrostatics.net_buoyancy_N == NET  # its own group
+    assert flown_vehicle(scenario).rigid_body.inertia_kg_m2 == pytest.approx((506, 1400, 1800))
 
 
 def test_thrust_efficiency_delivers_that_share_of_the_command(tmp_path):
@@ -287,3 +292,23 @@ def test_a_perturbed_plant_flies_a_closed_loop_run(tmp_path):
     written = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert written["plant"]["mass [kg]"] == {"nominal": 1440.0, "flown": 1512.0}
     assert written["plant"]["T1 thrust at rated rpm forward [N]"]["flown"] == pytest.approx(510.0)
+
+
+def test_cb_offsets_with_and_without_a_stated_cb():
+    """A stated CB (BlueROV2 Heavy) moves by the offset: h = W z_g - B (z_b + dz). The
+    shorthand with GM_T != GM_L moves each GM by a vertical offset and refuses a horizontal
+    one, naming the key."""
+    heavy = load_scenario(ROOT / "configs" / "bluerov2_docking.yaml").vehicle
+    truth = resolve_plant(PlantConfig(cb_offset_m=(0, 0, 0.005)), heavy, "s.yaml", Path("."))
+    w, b = heavy.weight_N, heavy.buoyancy_N
+    z_g, z_b = heavy.rigid_body.cg_m[2], heavy.hydrostatics.cb_m[2]
+    assert truth.vehicle.restoring_arms()[2] == pytest.approx(w * z_g - b * (z_b + 0.005))
+    paper = load_scenario(PAPER).vehicle
+    uneven = dataclasses.replace(
+        paper, hydrostatics=dataclasses.replace(paper.hydrostatics, gm_transverse_m=0.05)
+    )
+    lowered = resolve_plant(PlantConfig(cb_offset_m=(0, 0, 0.01)), uneven, "s.yaml", Path("."))
+    hs = lowered.vehicle.hydrostatics
+    assert (hs.gm_transverse_m, hs.gm_longitudinal_m) == pytest.approx((0.04, 0.02))
+    with pytest.raises(ConfigError, match=r"s\.yaml: plant\.cb_offset_m: expected a vertical"):
+        resolve_plant(PlantConfig(cb_offset_m=(0.01, 0, 0)), uneven, "s.yaml", Path("."))
