@@ -111,6 +111,7 @@ def _scenario_with(tmp_path, vehicle_text: str, weights: list[float] | None = No
     data = yaml.safe_load(PAPER.read_text())
     data["vehicle"], data["mothership"] = str(vehicle_path), str(MOTHERSHIP_FILE)
     for phase in data["mpc"]["phases"].values():
+        phase["discretisation"] = "exact"  # the T200 lag is too fast for the paper's series
         raw = phase["weights"]["raw"]
         raw["outputs"] = weights or raw["outputs"]
     path = tmp_path / "scenario.yaml"
@@ -147,3 +148,101 @@ def test_check_warns_of_a_small_margin(tmp_path):
         capture_output=True, text=True, check=True,
     )  # fmt: skip
     assert "warning: pitch is passive" in proc.stderr
+
+
+def _heavy_roll_passive(tmp_path, **mission):
+    """The Heavy with roll left passive (an equilibrium only below 0.48 m/s) over the
+    paper scenario, its mission's speeds replaced by `mission`."""
+    text = HEAVY.read_text().replace(
+        "controlled_dofs: [surge, sway, heave, roll, pitch, yaw]",
+        "controlled_dofs: [surge, sway, heave, pitch, yaw]",
+    )
+    path, vehicle_path = _scenario_with(tmp_path, text)
+    data = yaml.safe_load(path.read_text())
+    data["mission"].update(mission)
+    path.write_text(yaml.safe_dump(data))
+    return path, vehicle_path
+
+
+#: Mission speeds under which the Heavy with roll passive holds in the paper's current
+#: (0.29 m/s with the station): every leg at most 0.39 m/s through the water, < 0.48.
+_SLOW = {"approach_speed_m_s": 0.1, "acquire_climb_rate_m_s": 0.1, "descent_rate_m_s": 0.05}
+
+
+@pytest.mark.parametrize(
+    ("mission", "what"),
+    [
+        ({"acquire_climb_rate_m_s": 0.3}, "climbing in ACQUIRE"),
+        ({"descent_rate_m_s": 0.25}, "descending"),
+        ({"approach_speed_m_s": 0.25}, "approaching, forward or reversing"),
+    ],
+)
+def test_the_check_covers_every_speed_the_mission_asks_for(tmp_path, mission, what):
+    """With every leg slow the roll holds (a warning: a heel of 54 deg); one fast leg, a
+    0.3 m/s climb in ACQUIRE, a 0.25 m/s descent or approach, is refused, naming the leg,
+    its speed and up to which speed the roll holds."""
+    path, _ = _heavy_roll_passive(tmp_path, **_SLOW)
+    assert load_scenario(path).warnings
+    path, _ = _heavy_roll_passive(tmp_path, **{**_SLOW, **mission})
+    with pytest.raises(ConfigError) as caught:
+        load_scenario(path)
+    message = str(caught.value)
+    assert f"through the water ({what}" in message
+    assert "an equilibrium only below 0.48 m/s, in any direction" in message
+    assert "control roll" in message
+
+
+def test_the_wording_reads_right(vehicle):
+    """A rotation nothing can overturn has an equilibrium at every speed (not "goes over at
+    no speed"); one with a speed limit states it and the direction it holds for."""
+    (roll,) = passive_moments(vehicle)
+    text = roll.describe(0.5)
+    assert "an equilibrium at every speed" in text and "no speed" not in text
+    passive = dataclasses.replace(
+        load_vehicle(HEAVY), controlled_dofs=("surge", "sway", "heave", "pitch", "yaw")
+    )
+    (roll,) = passive_moments(passive)
+    assert "no equilibrium there; an equilibrium only below 0.48 m/s" in roll.describe(0.5)
+    heel = math.degrees(math.asin(roll.per_speed_squared * 0.25**2 / roll.restoring_Nm))
+    assert f"static heel {heel:.1f} deg" in roll.describe(0.25)
+
+
+def _model_show(path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "uuv_casadi.cli", "model", "show", str(path)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+
+
+def test_model_show_refuses_what_capsizes_at_rest_and_states_the_speed_otherwise(tmp_path):
+    """docs/vehicles.md and model.md: `model show` refuses (exit 2, one line) a vehicle
+    that has no upright equilibrium at rest, a speed every mission flies; for one that
+    has it only below some speed it prints that speed (exit 0), the speed `check` and `run`
+    refuse a mission beyond."""
+    path, vehicle_path = _heavy_roll_passive(tmp_path)
+    shown = _model_show(vehicle_path)
+    assert shown.returncode == 0
+    assert "an equilibrium only below 0.48 m/s" in shown.stdout
+    with pytest.raises(ConfigError, match=r"an equilibrium only below 0\.48 m/s"):
+        load_scenario(path)
+    top_heavy = tmp_path / "top_heavy.yaml"
+    stated = "cg_m: [0.0, 0.0, 0.02]"
+    text = SIX.read_text()
+    assert stated in text
+    top_heavy.write_text(text.replace(stated, "cg_m: [0.0, 0.0, -0.01]"))
+    shown = _model_show(top_heavy)
+    assert shown.returncode == 2 and shown.stdout == "" and "Traceback" not in shown.stderr
+    (line,) = shown.stderr.strip().splitlines()
+    assert f"{top_heavy}: controlled_dofs: passive pitch would pitch over at rest" in line
+    assert "a_z = -1.13 N m is not positive" in line and "control pitch" in line
+    scenario, _ = _scenario_with(tmp_path, top_heavy.read_text(), [1.0, 1.0, 1.0, 10.0, 10.0, 50.0])
+    with pytest.raises(ConfigError, match=r"no upright equilibrium even at rest"):
+        load_scenario(scenario)
+
+
+def test_the_documented_refusal_is_the_one_printed(tmp_path):
+    path, vehicle_path = _heavy_roll_passive(tmp_path)
+    with pytest.raises(ConfigError) as caught:
+        load_scenario(path)
+    message = str(caught.value).removeprefix(f"{vehicle_path}: ")
+    assert message in (ROOT / "docs" / "model.md").read_text()
