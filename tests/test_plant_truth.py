@@ -16,6 +16,8 @@ import pytest
 
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.errors import ConfigError
+from uuv_casadi.fieldlog.reader import read_inputs
+from uuv_casadi.fieldlog.recorder import mcap_available
 from uuv_casadi.model.plant import build_plant
 from uuv_casadi.scenario import load_scenario
 from uuv_casadi.scenario.plant_truth import (
@@ -279,8 +281,9 @@ def test_a_perturbed_plant_flies_a_closed_loop_run(tmp_path):
     )
     scenario = load_scenario(path)
     result, metrics = run_to_dir(
-        scenario, ControllerKind.PID, tmp_path / "out", progress=False, plots=False, record=False
-    )
+        scenario, ControllerKind.PID, tmp_path / "out", progress=False, plots=False,
+        record=mcap_available(),
+    )  # fmt: skip
     assert result.failure_cause is not None and result.error is None
     nominal, _ = run_to_dir(
         load_scenario(_scenario(tmp_path, "  {}\n" + SHORT, "n.yaml")), ControllerKind.PID,
@@ -292,6 +295,9 @@ def test_a_perturbed_plant_flies_a_closed_loop_run(tmp_path):
     written = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert written["plant"]["mass [kg]"] == {"nominal": 1440.0, "flown": 1512.0}
     assert written["plant"]["T1 thrust at rated rpm forward [N]"]["flown"] == pytest.approx(510.0)
+    if mcap_available():  # run.mcap's metadata: the same record
+        metadata = read_inputs(tmp_path / "out" / "run.mcap").metadata
+        assert json.loads(metadata["plant"]) == written["plant"]
 
 
 def test_cb_offsets_with_and_without_a_stated_cb():
