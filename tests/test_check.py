@@ -248,3 +248,85 @@ def test_the_shipped_scenarios_state_their_mission_geometry_and_metric_band(path
     scaled = [k for k in PAPER_SCALED if k.startswith(("mission.", "metrics."))]
     assert len(scaled) == 16
     assert [k for k in scaled if not _stated(given, k)] == []
+
+
+def _loaded(tmp_path, edit):
+    """(warnings, None) of the paper scenario edited by `edit`, or (None, the error line)."""
+    from uuv_casadi.errors import ConfigError
+
+    try:
+        return load_scenario(scenario_variant(tmp_path, edit)).warnings, None
+    except ConfigError as exc:
+        return None, str(exc)
+
+
+def _prescribed(**motion):
+    return lambda d: d["simulation"]["mothership_motion"]["prescribed"].update(motion)
+
+
+def test_a_current_no_thrust_can_hold_is_refused_with_the_numbers(tmp_path):
+    """Issue 32: a 25 kn current passed `check` silently. 25 kn = 12.86 m/s; the paper
+    vehicle's top surge speed at full thrust, from 2 x 600 N against |X_u| u + |X_uu| u^2,
+    is 2.80 m/s (docs/model.md's table): 4.6 x."""
+    from uuv_casadi.model.derived import summary
+    from uuv_casadi.model.vehicle import load_vehicle
+    from uuv_casadi.scenario.plausibility import top_horizontal_speed
+
+    vehicle = load_vehicle(ROOT / "models" / "han2025_uuv.yaml")
+    top = summary(vehicle)["max_speed"]["u"]
+    assert top_horizontal_speed(vehicle) == (pytest.approx(top), "u")
+    assert top == pytest.approx(2.80, abs=0.005)
+    warnings, error = _loaded(tmp_path, lambda d: d["simulation"]["current"].update(speed_kn=25))
+    assert (
+        warnings is None
+        and "simulation.current: a current of 12.9 m/s (25 kn) cannot be held" in error
+    )
+    assert "4.6 x the vehicle's top speed at full thrust, 2.8 m/s (u" in error
+    assert _loaded(tmp_path, lambda d: d["simulation"]["current"].update(speed_kn=1.0)) == (
+        (),
+        None,
+    )
+
+
+def test_a_current_held_only_without_its_variation_is_a_warning(tmp_path):
+    def gusty(d):
+        d["simulation"]["current"].update(speed_kn=5.0, direction_deg=225)  # against the ship
+        d["simulation"]["current"]["variation"] = {"sigma_m_s": 0.3, "time_constant_s": 60.0}
+
+    warnings, error = _loaded(tmp_path, gusty)
+    assert error is None and len(warnings) == 1
+    assert "simulation.current: a current of 2.57 m/s (5 kn) with its variation" in warnings[0]
+
+
+def test_a_station_beyond_every_guidance_range_is_refused(tmp_path):
+    """Issue 32: a station 3 km away, beyond the USBL's 2 km, passed `check`; the run then
+    flew 2 minutes and ended guidance_lost. The transponder 1.1 m above the fork root."""
+    warnings, error = _loaded(tmp_path, _prescribed(x="3000 + 0.0082*t"))
+    assert warnings is None and "simulation.uuv_start.position_m: the mother ship's " \
+        "transponder is 3000 m from the start" in error  # fmt: skip
+    assert "beyond sensors.usbl.max_range_m = 2000 m (the camera's 15 m)" in error
+
+
+def test_a_station_out_of_range_at_the_start_that_comes_closer_is_a_warning(tmp_path):
+    """2500 m away closing at 2 m/s: within 2000 m from t = 250 s (sampled each second)."""
+    warnings, error = _loaded(tmp_path, _prescribed(x="2500 - 2*t"))
+    assert error is None and len(warnings) == 1
+    assert "is 2500 m from the start" in warnings[0] and "(t = 251 s)" in warnings[0]
+
+
+def test_a_thruster_outside_the_stated_hull_is_a_warning_check_prints(tmp_path):
+    """The paper vehicle is 5 m long: a thruster at x = -4 m lies beyond its stern (-2.5 m)
+    but within the size bound a load refuses beyond (5 m)."""
+    data = yaml.safe_load((ROOT / "models" / "han2025_uuv.yaml").read_text())
+    data["thrusters"]["units"][0]["position_m"] = [-4.0, 0.0, 0.0]
+    vehicle = tmp_path / "stretched.yaml"
+    vehicle.write_text(yaml.safe_dump(data))
+    scenario = scenario_variant(tmp_path, lambda d: None)
+    text = scenario.read_text().replace(str(ROOT / "models" / "han2025_uuv.yaml"), str(vehicle))
+    scenario.write_text(text)
+    proc = _check(scenario)
+    assert proc.returncode == 0, proc.stderr
+    assert f"warning: {vehicle}: thrusters.units[0].position_m: thruster T1 at x = -4 m" in (
+        proc.stderr
+    )
+    assert "length_m 5 m (|x| <= 2.5 m)" in proc.stderr

@@ -161,3 +161,55 @@ def test_cli_argument_errors_are_one_line(args, capsys):
     assert info.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("uuv-casadi: error: ")
+
+
+#: uuv_simulator's RexROV2 added-mass matrix as published (uuvsimulator/rexrov2,
+#: rexrov2_control/config/model_params_exact.yaml, `Ma`): rounded entry by entry, so
+#: M_A[2][5] = 10.774 against M_A[5][2] = 10.775.
+REXROV2_MA = [
+    [779.79, -6.8773, -103.32, 8.5426, -165.54, -7.8033],
+    [-6.8773, 1222, 51.29, 409.44, -5.8488, 62.726],
+    [-103.32, 51.29, 3659.9, 6.1112, -386.42, 10.774],
+    [8.5426, 409.44, 6.1112, 534.9, -10.027, 21.019],
+    [-165.54, -5.8488, -386.42, -10.027, 842.69, -1.1162],
+    [-7.8033, 62.726, 10.775, 21.019, -1.1162, 224.32],
+]
+
+
+def _with_matrix(matrix):
+    def mutate(data):
+        data.pop("added_mass")
+        data["added_mass_matrix"] = matrix
+
+    return mutate
+
+
+def test_a_published_added_mass_matrix_is_accepted_symmetrised_with_a_note(tmp_path):
+    """Issue 32: RexROV2's matrix failed `expected a symmetric M_A` (1e-9) over rounding."""
+    import numpy as np
+
+    vehicle = load_vehicle(_write_variant(tmp_path, _with_matrix(REXROV2_MA)))
+    m_a = vehicle.added_mass_matrix_array
+    published = np.array(REXROV2_MA, dtype=float)
+    assert np.array_equal(m_a, m_a.T)
+    assert np.array_equal(m_a, (published + published.T) / 2)
+    assert m_a[2, 5] == pytest.approx(10.7745, abs=1e-12)
+    (note,) = vehicle.notes
+    assert "symmetrised" in note and "M_A[2][5] = 10.774, M_A[5][2] = 10.775" in note
+    assert "is 0.001 (2.7e-07 of its largest |entry| 3659.9)" in note
+
+
+def test_an_added_mass_matrix_beyond_the_tolerance_names_the_entry_and_both_values(tmp_path):
+    """1e-4 x 3659.9 = 0.366: 10.774 against 11.2 (0.426) is refused, naming (2, 5)."""
+    matrix = [row[:] for row in REXROV2_MA]
+    matrix[5][2] = 11.2
+    with pytest.raises(ConfigError) as info:
+        load_vehicle(_write_variant(tmp_path, _with_matrix(matrix)))
+    assert "added_mass_matrix[2][5]: expected a symmetric M_A: M_A[2][5] = 10.774, " \
+        "M_A[5][2] = 11.2 differ by 0.426, more than 0.0001 x its largest |entry| 3659.9" in (
+        str(info.value))  # fmt: skip
+
+
+def test_shipped_vehicles_have_no_notes():
+    for name in ("han2025_uuv.yaml", "bluerov2.yaml", "bluerov2_heavy.yaml"):
+        assert load_vehicle(VEHICLE_FILE.parent / name).notes == ()

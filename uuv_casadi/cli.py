@@ -76,8 +76,8 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     from uuv_casadi.scenario import load_scenario
 
     scenario = load_scenario(args.config)
-    solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
     out = output_folder(args.out)
+    solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
     keys = {phase: solver_key(solver) for phase, solver in solvers.items()}
     daqp = Path(args.daqp_source) if args.daqp_source else None
     runtime = (scenario.vehicle, scenario.mpc.with_lag)
