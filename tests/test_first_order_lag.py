@@ -267,3 +267,35 @@ def test_the_second_order_form_is_unchanged(vehicle):
     assert (lag.order, lag.time_constant_s) == (2, None)
     assert dataclasses.astuple(lag) == (0.56, 1.14, 0.57, None)
     np.testing.assert_array_equal(lag.poles, np.roots([1.0, 1.14, 0.57]))
+
+
+@pytest.mark.slow
+def test_the_c_runtime_runs_the_first_order_lag_like_mpc_controller(tmp_path):
+    """The SIL program of the first-order vehicle (its generated configuration: a = exp(-dt/
+    tau), the second state undriven) over 6 s of recorded closed-loop inputs, with and
+    without rpm feedback: commands equal to `MpcController`'s to 1e-9."""
+    from uuv_casadi.codegen.controller_export import sil_program
+    from uuv_casadi.formulation.phase import Phase
+    from uuv_casadi.formulation.solvers import build_phase_solvers
+
+    from .test_sil import assert_same_commands, fly, sil
+
+    path = first_order_scenario(tmp_path)
+    scenario = load_scenario(path)
+    recorder = Recording(build_controller(scenario, ControllerKind.QLPV_MPC))
+    run_mission(scenario, recorder, ControllerKind.QLPV_MPC, seed=1)
+    blind = [(p, dataclasses.replace(m, lag=None), r) for p, m, r in recorder.steps]
+    vehicle, lag = scenario.vehicle, scenario.vehicle.thrusters.lag
+    program = sil_program(build_phase_solvers(vehicle, scenario.mpc), vehicle, True, str(path))
+    source = (program.parent / "uuv_controller_config.c").read_text()
+    assert f"lag: first order, time constant {TAU:.17g} s" in source
+    assert f"{np.exp(-0.1 / TAU):.17g}" in source  # the short phase's exp(-dt/tau)
+    c_solvers = build_controller(scenario, ControllerKind.QLPV_MPC, execution="c").solvers
+    for steps in (recorder.steps, blind):
+        controller = sil(program)
+        try:
+            theirs = fly(controller, steps)
+        finally:
+            controller.close()
+        assert_same_commands(theirs, fly(MpcController(c_solvers, lag), steps))
+    assert {p for p, _, _ in recorder.steps} <= {Phase.LONG, Phase.SHORT}

@@ -158,9 +158,15 @@ def _config_source(
             f"        p->warm_start = {int(uses_daqp_glue(solver))};\n"
             f"    }}"
         )
+    channel = "one channel [tau, tau_dot]"
+    if with_lag and lag.order == 1:
+        channel = (
+            f"first order, time constant {lag.time_constant_s:.17g} s: one channel [tau, unused]"
+            "\n * (no input drives the second state and tau does not see it)"
+        )
     return (
         "/* The exported scenario's controller configuration (written by `uuv-casadi codegen`;\n"
-        " * lag: one channel [tau, tau_dot] discretised exactly per phase). */\n"
+        f" * lag: {channel} discretised exactly per phase). */\n"
         '#include <string.h>\n\n#include "uuv_controller.h"\n\n'
         "void uuv_controller_default_config(uuv_controller_config* config) {\n"
         f"    static const double pinv[{pinv.size}] = {_c_array(pinv)};\n"
