@@ -170,7 +170,10 @@ class MpcController(InProcess):
 
         With `measurement.lag` (rpm feedback) the lag states are measured; without it the
         controller runs its own lag model on its commands (open loop, blind to the
-        quadratic thrust-rpm map). `measurement.current` enters the prediction model.
+        quadratic thrust-rpm map). A first-order lag's rate states are unused (no input
+        drives them, the forces do not see them; `model.thrusters.lag_state_space`): the
+        plant's feedback and the estimate hold them at 0. `measurement.current` enters the
+        prediction model.
         """
         state = np.asarray(measurement.state, dtype=float)
         bad_lag = False

@@ -71,8 +71,9 @@ class ThrustLimits:
 def phase_lags(
     lag: RpmLag | None, solvers: Mapping[Phase, PhaseSolver]
 ) -> dict[Phase, DiscreteLag]:
-    """Each phase's discrete lag over its own period and hold; `DiscreteLag.none()` for
-    every phase when `lag` is None (a controller without the lag in its state)."""
+    """Each phase's discrete lag over its own period and hold (`lag_discrete`: exact for
+    either order, a first-order lag's a = exp(-dt/tau)); `DiscreteLag.none()` for every
+    phase when `lag` is None (a controller without the lag in its state)."""
     if lag is None:
         return {phase: DiscreteLag.none() for phase in solvers}
     return {
