@@ -206,3 +206,21 @@ def test_per_input_move_weights_reach_the_condensed_qp():
         scenario.vehicle, dataclasses.replace(mpc, phases={Phase.SHORT: same})
     )[Phase.SHORT]
     assert np.abs(call_step(alike.function, step).du - out_qp.du).max() > 1e-3 * scale
+
+
+def test_raw_weights_that_do_not_fit_the_vehicle_point_to_the_rule(tmp_path):
+    """A file (no base) that flies the six-output BlueROV2 Heavy with the paper's five raw
+    output weights is refused at its own key, and the one line says what follows the
+    vehicle instead."""
+    data = yaml.safe_load(PAPER.read_text())
+    data["vehicle"] = str(PAPER.parents[1] / "models" / "bluerov2_heavy.yaml")
+    data["mothership"] = str(PAPER.parent / data["mothership"])
+    path = tmp_path / "heavy_raw.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    assert str(info.value) == (
+        f"{path}: mpc.phases.long.weights.raw.outputs: expected 6 weights (x, y, z, phi, "
+        "theta, psi) for this vehicle, got 5; or weights: {kind: bryson}, which follow the "
+        "vehicle"
+    )

@@ -40,6 +40,8 @@ MAX_WEIGHT = 1e12
 #: Acceptable roll or pitch error of a phase without a limit on it [deg]: the paper's pitch
 #: weight (10 1/rad^2) read by the rule, rounded.
 UNLIMITED_ATTITUDE_DEG = 18.0
+#: What a raw block that does not fit the vehicle's controller may say instead.
+FOLLOW_THE_VEHICLE = "; or weights: {kind: bryson}, which follow the vehicle"
 
 
 class WeightRule(str, enum.Enum):
@@ -161,12 +163,15 @@ class Weights:
                 raise FieldError(
                     "raw.outputs",
                     f"expected {len(outputs)} weights ({', '.join(outputs)}) for this vehicle, "
-                    f"got {len(self.raw.outputs)}",
+                    f"got {len(self.raw.outputs)}{FOLLOW_THE_VEHICLE}",
                 )
             move = self.raw.move
             moves = move if isinstance(move, tuple) else (move,) * n_in
             if len(moves) != n_in:
-                raise FieldError("raw.move", f"expected 1 or {n_in} weights, got {len(moves)}")
+                raise FieldError(
+                    "raw.move",
+                    f"expected 1 or {n_in} weights, got {len(moves)}{FOLLOW_THE_VEHICLE}",
+                )
             return ResolvedWeights(tuple(self.raw.outputs), tuple(moves))
         assert self.bryson is not None
         if any(not (f > 0 and math.isfinite(f)) for f in authority):
