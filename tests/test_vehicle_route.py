@@ -318,3 +318,15 @@ def test_the_route_docks(tmp_path, name):
     assert metrics["max_constraint_violation"] < 1e-6 and result.solver_failures == 0
     docked = [e for e in result.events if e["kind"] == "docked"][-1]
     assert max(abs(e) for e in docked["xy_error_m"]) < 0.5
+
+
+def test_a_step_test_files_missing_vehicle_is_named_too(tmp_path, capsys):
+    path = tmp_path / "configs" / "steps.yaml"
+    path.parent.mkdir()
+    path.write_text(f"base: {ROOT / 'configs' / 'bluerov2_step_test.yaml'}\n"
+                    "vehicle: ../models/nope.yaml\n")  # fmt: skip
+    for command in ("steptest", "check"):
+        assert main([command, str(path)]) == 2
+        assert capsys.readouterr().err == (
+            f"uuv-casadi: error: {path}: vehicle: ../models/nope.yaml: no such file\n"
+        )

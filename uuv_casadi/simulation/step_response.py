@@ -119,7 +119,8 @@ def load_step_test(path: str | Path) -> StepTest:
     data.setdefault("mothership", "")  # the step test flies no mother ship: none is needed
     settings = from_mapping(ScenarioFile, data, source)
     config = from_mapping(StepTestConfig, section, source, "step_test")
-    vehicle = load_vehicle(resolve_file(source, "vehicle", path.parent / settings.vehicle))
+    named = settings.vehicle
+    vehicle = load_vehicle(resolve_file(source, "vehicle", path.parent / named, named))
     control = control_layout(vehicle)
     missing = [name for name in STEPPED if name not in control.outputs.names]
     if missing:
