@@ -12,7 +12,10 @@ import pytest
 import yaml
 
 from uuv_casadi.errors import ConfigError
+from uuv_casadi.mission.speeds import mission_speeds
+from uuv_casadi.mission.state_machine import MissionConfig
 from uuv_casadi.model.authority import HEEL_WARNING_DEG, authority_findings, passive_moments
+from uuv_casadi.model.derived import summary
 from uuv_casadi.model.layout import DOF_NAMES
 from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.model.vehicle import load_vehicle
@@ -246,3 +249,25 @@ def test_the_documented_refusal_is_the_one_printed(tmp_path):
         load_scenario(path)
     message = str(caught.value).removeprefix(f"{vehicle_path}: ")
     assert message in (ROOT / "docs" / "model.md").read_text()
+
+
+def test_the_mission_speeds_are_its_legs():
+    """Each leg is the water's and the station's share plus its own speed; a step's is the
+    top speed `model show` prints for that axis."""
+    six = load_vehicle(SIX)
+    top = summary(six)["max_speed"]
+    mission = MissionConfig(approach_speed_m_s=0.2, acquire_climb_rate_m_s=0.3)
+    speeds = mission_speeds(mission, 0.4, six)
+    steady = {s.what.split(":")[0]: s.speed_m_s for s in speeds if s.steady}
+    assert steady == pytest.approx(
+        {"approaching, forward or reversing": 0.6, "climbing in ACQUIRE": 0.7, "descending": 0.45},
+        abs=1e-12,
+    )
+    (step,) = [s for s in speeds if not s.steady]
+    assert step.speed_m_s == pytest.approx(0.4 + top["w"], rel=1e-12)
+    assert "long_range_offset_m" in step.what
+    governed = dataclasses.replace(mission, approach_speed_m_s=None)
+    steps = [s for s in mission_speeds(governed, 0.4, six) if not s.steady]
+    assert [s.speed_m_s for s in steps] == pytest.approx(
+        [0.4 + max(top["u"], top["v"]), 0.4 + top["w"]], rel=1e-12
+    )

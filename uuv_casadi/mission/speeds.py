@@ -58,7 +58,7 @@ def mission_speeds(
             speeds.append(
                 MissionSpeed(
                     steady_m_s + horizontal,
-                    f"an approach step (approach_speed_m_s: null), flown at up to the top "
+                    f"an approach step, approach_speed_m_s null, flown at up to the top "
                     f"speed {horizontal:.2f} m/s, forward or reversing, plus {base}",
                     steady=False,
                 )
