@@ -239,7 +239,7 @@ def test_engine_reproduces_cases_from_their_ids() -> None:
 def test_message_rules() -> None:
     assert cf.message_problem("f.yaml: a.b: expected a number, got 'x'") is None
     assert cf.message_problem("two\nlines")
-    assert cf.message_problem("x" * 201)
+    assert cf.message_problem("x" * (cf.MAX_MESSAGE_CHARS + 1))
     assert cf.message_problem("bell \x07")
     assert cf.message_problem("")
     assert dataclasses.is_dataclass(cf.Outcome)

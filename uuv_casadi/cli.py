@@ -455,8 +455,10 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser(
         "check",
         help="validate a scenario without running it; print every setting it resolves to",
-        description="Load CONFIG with every check a run makes (exit 2 with one line if it "
-        "is bad) and print the resolved settings, marking each one the file leaves out.",
+        description="Load CONFIG with every check the commands it is for make (a docking "
+        "scenario: run, compare, suite, bench, montecarlo; a step_test: file: steptest), exit "
+        "2 with one line if it is bad, and print the resolved settings, marking each one the "
+        "file leaves out.",
     )
     check.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
     check.set_defaults(handler=_cmd_check)
