@@ -114,7 +114,7 @@ def test_run_exits_3_with_capsized_in_metrics_and_events(tmp_path):
         capture_output=True, text=True, check=False,
     )  # fmt: skip
     assert proc.returncode == 3, proc.stderr
-    assert "not docked (capsized)" in proc.stdout
+    assert "pid: not docked (capsized: roll -6" in proc.stdout and ", past 60)" in proc.stdout
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["success"] is False and metrics["failure_cause"] == "capsized"
     (event,) = [e for e in json.loads((out / "events.json").read_text()) if e["kind"] == "capsized"]

@@ -220,6 +220,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     cause = metrics.get("failure_cause")
     simulated = metrics.get("simulated_s", 0.0)
     reason = f": {one_line(result.error, 120)}" if result.error else ""
+    for e in (e for e in result.events if e.get("kind") == "capsized"):
+        reason = (
+            f": {e['axis']} {e['angle_deg']:.1f} deg at {e['t']:.2f} s, past {e['limit_deg']:g}"
+        )
     print(f"{name}: not docked ({cause}{reason}) after {simulated:.1f} s; wrote {out}/")
     return 130 if result.interrupted else MISSION_FAILED
 
