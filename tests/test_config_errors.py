@@ -184,11 +184,14 @@ def _with_matrix(matrix):
     return mutate
 
 
-def test_a_published_added_mass_matrix_is_accepted_symmetrised_with_a_note(tmp_path):
+def test_a_published_added_mass_matrix_is_accepted_symmetrised_with_a_note(tmp_path, capsys):
     """Issue 32: RexROV2's matrix failed `expected a symmetric M_A` (1e-9) over rounding."""
     import numpy as np
 
-    vehicle = load_vehicle(_write_variant(tmp_path, _with_matrix(REXROV2_MA)))
+    from uuv_casadi import cli
+
+    path = _write_variant(tmp_path, _with_matrix(REXROV2_MA))
+    vehicle = load_vehicle(path)
     m_a = vehicle.added_mass_matrix_array
     published = np.array(REXROV2_MA, dtype=float)
     assert np.array_equal(m_a, m_a.T)
@@ -197,6 +200,8 @@ def test_a_published_added_mass_matrix_is_accepted_symmetrised_with_a_note(tmp_p
     (note,) = vehicle.notes
     assert "symmetrised" in note and "M_A[2][5] = 10.774, M_A[5][2] = 10.775" in note
     assert "is 0.001 (2.7e-07 of its largest |entry| 3659.9)" in note
+    assert cli.main(["model", "show", str(path)]) == 0
+    assert f"note: {note}\n" in capsys.readouterr().err  # model show says so too
 
 
 def test_an_added_mass_matrix_beyond_the_tolerance_names_the_entry_and_both_values(tmp_path):

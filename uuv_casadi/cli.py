@@ -31,6 +31,8 @@ def _cmd_model_show(args: argparse.Namespace) -> int:
         return f"{value:.0f}" if 1e4 <= abs(value) < 1e15 else f"{value:.4g}"
 
     vehicle = load_vehicle(args.file)
+    for note in vehicle.notes:  # what loading changed or doubts (a symmetrised M_A, ...)
+        print(f"note: {note}", file=sys.stderr)
     at_rest, _ = authority_findings(vehicle, 0.0)  # a speed every vehicle must fly
     if at_rest:
         raise ConfigError(args.file, "controlled_dofs", at_rest[0])
