@@ -330,3 +330,19 @@ def test_a_step_test_files_missing_vehicle_is_named_too(tmp_path, capsys):
         assert capsys.readouterr().err == (
             f"uuv-casadi: error: {path}: vehicle: ../models/nope.yaml: no such file\n"
         )
+
+
+@pytest.mark.parametrize(("tau", "refused"), [(0.2, False), (0.05, True)])
+def test_a_first_order_lag_keeps_the_series_while_it_is_stable(tmp_path, tau, refused):
+    """UWSim's 0.2 s time constant (pole -5 1/s): FOH at 0.25 s maps it to
+    1 - 1.25 + 1.25^2 / 2 = 0.53, stable, and the paper's series is kept; uuv_simulator's
+    0.05 s (-20 1/s) to 1 - 5 + 12.5 = 8.5: refused."""
+    text = AUV.replace("{gain: 100.0, a1: 20.0, a0: 100.0}", f"{{time_constant_s: {tau}}}")
+    path = _route(tmp_path, "auv", text=text, exact=False)
+    path.write_text(path.read_text().replace("short: {discretisation: exact}", "short: {}"))
+    if refused:
+        with pytest.raises(ConfigError, match=r"pole -20 1/s \(gain 8\.5 >= 1\)"):
+            load_scenario(path)
+    else:
+        phases = load_scenario(path).mpc.phases.values()
+        assert {spec.discretisation.value for spec in phases} == {"series"}

@@ -253,11 +253,7 @@ def _check_series(source: str, key: str, mpc: MpcConfig, vehicle: VehicleParams)
     diverges and every QP of the phase fails (a lag fast against dt: take `exact`)."""
     if not mpc.with_lag:
         return
-    poles = np.concatenate([
-        [-1.0 / lag.time_constant_s] if getattr(lag, "time_constant_s", None)
-        else np.roots([1.0, lag.a1, lag.a0])
-        for lag in vehicle.thrusters.lags
-    ])  # fmt: skip
+    poles = np.concatenate([lag.poles for lag in vehicle.thrusters.lags])
     for phase, spec in mpc.phases.items():
         if spec.discretisation is not Method.SERIES:
             continue
