@@ -2,6 +2,7 @@
 # station (models/bluerov2_station.yaml) under a current, with USBL and camera guidance
 # scaled to its size: the paper's scenario (paper_docking.yaml) with every number that
 # belongs to the vehicle or the station restated here. Values marked "assumed" are ours.
+schema: 2
 base: paper_docking.yaml
 title: BlueROV2 Heavy docking
 vehicle: ../models/bluerov2_heavy.yaml

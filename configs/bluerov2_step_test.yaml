@@ -2,6 +2,7 @@
 # (models/bluerov2_heavy.yaml): from rest at 2 m depth, level, steps in x, y, z and psi under
 # one PID, roll and pitch held at zero; its predictions discretised as the scenario's short
 # phase is (exactly: the T200 lag is too fast for the truncated series). Values are assumed.
+schema: 2
 base: bluerov2_docking.yaml
 step_test:
   start_m: [0.0, 0.0, 2.0]   # assumed: the scenario's start depth

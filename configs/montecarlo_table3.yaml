@@ -4,6 +4,7 @@
 # The scenario is configs/paper_docking.yaml's, unchanged; the campaign: section at the end
 # says what varies per trial. Paths are relative to this file. SI units; degrees where a
 # key says _deg, knots where it says _kn.
+schema: 2
 vehicle: ../models/han2025_uuv.yaml
 mothership: ../models/mothership.yaml
 

@@ -1,5 +1,6 @@
 # The paper's simulation scenario (Han et al. 2025, Section 5.1; docs/paper.md §8).
 # Paths are relative to this file. SI units; angles in degrees where a key says _deg.
+schema: 2
 vehicle: ../models/han2025_uuv.yaml
 mothership: ../models/mothership.yaml
 

@@ -2,6 +2,7 @@
 # from rest at (0, 0, 9 m), zero attitude, steps in x, y, z and psi under one PID; each
 # prediction model variant predicts the vehicle `horizon` steps ahead with the commands
 # actually applied, discretised as the scenario's short phase is (`uuv-casadi steptest`).
+schema: 2
 base: paper_docking.yaml
 step_test:
   start_m: [0.0, 0.0, 9.0]   # paper: (0, 0, 9 m), at rest, zero attitude

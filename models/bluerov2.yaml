@@ -7,6 +7,7 @@
 # BlueROV2-class vehicle; the thruster positions are the Blue Robotics CAD's (the Gazebo models
 # of clydemcqueen/bluerov2_ignition, converted to x forward, y starboard, z down).
 # Thrust limits from Blue Robotics' T200 performance data (September 2019), 16 V sheet.
+schema: 2
 name: bluerov2
 
 rigid_body:

@@ -4,6 +4,7 @@
 # ("TA1"; it prints added mass and damping as positive magnitudes: Fossen's signs restored here).
 # Thrust limits from Blue Robotics' T200 performance data (September 2019), 16 V sheet.
 # SI units; body frame x forward, y starboard, z down, origin at the CG (as TA1).
+schema: 2
 name: bluerov2_heavy
 
 rigid_body:

@@ -3,6 +3,7 @@
 # assumed: the paper's mother ship (models/mothership.yaml) scaled by the vehicles' lengths
 # (0.457 m / 5 m, about 1/10), the fork's mouth and the lights kept below the ROV's skid.
 # Body frame x forward, y starboard, z down; positions from its CG [m].
+schema: 2
 name: bluerov2_station
 length_m: 3.0                           # assumed
 diameter_m: 0.6                         # assumed

@@ -1,6 +1,7 @@
 # The 1440 kg UUV of Han et al. (2025), J. Mar. Sci. Eng. 13, 1861 (see docs/paper.md §3-§4).
 # SI units; body frame x forward, y starboard, z down; Fossen's signs (derivatives negative).
 # Each value says where it comes from: "paper Table 1", "paper eq. N" or "assumed: <reason>".
+schema: 2
 name: han2025_uuv
 
 rigid_body:

@@ -1,6 +1,7 @@
 # The mother ship: a large UUV carrying the Y-shaped docking fork on its back (docs/paper.md §1, §7).
 # Body frame x forward, y starboard, z down; positions from its CG [m]. Its motion is set by
 # the scenario (configs/*.yaml), not here.
+schema: 2
 name: mothership
 length_m: 20.0                          # assumed: a large UUV, 10x the docking vehicle's mass class
 diameter_m: 2.2                         # assumed

@@ -1,4 +1,5 @@
 # Starts 80 m off the ship's port side, heading along the ship: the approach is sideways.
+schema: 2
 base: ../paper_docking.yaml
 title: 80 m abeam, port side
 simulation:

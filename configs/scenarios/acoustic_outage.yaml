@@ -1,5 +1,6 @@
 # No USBL fix for 60 s during the acoustic approach (20 s is the guidance-loss limit): the UUV
 # searches above the extrapolated ship estimate (ACQUIRE) until the fixes return.
+schema: 2
 base: ../paper_docking.yaml
 title: 60 s acoustic outage on the approach
 simulation:

@@ -1,4 +1,5 @@
 # Starts 120 m astern of the mother ship (which heads north, 0 deg): a long acoustic approach.
+schema: 2
 base: ../paper_docking.yaml
 title: 120 m astern of the ship
 simulation:

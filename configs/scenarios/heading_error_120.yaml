@@ -1,4 +1,5 @@
 # Starts 20 m off with a 120 deg heading error to port, moving at 0.5 m/s along its heading.
+schema: 2
 base: ../paper_docking.yaml
 title: heading 120 deg off, moving 0.5 m/s
 simulation:

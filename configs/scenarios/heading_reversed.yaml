@@ -1,4 +1,5 @@
 # Starts pointing away from the ship (180 deg heading error): the UUV turns round first.
+schema: 2
 base: ../paper_docking.yaml
 title: heading 180 deg off
 simulation:

@@ -1,4 +1,5 @@
 # Slow acoustics: 3 s of USBL processing latency on top of the travel time, half the fixes lost.
+schema: 2
 base: ../paper_docking.yaml
 title: 3 s USBL latency, 50 % dropouts
 sensors:

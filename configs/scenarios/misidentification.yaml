@@ -1,4 +1,5 @@
 # The camera locks onto the wrong object: 3 m misidentifications lasting 2 s, about every 10 s.
+schema: 2
 base: ../paper_docking.yaml
 title: camera misidentifications, 3 m for 2 s at 0.1 Hz
 sensors:

@@ -1,5 +1,6 @@
 # The mother ship drifts with a 0.5 kn current, makes 0.25 m/s through the water and turns at
 # 0.3 deg/s (a full circle in 20 min), heaving like the paper's ship.
+schema: 2
 base: ../paper_docking.yaml
 title: ship turning 0.3 deg/s at 0.25 m/s through the water
 simulation:
