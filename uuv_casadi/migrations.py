@@ -52,6 +52,8 @@ from uuv_casadi.yaml_lines import (
     pair_span,
 )
 
+#: The schema that brought the weights block and step-test files as scenarios (2026-12-18).
+SCHEMA_2 = 2
 #: The scenario an old-form step-test file is read over (beside it, as shipped).
 STEP_TEST_BASE = "paper_docking.yaml"
 _STEP_TEST_DEFAULTS = {"start_m": [0.0, 0.0, 9.0], "step_m": [3.0, 3.0, 1.5]}
@@ -73,11 +75,12 @@ class ConfigDeprecationWarning(FutureWarning):
 
 @dataclass(frozen=True)
 class Change:
-    """One old form found in a file: its dotted `key` and what replaces it (`replacement`,
-    a phrase: "renamed to ...")."""
+    """One old form found in a file: its dotted `key`, what replaces it (`replacement`, a
+    phrase: "renamed to ...") and the schema `version` that replaced it."""
 
     key: str
     replacement: str
+    version: int
 
 
 _TextEdit = Callable[[yaml.MappingNode, list[str]], list[LineEdit]]
@@ -93,22 +96,23 @@ class Migrated:
 
 
 def load_config(path: str | Path, kind: FileKind) -> dict[str, Any]:
-    """The load hook: `path`'s mapping at the current schema. A schema-1 file's old keys
-    are read as their replacements, one `ConfigDeprecationWarning` each; in a file that
-    states the current schema they are a `ConfigError` naming the replacement."""
+    """The load hook: `path`'s mapping at the current schema. An old key is read as its
+    replacement with one `ConfigDeprecationWarning`, in a file of a schema older than the
+    one that replaced it; in a file that states that schema or a later one it is a
+    `ConfigError` naming the replacement."""
     data, version = read_config(path)
     migrated = migrate_mapping(data, kind, Path(path))
     source = str(path)
-    if migrated.changes and version == SCHEMA_VERSION:
-        first = migrated.changes[0]
-        raise ConfigError(
-            source, first.key,
-            f"{first.replacement} in schema {SCHEMA_VERSION}, which this file states; write "
-            f"that (`uuv-casadi migrate {source} --in-place` rewrites the file)",
-        )  # fmt: skip
+    for change in migrated.changes:
+        if version >= change.version:
+            raise ConfigError(
+                source, change.key,
+                f"{change.replacement} in schema {change.version}, which this file states; "
+                f"write that (`uuv-casadi migrate {source} --in-place` rewrites the file)",
+            )  # fmt: skip
     for change in migrated.changes:
         warnings.warn(
-            f"{source}: {change.key}: {change.replacement} in schema {SCHEMA_VERSION}; "
+            f"{source}: {change.key}: {change.replacement} in schema {change.version}; "
             f"read as such (`uuv-casadi migrate {source} --in-place` rewrites the file)",
             ConfigDeprecationWarning,
             stacklevel=2,
@@ -211,7 +215,7 @@ def _weights(
                 raise ConfigError(
                     str(path), f"{where}.{old[0]}",
                     f"renamed to {where}.weights.raw.{_WEIGHT_KEYS[old[0]]} in schema "
-                    f"{SCHEMA_VERSION}, and the phase states weights too: keep one",
+                    f"{SCHEMA_2}, and the phase states weights too: keep one",
                 )  # fmt: skip
             raw = {_WEIGHT_KEYS[k]: spec[k] for k in old}
             items = list(spec.items())
@@ -222,7 +226,9 @@ def _weights(
             spec.update(items)
             for k in old:
                 new = f"{where}.weights.raw.{_WEIGHT_KEYS[k]}"
-                changes.append(Change(f"{where}.{k}", f"renamed to {new} (weights.kind: raw)"))
+                changes.append(
+                    Change(f"{where}.{k}", f"renamed to {new} (weights.kind: raw)", SCHEMA_2)
+                )
             edits.append(functools.partial(_regroup, (*block, "phases", str(name)), old))
     return data
 
@@ -254,12 +260,12 @@ def _step_test_form(
     if not (path.parent / STEP_TEST_BASE).is_file():
         raise ConfigError(
             str(path), "step_test",
-            f"a step-test file is a scenario since schema {SCHEMA_VERSION}: add `base: "
+            f"a step-test file is a scenario since schema {SCHEMA_2}: add `base: "
             f"<scenario>` (its vehicle and short phase are tested; the shipped "
             f"configs/{STEP_TEST_BASE}, which `uuv-casadi examples DIR` writes, is the old "
             "form's)",
         )  # fmt: skip
-    changes.append(Change("step_test", f"became a scenario (base: {STEP_TEST_BASE})"))
+    changes.append(Change("step_test", f"became a scenario (base: {STEP_TEST_BASE})", SCHEMA_2))
     section = data["step_test"]
     stated: dict[str, Any] = {}
     if isinstance(section, dict):
@@ -267,7 +273,9 @@ def _step_test_form(
         section.update(stated)
         for name, value in stated.items():
             changes.append(
-                Change(f"step_test.{name}", f"became required (its old default {value} m)")
+                Change(
+                    f"step_test.{name}", f"became required (its old default {value} m)", SCHEMA_2
+                )
             )
     edits.append(functools.partial(_step_test_lines, stated))
     return {"base": STEP_TEST_BASE, **data}
