@@ -266,7 +266,8 @@ class RpmLag:
       thruster (one time constant [s]): `time_constant_s`, and `gain` (the DC gain,
       default 1).
 
-    Either form's poles lie within `LAG_POLE_RAD_S` and its DC gain within `LAG_DC_GAIN`.
+    A first-order lag's pole lies within `LAG_POLE_RAD_S`, a pair's a1 and a0 within
+    1e-6..1e4; either's DC gain within `LAG_DC_GAIN`.
     """
 
     gain: float | None = None
