@@ -250,7 +250,12 @@ def test_shipped_files_state_the_current_schema_and_load_without_a_note():
         data = yaml.safe_load(path.read_text())
         assert data.get("schema") == SCHEMA_VERSION, relative
         assert migrate_file(path).changes == (), relative
-        assert guess_kind(data) is not None
+        kind = guess_kind(data)
+        loader = {FileKind.VEHICLE: load_vehicle, FileKind.MOTHERSHIP: load_mothership}
+        if relative.parts[0] == "models":
+            loader[kind](path)  # told apart by its keys, and loads as what it was told to be
+        else:
+            assert kind is FileKind.SCENARIO, relative
 
 
 # --- every configuration file the repository has shipped --------------------------------
@@ -324,7 +329,7 @@ def test_every_shipped_config_loads_directly_and_after_migrate(tmp_path):
                 warnings.simplefilter("ignore", ConfigDeprecationWarning)
                 as_shipped = _load(path)
             loaded += 1
-            if changes:
+            if changes or path.parent.name == "old_models":
                 with warnings.catch_warnings():
                     warnings.simplefilter("error", ConfigDeprecationWarning)
                     again = _load(migrated / path.relative_to(tree))
