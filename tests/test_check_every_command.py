@@ -187,3 +187,37 @@ def test_an_output_without_permission_is_exit_2(tmp_path, capsys):
     assert cli.main(["run", str(PAPER), "--out", target]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"cannot create the folder {target}" in err
+
+
+def test_examples_into_a_file_is_exit_2(tmp_path, capsys):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    assert cli.main(["examples", str(blocker / "x")]) == 2
+    assert f"DIR: cannot create the folder {blocker / 'x'}: {blocker} is a file" in (
+        capsys.readouterr().err
+    )
+
+
+@pytest.mark.parametrize(
+    ("error", "code"),
+    [
+        (PermissionError(13, "Permission denied", "/data/run/metrics.json"), 2),
+        (OSError(28, "No space left on device", "/data/run/run.mcap"), 2),
+        (OSError(5, "Input/output error"), 1),  # no file named: not known to be the user's
+    ],
+)
+def test_a_file_the_environment_refuses_mid_command_is_one_line(monkeypatch, capsys, error, code):
+    """Past the up-front checks (a disk that fills, a folder made read-only meanwhile): the
+    path and the reason, exit 2, never `internal error: PermissionError`."""
+
+    def refuse(args):
+        raise error
+
+    monkeypatch.setattr(cli, "_cmd_check", refuse)
+    assert cli.main(["check", str(PAPER)]) == code
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    if code == 2:
+        assert err == f"uuv-casadi: error: {error.filename}: {error.strerror}\n"
+    else:
+        assert "internal error" in err

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import sys
@@ -134,11 +135,9 @@ def _cmd_migrate(args: argparse.Namespace) -> int:
 
 
 def _cmd_examples(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from uuv_casadi.scenario.examples import write_examples
 
-    out = Path(args.dir)
+    out = output_folder(args.dir, "DIR")
     written = write_examples(out, force=args.force)
     print(f"wrote {len(written)} files into {out}/configs and {out}/models; try "
           f"`uuv-casadi check {out / 'configs' / 'paper_docking.yaml'}`")  # fmt: skip
@@ -573,12 +572,24 @@ def _dispatch(args: argparse.Namespace) -> int:
     except BaseException as exc:  # a bug, not bad input: one line unless debugging
         if isinstance(exc, SystemExit) or os.environ.get("UUV_CASADI_DEBUG"):
             raise
+        if isinstance(exc, OSError) and exc.filename and exc.errno in _REFUSED_FILE_ERRNOS:
+            reason = exc.strerror or type(exc).__name__  # the environment, not a bug
+            print(f"uuv-casadi: error: {one_line(f'{exc.filename}: {reason}')}", file=sys.stderr)
+            return 2
         print(
             f"uuv-casadi: internal error: {_describe_error(exc, 200, with_type=True)}"
             " (set UUV_CASADI_DEBUG=1 for the traceback)",
             file=sys.stderr,
         )
         return 1
+
+
+#: A file the environment refused (not a folder, no permission, read-only, full, exists):
+#: bad input or environment, exit 2 with the path, wherever in a command it happens.
+_REFUSED_FILE_ERRNOS = frozenset(
+    getattr(errno, name) for name in ("ENOTDIR", "EISDIR", "EACCES", "EPERM", "EROFS",
+                                      "ENOSPC", "EDQUOT", "EEXIST") if hasattr(errno, name)
+)  # fmt: skip
 
 
 def _describe_error(exc: BaseException, limit: int, with_type: bool = False) -> str:
