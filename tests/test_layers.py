@@ -19,6 +19,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "uuv_casadi.safe_files",
             "uuv_casadi.yaml_lines",
             "uuv_casadi.migrations",
+            "uuv_casadi.rewrite",
         ),
     ),
     ("model", ("uuv_casadi.model",)),

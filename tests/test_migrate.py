@@ -20,9 +20,10 @@ import yaml
 from uuv_casadi.cli import main
 from uuv_casadi.config import SCHEMA_VERSION
 from uuv_casadi.errors import ConfigError
-from uuv_casadi.migrations import ConfigDeprecationWarning, FileKind, guess_kind, migrate_file
+from uuv_casadi.migrations import ConfigDeprecationWarning, FileKind
 from uuv_casadi.model.mothership import load_mothership
 from uuv_casadi.model.vehicle import load_vehicle
+from uuv_casadi.rewrite import guess_kind, migrate_file
 from uuv_casadi.scenario import ScenarioFile, load_scenario
 from uuv_casadi.scenario.examples import example_files
 from uuv_casadi.simulation.step_response import load_step_test
@@ -99,6 +100,32 @@ def test_old_weight_keys_under_the_comparison_mpc(tmp_path):
     assert mpc is not None
     short = next(spec for phase, spec in mpc.phases.items() if phase.value == "short")
     assert short.weights.raw.move == 0.002 and short.weights.raw.outputs == (1, 1, 1, 10, 50)
+
+
+def test_weights_left_out_in_an_old_file_are_its_old_defaults(tmp_path):
+    """Before schema 2 a phase's weight left out was PhaseSpec's default (the paper's raw
+    numbers, git show 4c9e45f:uuv_casadi/formulation/phase.py); in a file of that form
+    without a base they are stated, whatever Bryson's rule would give today."""
+    path = _paper_with(tmp_path, "      move_weight: 0.001\n")
+    lines = path.read_text().splitlines(keepends=True)
+    start = next(i for i, line in enumerate(lines) if line.split("#")[0].strip() == "weights:")
+    end = start + 1
+    while lines[end].startswith("        "):
+        end += 1
+    path.write_text("".join(lines[:start] + lines[end:]))  # the short phase's weights too
+    with pytest.warns(ConfigDeprecationWarning) as caught:
+        scenario = load_scenario(path)
+    notes = " ".join(str(w.message) for w in caught)
+    assert "mpc.phases.long.output_weights: left out, its default until then" in notes
+    assert "mpc.phases.short.move_weight: left out, its default until then (0.0007)" in notes
+    long, short = (scenario.mpc.phases[p].weights.raw for p in sorted(scenario.mpc.phases))
+    assert (long.outputs, long.move) == ((1.0, 1.0, 1.0, 10.0, 50.0), 0.001)
+    assert (short.outputs, short.move) == ((1.0, 1.0, 1.0, 10.0, 50.0), 0.0007)
+    migrated = migrate_file(path)
+    assert migrated.comments_kept and "# the default before schema 2" in migrated.text
+    written = path.with_name("written.yaml")
+    written.write_text(migrated.text)
+    assert _strict_load(written).settings == scenario.settings
 
 
 def test_old_keys_refused_in_a_file_that_states_the_current_schema(tmp_path):

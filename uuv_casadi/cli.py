@@ -106,7 +106,8 @@ def _cmd_migrate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from uuv_casadi.config import read_text_file
-    from uuv_casadi.migrations import FileKind, migrate_file
+    from uuv_casadi.migrations import FileKind
+    from uuv_casadi.rewrite import migrate_file
     from uuv_casadi.safe_files import replace_file
 
     path = Path(args.file)

@@ -14,9 +14,8 @@ before versioning. Every key renamed or removed since the first release (2026-12
 Vehicle and mother-ship files have had no key renamed or removed. A schema-1 file with an
 old key is read as its replacement, with one `ConfigDeprecationWarning` line per change
 (the command line prints it as ``warning: ...``); a file stating ``schema: 2`` with one is
-refused, naming the replacement. `migrate_file` rewrites a file to the current schema line
-by line, keeping its comments, or dumps the migrated mapping (comments lost) when a change
-is not line-based (a flow-style ``{...}`` mapping around it), and says which.
+refused, naming the replacement. Each change also says how to make it in the file's text,
+line by line (`rewrite.migrate_file`, ``uuv-casadi migrate``).
 """
 
 from __future__ import annotations
@@ -32,23 +31,13 @@ from typing import Any
 
 import yaml
 
-from uuv_casadi.config import (
-    SCHEMA_KEY,
-    SCHEMA_VERSION,
-    parse_yaml,
-    read_config,
-    read_text_file,
-    split_schema,
-)
+from uuv_casadi.config import read_config
 from uuv_casadi.errors import ConfigError
 from uuv_casadi.yaml_lines import (
     LineEdit,
     NotLineBased,
-    apply_edits,
     block_mapping,
-    block_root,
     first_key_line,
-    has_key,
     pair_span,
 )
 
@@ -58,6 +47,8 @@ SCHEMA_2 = 2
 STEP_TEST_BASE = "paper_docking.yaml"
 _STEP_TEST_DEFAULTS = {"start_m": [0.0, 0.0, 9.0], "step_m": [3.0, 3.0, 1.5]}
 _WEIGHT_KEYS = {"output_weights": "outputs", "move_weight": "move"}
+#: A phase's weights when a file of their form left them out (PhaseSpec's, until schema 2).
+_OLD_DEFAULTS = {"output_weights": [1.0, 1.0, 1.0, 10.0, 50.0], "move_weight": 0.0007}
 _MPC_BLOCKS = (("mpc",), ("controllers", "mpc"))
 
 
@@ -133,67 +124,6 @@ def migrate_mapping(data: dict[str, Any], kind: FileKind, path: Path) -> Migrate
     return Migrated(data, tuple(changes), tuple(edits))
 
 
-def guess_kind(data: dict[str, Any]) -> FileKind:
-    """The kind of a file by its top-level keys: a vehicle has ``rigid_body``, a mother
-    ship a ``fork``; anything else is read as a scenario (`uuv-casadi migrate --kind`)."""
-    if "rigid_body" in data:
-        return FileKind.VEHICLE
-    if "fork" in data:
-        return FileKind.MOTHERSHIP
-    return FileKind.SCENARIO
-
-
-@dataclass(frozen=True)
-class MigratedFile:
-    """A file's text at the current schema; `changes` made; `comments_kept`: rewritten
-    line by line (else the migrated mapping dumped, its comments lost)."""
-
-    text: str
-    changes: tuple[Change, ...]
-    comments_kept: bool
-
-
-def migrate_file(path: str | Path, kind: FileKind | None = None) -> MigratedFile:
-    """`path`'s text at the current schema (``schema:`` stated), its kind `guess_kind`'s
-    unless given. The line-based rewrite is kept only if it parses to exactly the migrated
-    mapping; whatever schema the file states, its old forms are rewritten."""
-    source = str(path)
-    text = read_text_file(path)
-    text = text if text.endswith("\n") else text + "\n"
-    data, _ = split_schema(parse_yaml(text, source), source)
-    migrated = migrate_mapping(data, kind or guess_kind(data), Path(path))
-    try:
-        rewritten = _rewrite(text, migrated)
-        again, version = split_schema(parse_yaml(rewritten, source), source)
-        if again != migrated.mapping or version != SCHEMA_VERSION:
-            raise NotLineBased
-    except (NotLineBased, ConfigError):
-        header = (
-            f"# rewritten to schema {SCHEMA_VERSION} by `uuv-casadi migrate` (the original's "
-            "comments are not kept)\n"
-        )
-        body = yaml.safe_dump(
-            {SCHEMA_KEY: SCHEMA_VERSION, **migrated.mapping},
-            sort_keys=False, default_flow_style=None, allow_unicode=True, width=100,
-        )  # fmt: skip
-        return MigratedFile(header + body, migrated.changes, False)
-    return MigratedFile(rewritten, migrated.changes, True)
-
-
-def _rewrite(text: str, migrated: Migrated) -> str:
-    """The line-based rewrite: `migrated`'s edits and the schema line, on `text`."""
-    lines = text.splitlines(keepends=True)
-    root = block_root(text)
-    line = f"{SCHEMA_KEY}: {SCHEMA_VERSION}\n"
-    if has_key(root, SCHEMA_KEY):
-        edits = [LineEdit(*pair_span(root, SCHEMA_KEY, lines), (line,))]
-    else:
-        edits = [LineEdit(first_key_line(root), first_key_line(root), (line,))]
-    for edit in migrated.edits:
-        edits.extend(edit(root, lines))
-    return apply_edits(lines, edits)
-
-
 def _get(data: Any, keys: tuple[str, ...]) -> Any:
     for key in keys:
         data = data.get(key) if isinstance(data, dict) else None
@@ -203,43 +133,64 @@ def _get(data: Any, keys: tuple[str, ...]) -> Any:
 def _weights(
     data: dict[str, Any], path: Path, changes: list[Change], edits: list[_TextEdit]
 ) -> dict[str, Any]:
-    """A phase's ``output_weights`` / ``move_weight`` -> ``weights: {kind: raw, raw: ...}``."""
+    """A phase's ``output_weights`` / ``move_weight`` -> ``weights: {kind: raw, raw: ...}``.
+    In a file of that form (an old key in any phase) without a base, a phase's weight left
+    out was `_OLD_DEFAULTS`' (the paper's): it is stated (over a base, the base's applies)."""
+    sites = []
     for block in _MPC_BLOCKS:
         phases = _get(data, (*block, "phases"))
         for name, spec in phases.items() if isinstance(phases, dict) else ():
-            old = [k for k in _WEIGHT_KEYS if isinstance(spec, dict) and k in spec]
-            if not old:
-                continue
-            where = ".".join((*block, "phases", str(name)))
-            if "weights" in spec:
-                raise ConfigError(
-                    str(path), f"{where}.{old[0]}",
-                    f"renamed to {where}.weights.raw.{_WEIGHT_KEYS[old[0]]} in schema "
-                    f"{SCHEMA_2}, and the phase states weights too: keep one",
-                )  # fmt: skip
-            raw = {_WEIGHT_KEYS[k]: spec[k] for k in old}
-            items = list(spec.items())
-            at = min(i for i, (k, _) in enumerate(items) if k in old)
-            items = [item for item in items if item[0] not in old]
-            items.insert(at, ("weights", {"kind": "raw", "raw": raw}))
-            spec.clear()
-            spec.update(items)
-            for k in old:
-                new = f"{where}.weights.raw.{_WEIGHT_KEYS[k]}"
-                changes.append(
-                    Change(f"{where}.{k}", f"renamed to {new} (weights.kind: raw)", SCHEMA_2)
-                )
-            edits.append(functools.partial(_regroup, (*block, "phases", str(name)), old))
+            if isinstance(spec, dict):
+                sites.append(((*block, "phases", str(name)), spec))
+    if not any(k in spec for _, spec in sites for k in _WEIGHT_KEYS):
+        return data
+    for keys, spec in sites:
+        old = [k for k in _WEIGHT_KEYS if k in spec]
+        where = ".".join(keys)
+        if old and "weights" in spec:
+            raise ConfigError(
+                str(path), f"{where}.{old[0]}",
+                f"renamed to {where}.weights.raw.{_WEIGHT_KEYS[old[0]]} in schema "
+                f"{SCHEMA_2}, and the phase states weights too: keep one",
+            )  # fmt: skip
+        left_out = [] if "base" in data else [k for k in _WEIGHT_KEYS if k not in spec]
+        if not old and ("weights" in spec or not left_out):
+            continue
+        raw = {_WEIGHT_KEYS[k]: spec[k] for k in old}
+        raw.update({_WEIGHT_KEYS[k]: copy.deepcopy(_OLD_DEFAULTS[k]) for k in left_out})
+        items = list(spec.items())
+        at = min((i for i, (k, _) in enumerate(items) if k in old), default=len(items))
+        items = [item for item in items if item[0] not in old]
+        items.insert(at, ("weights", {"kind": "raw", "raw": raw}))
+        spec.clear()
+        spec.update(items)
+        for k in old:
+            new = f"{where}.weights.raw.{_WEIGHT_KEYS[k]}"
+            changes.append(
+                Change(f"{where}.{k}", f"renamed to {new} (weights.kind: raw)", SCHEMA_2)
+            )
+        for k in left_out:
+            new = f"{where}.weights.raw.{_WEIGHT_KEYS[k]}"
+            was = f"left out, its default until then ({_OLD_DEFAULTS[k]})"
+            changes.append(Change(f"{where}.{k}", f"{was}: stated as {new}", SCHEMA_2))
+        edits.append(functools.partial(_regroup, keys, old, left_out))
     return data
 
 
 def _regroup(
-    keys: tuple[str, ...], old: list[str], root: yaml.MappingNode, lines: list[str]
+    keys: tuple[str, ...],
+    old: list[str],
+    left_out: list[str],
+    root: yaml.MappingNode,
+    lines: list[str],
 ) -> list[LineEdit]:
-    """The old weight keys' lines moved into a ``weights:`` block where the first was."""
+    """The old weight keys' lines moved into a ``weights:`` block where the first was (at
+    the phase's end when it had none), the left-out ones stated as their old defaults."""
     phase = block_mapping(root, keys)
     spans = sorted((*pair_span(phase, k, lines), k) for k in old)
-    indent = " " * (len(lines[spans[0][0]]) - len(lines[spans[0][0]].lstrip()))
+    last = pair_span(phase, phase.value[-1][0].value, lines)
+    first_line = lines[spans[0][0] if spans else last[0]]
+    indent = " " * (len(first_line) - len(first_line.lstrip()))
     block = [f"{indent}weights:\n", f"{indent}  kind: raw\n", f"{indent}  raw:\n"]
     for start, end, name in spans:
         first = lines[start].lstrip()[len(name) :]
@@ -247,6 +198,11 @@ def _regroup(
             raise NotLineBased  # a quoted key
         block.append(f"{indent}    {_WEIGHT_KEYS[name]}{first}")
         block.extend(f"    {line}" if line.strip() else line for line in lines[start + 1 : end])
+    for name in left_out:
+        value = _OLD_DEFAULTS[name]
+        block.append(f"{indent}    {_WEIGHT_KEYS[name]}: {value}   # the default before schema 2\n")
+    if not spans:
+        return [LineEdit(last[1], last[1], tuple(block))]
     edits = [LineEdit(spans[0][0], spans[0][1], tuple(block))]
     return edits + [LineEdit(start, end, ()) for start, end, _ in spans[1:]]
 
