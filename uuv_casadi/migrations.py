@@ -5,7 +5,8 @@ A scenario, vehicle or mother-ship file states its schema version at its top lev
 before versioning. Every key renamed or removed since the first release (2026-12-14):
 
 - schema 2 (2026-12-18): a phase's ``output_weights`` and ``move_weight`` (``mpc.phases.*``,
-  ``controllers.mpc.phases.*``) are its ``weights: {kind: raw, raw: {outputs, move}}``;
+  ``controllers.mpc.phases.*``) are its ``weights: {kind: raw, raw: {outputs, move}}``
+  (in a file of that form without a base, one left out is stated as its old default);
 - schema 2 (2026-12-18): a step-test file is a scenario. The old form (``vehicle:`` and
   ``step_test:``, no scenario) reads as a layer over the paper scenario beside it (``base:
   paper_docking.yaml``: the old test's series discretisation and plant step), with the
