@@ -139,6 +139,14 @@ def test_old_keys_refused_in_a_file_that_states_the_current_schema(tmp_path):
     assert f"uuv-casadi migrate {path} --in-place" in message
 
 
+def test_a_file_that_states_schema_1_is_read_as_one_without_a_schema(tmp_path):
+    path = _paper_with(tmp_path, OLD_LONG, schema="schema: 1\n")
+    with pytest.warns(ConfigDeprecationWarning, match="renamed to"):
+        stated = load_scenario(path)
+    with pytest.warns(ConfigDeprecationWarning, match="renamed to"):
+        assert stated.settings == load_scenario(_paper_with(tmp_path, OLD_LONG, name="t")).settings
+
+
 def test_old_and_new_weights_together_are_refused(tmp_path):
     path = _paper_with(tmp_path, OLD_LONG + NEW_LONG)
     with pytest.raises(ConfigError, match=r"long\.output_weights: renamed .* keep one"):
