@@ -241,6 +241,7 @@ def _step_test_form(
 def _step_test_lines(
     stated: dict[str, Any], root: yaml.MappingNode, lines: list[str]
 ) -> list[LineEdit]:
+    """The base line before the first key; the stated defaults first in ``step_test:``."""
     at = first_key_line(root)
     edits = [LineEdit(at, at, (f"base: {STEP_TEST_BASE}   # the scenario the test flies\n",))]
     if stated:
