@@ -21,6 +21,7 @@ from uuv_casadi import cli
 from uuv_casadi.campaign.suite import suite_files
 from uuv_casadi.campaign.trials import trial_parameters, trial_scenario
 from uuv_casadi.controller.interface import ControllerKind
+from uuv_casadi.errors import ConfigError
 from uuv_casadi.formulation.phase import QpSolver
 from uuv_casadi.scenario import load_scenario, with_qp_solver
 from uuv_casadi.scenario.layers import scenario_mapping
@@ -67,7 +68,22 @@ MUTATIONS = {  # name: (base, the keys stated over it)
         BLUEROV2,
         "campaign: {seed: 1, trials: 4, uuv_start_offset: {x_m: [-0.5, 0.5]}}\n",
     ),
+    "campaign_speed_without_direction": (PAPER, "campaign: {current: {speed_kn: [0.1, 0.5]}}\n"),
+    "roll_limit_unpredicted": (
+        PAPER,
+        "mpc: {phases: {long: {constraints: {roll_max_deg: 5}}}}\n",
+    ),
+    "lag_unresolved": (
+        ROOT / "configs" / "bluerov2_six_thrusters.yaml",
+        "simulation: {plant_step_s: 0.1, sensor_tick_s: 0.1}\nmpc: {phases: {long: {dt: 0.3}}}\n",
+    ),
 }
+#: The mutations `check` refuses (each a trip a command would otherwise meet later).
+REFUSED = {
+    "pid_5_limits_on_6_dofs", "pid_6_limits_on_5_dofs", "step_pid_5_limits", "current_25_kn",
+    "station_3_km", "campaign_speed_without_direction", "roll_limit_unpredicted",
+    "lag_unresolved",
+}  # fmt: skip
 
 
 def _files(tmp_path: Path) -> list[Path]:
@@ -103,13 +119,15 @@ def test_every_file_check_accepts_is_accepted_by_each_command(tmp_path, capsys):
         if code == 0:
             _every_loader_accepts(path)
             accepted.append(path.stem)
-        else:
+        else:  # refused: by the command's own loader too, with the same line
             assert code == 2 and err.count("\n") == 1, err
+            loader = load_step_test if "step_test" in scenario_mapping(path) else load_scenario
+            with pytest.raises(ConfigError) as info:
+                loader(path)
+            assert err == f"uuv-casadi: error: {info.value}\n"
     shipped = {p.stem for p in SHIPPED}
     assert shipped <= set(accepted)  # every shipped config, the step tests included
-    refused = set(MUTATIONS) - set(accepted)
-    assert refused == {"pid_5_limits_on_6_dofs", "pid_6_limits_on_5_dofs", "step_pid_5_limits",
-                       "current_25_kn", "station_3_km"}  # fmt: skip
+    assert set(MUTATIONS) - set(accepted) == REFUSED
 
 
 @pytest.mark.parametrize("name", ["pid_5_limits_on_6_dofs", "pid_6_limits_on_5_dofs"])
