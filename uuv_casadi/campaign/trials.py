@@ -4,7 +4,12 @@ A trial is reproducible from (campaign seed, trial index) alone: its parameters 
 ``numpy.random.default_rng(SeedSequence([seed, index]))``, whichever worker runs it and in
 whichever order. The generator first draws the mission seed, then one uniform number per
 sampled quantity in the fixed order of `_SLOTS`, whether that quantity is varied or not, so
-varying one more quantity leaves the others' values unchanged.
+varying one more quantity leaves the others' values unchanged. A ``model_error`` group g
+draws its multipliers from the trial's child stream ``SeedSequence([seed, index],
+spawn_key=(33, g))``: the other axes' draws and the other groups' are the same with or
+without it, and a group's draws u give 1 - e + 2 e u at every level e of a robustness
+sweep (common random numbers). A drawn multiplier is rounded to `ERROR_DIGITS`
+significant digits; the rounded value is what is flown and what the row records.
 """
 
 from __future__ import annotations
@@ -28,7 +33,17 @@ from uuv_casadi.model.mothership_motion import (
 )
 from uuv_casadi.reporting import mission_metrics
 from uuv_casadi.scenario import Scenario, load_scenario
+from uuv_casadi.scenario.plant_truth import (
+    PlantConfig,
+    PlantTruth,
+    ThrusterError,
+    ThrustersError,
+    check_plant_step,
+    flown_vehicle,
+    resolve_plant,
+)
 from uuv_casadi.scenario.sampling import CampaignConfig, Range
+from uuv_casadi.scenario.settings import speed_through_water
 from uuv_casadi.simulation.log import MissionResult
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
@@ -52,6 +67,20 @@ _SLOTS: tuple[tuple[str, str, str], ...] = (
     ("optical_fault_size_m", "optical_faults", "size_m"),
     ("optical_fault_duration_s", "optical_faults", "duration_s"),
 )
+#: The ``model_error`` groups, group g in this order: (campaign key, row column and
+#: `PlantConfig` key, entries drawn; None: one per thruster, in the vehicle file's order).
+ERROR_GROUPS: tuple[tuple[str, str, int | None], ...] = (
+    ("mass", "mass_scale", 1),
+    ("inertia", "inertia_scale", 3),
+    ("added_mass", "added_mass_scale", 6),
+    ("linear_damping", "linear_damping_scale", 6),
+    ("quadratic_damping", "quadratic_damping_scale", 6),
+    ("thruster_efficiency", "thruster_efficiency", None),
+    ("net_buoyancy_pct", "net_buoyancy_pct", 1),
+)
+ERROR_COLUMNS = tuple(column for _, column, _ in ERROR_GROUPS)
+ERROR_STREAM = 33  # the first entry of a model-error group's spawn key
+ERROR_DIGITS = 6
 MAX_SEED = 2**31 - 1
 TRAJECTORY_POINTS = 400  # samples kept of a failed trial's trajectory
 RESULT_FIELDS = (
@@ -68,10 +97,14 @@ def _range(campaign: CampaignConfig, section: str, key: str) -> Range | None:
     return None if owner is None else getattr(owner, key)
 
 
-def trial_parameters(campaign: CampaignConfig, index: int) -> dict[str, Any]:
+def trial_parameters(
+    campaign: CampaignConfig, index: int, thrusters: int | None = None
+) -> dict[str, Any]:
     """The plain (JSON-safe) parameters of trial `index`: only the quantities the campaign
     varies, plus ``trial``, ``mission_seed`` and, for a named current set, ``condition``
-    (the index into the set)."""
+    (the index into the set). A ``model_error`` group is one column (`ERROR_GROUPS`): one
+    number, or the multipliers per DOF or unit separated by spaces; `thrusters` is the
+    vehicle's unit count, without which ``thruster_efficiency`` is None (a header)."""
     if index < 0:
         raise ValueError(f"expected a trial index >= 0, got {index}")
     rng = np.random.default_rng(np.random.SeedSequence([campaign.seed, index]))
@@ -92,7 +125,85 @@ def trial_parameters(campaign: CampaignConfig, index: int) -> dict[str, Any]:
         params["current_direction_deg"] = float(params["current_direction_deg"]) % 360.0
     if campaign.mothership_heave is not None:
         params["heave_mean_depth_m"] = float(campaign.mothership_heave.mean_depth_m)
+    params.update(_model_error(campaign, index, thrusters))
     return params
+
+
+def _model_error(campaign: CampaignConfig, index: int, thrusters: int | None) -> dict[str, Any]:
+    """The trial's drawn model-error columns (module docstring)."""
+    sampling = campaign.model_error
+    if sampling is None:
+        return {}
+    drawn: dict[str, Any] = {}
+    for g, (key, column, entries) in enumerate(ERROR_GROUPS):
+        bounds = getattr(sampling, key)
+        count = thrusters if entries is None else entries
+        if bounds is None:
+            continue
+        if count is None:
+            drawn[column] = None
+            continue
+        stream = np.random.SeedSequence([campaign.seed, index], spawn_key=(ERROR_STREAM, g))
+        lo, hi = bounds
+        values = [
+            float(f"{lo + u * (hi - lo):.{ERROR_DIGITS}g}")
+            for u in np.random.default_rng(stream).random(count)
+        ]
+        drawn[column] = (
+            values[0] if entries == 1 else " ".join(f"{v:.{ERROR_DIGITS}g}" for v in values)
+        )
+    return drawn
+
+
+def drawn_values(value: Any) -> tuple[float, ...]:
+    """A model-error column's multipliers (a number, or numbers separated by spaces)."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return (float(value),)
+    return tuple(float(v) for v in str(value).split())
+
+
+def error_config(params: dict[str, Any], thruster_names: list[str]) -> PlantConfig | None:
+    """The `PlantConfig` of a trial's model-error columns (None without any): the errors
+    `plant_truth` applies, per group."""
+    stated = {c: params[c] for c in ERROR_COLUMNS if params.get(c) is not None}
+    if not stated:
+        return None
+    groups: dict[str, Any] = {}
+    for column, value in stated.items():
+        values = drawn_values(value)
+        if column == "thruster_efficiency":
+            if len(values) != len(thruster_names):
+                raise ValueError(
+                    f"thruster_efficiency: expected {len(thruster_names)} values (one per "
+                    f"thruster), got {len(values)}"
+                )
+            units = {
+                n: ThrusterError(efficiency=k) for n, k in zip(thruster_names, values, strict=True)
+            }
+            groups["thrusters"] = ThrustersError(units=units)
+        else:
+            groups[column] = values[0] if len(values) == 1 else values
+    return PlantConfig(**groups)
+
+
+def trial_plant(scenario: Scenario, params: dict[str, Any]) -> PlantTruth | None:
+    """The plant trial `params` flies: the scenario's (`scenario.plant`, None: the model)
+    with the drawn model errors applied on top (by `plant_truth.resolve_plant`, to the
+    vehicle the scenario flies, so the errors multiply a ``plant:`` section's; its dead
+    bands and file stay). Raises a `ConfigError` for a drawn plant that cannot be flown."""
+    names = [u.name for u in scenario.vehicle.thrusters.units]
+    config = error_config(params, names)
+    if config is None:
+        return scenario.plant
+    source = str(scenario.path)
+    drawn = resolve_plant(config, flown_vehicle(scenario), source, scenario.path.parent)
+    assert drawn is not None
+    settings = scenario.settings
+    check_plant_step(drawn, source, settings.simulation.plant_step_s, speed_through_water(settings))
+    stated = scenario.plant
+    if stated is None:
+        return drawn
+    return PlantTruth(drawn.vehicle, stated.dead_band_N, stated.source)
 
 
 def trial_scenario(scenario: Scenario, params: dict[str, Any]) -> tuple[Scenario, int]:
@@ -143,7 +254,10 @@ def trial_scenario(scenario: Scenario, params: dict[str, Any]) -> tuple[Scenario
         nav = replace(nav, **{f.name: k * getattr(nav, f.name) for f in dataclasses.fields(nav)})
     sensors = replace(sensors, usbl=usbl, optical=optical, navigation=nav)
     settings = replace(settings, simulation=sim, sensors=sensors)
-    return replace(scenario, settings=settings), int(params["mission_seed"])
+    trial = replace(scenario, settings=settings)
+    if any(c in params for c in ERROR_COLUMNS):
+        trial = replace(trial, plant=trial_plant(trial, params))
+    return trial, int(params["mission_seed"])
 
 
 def _heave(motion: MothershipMotionConfig, params: dict[str, Any]) -> MothershipMotionConfig:
@@ -177,7 +291,8 @@ def replay_scenario(
         raise UserError(f"{scenario.path}: no campaign: section (needed for a trial)")
     if seed is not None:
         campaign = dataclasses.replace(campaign, seed=seed)
-    return trial_scenario(scenario, trial_parameters(campaign, index))
+    units = len(scenario.vehicle.thrusters.units)
+    return trial_scenario(scenario, trial_parameters(campaign, index, units))
 
 
 def run_trial(
@@ -207,7 +322,7 @@ def run_trial(
             raise ValueError(f"{base.path}: no campaign: section")
         if seed is not None:
             campaign = dataclasses.replace(campaign, seed=seed)
-        params = trial_parameters(campaign, index)
+        params = trial_parameters(campaign, index, len(base.vehicle.thrusters.units))
         row.update(params)
         scenario, mission_seed = trial_scenario(base, params)
         row.update(fly(scenario, controller, mission_seed, record))

@@ -9,16 +9,19 @@ clockwise from north (`uuv_casadi.model.current.CurrentConfig`). docs/paper.md Â
 trials' currents as (direction, speed) pairs without saying whether the direction is where
 the current flows to or where it comes from; the towards-convention is assumed here.
 
-This module imports nothing from `uuv_casadi.scenario` (the scenario imports it).
+This module imports from `uuv_casadi.scenario` only `plant_truth`'s bounds on a multiplier
+and an efficiency (the scenario imports it).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from enum import Enum
 
 from uuv_casadi.config import require
+from uuv_casadi.scenario.plant_truth import EFFICIENCY, MAX_SCALE
 
 Range = tuple[float, float]
 
@@ -187,6 +190,39 @@ class OpticalFaultSampling:
 
 
 @dataclass(frozen=True)
+class ModelErrorSampling:
+    """The plant's errors against the controller's model, drawn per trial (`plant_truth`).
+
+    Multiplier ranges, each entry drawn independently and uniformly: mass (one number),
+    inertia (I_x, I_y, I_z), added_mass, linear_damping, quadratic_damping (one per DOF,
+    surge .. yaw; a full matrix as S M S, `plant_truth`), thruster_efficiency (one per
+    unit, forward and reverse alike: delivered / commanded thrust). net_buoyancy_pct: a
+    range of the offset of B - W [% of the weight]. A group left out is the model's.
+    """
+
+    mass: Range | None = None
+    inertia: Range | None = None
+    added_mass: Range | None = None
+    linear_damping: Range | None = None
+    quadratic_damping: Range | None = None
+    thruster_efficiency: Range | None = None
+    net_buoyancy_pct: Range | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "inertia"):
+            _check_range(getattr(self, name), name, 1e-3, MAX_SCALE)
+        for name in ("added_mass", "linear_damping", "quadratic_damping"):
+            _check_range(getattr(self, name), name, 0.0, MAX_SCALE)
+        _check_range(self.thruster_efficiency, "thruster_efficiency", *EFFICIENCY)
+        _check_range(self.net_buoyancy_pct, "net_buoyancy_pct", -100.0, 100.0)
+
+    @property
+    def empty(self) -> bool:
+        """Whether no group is sampled (the plant is the model)."""
+        return all(getattr(self, f.name) is None for f in dataclasses.fields(self))
+
+
+@dataclass(frozen=True)
 class CampaignConfig:
     """A Monte Carlo campaign over the scenario.
 
@@ -197,6 +233,8 @@ class CampaignConfig:
     current, mothership_heave, uuv_start_offset, noise_scale, optical_faults: what varies
     (left out = the scenario's value).
     usbl_dropout_prob: range of the USBL's per-fix dropout probability, in [0, 1).
+    model_error: the flown plant's errors against the controller's model (left out: the
+    plant is the model).
     """
 
     seed: int = 0
@@ -208,6 +246,7 @@ class CampaignConfig:
     noise_scale: NoiseScaleSampling | None = None
     usbl_dropout_prob: Range | None = None
     optical_faults: OpticalFaultSampling | None = None
+    model_error: ModelErrorSampling | None = None
 
     def __post_init__(self) -> None:
         require(self.seed >= 0, "seed", f"expected a seed >= 0, got {self.seed}")
