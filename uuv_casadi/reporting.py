@@ -41,6 +41,7 @@ from uuv_casadi.plots.run import plot_comparison, plot_run, thrust_limits_of
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.scenario.plant_truth import plant_record
 from uuv_casadi.scenario.resolved import flies_the_paper_vehicle
+from uuv_casadi.simulation.faults import fault_record
 from uuv_casadi.simulation.log import MissionResult, plain, thruster_columns, vehicle_columns
 from uuv_casadi.simulation.mission_loop import run_mission
 from uuv_casadi.simulation.registry import build_controller
@@ -218,6 +219,8 @@ def run_to_dir(
             controller.close()
     metrics = mission_metrics(scenario, result)
     metrics["plant"] = plant_record(scenario)  # "nominal", or what was flown instead
+    if scenario.settings.faults:  # what fired, when (`simulation.faults`)
+        metrics["faults"] = fault_record(scenario.settings.faults, result.events)
     if recorder is not None and recorder.error:  # the run stands; its log is incomplete
         metrics["mcap_error"] = recorder.error
         print(f"note: run.mcap is incomplete: {recorder.error}", file=sys.stderr)

@@ -40,6 +40,7 @@ from uuv_casadi.model.mothership_motion import (
 from uuv_casadi.model.params import Vec3, VehicleParams
 from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.model.vehicle import load_vehicle
+from uuv_casadi.scenario.faults import FaultConfig, check_faults
 from uuv_casadi.scenario.layers import layered_scenario
 from uuv_casadi.scenario.plant_truth import (
     PlantConfig,
@@ -168,6 +169,7 @@ class ScenarioFile:
     controllers: ControllerSettings = field(default_factory=ControllerSettings)
     campaign: CampaignConfig | None = None
     plant: PlantConfig | None = None  # the truth the simulation flies (`plant_truth`)
+    faults: tuple[FaultConfig, ...] = ()  # what goes wrong, and when (`scenario.faults`)
     title: str = ""  # one line naming the scenario in suite tables (default: the file's stem)
 
     def __post_init__(self) -> None:
@@ -318,6 +320,7 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(source, "simulation.plant_step_s", f"{stiff} ({vehicle_path.name})")
     plant = resolve_plant(settings.plant, vehicle, source, path.parent)
     check_plant_step(plant, source, sim.plant_step_s, speed)
+    check_faults(settings.faults, vehicle, source, sim.duration_s)
     water = speed - (settings.mission.approach_speed_m_s or 0.0)  # the current and station's
     errors, warnings = authority_findings(vehicle, mission_speeds(settings.mission, water, vehicle))
     if errors:

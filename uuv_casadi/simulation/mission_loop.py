@@ -36,8 +36,8 @@ from uuv_casadi.model.current import CurrentProcess
 from uuv_casadi.model.layout import NAVIGATION
 from uuv_casadi.model.thrusters import control_layout, thrust_allocation
 from uuv_casadi.scenario import Scenario
-from uuv_casadi.scenario.plant_truth import flown_plant
 from uuv_casadi.simulation.capsize import AttitudeWatch
+from uuv_casadi.simulation.faults import FaultTimeline, fault_plant
 from uuv_casadi.simulation.log import LOG_BLOCK, MissionResult, TimeseriesLog, plain
 from uuv_casadi.simulation.observer import RunObserver
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
@@ -97,6 +97,7 @@ class _DockingRun:
         self.rpm_feedback = cfg.controllers.rpm_feedback
         self.x = initial_state(self.plant, sim.uuv_start, self.current_ned)
         self.t = 0.0
+        self.faults = FaultTimeline.of(scenario, self.layout)  # None: no faults: section
         self.watch = AttitudeWatch(self.layout, cfg.mission.attitude_limit_deg)
         self.capsize = self.watch.first(np.zeros(1), self.x[:, None])  # set: the run ends
         self._to_navigation = self.layout.index(NAVIGATION.names)
@@ -166,16 +167,19 @@ class _DockingRun:
         """Fly the command for its period: the plant in one call, the sensors and the
         tracker on the sensor grid, then the current. False if the state diverged."""
         ticks = sensor_ticks(command.dt, self.scenario.settings.simulation.sensor_tick_s)
+        start, end, faults = self.pinv @ command.tau_start, self.pinv @ command.tau_end, None
+        if self.faults is not None:  # what the units receive, and the plant's fault input
+            (start, end), faults = self.faults.commands(start, end), self.faults.parameters()
         states = self.integrator.advance_grid(
-            self.x, self.pinv @ command.tau_start, self.pinv @ command.tau_end,
-            self.current_ned, command.dt, ticks,
-        )  # fmt: skip
+            self.x, start, end, self.current_ned, command.dt, ticks, faults
+        )
         diverged = not np.isfinite(states).all()  # anywhere in the period: sense nothing
         if not diverged:
             times = self.t + (np.arange(ticks) + 1) * command.dt / ticks
             ships = self.motion.poses(times)  # the period's ship poses in one call
             truths = states[self._to_navigation].T
-            self._sense(self.sensors.period(times.tolist(), truths, ships))
+            sensed = self.sensors.period(times.tolist(), truths, ships)
+            self._sense(sensed if self.faults is None else self.faults.sensed(sensed))
             self._ship_at = (float(times[-1]), ships[-1])
             self.capsize = self.watch.first(times, states)
         self.x = states[:, -1]
@@ -185,6 +189,7 @@ class _DockingRun:
         self.current_ned = self.current.step(command.dt)
         if self.onboard.current is not None:
             measured = self.dvl.measure(self.current_ned)
+            measured = measured if self.faults is None else self.faults.current(measured)
             self.onboard.measure_current(measured, command.dt)
             if self.observer is not None:
                 self.observer.current_measured(self.t, measured)
@@ -201,7 +206,7 @@ def plant_integrator(scenario: Scenario) -> PlantIntegrator:
     else the MPCs' backend, is C)."""
     sim = scenario.settings.simulation
     where = sim.plant_execution or scenario.settings.controllers.qlpv_backend
-    plant, name = flown_plant(scenario)  # the model's own plant without a plant: section
+    plant, name = fault_plant(scenario)  # the model's own plant without plant: or faults:
     return PlantIntegrator(plant, sim.plant_step_s, where is Execution.C, name)
 
 
@@ -226,6 +231,10 @@ def run_mission(
     started = time.perf_counter()
     try:
         while run.capsize is None:
+            if run.faults is not None and run.faults.due(run.t):  # rows before keep theirs
+                log.flush(on_row, on_block)
+                run.x = run.faults.fire(run.t, run.x)
+                log.plant = run.faults.logged(run.plant)
             stage = run.decide()
             if stage in TERMINAL_STAGES or run.t >= sim.duration_s - 1e-9:
                 break
@@ -268,6 +277,8 @@ def _outcome(result: MissionResult, run: _DockingRun, started: float) -> Mission
     if run.capsize is not None:
         result.failure_cause = FailureCause.CAPSIZED
         result.events.append(run.capsize.event())
+    if run.faults is not None:
+        result.events = run.faults.merged(result.events)
     result.success = machine.stage is Stage.DOCKED
     result.failure_cause = (
         machine.failure_cause

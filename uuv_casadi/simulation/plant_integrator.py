@@ -52,8 +52,9 @@ class PlantIntegrator:
         return max(1, math.ceil(dt / outputs / self.max_step_s - 1e-9))
 
     def grid_function(self, dt: float, outputs: int) -> ca.Function:
-        """The Function (x0, p = [T_start; T_end; current; dt]) -> xf (n x outputs) that
-        `advance_grid` calls for this period and grid."""
+        """The Function (x0, p = [T_start; T_end; current; dt], and the plant's fault input
+        after dt for a plant with one) -> xf (n x outputs) that `advance_grid` calls for
+        this period and grid."""
         return self._grid(self.steps_per_output(dt, outputs), outputs).function
 
     def _grid(self, steps: int, outputs: int) -> BufferedCall:
@@ -84,14 +85,15 @@ class PlantIntegrator:
         return function, None
 
     def _build(self, steps: int, outputs: int) -> ca.Function:
-        n, k = self.plant.n_states, self.plant.n_thrusters
+        n, k, f = self.plant.n_states, self.plant.n_thrusters, self.plant.fault_size
         xs = ca.SX.sym("x", n + 1)  # the state and the normalised time s in [0, 1]
-        p = ca.SX.sym("p", 2 * k + 4)  # T_start, T_end, current, dt
-        t_start, t_end, current, dt = p[:k], p[k : 2 * k], p[2 * k : 2 * k + 3], p[-1]
+        p = ca.SX.sym("p", 2 * k + 4 + f)  # T_start, T_end, current, dt[, fault]
+        t_start, t_end, current, dt = p[:k], p[k : 2 * k], p[2 * k : 2 * k + 3], p[2 * k + 3]
         thrust = t_start + xs[-1] * (t_end - t_start)
-        rhs = ca.vertcat(dt * self.plant.rhs(xs[:n], thrust, current), 1.0)
+        faults = (p[2 * k + 4 :],) if f else ()  # held over the period
+        rhs = ca.vertcat(dt * self.plant.rhs(xs[:n], thrust, current, *faults), 1.0)
         step = ca.simpleRK(ca.Function("plant_rhs", [xs, p], [rhs]), steps, 4)
-        x0, pm = ca.MX.sym("x0", n), ca.MX.sym("p", 2 * k + 4)
+        x0, pm = ca.MX.sym("x0", n), ca.MX.sym("p", 2 * k + 4 + f)
         state, grid = ca.vertcat(x0, 0.0), []
         for _ in range(outputs):
             state = step(state, pm, 1.0 / outputs)
@@ -122,8 +124,11 @@ class PlantIntegrator:
         current_ned: np.ndarray,
         dt: float,
         outputs: int,
+        fault: np.ndarray | None = None,
     ) -> np.ndarray:
-        """States at t + dt k / outputs, k = 1..outputs (n x outputs), in one call."""
-        p = np.concatenate([thrust_start, thrust_end, current_ned, [dt]])
+        """States at t + dt k / outputs, k = 1..outputs (n x outputs), in one call; `fault`
+        is the fault input held over the period (`model.plant`), for a plant with one."""
+        parts = [thrust_start, thrust_end, current_ned, [dt]]
+        p = np.concatenate(parts if fault is None else [*parts, fault])
         xf = self._grid(self.steps_per_output(dt, outputs), outputs)(x0=x, p=p)["xf"]
         return xf.reshape((self.plant.n_states, outputs), order="F").copy()
