@@ -12,8 +12,8 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from uuv_casadi import __version__
+from uuv_casadi.campaign.command import add_dask_arguments, add_suite_parser, seed_arg
 from uuv_casadi.campaign.command import add_parser as add_montecarlo_parser
-from uuv_casadi.campaign.command import add_suite_parser, seed_arg
 from uuv_casadi.errors import MAX_MESSAGE_CHARS, MISSION_FAILED, UserError, one_line
 from uuv_casadi.safe_files import output_folder
 
@@ -365,6 +365,27 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_robustness(args: argparse.Namespace) -> int:
+    from uuv_casadi.campaign.command import TRIALS_LOST
+    from uuv_casadi.campaign.robustness import parse_levels, run_robustness
+    from uuv_casadi.campaign.summary import markdown_table
+
+    result = run_robustness(
+        args.config, parse_levels(args.levels), args.trials, args.groups, args.controller,
+        args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+        progress=not args.quiet, seed=args.seed, record=args.record,
+    )  # fmt: skip
+    print(markdown_table(result["table"]))
+    print(result["note"])
+    out = result["out"]
+    print(f"wrote {out}/robustness.csv, robustness.md, robustness.png, summary.html")
+    if result["lost"]:
+        print(f"robustness: {result['lost']} trials could not finish; --resume flies them again",
+              file=sys.stderr)  # fmt: skip
+        return TRIALS_LOST
+    return 0
+
+
 def _cmd_steptest(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -534,6 +555,30 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(handler=_cmd_bench)
     add_montecarlo_parser(sub)
     add_suite_parser(sub)
+    robust = sub.add_parser(
+        "robustness",
+        help="docking success against the model-error level (campaigns on Dask)",
+        description=(
+            "For each level e, a campaign whose plant has each coefficient of the groups "
+            "drawn in [1 - e, 1 + e] x nominal (e = 0: the nominal plant), the same trials at "
+            "every level; writes OUT/robustness.csv, .md, .png and summary.html. Exit code: "
+            "0, 4 when trials could not finish (--resume flies them again), 2 bad input."
+        ),
+    )
+    robust.add_argument("config", help="scenario YAML (its campaign: section, if any)")
+    robust.add_argument("--levels", default="0,0.1,0.2,0.3,0.4,0.5", help="e.g. 0,0.1,0.2")
+    robust.add_argument("--trials", type=int, default=None, help="trials per level")
+    robust.add_argument(
+        "--groups", default="all",
+        help="all (the hydrodynamic coefficients together) and/or groups one at a time: mass, "
+        "inertia, added_mass, linear_damping, quadratic_damping, thruster_efficiency",
+    )  # fmt: skip
+    robust.add_argument("--controller", help="pid, mpc, qlpv_mpc or sil (default: the config's)")
+    robust.add_argument("--seed", type=seed_arg, default=None, help="campaign seed")
+    robust.add_argument("--out", help="output folder (default: runs/<config>-robustness)")
+    robust.add_argument("--resume", action="store_true", help="complete OUT's sweep")
+    add_dask_arguments(robust)
+    robust.set_defaults(handler=_cmd_robustness)
     return parser
 
 

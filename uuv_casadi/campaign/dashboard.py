@@ -2,7 +2,9 @@
 
 summary.html holds the success-rate table beside the paper's sea trials, the successes per
 current condition, and the campaign's figures embedded as PNG data, so it can be mailed or
-attached to a review without the folder. trials.parquet is trials.csv as typed columns
+attached to a review without the folder; a robustness sweep's summary.html holds its table,
+its figure and each level's campaign figures side by side (`robustness_html`).
+trials.parquet is trials.csv as typed columns
 (written when pyarrow is installed; trials.csv stays the record of the campaign).
 """
 
@@ -57,6 +59,44 @@ def summary_html(summary: dict[str, Any], figures: Sequence[Path]) -> str:
         data = base64.b64encode(figure.read_bytes()).decode("ascii")
         parts.append(f"<h2>{html.escape(figure.stem.replace('_', ' '))}</h2>")
         parts.append(f"<img alt='{html.escape(figure.name)}' src='data:image/png;base64,{data}'>")
+    parts.append("</body></html>\n")
+    return "\n".join(parts)
+
+
+def _image(figure: Path) -> str:
+    data = base64.b64encode(figure.read_bytes()).decode("ascii")
+    return f"<img alt='{html.escape(figure.name)}' src='data:image/png;base64,{data}'>"
+
+
+def robustness_html(
+    title: str,
+    table: Table,
+    note: str,
+    figures: Sequence[Path],
+    per_level: dict[str, Sequence[Path]],
+) -> str:
+    """A robustness sweep on one page: its table, its figures and, side by side in one
+    table, each level's campaign figures (nominal first), by figure name."""
+    parts = [
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
+        f"<style>{_STYLE}</style></head><body><h1>{html.escape(title)}</h1>",
+        "<h2>Success rate against the model error</h2>",
+        _table(table),
+        f"<p>{html.escape(note)}</p>",
+        *(_image(f) for f in figures),
+    ]
+    names = sorted({f.name for paths in per_level.values() for f in paths})
+    if names:
+        parts.append("<h2>Each level's campaign figures</h2><table><thead><tr><th></th>")
+        parts += [f"<th>{html.escape(level)}</th>" for level in per_level]
+        parts.append("</tr></thead><tbody>")
+        for name in names:
+            parts.append(f"<tr><td>{html.escape(Path(name).stem.replace('_', ' '))}</td>")
+            for paths in per_level.values():
+                found = [f for f in paths if f.name == name]
+                parts.append(f"<td>{_image(found[0]) if found else '-'}</td>")
+            parts.append("</tr>")
+        parts.append("</tbody></table>")
     parts.append("</body></html>\n")
     return "\n".join(parts)
 

@@ -6,6 +6,9 @@
 - terminal_error_hist.png: terminal errors x, y [m] and psi [deg] of the successful trials.
 - failed_trajectories.png: the failed trials' rod tip relative to the fork (top view, and
   height above the fork against time).
+- robustness.png (a robustness sweep): success rate with its Wilson 95 % interval, and the
+  docked trials' median terminal |xy| error, against the model-error level e, one line per
+  group.
 A figure with nothing to show is not written.
 """
 
@@ -163,5 +166,39 @@ def plot_failed_trajectories(
         if len(items) <= 10:
             top.legend(fontsize=7)
     path = out_dir / "failed_trajectories.png"
+    fig.savefig(path, dpi=DPI)
+    return [path]
+
+
+def plot_robustness(rows: Sequence[dict[str, Any]], path: Path) -> list[Path]:
+    """robustness.png: per group, success rate [%] with Wilson 95 % bars and the median
+    terminal |xy| error [m] of the docked trials against the level e (e = 0: nominal)."""
+    flown = [r for r in rows if r.get("trials")]
+    if not flown:
+        return []
+    groups = list(dict.fromkeys(str(r["group"]) for r in flown))
+    fig = Figure(figsize=(9.0, 3.6), layout="constrained")
+    rate_ax, error_ax = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    offsets = 0.004 * (np.arange(len(groups)) - (len(groups) - 1) / 2)  # bars side by side
+    for group, offset in zip(groups, offsets, strict=True):
+        mine = sorted((r for r in flown if r["group"] == group), key=lambda r: r["level"])
+        e = np.array([r["level"] for r in mine]) + offset
+        rate = 100 * np.array([r["rate"] for r in mine])
+        bars = (
+            100
+            * np.array([[r["rate"] - r["wilson_lo"], r["wilson_hi"] - r["rate"]] for r in mine]).T
+        )
+        label = group.replace("_", " ")
+        rate_ax.errorbar(e, rate, yerr=bars, marker="o", capsize=3, label=label)
+        error = np.array([_number(r.get("terminal_xy_m_median")) for r in mine])
+        error_ax.plot(e, error, marker="o", label=label)
+    rate_ax.set_xlabel("model error level e (coefficients in [1 - e, 1 + e] x nominal)")
+    rate_ax.set_ylabel("docked [%] (Wilson 95 %)")
+    rate_ax.set_ylim(-2.0, 102.0)
+    rate_ax.grid(alpha=0.3)
+    rate_ax.legend(fontsize=8)
+    error_ax.set_xlabel("model error level e")
+    error_ax.set_ylabel("median terminal |xy| error, docked [m]")
+    error_ax.grid(alpha=0.3)
     fig.savefig(path, dpi=DPI)
     return [path]

@@ -392,8 +392,10 @@ def run_campaign(
     on_submitted: Callable[[], None] | None = None,
     record: str | None = None,
     worker_wait_s: float | None = None,
+    scenario: Scenario | None = None,
 ) -> dict[str, Any]:
-    """Run (or, with `resume`, complete) the campaign of the scenario at `config_path`.
+    """Run (or, with `resume`, complete) the campaign of the scenario at `config_path`
+    (`scenario`: that file already loaded and changed, e.g. a robustness sweep's level).
 
     trials: trial count (default: the campaign section's). controllers: names (default: the
     scenario's default controller); every controller flies the same trials. out_dir:
@@ -410,7 +412,8 @@ def run_campaign(
     controller, the indices of the lost ones).
     """
     config = Path(config_path).resolve()
-    scenario = load_scenario(config)  # a malformed file fails here, before anything runs
+    if scenario is None:
+        scenario = load_scenario(config)  # a malformed file fails here, before anything runs
     campaign = scenario.settings.campaign
     if campaign is None:
         raise UserError(f"{config_path}: no campaign: section (see configs/montecarlo_table3.yaml)")

@@ -297,3 +297,93 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     if by_condition is not None:
         lines += ["", CONDITION_NOTE, "", *_markdown(by_condition)]
     return "\n".join(lines) + "\n"
+
+
+#: robustness.csv's columns (`robustness_row`); terminal errors over the docked trials.
+ROBUSTNESS_COLUMNS = (
+    "group", "level", "controller", "trials", "docked", "rate", "wilson_lo", "wilson_hi",
+    "terminal_xy_m_median", "terminal_x_m_median", "terminal_y_m_median",
+    "terminal_psi_deg_median", "failures_by_cause", "errors", "lost",
+)  # fmt: skip
+
+
+def robustness_row(
+    group: str, level: float, controller: str, summary: dict[str, Any]
+) -> dict[str, Any]:
+    """One robustness.csv row: the campaign `summary` of `group` at error level `level`."""
+    entry = summary["controllers"][controller]
+    lo, hi = entry["wilson_95"]
+    terminal = entry["terminal_error"]
+    return {
+        "group": group,
+        "level": float(level),
+        "controller": controller,
+        "trials": entry["trials"],
+        "docked": entry["successes"],
+        "rate": entry["success_rate"],
+        "wilson_lo": lo,
+        "wilson_hi": hi,
+        "terminal_xy_m_median": terminal["xy_m"]["median"],
+        "terminal_x_m_median": terminal["x_m"]["median"],
+        "terminal_y_m_median": terminal["y_m"]["median"],
+        "terminal_psi_deg_median": terminal["psi_deg"]["median"],
+        "failures_by_cause": _causes(entry),
+        "errors": entry["errors"],
+        "lost": len(summary.get("lost_trials", {}).get(controller, [])),
+    }
+
+
+def robustness_table(rows: Sequence[dict[str, Any]]) -> Table:
+    """robustness.md's and summary.html's table: one line per (group, level)."""
+    header = [
+        "group", "e", "trials", "docked", "rate [Wilson 95 %]", "median xy error [m]",
+        "median x / y [m]", "median psi [deg]", "failures by cause", "errors / lost",
+    ]  # fmt: skip
+    cells = []
+    for r in rows:
+        rate = "-"
+        if r["trials"]:
+            rate = (
+                f"{100 * r['rate']:.1f} % [{100 * r['wilson_lo']:.1f}, {100 * r['wilson_hi']:.1f}]"
+            )
+        cells.append(
+            [
+                "nominal" if r["level"] == 0 else str(r["group"]),
+                f"{r['level']:g}",
+                str(r["trials"]),
+                str(r["docked"]),
+                rate,
+                _fmt(r["terminal_xy_m_median"]),
+                f"{_fmt(r['terminal_x_m_median'])} / {_fmt(r['terminal_y_m_median'])}",
+                _fmt(r["terminal_psi_deg_median"]),
+                str(r["failures_by_cause"]),
+                f"{r['errors']} / {r['lost']}",
+            ]
+        )
+    return header, cells
+
+
+def most_sensitive(rows: Sequence[dict[str, Any]]) -> str:
+    """One line: at the largest level, the group with the lowest success rate (ties: the
+    larger median terminal error), against the nominal rate."""
+    flown = [r for r in rows if r["trials"]]
+    if not flown:
+        return "No trial flew."
+    top = max(r["level"] for r in flown)
+    nominal = next((r for r in flown if r["level"] == 0), None)
+    base = "" if nominal is None else f" (nominal {100 * nominal['rate']:.1f} %)"
+    at_top = [r for r in flown if r["level"] == top and top > 0]
+    if not at_top:
+        return f"Only the nominal plant flew{base}."
+    singles = [r for r in at_top if r["group"] != "all"] or at_top
+
+    def key(r: dict[str, Any]) -> tuple[float, float]:
+        error = r["terminal_xy_m_median"]
+        return r["rate"], -(error if error is not None else math.inf)
+
+    worst = min(singles, key=key)
+    what = "most sensitive group" if len(singles) > 1 else "group"
+    return (
+        f"At e = {top:g} the {what} is {worst['group']}: {100 * worst['rate']:.1f} % docked "
+        f"[{100 * worst['wilson_lo']:.1f}, {100 * worst['wilson_hi']:.1f}]{base}."
+    )
