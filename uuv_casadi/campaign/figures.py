@@ -197,6 +197,8 @@ def plot_robustness(rows: Sequence[dict[str, Any]], path: Path) -> list[Path]:
     rate_ax.set_ylim(-2.0, 102.0)
     rate_ax.grid(alpha=0.3)
     rate_ax.legend(fontsize=8)
+    if not any(r.get("docked") for r in flown):
+        error_ax.text(0.5, 0.5, "no trial docked", ha="center", transform=error_ax.transAxes)
     error_ax.set_xlabel("model error level e")
     error_ax.set_ylabel("median terminal |xy| error, docked [m]")
     error_ax.grid(alpha=0.3)
