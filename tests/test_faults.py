@@ -24,7 +24,9 @@ from uuv_casadi.simulation.faults import FaultTimeline, fault_plant
 
 from .conftest import PAPER
 
-SHORT = "simulation: {duration_s: 12, plant_execution: casadi}\ncontrollers: {qlpv_backend: casadi}\n"
+SHORT = (
+    "simulation: {duration_s: 12, plant_execution: casadi}\ncontrollers: {qlpv_backend: casadi}\n"
+)
 
 
 def _scenario(tmp_path: Path, faults: str, extra: str = SHORT, name: str = "f.yaml") -> Path:
@@ -98,8 +100,9 @@ def test_a_stopped_unit_is_not_driven():
     gate = np.ones(n)
     gate[unit] = 0.0
     x_dot = np.array(plant.rhs(_state(n), np.full(n, 100.0), np.zeros(3), _neutral(n, gate=gate)))
-    rpm, rate = rpm_names(n)
-    rates = x_dot.ravel()[plant.layout.index(rate)]  # a second-order lag: rpm'' from the command
+    rates = x_dot.ravel()[
+        plant.layout.index(rpm_names(n)[1])
+    ]  # a second-order lag: rpm'' from the command
     assert rates[unit] == 0.0 and np.all(np.delete(rates, unit) > 0)
 
 

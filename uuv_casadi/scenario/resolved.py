@@ -88,6 +88,9 @@ def plain(value: Any) -> str:
         return "[" + ", ".join(plain(v) for v in value) + "]"
     if value is None:
         return "null"
+    if dataclasses.is_dataclass(value):  # a list's entry (``faults:``): its stated keys
+        items = ((f.name, getattr(value, f.name)) for f in dataclasses.fields(value))
+        return "{" + ", ".join(f"{k}: {plain(v)}" for k, v in items if v is not None) + "}"
     return str(value)
 
 
