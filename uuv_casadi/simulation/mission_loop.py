@@ -6,7 +6,8 @@ geometry (and the truth only for contact), the controller steps on the navigatio
 and the reference built from the tracked mother ship, the row is logged, and the plant
 advances in one CasADi call that returns its state on the sensor grid (`sensor_tick_s`),
 where the sensors see the truth and the tracker fuses their fixes. A true roll or pitch
-past the mission's attitude limit on that grid ends the run as `capsized` (`capsize`).
+past the mission's attitude limit on that grid ends the run as `capsized` (`capsize`). A
+scenario's ``faults:`` fire at the first control tick at or after their time (`faults`).
 """
 
 from __future__ import annotations
