@@ -12,7 +12,12 @@ import math
 import numpy as np
 import pytest
 
-from uuv_casadi.campaign.robustness import level_campaign, parse_groups, run_robustness
+from uuv_casadi.campaign.robustness import (
+    level_campaign,
+    parse_groups,
+    run_robustness,
+    sweep_campaigns,
+)
 from uuv_casadi.campaign.runner import TrialLog, trial_columns
 from uuv_casadi.campaign.trials import (
     ERROR_DIGITS,
@@ -151,6 +156,18 @@ def test_levels_share_their_draws_and_e0_is_the_nominal_plant(table3):
         ("all", ("added_mass", "linear_damping", "quadratic_damping")),
         ("added_mass", ("added_mass",)),
     ]
+
+
+def test_every_line_starts_from_the_same_nominal_plant(table3):
+    stated = ModelErrorSampling(added_mass=(0.7, 1.3), net_buoyancy_pct=(-1.0, 1.0))
+    campaign = dataclasses.replace(table3.settings.campaign, model_error=stated)
+    cells = sweep_campaigns(campaign, parse_groups("linear_damping,added_mass"), [0.0, 0.2])
+    assert list(cells) == ["nominal", "linear_damping/e0.2", "added_mass/e0.2"]
+    assert cells["nominal"].model_error == ModelErrorSampling(net_buoyancy_pct=(-1.0, 1.0))
+    assert cells["linear_damping/e0.2"].model_error == ModelErrorSampling(
+        linear_damping=(0.8, 1.2), net_buoyancy_pct=(-1.0, 1.0)
+    )
+    assert cells["added_mass/e0.2"].model_error.added_mass == (0.8, 1.2)
 
 
 def _wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:

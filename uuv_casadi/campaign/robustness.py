@@ -98,6 +98,23 @@ def level_campaign(campaign: CampaignConfig, groups: Sequence[str], e: float) ->
     return dataclasses.replace(campaign, model_error=None if errors.empty else errors)
 
 
+def sweep_campaigns(
+    campaign: CampaignConfig,
+    lines: Sequence[tuple[str, tuple[str, ...]]],
+    levels: Sequence[float],
+) -> dict[str, CampaignConfig]:
+    """Each cell's campaign by its folder (``nominal``, ``<label>/e<level>``): a group any
+    line sweeps is first left out of the campaign's ``model_error``, so every line's e = 0
+    is the same plant, flown once."""
+    swept = tuple(dict.fromkeys(g for _, groups in lines for g in groups))
+    base = level_campaign(campaign, swept, 0.0)
+    cells: dict[str, CampaignConfig] = {}
+    for label, scaled in lines:
+        for e in levels:
+            cells.setdefault(_folder(label, e), level_campaign(base, scaled, e))
+    return cells
+
+
 def _with_campaign(scenario: Scenario, campaign: CampaignConfig) -> Scenario:
     settings = dataclasses.replace(scenario.settings, campaign=campaign)
     return dataclasses.replace(scenario, settings=settings)
@@ -143,11 +160,10 @@ def run_robustness(
         raise UserError(f"--workers: expected a positive number of workers, got {workers}")
     out = Path(out_dir) if out_dir is not None else Path("runs") / f"{config.stem}-robustness"
     output_folder(out)
-    cells: dict[str, Scenario] = {}
-    for label, scaled in lines:
-        for e in levels:
-            level = _with_campaign(scenario, level_campaign(campaign, scaled, e))
-            cells.setdefault(_folder(label, e), level)
+    cells = {
+        folder: _with_campaign(scenario, level)
+        for folder, level in sweep_campaigns(campaign, lines, levels).items()
+    }
     summaries: dict[str, dict[str, Any]] = {}
     with dask_client(workers, scheduler) as client:
         address = scheduler or client.scheduler.address
