@@ -27,6 +27,7 @@ from uuv_casadi.campaign.trials import (
     trial_scenario,
 )
 from uuv_casadi.cli import main
+from uuv_casadi.errors import ConfigError
 from uuv_casadi.scenario import load_scenario
 from uuv_casadi.scenario.sampling import ModelErrorSampling
 
@@ -168,6 +169,17 @@ def test_every_line_starts_from_the_same_nominal_plant(table3):
         linear_damping=(0.8, 1.2), net_buoyancy_pct=(-1.0, 1.0)
     )
     assert cells["added_mass/e0.2"].model_error.added_mass == (0.8, 1.2)
+
+
+def test_a_draw_that_is_no_rigid_body_is_one_line_naming_the_group(table3):
+    # the paper vehicle's moments (460, 1400, 1800 kg m^2) are near I_z <= I_x + I_y
+    scenario = _with_errors(table3, ModelErrorSampling(inertia=(0.05, 5.0)))
+    params = trial_parameters(scenario.settings.campaign, 0, 6)
+    with pytest.raises(ConfigError) as info:
+        trial_scenario(scenario, params)
+    message = str(info.value)
+    assert message.startswith(f"{TABLE3}: campaign.model_error: the drawn inertia: gives an ")
+    assert "principal moment" in message and "\n" not in message
 
 
 def _wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from uuv_casadi.campaign.shipment import Shipment, unpack
-from uuv_casadi.errors import UserError
+from uuv_casadi.errors import ConfigError, UserError
 from uuv_casadi.fieldlog.recorder import McapRecorder
 from uuv_casadi.model.mothership_motion import (
     MothershipMotionConfig,
@@ -195,11 +195,17 @@ def trial_plant(scenario: Scenario, params: dict[str, Any]) -> PlantTruth | None
     config = error_config(params, names)
     if config is None:
         return scenario.plant
-    source = str(scenario.path)
-    drawn = resolve_plant(config, flown_vehicle(scenario), source, scenario.path.parent)
-    assert drawn is not None
-    settings = scenario.settings
-    check_plant_step(drawn, source, settings.simulation.plant_step_s, speed_through_water(settings))
+    source, settings = str(scenario.path), scenario.settings
+    try:
+        drawn = resolve_plant(config, flown_vehicle(scenario), source, scenario.path.parent)
+        assert drawn is not None
+        speed = speed_through_water(settings)
+        check_plant_step(drawn, source, settings.simulation.plant_step_s, speed)
+    except ConfigError as exc:  # a draw, not a key of the file: say which group drew it
+        group = exc.key.removeprefix("plant.").removesuffix("_scale")
+        raise ConfigError(
+            source, "campaign.model_error", f"the drawn {group}: {exc.expected}"
+        ) from None
     stated = scenario.plant
     if stated is None:
         return drawn
