@@ -141,6 +141,10 @@ def test_each_trial_flies_the_plant_its_row_records(table3):
         assert flown.rigid_body == nominal.rigid_body  # a group left out is the model's
         seen.append(params["added_mass_scale"])
     assert len(set(seen)) == 3  # every trial its own plant
+    header = trial_parameters(scenario.settings.campaign, 0)  # no thruster count: not flown
+    assert header["thruster_efficiency"] is None
+    with pytest.raises(ValueError, match="thruster_efficiency: not drawn"):
+        trial_scenario(scenario, header)
 
 
 def test_levels_share_their_draws_and_e0_is_the_nominal_plant(table3):

@@ -165,9 +165,12 @@ def drawn_values(value: Any) -> tuple[float, ...]:
 def error_config(params: dict[str, Any], thruster_names: list[str]) -> PlantConfig | None:
     """The `PlantConfig` of a trial's model-error columns (None without any): the errors
     `plant_truth` applies, per group."""
-    stated = {c: params[c] for c in ERROR_COLUMNS if params.get(c) is not None}
+    stated = {c: params[c] for c in ERROR_COLUMNS if c in params}
     if not stated:
         return None
+    missing = [c for c, v in stated.items() if v is None or v == ""]
+    if missing:  # a header's parameters (no thruster count), never flown as the model
+        raise ValueError(f"{missing[0]}: not drawn (give trial_parameters the thruster count)")
     groups: dict[str, Any] = {}
     for column, value in stated.items():
         values = drawn_values(value)
