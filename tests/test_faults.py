@@ -248,3 +248,27 @@ def test_bad_fault_input_is_one_line_naming_file_and_key(tmp_path, faults, key, 
     message = str(info.value)
     assert "\n" not in message and str(path) in message
     assert f": {key}: " in message and expected in message, message
+
+
+@pytest.mark.slow
+def test_the_fault_plants_compiled_grid_equals_its_virtual_machine_grid(tmp_path):
+    """The fault input reaches the generated C (a degraded unit, a stopped one and a
+    buoyancy step over one period): the same numbers as CasADi's VM (one compile)."""
+    from uuv_casadi.codegen.compiler import compiler_available
+    from uuv_casadi.simulation.plant_integrator import PlantIntegrator
+
+    if not compiler_available():
+        pytest.skip("no C compiler")
+    path = _scenario(tmp_path, "  - {t_s: 1, thruster: T2, kind: stop}\n", "")
+    plant, name = fault_plant(load_scenario(path))
+    n = plant.n_thrusters
+    share, gate = np.ones(n), np.ones(n)
+    share[4], gate[1] = 0.3, 0.0
+    fault = _neutral(n, share, gate, d_b=150.0)
+    x, start, end = _state(n, rpm=200.0), np.full(n, 50.0), np.full(n, 120.0)
+    grids = [PlantIntegrator(plant, 0.02, compiled, name) for compiled in (True, False)]
+    c, vm = (g.advance_grid(x, start, end, np.zeros(3), 0.5, 5, fault) for g in grids)
+    assert grids[0].libraries() and not grids[1].libraries()
+    np.testing.assert_allclose(c, vm, rtol=1e-12, atol=1e-12)
+    healthy = grids[1].advance_grid(x, start, end, np.zeros(3), 0.5, 5, _neutral(n))
+    assert np.abs(healthy - vm).max() > 1e-3
