@@ -17,7 +17,7 @@ from uuv_casadi.guidance.sensors import FixSource, RelativeFix
 from uuv_casadi.model.dynamics import mass_matrix
 from uuv_casadi.model.layout import rpm_names
 from uuv_casadi.model.plant import build_plant
-from uuv_casadi.model.thrusters import allocation_matrix
+from uuv_casadi.model.thrusters import allocation_matrix, control_layout
 from uuv_casadi.scenario import load_scenario
 from uuv_casadi.scenario.plant_truth import flown_plant
 from uuv_casadi.simulation.faults import FaultTimeline, fault_plant
@@ -151,11 +151,18 @@ def test_the_timeline_stops_sticks_and_biases_from_its_tick(tmp_path):
     assert timeline.due(1.0 - 1e-12)  # a tick a rounding before t_s is at it
     x = timeline.fire(1.0, x)
     assert [e["fault"] for e in timeline.events] == ["usbl_bias_m", "navigation_drift_m_s"]
+    before = x
     x = timeline.fire(2.0, x)
     rpm, rate = plant.layout.index(rpm_names(n)[0]), plant.layout.index(rpm_names(n)[1])
     assert x[rpm[2]] == 0.0 and x[rate[2]] == 0.0 and x[rpm[3]] > 0  # T3 stopped at once
-    assert np.array(plant.forces(x)).shape[0] > 0
-    assert float(np.array(plant.thrust(x)).ravel()[2]) == 0.0  # its rpm feedback reads zero
+    assert float(np.array(plant.thrust(x)).ravel()[2]) == 0.0
+    rows = list(control_layout(scenario.vehicle).controlled)  # the rpm feedback loses T3's
+    lost = (
+        allocation_matrix(scenario.vehicle.thrusters)[rows, 2]
+        * np.array(plant.thrust(before)).ravel()[2]
+    )
+    feedback = np.array(plant.forces(x)).ravel() - np.array(plant.forces(before)).ravel()
+    np.testing.assert_allclose(feedback[: len(rows)], -lost, rtol=1e-12, atol=1e-9)
     start, end = timeline.commands(np.full(n, -7.0), np.full(n, -9.0))
     assert start[0] == end[0] == commanded[0] and end[1] == -9.0  # T1 holds its last
     assert timeline.parameters()[n + 2] == 0.0  # T3's gate
