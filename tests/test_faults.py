@@ -194,15 +194,19 @@ def test_a_degraded_unit_is_logged_at_its_delivered_thrust(tmp_path):
 
 
 def test_a_pid_run_with_a_thruster_stopped_flies_and_reports(tmp_path):
-    """PID for 12 s, T3 (a vertical unit) stopped at 5 s and a USBL bias at 2.5 s: the
-    events fire at the first control tick at or after their time, the stopped unit's
-    thrust is zero from then in the timeseries, and metrics.json and events.json say
-    what fired when (about 2 s on a laptop core)."""
+    """PID for 12 s, T3 (a vertical unit) stopped at 5 s, a USBL bias at 2.55 s and a
+    navigation drift at 6 s: the events fire at the first control tick at or after their
+    time, the stopped unit's thrust is zero from then in the timeseries, own navigation's
+    error is the fault-free run's (the same noise draws) plus rate x (t - t_fired), and
+    metrics.json and events.json say what fired when (about 2 s on a laptop core)."""
     from uuv_casadi.reporting import run_to_dir
+    from uuv_casadi.simulation.mission_loop import run_mission
+    from uuv_casadi.simulation.registry import build_controller
 
     path = _scenario(
         tmp_path,
-        "  - {t_s: 5.0, thruster: T3, kind: stop}\n  - {t_s: 2.55, usbl_bias_m: [1, 0, 0]}\n",
+        "  - {t_s: 5.0, thruster: T3, kind: stop}\n  - {t_s: 2.55, usbl_bias_m: [1, 0, 0]}\n"
+        "  - {t_s: 6.0, navigation_drift_m_s: [0.05, -0.02, 0.0]}\n",
     )
     result, metrics = run_to_dir(
         load_scenario(path), ControllerKind.PID, tmp_path / "out", progress=False, plots=False,
@@ -212,14 +216,23 @@ def test_a_pid_run_with_a_thruster_stopped_flies_and_reports(tmp_path):
     ts = result.timeseries()
     t, t3 = ts["t"], ts["T3"]
     faults = [e for e in result.events if e["kind"] == "fault"]
-    assert [e["fault"] for e in faults] == ["usbl_bias_m", "thruster_stop"]
-    for event, stated in zip(faults, (2.55, 5.0), strict=True):
+    assert [e["fault"] for e in faults] == ["usbl_bias_m", "thruster_stop", "navigation_drift_m_s"]
+    for event, stated in zip(faults, (2.55, 5.0, 6.0), strict=True):
         assert event["t"] == t[t >= stated - 1e-9][0] and event["t"] - stated < 0.2
     fired = faults[1]["t"]
     assert np.all(t3[t >= fired] == 0.0) and np.abs(t3[t < fired]).max() > 1.0
+    nominal_scenario = load_scenario(_scenario(tmp_path, "  []\n", name="n.yaml"))
+    nominal = run_mission(
+        nominal_scenario, build_controller(nominal_scenario, ControllerKind.PID), ControllerKind.PID
+    ).timeseries()
+    drifted = np.clip(t - faults[2]["t"], 0.0, None)
+    for axis, rate in (("x", 0.05), ("y", -0.02), ("z", 0.0)):
+        error = (ts[f"est_{axis}"] - ts[axis]) - (nominal[f"est_{axis}"] - nominal[axis])
+        np.testing.assert_allclose(error, rate * drifted, rtol=0, atol=1e-12)
     written = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert [(f["fault"], f["t_s"], f["fired_s"]) for f in written["faults"]] == [
-        ("thruster_stop", 5.0, fired), ("usbl_bias_m", 2.55, faults[0]["t"])
+        ("thruster_stop", 5.0, fired), ("usbl_bias_m", 2.55, faults[0]["t"]),
+        ("navigation_drift_m_s", 6.0, faults[2]["t"]),
     ]  # fmt: skip
     assert written["faults"][0]["unit"] == "T3"
     events = json.loads((tmp_path / "out" / "events.json").read_text())
