@@ -211,7 +211,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             raise UserError(f"--trial: expected a trial index >= 0, got {args.trial}")
         scenario, seed = replay_scenario(scenario, args.trial, args.seed)
         stem = f"{stem}-trial{args.trial}"
-    out = output_folder(args.out or f"runs/{stem}-{names[0].value}")
+    out = Path(args.out or f"runs/{stem}-{names[0].value}")  # checked as run_to_dir makes it
     result, metrics = run_to_dir(
         scenario, names[0], out, seed, progress=not args.quiet, record=not args.no_mcap
     )

@@ -38,6 +38,7 @@ from uuv_casadi.mission.state_machine import FailureCause
 from uuv_casadi.model.thrusters import control_layout, thrust_allocation
 from uuv_casadi.plots.replay import plot_replay
 from uuv_casadi.plots.run import plot_comparison, plot_run, thrust_limits_of
+from uuv_casadi.safe_files import output_folder
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.scenario.plant_truth import plant_record
 from uuv_casadi.scenario.resolved import flies_the_paper_vehicle
@@ -188,21 +189,22 @@ def run_to_dir(
     kind = ControllerKind(kind)
     duration = scenario.settings.simulation.duration_s
     fieldnames = vehicle_columns(scenario.vehicle, str(scenario.vehicle_path))
-    bar = tqdm(total=round(duration), unit="s", desc=kind.value, disable=not progress)
+    bar = None  # shown once the folder is made: a refused --out is one line
     shown = [0]
 
     def advance(t: float) -> None:
         step = min(round(t), round(duration)) - shown[0]
-        if step > 0:
+        if step > 0 and bar is not None:
             bar.update(step)
             shown[0] += step
 
     stream = recorder = controller = None
     try:
         with _interrupts_held():  # the folder, its CSV and run.mcap's writer: all or none
-            out_dir.mkdir(parents=True, exist_ok=True)
+            output_folder(out_dir)  # made, or one line naming why not (exit 2)
             stream = _CsvStream(out_dir / "timeseries.csv", fieldnames)
             recorder = _recorder(scenario, kind, out_dir, seed) if record else None
+        bar = tqdm(total=round(duration), unit="s", desc=kind.value, disable=not progress)
         controller = build_controller(scenario, kind)  # the log's writer starts meanwhile
         result = run_mission(scenario, controller, kind, seed, stream, advance, recorder)
     except KeyboardInterrupt:  # before the first step (building, compiling, starting)
@@ -214,7 +216,8 @@ def run_to_dir(
             stream.close()
         if recorder is not None:
             recorder.close()
-        bar.close()
+        if bar is not None:
+            bar.close()
         if controller is not None:
             controller.close()
     metrics = mission_metrics(scenario, result)
