@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from uuv_casadi.codegen.compiler import CodegenError
-from uuv_casadi.codegen.pil import PilImage, pil_image
+from uuv_casadi.codegen.pil_image import PilImage, pil_image
 from uuv_casadi.controller.interface import ControllerKind, ControllerLost
 from uuv_casadi.controller.pil import PilController
 from uuv_casadi.formulation.phase import Phase

@@ -28,7 +28,7 @@ from uuv_casadi.codegen.abi import (
     RuntimeStatus,
     sil_frames,
 )
-from uuv_casadi.codegen.pil import PilImage
+from uuv_casadi.codegen.pil_image import PilImage
 from uuv_casadi.controller import pil as pil_module
 from uuv_casadi.controller.interface import (
     ControllerKind,

@@ -269,7 +269,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from uuv_casadi.scenario import load_scenario
-    from uuv_casadi.scenario.derived import derived_values
+    from uuv_casadi.scenario.derived_settings import derived_values
     from uuv_casadi.scenario.layers import scenario_mapping
     from uuv_casadi.scenario.plant_truth import plant_lines
     from uuv_casadi.scenario.resolved import (

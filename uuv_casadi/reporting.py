@@ -36,7 +36,7 @@ from uuv_casadi.metrics.docking import (
 )
 from uuv_casadi.mission.state_machine import FailureCause
 from uuv_casadi.model.thrusters import control_layout, thrust_allocation
-from uuv_casadi.plots.replay import plot_replay
+from uuv_casadi.plots.replay_figure import plot_replay
 from uuv_casadi.plots.run import plot_comparison, plot_run, thrust_limits_of
 from uuv_casadi.safe_files import output_folder
 from uuv_casadi.scenario import Scenario

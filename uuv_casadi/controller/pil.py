@@ -1,7 +1,7 @@
 """Processor-in-the-loop: the C controller runtime on the emulated Cortex-M7 board.
 
 `PilController` is `SilController` over another transport: the same frames, served by the
-runtime on QEMU's mps2-an500 through its UART (`codegen.pil`), not by `uuv_sil` through a
+runtime on QEMU's mps2-an500 through its UART (`codegen.pil_image`), not by `uuv_sil` through a
 pipe. Under ``-icount shift=0`` the time the board measures around each step (a STEP
 response's ``solve_us``) is its instruction count on the Cortex-M7, 1 ns each; `target`
 turns those counts into the step's cycle budget: median, p99 and max per phase, the time
@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from uuv_casadi.codegen.pil import NS_PER_INSTRUCTION, PilImage, qemu_command
+from uuv_casadi.codegen.pil_image import NS_PER_INSTRUCTION, PilImage, qemu_command
 from uuv_casadi.controller.interface import Command, ControllerLost, Measurement, Reference
 from uuv_casadi.controller.sil import RuntimeContract, SilController
 from uuv_casadi.formulation.phase import Phase
@@ -30,7 +30,7 @@ PIL_TIMEOUT_S = 30.0
 
 
 class PilController(SilController):
-    """The runtime on the emulated board (`image`: `codegen.pil.pil_image`);
+    """The runtime on the emulated board (`image`: `codegen.pil_image.pil_image`);
     `iteration_limits`: the most DAQP iterations a step of each phase runs
     (`generate.step_iteration_limit`), where `target` bounds the worst case; `contract`
     and `log` as for `SilController`."""

@@ -1,7 +1,7 @@
 """The resolved scenario, for `uuv-casadi check`: every setting with the value a run uses and
 where it came from: the file (no mark), a code default (`DEFAULT_MARK`, so a code default
 never applies unseen) or the vehicle (`DERIVED_MARK`: a value that follows from the vehicle
-file, `scenario.derived`).
+file, `scenario.derived_settings`).
 
 The code defaults are the paper scenario's (configs/paper_docking.yaml) except the keys of
 `SCENARIO_SPECIFIC`: MPC tuning, the PID's limits and the current belong to a vehicle and a
@@ -111,7 +111,7 @@ def resolved_lines(
     same place (a key absent from it is marked as a default, as is all below it).
 
     `derived` maps a dotted key path to the text of the value it resolves to from the
-    vehicle (`scenario.derived.derived_values`): that key is printed with it, marked
+    vehicle (`scenario.derived_settings.derived_values`): that key is printed with it, marked
     `DERIVED_MARK`, in place of the file's form (`max_force: vehicle`); a derived key that
     names no setting is printed at the end of its parent's block."""
     derived = derived or {}

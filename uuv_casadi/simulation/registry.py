@@ -14,7 +14,7 @@ from uuv_casadi.codegen.cache import build_root
 from uuv_casadi.codegen.compiled import compiled_solver
 from uuv_casadi.codegen.controller_export import sil_program
 from uuv_casadi.codegen.generate import step_iteration_limit
-from uuv_casadi.codegen.pil import pil_image
+from uuv_casadi.codegen.pil_image import pil_image
 from uuv_casadi.controller.interface import (
     Controller,
     ControllerKind,
@@ -144,7 +144,7 @@ def _sil(scenario: Scenario, execution: Execution) -> Controller:
 
 @register(ControllerKind.PIL)
 def _pil(scenario: Scenario, execution: Execution) -> Controller:
-    """The QLPV-MPC as the C runtime on the emulated Cortex-M7 board (`codegen.pil`),
+    """The QLPV-MPC as the C runtime on the emulated Cortex-M7 board (`codegen.pil_image`),
     its image built once per content hash, its answers held to the same contract."""
     mpc = scenario.mpc
     solvers = _phase_solvers(scenario, mpc, Execution.CASADI)
