@@ -373,34 +373,46 @@ def test_every_shipped_config_loads_directly_and_after_migrate(tmp_path):
     assert loaded >= 40 and changed >= 12  # every version of ~25 files; the old forms
 
 
-HANDFUL = (  # (commit, file): the first scenario, the first suite, the first BlueROV2 files
-    ("78747fe", "configs/paper_docking.yaml"),
-    ("22112d8", "configs/scenarios/turning_ship.yaml"),
-    ("1db1389", "configs/bluerov2_docking.yaml"),
-)
+def _historical_scenarios(tmp_path: Path) -> list[tuple[str, Path]]:
+    """(commit, path) of each distinct version of each scenario file the history shipped
+    (step tests and parameter files aside), migrated in the tree of the commit that first
+    shipped it."""
+    seen: set[tuple[str, bytes]] = set()
+    out = []
+    for commit in _history():
+        tree = tmp_path / commit[:10]
+        _tree_at(commit, tree)
+        for path in sorted(tree.rglob("*.yaml")):
+            if path.parent.name in ("models", "old_models"):
+                continue
+            key = (str(path.relative_to(tree)), path.read_bytes())
+            if key in seen or "step_test" in yaml.safe_load(key[1]):
+                path.write_text(migrate_file(path).text)  # a base of another file
+                continue
+            seen.add(key)
+            path.write_text(migrate_file(path).text)
+            out.append((commit[:10], path))
+    return out
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("commit", "name"), HANDFUL)
-def test_a_handful_of_historical_configs_fly_10_s_after_migrate(tmp_path, capsys, commit, name):
-    """Migrated and laid under a 10 s layer, the PID flies them through 10 s of simulation
-    without an error (the mission does not dock in 10 s: exit 3, timeout / not docked)."""
-    if not any(c.startswith(commit) for c in _history()):
-        pytest.skip(f"{commit} is not in this checkout's history")
-    tree = tmp_path / "tree"
-    _tree_at(commit, tree)
-    for path in tree.rglob("*.yaml"):
-        if path.parent.name not in ("models", "old_models"):
-            path.write_text(migrate_file(path).text)
-    layer = (tree / name).with_name("ten_seconds.yaml")
-    layer.write_text(f"base: {(tree / name).name}\nsimulation: {{duration_s: 10}}\n")
-    out = tmp_path / "run"
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", ConfigDeprecationWarning)
-        code = main(["run", str(layer), "--controller", "pid", "--out", str(out), "--quiet",
-                     "--no-mcap"])  # fmt: skip
-    assert code == 3, capsys.readouterr().err
-    metrics = json.loads((out / "metrics.json").read_text())
-    last_period = 10.0 - 0.1  # the PID's last 0.1 s period starts at 9.9 s
-    assert metrics["simulated_s"] >= last_period - 1e-9 and not metrics.get("error")
-    assert metrics["failure_cause"] in ("timeout", "not_docked"), metrics["failure_cause"]
+def test_every_historical_scenario_flies_10_s_after_migrate(tmp_path, capsys):
+    """Each version of each scenario file in the history, migrated and laid under a 10 s
+    layer: the PID flies it through 10 s of simulation without an error (the mission does
+    not dock in 10 s: exit 3, timeout / not docked)."""
+    scenarios = _historical_scenarios(tmp_path)
+    assert len(scenarios) >= 20
+    for n, (commit, path) in enumerate(scenarios):
+        layer = path.with_name(f"ten_seconds_{path.stem}.yaml")
+        layer.write_text(f"base: {path.name}\nsimulation: {{duration_s: 10}}\n")
+        out = tmp_path / f"run{n}"
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", ConfigDeprecationWarning)
+            code = main(["run", str(layer), "--controller", "pid", "--out", str(out),
+                         "--quiet", "--no-mcap"])  # fmt: skip
+        where = f"{commit}:{path.name}"
+        assert code == 3, (where, capsys.readouterr().err)
+        metrics = json.loads((out / "metrics.json").read_text())
+        last_period = 10.0 - 0.1  # the PID's last 0.1 s period starts at 9.9 s
+        assert metrics["simulated_s"] >= last_period - 1e-9 and not metrics.get("error"), where
+        assert metrics["failure_cause"] in ("timeout", "not_docked"), (where, metrics)
