@@ -7,11 +7,9 @@ never an internal error or a hang."""
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import resource
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -21,6 +19,7 @@ import pytest
 
 pytest.importorskip("mcap_ros2", reason="needs the [mcap] extra")
 
+from tests.config_fuzz import time_limit as deadline
 from tests.replay_logs import chunk_fields, chunk_with, records, rewrite, short_log, with_grid
 from uuv_casadi.cli import main
 from uuv_casadi.errors import UserError
@@ -51,22 +50,6 @@ def logs(short, tmp_path_factory) -> dict[str, Path]:
     return {
         c: rewrite(short[0], folder / f"{c}.mcap", compression=c) for c in ("lz4", "zstd", "none")
     }
-
-
-@contextlib.contextmanager
-def deadline(seconds: float):
-    """Fail (not hang) if the block takes longer than `seconds` of wall time."""
-
-    def expire(*_):
-        raise TimeoutError(f"took longer than {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, expire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 _MEASURED = (
