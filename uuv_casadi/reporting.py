@@ -32,6 +32,7 @@ from uuv_casadi.metrics.docking import (
     attitude_metrics,
     compute_metrics,
     saturation_metrics,
+    solver_failure_metrics,
     write_metrics,
 )
 from uuv_casadi.mission.state_machine import FailureCause
@@ -141,6 +142,7 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
     metrics["controller"] = result.controller
     metrics["seed"] = result.seed
     metrics["solver_failures"] = int(result.solver_failures)
+    metrics |= solver_failure_metrics(result.events)
     metrics["estimator"] = result.estimator
     metrics["steps"] = len(result.rows)
     metrics["simulated_s"] = float(ts["t"][-1])

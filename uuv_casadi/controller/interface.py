@@ -122,7 +122,9 @@ class Command:
     solve succeeded (else the command is a fallback); residual: its constraint violation;
     slack: per soft family; y_pred: the predicted outputs (rows x Np, NaN on failure);
     inputs: the step Function's inputs of this step (MPCs only); qp_iterations: the QP
-    solver's iterations, where the step reports them (the compiled DAQP step), else NaN.
+    solver's iterations, where the step reports them (the compiled DAQP step), else NaN;
+    status: why the solve failed, a `SolveStatus` word ("solved" when ok;
+    `controller.step_diagnosis`).
     """
 
     tau_start: np.ndarray
@@ -137,6 +139,7 @@ class Command:
     y_pred: np.ndarray
     inputs: StepInputs | None = field(repr=False, default=None)
     qp_iterations: float = math.nan
+    status: str = "solved"
 
 
 class InProcess:

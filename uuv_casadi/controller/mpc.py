@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from uuv_casadi.controller.interface import Command, InProcess, Measurement, Reference, StepSpec
+from uuv_casadi.controller.step_diagnosis import SolveStatus, answer_status, diagnose
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.formulation.command_rule import MAX_CONSECUTIVE_FAILURES, ThrustLimits, phase_lags
 from uuv_casadi.formulation.phase import Phase
@@ -35,9 +36,10 @@ from uuv_casadi.formulation.signature import (
     STEP_OUTPUTS,
     StepInputs,
     StepOutputs,
+    StepStatus,
     admissible,
 )
-from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE, PhaseSolver
+from uuv_casadi.formulation.solvers import PhaseSolver
 from uuv_casadi.model.params import RpmLag
 
 
@@ -202,22 +204,22 @@ class MpcController(InProcess):
             current=np.zeros(3) if current is None else np.asarray(current, dtype=float),
         )
         started = time.perf_counter()
-        out = _NOT_SOLVED
+        out, seen = _NOT_SOLVED, SolveStatus.SOLVER_FAILED
         try:
             solved = None if bad_lag else self.solver.caller(inputs, within=INPUT_LIMIT)
             if solved is None:  # a non-finite or absurd measurement/reference
                 self.rejected_inputs += 1
+                seen = SolveStatus.INPUT_REFUSED
             else:
                 out = solved
-        except RuntimeError:
-            pass
+        except RuntimeError as exc:
+            seen = _raised_status(exc)
         solve_ms = (time.perf_counter() - started) * 1e3
         iterations = self.solver.caller.iterations
         du, y_pred, slack, residual, d = out.values()
         residual = float(residual.flat[0]) if residual.size else float("nan")
-        ok = bool(
-            np.isfinite(du).all() and math.isfinite(residual) and residual <= RESIDUAL_TOLERANCE
-        )
+        status = answer_status(du, residual) if out is not _NOT_SOLVED else seen
+        ok = status is SolveStatus.SOLVED
         if ok:
             self._plan, self._plan_age = du, 0
             self._d = d.ravel()
@@ -229,6 +231,8 @@ class MpcController(InProcess):
             self.solver.caller.reset()  # no working set to start the next QP from
             move = self._fallback_move()
             y_pred = np.full((self.control.n_outputs, spec.horizon), np.nan)
+            if status is not SolveStatus.INPUT_REFUSED:
+                status = diagnose(self.solver, inputs, status)
         u_new = self._u_end + move
         limit = self.max_consecutive_failures
         if limit > 0 and self._consecutive_failures >= limit:
@@ -245,6 +249,7 @@ class MpcController(InProcess):
             phase=self.phase, ok=ok, residual=residual, slack=slack.ravel(), solve_ms=solve_ms,
             y_pred=y_pred, inputs=inputs,
             qp_iterations=math.nan if iterations is None else float(iterations),
+            status=status.value,
         )  # fmt: skip
 
     def _warm_start(self, moves: int) -> np.ndarray:
@@ -294,6 +299,22 @@ class MpcController(InProcess):
         self.solver.caller.reset()  # the new phase's QP starts cold
         if self._d is not None:  # a per-step residual: rescale to the new period
             self._d = self._d * ratio
+
+
+def _raised_status(exc: RuntimeError) -> SolveStatus:
+    """A step call that raised: the compiled step's status in its message
+    (`codegen.loaded`), else the solver failed."""
+    text = str(exc)
+    for code, status in _RAISED.items():
+        if text.endswith(f"(status {int(code)})"):
+            return status
+    return SolveStatus.SOLVER_FAILED
+
+
+_RAISED = {
+    StepStatus.SETUP_FAILED: SolveStatus.SETUP_FAILED,
+    StepStatus.NOT_FINITE: SolveStatus.NON_FINITE_ANSWER,
+}
 
 
 def _nan() -> np.ndarray:

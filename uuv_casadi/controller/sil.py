@@ -62,6 +62,7 @@ from uuv_casadi.controller.sil_contract import (
     check_hello_head,
     check_step,
 )
+from uuv_casadi.controller.step_diagnosis import runtime_status
 from uuv_casadi.formulation.command_rule import MAX_CONSECUTIVE_FAILURES
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.safe_files import open_for_write
@@ -203,12 +204,14 @@ class SilController:
         self.solve_ms.append(solve_ms)
         n_y, n_out = self.sizes.n_outputs, spec.horizon
         y_pred = out["y_pred"][: n_y * n_out].reshape((n_y, n_out), order="F")
+        ok, residual = bool(out["ok"][0]), float(out["residual"][0])
         return Command(
             tau_start=out["tau_start"].copy(), tau_end=out["tau_end"].copy(),
-            dt=spec.dt, hold=spec.hold, phase=phase, ok=bool(out["ok"][0]),
-            residual=float(out["residual"][0]), slack=out["slack"][: spec.n_slack].copy(),
+            dt=spec.dt, hold=spec.hold, phase=phase, ok=ok,
+            residual=residual, slack=out["slack"][: spec.n_slack].copy(),
             solve_ms=solve_ms, y_pred=y_pred.copy(),
             qp_iterations=_iterations(out["qp_iterations"][0]),
+            status=runtime_status(ok, status, residual).value,
         )  # fmt: skip
 
     def echo(self, request: np.ndarray, flags: int) -> tuple[dict[str, np.ndarray], int]:

@@ -20,6 +20,9 @@ docking point plus the approach offset), the heading error wrapped to [-pi, pi).
   (``terminal_error_tracked``).
 * saturation (`saturation_metrics`): per thruster, the time its command is at a limit and
   the peak share of its limit it delivered; the time any unit is at a limit.
+* solver failures (`solver_failure_metrics`): the failed controller steps per status word
+  (`controller.step_diagnosis.SolveStatus`) and the first failure's time and status, from
+  the run's ``solver_failure`` events.
 """
 
 from __future__ import annotations
@@ -286,6 +289,24 @@ def saturation_metrics(
         "saturated_s": float(spacing[at_limit.any(axis=1)].sum()),
         "peak_thrust_share": _number(peak),
         "thrusters": units,
+    }
+
+
+def solver_failure_metrics(events: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """metrics.json's ``solver_failure_statuses`` (failed steps per status word; {} for a
+    run without failures) and ``first_solver_failure`` ({"t_s", "status"} of the first
+    failed step [s], or None), from the ``solver_failure`` events (one per run of
+    consecutive failures, with its ``steps``)."""
+    runs = [e for e in events if e.get("kind") == "solver_failure"]
+    counts: dict[str, int] = {}
+    for run in runs:
+        counts[run["status"]] = counts.get(run["status"], 0) + int(run["steps"])
+    first = min(runs, key=lambda e: e["t"], default=None)
+    return {
+        "solver_failure_statuses": counts,
+        "first_solver_failure": None
+        if first is None
+        else {"t_s": float(first["t"]), "status": first["status"]},
     }
 
 

@@ -42,6 +42,7 @@ from uuv_casadi.simulation.faults import FaultTimeline, fault_plant
 from uuv_casadi.simulation.log import LOG_BLOCK, MissionResult, TimeseriesLog, plain
 from uuv_casadi.simulation.observer import RunObserver
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
+from uuv_casadi.simulation.solver_faults import SolverFaults
 from uuv_casadi.simulation.tracking import initial_state
 
 
@@ -109,6 +110,7 @@ class _DockingRun:
         self.ms_predicted: np.ndarray | None = None  # the estimated ship at t + dt
         self.tracked: np.ndarray | None = None  # the controller's reference [x, y, z, psi]
         self.solver_fault_s = 0.0  # failed controller steps in a row [s]
+        self.solver_faults = SolverFaults()  # their runs, each with its status
         self.ms_true = self.motion.pose(0.0)  # the true mother ship at t, set by `decide`
         self._ship_at = (0.0, self.ms_true)  # the last sensor tick's (t, ship pose)
         self._forces = BufferedCall(self.plant.forces)
@@ -150,6 +152,7 @@ class _DockingRun:
         measurement = Measurement.from_navigation(self.own, self.control_layout, lag, current)
         command = self.controller.step(measurement, reference)
         self.solver_fault_s = 0.0 if command.ok else self.solver_fault_s + command.dt
+        self.solver_faults.record(self.t, command)
         if self.observer is not None:
             self.observer.stepped(self.t, measurement, command, reference, self.onboard)
         return command
@@ -280,6 +283,7 @@ def _outcome(result: MissionResult, run: _DockingRun, started: float) -> Mission
         result.events.append(run.capsize.event())
     if run.faults is not None:
         result.events = run.faults.merged(result.events)
+    result.events = run.solver_faults.merged(result.events)
     result.success = machine.stage is Stage.DOCKED
     result.failure_cause = (
         machine.failure_cause
