@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 
+from uuv_casadi.campaign.figures import plot_robustness
 from uuv_casadi.campaign.robustness import (
     level_campaign,
     parse_groups,
@@ -19,6 +20,7 @@ from uuv_casadi.campaign.robustness import (
     sweep_campaigns,
 )
 from uuv_casadi.campaign.runner import TrialLog, trial_columns
+from uuv_casadi.campaign.summary import wilson_interval
 from uuv_casadi.campaign.trials import (
     ERROR_DIGITS,
     drawn_values,
@@ -229,6 +231,18 @@ def test_a_tiny_sweep_writes_its_files(tmp_path):
     page = (out / "summary.html").read_text()
     assert page.count("<img") >= 3 and "nominal" in page and "all/e0.3" in page
     assert result["lost"] == 0
+
+
+def test_the_figure_takes_every_rate_from_0_to_1(tmp_path):
+    rows = []
+    for level, k in ((0.0, 10), (0.3, 7), (0.6, 0)):
+        lo, hi = wilson_interval(k, 10)  # 10 of 10: hi is 1 - 1 ulp, below the rate
+        rows.append(
+            {"group": "all", "level": level, "trials": 10, "docked": k, "rate": k / 10,
+             "wilson_lo": lo, "wilson_hi": hi, "terminal_xy_m_median": 0.02 if k else None}
+        )  # fmt: skip
+    assert plot_robustness(rows, tmp_path / "r.png") == [tmp_path / "r.png"]
+    assert (tmp_path / "r.png").stat().st_size > 10_000
 
 
 @pytest.mark.parametrize(

@@ -184,10 +184,8 @@ def plot_robustness(rows: Sequence[dict[str, Any]], path: Path) -> list[Path]:
         mine = sorted((r for r in flown if r["group"] == group), key=lambda r: r["level"])
         e = np.array([r["level"] for r in mine]) + offset
         rate = 100 * np.array([r["rate"] for r in mine])
-        bars = (
-            100
-            * np.array([[r["rate"] - r["wilson_lo"], r["wilson_hi"] - r["rate"]] for r in mine]).T
-        )
+        bounds = [[r["rate"] - r["wilson_lo"], r["wilson_hi"] - r["rate"]] for r in mine]
+        bars = 100 * np.maximum(np.array(bounds).T, 0.0)  # k = n: hi is 1 - 1 ulp
         label = group.replace("_", " ")
         rate_ax.errorbar(e, rate, yerr=bars, marker="o", capsize=3, label=label)
         error = np.array([_number(r.get("terminal_xy_m_median")) for r in mine])
