@@ -39,6 +39,7 @@ from uuv_casadi.formulation.signature import (
     StepStatus,
     admissible,
 )
+from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE as RESIDUAL_TOLERANCE
 from uuv_casadi.formulation.solvers import PhaseSolver
 from uuv_casadi.model.params import RpmLag
 
