@@ -53,8 +53,9 @@ class MpcController(InProcess):
     1. A step whose solve fails (its inputs refused, the solver failed, or an answer that
        is not finite or whose constraint residual exceeds `RESIDUAL_TOLERANCE`) applies
        the previous plan's next move (zero once the plan is used up) and counts as a
-       failure (`failures`; C: UUV_FALLBACK); a successful solve resets the run of
-       consecutive failures.
+       failure (`failures`; C: UUV_FALLBACK), its `Command.status` saying why
+       (`controller.step_diagnosis`); a successful solve resets the run of consecutive
+       failures.
     2. After `max_consecutive_failures` failures in a row (0: never, the default of both)
        the command is zero force, every step until a solve succeeds (`zeroed` counts
        them; C: UUV_SAFE_ZERO).
