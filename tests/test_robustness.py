@@ -20,7 +20,7 @@ from uuv_casadi.campaign.robustness import (
     sweep_campaigns,
 )
 from uuv_casadi.campaign.runner import TrialLog, trial_columns
-from uuv_casadi.campaign.summary import wilson_interval
+from uuv_casadi.campaign.summary import most_sensitive, wilson_interval
 from uuv_casadi.campaign.trials import (
     ERROR_DIGITS,
     drawn_values,
@@ -243,6 +243,21 @@ def test_the_figure_takes_every_rate_from_0_to_1(tmp_path):
         )  # fmt: skip
     assert plot_robustness(rows, tmp_path / "r.png") == [tmp_path / "r.png"]
     assert (tmp_path / "r.png").stat().st_size > 10_000
+
+
+def test_the_sensitivity_line_names_the_lowest_rate():
+    def row(group, level, k):
+        lo, hi = wilson_interval(k, 10)
+        return {"group": group, "level": level, "trials": 10, "rate": k / 10,
+                "wilson_lo": lo, "wilson_hi": hi, "terminal_xy_m_median": 0.03}  # fmt: skip
+
+    rows = [row("all", 0.0, 10), row("all", 0.9, 6), row("added_mass", 0.9, 9)]
+    rows.append(row("thruster_efficiency", 0.9, 8))
+    assert most_sensitive(rows) == (
+        "At e = 0.9 the lowest success rate: all (60.0 % docked [31.3, 83.2]) (nominal "
+        "100.0 %); of the groups one at a time, thruster_efficiency (80.0 % docked "
+        "[49.0, 94.3])."
+    )
 
 
 @pytest.mark.parametrize(

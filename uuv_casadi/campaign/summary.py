@@ -364,8 +364,9 @@ def robustness_table(rows: Sequence[dict[str, Any]]) -> Table:
 
 
 def most_sensitive(rows: Sequence[dict[str, Any]]) -> str:
-    """One line: at the largest level, the group with the lowest success rate (ties: the
-    larger median terminal error), against the nominal rate."""
+    """One line: at the largest level, the line with the lowest success rate (ties: the
+    larger median terminal error) and, of several groups swept one at a time, the lowest
+    of them, against the nominal rate."""
     flown = [r for r in rows if r["trials"]]
     if not flown:
         return "No trial flew."
@@ -375,15 +376,18 @@ def most_sensitive(rows: Sequence[dict[str, Any]]) -> str:
     at_top = [r for r in flown if r["level"] == top and top > 0]
     if not at_top:
         return f"Only the nominal plant flew{base}."
-    singles = [r for r in at_top if r["group"] != "all"] or at_top
 
     def key(r: dict[str, Any]) -> tuple[float, float]:
         error = r["terminal_xy_m_median"]
         return r["rate"], -(error if error is not None else math.inf)
 
-    worst = min(singles, key=key)
-    what = "most sensitive group" if len(singles) > 1 else "group"
-    return (
-        f"At e = {top:g} the {what} is {worst['group']}: {100 * worst['rate']:.1f} % docked "
-        f"[{100 * worst['wilson_lo']:.1f}, {100 * worst['wilson_hi']:.1f}]{base}."
-    )
+    def said(r: dict[str, Any]) -> str:
+        lo, hi = 100 * r["wilson_lo"], 100 * r["wilson_hi"]
+        return f"{r['group']} ({100 * r['rate']:.1f} % docked [{lo:.1f}, {hi:.1f}])"
+
+    worst = min(at_top, key=key)
+    text = f"At e = {top:g} the lowest success rate: {said(worst)}{base}"
+    singles = [r for r in at_top if r["group"] != "all"]
+    if len(singles) > 1 and worst["group"] == "all":
+        text += f"; of the groups one at a time, {said(min(singles, key=key))}"
+    return text + "."
