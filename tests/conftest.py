@@ -207,3 +207,15 @@ def kill_after(controller, t_kill: float):
             controller._proc.kill()
 
     return kill
+
+
+def assert_refused_in_one_line(path: Path, key: str, expected: str) -> None:
+    """`load_scenario(path)` refuses the file with one line naming it, `key` and
+    `expected` (the bad-input rule every config key follows)."""
+    from uuv_casadi.errors import ConfigError
+
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert "\n" not in message and str(path) in message
+    assert f": {key}: " in message and expected in message, message

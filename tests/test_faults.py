@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from uuv_casadi.controller.interface import ControllerKind
-from uuv_casadi.errors import ConfigError
 from uuv_casadi.guidance.sensor_suite import FixReading, SensorTick
 from uuv_casadi.guidance.sensors import FixSource, RelativeFix
 from uuv_casadi.model.dynamics import mass_matrix
@@ -22,7 +21,7 @@ from uuv_casadi.scenario import load_scenario
 from uuv_casadi.scenario.plant_truth import flown_plant
 from uuv_casadi.simulation.faults import FaultTimeline, fault_plant
 
-from .conftest import PAPER
+from .conftest import PAPER, assert_refused_in_one_line
 
 SHORT = (
     "simulation: {duration_s: 12, plant_execution: casadi}\ncontrollers: {qlpv_backend: casadi}\n"
@@ -262,12 +261,7 @@ def test_a_pid_run_with_a_thruster_stopped_flies_and_reports(tmp_path):
     ],
 )  # fmt: skip
 def test_bad_fault_input_is_one_line_naming_file_and_key(tmp_path, faults, key, expected):
-    path = _scenario(tmp_path, faults)
-    with pytest.raises(ConfigError) as info:
-        load_scenario(path)
-    message = str(info.value)
-    assert "\n" not in message and str(path) in message
-    assert f": {key}: " in message and expected in message, message
+    assert_refused_in_one_line(_scenario(tmp_path, faults), key, expected)
 
 
 @pytest.mark.slow

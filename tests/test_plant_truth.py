@@ -30,7 +30,7 @@ from uuv_casadi.scenario.plant_truth import (
 )
 from uuv_casadi.simulation.plant_integrator import PlantIntegrator
 
-from .conftest import PAPER, ROOT
+from .conftest import PAPER, ROOT, assert_refused_in_one_line
 
 # The paper vehicle by hand (models/han2025_uuv.yaml): CG at the origin, diagonal M and D.
 MASS, G, NET = 1440.0, 9.81, 200.0
@@ -244,12 +244,7 @@ def test_another_vehicle_file_is_flown_with_the_models_docking_hardware(tmp_path
     ],
 )  # fmt: skip
 def test_bad_plant_input_is_one_line_naming_file_and_key(tmp_path, plant, key, expected):
-    path = _scenario(tmp_path, plant)
-    with pytest.raises(ConfigError) as info:
-        load_scenario(path)
-    message = str(info.value)
-    assert "\n" not in message and str(path) in message
-    assert f": {key}: " in message and expected in message, message
+    assert_refused_in_one_line(_scenario(tmp_path, plant), key, expected)
 
 
 def test_check_prints_nominal_beside_flown(tmp_path):
