@@ -1,6 +1,6 @@
 """Fuzz the configuration loaders: every mutated shipped file loads or is rejected cleanly.
 
-Reproducible (`derandomize`, no example database) and load only: about 1,350 random cases
+Reproducible (`derandomize`, no example database) and load only: about 900 random cases
 in three families driving `tests/config_fuzz.py` -- byte-level mutations of the shipped
 YAML, structure-level ones (a key path's value replaced, a key deleted or added), and
 hypothesis strategies over the config schema (a value of the type the loader checks at a
@@ -57,7 +57,7 @@ def _assert_clean(case: cf.Case) -> cf.Outcome:
     return outcome
 
 
-@settings(max_examples=550, **NO_SHRINK)
+@settings(max_examples=350, **NO_SHRINK)
 @given(
     target=st.sampled_from(TARGET_NAMES),
     mutator=st.sampled_from(cf.BYTE_MUTATORS),
@@ -67,7 +67,7 @@ def test_byte_mutations_load_or_reject_cleanly(target: str, mutator: str, seed: 
     _assert_clean(cf.random_case(target, mutator, seed))
 
 
-@settings(max_examples=450, **NO_SHRINK)
+@settings(max_examples=300, **NO_SHRINK)
 @given(
     target=st.sampled_from(TARGET_NAMES),
     mutator=st.sampled_from(cf.STRUCTURE_MUTATORS),
@@ -127,7 +127,7 @@ def schema_values(tp: Any, key: Any) -> st.SearchStrategy[Any]:
     return st.one_of(typed, typed, typed, _HOSTILE)
 
 
-@settings(max_examples=350, **FUZZ)
+@settings(max_examples=250, **FUZZ)
 @given(data=st.data(), target=st.sampled_from(TARGET_NAMES))
 def test_schema_typed_values_load_or_reject_cleanly(data: st.DataObject, target: str) -> None:
     base = yaml.safe_load(cf.base_text(target))

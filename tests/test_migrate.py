@@ -402,7 +402,15 @@ def test_every_historical_scenario_flies_10_s_after_migrate(tmp_path, capsys):
     not dock in 10 s: exit 3, timeout / not docked)."""
     scenarios = _historical_scenarios(tmp_path)
     assert len(scenarios) >= 20
+    flown: set[str] = set()  # versions that differ only in text load to the same scenario
     for n, (commit, path) in enumerate(scenarios):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", ConfigDeprecationWarning)
+            loaded = load_scenario(path)
+        same = repr((loaded.settings, loaded.vehicle, loaded.mothership))
+        if same in flown:
+            continue
+        flown.add(same)
         layer = path.with_name(f"ten_seconds_{path.stem}.yaml")
         layer.write_text(f"base: {path.name}\nsimulation: {{duration_s: 10}}\n")
         out = tmp_path / f"run{n}"
@@ -416,3 +424,4 @@ def test_every_historical_scenario_flies_10_s_after_migrate(tmp_path, capsys):
         last_period = 10.0 - 0.1  # the PID's last 0.1 s period starts at 9.9 s
         assert metrics["simulated_s"] >= last_period - 1e-9 and not metrics.get("error"), where
         assert metrics["failure_cause"] in ("timeout", "not_docked"), (where, metrics)
+    assert len(flown) >= 10

@@ -52,11 +52,13 @@ def logs(short, tmp_path_factory) -> dict[str, Path]:
     }
 
 
-_MEASURED = (
-    "import resource, sys\n"
+_MEASURED = (  # VmHWM: this program's peak (ru_maxrss keeps the forking parent's across exec)
+    "import re, sys\n"
+    "from pathlib import Path\n"
     "from uuv_casadi.cli import main\n"
     "code = main(sys.argv[1:])\n"
-    "print(f'maxrss_kb {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}', file=sys.stderr)\n"
+    "hwm = re.search(r'VmHWM:\\s+(\\d+) kB', Path('/proc/self/status').read_text())[1]\n"
+    "print(f'maxrss_kb {hwm}', file=sys.stderr)\n"
     "sys.exit(code)\n"
 )
 

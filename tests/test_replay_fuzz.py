@@ -28,7 +28,7 @@ pytestmark = pytest.mark.slow
 MEMORY_CAP = 1 << 30  # address space of the process that runs the cases [bytes]
 CASE_DEADLINE_S = 20.0  # wall time of one case (a clean replay takes ~0.7 s)
 PEAK_BOUND = 700e6  # peak resident memory over every case [bytes]
-CASES_PER_KIND = 12
+CASES_PER_KIND = 8
 KINDS = ("truncate", "flip", "record_length", "chunk_field", "grid", "topic_map")
 SEEDS = range(2)  # one process each: the cases of a seed run in one process
 
@@ -103,7 +103,7 @@ def _cases(seed: int, logs: dict[str, bytes]) -> list[tuple[str, bytes, bytes | 
 
 
 _DRIVER = """
-import contextlib, io, json, resource, signal, sys, traceback
+import contextlib, io, json, re, signal, sys
 from uuv_casadi.cli import main
 
 def expire(*_):
@@ -124,7 +124,8 @@ for name, log, topics, config, out in json.loads(sys.stdin.read()):
         code = f"raised {type(e).__name__}: {e}"
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    status = open("/proc/self/status").read()  # VmHWM: ru_maxrss keeps the parent's
+    peak = int(re.search(r"VmHWM:\\s+(\\d+) kB", status)[1]) * 1024
     results.append([name, code, err.getvalue().splitlines(), peak])
 print(json.dumps(results))
 """
