@@ -138,31 +138,17 @@ def read_regular_file(path: str | Path, max_bytes: int) -> bytes:
     """The bytes of `path`, a regular file of at most `max_bytes` (a FIFO, a device or a
     directory is refused without blocking; a file that grows past the limit while read is
     refused too)."""
-    try:
-        fd = os.open(path, os.O_RDONLY | _NONBLOCK | _CLOEXEC)
-    except OSError as exc:
-        raise UnsafePathError(path, f"cannot read ({exc.strerror})") from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise UnsafePathError(path, "is not a regular file")
-        if info.st_size > max_bytes:
+    file, size = open_regular_file(path)
+    with file:
+        if size > max_bytes:
             raise UnsafePathError(path, f"is larger than {max_bytes} bytes")
-        os.set_blocking(fd, True)
-        chunks, total = [], 0
-        while total <= max_bytes:
-            chunk = os.read(fd, max_bytes + 1 - total)
-            if not chunk:
-                break
-            chunks.append(chunk)
-            total += len(chunk)
-    except OSError as exc:
-        raise UnsafePathError(path, f"cannot read ({exc.strerror})") from None
-    finally:
-        os.close(fd)
-    if total > max_bytes:
+        try:
+            data = file.read(max_bytes + 1)
+        except OSError as exc:
+            raise UnsafePathError(path, f"cannot read ({exc.strerror})") from None
+    if len(data) > max_bytes:
         raise UnsafePathError(path, f"is larger than {max_bytes} bytes")
-    return b"".join(chunks)
+    return data
 
 
 def open_regular_file(path: str | Path) -> tuple[BinaryIO, int]:
