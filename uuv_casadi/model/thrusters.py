@@ -115,7 +115,13 @@ def thrust_allocation(params: VehicleParams) -> np.ndarray:
     """P (n_thrusters x n_controlled): thrusts for the commanded generalised forces
     (module docstring)."""
     layout = control_layout(params)
-    b = allocation_matrix(params.thrusters)
+    return allocation_of(allocation_matrix(params.thrusters), layout)
+
+
+def allocation_of(b: np.ndarray, layout: ControlLayout) -> np.ndarray:
+    """P (n_thrusters x n_controlled) of the module docstring for the allocation matrix
+    `b` (6 x n_thrusters; a unit left out of it as a zero column gets a zero row, up to
+    round-off: `mission.thruster_health` re-allocates over the units that remain so)."""
     b_c, b_p = b[list(layout.controlled), :], b[list(layout.passive), :]
     pinv = np.linalg.pinv(b_c)
     basis = null_space(b_c)
