@@ -5,7 +5,9 @@ knows of itself) and a `Reference` (what the mission asks of it over the horizon
 returns a `Command`. Between steps the mission may `set_phase`; `next_spec` says which
 period and horizon the next step will use, so the mission builds the reference on the
 right grid. `failures` counts steps whose solve failed (and fell back); `close` ends the
-controller's life (a process, for the C runtime in the loop).
+controller's life (a process, for the C runtime in the loop). `reconfigure` hands it a
+new thrust allocation and per-unit limits when the mission declares a thruster failed
+(`mission.thruster_health`).
 """
 
 from __future__ import annotations
@@ -161,6 +163,14 @@ class InProcess:
     def close(self) -> None:
         """Nothing to release: everything lives in this process."""
 
+    def reconfigure(
+        self, allocation_pinv: np.ndarray, thrust_lower_N: np.ndarray, thrust_upper_N: np.ndarray
+    ) -> None:
+        """Allocation only (the default): the controller keeps its own model of the
+        thrusters; the mission's allocation (`allocation_pinv`) alone changes what the
+        units receive. A controller whose QP constrains the thrusts overrides it
+        (`Controller.reconfigure`)."""
+
 
 class LostController:
     """Stands in for an out-of-process controller lost before its first step (its
@@ -207,6 +217,11 @@ class LostController:
     def step(self, measurement: Measurement, reference: Reference) -> Command:
         raise ControllerLost(str(self.lost))
 
+    def reconfigure(
+        self, allocation_pinv: np.ndarray, thrust_lower_N: np.ndarray, thrust_upper_N: np.ndarray
+    ) -> None:
+        """Nothing to reconfigure: its first step raises."""
+
     def close(self) -> None:
         """Nothing to release: its process was stopped when it was lost."""
 
@@ -220,8 +235,9 @@ class Controller(Protocol):
     ships them to its workers), `round_trip_ms` the wall time of each step's exchange with
     a controller outside this process (empty in-process), `runtime_bytes` the memory of a
     C runtime's state (`uuv_controller_state`; None in-process), `target` the figures of
-    a run on an embedded target (`controller.pil`; None elsewhere), and `close` releases what
-    it holds outside this process (a no-op in-process; safe to call twice)."""
+    a run on an embedded target (`controller.pil`; None elsewhere), `close` releases what
+    it holds outside this process (a no-op in-process; safe to call twice), and
+    `reconfigure` takes a new allocation and thrust limits after a thruster failure."""
 
     @property
     def next_spec(self) -> StepSpec: ...
@@ -249,3 +265,18 @@ class Controller(Protocol):
     def step(self, measurement: Measurement, reference: Reference) -> Command: ...
 
     def close(self) -> None: ...
+
+    def reconfigure(
+        self, allocation_pinv: np.ndarray, thrust_lower_N: np.ndarray, thrust_upper_N: np.ndarray
+    ) -> None:
+        """From the next step on, the thrusts are T = allocation_pinv @ tau
+        (n_thrusters x n_inputs: a failed unit's row zero, the others the pseudo-inverse
+        over the units that remain, `mission.thruster_health.remaining_allocation`) within
+        thrust_lower_N <= T <= thrust_upper_N [N] per unit (a failed unit's [0, 0]).
+
+        Called by the mission when its detector declares a unit failed; the mission's own
+        allocation changes at the same tick whatever the controller does. A controller
+        whose QP constrains the thrusts (`MpcController`, the C runtime, SIL, PIL) puts
+        them in its thrust rows and command rule; the PID is allocation only
+        (`InProcess`'s default: its forces pass through the mission's new allocation)."""
+        ...
