@@ -97,18 +97,18 @@ def test_tracking_shows_the_estimated_ship_and_the_rod_tip_against_the_tolerance
     ts["phi"], ts["theta"] = 0.05 * np.sin(0.1 * t), 0.02 * np.cos(0.1 * t)
     fig = tracking_figure(ts, tolerance_m=0.4, attitude_limits_deg={"theta": 5.0, "phi": None})
     axes = fig.get_axes()
-    assert len(axes) == 7
+    assert len(axes) == 8
     labels = [line.get_label() for line in axes[0].get_lines()]
     assert "mother ship" in labels and "mother ship estimate" in labels
-    tolerance = [ln for ln in axes[4].get_lines() if ln.get_label() == "docking tolerance"]
+    tolerance = [ln for ln in axes[4].get_lines() if ln.get_label() == "docking tolerance 0.4 m"]
     assert tolerance and np.allclose(tolerance[0].get_ydata(), 0.4)
-    attitude = {ln.get_label(): ln for ln in axes[5].get_lines()}
+    attitude = {ln.get_label(): ln for ln in axes[6].get_lines()}
     np.testing.assert_allclose(attitude["roll"].get_ydata(), np.degrees(ts["phi"]))
     bounds = sorted(
-        float(ln.get_ydata()[0]) for ln in axes[5].get_lines()[1:] if ln.get_ls() == "--"
+        float(ln.get_ydata()[0]) for ln in axes[6].get_lines()[1:] if ln.get_ls() == ":"
     )
     assert bounds == [-5.0, 5.0]  # pitch's limit only: roll has none
-    strip = axes[6]  # one row per visited stage, in the mission's order, spanning its time
+    strip = axes[7]  # one row per visited stage, in the mission's order, spanning its time
     assert [label.get_text() for label in strip.get_yticklabels()] == [
         "acquire",
         "long_range",
@@ -125,7 +125,8 @@ def test_trajectory_axes_are_to_scale():
     ts = synthetic_run()
     fig = trajectory_figure(ts)
     ax3, top = fig.get_axes()
-    spans = [np.ptp(np.concatenate([ts[a], ts[f"ms_{a}"]])) for a in ("x", "y", "z")]
+    surface = {"x": [], "y": [], "z": [0.0]}  # the sea surface z = 0 is in view
+    spans = [np.ptp(np.concatenate([ts[a], ts[f"ms_{a}"], surface[a]])) for a in ("x", "y", "z")]
     aspect = np.asarray(ax3.get_box_aspect())
     np.testing.assert_allclose(aspect / aspect.max(), np.array(spans) / max(spans), rtol=0.05)
     assert top.get_aspect() == 1.0  # equal: a metre east is a metre north
@@ -165,4 +166,5 @@ def test_no_docking_tolerance_line_without_a_tolerance():
     ts = synthetic_run()
     ts["rel_x_m"] = ts["rel_y_m"] = ts["rel_height_m"] = np.exp(-ts["t"] / 50)
     labels = [ln.get_label() for ln in tracking_figure(ts).get_axes()[4].get_lines()]
-    assert "docking tolerance" not in labels and "rod tip to fork, horizontal" in labels
+    assert not any(lb.startswith("docking tolerance") for lb in labels)
+    assert "rod tip to fork" in labels

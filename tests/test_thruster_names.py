@@ -95,7 +95,7 @@ def test_the_thrust_figure_draws_each_unit_with_its_own_limits(flown, tmp_path):
     vehicle = load_vehicle(_vehicle_file(tmp_path, NAMES))
     fig = thrust_figure(result.timeseries(), thrust_limits_of(vehicle.thrusters))
     axes = [ax for ax in fig.axes if ax.get_visible()]
-    assert [ax.get_ylabel() for ax in axes] == [f"{n} [N]" for n in NAMES]
+    assert [ax.get_ylabel() for ax in axes] == [f"{n} thrust [N]" for n in NAMES]
     lines = sorted(line.get_ydata()[0] for line in axes[0].get_lines()[1:3])
     assert lines == [-OWN_LIMITS["reverse_max_N"], OWN_LIMITS["forward_max_N"]]
     assert sorted(line.get_ydata()[0] for line in axes[1].get_lines()[1:3]) == [-600.0, 600.0]

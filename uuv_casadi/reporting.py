@@ -22,6 +22,7 @@ import numpy as np
 from tqdm import tqdm
 
 from uuv_casadi.controller.interface import ControllerKind
+from uuv_casadi.controller.pil import REFERENCE_CLOCK_HZ
 from uuv_casadi.fieldlog.reader import read_inputs
 from uuv_casadi.fieldlog.recorder import McapRecorder, mcap_available
 from uuv_casadi.fieldlog.replay import COLUMNS as REPLAY_COLUMNS
@@ -38,7 +39,13 @@ from uuv_casadi.metrics.docking import (
 from uuv_casadi.mission.state_machine import FailureCause
 from uuv_casadi.model.thrusters import control_layout, thrust_allocation
 from uuv_casadi.plots.replay_figure import plot_replay
-from uuv_casadi.plots.run import plot_comparison, plot_run, thrust_limits_of
+from uuv_casadi.plots.run import (
+    outcome_of,
+    plot_comparison,
+    plot_run,
+    thrust_limits_of,
+    thruster_roles,
+)
 from uuv_casadi.safe_files import output_folder
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.scenario.plant_truth import plant_record
@@ -243,8 +250,10 @@ def run_to_dir(
     (out_dir / "events.json").write_text(json.dumps(result.events, indent=2) + "\n")
     write_metrics(out_dir / "metrics.json", metrics)
     if plots and result.rows:
+        ts = result.timeseries()
+        pil = ControllerKind(kind) is ControllerKind.PIL  # solve_ms: the board's 1 ns/instr.
         plot_run(
-            result.timeseries(),
+            ts,
             out_dir,
             thrust_limits_of(scenario.vehicle.thrusters),
             tolerance_m=scenario.settings.mission.success_xy_m,  # the docking criterion
@@ -252,6 +261,10 @@ def run_to_dir(
                 "phi": _limit(scenario, "roll_max_deg"),
                 "theta": _limit(scenario, "pitch_max_deg"),
             },
+            outcome=outcome_of(ts, metrics.get("failure_cause")),
+            thruster_roles=thruster_roles(scenario.vehicle.thrusters),
+            periods_s={p.value: spec.dt for p, spec in scenario.mpc.phases.items()},
+            board_clock_hz=REFERENCE_CLOCK_HZ if pil else None,
         )
     return result, metrics
 
@@ -387,16 +400,17 @@ def compare_to_dir(
     progress: bool,
 ) -> dict[str, dict[str, Any]]:
     """Run each controller on the same seed into out_dir/<name>/, then the comparison."""
-    all_metrics, series = {}, {}
+    all_metrics, series, outcomes = {}, {}, {}
     for kind in controllers:
         name = ControllerKind(kind).value
         result, metrics = run_to_dir(scenario, kind, out_dir / name, seed, progress)
         all_metrics[name] = metrics
         if result.rows:
             series[name] = result.timeseries()
+            outcomes[name] = outcome_of(series[name], metrics.get("failure_cause"))
     (out_dir / "comparison.json").write_text(json.dumps(all_metrics, indent=2) + "\n")
     paper_reference = flies_the_paper_vehicle(scenario.vehicle)
     (out_dir / "comparison.md").write_text(comparison_table(all_metrics, paper_reference))
     if series:
-        plot_comparison(series, out_dir)
+        plot_comparison(series, out_dir, outcomes)
     return all_metrics

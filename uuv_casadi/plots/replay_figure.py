@@ -2,42 +2,74 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
+
+from uuv_casadi.plots import style
+from uuv_casadi.plots.style import COLOR, axis_label
+
+#: The fix panel's rows, top to bottom: (source, used), each its own colour (`style.COLOR`).
+FIX_ROWS = (("usbl", True), ("usbl", False), ("optical", True), ("optical", False))
 
 
-def plot_replay(
-    rows: Sequence[dict[str, Any]], fixes: Sequence[dict[str, Any]], out_dir: Path
-) -> Path:
-    """replay.png: the estimated ship position [m] over time with each fix's delivery
-    (used / rejected, per sensor), and the mission stage."""
-    t = np.array([r["t"] for r in rows])
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
-    for ax, axis in zip(axes[:3], ("x", "y", "z"), strict=True):
-        ax.plot(t, [r[f"est_ms_{axis}"] for r in rows], label="estimate")
-        ax.set_ylabel(f"ship {axis} [m]")
-    for source, marker in (("usbl", "o"), ("optical", ".")):
-        for used, color in ((True, "tab:green"), (False, "tab:red")):
-            times = [f["t"] for f in fixes if f["source"] == source and f["used"] is used]
-            if times:
-                label = f"{source} {'used' if used else 'rejected'}"
-                axes[0].plot(times, np.zeros(len(times)) + axes[0].get_ylim()[0], marker,
-                             color=color, label=label, linestyle="none")  # fmt: skip
-    axes[0].legend(loc="best", fontsize="small")
+def fix_row_name(source: str, used: bool) -> str:
+    return f"{source} {'used' if used else 'rejected'}"
+
+
+def replay_figure(
+    rows: Sequence[dict[str, Any]],
+    fixes: Sequence[dict[str, Any]],
+    recorded: Mapping[str, np.ndarray] | None = None,
+) -> Figure:
+    """The replay's estimate of the ship's x, y and depth [m] (depth down, the sea surface
+    drawn), the run's own estimate from the log overlaid where `recorded` has it (``t`` [s],
+    ``x``, ``y``, ``z`` [m]), each fix's delivery in its own panel (one row and colour per
+    sensor and status, the count in the legend), and the mission stage."""
+    fig = Figure(figsize=(9, 10), layout="constrained")
+    axes = fig.subplots(5, 1, sharex=True, height_ratios=[3, 3, 3, 1.6, 1.6])
+    t = np.array([r["t"] for r in rows], dtype=float)
+    names = (("x", "ship x north"), ("y", "ship y east"), ("z", "ship depth z"))
+    for ax, (axis, quantity) in zip(axes[:3], names, strict=True):
+        ax.plot(t, [r[f"est_ms_{axis}"] for r in rows], color=COLOR["ship_estimate"], lw=1.4,
+                label="replay's estimate")  # fmt: skip
+        if recorded is not None and axis in recorded and len(recorded[axis]):
+            ax.plot(recorded["t"], recorded[axis], ".", ms=3, color=COLOR["estimate"],
+                    label="run's estimate (/mothership/estimate)")  # fmt: skip
+        ax.set_ylabel(axis_label(quantity, "m"))
+    style.surface(axes[2])
+    axes[2].invert_yaxis()
+    style.legend(axes[0])
+    fix_ax = axes[3]
+    for row, (source, used) in enumerate(FIX_ROWS):
+        name = fix_row_name(source, used)
+        times = [f["t"] for f in fixes if f["source"] == source and f["used"] is used]
+        fix_ax.plot(times, np.full(len(times), row), "|" if used else "x", ms=7,
+                    color=COLOR[name], label=f"{name} ({len(times)})", ls="none")  # fmt: skip
+    fix_ax.set_yticks(range(len(FIX_ROWS)), [fix_row_name(*r) for r in FIX_ROWS])
+    fix_ax.set_ylim(len(FIX_ROWS) - 0.5, -0.5)
+    fix_ax.set_ylabel("fixes")
+    style.legend(fix_ax, ncols=4, loc="upper center", fontsize=7)
     stages = [r["stage"] for r in rows]
-    names = list(dict.fromkeys(stages))
-    axes[3].step(t, [names.index(s) for s in stages], where="post")
-    axes[3].set_yticks(range(len(names)), names)
-    axes[3].set_xlabel("t [s]")
-    fig.tight_layout()
+    visited = list(dict.fromkeys(stages))
+    axes[4].step(t, [visited.index(s) for s in stages], where="post", color=COLOR["reference"])
+    axes[4].set_yticks(range(len(visited)), visited)
+    axes[4].set_ylabel("stage")
+    axes[4].set_xlabel(axis_label("time", "s"))
+    return fig
+
+
+@style.styled
+def plot_replay(
+    rows: Sequence[dict[str, Any]],
+    fixes: Sequence[dict[str, Any]],
+    out_dir: Path,
+    recorded: Mapping[str, np.ndarray] | None = None,
+) -> Path:
+    """replay.png (`replay_figure`)."""
     path = Path(out_dir) / "replay.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    replay_figure(rows, fixes, recorded).savefig(path, dpi=style.RC["savefig.dpi"])
     return path
