@@ -13,13 +13,16 @@ from __future__ import annotations
 import base64
 import html
 import importlib.util
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from uuv_casadi.campaign.summary import CONDITION_NOTE, Table, summary_tables
+from uuv_casadi.plots.style import significant
 
 SUMMARY_HTML = "summary.html"
+TRIALS_CSV = "trials.csv"
 TRIALS_PARQUET = "trials.parquet"
 _STYLE = (
     "body{font-family:sans-serif;margin:2em;max-width:75em}"
@@ -30,11 +33,47 @@ _STYLE = (
 )
 
 
+#: Each campaign figure's heading and caption (a figure not named here: its file name).
+FIGURES = {
+    "campaign_polar": (
+        "Success and accuracy against the current",
+        "Per controller, each current condition (compass direction the current flows "
+        "towards, north up; radius its speed [kn]): top, the share of trials that docked; "
+        "bottom, the docked trials' median horizontal terminal error [m] (x: none docked). "
+        "Marker size: the number of trials of the condition.",
+    ),
+    "terminal_error_hist": (
+        "Terminal errors of the docked trials",
+        "Histograms of the docked trials' terminal error in x, y [m] and heading [deg]; "
+        "the legend gives each controller's number of docked trials.",
+    ),
+    "failed_trajectories": (
+        "Failed trials: the rod tip relative to the fork",
+        "Each failed trial's rod tip from the fork mouth: left from above (the cross: "
+        "the fork), right its height above the fork [m] against time.",
+    ),
+    "robustness": (
+        "Success rate against the model error",
+        "Docked share with its Wilson 95 % interval, and the docked trials' median "
+        "terminal |xy| error [m], against the model-error level e.",
+    ),
+}
+
+#: A decimal with more digits than a measurement carries ("431.1500000000294").
+_LONG_DECIMAL = re.compile(r"-?\d+\.\d{5,}(?:e[-+]?\d+)?")
+
+
+def rounded(cell: str) -> str:
+    """`cell` with every long decimal in it at 4 significant digits (`style.significant`)."""
+    return _LONG_DECIMAL.sub(lambda m: significant(float(m.group()), 4), cell)
+
+
 def _table(table: Table) -> str:
     header, rows = table
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join(
-        "<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>" for cells in rows
+        "<tr>" + "".join(f"<td>{html.escape(rounded(c))}</td>" for c in cells) + "</tr>"
+        for cells in rows
     )
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
@@ -56,9 +95,14 @@ def summary_html(summary: dict[str, Any], figures: Sequence[Path]) -> str:
         parts += [f"<h2>Per current condition</h2><p>{html.escape(CONDITION_NOTE)}</p>"]
         parts.append(_table(by_condition))
     for figure in figures:
-        data = base64.b64encode(figure.read_bytes()).decode("ascii")
-        parts.append(f"<h2>{html.escape(figure.stem.replace('_', ' '))}</h2>")
-        parts.append(f"<img alt='{html.escape(figure.name)}' src='data:image/png;base64,{data}'>")
+        heading, caption = FIGURES.get(figure.stem, (figure.stem.replace("_", " "), ""))
+        parts.append(f"<h2>{html.escape(heading)}</h2>")
+        parts.append(f"<figure>{_image(figure)}<figcaption>{html.escape(caption)} "
+                     f"({html.escape(figure.name)})</figcaption></figure>")  # fmt: skip
+    parts.append(
+        f"<p>Every trial, one row each: <a href='{TRIALS_CSV}'>{TRIALS_CSV}</a> "
+        "(beside this file).</p>"
+    )
     parts.append("</body></html>\n")
     return "\n".join(parts)
 

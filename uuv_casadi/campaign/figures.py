@@ -21,8 +21,11 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
-DPI = 120
+from uuv_casadi.plots import style
+
+DPI = style.RC["savefig.dpi"]
 MAX_TRAJECTORIES = 30  # per controller in failed_trajectories.png
 
 
@@ -61,6 +64,7 @@ def _compass(ax) -> None:
     ax.set_rlabel_position(135)
 
 
+@style.styled
 def plot_polar(
     rows: Sequence[dict[str, Any]], controllers: Sequence[str], out_dir: Path
 ) -> list[Path]:
@@ -107,6 +111,7 @@ def plot_polar(
     return [path]
 
 
+@style.styled
 def plot_terminal_histograms(
     rows: Sequence[dict[str, Any]], controllers: Sequence[str], out_dir: Path
 ) -> list[Path]:
@@ -130,18 +135,25 @@ def plot_terminal_histograms(
         finite = [v for v in values.values() if v.size]
         if not finite:
             continue
-        bins = np.histogram_bin_edges(np.concatenate(finite), bins=30)
+        pooled = np.concatenate(finite)
+        count = int(np.clip(np.sqrt(pooled.size), 5, 30))  # about sqrt(n) bins
+        bins = np.histogram_bin_edges(pooled, bins=count)
         for name, v in values.items():
             if v.size:
-                ax.hist(v, bins=bins, alpha=0.55, label=f"{name} ({v.size})")
+                ax.hist(v, bins=bins, alpha=0.55, label=f"{name} ({v.size} docked)")
         ax.set_xlabel(label)
-        ax.set_ylabel("trials")
-        ax.legend(fontsize=8)
+        ax.set_ylabel("trials [-]")
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=5))  # tick labels that do not touch
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # a count is whole
+    handles, labels = fig.axes[0].get_legend_handles_labels() if fig.axes else ([], [])
+    if labels:  # one legend above the panels, over no bar
+        fig.legend(handles, labels, loc="outside upper center", ncols=len(labels))
     path = out_dir / "terminal_error_hist.png"
     fig.savefig(path, dpi=DPI)
     return [path]
 
 
+@style.styled
 def plot_failed_trajectories(
     trajectories: Mapping[str, Sequence[tuple[int, dict[str, list[float]]]]], out_dir: Path
 ) -> list[Path]:
@@ -170,6 +182,7 @@ def plot_failed_trajectories(
     return [path]
 
 
+@style.styled
 def plot_robustness(rows: Sequence[dict[str, Any]], path: Path) -> list[Path]:
     """robustness.png: per group, success rate [%] with Wilson 95 % bars and the median
     terminal |xy| error [m] of the docked trials against the level e (e = 0: nominal)."""
