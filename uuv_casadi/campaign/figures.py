@@ -115,7 +115,20 @@ def plot_polar(
 def plot_terminal_histograms(
     rows: Sequence[dict[str, Any]], controllers: Sequence[str], out_dir: Path
 ) -> list[Path]:
-    """terminal_error_hist.png: histograms of the successful trials' terminal errors."""
+    """terminal_error_hist.png (`terminal_histogram_figure`)."""
+    fig = terminal_histogram_figure(rows, controllers)
+    if fig is None:
+        return []
+    path = out_dir / "terminal_error_hist.png"
+    fig.savefig(path, dpi=DPI)
+    return [path]
+
+
+def terminal_histogram_figure(
+    rows: Sequence[dict[str, Any]], controllers: Sequence[str]
+) -> Figure | None:
+    """Histograms of the successful trials' terminal errors (about sqrt(n) bins, at most
+    five x ticks, whole trial counts, one legend above the panels); None without any."""
     panels = (
         ("terminal_error_x_m", "terminal error x [m]"),
         ("terminal_error_y_m", "terminal error y [m]"),
@@ -126,7 +139,7 @@ def plot_terminal_histograms(
         for c in controllers
     }
     if not any(docked.values()):
-        return []
+        return None
     fig = Figure(figsize=(12.0, 3.6), layout="constrained")
     for k, (key, label) in enumerate(panels):
         ax = fig.add_subplot(1, len(panels), k + 1)
@@ -148,9 +161,7 @@ def plot_terminal_histograms(
     handles, labels = fig.axes[0].get_legend_handles_labels() if fig.axes else ([], [])
     if labels:  # one legend above the panels, over no bar
         fig.legend(handles, labels, loc="outside upper center", ncols=len(labels))
-    path = out_dir / "terminal_error_hist.png"
-    fig.savefig(path, dpi=DPI)
-    return [path]
+    return fig
 
 
 @style.styled
