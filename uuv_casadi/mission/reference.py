@@ -4,7 +4,9 @@ The target is the predicted docking point (`mission.geometry`) plus the setpoint
 offset, with two mission behaviours on top: the depth hold (HOVER holds the depth it had
 when the hold began) and the approach governor, which closes the initial gap to the target
 at most at `MissionConfig.approach_speed_m_s`, the last metres exponentially, instead of
-stepping the reference 7 m away (a step saturated the lateral thrusters).
+stepping the reference 7 m away (a step saturated the lateral thrusters). A mission that
+aborts (`Setpoint.back_off`, after a thruster failure) has its reference moved to a standoff
+behind the vehicle instead (`HorizonReference.build`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ class HorizonReference:
         self.config = config
         self.hold_depth: float | None = None
         self._gap: np.ndarray | None = None  # governed reference minus docking target [m]
+        self._standoff: tuple[float, np.ndarray, np.ndarray, float] | None = None  # ABORT's
 
     def build(
         self,
@@ -49,7 +52,65 @@ class HorizonReference:
         tracker: MothershipTracker,
     ) -> tuple[Reference, np.ndarray | None]:
         """(the reference at t + dt .. t + Np dt, the predicted mother-ship pose eta at
-        t + dt, or None without guidance). own_eta: the UUV's navigation pose [m, rad]."""
+        t + dt, or None without guidance). own_eta: the UUV's navigation pose [m, rad].
+
+        With `Setpoint.back_off` (ABORT) the positions and heading are replaced by the
+        back-off (`_backed_off`); the depth limit stays the deck's."""
+        reference, ship = self._track(t, spec, setpoint, own_eta, tracker)
+        if not setpoint.back_off:
+            self._standoff = None
+        elif np.isfinite(own_eta).all():
+            reference = self._backed_off(t, spec, reference, own_eta, tracker)
+        return reference, ship
+
+    def _backed_off(
+        self,
+        t: float,
+        spec: StepSpec,
+        tracked: Reference,
+        own_eta: np.ndarray,
+        tracker: MothershipTracker,
+    ) -> Reference:
+        """The abort's reference: from where the vehicle was when the abort began to a
+        standoff `MissionConfig.abort_back_off_m` behind it along the mother ship's
+        heading (the estimate's; the vehicle's own without guidance), no deeper than it
+        was and at least hover_offset_m above the docking point, at approach_speed_m_s (a
+        step without one), on the heading it had; fixed over ground, so a ship under way
+        leaves it further behind. Roll and pitch level; `tracked`'s depth limit."""
+        cfg, out = self.config, self.outputs
+        psi = float(own_eta[ETA["psi"]])
+        if self._standoff is None:
+            start = np.array(own_eta[ETA.position], dtype=float)
+            heading = tracker.filter.heading if tracker.initialised else None
+            back = psi if heading is None else float(heading)
+            standoff = start - cfg.abort_back_off_m * np.array([math.cos(back), math.sin(back), 0])
+            if tracker.initialised:
+                dock = docking_reference(tracker.pose_at(t, psi), self.mothership, self.vehicle)
+                standoff[2] = min(start[2], float(dock[0][ETA["z"]]) - cfg.hover_offset_m)
+            self._standoff = (t, start, standoff, psi)
+        t0, start, standoff, psi0 = self._standoff
+        times = t + _steps(spec.dt, spec.horizon)
+        span = standoff - start
+        length = float(np.linalg.norm(span))
+        speed = cfg.approach_speed_m_s
+        if speed is None or length == 0.0:
+            share = np.ones(len(times))
+        else:
+            share = np.minimum(1.0, speed * (times - t0) / length)
+        pose = np.array(tracked.pose, dtype=float)
+        pose[out.position] = start[:, None] + span[:, None] * share[None, :]
+        pose[out["psi"]] = psi0
+        return Reference.around(pose, tracked.depth_limit, psi)
+
+    def _track(
+        self,
+        t: float,
+        spec: StepSpec,
+        setpoint: Setpoint,
+        own_eta: np.ndarray,
+        tracker: MothershipTracker,
+    ) -> tuple[Reference, np.ndarray | None]:
+        """`build`'s reference without the back-off."""
         times = t + _steps(spec.dt, spec.horizon)
         if not np.isfinite(own_eta).all():  # no navigation: no reference, nothing latched
             nan = np.full(len(times), np.nan)

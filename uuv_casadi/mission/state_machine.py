@@ -3,7 +3,10 @@
 Stage 1 (LONG_RANGE, USBL) closes in behind and above the mother ship; stage 2 (optical)
 aligns above the fork (APPROACH), then descends in phases against the mother ship's heave:
 HOVER (hold depth) while it ascends, FOLLOW while it descends, PRESS_DOWN once the rod tip
-is below the final threshold, until DOCKED. FAILED and DOCKED are absorbing.
+is below the final threshold, until DOCKED. FAILED and DOCKED are absorbing. ABORT (a
+thruster failure left a controlled DOF without authority, `abort`) backs off from the
+station at a held depth for `MissionConfig.abort_hold_s`, then fails the mission as
+`thruster_failure_abort`.
 """
 
 from __future__ import annotations
@@ -25,12 +28,15 @@ class Stage(enum.Enum):
     PRESS_DOWN = "press_down"
     DOCKED = "docked"
     FAILED = "failed"
+    ABORT = "abort"  # last: the log's stage codes of the others unchanged
 
 
 class FailureCause(str, enum.Enum):
     """Why a mission did not dock; the value is what metrics, events and trial rows say.
 
-    The state machine decides the first five; the loop the others (`capsized`: the true
+    The state machine decides the first five and `thruster_failure_abort` (a thruster
+    failure left a controlled DOF without authority: the mission backed off and gave up,
+    `MissionStateMachine.abort`); the loop the others (`capsized`: the true
     |roll| or |pitch| passed `MissionConfig.attitude_limit_deg`; `controller_lost`: an
     out-of-process controller died or hung; `error`: any other exception mid-run;
     `diverged`: the plant's state became non-finite; `interrupted`: Ctrl-C; `not_docked`:
@@ -41,6 +47,7 @@ class FailureCause(str, enum.Enum):
     TIMEOUT = "timeout"
     SENSOR_FAULT = "sensor_fault"
     CONTROLLER_FAILED = "controller_failed"
+    THRUSTER_FAILURE_ABORT = "thruster_failure_abort"
     CAPSIZED = "capsized"
     CONTROLLER_LOST = "controller_lost"
     ERROR = "error"
@@ -88,6 +95,11 @@ class MissionConfig:
     LONG_RANGE.
     attitude_limit_deg: the true |roll| or |pitch| beyond which the vehicle has capsized
     (or pitched over) and the run ends as `capsized` [deg, < 90: pitch is singular there].
+    abort_back_off_m, abort_hold_s: a thruster failure that leaves a controlled DOF
+    without authority (ABORT) moves the reference abort_back_off_m behind the vehicle
+    along the mother ship's heading, no deeper than the vehicle is and at least
+    hover_offset_m above the docking point (`mission.reference`), at approach_speed_m_s;
+    the mission fails as `thruster_failure_abort` abort_hold_s after the abort began.
     """
 
     optical_confident_time_s: float = 3.0
@@ -117,6 +129,8 @@ class MissionConfig:
     acquire_climb_rate_m_s: float = 0.2
     acquire_min_depth_m: float = 1.0
     attitude_limit_deg: float = 60.0
+    abort_back_off_m: float = 5.0
+    abort_hold_s: float = 30.0
 
     def __post_init__(self) -> None:
         for name in ("switch_xy_threshold_m", "align_tolerance_m", "success_xy_m", "t_max_s"):
@@ -139,6 +153,8 @@ class MissionConfig:
             f"expected an angle in (0, 90) deg, got {self.attitude_limit_deg}",
         )
         require(self.stage_dwell_s >= 0, "stage_dwell_s", "expected >= 0 s")
+        require(self.abort_back_off_m >= 0, "abort_back_off_m", "expected >= 0 m")
+        require(self.abort_hold_s > 0, "abort_hold_s", "expected a positive time (s)")
         require(self.ms_vertical_speed_sigmas >= 0, "ms_vertical_speed_sigmas", "expected >= 0")
         require(
             0 < self.final_threshold_m < self.descent_band_m,
@@ -242,6 +258,7 @@ class Setpoint:
     vertical_offset_m: float | None
     hold_depth: bool = False
     climb: bool = False  # ACQUIRE: climb towards coverage (used while there is no estimate)
+    back_off: bool = False  # ABORT: to the standoff behind the station (`mission.reference`)
 
 
 class MissionStateMachine:
@@ -286,6 +303,8 @@ class MissionStateMachine:
         descent_rate to press_offset; DOCKED: press_offset."""
         if self._stage in (Stage.HOVER, Stage.FAILED):
             return Setpoint(vertical_offset_m=None, hold_depth=True)
+        if self._stage is Stage.ABORT:
+            return Setpoint(vertical_offset_m=None, hold_depth=True, back_off=True)
         if self._stage is Stage.ACQUIRE:
             return Setpoint(vertical_offset_m=self._offset, climb=True)
         return Setpoint(vertical_offset_m=self._offset, hold_depth=False)
@@ -300,6 +319,8 @@ class MissionStateMachine:
         if self._stage in TERMINAL_STAGES:
             return self._stage
         self._t = t
+        if self._stage is Stage.ABORT:  # no fix needed to back off
+            return self._aborting(t, blind_observation(t))
         return self._search(t, "no_fix", blind_observation(t))
 
     def _search(self, t: float, reason: str, obs: MissionObservation) -> Stage:
@@ -321,6 +342,8 @@ class MissionStateMachine:
         err_x, err_y = obs.rel_xy_error_m
         if obs.hull_collision:
             return self._fail(t, FailureCause.COLLISION, obs)
+        if self._stage is Stage.ABORT:
+            return self._aborting(t, obs)
         if obs.rod_in_fork and abs(err_x) < cfg.success_xy_m and abs(err_y) < cfg.success_xy_m:
             self._goto(t, Stage.DOCKED, "rod_in_fork", obs)
             self._log(t, "docked", xy_error_m=obs.rel_xy_error_m)
@@ -438,6 +461,28 @@ class MissionStateMachine:
         floor = floors.get(self._stage)
         if floor is not None and self._offset is not None:
             self._offset = max(floor, self._offset - self.config.descent_rate_m_s * dt)
+
+    def abort(self, t: float, reason: str, **detail: object) -> Stage:
+        """Abort the docking at t [s] for `reason` (an event ``abort`` with `detail`):
+        ABORT, which backs off (`setpoint`) and fails the mission as
+        `thruster_failure_abort` `MissionConfig.abort_hold_s` later (a collision before
+        still fails it as `collision`). A terminal or aborting mission is left as it is."""
+        if self._stage in TERMINAL_STAGES or self._stage is Stage.ABORT:
+            return self._stage
+        self._log(t, "stage_change", **{"from": self._stage, "to": Stage.ABORT, "reason": reason})
+        self._log(t, "abort", reason=reason, **detail)
+        self._stage, self._stage_since = Stage.ABORT, t
+        return self._stage
+
+    def _aborting(self, t: float, obs: MissionObservation) -> Stage:
+        if t - self._stage_since >= self.config.abort_hold_s - 1e-9:
+            return self._fail(t, FailureCause.THRUSTER_FAILURE_ABORT, obs)
+        return self._stage
+
+    def note(self, t: float, kind: str, **detail: object) -> None:
+        """Log an event of the vehicle's software besides the mission logic (e.g. the
+        thruster-health detector's ``thruster_failed``) among the mission's events."""
+        self._log(t, kind, **detail)
 
     def _fail(self, t: float, cause: FailureCause, obs: MissionObservation) -> Stage:
         self._goto(t, Stage.FAILED, cause.value, obs)

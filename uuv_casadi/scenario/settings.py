@@ -27,6 +27,7 @@ from uuv_casadi.guidance.pose_filter import EstimatorConfig
 from uuv_casadi.guidance.sensor_suite import SensorSettings
 from uuv_casadi.mission.speeds import mission_speeds
 from uuv_casadi.mission.state_machine import MetricBands, MissionConfig
+from uuv_casadi.mission.thruster_health import FaultDetectionConfig
 from uuv_casadi.model.authority import authority_findings
 from uuv_casadi.model.current import CurrentConfig
 from uuv_casadi.model.derived import max_generalised_force, plant_step_problem
@@ -135,6 +136,8 @@ class ControllerSettings:
     current_estimate: the MPCs' prediction models get the current measured by the DVL
     (bottom track minus water track: white noise current_noise_m_s per axis, low-passed with
     time constant current_filter_s); false = the paper's still-water prediction model.
+    fault_detection: the thruster-health detector and re-allocation
+    (`mission.thruster_health`).
     """
 
     default: ControllerKind = ControllerKind.QLPV_MPC
@@ -145,6 +148,7 @@ class ControllerSettings:
     current_filter_s: float = 20.0
     pid: PidConfig = field(default_factory=PidConfig)
     mpc: MpcConfig | None = None
+    fault_detection: FaultDetectionConfig = field(default_factory=FaultDetectionConfig)
 
     def __post_init__(self) -> None:
         require(self.current_noise_m_s >= 0, "current_noise_m_s", "expected a noise >= 0")

@@ -1,0 +1,252 @@
+"""Thruster health onboard: detect a failed unit from its rpm feedback, re-allocate over the
+units that remain, and abort when a controlled DOF has lost its authority.
+
+Detector (``controllers.fault_detection``). Per unit, the software propagates the
+*nominal* rpm lag (`thrusters.lag_state_space` through `thrusters.lag_rhs`, CasADi's RK4
+over the control period) driven by the rpm it commanded: the thrust it sent, saturated at
+the unit's limits and mapped to rpm with the nominal map (`thrusters.thrust_to_rpm`), as
+the units do. At each control tick it compares the thrust that predicted rpm gives with
+the thrust the unit's measured rpm gives (`thrusters.rpm_to_thrust`, nominal map):
+
+    r_i = |T_pred,i - T_meas,i| / T_max,i,   T_max,i = max(|lower_i|, |upper_i|),
+
+and declares unit i failed at the first tick t at which the mean of r_i over the ticks of
+the window (t - persistence_s, t] exceeds `threshold`, once it has watched the units for
+a whole window (a mean, because a unit's command crosses zero as the controller works: a
+per-tick test would keep resetting). The unit is ``dead`` if its measured thrust, over
+the window's ticks whose r_i exceeds the threshold (those that show the fault), averages
+below threshold / 2 of T_max (a stopped propeller: commanded, not turning), else
+``off_nominal`` (stuck, or turning other than commanded).
+
+Latency: a stopped unit's rpm reads zero at once (`simulation.faults`), so r_i =
+|T_pred,i| from the fault's first tick t_f on; a unit commanded on average more than
+threshold x T_max over the window after t_f is declared at the latest when the window
+holds only ticks after t_f: within persistence_s (+ one control period) of t_f. A unit
+commanded less than that is not seen (nor does its loss matter yet). A ``degraded`` fault
+or any efficiency loss is invisible by construction: the propeller turns at the
+commanded rpm, and the rpm is all the software measures. With the plant equal to the
+model the prediction is the plant's own lag (the same RK4 over the same input): r is 0
+to round-off and there is no false alarm.
+
+Re-allocation: the failed unit's column of B is removed (`remaining_allocation`: the
+allocation of `thrusters.allocation_of` over the units left, the failed unit's row zero);
+the mission's allocation becomes it at that tick and the controller is told
+(`Controller.reconfigure`: the new allocation and limits, the failed unit's [0, 0]).
+
+Authority: a controlled DOF d is lost when the units left cannot produce a force in d
+alone (e_d outside the range of the controlled rows of B over them, `lost_dofs`); the
+mission then aborts (`MissionStateMachine.abort`: back off at a held depth, then
+``thruster_failure_abort``). Every decision is an event: ``thruster_failed`` (unit,
+diagnosis, mean residual, window), ``reallocated`` (the units left, whether the
+controller was told) and ``abort`` (the unit, the DOFs lost).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+
+from uuv_casadi.config import require
+from uuv_casadi.model.layout import DOF_NAMES, StateLayout, rpm_names
+from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.thrusters import (
+    allocation_matrix,
+    allocation_of,
+    control_layout,
+    lag_rhs,
+    rpm_to_thrust,
+    saturate,
+    thrust_to_rpm,
+)
+
+if TYPE_CHECKING:
+    from uuv_casadi.scenario import Scenario
+
+_EPS_S = 1e-9  # a persistence this close to its time counts as reached
+
+
+@dataclass(frozen=True)
+class FaultDetectionConfig:
+    """``controllers.fault_detection``: enabled (false: no detection, the nominal
+    allocation flown whatever happens); threshold: the mean residual over the window, as a
+    fraction of the unit's largest |thrust limit|, beyond which the unit is declared
+    failed (0 < threshold <= 1; 1 % of a BlueROV2 T200's 51.5 N is 0.5 N); persistence_s:
+    the window [s] (module docstring)."""
+
+    enabled: bool = True
+    threshold: float = 0.01
+    persistence_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        require(
+            0 < self.threshold <= 1,
+            "threshold",
+            f"expected a fraction of the thrust limit in (0, 1], got {self.threshold}",
+        )
+        require(
+            0 < self.persistence_s <= 60 and math.isfinite(self.persistence_s),
+            "persistence_s",
+            f"expected a time in (0, 60] s, got {self.persistence_s}",
+        )
+
+
+def remaining_allocation(vehicle: VehicleParams, alive: Sequence[bool]) -> np.ndarray:
+    """P (n_thrusters x n_controlled) over the units with `alive` True: the vehicle's
+    allocation rule (`thrusters.allocation_of`) with the others' columns of B zero, their
+    rows of P exactly zero."""
+    alive = np.asarray(alive, dtype=bool)
+    b = allocation_matrix(vehicle.thrusters)
+    b[:, ~alive] = 0.0
+    pinv = allocation_of(b, control_layout(vehicle))
+    pinv[~alive] = 0.0
+    return pinv
+
+
+def lost_dofs(vehicle: VehicleParams, alive: Sequence[bool]) -> tuple[str, ...]:
+    """The controlled DOFs (names, in order) the units with `alive` True cannot produce on
+    their own: e_d not in the range of the controlled rows of B over those units."""
+    layout = control_layout(vehicle)
+    b = allocation_matrix(vehicle.thrusters)[list(layout.controlled)][:, np.asarray(alive, bool)]
+    rank = np.linalg.matrix_rank(b) if b.size else 0
+    lost = []
+    for row, dof in enumerate(layout.controlled):
+        e = np.zeros((len(layout.controlled), 1))
+        e[row] = 1.0
+        if np.linalg.matrix_rank(np.hstack([b, e])) > rank:
+            lost.append(DOF_NAMES[dof])
+    return tuple(lost)
+
+
+class ThrusterHealth:
+    """The detector, the re-allocation and the authority check of one run (module
+    docstring). `check` at each control tick (before the mission logic), `sent` with the
+    thrusts each period commands; disabled, both do nothing and `check` returns the
+    allocation it was given."""
+
+    def __init__(
+        self,
+        config: FaultDetectionConfig,
+        vehicle: VehicleParams,
+        layout: StateLayout,
+        pinv: np.ndarray,
+        step_s: float,
+    ) -> None:
+        thr = vehicle.thrusters
+        self.config, self.vehicle, self.pinv, self.step_s = config, vehicle, pinv, step_s
+        self.names = [unit.name for unit in thr.units]
+        n = len(self.names)
+        self.lower, self.upper = np.array(thr.lower_N, float), np.array(thr.upper_N, float)
+        self.limit = np.maximum(np.abs(self.lower), np.abs(self.upper))
+        rpm, rate = rpm_names(n)
+        self._lag_index = np.array(layout.index((*rpm, *rate)))
+        self.alive = np.ones(n, dtype=bool)
+        self._window: list[tuple[float, np.ndarray, np.ndarray]] = []  # (t, r, |T_meas|)
+        self._first: float | None = None  # the first tick watched [s]
+        self._state: np.ndarray | None = None  # predicted [rpm (n); rpm rate (n)]
+        rpm_sym = ca.SX.sym("rpm", n)
+        self._thrust = ca.Function("thrust", [rpm_sym], [rpm_to_thrust(thr, rpm_sym)])
+
+    @classmethod
+    def of(cls, scenario: Scenario, layout: StateLayout, pinv: np.ndarray) -> ThrusterHealth:
+        """The scenario's (``controllers.fault_detection``, its nominal vehicle, the RK4
+        step of its plant) for a plant state `layout` and the allocation `pinv` flown."""
+        settings = scenario.settings
+        return cls(
+            settings.controllers.fault_detection, scenario.vehicle, layout, pinv,
+            settings.simulation.plant_step_s,
+        )  # fmt: skip
+
+    def check(self, t: float, x: np.ndarray, controller: object, machine: object) -> np.ndarray:
+        """The allocation to fly from control tick t [s] on, given the plant state x (the
+        rpm feedback is its rpm states); declares, re-allocates and aborts as due."""
+        if not self.config.enabled:
+            return self.pinv
+        measured = np.asarray(x)[self._lag_index]
+        if self._state is None:  # the first tick: the prediction starts from the feedback
+            self._state, self._first = measured.copy(), t
+            return self.pinv
+        n, width = len(self.names), self.config.persistence_s
+        predicted = np.asarray(self._thrust(self._state[:n])).ravel()
+        thrust = np.asarray(self._thrust(measured[:n])).ravel()
+        self._window.append((t, np.abs(predicted - thrust) / self.limit, np.abs(thrust)))
+        while self._window[0][0] <= t - width + _EPS_S:
+            self._window.pop(0)
+        assert self._first is not None
+        if t - self._first < width - _EPS_S:  # not watched for a whole window yet
+            return self.pinv
+        residuals = np.array([r for _, r, _ in self._window])
+        residual = residuals.mean(axis=0)
+        over = residuals > self.config.threshold  # the ticks that show the fault
+        magnitude = (np.array([m for _, _, m in self._window]) * over).sum(axis=0)
+        magnitude = magnitude / np.maximum(1, over.sum(axis=0))
+        for unit in np.flatnonzero(self.alive & (residual > self.config.threshold)):
+            self._declare(t, int(unit), residual, magnitude, controller, machine)
+        return self.pinv
+
+    def _declare(
+        self,
+        t: float,
+        unit: int,
+        residual: np.ndarray,
+        magnitude: np.ndarray,
+        controller: object,
+        machine: object,
+    ) -> None:
+        dead = magnitude[unit] < 0.5 * self.config.threshold * self.limit[unit]
+        self.alive[unit] = False
+        machine.note(  # type: ignore[attr-defined]
+            t, "thruster_failed", unit=self.names[unit],
+            diagnosis="dead" if dead else "off_nominal", mean_residual=float(residual[unit]),
+            window_s=self.config.persistence_s, mean_measured_thrust_N=float(magnitude[unit]),
+        )  # fmt: skip
+        self.pinv = remaining_allocation(self.vehicle, self.alive)
+        lower = np.where(self.alive, self.lower, 0.0)
+        upper = np.where(self.alive, self.upper, 0.0)
+        reconfigure = getattr(controller, "reconfigure", None)
+        if reconfigure is not None:
+            reconfigure(self.pinv, lower, upper)
+        left = [name for name, ok in zip(self.names, self.alive, strict=True) if ok]
+        machine.note(  # type: ignore[attr-defined]
+            t, "reallocated", units=left, controller_told=reconfigure is not None
+        )
+        lost = lost_dofs(self.vehicle, self.alive)
+        if lost:
+            machine.abort(  # type: ignore[attr-defined]
+                t, "thruster_failure", unit=self.names[unit], lost_dofs=list(lost)
+            )
+
+    def sent(self, start: np.ndarray, end: np.ndarray, dt: float) -> None:
+        """The thrusts [N] the software commanded over the period dt [s] (ramping start ->
+        end): the prediction advances with them."""
+        if not self.config.enabled or self._state is None:
+            return
+        steps = max(1, math.ceil(dt / self.step_s - 1e-9))
+        out = self._propagate(steps)(self._state, np.concatenate([start, end, [dt]]))
+        self._state = np.asarray(out).ravel()
+
+    @functools.cache  # noqa: B019 (one per period's step count, for the life of the run)
+    def _propagate(self, steps: int) -> ca.Function:
+        """The nominal lags over one period as one Function (state, [T_start; T_end; dt])
+        -> state, CasADi's RK4 in `steps` steps (the module docstring's prediction)."""
+        thr = self.vehicle.thrusters
+        n = len(self.names)
+        xs = ca.SX.sym("x", 2 * n + 1)  # [rpm; rpm rate; s], s the period's share in [0, 1]
+        p = ca.SX.sym("p", 2 * n + 1)
+        command = p[:n] + xs[-1] * (p[n : 2 * n] - p[:n])
+        rpm_cmd = thrust_to_rpm(thr, saturate(command, ca.DM(self.lower), ca.DM(self.upper)))
+        rates, accels = [], []
+        for i, lag in enumerate(thr.lags):
+            rate, accel = lag_rhs(lag, xs[i], xs[n + i], rpm_cmd[i])
+            rates.append(rate)
+            accels.append(accel)
+        rhs = ca.vertcat(p[-1] * ca.vertcat(*rates, *accels), 1.0)  # d/ds, s = t / dt
+        step = ca.simpleRK(ca.Function("lags", [xs, p], [rhs]), steps, 4)
+        state, params = ca.SX.sym("state", 2 * n), ca.SX.sym("params", 2 * n + 1)
+        final = step(ca.vertcat(state, 0.0), params, 1.0)
+        return ca.Function("predicted_lags", [state, params], [final[: 2 * n]])
