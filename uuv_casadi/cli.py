@@ -70,6 +70,32 @@ def _cmd_model_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_model_import(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from uuv_casadi.model import description_import as di
+    from uuv_casadi.model.vehicle import load_vehicle
+
+    limit, limit_from = args.max_thrust, "--max-thrust"
+    if args.thruster_manager is not None:  # uuv_simulator's allocation config states it
+        limit = di.thruster_manager_limit(args.thruster_manager)
+        limit_from = f"{Path(args.thruster_manager).name} thruster_manager.max_thrust"
+    options = di.ImportOptions(
+        args=tuple(di.parse_arg(a) for a in args.arg),
+        package_paths=tuple(Path(p) for p in args.package_path),
+        max_thrust_N=limit,
+        max_thrust_source=limit_from,
+        gravity_m_s2=args.gravity,
+        name=args.name,
+    )
+    imported = di.write_vehicle_file(args.description, args.out, options)
+    for line in imported.unconverted:
+        print(f"note: not converted: {line}", file=sys.stderr)
+    vehicle = load_vehicle(args.out)  # the written file loads, or a line naming its key
+    print(f"{args.out}: vehicle {vehicle.name}, {len(vehicle.thrusters.units)} thrusters")
+    return 0
+
+
 def _cmd_codegen(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -421,6 +447,20 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("file", help="vehicle parameter YAML, e.g. models/han2025_uuv.yaml")
     show.add_argument("--json", action="store_true", help="print JSON instead of text")
     show.set_defaults(handler=_cmd_model_show)
+    imp = model_sub.add_parser("import", help="a vehicle file from a URDF/xacro description")
+    imp.add_argument("description", help="URDF or xacro (uuv_simulator / DAVE plugins)")
+    imp.add_argument("--out", required=True, help="the vehicle YAML to write")
+    imp.add_argument("--arg", action="append", default=[], metavar="NAME:=VALUE",
+                     help="a xacro argument (repeatable)")  # fmt: skip
+    imp.add_argument("--package-path", action="append", default=[], metavar="DIR",
+                     help="where $(find PKG) looks (repeatable)")  # fmt: skip
+    imp.add_argument("--max-thrust", type=float, metavar="N",
+                     help="thrust limit per unit [N] when the plugins state none")  # fmt: skip
+    imp.add_argument("--thruster-manager", metavar="YAML",
+                     help="or from uuv_simulator's thruster_manager.yaml max_thrust")  # fmt: skip
+    imp.add_argument("--gravity", type=float, default=9.81, help="[m/s^2] (default 9.81)")
+    imp.add_argument("--name", help="the vehicle's name (default: the robot's)")
+    imp.set_defaults(handler=_cmd_model_import)
 
     codegen = sub.add_parser("codegen", help="export each phase's MPC step as C")
     codegen.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
