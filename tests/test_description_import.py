@@ -250,7 +250,8 @@ BASE = """<robot name="{name}">
     <link name="base_link"><volume>0.0102</volume><center_of_buoyancy>0 0 0.05</center_of_buoyancy>
       <box><width>0.5</width><length>1.0</length><height>0.4</height></box>
       <hydrodynamic_model><type>fossen</type>
-        <added_mass>5 0 0 0 0 0 0 6 0 0 0 0 0 0 7 0 0 0 0 0 0 .1 0 0 0 0 0 0 .1 0 0 0 0 0 0 .1</added_mass>
+        <added_mass>5 0 0 0 0 0  0 6 0 0 0 0  0 0 7 0 0 0
+          0 0 0 .1 0 0  0 0 0 0 .1 0  0 0 0 0 0 .1</added_mass>
         <linear_damping>-1 -2 -3 -.1 -.1 -.1</linear_damping>
         <quadratic_damping>-4 -5 -6 -.2 -.2 -.2</quadratic_damping>
       </hydrodynamic_model></link>
