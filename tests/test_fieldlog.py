@@ -4,6 +4,8 @@ otherwise replays through a topic map; bad logs give counted warnings or one lin
 
 from __future__ import annotations
 
+import csv
+import json
 import math
 from pathlib import Path
 
@@ -424,3 +426,27 @@ def test_a_template_writes_the_bytes_the_library_writes(kind):
         pairs = [divmod(ns, 1_000_000_000) for ns in stamps_ns]
         expected = bytes(encode(build(floats, pairs, texts) if widths else build(floats, pairs)))
         assert template(floats, stamps_ns, texts) == expected
+
+
+def test_every_count_of_rejected_fixes_is_the_same(recorded_run, scenario, tmp_path):
+    """Rejected fixes: one count of one definition (docs/fieldlog.md#counts): a fix delivered
+    and not used, for any reason. The run's estimator counts, its log's */fix_rejected
+    messages, the replay's fixes.csv rows with used = False and the replay's counts agree;
+    the reasons add up to it."""
+    result, path = recorded_run
+    counts = result.estimator
+    _, decoded = _messages(path)
+    topics = [topic for topic, _, _ in decoded]
+    in_log = sum(topics.count(f"/uuv/{s}/fix_rejected") for s in ("usbl", "camera"))
+    used_in_log = sum(topics.count(f"/uuv/{s}/fix") for s in ("usbl", "camera"))
+    assert counts["rejected"] == in_log and counts["used"] == used_in_log
+    assert counts["delivered"] == counts["used"] + counts["rejected"]
+    reasons = ("gated", "low_confidence", "invalid", "skipped_no_navigation", "too_old")
+    assert counts["rejected"] == sum(counts[r] for r in reasons)
+    assert counts["rejected"] > counts["gated"] > 0  # the two definitions differ on this run
+    out = tmp_path / "replay"
+    main(["replay", str(path), "--config", "configs/paper_docking.yaml", "--out", str(out)])
+    with (out / "fixes.csv").open() as file:
+        unused = sum(row["used"] == "False" for row in csv.DictReader(file))
+    replayed = json.loads((out / "estimator.json").read_text())["estimator"]
+    assert unused == replayed["rejected"] == counts["rejected"]

@@ -287,7 +287,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     counts = result.estimator
     print(
         f"replayed {len(result.rows)} decisions to t = {result.rows[-1]['t']:.2f} s: "
-        f"final stage {result.final_stage}, fixes {counts['accepted']} used, "
+        f"final stage {result.final_stage}, fixes {counts['used']} used, "
         f"{counts['rejected']} rejected; wrote {out}/"
     )
     return 0

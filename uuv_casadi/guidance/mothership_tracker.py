@@ -35,6 +35,8 @@ class MothershipTracker:
         self.last_optical_t = -math.inf
         self.last_optical_confidence = 0.0
         self.n_skipped = 0
+        self.n_delivered = 0  # fixes handed to `fuse_usbl` / `fuse_optical`
+        self.n_used = 0  # of them, the ones the estimate took (accepted or restarted on)
         self._keep_s = config.history_s
         self._navigation: deque[tuple[float, np.ndarray]] = deque()  # (t, own eta)
 
@@ -87,6 +89,17 @@ class MothershipTracker:
         or per axis), as the sensor states it (`UsblSensor.sigma_m`); navigation_sigma_m:
         own navigation's position noise [x, y, z] (m), added to the fix's when the config
         says so (`fix_sigma`)."""
+        return self._counted(self._fuse_usbl(fix, sensor_sigma_m, own_eta, reported_heading,
+                                             navigation_sigma_m))  # fmt: skip
+
+    def _fuse_usbl(
+        self,
+        fix: RelativeFix,
+        sensor_sigma_m: float | np.ndarray,
+        own_eta: np.ndarray,
+        reported_heading: float,
+        navigation_sigma_m: np.ndarray | None,
+    ) -> bool:
         own_eta = self.navigation_at(fix.time_measured, own_eta)
         if not self._navigation_ok(own_eta):
             return False
@@ -107,12 +120,17 @@ class MothershipTracker:
         accepts it, it counts as optical guidance (time, confidence): a camera the gate
         disagrees with guides nothing."""
         if not self._navigation_ok(own_eta):
-            return False
+            return self._counted(False)
         sigma = self.fix_sigma(sensor_sigma_m, navigation_sigma_m)
         used = self.filter.update(fix.in_earth_frame(own_eta), sigma)
         if used:
             self.last_optical_t = fix.t
             self.last_optical_confidence = fix.confidence
+        return self._counted(used)
+
+    def _counted(self, used: bool) -> bool:
+        self.n_delivered += 1
+        self.n_used += bool(used)
         return used
 
     def fix_sigma(
@@ -178,14 +196,22 @@ class MothershipTracker:
         return out
 
     def counts(self) -> dict[str, Any]:
-        """Fixes accepted, rejected by the gate, re-initialisations, invalid fixes (non-finite
-        or absurd), fixes skipped because own navigation was not finite, fixes fused late
-        (at their measurement time) and dropped as older than the history; and the filter's
-        consistency (`PoseFilter.consistency`: NIS of the accepted fixes)."""
+        """Fixes delivered and used; "rejected": delivered and not used, for any reason
+        (one count of one definition: the log's ``*/fix_rejected`` messages and fixes.csv's
+        ``used = False`` rows, docs/fieldlog.md#counts), and its reasons: failed the gate
+        ("gated"), camera fixes below the confidence threshold ("low_confidence"), invalid
+        fixes (non-finite or absurd), fixes skipped because own navigation was not finite,
+        fixes older than the history ("too_old"). Then fixes accepted, re-initialisations,
+        fixes fused late (at their measurement time), and the filter's consistency
+        (`PoseFilter.consistency`: NIS of the accepted fixes)."""
         f = self.filter
         return {
+            "delivered": self.n_delivered,
+            "used": self.n_used,
+            "rejected": self.n_delivered - self.n_used,
+            "gated": f.n_rejected,
+            "low_confidence": f.n_low_confidence,
             "accepted": f.n_accepted,
-            "rejected": f.n_rejected,
             "reacquired": f.n_reacquired,
             "invalid": f.n_invalid,
             "skipped_no_navigation": self.n_skipped,

@@ -189,8 +189,9 @@ class PoseFilter:
     Call `predict(t)` before reading the estimate at a time without a fix. The first fix
     initialises the filter.
     Counters: n_accepted (including the first), n_rejected (failed the gate, not used),
-    n_reacquired (re-initialisations) and n_invalid (a non-finite or absurd fix, or
-    noise: never used, whatever the gating); ignored low-confidence fixes are in none.
+    n_reacquired (re-initialisations), n_invalid (a non-finite or absurd fix, or
+    noise: never used, whatever the gating) and n_low_confidence (camera fixes below
+    `min_confidence`: ignored before the gate).
     """
 
     def __init__(self, config: EstimatorConfig | None = None) -> None:
@@ -211,6 +212,7 @@ class PoseFilter:
         self.n_rejected = 0
         self.n_reacquired = 0
         self.n_invalid = 0
+        self.n_low_confidence = 0  # camera fixes below min_confidence: ignored, not gated
 
     def __getstate__(self) -> dict:
         """Plain data: the kernel's buffers do not pickle (rebuilt on the next fix)."""
@@ -336,6 +338,7 @@ class PoseFilter:
             self.n_invalid += count
             return False
         if fix.source is FixSource.OPTICAL and fix.confidence < cfg.min_confidence:
+            self.n_low_confidence += count
             return False
         hs = cfg.heading_sigma_rad if heading_sigma is None else heading_sigma
         z = np.asarray(fix.position_m, dtype=float)
