@@ -27,6 +27,7 @@ from uuv_casadi.model.description_import import ImportOptions, expand
 from uuv_casadi.model.vehicle import load_vehicle
 
 from .conftest import ROOT
+from .docs_blocks import commands, sh_blocks
 
 DATA = ROOT / "tests" / "data"
 UUV = DATA / "uuv_simulator"
@@ -374,3 +375,20 @@ def test_xacro_arg_and_missing_package(tmp_path: Path, capsys) -> None:
     assert "$(find uuv_descriptions)" in err and "--package-path" in err
     code, err, _ = _run(robot, tmp_path, capsys, "--arg", "novalue")
     assert code == 2 and "expected name:=value" in err
+
+
+def test_shipped_rexrov2_is_the_documented_import(tmp_path: Path, capsys, monkeypatch) -> None:
+    """docs/vehicles.md's `model import` command (parse-only there: its working copy has no
+    tests/data) writes exactly the shipped models/rexrov2.yaml, and its `model show` runs."""
+    page = ROOT / "docs" / "vehicles.md"
+    block = next(b for b in sh_blocks(page) if "model import" in b.text)
+    imports = [c for c in commands(block.text) if c[1:3] == ["model", "import"]]
+    assert len(imports) == 1
+    argv = imports[0][1:]
+    out = argv.index("--out") + 1
+    assert argv[out] == "models/rexrov2.yaml"
+    argv[out] = str(tmp_path / "rexrov2.yaml")
+    monkeypatch.chdir(ROOT)
+    assert main(argv) == 0, capsys.readouterr().err
+    shipped = (ROOT / "models" / "rexrov2.yaml").read_text(encoding="utf-8")
+    assert (tmp_path / "rexrov2.yaml").read_text(encoding="utf-8") == shipped

@@ -29,6 +29,7 @@ import io
 import math
 import os
 import sys
+import textwrap
 import types
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Sequence
@@ -363,7 +364,8 @@ class _Writer:
     def render(self, header: Sequence[str]) -> str:
         """The header as comments, then the lines, each block's (between blank lines)
         comments aligned."""
-        out = [f"# {h}" if h else "#" for h in header]
+        wrapped = [w for h in header for w in textwrap.wrap(h, 92, subsequent_indent="  ")]
+        out = [f"# {h}" for h in wrapped]
         block: list[_Line] = []
         for line in [*self.lines, _Line("")]:
             if line.text:
@@ -895,7 +897,7 @@ def import_description(path: str | Path, options: ImportOptions = ImportOptions(
         )
     args = " ".join(f"{k}:={v}" for k, v in options.args)
     header = [
-        f"Imported by `uuv-casadi model import` from {Path(path).name}"
+        f"Imported by `uuv-casadi model import` from {Path(path).as_posix()}"
         f"{' ' + args if args else ''}.",
         "Frames: the description's x forward, y left, z up -> x forward, y starboard, z down:",
         "vectors (x, -y, -z), inertia T I T with T = diag(1, -1, -1); the underwater-object",
