@@ -1,7 +1,8 @@
 """Why a step failed: each failed step's `SolveStatus` from what the solver and the model
 say, one event per run of consecutive failures, metrics.json's counts per status and first
-failure, and a load-time refusal of an `exact` discretisation that is unstable for the
-vehicle's lag (issue 34's RexROV2: a 100 rad/s lag at 0.25 s with 8 RK4 substeps)."""
+failure, and issue 34's RexROV2 lag (100 rad/s at 0.25 s): `exact` is now accurate for it
+(an old file's `exact_substeps` is noted, not needed); the unstable series flown anyway
+fails as non_finite_qp."""
 
 from __future__ import annotations
 
@@ -19,10 +20,10 @@ from uuv_casadi.controller.interface import Command, ControllerKind, Measurement
 from uuv_casadi.controller.mpc import MpcController
 from uuv_casadi.controller.step_diagnosis import SolveStatus, diagnose, runtime_status
 from uuv_casadi.discretisation.hold import Hold, Method
-from uuv_casadi.errors import ConfigError
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.solvers import build_phase_solvers
 from uuv_casadi.metrics.docking import solver_failure_metrics
+from uuv_casadi.migrations import ConfigDeprecationWarning
 from uuv_casadi.model.params import RpmLag
 from uuv_casadi.reporting import mission_metrics
 from uuv_casadi.scenario import load_scenario
@@ -59,62 +60,46 @@ def _exact_variant(tmp_path, substeps: int | None):
     return path
 
 
-def _controller(vehicle, mpc, substeps: int = 8, **phase) -> MpcController:
-    """An MPC on `vehicle` with every phase `exact` at `substeps`, built without the
+def _controller(vehicle, mpc, method: Method = Method.EXACT, **phase) -> MpcController:
+    """An MPC on `vehicle` with every phase discretised by `method`, built without the
     scenario's load checks (what a scenario refused at load would fly)."""
     phases = {
-        p: dataclasses.replace(s, discretisation=Method.EXACT, exact_substeps=substeps, **phase)
-        for p, s in mpc.phases.items()
+        p: dataclasses.replace(s, discretisation=method, **phase) for p, s in mpc.phases.items()
     }
     solvers = build_phase_solvers(vehicle, dataclasses.replace(mpc, phases=phases))
     return MpcController(solvers, vehicle.thrusters.lag, Phase.LONG)
 
 
-def test_exact_with_too_few_substeps_for_the_lag_is_refused_at_load(tmp_path):
-    """One line naming the key, the pole, the gain and what to write; what it says is the
-    discrete A's: the step's own prologue at 8 substeps has a lag eigenvalue of 53.7 (the
-    check's RK4 gain, to 1e-9), and the suggested 16 gives the lag block of scipy's expm
-    to 1e-6."""
-    message = (
-        r"mpc\.phases\.long\.exact_substeps: expected more substeps: the exact "
-        r"discretisation's RK4 with 8 is unstable at dt = 0\.25 s for the thruster lag's "
-        r"pole -100 1/s \(gain 53\.7 >= 1\); write exact_substeps: 16$"
-    )
-    with pytest.raises(ConfigError, match=message) as caught:
-        load_scenario(_exact_variant(tmp_path, None))
-    assert "\n" not in str(caught.value)
-    scenario = load_scenario(_exact_variant(tmp_path, 16))  # the fix loads
-    assert {s.exact_substeps for s in scenario.mpc.phases.values()} == {16}
-
+def test_exact_on_the_fast_lag_loads_and_its_lag_block_is_scipys(tmp_path):
+    """The 100 rad/s lag at 0.25 s (unstable for the former 8-substep RK4: gain 53.7)
+    loads with `exact`; an old file's `exact_substeps: 16` is one deprecation line; the
+    step's own prologue's lag block is scipy's expm to 1e-12."""
+    scenario = load_scenario(_exact_variant(tmp_path, None))
+    with pytest.warns(ConfigDeprecationWarning, match=r"exact_substeps: no longer used"):
+        load_scenario(_exact_variant(tmp_path, 16))
     vehicle = dataclasses.replace(
         scenario.vehicle, thrusters=dataclasses.replace(scenario.vehicle.thrusters, lag=FAST_LAG)
     )
     model = build_controller_model(vehicle, scenario.mpc.restoring_variant, True)
-    for substeps in (8, 16):
-        controller = _controller(vehicle, scenario.mpc, substeps, horizon=5, moves=2)
-        solver = controller.solvers[Phase.LONG]
-        lag = slice(controller.control.state.size, None)
-        values = example_inputs(solver, 3)[1].as_dict()
-        names = ("x", "x_prev", "u_start", "u_end", "d_prev", "d_gain", "current")
-        a = np.asarray(ca.DM(solver.problem.kernels.prologue(*(values[k] for k in names))[0]))
-        if substeps == 8:
-            z = -100 * 0.25 / 8
-            gain = (1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) ** 8
-            assert np.abs(np.linalg.eigvals(a[lag, lag])).max() == pytest.approx(gain, rel=1e-9)
-            assert gain == pytest.approx(53.67, abs=0.01)
-        else:
-            a_cont = np.asarray(model.a_matrix(values["x"], values["current"]))
-            truth = scipy.linalg.expm(a_cont[lag, lag] * 0.25)
-            assert np.abs(a[lag, lag] - truth).max() < 1e-6
+    controller = _controller(vehicle, scenario.mpc, horizon=5, moves=2)
+    solver = controller.solvers[Phase.LONG]
+    lag = slice(controller.control.state.size, None)
+    values = example_inputs(solver, 3)[1].as_dict()
+    names = ("x", "x_prev", "u_start", "u_end", "d_prev", "d_gain", "current")
+    a = np.asarray(ca.DM(solver.problem.kernels.prologue(*(values[k] for k in names))[0]))
+    a_cont = np.asarray(model.a_matrix(values["x"], values["current"]))
+    truth = scipy.linalg.expm(a_cont[lag, lag] * 0.25)
+    assert np.abs(a[lag, lag] - truth).max() < 1e-12
 
 
-def test_the_refused_model_flown_anyway_fails_as_non_finite_qp(scenario):
-    """Built past the check, the 8-substep model's prediction over the paper horizon grows
-    beyond any sane QP (1342^30): every step fails, and says so."""
+def test_the_unstable_series_flown_anyway_fails_as_non_finite_qp(scenario):
+    """Built past the load check, the truncated series on the fast lag (gain |1 + z +
+    z^2/2| = 288 at z = -25) grows beyond any sane QP over the paper horizon: every step
+    fails, and says so."""
     vehicle = dataclasses.replace(
         scenario.vehicle, thrusters=dataclasses.replace(scenario.vehicle.thrusters, lag=FAST_LAG)
     )
-    controller = _controller(vehicle, scenario.mpc)
+    controller = _controller(vehicle, scenario.mpc, Method.SERIES)
     inputs = example_inputs(controller.solvers[Phase.LONG], 3)[1]
     n = controller.control.state.size
     measurement = Measurement(np.asarray(inputs.x)[:n])

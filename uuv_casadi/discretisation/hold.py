@@ -11,11 +11,11 @@ A = Phi, B0 = Gamma1 - Gamma2, B1 = Gamma2.
 scipy.signal.cont2discrete(..., method='foh') uses the state xi[k] = x[k] - Gamma2 u[k],
 so its (Ad, Bd, Cd, Dd) = (Phi, Gamma1 - Gamma2 + Phi Gamma2, C, D + C Gamma2).
 
-*exact*: the top block row of that exponential, from CasADi's fixed-step RK4 integrator
-of Y' = Y M, Y(0) = [I 0 0] (CasADi's own expm needs the SLICOT plugin, which the wheel
-lacks and which cannot be code-generated). RK4 on a linear ODE with n substeps has
-error ~ ||M dt||^5 / (120 n^4); numeric calls pick n from the norm (< 1e-13), symbolic
-calls use `substeps`.
+*exact*: the top block row of that exponential. Numeric matrices here: CasADi's
+fixed-step RK4 integrator of Y' = Y M, Y(0) = [I 0 0], with n substeps picked from the
+norm (error ~ ||M dt||^5 / (120 n^4) < 1e-13). A scheduled model A(p), B(p) (the step's
+code) goes through `discretisation.split_exponential`: the lag's part once, the rigid
+body's by Pade scaling and squaring, squarings fixed from the scheduling range.
 *series* (docs/paper.md §6): ZOH A = I + dt A, B0 = dt B (one-step error O(dt^2)); FOH
 A = I + dt A + (dt A)^2/2, B0 + B1 = dt B + dt^2 A B / 2, B1 = dt B / 2 (one-step error
 O(dt^3) for inputs that vary smoothly, u[k+1] - u[k] = O(dt)).
@@ -58,10 +58,10 @@ class DiscreteModel:
     dt: float
 
 
-def discretise(
-    a_cont, b_cont, dt: float, hold: Hold, method: Method, substeps: int = 8
-) -> DiscreteModel:
-    """Discretise x_dot = A x + B u with step dt [s] (A, B: DM/numpy or SX/MX)."""
+def discretise(a_cont, b_cont, dt: float, hold: Hold, method: Method) -> DiscreteModel:
+    """Discretise x_dot = A x + B u with step dt [s] (A, B: DM/numpy; SX/MX for the
+    series; a symbolic exact one is `split_exponential.split_exact`, which needs the
+    scheduling range)."""
     if not isinstance(hold, Hold) or not isinstance(method, Method):
         raise TypeError(f"expected a Hold and a Method, got {hold!r} and {method!r}")
     if not dt > 0:
@@ -71,11 +71,11 @@ def discretise(
     b = ca.DM(b_cont) if numeric else b_cont
     if method is Method.SERIES:
         result = _series(a, b, dt, hold)
+    elif numeric:
+        norm = float(np.abs(np.asarray(a)).sum(axis=1).max()) * dt + 1.0
+        result = _exact(a, b, dt, hold, max(8, 2 ** math.ceil(math.log2(norm * 400))))
     else:
-        if numeric:
-            norm = float(np.abs(np.asarray(a)).sum(axis=1).max()) * dt + 1.0
-            substeps = max(substeps, 2 ** math.ceil(math.log2(norm * 400)))
-        result = _exact(a, b, dt, hold, substeps)
+        raise TypeError("a symbolic exact discretisation is split_exponential.split_exact")
     if numeric:
         result = DiscreteModel(
             *(np.asarray(ca.DM(m)) for m in (result.A, result.B0, result.B1)), hold, dt

@@ -37,7 +37,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from uuv_casadi.discretisation.hold import Hold, discretise
+from uuv_casadi.discretisation.hold import Hold, Method, discretise
+from uuv_casadi.discretisation.split_exponential import norm_bound, split_exact, split_states
 from uuv_casadi.formulation import prediction
 from uuv_casadi.formulation.phase import PhaseSpec
 from uuv_casadi.formulation.signature import STEP_OUTPUTS, StepOutputs
@@ -78,19 +79,20 @@ def constrained_steps(phase: PhaseSpec) -> list[int]:
 
 
 def discrete_model(model, phase: PhaseSpec) -> ca.Function:
-    """(x, current) -> (A, B0, B1, ...) of the phase's hold and discretisation, scalar code
-    where the method allows (the series), MX otherwise (the exact exponential)."""
+    """(x, current) -> (A, B0, B1) of the phase's hold and discretisation at p = x, as SX
+    scalar code on the model's structural non-zeros: the truncated series, or the split
+    exponential (`discretisation.split_exponential`: the thruster lag's part computed
+    here, once; the squarings fixed by the model's bound over the scheduling range)."""
     n = model.n_states
-    sym = ca.SX.sym if phase.discretisation.value == "series" else ca.MX.sym
-    x, current = sym("x", n), sym("current", 3)
-    disc = discretise(
-        model.a_matrix(x, current),
-        model.b_matrix(x),
-        phase.dt,
-        phase.hold,
-        phase.discretisation,
-        phase.exact_substeps,
-    )
+    x, current = ca.SX.sym("x", n), ca.SX.sym("current", 3)
+    a, b = model.a_matrix(x, current), model.b_matrix(x)
+    if phase.discretisation is Method.SERIES:
+        disc = discretise(a, b, phase.dt, phase.hold, phase.discretisation)
+    else:
+        scheduling = ca.vertcat(x, current)
+        body = split_states(a, b, scheduling).body
+        bound = norm_bound(model.a_matrix, model.layout.names, body)
+        disc = split_exact(a, b, scheduling, phase.dt, phase.hold, bound)
     return ca.Function("discrete_model", [x, current], [disc.A, disc.B0, disc.B1])
 
 

@@ -18,6 +18,9 @@ _ROLL, _PITCH = DOF_NAMES.index("roll"), DOF_NAMES.index("pitch")
 #: Largest prediction horizon and number of moves a phase may have (build time and memory).
 MAX_HORIZON = 300
 MAX_MOVES = 20
+#: `exact_substeps`' default: the former RK4 discretisation's substeps, a key old files
+#: may state; unused since 2026-12-25 (`discretisation.split_exponential`).
+EXACT_SUBSTEPS_UNUSED = 8
 
 
 class Phase(str, Enum):
@@ -107,6 +110,9 @@ class PhaseSpec:
     Output constraints are imposed every `constraint_stride`-th prediction step (and at
     the last); the thrust limits on every move. `disturbance_gain` g in (0, 1] low-passes the
     incremental model's one-step residual (1 = the paper; see formulation/qp.py).
+    `discretisation`: `series` (the paper's truncated series) or `exact` (the matrix
+    exponential, `discretisation.split_exponential`); `exact_substeps` is accepted from
+    older files and unused (a deprecation note at load).
     """
 
     dt: float
@@ -119,7 +125,7 @@ class PhaseSpec:
     slack_linear_weight: float = 0.0
     scheduling: Scheduling = Scheduling.FROZEN
     solver: QpSolver = QpSolver.DAQP
-    exact_substeps: int = 8
+    exact_substeps: int = EXACT_SUBSTEPS_UNUSED
     constraint_stride: int = 1
     disturbance_gain: float = 1.0
     constraints: ConstraintSpec = field(default_factory=ConstraintSpec)

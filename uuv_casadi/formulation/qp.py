@@ -44,7 +44,7 @@ from enum import Enum
 import casadi as ca
 import numpy as np
 
-from uuv_casadi.discretisation.hold import DiscreteModel, discretise
+from uuv_casadi.discretisation.hold import DiscreteModel, Method, discretise
 from uuv_casadi.formulation import prediction
 from uuv_casadi.formulation.compact import CompactKernels, build_compact_kernels
 from uuv_casadi.formulation.condensing import (
@@ -53,6 +53,7 @@ from uuv_casadi.formulation.condensing import (
     QpParts,
     build_qp_parts,
     constrained_steps,
+    discrete_model,
     inf_unless_finite,
 )
 from uuv_casadi.formulation.phase import PhaseSpec, QpSolver
@@ -180,14 +181,12 @@ def _symbols(model: ControllerModel, phase: PhaseSpec, opti: ca.Opti | None = No
                 for k, shape in shapes.items()
             }
         )
-    disc = discretise(
-        model.a_matrix(inputs.x, inputs.current),
-        model.b_matrix(inputs.x),
-        phase.dt,
-        phase.hold,
-        phase.discretisation,
-        phase.exact_substeps,
-    )
+    if phase.discretisation is Method.SERIES:
+        a_cont, b_cont = model.a_matrix(inputs.x, inputs.current), model.b_matrix(inputs.x)
+        disc = discretise(a_cont, b_cont, phase.dt, phase.hold, phase.discretisation)
+    else:  # the split exponential's SX code, called on the step's symbols
+        a, b0, b1 = discrete_model(model, phase)(inputs.x, inputs.current)
+        disc = DiscreteModel(a, b0, b1, phase.hold, phase.dt)
     last = prediction.last_interval_inputs(inputs.u_start, inputs.u_end, phase.hold)
     raw = prediction.one_step_residual(disc.A, disc.B0, disc.B1, inputs.x, inputs.x_prev, *last)
     return _Symbols(inputs, disc, prediction.filtered_residual(raw, inputs.d_prev, inputs.d_gain))

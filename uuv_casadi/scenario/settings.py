@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,10 +22,17 @@ from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.controller.pid import PidConfig
 from uuv_casadi.discretisation.hold import Hold, Method
 from uuv_casadi.errors import ConfigError
-from uuv_casadi.formulation.phase import MpcConfig, Phase, PhaseSpec, QpSolver
+from uuv_casadi.formulation.phase import (
+    EXACT_SUBSTEPS_UNUSED,
+    MpcConfig,
+    Phase,
+    PhaseSpec,
+    QpSolver,
+)
 from uuv_casadi.formulation.solvers import Execution
 from uuv_casadi.guidance.pose_filter import EstimatorConfig
 from uuv_casadi.guidance.sensor_suite import SensorSettings
+from uuv_casadi.migrations import ConfigDeprecationWarning
 from uuv_casadi.mission.speeds import mission_speeds
 from uuv_casadi.mission.state_machine import MetricBands, MissionConfig
 from uuv_casadi.mission.thruster_health import FaultDetectionConfig
@@ -262,7 +270,7 @@ def _check_series(source: str, key: str, mpc: MpcConfig, vehicle: VehicleParams)
     poles = np.concatenate([lag.poles for lag in vehicle.thrusters.lags])
     for phase, spec in mpc.phases.items():
         if spec.discretisation is not Method.SERIES:
-            _check_exact(source, f"{key}.phases.{phase.value}", spec, poles)
+            _check_exact(source, f"{key}.phases.{phase.value}", spec)
             continue
         z = poles * spec.dt
         gains = np.abs(1 + z + (z**2 / 2 if spec.hold is Hold.FOH else 0))
@@ -275,33 +283,18 @@ def _check_series(source: str, key: str, mpc: MpcConfig, vehicle: VehicleParams)
             )  # fmt: skip
 
 
-def _rk4_gain(poles: np.ndarray, dt: float, substeps: int) -> np.ndarray:
-    """|R(lambda h)|^n, h = dt / n, R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24: the eigenvalue
-    `exact`'s fixed-step RK4 (`discretisation.hold`) gives the discrete A for each pole
-    lambda of the time-invariant lag, at every scheduling point (A is block triangular)."""
-    z = poles * dt / substeps
-    return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) ** substeps
-
-
-def _check_exact(source: str, where: str, spec: PhaseSpec, poles: np.ndarray) -> None:
-    """An `exact` prediction whose RK4 substeps keep the lag's discrete poles inside the
-    unit circle (else A's lag block grows each step: 1342 where 0.17 was due for a 100
-    rad/s lag at 0.25 s with 8 substeps, and every QP fails); the message names the
-    fewest substeps (a power of two, <= 64) within 1e-6 of exp(lambda dt)."""
-    gains = _rk4_gain(poles, spec.dt, spec.exact_substeps)
-    worst = int(np.argmax(gains))
-    if gains[worst] < 1.0:
-        return
-    exact = np.abs(np.exp(poles * spec.dt))
-    fits = [n for n in (2**k for k in range(7)) if n > spec.exact_substeps]
-    fits = [n for n in fits if np.abs(_rk4_gain(poles, spec.dt, n) - exact).max() <= 1e-6]
-    fix = f"write exact_substeps: {fits[0]}" if fits else "take a shorter dt"
-    raise ConfigError(
-        source, f"{where}.exact_substeps",
-        f"expected more substeps: the exact discretisation's RK4 with {spec.exact_substeps} "
-        f"is unstable at dt = {spec.dt:g} s for the thruster lag's pole {poles[worst]:.3g} "
-        f"1/s (gain {gains[worst]:.3g} >= 1); {fix}",
-    )  # fmt: skip
+def _check_exact(source: str, where: str, spec: PhaseSpec) -> None:
+    """`exact` (`discretisation.split_exponential`) is accurate and stable for any lag pole
+    (the lag's exponential is computed, not integrated): nothing to refuse. A file that
+    still states `exact_substeps` (the former RK4's, unused since 2026-12-25) gets one
+    `ConfigDeprecationWarning` line."""
+    if spec.exact_substeps != EXACT_SUBSTEPS_UNUSED:
+        warnings.warn(
+            f"{source}: {where}.exact_substeps: no longer used (the exact discretisation "
+            "fixes its own squarings since 2026-12-25); remove the key",
+            ConfigDeprecationWarning,
+            stacklevel=2,
+        )
 
 
 def resolve_file(source: str, key: str, path: Path, named: str | None = None) -> Path:

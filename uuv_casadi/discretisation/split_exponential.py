@@ -1,0 +1,256 @@
+"""The *exact* ZOH / FOH discretisation, split into a scheduled block and a constant one.
+
+The augmented matrix of `discretisation.hold` (time scaled by dt),
+
+    Z = [[A dt, B dt, 0], [0, 0, I], [0, 0, 0]]   (FOH; ZOH drops the last block),
+
+is block upper triangular once the states are ordered [body; const]: the *const* states
+(the thruster lag) have rows of A and B that do not depend on the scheduling parameter
+and that only reach const states, so with the hold's states h = [u; u_ramp]
+
+    Z = [[X, E], [0, K]],  X = A_bb dt (scheduled, the rigid body),
+    E = [A_bc, B_b, 0] dt,  K = [[A_cc dt, B_c dt, 0], [0, 0, I], [0, 0, 0]] (constant),
+
+and exp(Z) = [[Phi, F], [0, Psi]] with Phi = exp(X), Psi = exp(K) and
+F = int_0^1 exp(X (1 - s)) E exp(K s) ds. Scaling and squaring on this form, with
+h = 2^-q for q squarings:
+
+- base level: Phi_0 = R(X h), R the diagonal Pade approximant (A-stable: a stable X gives
+  a stable Phi, whatever its norm); F_0 = sum_i (X h)^i E J_i, the Taylor series of
+  exp(X (h - s)) under the integral, with the constant J_i = int_0^h ((h-s)/h)^i / i!
+  exp(K s) ds (h x the last block column of one `scipy.linalg.expm` of a chain of
+  identities ending in K h, built once): its error is ||X h||^(N+1) / (N+1)!, however fast
+  the lag (K) is;
+- each squaring: Phi <- Phi Phi, F <- Phi F + F Psi_k, Psi_k = exp(K h 2^k) constant
+  (`scipy.linalg.expm`, once per phase).
+
+Only the rigid-body block is done per step, as SX scalar code on A's structural non-zeros;
+the lag's exponential and coupling integrals are numbers in the generated code. The number
+of squarings q is fixed when the code is built, from a bound on alpha(A_bb) dt over the
+scheduling range (`norm_bound`, `squarings`): alpha(X h) <= THETA at every state in it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from uuv_casadi.discretisation.hold import DiscreteModel, Hold
+
+#: Largest alpha(X h) (`norm_bound`) the base level is built for; with PADE_DEGREE and
+#: TAYLOR_TERMS below, Pade's error bound (q!)^2 / ((2q)! (2q+1)!) theta^(2q+1) is 1e-17
+#: and the Taylor remainder theta^(N+1) / (N+2)! 4e-17 (relative to F's scale) [-].
+THETA = 0.5
+PADE_DEGREE = 6
+TAYLOR_TERMS = 13
+#: Bound samples: the sampled maximum is taken with this margin [-].
+BOUND_MARGIN = 1.25
+_SAMPLES = 512
+
+
+@dataclass(frozen=True)
+class SchedulingRange:
+    """The scheduling states the squarings are fixed for (a docking vehicle's envelope):
+    speeds |u|, |v|, |w| <= speed_m_s, rates |p|, |q|, |r| <= rate_rad_s, roll and pitch
+    within +-tilt_rad, any heading and position, a current of up to current_m_s. Outside
+    it the error grows smoothly (the Pade approximant keeps a stable A stable anywhere)."""
+
+    speed_m_s: float = 2.0
+    rate_rad_s: float = 2.0
+    tilt_rad: float = math.radians(60.0)
+    current_m_s: float = 1.5
+
+
+@dataclass(frozen=True)
+class StateSplit:
+    """Indices of the scheduled (`body`) and constant (`const`) states of a model."""
+
+    body: tuple[int, ...]
+    const: tuple[int, ...]
+
+
+def split_states(a: ca.SX, b: ca.SX, scheduling: ca.SX) -> StateSplit:
+    """The largest set of states whose rows of A and B do not depend on `scheduling` and
+    whose rows of A reach only states of the set (the block K above); the rest are body."""
+    n = a.shape[0]
+    const = {i for i in range(n) if not ca.depends_on(ca.horzcat(a[i, :], b[i, :]), scheduling)}
+    changed = True
+    while changed:
+        changed = False
+        for i in sorted(const):
+            columns = set(a[i, :].sparsity().get_col())
+            if not columns <= const:
+                const.discard(i)
+                changed = True
+    return StateSplit(tuple(i for i in range(n) if i not in const), tuple(sorted(const)))
+
+
+def norm_bound(
+    a_matrix: ca.Function,
+    names: tuple[str, ...],
+    body: tuple[int, ...],
+    scheduling: SchedulingRange = SchedulingRange(),
+) -> float:
+    """A bound [1/s] on alpha(A_bb) = max(||A_bb^4||_1^(1/4), ||A_bb^5||_1^(1/5)) over
+    `scheduling` (A_bb the rows and columns `body` of `a_matrix(p, current)`, p's entries
+    named `names`): BOUND_MARGIN x the maximum over seeded random states in the range.
+    Al-Mohy and Higham (2009, thm 4.2): a series sum_{k>=l} c_k X^k with l >= 12 is bounded
+    by sum |c_k| alpha^k, so alpha, not ||A_bb||_1 (4x larger for a non-normal A_bb),
+    bounds the Pade and Taylor errors of the base level."""
+    if not body:
+        return 0.0
+    rng = np.random.default_rng(0)
+    where = {name: i for i, name in enumerate(names)}
+    limits = {"u": "speed_m_s", "v": "speed_m_s", "w": "speed_m_s"}
+    limits |= {"p": "rate_rad_s", "q": "rate_rad_s", "r": "rate_rad_s"}
+    limits |= {"phi": "tilt_rad", "theta": "tilt_rad"}
+    size = a_matrix.size1_in(0)
+    worst = 0.0
+    for _ in range(_SAMPLES):
+        p = np.zeros(size)
+        if "psi" in where:
+            p[where["psi"]] = rng.uniform(-math.pi, math.pi)
+        for name, field_name in limits.items():
+            if name in where:
+                span = getattr(scheduling, field_name)
+                p[where[name]] = rng.uniform(-span, span)
+        current = rng.normal(size=3)
+        current *= scheduling.current_m_s * rng.uniform() / max(np.linalg.norm(current), 1e-12)
+        x = np.asarray(a_matrix(p, current))[np.ix_(body, body)]
+        x2 = x @ x
+        x4 = x2 @ x2
+        d4 = np.abs(x4).sum(axis=0).max() ** 0.25
+        d5 = np.abs(x4 @ x).sum(axis=0).max() ** 0.2
+        worst = max(worst, d4, d5)
+    return BOUND_MARGIN * float(worst)
+
+
+def squarings(bound: float, dt: float) -> int:
+    """Squarings q such that alpha(A_bb) dt 2^-q <= THETA, for alpha <= bound [1/s]."""
+    if not (bound >= 0 and math.isfinite(bound)):
+        raise ValueError(f"expected a finite bound on alpha(A_bb) >= 0, got {bound}")
+    scaled = bound * dt
+    return 0 if scaled <= THETA else math.ceil(math.log2(scaled / THETA))
+
+
+def _reach(k: np.ndarray) -> np.ndarray:
+    """Structural non-zeros of exp(K): the pairs (i, j) with a path j -> i in K's graph."""
+    w = k.shape[0]
+    reach = (np.eye(w) + (k != 0)) > 0
+    for _ in range(max(1, math.ceil(math.log2(max(w, 2))))):
+        reach = (reach.astype(float) @ reach.astype(float)) > 0
+    return reach
+
+
+def _sparse(matrix: np.ndarray, pattern: np.ndarray) -> ca.DM:
+    """`matrix` as a DM with only `pattern`'s entries (exact zeros elsewhere)."""
+    kept = np.where(pattern, matrix, 0.0)
+    rows, cols = np.nonzero(kept)
+    return ca.DM.triplet(rows.tolist(), cols.tolist(), kept[rows, cols].tolist(), *kept.shape)
+
+
+def _phi_integrals(k_h: np.ndarray, h: float, terms: int) -> list[np.ndarray]:
+    """J_i = int_0^h ((h-s)/h)^i / i! exp(K s) ds, i = 0..terms, with k_h = K h: h x the
+    blocks (terms - i, terms + 1) of expm of [[N, e_last I], [0, K h]], N the shift of
+    terms + 1 identity blocks (its exponential's block (j, terms) is (1-s)^(terms-j)/...)."""
+    w = k_h.shape[0]
+    size = (terms + 2) * w
+    chain = np.zeros((size, size))
+    for i in range(terms + 1):
+        chain[i * w : (i + 1) * w, (i + 1) * w : (i + 2) * w] = np.eye(w)
+    chain[-w:, -w:] = k_h
+    full = scipy.linalg.expm(chain)
+    last = slice((terms + 1) * w, size)
+    return [h * full[(terms - i) * w : (terms - i + 1) * w, last] for i in range(terms + 1)]
+
+
+def _pade(x: ca.SX, degree: int) -> ca.SX:
+    """The diagonal [degree/degree] Pade approximant of exp(x): D(x)^-1 N(x)."""
+    n = x.shape[0]
+    power = ca.SX.eye(n)
+    num, den = ca.SX.zeros(n, n), ca.SX.zeros(n, n)
+    for j in range(degree + 1):
+        c = (
+            math.factorial(2 * degree - j)
+            * math.factorial(degree)
+            / (math.factorial(2 * degree) * math.factorial(j) * math.factorial(degree - j))
+        )
+        num += c * power
+        den += (-1) ** j * c * power
+        if j < degree:
+            power = power @ x
+    return ca.solve(den, num)
+
+
+def _base_exponential(x: ca.SX, degree: int, terms: int) -> ca.SX:
+    """exp(x) for a small ||x||, keeping x's integrators: with the states whose column of x
+    is structurally zero (positions, heading) last, x = [[x11, 0], [x21, 0]] and
+    exp(x) = [[R(x11), 0], [x21 phi1(x11), I]], R the Pade approximant (A-stable) and
+    phi1(z) = sum_i z^i / (i + 1)! (Taylor, `terms` terms)."""
+    n = x.shape[0]
+    passive = [j for j in range(n) if x[:, j].nnz() == 0]
+    active = [j for j in range(n) if j not in passive]
+    out = ca.SX.eye(n)
+    if not active:
+        return out
+    x11, x21 = x[active, active], x[passive, active]
+    out[active, active] = _pade(x11, degree)
+    if passive:
+        series = ca.SX.eye(len(active)) / math.factorial(terms + 1)
+        for i in range(terms - 1, -1, -1):
+            series = ca.SX.eye(len(active)) / math.factorial(i + 1) + x11 @ series
+        out[passive, active] = x21 @ series
+    return out
+
+
+def split_exact(
+    a: ca.SX, b: ca.SX, scheduling: ca.SX, dt: float, hold: Hold, bound: float
+) -> DiscreteModel:
+    """`DiscreteModel` (SX) of x_dot = A x + B u by the split exponential (module
+    docstring); A, B functions of the symbols `scheduling` only, `bound` [1/s] a bound
+    on alpha(A_bb) over the scheduling range (`norm_bound`; it fixes the squarings)."""
+    n, m = a.shape[0], b.shape[1]
+    split = split_states(a, b, scheduling)
+    body, const = list(split.body), list(split.const)
+    nb, nc = len(body), len(const)
+    holds = m if hold is Hold.ZOH else 2 * m
+    w = nc + holds
+    fixed = ca.Function("fixed", [scheduling], [a[const, :], b[const, :]])
+    a_c, b_c = (np.asarray(ca.DM(v)) for v in fixed(ca.DM.zeros(*scheduling.shape)))
+    k = np.zeros((w, w))
+    k[:nc, :nc] = a_c[:, const] * dt
+    k[:nc, nc : nc + m] = b_c * dt
+    if hold is Hold.FOH:
+        k[nc : nc + m, nc + m :] = np.eye(m)
+    e = ca.horzcat(a[body, const] * dt, b[body, :] * dt, ca.SX(nb, holds - m))
+    q = squarings(bound, dt)
+    h = 2.0**-q
+    reach = _reach(k)
+    x_h = a[body, body] * (dt * h)
+    integrals = _phi_integrals(k * h, h, TAYLOR_TERMS)
+    f = e @ _sparse(integrals[-1], reach)
+    for j in integrals[-2::-1]:
+        f = e @ _sparse(j, reach) + x_h @ f
+    phi = _base_exponential(x_h, PADE_DEGREE, TAYLOR_TERMS)
+    for level in range(q):
+        psi_k = _sparse(scipy.linalg.expm(k * h * 2.0**level), reach)
+        f = phi @ f + f @ psi_k
+        phi = phi @ phi
+    psi = _sparse(scipy.linalg.expm(k), reach)
+    a_d = ca.SX(n, n)
+    a_d[body, body] = phi
+    a_d[body, const] = f[:, :nc]
+    a_d[const, const] = psi[:nc, :nc]
+    gamma1 = ca.SX(n, m)
+    gamma1[body, :] = f[:, nc : nc + m]
+    gamma1[const, :] = psi[:nc, nc : nc + m]
+    if hold is Hold.ZOH:
+        return DiscreteModel(a_d, gamma1, ca.SX(n, m), hold, dt)
+    gamma2 = ca.SX(n, m)
+    gamma2[body, :] = f[:, nc + m :]
+    gamma2[const, :] = psi[:nc, nc + m :]
+    return DiscreteModel(a_d, gamma1 - gamma2, gamma2, hold, dt)
