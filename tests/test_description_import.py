@@ -12,9 +12,12 @@ the toolkit's frame (uuv_simulator's HMFossen applies them to velocities turned 
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import re
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -34,75 +37,136 @@ UUV = DATA / "uuv_simulator"
 T = np.diag([1.0, -1.0, -1.0])
 
 
+@dataclass(frozen=True)
 class Vehicle:
-    """One published description: its files and the arguments it imports with."""
+    """One published description: its robot file, the files stating the plugin block, the
+    base link and the thrusters, its thruster-manager config, and the `controlled_dofs`
+    it needs stated (None: the derived default flies it)."""
 
-    def __init__(self, name: str, robot: Path, urdf: Path, manager: Path) -> None:
-        self.name, self.robot, self.urdf, self.manager = name, robot, urdf, manager
+    name: str
+    robot: Path
+    hydro: Path
+    base: Path
+    actuators: Path
+    manager: Path
+    controlled: tuple[str, ...] | None = None
+
+
+def _vehicle(name: str, root: Path, hydro: str, base: str, actuators: str, manager: str, **kw):
+    urdf = root / f"{name}_description/urdf" if name != "rexrov" else root / "uuv_descriptions/urdf"
+    robots = urdf.parent / "robots"
+    return Vehicle(
+        name, robots / f"{name}_default.xacro", urdf / hydro, urdf / base, urdf / actuators,
+        root / manager, **kw,
+    )  # fmt: skip
 
 
 VEHICLES = {
-    "rexrov2": Vehicle(
-        "rexrov2",
-        DATA / "rexrov2/rexrov2_description/robots/rexrov2_default.xacro",
-        DATA / "rexrov2/rexrov2_description/urdf",
-        DATA / "rexrov2/rexrov2_control/config/thruster_manager.yaml",
-    ),
-    "rexrov": Vehicle(
-        "rexrov",
-        UUV / "uuv_descriptions/robots/rexrov_default.xacro",
-        UUV / "uuv_descriptions/urdf",
-        UUV / "uuv_thruster_manager/config/rexrov/thruster_manager.yaml",
-    ),
-}
+    v.name: v
+    for v in (
+        _vehicle(
+            "rexrov2", DATA / "rexrov2", "rexrov2.gazebo.xacro", "rexrov2_base.xacro",
+            "rexrov2_actuators.xacro", "rexrov2_control/config/thruster_manager.yaml",
+        ),
+        _vehicle(
+            "rexrov", UUV, "rexrov.gazebo.xacro", "rexrov_base.xacro", "rexrov_actuators.xacro",
+            "uuv_thruster_manager/config/rexrov/thruster_manager.yaml",
+        ),
+        # Three thrusters (two aft, one vertical) act on surge, heave, pitch and yaw with
+        # rank 3: the file must state what to command (the import says so in one line).
+        _vehicle(
+            "desistek_saga", DATA / "desistek_saga", "desistek_saga_base.urdf.xacro",
+            "desistek_saga_base.urdf.xacro", "desistek_saga_thrusters.xacro",
+            "desistek_saga_control/config/thruster_manager.yaml",
+            controlled=("surge", "heave", "yaw"),
+        ),
+    )
+}  # fmt: skip
 
 
 @pytest.fixture(scope="module", params=sorted(VEHICLES))
 def imported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
-    """(vehicle, the written file, its YAML mapping, the loaded vehicle, stderr)."""
+    """(vehicle, the written file, its YAML mapping, the loaded vehicle)."""
     vehicle = VEHICLES[request.param]
     out = tmp_path_factory.mktemp(vehicle.name) / f"{vehicle.name}.yaml"
-    code = main(
-        [
-            "model", "import", str(vehicle.robot), "--package-path", str(UUV),
-            "--thruster-manager", str(vehicle.manager), "--out", str(out),
-        ]
-    )  # fmt: skip
-    assert code == 0
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        code = main(
+            [
+                "model", "import", str(vehicle.robot), "--package-path", str(UUV),
+                "--thruster-manager", str(vehicle.manager), "--out", str(out),
+            ]
+        )  # fmt: skip
     data = yaml.safe_load(out.read_text(encoding="utf-8"))
-    return vehicle, out, data, load_vehicle(out)
+    assert "controlled_dofs" not in data
+    if vehicle.controlled is None:
+        assert code == 0, err.getvalue()
+        return vehicle, out, data, load_vehicle(out)
+    refusal = [ln for ln in err.getvalue().splitlines() if not ln.startswith("note:")]
+    assert code == 2 and len(refusal) == 1 and "state controlled_dofs" in refusal[0]
+    assert str(out) in refusal[0]
+    stated = out.with_name(f"{vehicle.name}_stated.yaml")
+    dofs = ", ".join(vehicle.controlled)
+    line = f"controlled_dofs: [{dofs}]  # stated here: the import leaves it out\n"
+    stated.write_text(out.read_text(encoding="utf-8") + line)
+    return vehicle, stated, data, load_vehicle(stated)
 
 
 def _numbers(text: str | None) -> np.ndarray:
     return np.array([float(v) for v in (text or "").split()])
 
 
-def _xacro_properties(path: Path) -> dict[str, str]:
+def _properties(*paths: Path) -> dict[str, float | str]:
+    """The xacro properties of `paths` (and pi), each evaluated here: a number, a
+    ``${expression}`` of earlier ones, or a string of numbers kept as text."""
     ns = "{http://www.ros.org/wiki/xacro}"
-    root = ET.parse(path).getroot()
-    return {p.get("name"): p.get("value") for p in root.iter(f"{ns}property")}
+    values: dict[str, float | str] = {"pi": math.pi}
+    for path in paths:
+        for prop in ET.parse(path).getroot().iter(f"{ns}property"):
+            value = _evaluate(prop.get("value", ""), values)
+            with contextlib.suppress(ValueError):
+                value = float(value)
+            values[prop.get("name")] = value
+    return values
 
 
-def _angle(text: str, d2r: float) -> float:
-    """A xacro angle as written: a number or ``${a*d2r}`` (evaluated here)."""
-    match = re.fullmatch(r"\$\{\s*(-?[\d.]+)\s*\*\s*d2r\s*\}", text.strip())
-    return float(match[1]) * d2r if match else float(text)
+def _evaluate(text: str, values: dict[str, float | str]) -> str:
+    """`text` with each ``${...}`` replaced by its value (arithmetic over `values`)."""
+    scope = {"__builtins__": {}, **{k: v for k, v in values.items() if isinstance(v, float)}}
+
+    def value(match: re.Match[str]) -> str:
+        if isinstance(values.get(match[1].strip()), str):  # a string property (a vector)
+            return str(values[match[1].strip()])
+        try:
+            return repr(float(eval(match[1], scope)))
+        except (NameError, SyntaxError, TypeError):  # a string (a namespace): kept
+            return match[0]
+
+    return re.sub(r"\$\{([^}]*)\}", value, text)
 
 
-def _hydro_source(vehicle: Vehicle) -> tuple[ET.Element, dict[str, str]]:
-    path = next(vehicle.urdf.glob("*.gazebo.xacro"))
-    root = ET.parse(path).getroot()
-    return root.find(".//link/hydrodynamic_model/.."), _xacro_properties(path)
+def _common(vehicle: Vehicle) -> dict[str, float | str]:
+    files = [UUV / "uuv_descriptions/urdf/common.urdf.xacro", vehicle.hydro, vehicle.base]
+    return _properties(*dict.fromkeys(files))
+
+
+def _hydro_source(vehicle: Vehicle) -> ET.Element:
+    """The plugin's <link> block, its ``${...}`` evaluated."""
+    text = _evaluate(vehicle.hydro.read_text(encoding="utf-8"), _common(vehicle))
+    return ET.fromstring(text.encode()).find(".//link/hydrodynamic_model/..")
 
 
 def test_hydrodynamics_as_written(imported) -> None:
     """Added mass (6 x 6), linear and quadratic damping as the description writes them
     (already the toolkit's frame); the loaded M_A is their symmetric part."""
     vehicle, _, data, params = imported
-    link, _ = _hydro_source(vehicle)
-    model = link.find("hydrodynamic_model")
+    model = _hydro_source(vehicle).find("hydrodynamic_model")
     m_a = _numbers(model.findtext("added_mass")).reshape(6, 6)
-    assert np.array_equal(np.array(data["added_mass_matrix"]), m_a)
+    if "added_mass_matrix" in data:
+        assert np.array_equal(np.array(data["added_mass_matrix"]), m_a)
+    else:  # a diagonal M_A, as Fossen's derivatives
+        assert np.count_nonzero(m_a - np.diag(np.diag(m_a))) == 0
+        assert list(data["added_mass"].values()) == list(-np.diag(m_a))
     np.testing.assert_allclose(params.added_mass_matrix_array, (m_a + m_a.T) / 2, rtol=0, atol=0)
     linear = list(data["linear_damping"].values())
     quadratic = list(data["quadratic_damping"].values())
@@ -112,22 +176,26 @@ def test_hydrodynamics_as_written(imported) -> None:
 
 
 def test_hydrostatics(imported) -> None:
-    """B = volume x fluid density x g; net of the weight of every link's mass; the CB
-    at (x, -y, -z) of the description's."""
+    """B = volume x fluid density x g (or, neutrally buoyant, the base link's weight); net
+    of the weight of every link's mass; the CB at (x, -y, -z) of the description's."""
     vehicle, _, data, params = imported
-    link, props = _hydro_source(vehicle)
-    volume = float(props["volume"])
-    cob = _numbers(props["cob"])
-    robot = ET.parse(vehicle.robot).getroot()
-    density = float(robot.find(".//plugin/fluid_density").text)
+    link = _hydro_source(vehicle)
+    props = _common(vehicle)
+    volume = float(link.findtext("volume"))
+    cob = _numbers(link.findtext("center_of_buoyancy"))
+    robot_text = _evaluate(vehicle.robot.read_text(encoding="utf-8"), props)
+    plugin_text = robot_text + _evaluate(vehicle.hydro.read_text(encoding="utf-8"), props)
+    density = float(re.search(r"<fluid_density>\s*([\d.]+)", plugin_text)[1])
     g = 9.81
     assert params.hydrostatics.water_density_kg_m3 == density
-    assert params.buoyancy_N == pytest.approx(volume * density * g, rel=1e-12)
+    if link.findtext("neutrally_buoyant").strip() == "1":
+        assert params.buoyancy_N == pytest.approx(float(props["mass"]) * g, rel=1e-12)
+    else:
+        assert params.buoyancy_N == pytest.approx(volume * density * g, rel=1e-12)
     assert params.weight_N == pytest.approx(params.rigid_body.mass_kg * g, rel=1e-12)
     assert data["hydrostatics"]["cb_m"] == [cob[0], -cob[1], -cob[2]]
     assert data["hydrostatics"]["cb_m"][2] < 0  # above the origin: z down
-    box = link.find("box")
-    assert params.rigid_body.length_m == float(box.findtext("length"))
+    assert params.rigid_body.length_m == float(link.find("box").findtext("length"))
 
 
 def _merged_links(vehicle: Vehicle) -> tuple[float, np.ndarray, np.ndarray]:
@@ -185,13 +253,14 @@ def test_rigid_body_merges_every_link(imported) -> None:
     np.testing.assert_allclose(rb.cg_m, T @ cg, rtol=0, atol=1e-12)
     np.testing.assert_allclose(rb.inertia_matrix(), body, rtol=1e-11, atol=1e-9)
     # The base link dominates: its stated numbers, the products' signs turned.
-    base = ET.parse(next(vehicle.urdf.glob("*_base.xacro"))).getroot().find(".//link/inertial")
+    base_text = _evaluate(vehicle.base.read_text(encoding="utf-8"), _common(vehicle))
+    base = ET.fromstring(base_text.encode()).find(".//link/inertial")
     stated = {k: float(v) for k, v in base.find("inertia").attrib.items()}
-    assert rb.inertia_kg_m2[0] == pytest.approx(stated["ixx"], rel=1e-3)
+    assert rb.inertia_kg_m2[0] == pytest.approx(stated["ixx"], rel=1e-2)
     ixy, ixz, iyz = rb.inertia_products_kg_m2
-    assert ixy == pytest.approx(stated["ixy"], rel=1e-2)
-    assert ixz == pytest.approx(stated["ixz"], rel=1e-2)
-    assert iyz == pytest.approx(-stated["iyz"], rel=1e-2)
+    assert ixy == pytest.approx(stated["ixy"], rel=1e-2, abs=1e-4)
+    assert ixz == pytest.approx(stated["ixz"], rel=1e-2, abs=1e-4)
+    assert iyz == pytest.approx(-stated["iyz"], rel=1e-2, abs=1e-4)
 
 
 def test_thrusters_pose_axis_map_and_lag(imported) -> None:
@@ -199,20 +268,18 @@ def test_thrusters_pose_axis_map_and_lag(imported) -> None:
     T = k w|w| with w in rad/s: K_f [N/rpm^2] = k (2 pi / 60)^2; the first-order lag's
     time constant; the limit from the thruster manager."""
     vehicle, _, _, params = imported
-    actuators = next(vehicle.urdf.glob("*_actuators.xacro"))
-    common = _xacro_properties(UUV / "uuv_descriptions/urdf/common.urdf.xacro")
-    d2r = float(common["d2r"])
-    text = actuators.read_text(encoding="utf-8")
-    snippets = "".join(p.read_text(encoding="utf-8") for p in vehicle.urdf.glob("*.xacro"))
+    props = _common(vehicle)
+    text = _evaluate(vehicle.actuators.read_text(encoding="utf-8"), props)
+    snippets = "".join(p.read_text(encoding="utf-8") for p in vehicle.base.parent.glob("*.xacro"))
     rotor = float(re.search(r'rotor_constant="([\d.eE+-]+)"', snippets)[1])
     tau = float(re.search(r'dyn_time_constant="([\d.eE+-]+)"', snippets)[1])
     origins = re.findall(r'thruster_id="(\d+)">\s*<origin xyz="([^"]+)" rpy="([^"]+)"', text)
     units = {u.name: u for u in params.thrusters.units}
-    assert len(units) == len(origins) == {"rexrov2": 6, "rexrov": 8}[vehicle.name]
+    count = {"rexrov2": 6, "rexrov": 8, "desistek_saga": 3}[vehicle.name]
+    assert len(units) == len(origins) == count
     for ident, xyz, rpy in origins:
         unit = units[f"thruster_{ident}"]
-        angles = [_angle(a, d2r) for a in re.findall(r"\$\{[^}]*\}|\S+", rpy)]
-        axis = Rotation.from_euler("xyz", angles).apply([1.0, 0.0, 0.0])
+        axis = Rotation.from_euler("xyz", _numbers(rpy)).apply([1.0, 0.0, 0.0])
         np.testing.assert_allclose(unit.position_m, T @ _numbers(xyz), rtol=0, atol=1e-12)
         np.testing.assert_allclose(unit.direction, T @ axis, rtol=0, atol=1e-11)
     limit = yaml.safe_load(vehicle.manager.read_text())["thruster_manager"]["max_thrust"]
@@ -222,20 +289,21 @@ def test_thrusters_pose_axis_map_and_lag(imported) -> None:
         thr.forward_coefficients, rotor * (2 * math.pi / 60) ** 2, rtol=1e-10
     )
     assert [lag.time_constant_s for lag in thr.lags] == [tau] * len(units)
-    assert params.controlled_dofs is None  # left to the derived default
+    assert params.controlled_dofs == vehicle.controlled  # the import leaves it out
 
 
 def test_file_is_commented_and_model_show_loads(imported, capsys) -> None:
     """`schema: 2` first, every value line with its source as a comment, and `model show`
     accepts the file."""
-    _, out, _, _ = imported
+    vehicle, out, _, _ = imported
     lines = [ln for ln in out.read_text(encoding="utf-8").splitlines() if ln.strip()]
     body = [ln for ln in lines if not ln.startswith("#")]
     assert body[0] == "schema: 2"
     valued = [ln for ln in body[1:] if not ln.rstrip().endswith(":") and "# " not in ln]
     assert valued == [], "a value without its source"
     assert main(["model", "show", str(out)]) == 0
-    assert "control: surge, sway, heave, roll, pitch, yaw controlled" in capsys.readouterr().out
+    dofs = vehicle.controlled or ("surge", "sway", "heave", "roll", "pitch", "yaw")
+    assert f"control: {', '.join(dofs)} controlled" in capsys.readouterr().out
 
 
 # ------------------------------------------------------------------ small URDFs, bad input

@@ -80,6 +80,8 @@ NEUTRAL_THRUSTER_ELEMENTS = {"gain": 1.0, "thrust_efficiency": 1.0, "propeller_e
 #: Joint types that do not move (a revolute joint with lower == upper does not either).
 FIXED_JOINTS = ("fixed",)
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
+#: Relative size below which a computed entry is round-off of a zero (`_vec`).
+ROUND_OFF = 1e-12
 
 
 @dataclass(frozen=True)
@@ -335,8 +337,10 @@ def _fmt(value: float) -> str:
     return repr(0.0 if value == 0 else value)
 
 
-def _vec(values: Sequence[float]) -> str:
-    return "[" + ", ".join(_fmt(v) for v in values) + "]"
+def _vec(values: Sequence[float], scale: float = 0.0) -> str:
+    """A flow list; entries below ROUND_OFF x `scale` written as 0 (a rotation by pi leaves
+    1.2e-16 where the description means 0)."""
+    return "[" + ", ".join(_fmt(0.0 if abs(v) < ROUND_OFF * scale else v) for v in values) + "]"
 
 
 # ---------------------------------------------------------------- the conversion
@@ -421,11 +425,13 @@ def _rigid_body(robot: ET.Element, tree: _Tree, source: str, w: _Writer) -> tupl
         f"{merged} <inertia ixx iyy izz>, merged about the CG, T I T",
     )
     w.add(
-        f"  inertia_products_kg_m2: {_vec([-body[0, 1], -body[0, 2], -body[1, 2]])}",
+        f"  inertia_products_kg_m2: "
+        f"{_vec([-body[0, 1], -body[0, 2], -body[1, 2]], float(np.abs(body).max()))}",
         "<inertia ixy ixz iyz> merged: I_xy, I_xz, I_yz = -(T I T) off-diagonals",
     )
     w.add(
-        f"  cg_m: {_vec(to_body_vector(cg))}", f"{merged} <origin xyz>, mass-weighted, (x, -y, -z)"
+        f"  cg_m: {_vec(to_body_vector(cg), 1.0)}",
+        f"{merged} <origin xyz>, mass-weighted, (x, -y, -z)",
     )
     movable = [
         j.get("name", "")
@@ -808,7 +814,7 @@ def _thrusters(units: list[_Unit], source: str, options: ImportOptions, w: _Writ
             "<joint><origin xyz> from the base link, (x, -y, -z)",
         )
         w.add(
-            f"      direction: {_vec(unit.direction)}",
+            f"      direction: {_vec(unit.direction, 1.0)}",
             "<joint><axis> turned by <origin rpy>, (x, -y, -z)",
         )
         if unit.forward_N is not None:
