@@ -321,7 +321,9 @@ class PidBaseline(InProcess):
 
     It acts on the first reference column with the measured pose (the angles the layout
     does not predict at zero); the phase it is given is only reported back (the PID has
-    one set of gains)."""
+    one set of gains). `reconfigure` after a thruster failure is allocation only
+    (`InProcess`'s): the PID knows no thrusters, its forces pass through the mission's
+    new allocation."""
 
     def __init__(self, config: PidConfig, layout: ControlLayout) -> None:
         self.pid = PidController(config, layout)
