@@ -24,7 +24,7 @@ from uuv_casadi.formulation.signature import STEP_INPUTS, STEP_OUTPUTS
 from uuv_casadi.model.layout import ControlLayout
 
 #: The SIL protocol's version (in every frame header); bump it when a layout changes.
-SIL_VERSION = 4
+SIL_VERSION = 5
 
 
 @dataclass(frozen=True)
@@ -68,8 +68,14 @@ POST_EXTRA_IN = Order("POST_EXTRA_IN", POST_INPUTS)
 #: The first entries of a DAQP step's iw, kept by the caller between the steps of a phase:
 #: `warm` marks a working set the last solve left in iw (the phase's own tag, else
 #: anything: zero it to start cold), `iterations` counts DAQP's iterations of the last
-#: step, `start` says how it started (`WarmStart`).
-STEP_IW = Order("UUV_STEP_IW", ("warm", "iterations", "start"))
+#: step, `start` says how it started (`WarmStart`), `allocation` is `ALLOCATION_TAG` once
+#: the allocation region of w (``W_PINV``, ``W_THRUST_LOWER``, ``W_THRUST_UPPER``, at the
+#: same offsets in every phase) holds the allocation the step uses (anything else: the step
+#: writes its nominal one there first).
+STEP_IW = Order("UUV_STEP_IW", ("warm", "iterations", "start", "allocation"))
+#: iw[UUV_STEP_IW_ALLOCATION]'s mark of an allocation in w: one value for every phase and
+#: build, since every phase of a runtime reads the one allocation its work array holds.
+ALLOCATION_TAG = 0x414C4C43  # "ALLC"
 
 
 class WarmStart(IntEnum):
@@ -342,6 +348,22 @@ def sil_frames(
         max_horizon, max_slack, n_phases,
         Record("SIL_REQ", tuple(request)), response_record, hello_record,
     )  # fmt: skip
+
+
+def reconfigure_frame(n_thrusters: int, n_inputs: int) -> Record:
+    """A RECONFIGURE request's values (after its header, whose arg is `n_thrusters`): the
+    new allocation, pinv (thrusters x inputs, column-major) and the lower and upper limits
+    per thruster [N] (`uuv_controller_reconfigure`'s arguments). Its response is a
+    response-sized frame of zeros whose status is the runtime's (UUV_OK or
+    UUV_BAD_ARGUMENT)."""
+    return Record(
+        "SIL_RECONF",
+        (
+            Field("pinv", n_thrusters * n_inputs),
+            Field("lower", n_thrusters),
+            Field("upper", n_thrusters),
+        ),
+    )
 
 
 def _permutation(order: tuple[int, ...], n: int) -> list[int]:

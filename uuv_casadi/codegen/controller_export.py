@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from uuv_casadi.codegen import entries
-from uuv_casadi.codegen.abi import RuntimeSizes, runtime_structs, sil_frames
+from uuv_casadi.codegen.abi import RuntimeSizes, reconfigure_frame, runtime_structs, sil_frames
 from uuv_casadi.codegen.cache import content_key, file_sha256
 from uuv_casadi.codegen.compiled import solver_key
 from uuv_casadi.codegen.compiler import CodegenError, compiler_name, find_compiler
@@ -123,7 +123,8 @@ def _config_header(
         f"{includes}\n\n{lines}\n{phases}\n\n"
         "/* The SIL frames' value offsets (uuv_casadi/codegen/abi.py, as controller/sil.py\n"
         " * packs them). */\n"
-        f"{sil_frames(max_h, max_s, len(solvers), sizes, frame_order).c_defines()}\n\n#endif\n"
+        f"{sil_frames(max_h, max_s, len(solvers), sizes, frame_order).c_defines()}\n"
+        f"{reconfigure_frame(defines['UUV_N_THRUSTERS'], sizes.n_inputs).c_defines()}\n\n#endif\n"
     )
 
 
@@ -156,6 +157,7 @@ def _config_source(
             f"        memcpy(p->lag_b1, b1, sizeof(b1));\n"
             f"        p->step = {solver.symbol};\n"
             f"        p->warm_start = {int(uses_daqp_glue(solver))};\n"
+            f"        p->allocate = {solver.symbol}_allocate;\n"
             f"    }}"
         )
     channel = "one channel [tau, tau_dot]"

@@ -21,7 +21,14 @@ from pathlib import Path
 import casadi as ca
 
 from uuv_casadi import data_folder
-from uuv_casadi.codegen.abi import POST_EXTRA_IN, STEP_IN, STEP_IW, STEP_OUT, WarmStart
+from uuv_casadi.codegen.abi import (
+    ALLOCATION_TAG,
+    POST_EXTRA_IN,
+    STEP_IN,
+    STEP_IW,
+    STEP_OUT,
+    WarmStart,
+)
 from uuv_casadi.formulation.compact import CompactKernels
 from uuv_casadi.formulation.condensing import QP_DATA_LIMIT, QpParts
 from uuv_casadi.formulation.phase import QpSolver
@@ -109,7 +116,8 @@ class WorkSizes:
 class StepLayout:
     """Where the DAQP step keeps everything, in entries of w (doubles) and iw.
 
-    Persistent regions (the QP in LDP form and its solution) come first; the scratch region
+    Persistent regions (the allocation, the QP in LDP form and its solution) come first,
+    the allocation at offset 0 in every phase (`allocation_regions`); the scratch region
     after them is shared by qp_data's work, DAQP's workspace and post's work, which never
     live at the same time. DAQP's M is the problem's M itself: with no Hessian, DAQP copies
     A into M and normalises its rows, so the two may be one array. DAQP's integer arrays
@@ -159,6 +167,14 @@ def _qp_data_regions(parts: QpParts, kernels: CompactKernels) -> list[tuple[str,
     ]  # fmt: skip
 
 
+def allocation_regions(problem: StepProblem) -> list[tuple[str, int]]:
+    """The allocation's regions of w, first of every DAQP step's (so every phase of a
+    runtime, sharing one work array, reads the same): pinv (thrusters x m, column-major),
+    the lower and upper limits (thrusters) [N]."""
+    n_thrusters, m = problem.allocation_pinv.shape
+    return [("PINV", n_thrusters * m), ("THRUST_LOWER", n_thrusters), ("THRUST_UPPER", n_thrusters)]
+
+
 def step_layout(problem: StepProblem) -> StepLayout:
     """The DAQP step's memory map (see `StepLayout`)."""
     parts, kernels, n_states = problem.qp_parts, problem.kernels, problem.n_states
@@ -166,6 +182,7 @@ def step_layout(problem: StepProblem) -> StepLayout:
     con = n + rows
     nnz_a, nnz_b0, nnz_b1 = kernels.nnz_discrete()
     persistent = [
+        *allocation_regions(problem),
         ("M", n * rows), ("F", n), ("LOWER", con), ("UPPER", con), ("SKIP", 1),
         ("RINV", n * n), ("OFFSET", n_states), ("Y", n), ("Z", n), ("A", nnz_a),
         ("B0", nnz_b0), ("B1", nnz_b1),
@@ -230,6 +247,24 @@ def _glue_pointers() -> dict[str, str]:
     return {"post_extra_args": "\n".join(args)}
 
 
+def _c_array(values) -> str:
+    """Doubles as a C initialiser, each with every digit (`repr`: read back exactly)."""
+    return ", ".join(repr(float(v)) for v in values)
+
+
+def _nominal_allocation(problem: StepProblem) -> dict[str, object]:
+    """``step_daqp.c.in``'s nominal allocation (the one the phase was formulated with):
+    pinv column-major, the limits, and their sizes."""
+    pinv = problem.allocation_pinv
+    return {
+        "n_thrusters": pinv.shape[0],
+        "n_u": pinv.shape[1],
+        "nominal_pinv": _c_array(pinv.ravel(order="F")),
+        "nominal_lower": _c_array(problem.thrust_lower_N),
+        "nominal_upper": _c_array(problem.thrust_upper_N),
+    }
+
+
 def warm_tag(symbol: str, parts: QpParts) -> int:
     """The phase's mark on a working set it leaves in iw (`STEP_IW`): non-zero, and another
     phase's (another symbol or size) reads it as "cold"."""
@@ -283,7 +318,13 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
         "in_nnz": ", ".join(str(fn.nnz_in(i)) for i in range(fn.n_in())),
         "out_nnz": ", ".join(str(fn.nnz_out(i)) for i in range(fn.n_out())),
         "step_order": "\n".join(
-            (STEP_IN.c_defines(), STEP_OUT.c_defines(), STEP_IW.c_defines(), WarmStart.c_defines())
+            (
+                STEP_IN.c_defines(),
+                STEP_OUT.c_defines(),
+                STEP_IW.c_defines(),
+                WarmStart.c_defines(),
+                f"#define UUV_STEP_ALLOCATION_TAG {ALLOCATION_TAG}",
+            )
         ),
         "statuses": status_defines(),
         "input_limit": repr(float(INPUT_LIMIT)),
@@ -299,7 +340,7 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
             **values, "n_z": parts.n_z, "n_con": parts.n_z + parts.n_rows,
             "layout": layout.c_defines(), "qp_data": qp_data, **_glue_pointers(),
             "warm_tag": warm_tag(symbol, parts), "warm_iter_limit": warm_iteration_limit(parts),
-            "cold_iter_limit": COLD_ITER_LIMIT,
+            "cold_iter_limit": COLD_ITER_LIMIT, **_nominal_allocation(solver.problem),
         })  # fmt: skip
         ends = {"inputs_from": f"{symbol}_post", "outputs_from": f"{symbol}_post"}
     else:

@@ -4,7 +4,8 @@
 keep its working set from one step to the next. `LoadedCall` owns them (numpy arrays, like
 `BufferedCall`'s inputs and outputs), so the step starts each QP from the last one's
 working set (`abi.STEP_IW`); `reset` zeroes the tag that allows it, and `iterations` reads
-DAQP's iteration count of the last call from iw. The numbers are those of the same C
+DAQP's iteration count of the last call from iw, and `allocate` hands the step a new
+allocation (`<symbol>_allocate` on these arrays). The numbers are those of the same C
 through `casadi.external` started cold (the warm and the cold solution agree to the
 solver's tolerance: tests/test_compact_step.py).
 """
@@ -54,6 +55,7 @@ class LoadedCall(BufferedCall):
         self._res = (ctypes.c_void_p * sz_res)(*(v.ctypes.data for v in self._out.values()))
         step.restype = ctypes.c_int
         step.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int]
+        self._allocate_symbol = getattr(lib, f"{symbol}_allocate", None)
         self._step = step
         self._pointers = (self._arg, self._res, self._iw.ctypes.data, self._w.ctypes.data, 0)
         self._library = lib  # keeps the shared object mapped
@@ -68,6 +70,23 @@ class LoadedCall(BufferedCall):
     def start(self) -> WarmStart | None:
         """How the last call's QP started (None for a step that does not say)."""
         return WarmStart(int(self._iw[_START])) if self._warm_start else None
+
+    def allocate(self, pinv: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        """From the next call on, the step's thrust rows are pinv u within [lower, upper]
+        [N] (`<symbol>_allocate`, generate.py: the allocation region of the work array
+        this call owns), and the next QP starts cold. CodegenError for a step that takes
+        no runtime allocation (qrqp, or a library built before it could)."""
+        allocate = self._allocate_symbol
+        if allocate is None or not self._warm_start:
+            raise CodegenError(f"{self.function.name()} takes no runtime allocation")
+        columns = (np.ravel(pinv, order="F"), lower, upper)
+        values = [np.ascontiguousarray(v, dtype=float) for v in columns]
+        allocate.restype = ctypes.c_int
+        allocate.argtypes = [ctypes.c_void_p] * 5
+        pointers = (v.ctypes.data for v in values)
+        if allocate(self._iw.ctypes.data, self._w.ctypes.data, *pointers) != 0:
+            raise CodegenError(f"{self.function.name()} takes no runtime allocation")
+        self.reset()
 
     def reset(self) -> None:
         """Start the next call cold (zero the working set's tag)."""

@@ -16,6 +16,12 @@ solution asks for.
 The command rule (`MpcController`'s docstring states it; the C runtime, `uuv_controller.c`,
 applies the same rule, configured from the same values) decides what a failed or excessive
 step commands.
+
+Re-allocation (`reconfigure`, a thruster declared failed): from the next step on the QP's
+thrust rows and the command rule hold pinv tau within the new limits. An in-process phase
+is formulated again for the new allocation (`PhaseSolver.reallocated`); a compiled one
+takes it in place, as a runtime parameter of its generated QP (`LoadedCall.allocate`, the
+C runtime's `uuv_controller_reconfigure`): docs/c-runtime.md says why.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from uuv_casadi.controller.step_diagnosis import SolveStatus, answer_status, dia
 from uuv_casadi.discretisation.hold import Hold
 from uuv_casadi.formulation.command_rule import MAX_CONSECUTIVE_FAILURES, ThrustLimits, phase_lags
 from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.qp import check_allocation, qp_thrust_limits
 from uuv_casadi.formulation.signature import (
     INPUT_LIMIT,
     STEP_OUTPUTS,
@@ -40,7 +47,7 @@ from uuv_casadi.formulation.signature import (
     admissible,
 )
 from uuv_casadi.formulation.solvers import RESIDUAL_TOLERANCE as RESIDUAL_TOLERANCE
-from uuv_casadi.formulation.solvers import PhaseSolver
+from uuv_casadi.formulation.solvers import Execution, PhaseSolver
 from uuv_casadi.model.params import RpmLag
 
 
@@ -164,6 +171,36 @@ class MpcController(InProcess):
         if phase not in self.solvers:
             raise ValueError(f"unknown phase {phase!r}; have {sorted(self.solvers)}")
         self._pending_swap = phase if phase != self.phase else None
+
+    def reconfigure(
+        self, allocation_pinv: np.ndarray, thrust_lower_N: np.ndarray, thrust_upper_N: np.ndarray
+    ) -> None:
+        """From the next step on, every phase's QP holds each planned thrust pinv u within
+        [lower, upper] [N] and rule 3 scales commands back to them (pinv: thrusters x
+        inputs, as `ThrustLimits`; a failed unit: its row zero, its limits [0, 0], its QP
+        rows posed as `qp.qp_thrust_limits` says). The cost's weights stay the nominal
+        ones; every phase's next QP starts cold. ValueError (nothing changed) for a matrix
+        of another shape, values not finite or limits not lower <= 0 <= upper."""
+        pinv, lower, upper = check_allocation(
+            allocation_pinv, thrust_lower_N, thrust_upper_N,
+            self.thrust_limits.allocation_pinv.shape,
+        )  # fmt: skip
+        compiled = [s for s in self.solvers.values() if s.execution is not Execution.CASADI]
+        for solver in compiled:
+            if getattr(solver.caller.buffered, "allocate", None) is None:
+                raise ValueError(f"{solver.symbol} takes no runtime allocation")
+        solvers = {
+            phase: solver.reallocated(pinv, lower, upper)
+            if solver.execution is Execution.CASADI
+            else solver
+            for phase, solver in self.solvers.items()
+        }
+        for solver in compiled:  # the allocation is a runtime parameter of its QP
+            solver.caller.buffered.allocate(pinv, *qp_thrust_limits(pinv, lower, upper))
+        for solver in solvers.values():
+            solver.caller.reset()
+        self.solvers = solvers
+        self.thrust_limits = ThrustLimits(pinv, lower, upper)
 
     def full_state(self, state: np.ndarray) -> np.ndarray:
         """The MPC's state: the measured state (`ControlLayout.state`) + the lag estimate."""

@@ -15,7 +15,10 @@ per phase dt, hold, horizon, moves, slack count). kind 2 STEP: arg bit 0 = lag m
 bit 1 = current given, bits 8-15 = the phase to fly; the request holds the measurement and
 the reference, the response the command, status = the runtime's flags
 (`abi.RuntimeStatus`). kind 3 SHUTDOWN ends the process. kind 4 ECHO answers a STEP
-request's values as the program parsed them, running nothing. A process that cannot
+request's values as the program parsed them, running nothing. kind 5 RECONFIGURE: arg =
+the number of thrusters, the request holds a new allocation (`abi.reconfigure_frame`:
+pinv, lower, upper), the response's status is `uuv_controller_reconfigure`'s (its values
+zeros). A process that cannot
 start, exits, answers a frame that breaks its contract (`controller.sil_contract`: every
 HELLO and STEP response checked against the configuration before a value is used) or
 takes longer than the per-step timeout raises `ControllerLost`: the mission ends with
@@ -44,6 +47,7 @@ from uuv_casadi.codegen.abi import (
     RuntimeSizes,
     RuntimeStatus,
     SilFrames,
+    reconfigure_frame,
     sil_frames,
 )
 from uuv_casadi.controller.interface import (
@@ -60,17 +64,19 @@ from uuv_casadi.controller.sil_contract import (
     StepCounters,
     check_hello,
     check_hello_head,
+    check_reconfigure,
     check_step,
 )
 from uuv_casadi.controller.step_diagnosis import runtime_status
-from uuv_casadi.formulation.command_rule import MAX_CONSECUTIVE_FAILURES
+from uuv_casadi.formulation.command_rule import MAX_CONSECUTIVE_FAILURES, ThrustLimits
 from uuv_casadi.formulation.phase import Phase
+from uuv_casadi.formulation.qp import check_allocation
 from uuv_casadi.safe_files import open_for_write
 
 __all__ = ["RuntimeContract", "SilController", "SilPhase"]
 
 MAGIC_REQUEST, MAGIC_RESPONSE = 0x51565555, 0x52565555
-HELLO, STEP, SHUTDOWN, ECHO = 1, 2, 3, 4
+HELLO, STEP, SHUTDOWN, ECHO, RECONFIGURE = 1, 2, 3, 4, 5
 _HEADER = struct.Struct("<IHHII")
 _RESPONSE_HEADER = struct.Struct("<IHHIi")
 
@@ -187,6 +193,31 @@ class SilController:
     def set_phase(self, phase: Phase) -> None:
         self._pending = phase if phase != self._phase else None
 
+    def reconfigure(
+        self, allocation_pinv: np.ndarray, thrust_lower_N: np.ndarray, thrust_upper_N: np.ndarray
+    ) -> None:
+        """A RECONFIGURE frame: from the next step on the runtime's QP and command rule
+        hold pinv tau within [lower, upper] [N] (`MpcController.reconfigure`'s rule, run by
+        `uuv_controller_reconfigure`), and the contract holds its forces to them.
+        ValueError (nothing sent) for values `qp.check_allocation` refuses or a matrix not
+        the contract's shape; `ControllerLost` if the runtime refuses a checked one."""
+        known = self.contract.limits
+        shape = None if known is None else known.allocation_pinv.shape
+        pinv, lower, upper = check_allocation(
+            allocation_pinv, thrust_lower_N, thrust_upper_N, shape
+        )
+        if pinv.shape[1] != self.sizes.n_inputs:
+            raise ValueError(f"expected {self.sizes.n_inputs} columns of pinv, got {pinv.shape}")
+        layout = reconfigure_frame(pinv.shape[0], pinv.shape[1])
+        values = np.zeros(layout.size)
+        packed = layout.unpack(values)
+        packed["pinv"][:] = pinv.ravel(order="F")
+        packed["lower"][:] = lower
+        packed["upper"][:] = upper
+        _, status = self._exchange(RECONFIGURE, pinv.shape[0], values, with_status=True)
+        self._checked("RECONFIGURE", check_reconfigure, status)
+        self.contract = self.contract.reallocated(ThrustLimits(pinv, lower, upper))
+
     def step(self, measurement: Measurement, reference: Reference) -> Command:
         phase = self._pending or self._phase
         asked = self._phases.index(phase)
@@ -196,6 +227,7 @@ class SilController:
             "STEP", check_step, out, status, self.contract, self._phases, asked,
             self._counters, self.timeout_s,
         )  # fmt: skip
+        self.contract = self.contract.settled()
         self.zeroed += bool(status & RuntimeStatus.SAFE_ZERO)
         self.clamped += bool(status & RuntimeStatus.CLAMPED)
         self._phase, self._pending = phase, None
@@ -257,7 +289,7 @@ class SilController:
         follow its frame."""
         self._seq += 1
         frame = _HEADER.pack(MAGIC_REQUEST, SIL_VERSION, kind, self._seq, arg)
-        if kind in (STEP, ECHO):
+        if kind in (STEP, ECHO, RECONFIGURE):
             frame += values.astype("<f8", copy=False).tobytes()
         started = time.perf_counter()
         try:

@@ -16,6 +16,10 @@ answer (`RuntimeContract`, from the phase solvers the runtime was generated from
   finite and within the step's timeout, both forces finite and every thruster's force
   within its limit (`ThrustLimits`, the rule the runtime scales back to, with
   `THRUST_MARGIN` of rounding), the predictions and slacks finite when `ok`.
+- **RECONFIGURE** (`check_reconfigure`): the runtime accepts an allocation that passed the
+  parent's own checks (status UUV_OK); from then on the steps' forces are held to the new
+  limits (`RuntimeContract.reallocated`: the first step's tau_start, commanded before,
+  to the old ones).
 
 A violation raises `BadFrame` naming the field, its value and what was expected; the
 controller turns it into `ControllerLost`, so the mission ends as ``controller_lost``.
@@ -23,6 +27,7 @@ controller turns it into `ControllerLost`, so the mission ends as ``controller_l
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Mapping
@@ -127,15 +132,26 @@ class RuntimeContract:
     max_slack: int
     sizes: RuntimeSizes
     limits: ThrustLimits | None = None
+    #: The limits a step's tau_start is held to, if not `limits`: the ones in force when it
+    #: was commanded (the step after a RECONFIGURE; `reallocated`).
+    start_limits: ThrustLimits | None = None
 
     @functools.cached_property
     def thrust_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """The most each thruster's force may be [N] (columns): its limit + the rule's
         tolerance, + `THRUST_MARGIN` relatively; below, the same for reverse thrust."""
-        limits = self.limits
-        lower = (limits.lower - limits.tolerance) * (1 + THRUST_MARGIN)
-        upper = (limits.upper + limits.tolerance) * (1 + THRUST_MARGIN)
-        return lower[:, None], upper[:, None]
+        return _bounds(self.limits)
+
+    def reallocated(self, limits: ThrustLimits) -> RuntimeContract:
+        """The contract after a RECONFIGURE to `limits` (the next step's tau_start still
+        held to the current ones)."""
+        return dataclasses.replace(self, limits=limits, start_limits=self.limits)
+
+    def settled(self) -> RuntimeContract:
+        """The contract once a step has run under the current limits."""
+        if self.start_limits is None:
+            return self
+        return dataclasses.replace(self, start_limits=None)
 
     @classmethod
     def of(cls, solvers: Mapping[Phase, PhaseSolver]) -> RuntimeContract:
@@ -293,9 +309,24 @@ def check_step(
     return spec
 
 
+def _bounds(limits: ThrustLimits) -> tuple[np.ndarray, np.ndarray]:
+    """`RuntimeContract.thrust_bounds` of `limits` [N] (columns)."""
+    lower = (limits.lower - limits.tolerance) * (1 + THRUST_MARGIN)
+    upper = (limits.upper + limits.tolerance) * (1 + THRUST_MARGIN)
+    return lower[:, None], upper[:, None]
+
+
+def check_reconfigure(status: int) -> None:
+    """A RECONFIGURE response's status: the runtime must accept (UUV_OK) an allocation the
+    parent checked (`qp.check_allocation`); anything else is a build that refuses it."""
+    if status != 0:
+        raise BadFrame(f"status {status} to a checked allocation, expected 0 (accepted)")
+
+
 def _check_forces(tau_start: np.ndarray, tau_end: np.ndarray, contract: RuntimeContract) -> None:
     """Both forces [N, N m] finite, within ±`INPUT_LIMIT` and, with the contract's limits,
-    every thruster's force T = pinv tau within `RuntimeContract.thrust_bounds`."""
+    every thruster's force T = pinv tau within `RuntimeContract.thrust_bounds` (tau_start
+    within `start_limits`' after a re-allocation)."""
     taus = np.column_stack((tau_start, tau_end))
     if not np.abs(taus).max() <= INPUT_LIMIT:  # NaN fails too
         name = "tau_start" if not np.abs(tau_start).max() <= INPUT_LIMIT else "tau_end"
@@ -303,13 +334,14 @@ def _check_forces(tau_start: np.ndarray, tau_end: np.ndarray, contract: RuntimeC
         raise BadFrame(f"{name} {np.array2string(values, precision=3)}, expected finite forces")
     if contract.limits is None:
         return
-    lower, upper = contract.thrust_bounds
-    thrust = contract.limits.allocation_pinv @ taus
-    inside = (thrust <= upper) & (thrust >= lower)
-    if not inside.all():
-        i, k = (int(v[0]) for v in np.nonzero(~inside))
-        raise BadFrame(
-            f"{('tau_start', 'tau_end')[k]}: thruster {i}'s force {thrust[i, k]:.6g} N, "
-            f"expected within its limits [{contract.limits.lower[i]:g}, "
-            f"{contract.limits.upper[i]:g}] N"
-        )
+    start = contract.start_limits or contract.limits
+    for k, (limits, tau) in enumerate(((start, tau_start), (contract.limits, tau_end))):
+        lower, upper = contract.thrust_bounds if limits is contract.limits else _bounds(limits)
+        thrust = limits.allocation_pinv @ tau
+        inside = (thrust <= upper[:, 0]) & (thrust >= lower[:, 0])
+        if not inside.all():
+            i = int(np.nonzero(~inside)[0][0])
+            raise BadFrame(
+                f"{('tau_start', 'tau_end')[k]}: thruster {i}'s force {thrust[i]:.6g} N, "
+                f"expected within its limits [{limits.lower[i]:g}, {limits.upper[i]:g}] N"
+            )

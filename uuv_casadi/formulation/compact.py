@@ -14,9 +14,16 @@ in-process one to the last bit:
   F_d += R_j' W R_{j-d} (called for d = 1..Nc-1), grad_k += R_{j-k}' W e_j (k = 0..Nc-1);
 - `soft_rows`: a constrained step's rows of A and their upper bounds;
 - `ldp_row`: one row of M = A R^-1 (called once per row);
-- `thrust_bounds`: the thrust rows' bounds less the held thrust; `constants`: the initial G
-  (= C), the thrust rows of A, the Hessian's constant diagonal and f's slack part;
+- `thrust_rows`: the thrust rows of A from the allocation pinv; `thrust_bounds`: their
+  bounds less the held thrust; `constants`: the initial G (= C), the Hessian's constant
+  diagonal and f's slack part;
 - `post`: `condensing.post_graph` on z = R^-1 y and the prologue's (A, B0, B1).
+
+The allocation (pinv, per-thruster lower and upper limits) is a runtime parameter of
+`thrust_rows`, `thrust_bounds` and `post`, not a constant of their code: the C step reads
+it from its work array, where `<symbol>_allocate` writes a new one (a thruster failed,
+docs/c-runtime.md) and the step writes the nominal one before its first solve. Its
+entries are copied or multiplied as the constants were, so the nominal QP is the same.
 
 Blocks of R are passed transposed (m x p: row i of R_j is contiguous), so `output_row`
 writes R_j's row i where `cost` and `soft_rows` read it. The C between them holds the
@@ -43,7 +50,8 @@ from uuv_casadi.formulation.signature import STEP_OUTPUTS
 
 #: The compact post's inputs after the step's own: the QP's solution z = R^-1 y, the skip
 #: flag, the output d and the prologue's (A, B0, B1), which post would otherwise recompute.
-POST_INPUTS = ("z", "skip", "offset", "a", "b0", "b1")
+#: Then the allocation: pinv (thrusters x m), lower and upper limits (thrusters) [N].
+POST_INPUTS = ("z", "skip", "offset", "a", "b0", "b1", "pinv", "thrust_lower", "thrust_upper")
 
 
 @dataclass(frozen=True)
@@ -61,6 +69,7 @@ class CompactKernels:
     gradient: ca.Function
     soft_rows: ca.Function | None
     ldp_row: ca.Function
+    thrust_rows: ca.Function | None
     thrust_bounds: ca.Function | None
     constants: ca.Function
     post: ca.Function
@@ -74,12 +83,13 @@ class CompactKernels:
     n_thrust: int
     n_soft: int
     foh: bool
+    n_thrusters: int
 
     @property
     def functions(self) -> list[ca.Function]:
         fs = [self.prologue, self.output_row, self.free_response, self.same_lag, self.lag]
         fs += [self.gradient, self.soft_rows]
-        fs += [self.ldp_row, self.thrust_bounds, self.constants, self.post]
+        fs += [self.ldp_row, self.thrust_rows, self.thrust_bounds, self.constants, self.post]
         return [f for f in fs if f is not None]
 
     @property
@@ -157,21 +167,24 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
     row = ca.SX.sym("a", n_z)
     ldp_row = ca.Function(f"{name}_ldp_row", [row, rinv], [ca.densify(ca.triu(rinv).T @ row)])
 
-    thrust_bounds = None
+    thrust_bounds = thrust_rows = None
     n_thrust = 0
+    n_thrusters = problem.allocation_pinv.shape[0]
     constant_outputs = [ca.densify(ca.DM(model.output_matrix).T)]
     if phase.constraints.thrust:
         u_end = ca.SX.sym("u_end", m)
-        held = prediction.thrust(problem.allocation_pinv, prediction.plan(u_end, ca.SX(m, moves)))
-        low, high = prediction.thrust_bounds(problem.thrust_lower_N, problem.thrust_upper_N, moves)
+        pinv = ca.SX.sym("pinv", n_thrusters, m)
+        lower, upper = ca.SX.sym("lower", n_thrusters), ca.SX.sym("upper", n_thrusters)
+        held = prediction.thrust(pinv, prediction.plan(u_end, ca.SX(m, moves)))
+        low, high = prediction.thrust_bounds(lower, upper, moves)
         thrust_bounds = ca.Function(
             f"{name}_thrust_bounds",
-            [u_end],
-            [ca.densify(ca.DM(low) - held), ca.densify(ca.DM(high) - held)],
+            [u_end, pinv, lower, upper],
+            [ca.densify(low - held), ca.densify(high - held)],
         )
-        rows = _thrust_rows(model, phase, problem)
+        rows = _thrust_rows(model, phase, problem, pinv)
         n_thrust = rows.shape[1]
-        constant_outputs.append(ca.densify(rows))
+        thrust_rows = ca.Function(f"{name}_thrust_rows", [pinv], [ca.densify(rows)])
     hess_diag = ca.vertcat(
         ca.DM(2 * problem.weights.move_diagonal(moves)), 2 * phase.slack_weight * ca.DM.ones(n_soft)
     )
@@ -184,10 +197,16 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
     z, skip = ca.MX.sym("z", n_z), ca.MX.sym("skip")
     offset = ca.MX.sym("offset", n)
     discrete = [ca.MX.sym(k, sp) for k, sp in zip(("A", "B0", "B1"), sparsity, strict=True)]
+    allocation = (
+        ca.MX.sym("pinv", n_thrusters, m),
+        ca.MX.sym("thrust_lower", n_thrusters),
+        ca.MX.sym("thrust_upper", n_thrusters),
+    )
+    graph = post_graph(model, phase, problem, inp, z, skip, offset, discrete, allocation)
     post = ca.Function(
         f"{name}_post",
-        [*inp.values(), z, skip, offset, *discrete],
-        post_graph(model, phase, problem, inp, z, skip, offset, discrete).values(),
+        [*inp.values(), z, skip, offset, *discrete, *allocation],
+        graph.values(),
         [*inp.as_dict(), *POST_INPUTS],
         list(STEP_OUTPUTS),
     )
@@ -203,6 +222,7 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
         gradient=gradient,
         soft_rows=soft,
         ldp_row=ldp_row,
+        thrust_rows=thrust_rows,
         thrust_bounds=thrust_bounds,
         constants=constants,
         post=post,
@@ -216,4 +236,5 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
         n_thrust=n_thrust,
         n_soft=n_soft,
         foh=foh,
+        n_thrusters=n_thrusters,
     )

@@ -255,15 +255,20 @@ def _ldp_rows(n_z: int, rows: int | ca.DM) -> ca.Function:
     return ca.Function(f"ldp_rows{rows}", [a, rinv], [ca.densify(rinv.T @ a)])
 
 
-def _thrust_rows(model, phase: PhaseSpec, problem) -> ca.DM:
+def _thrust_rows(model, phase: PhaseSpec, problem, pinv: ca.SX | None = None):
     """The thrust rows of A transposed (n_z x thrusters*Nc): `prediction.thrust` is affine
     in dU, so its Jacobian in vec(dU) is the constant row block (the held part goes into
-    the bounds, `_finish`)."""
+    the bounds, `_finish`). With `pinv` (an SX symbol) the block is its entries placed
+    (SX, exact copies: the allocation as a runtime parameter), else a DM of the problem's."""
     m, moves = model.n_inputs, phase.moves
     u_end, du = ca.SX.sym("u_end", m), ca.SX.sym("du", m, moves)
-    planned = prediction.thrust(problem.allocation_pinv, prediction.plan(u_end, du))
-    rows = ca.evalf(ca.jacobian(planned, ca.vec(du)))
-    return ca.vertcat(rows.T, ca.DM(len(problem.soft_families), rows.shape[0]))
+    allocation = problem.allocation_pinv if pinv is None else pinv
+    planned = prediction.thrust(allocation, prediction.plan(u_end, du))
+    rows = ca.jacobian(planned, ca.vec(du))
+    if pinv is None:
+        rows = ca.evalf(rows)
+        return ca.vertcat(rows.T, ca.DM(len(problem.soft_families), rows.shape[0]))
+    return ca.vertcat(rows.T, ca.SX(len(problem.soft_families), rows.shape[0]))
 
 
 def build_qp_parts(name: str, model, phase: PhaseSpec, problem, inputs) -> QpParts:
@@ -373,12 +378,15 @@ def _post_function(name, model, phase, problem, inp, n_z: int, horizon: int) -> 
     )
 
 
-def post_graph(model, phase, problem, inp, z, skip, offset, discrete) -> StepOutputs:
+def post_graph(
+    model, phase, problem, inp, z, skip, offset, discrete, allocation=None
+) -> StepOutputs:
     """The step's outputs from the QP's solution z = (vec dU, slack), the skip flag, the
     output d (`offset`) and the discrete model (A, B0, B1) at the step's inputs `inp`. The
     prediction is recomputed by the one-step recursion (`prediction.rollout`), not from the
     condensed matrices, so the residual (the largest violation of the returned point) also
-    checks the condensing."""
+    checks the condensing. `allocation`: (pinv, lower, upper) as symbols (the compact
+    step's runtime allocation), else the problem's constants."""
     m, moves, horizon = model.n_inputs, phase.moves, phase.horizon
     n_du = m * moves
     families = problem.soft_families
@@ -397,8 +405,13 @@ def post_graph(model, phase, problem, inp, z, skip, offset, discrete) -> StepOut
 
     rows = [-slack]
     if phase.constraints.thrust:
-        thrust_n = prediction.thrust(problem.allocation_pinv, prediction.plan(inp.u_end, du))
-        bounds = prediction.thrust_bounds(problem.thrust_lower_N, problem.thrust_upper_N, moves)
+        pinv, lower, upper = allocation or (
+            problem.allocation_pinv,
+            problem.thrust_lower_N,
+            problem.thrust_upper_N,
+        )
+        thrust_n = prediction.thrust(pinv, prediction.plan(inp.u_end, du))
+        bounds = prediction.thrust_bounds(lower, upper, moves)
         rows.append(prediction.thrust_violation(thrust_n, *bounds))
     steps = constrained_steps(phase)
     context = RowContext(

@@ -84,23 +84,29 @@ def outputs(output_matrix: np.ndarray, states):
     return ca.sparsify(ca.DM(output_matrix)) @ states
 
 
-def thrust(allocation_pinv: np.ndarray, planned):
+def thrust(allocation_pinv, planned):
     """Per-thruster thrust of each planned input, vec(B_c^+ plan) (thrusters * Nc) [N],
-    move by move: the rows of the hard thrust constraint."""
-    return ca.vec(ca.DM(allocation_pinv) @ planned)
+    move by move: the rows of the hard thrust constraint. `allocation_pinv` is a numpy
+    matrix (a constant of the graph) or a CasADi symbol (the allocation as a runtime
+    parameter: the compact C step's, `formulation.compact`)."""
+    pinv = allocation_pinv if isinstance(allocation_pinv, ca.SX | ca.MX) else ca.DM(allocation_pinv)
+    return ca.vec(pinv @ planned)
 
 
-def thrust_bounds(
-    lower_N: np.ndarray, upper_N: np.ndarray, moves: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """The per-thruster limits [N] tiled over the moves in `thrust`'s row order."""
+def thrust_bounds(lower_N, upper_N, moves: int):
+    """The per-thruster limits [N] tiled over the moves in `thrust`'s row order (numpy
+    arrays, or CasADi columns for the runtime-parameter form)."""
+    if isinstance(lower_N, ca.SX | ca.MX):
+        return ca.repmat(lower_N, moves, 1), ca.repmat(upper_N, moves, 1)
     return np.tile(lower_N, moves), np.tile(upper_N, moves)
 
 
 def thrust_violation(thrust_N, lower_N: np.ndarray, upper_N: np.ndarray):
     """(thrust - upper; lower - thrust) [N]: the thrust rows' violations, each <= 0 when
     lower <= thrust <= upper (the bounds as from `thrust_bounds`)."""
-    return ca.vertcat(thrust_N - ca.DM(upper_N), ca.DM(lower_N) - thrust_N)
+    if not isinstance(upper_N, ca.SX | ca.MX):
+        lower_N, upper_N = ca.DM(lower_N), ca.DM(upper_N)
+    return ca.vertcat(thrust_N - upper_N, lower_N - thrust_N)
 
 
 def one_step_residual(a, b0, b1, x, x_prev, u0, u1):

@@ -150,7 +150,72 @@ def build_step_function(
         upper,
         phase.resolved_weights(model.control, authority),
     )
-    formulation = Formulation(formulation)
+    return _formulated(name, model, phase, problem, Formulation(formulation))
+
+
+def check_allocation(
+    allocation_pinv: np.ndarray,
+    thrust_lower_N: np.ndarray,
+    thrust_upper_N: np.ndarray,
+    shape: tuple[int, int] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(pinv, lower, upper) as float arrays; ValueError (one line) unless pinv is a finite
+    matrix (of `shape`, if given), the limits one finite pair per row of pinv, lower <= 0
+    <= upper [N]."""
+    pinv = np.asarray(allocation_pinv, dtype=float)
+    lower, upper = (np.asarray(b, dtype=float) for b in (thrust_lower_N, thrust_upper_N))
+    if pinv.ndim != 2 or (shape is not None and pinv.shape != tuple(shape)):
+        raise ValueError(f"expected an allocation pinv of shape {shape}, got {pinv.shape}")
+    if lower.shape != (pinv.shape[0],) or upper.shape != (pinv.shape[0],):
+        raise ValueError(
+            f"expected {pinv.shape[0]} thrust limits a side, got {lower.shape} and {upper.shape}"
+        )
+    if not (np.isfinite(pinv).all() and np.isfinite(lower).all() and np.isfinite(upper).all()):
+        raise ValueError("expected a finite allocation pinv and finite thrust limits")
+    if not (np.all(lower <= 0) and np.all(upper >= 0)):
+        raise ValueError(f"expected lower <= 0 <= upper [N], got {lower} and {upper}")
+    return pinv, lower, upper
+
+
+def qp_thrust_limits(
+    pinv: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The limits the QP's thrust rows are posed with [N]: the given ones, except for a
+    unit whose row of pinv is exactly zero (failed: it gives no thrust whatever u), whose
+    rows are met by every u and are posed unbounded (-inf, +inf): at its limits [0, 0] an
+    all-zero row would be an equality the QP solver cannot activate. The C runtime's
+    `uuv_controller_reconfigure` applies the same rule."""
+    dead = ~np.any(pinv != 0, axis=1)
+    return np.where(dead, -np.inf, lower), np.where(dead, np.inf, upper)
+
+
+def reallocated_step_function(
+    name: str,
+    model: ControllerModel,
+    phase: PhaseSpec,
+    problem: StepProblem,
+    allocation_pinv: np.ndarray,
+    thrust_lower_N: np.ndarray,
+    thrust_upper_N: np.ndarray,
+    formulation: Formulation = Formulation.CONDENSED_QP,
+) -> tuple[ca.Function, StepProblem]:
+    """`build_step_function` for a new allocation (a failed or derated thruster): the
+    same phase with its thrust rows held to allocation_pinv @ u in [lower, upper] [N]
+    (`check_allocation`; a failed unit's rows as `qp_thrust_limits` says), the cost's
+    weights kept as `problem` resolved them (normalised by the nominal authority, as the C
+    runtime's generated code keeps them: only the constraints change)."""
+    pinv, lower, upper = check_allocation(
+        allocation_pinv, thrust_lower_N, thrust_upper_N, problem.allocation_pinv.shape
+    )
+    lower, upper = qp_thrust_limits(pinv, lower, upper)
+    problem = dataclasses.replace(
+        problem, allocation_pinv=pinv, thrust_lower_N=lower, thrust_upper_N=upper,
+        qp_parts=None, kernels=None,
+    )  # fmt: skip
+    return _formulated(name, model, phase, problem, Formulation(formulation))
+
+
+def _formulated(name, model, phase: PhaseSpec, problem: StepProblem, formulation: Formulation):
     if formulation is Formulation.CONDENSED_QP:
         fn, parts, kernels = _condensed_formulation(name, model, phase, problem)
         return fn, dataclasses.replace(problem, qp_parts=parts, kernels=kernels)

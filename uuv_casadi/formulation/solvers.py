@@ -14,7 +14,12 @@ import numpy as np
 
 from uuv_casadi.buffered import BufferedCall
 from uuv_casadi.formulation.phase import MpcConfig, Phase, PhaseSpec
-from uuv_casadi.formulation.qp import Formulation, StepProblem, build_step_function
+from uuv_casadi.formulation.qp import (
+    Formulation,
+    StepProblem,
+    build_step_function,
+    reallocated_step_function,
+)
 from uuv_casadi.formulation.signature import INPUT_LIMIT as INPUT_LIMIT
 from uuv_casadi.formulation.signature import StepCaller, check_signature
 from uuv_casadi.model.params import VehicleParams
@@ -48,6 +53,9 @@ class PhaseSolver:
     #: How `caller` runs `function` (None: CasADi's FunctionBuffer; a compiled DAQP step:
     #: `codegen.loaded.LoadedCall`, which keeps the working set between calls).
     buffered: Callable[[ca.Function], BufferedCall] | None = None
+    #: The model the phase was formulated on (what `reallocated` formulates it again on;
+    #: None: a solver that cannot be re-allocated in process).
+    model: ControllerModel | None = None
 
     def __post_init__(self) -> None:
         check_signature(self.function)
@@ -63,6 +71,21 @@ class PhaseSolver:
     def symbol(self) -> str:
         """C symbol of the step function; unique per phase so both link into one binary."""
         return self.function.name()
+
+    def reallocated(
+        self, allocation_pinv: np.ndarray, thrust_lower_N: np.ndarray, thrust_upper_N: np.ndarray
+    ) -> PhaseSolver:
+        """This in-process phase formulated again for a new allocation (its thrust rows
+        pinv @ u in [lower, upper] [N]: `qp.reallocated_step_function`; the weights kept).
+        ValueError for a solver running elsewhere (a compiled step takes a new allocation
+        in place: `codegen.loaded.LoadedCall.allocate`) or formulated without its model."""
+        if self.execution is not Execution.CASADI or self.model is None:
+            raise ValueError(f"{self.symbol}: only an in-process solver is formulated again")
+        function, problem = reallocated_step_function(
+            self.function.name(), self.model, self.spec, self.problem, allocation_pinv,
+            thrust_lower_N, thrust_upper_N, self.formulation,
+        )  # fmt: skip
+        return dataclasses.replace(self, function=function, problem=problem)
 
     def running(
         self,
@@ -108,5 +131,5 @@ def build_phase_solvers(
         fn, problem = build_step_function(
             symbol_name(phase, formulation), model, spec, pinv, lower, upper, formulation
         )
-        solvers[phase] = PhaseSolver(phase, spec, fn, problem, formulation)
+        solvers[phase] = PhaseSolver(phase, spec, fn, problem, formulation, model=model)
     return solvers

@@ -175,6 +175,33 @@ int uuv_controller_next_horizon(const uuv_controller_state* s) {
     return s->config.phases[s->pending_phase >= 0 ? s->pending_phase : s->phase].horizon;
 }
 
+int uuv_controller_reconfigure(uuv_controller_state* s, const double* pinv, const double* lower,
+                               const double* upper) {
+    int i;
+    if (!s || !pinv || !lower || !upper) return UUV_BAD_ARGUMENT;
+    if (!all_finite(pinv, UUV_N_THRUSTERS * NU) || !all_finite(lower, UUV_N_THRUSTERS) ||
+        !all_finite(upper, UUV_N_THRUSTERS)) {
+        return UUV_BAD_ARGUMENT;
+    }
+    for (i = 0; i < UUV_N_THRUSTERS; ++i) {
+        if (!(lower[i] <= 0.0 && upper[i] >= 0.0)) return UUV_BAD_ARGUMENT;
+    }
+    for (i = 0; i < UUV_N_PHASES; ++i) { /* only a DAQP phase's step takes an allocation */
+        if (!s->config.phases[i].allocate || !s->config.phases[i].warm_start) {
+            return UUV_BAD_ARGUMENT;
+        }
+    }
+    memcpy(s->config.allocation_pinv, pinv, sizeof(s->config.allocation_pinv));
+    memcpy(s->config.thrust_lower, lower, sizeof(s->config.thrust_lower));
+    memcpy(s->config.thrust_upper, upper, sizeof(s->config.thrust_upper));
+    for (i = 0; i < UUV_N_PHASES; ++i) {
+        s->config.phases[i].allocate(s->iw, s->w, s->config.allocation_pinv,
+                                     s->config.thrust_lower, s->config.thrust_upper);
+    }
+    s->iw[UUV_STEP_IW_WARM] = 0; /* the next QP starts cold */
+    return UUV_OK;
+}
+
 int uuv_controller_step(uuv_controller_state* s, const uuv_measurement* m,
                         const uuv_reference* r, uuv_command* cmd) {
     const uuv_phase_config* spec;

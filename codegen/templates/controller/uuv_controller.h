@@ -43,6 +43,9 @@ extern "C" {
 
 typedef int (*uuv_step_function)(const casadi_real** arg, casadi_real** res, casadi_int* iw,
                                  casadi_real* w, int mem);
+/* A step's re-allocation (<symbol>_allocate in its header): 0, or 1 if it takes none. */
+typedef int (*uuv_allocate_function)(casadi_int* iw, casadi_real* w, const casadi_real* pinv,
+                                     const casadi_real* lower, const casadi_real* upper);
 
 typedef struct {
     const char* name;
@@ -57,6 +60,7 @@ typedef struct {
     double lag_b1[2];
     uuv_step_function step;
     int warm_start;            /* the step keeps DAQP's working set in iw (UUV_STEP_IW_*) */
+    uuv_allocate_function allocate; /* writes a new allocation into the work arrays */
 } uuv_phase_config;
 
 typedef struct {
@@ -110,6 +114,19 @@ int uuv_controller_set_phase(uuv_controller_state* state, int phase);
 
 /* The horizon the next step expects (the pending phase's after a set_phase). */
 int uuv_controller_next_horizon(const uuv_controller_state* state);
+
+/* Re-allocate (a thruster failed or was derated): from the next step on, the QP's thrust
+ * rows, post's residual and rule 3 hold thrusts = pinv tau within [lower, upper] [N]
+ * (pinv UUV_N_THRUSTERS x UUV_N_INPUTS, column-major like config.allocation_pinv; a failed
+ * unit: its row zero, lower = upper = 0). The values are copied into the state's config
+ * and, through each phase's `allocate`, into the steps' work array (the allocation is a
+ * runtime parameter of the generated QP, not a constant of its code: docs/c-runtime.md);
+ * the next QP starts cold. The cost's weights stay the nominal ones. UUV_OK, or
+ * UUV_BAD_ARGUMENT (nothing changed) for a null pointer, a value not finite or beyond
+ * +-UUV_INPUT_LIMIT, a limit pair not lower <= 0 <= upper, or a phase whose step takes no
+ * runtime allocation (qrqp). */
+int uuv_controller_reconfigure(uuv_controller_state* state, const double* pinv,
+                               const double* lower, const double* upper);
 
 /* One control period; returns the status flags above. */
 int uuv_controller_step(uuv_controller_state* state, const uuv_measurement* measurement,

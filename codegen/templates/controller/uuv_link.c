@@ -6,7 +6,7 @@
 
 #define MAGIC_REQUEST 0x51565555u  /* "UUVQ" */
 #define MAGIC_RESPONSE 0x52565555u /* "UUVR" */
-enum { KIND_HELLO = 1, KIND_STEP = 2, KIND_SHUTDOWN = 3, KIND_ECHO = 4 };
+enum { KIND_HELLO = 1, KIND_STEP = 2, KIND_SHUTDOWN = 3, KIND_ECHO = 4, KIND_RECONFIGURE = 5 };
 #define HEADER_BYTES 16
 #define FRAME_VALUES (SIL_REQ_VALUES > SIL_RES_VALUES ? SIL_REQ_VALUES : SIL_RES_VALUES)
 
@@ -128,7 +128,7 @@ static void complain(const uuv_link* link, const char* text, unsigned value) {
 }
 
 int uuv_link_serve(const uuv_link* link, uuv_controller_state* state) {
-    static double in[SIL_REQ_VALUES], out[FRAME_VALUES];
+    static double in[SIL_REQ_VALUES], out[FRAME_VALUES], allocation[SIL_RECONF_VALUES];
     unsigned char header[HEADER_BYTES];
     while (link->read(link->context, header, HEADER_BYTES)) {
         uint32_t magic = get_u32(header), seq = get_u32(header + 8), arg = get_u32(header + 12);
@@ -154,6 +154,18 @@ int uuv_link_serve(const uuv_link* link, uuv_controller_state* state) {
         } else if (kind == KIND_ECHO) {
             int32_t parsed = echo(arg, in, out);
             reply(link, KIND_ECHO, seq, parsed, out, SIL_REQ_VALUES);
+        } else if (kind == KIND_RECONFIGURE) { /* arg: the sender's thruster count */
+            int32_t status;
+            if (arg != UUV_N_THRUSTERS) {
+                complain(link, "bad RECONFIGURE thruster count", arg);
+                return 3;
+            }
+            if (!link->read(link->context, allocation, sizeof(allocation))) break;
+            status = uuv_controller_reconfigure(state, allocation + SIL_RECONF_PINV,
+                                                allocation + SIL_RECONF_LOWER,
+                                                allocation + SIL_RECONF_UPPER);
+            memset(out, 0, sizeof(out));
+            reply(link, KIND_RECONFIGURE, seq, status, out, SIL_RES_VALUES);
         } else if (kind == KIND_SHUTDOWN) {
             memset(out, 0, sizeof(out));
             reply(link, KIND_SHUTDOWN, seq, 0, out, SIL_RES_VALUES);

@@ -6,7 +6,9 @@
  * every response; HELLO and SHUTDOWN requests are the header alone). HELLO answers with the
  * build's sizes and phases; STEP (arg: bit 0 lag measured, bit 1 current given, bits 8-15
  * the phase to fly) runs one control period; ECHO answers a STEP request's values as parsed
- * (a test of the layout, nothing run); SHUTDOWN answers and ends the loop. The value
+ * (a test of the layout, nothing run); RECONFIGURE (arg: the thruster count) carries a new
+ * allocation (pinv, lower, upper: SIL_RECONF_*) for uuv_controller_reconfigure and answers
+ * its status; SHUTDOWN answers and ends the loop. The value
  * offsets (SIL_*) are generated in uuv_controller_config.h from uuv_casadi/codegen/abi.py,
  * as the Python client reads them.
  */
