@@ -32,7 +32,7 @@ import sys
 import textwrap
 import types
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -171,7 +171,7 @@ def to_body_inertia(inertia: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------- reading the description
 
 
-def _package_finder(description: Path, roots: Sequence[Path]):
+def _package_finder(description: Path, roots: Sequence[Path]) -> Callable[[str], str]:
     """``$(find PKG)``: the folder PKG in (or up to three levels below) each of `roots`,
     then in ``ROS_PACKAGE_PATH``'s folders, then beside each folder above the
     description; a one-line `UserError` when none has it."""
@@ -201,7 +201,7 @@ def _package_finder(description: Path, roots: Sequence[Path]):
 
 
 @contextlib.contextmanager
-def _find_packages(find) -> Iterator[None]:
+def _find_packages(find: Callable[[str], str]) -> Iterator[None]:
     """xacro resolves ``$(find PKG)`` with ``ament_index_python``; while expanding, that
     module is one whose `get_package_share_directory` is `find` (restored after)."""
     names = ("ament_index_python", "ament_index_python.packages")
@@ -629,7 +629,9 @@ def _hydrodynamics(entry: ET.Element, source: str, w: _Writer) -> None:
             w.skip(f"<hydrodynamic_model><{child.tag}>: not converted")
 
 
-def _damping(model, tag, names, source, w, where) -> None:
+def _damping(
+    model: ET.Element, tag: str, names: Sequence[str], source: str, w: _Writer, where: str
+) -> None:
     """A diagonal (6 numbers) or full (36) damping element. The plugin's numbers are
     Fossen's derivatives (D = -element; a full linear one becomes D_L); the toolkit's
     quadratic damping is diagonal, so a full one keeps its diagonal with a line."""
