@@ -186,8 +186,12 @@ def time_backend(solver: PhaseSolver, steps: list[StepInputs]) -> dict[str, Any]
 def run_bench(
     scenario: Scenario, backends: tuple[str, ...], steps: int | None, progress=None
 ) -> dict[str, Any]:
-    """Run the benchmark; returns the JSON document of `uuv-casadi bench --json`."""
+    """Run the benchmark; returns the JSON document of `uuv-casadi bench --json`.
+    `progress`: told each stage as it starts (`uuv_casadi.progress.Stages`)."""
+    say = progress or (lambda _stage: None)
+    say("building each phase's QP")
     qp = build_phase_solvers(scenario.vehicle, scenario.mpc)
+    say("recording the flight's inputs (cached by content)")
     recorded = recorded_inputs(scenario, qp)
     candidates: dict[str, dict[Phase, PhaseSolver]] = {}
     for name in backends:
@@ -197,6 +201,7 @@ def run_bench(
         else:
             solvers = build_phase_solvers(scenario.vehicle, scenario.mpc, formulation)
         if execution is Execution.C:
+            say(f"compiling the {name} backend (cached after the first build)")
             solvers = {p: compiled_solver(s) for p, s in solvers.items()}
         candidates[name] = solvers
     results = []
@@ -205,9 +210,8 @@ def run_bench(
         for backend, solvers in candidates.items():
             slow = solvers[phase].formulation is not Formulation.CONDENSED_QP  # IPOPT
             use = phase_steps[: min(n, IPOPT_STEPS)] if slow else phase_steps[:n]
+            say(f"timing {phase.value}/{backend} on {len(use)} steps")
             results.append(time_backend(solvers[phase], use))
-            if progress:
-                progress(f"{phase.value}/{backend}")
     by_phase_c = {r["phase"]: r["median_ms"] for r in results if r["backend"] == "c"}
     for r in results:
         base = by_phase_c.get(r["phase"])
@@ -221,6 +225,7 @@ def run_bench(
             folder = exported[phase].folder
             n = len(recorded[phase]) if steps is None else min(steps, len(recorded[phase]))
             records = write_example_input(folder, recorded[phase][:n], "records.txt")
+            say(f"building and timing the pure-C {phase.value} example")
             make(folder)
             runs = [run_example(folder, solver.symbol, records) for _ in range(PURE_C_RUNS)]
             colds = [

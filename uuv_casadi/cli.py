@@ -17,6 +17,14 @@ from uuv_casadi.campaign.command import add_parser as add_montecarlo_parser
 from uuv_casadi.errors import MAX_MESSAGE_CHARS, MISSION_FAILED, UserError, one_line
 from uuv_casadi.safe_files import output_folder
 
+DESCRIPTION = (
+    "Dock a UUV with a moving mother ship in simulation: fly missions with the PID, MPC, "
+    "QLPV-MPC or NMPC (in process, as C in its own process, on an emulated Cortex-M7), "
+    "compare controllers, replay recorded logs, export the MPC as C, benchmark it and run "
+    "campaigns. Bad input prints one line and exits with code 2. "
+    "`uuv-casadi COMMAND --help` describes each command and its options."
+)
+
 
 def _cmd_model_show(args: argparse.Namespace) -> int:
     from uuv_casadi.errors import ConfigError
@@ -102,17 +110,22 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     from uuv_casadi.codegen.compiled import solver_key
     from uuv_casadi.codegen.package import write_package
     from uuv_casadi.formulation.solvers import build_phase_solvers
+    from uuv_casadi.progress import Stages
     from uuv_casadi.scenario import load_scenario
 
     scenario = load_scenario(args.config)
     out = output_folder(args.out)
+    stage = Stages("codegen")
+    stage("building each phase's QP")
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
     keys = {phase: solver_key(solver) for phase, solver in solvers.items()}
     daqp = Path(args.daqp_source) if args.daqp_source else None
     runtime = (scenario.vehicle, scenario.mpc.with_lag)
     package = write_package(
-        solvers, out, args.config, keys, daqp, measure=not args.no_measure, runtime=runtime
-    )
+        solvers, out, args.config, keys, daqp, measure=not args.no_measure, runtime=runtime,
+        progress=stage,
+    )  # fmt: skip
+    stage.done()
     for phase, exported in package.phases.items():
         mem, timing = package.memory[phase], package.timing[phase]
         timed = "" if timing is None else f", host median {timing.median_ms * 1e3:.0f} us"
@@ -126,6 +139,30 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     )
     print(f"{out / 'README.md'}: memory, timing and the build command of each target")
     return 0
+
+
+def fresh_output(out: str | None, default: str, marker: str, force: bool, what: str):
+    """The output folder of a command whose earlier output (`marker` in it) must not be
+    overwritten silently: an explicit `out` holding one is refused unless `force`; the
+    `default` folder, if taken, becomes the first free `default`-2, -3, ... (said on stderr)."""
+    from pathlib import Path
+
+    if out is not None:
+        path = Path(out)
+        if (path / marker).exists() and not force:
+            raise UserError(
+                f"--out: {path} holds an earlier {what} ({marker}); pass --force to overwrite "
+                "it, or another --out"
+            )
+        return output_folder(path)
+    path = Path(default)
+    if (path / marker).exists() and not force:
+        n = 2
+        while (Path(f"{default}-{n}") / marker).exists():
+            n += 1
+        print(f"note: {path} holds an earlier {what}; writing {default}-{n}", file=sys.stderr)
+        path = Path(f"{default}-{n}")
+    return output_folder(path)
 
 
 def _cmd_migrate(args: argparse.Namespace) -> int:
@@ -194,9 +231,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         output_folder(json_path.parent, "--json")
         if json_path.is_dir():
             raise UserError(f"--json: {json_path} is a folder; expected a file name")
-    doc = run_bench(
-        scenario, backends, args.steps, progress=lambda s: print(f"  timed {s}", file=sys.stderr)
-    )
+    from uuv_casadi.progress import Stages
+
+    stage = Stages("bench")
+    doc = run_bench(scenario, backends, args.steps, progress=stage)
+    stage.done()
     print(format_table(doc))
     if args.json:
         write_json(doc, Path(args.json))
@@ -212,12 +251,13 @@ def _load_for_run(args: argparse.Namespace):
     _print_warnings(scenario.warnings)
     names = getattr(args, "controllers", None)
     default = scenario.settings.controllers.default.value
+    option = "--controllers" if names else "--controller"
     names = names.split(",") if names else [args.controller or default]
     known = [k.value for k in ControllerKind]
     for name in names:
         if name not in known:
             raise UserError(
-                f"--controller: unknown controller {name!r}; expected one of {', '.join(known)}"
+                f"{option}: unknown controller {name!r}; expected one of {', '.join(known)}"
             )
     return scenario, [ControllerKind(name) for name in names]
 
@@ -269,7 +309,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     if not log.exists():
         raise UserError(f"{log}: no such log file")
     topic_map = load_topic_map(args.topics) if args.topics else None
-    out = output_folder(args.out or f"runs/{log.stem}-replay")
+    out = fresh_output(args.out, f"runs/{log.stem}-replay", "replay.csv", args.force, "replay")
     kind = None
     if args.controller is not None:
         from uuv_casadi.controller.interface import ControllerKind
@@ -281,7 +321,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
                 f"expected one of {', '.join(known)}"
             )
         kind = ControllerKind(args.controller)
-    result = replay_to_dir(log, scenario, out, topic_map, kind)
+    result = replay_to_dir(log, scenario, out, topic_map, kind, progress=not args.quiet)
     for warning, count in result.warnings.items():
         print(f"warning: {warning}" + (f" ({count}x)" if count > 1 else ""), file=sys.stderr)
     counts = result.estimator
@@ -384,7 +424,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from uuv_casadi.reporting import compare_to_dir
 
     scenario, names = _load_for_run(args)
-    out = output_folder(args.out or f"runs/{Path(args.config).stem}-compare")
+    out = fresh_output(
+        args.out, f"runs/{Path(args.config).stem}-compare", "comparison.json", args.force,
+        "comparison",
+    )  # fmt: skip
     compare_to_dir(scenario, names, out, args.seed, progress=not args.quiet)
     print((out / "comparison.md").read_text(), end="")
     print(f"wrote {out}/comparison.md, comparison.json")
@@ -438,16 +481,33 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="uuv-casadi", description=__doc__)
+    parser = _Parser(prog="uuv-casadi", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    model = sub.add_parser("model", help="inspect vehicle parameter files")
+    model = sub.add_parser(
+        "model",
+        help="inspect vehicle parameter files",
+        description="Inspect a vehicle parameter file (`model show`) or write one from a "
+        "URDF/xacro description (`model import`).",
+    )
     model_sub = model.add_subparsers(dest="model_command", required=True)
-    show = model_sub.add_parser("show", help="parameters and derived quantities")
+    show = model_sub.add_parser(
+        "show",
+        help="parameters and derived quantities",
+        description="Load FILE with every check and print its mass, buoyancy, the largest "
+        "force per DOF, top speeds, the pitch restoring period, control and lag (--json: "
+        "the same as JSON).",
+    )
     show.add_argument("file", help="vehicle parameter YAML, e.g. models/han2025_uuv.yaml")
     show.add_argument("--json", action="store_true", help="print JSON instead of text")
     show.set_defaults(handler=_cmd_model_show)
-    imp = model_sub.add_parser("import", help="a vehicle file from a URDF/xacro description")
+    imp = model_sub.add_parser(
+        "import",
+        help="a vehicle file from a URDF/xacro description",
+        description="Write a vehicle YAML from a URDF or xacro description with uuv_simulator "
+        "/ DAVE plugins (mass, inertia, added mass, damping, thrusters); what the description "
+        "lacks is asked for by option or said.",
+    )
     imp.add_argument("description", help="URDF or xacro (uuv_simulator / DAVE plugins)")
     imp.add_argument("--out", required=True, help="the vehicle YAML to write")
     imp.add_argument("--arg", action="append", default=[], metavar="NAME:=VALUE",
@@ -462,7 +522,14 @@ def build_parser() -> argparse.ArgumentParser:
     imp.add_argument("--name", help="the vehicle's name (default: the robot's)")
     imp.set_defaults(handler=_cmd_model_import)
 
-    codegen = sub.add_parser("codegen", help="export each phase's MPC step as C")
+    codegen = sub.add_parser(
+        "codegen",
+        help="export each phase's MPC step as C",
+        description="Export each phase's MPC step of CONFIG as dependency-free C into OUT "
+        "(one folder per phase), the C controller runtime and the Cortex-M7 test firmware; "
+        "unless --no-measure, build and time each phase on this machine. Prints a line per "
+        "stage on stderr (a first build compiles for about a minute).",
+    )
     codegen.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
     codegen.add_argument("--out", required=True, help="output folder; one subfolder per phase")
     codegen.add_argument(
@@ -516,7 +583,11 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument(
         "--controller", help="also step this controller open loop (pid, mpc, qlpv_mpc, ...)"
     )
-    replay.add_argument("--out", help="output folder (default: runs/<log>-replay)")
+    replay.add_argument(
+        "--out", help="output folder (default: runs/<log>-replay, or -2, -3, ... if taken)"
+    )
+    replay.add_argument("--force", action="store_true", help="overwrite an earlier replay in OUT")
+    replay.add_argument("--quiet", action="store_true", help="no stage lines on stderr")
     replay.set_defaults(handler=_cmd_replay)
 
     check = sub.add_parser(
@@ -530,12 +601,29 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
     check.set_defaults(handler=_cmd_check)
 
-    compare = sub.add_parser("compare", help="run several controllers on the same seed")
-    compare.add_argument("config")
-    compare.add_argument("--controllers", default="pid,mpc,qlpv_mpc")
-    compare.add_argument("--seed", type=seed_arg, default=None)
-    compare.add_argument("--out", help="output folder (default: runs/<config>-compare)")
-    compare.add_argument("--quiet", action="store_true")
+    compare = sub.add_parser(
+        "compare",
+        help="run several controllers on the same seed",
+        description="Fly CONFIG's mission once per controller on the same seed, each into "
+        "OUT/<controller>/ (as `run` writes it), then comparison.md (a Table-2-style table), "
+        "comparison.json and comparison_tracking.png (the errors overlaid, each run's end "
+        "marked). An OUT holding an earlier comparison is not overwritten without --force.",
+    )
+    compare.add_argument("config", help="scenario YAML, e.g. configs/paper_docking.yaml")
+    compare.add_argument(
+        "--controllers", default="pid,mpc,qlpv_mpc",
+        help="comma-separated: pid, mpc, qlpv_mpc, nmpc, sil, pil (default: pid,mpc,qlpv_mpc)",
+    )  # fmt: skip
+    compare.add_argument(
+        "--seed", type=seed_arg, default=None, help="random seed (default: the config's)"
+    )
+    compare.add_argument(
+        "--out", help="output folder (default: runs/<config>-compare, or -2, -3, ... if taken)"
+    )
+    compare.add_argument(
+        "--force", action="store_true", help="overwrite an earlier comparison in OUT"
+    )
+    compare.add_argument("--quiet", action="store_true", help="no progress bars or stage lines")
     compare.set_defaults(handler=_cmd_compare)
 
     examples = sub.add_parser(
@@ -580,14 +668,22 @@ def build_parser() -> argparse.ArgumentParser:
     step.add_argument("--out", help="output folder (default: runs/<config>)")
     step.set_defaults(handler=_cmd_steptest)
 
-    bench = sub.add_parser("bench", help="per-step solve time per phase and backend")
+    bench = sub.add_parser(
+        "bench",
+        help="per-step solve time per phase and backend",
+        description="Record CONFIG's own flight (cached by content), then time every phase's "
+        "MPC step on those inputs per backend (compiled C, CasADi, IPOPT): a table of median, "
+        "p99 and max per step, with DAQP's iterations. A line per stage on stderr.",
+    )
     bench.add_argument(
         "config", nargs="?", default=None,
         help="scenario YAML; its vehicle's flight is recorded and timed "
         "(default: the shipped configs/paper_docking.yaml)",
     )  # fmt: skip
-    bench.add_argument("--backend", default="all", help="c, casadi, ipopt or all")
-    bench.add_argument("--steps", type=int, default=None, help="recorded steps per phase")
+    bench.add_argument("--backend", default="all", help="c, casadi, ipopt or all (default: all)")
+    bench.add_argument(
+        "--steps", type=int, default=None, help="recorded steps per phase (default: all)"
+    )
     bench.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     bench.add_argument(
         "--qp-solver", choices=["daqp", "qrqp"], help="override every phase's QP solver"

@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.controller.pil import REFERENCE_CLOCK_HZ
@@ -46,6 +45,7 @@ from uuv_casadi.plots.run import (
     thrust_limits_of,
     thruster_roles,
 )
+from uuv_casadi.progress import SimulatedTimeBar, Stages
 from uuv_casadi.safe_files import output_folder
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.scenario.plant_truth import plant_record
@@ -199,13 +199,10 @@ def run_to_dir(
     duration = scenario.settings.simulation.duration_s
     fieldnames = vehicle_columns(scenario.vehicle, str(scenario.vehicle_path))
     bar = None  # shown once the folder is made: a refused --out is one line
-    shown = [0]
 
     def advance(t: float) -> None:
-        step = min(round(t), round(duration)) - shown[0]
-        if step > 0 and bar is not None:
-            bar.update(step)
-            shown[0] += step
+        if bar is not None:
+            bar.advance(t)
 
     stream = recorder = controller = None
     try:
@@ -213,7 +210,9 @@ def run_to_dir(
             output_folder(out_dir)  # made, or one line naming why not (exit 2)
             stream = _CsvStream(out_dir / "timeseries.csv", fieldnames)
             recorder = _recorder(scenario, kind, out_dir, seed) if record else None
-        bar = tqdm(total=round(duration), unit="s", desc=kind.value, disable=not progress)
+        bar = SimulatedTimeBar(duration, kind.value, progress)  # from the first step: no build
+        if progress:
+            print(f"{kind.value}: building the controller ...", file=sys.stderr, flush=True)
         controller = build_controller(scenario, kind)  # the log's writer starts meanwhile
         result = run_mission(scenario, controller, kind, seed, stream, advance, recorder)
     except KeyboardInterrupt:  # before the first step (building, compiling, starting)
@@ -319,14 +318,21 @@ def replay_to_dir(
     out_dir: Path,
     topic_map: TopicMap | None = None,
     kind: ControllerKind | None = None,
+    progress: bool = False,
 ) -> ReplayResult:
     """Replay `log` through `scenario`'s vehicle software into out_dir: replay.csv (per
     decision; with a controller `kind`, also the commands it would have given), fixes.csv
     (each fix, used or not), events.json (the stage decisions), estimator.json (counts,
-    NIS consistency, the reader's warnings, topics not replayed), replay.png, replay.mcap."""
+    NIS consistency, the reader's warnings, topics not replayed), replay.png, replay.mcap.
+    `progress`: a line per stage on stderr."""
+    stage = Stages("replay", progress)
+    stage(f"reading {log}")
     inputs = read_inputs(log, topic_map)
+    if kind is not None:
+        stage(f"building {ControllerKind(kind).value}")
     controller = None if kind is None else build_controller(scenario, ControllerKind(kind))
     try:
+        stage(f"replaying {len(inputs.navigation)} navigation messages, {len(inputs.fixes)} fixes")
         result = replay(inputs, scenario, controller)
     finally:
         if controller is not None:
@@ -350,9 +356,23 @@ def replay_to_dir(
         "not_replayed": inputs.not_replayed,
     }  # fmt: skip
     (out_dir / "estimator.json").write_text(json.dumps(summary, indent=2) + "\n")
-    plot_replay(result.rows, result.fixes, out_dir)
+    stage("drawing replay.png, writing replay.mcap")
+    plot_replay(result.rows, result.fixes, out_dir, _recorded_estimate(inputs))
     write_replay_log(out_dir / "replay.mcap", result)
+    stage.done()
     return result
+
+
+def _recorded_estimate(inputs) -> dict[str, np.ndarray] | None:
+    """The log's own ship estimate (`Inputs.ship_estimate`) on the replay's clock (t = 0 at
+    the first navigation message) as replay.png draws it; None if the log has none."""
+    if not inputs.ship_estimate or not inputs.navigation:
+        return None
+    ns0 = inputs.navigation[0][0]
+    stamps = np.array([ns for ns, _ in inputs.ship_estimate], dtype=np.int64)
+    xyz = np.array([p for _, p in inputs.ship_estimate], dtype=float)
+    t = (stamps - ns0) * 1e-9
+    return {"t": t, "x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]}
 
 
 def _fmt_exact(value: Any) -> Any:

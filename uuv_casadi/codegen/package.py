@@ -5,6 +5,7 @@ the build command of each target (host, aarch64 Linux, Cortex-M7)."""
 from __future__ import annotations
 
 import shutil
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -82,25 +83,33 @@ def write_package(
     daqp: Path | None = None,
     measure: bool = True,
     runtime: tuple[VehicleParams, bool] | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> Package:
     """Write everything under `out`; with `measure`, build each phase for this machine and
     time its example (skipped, and said so in the README, when no compiler is found).
     With `runtime` (the vehicle, whether the model has the lag) also ``out/controller``:
-    the C controller runtime and the SIL program's sources."""
+    the C controller runtime and the SIL program's sources. `progress`: told each stage
+    as it starts (a line each, `uuv_casadi.progress.Stages`)."""
+    say = progress or (lambda _stage: None)
+    say(f"exporting {len(solvers)} phases as C (a first export compiles each phase's QP)")
     phases = export_solvers(solvers, out, config, keys, daqp)
     if runtime is not None:
+        say("writing the C controller runtime")
         write_controller(out, solvers, *runtime)
+    say("writing the example inputs and the Cortex-M7 firmware")
     firmware_phases = []
     for phase, solver in solvers.items():
         records = example_inputs(solver)
         write_example_input(phases[phase].folder, records)
         firmware_phases.append(firmware_phase(solver, phases[phase].sizes, spread(records)))
     firmware = write_firmware(out, firmware_phases)
+    say("measuring memory (host and, with arm-none-eabi-gcc, Cortex-M7)")
     memory = {phase: step_memory(exported) for phase, exported in phases.items()}
     timing: dict[Phase, PureCTiming | None] = {phase: None for phase in phases}
     if measure:
         try:
             for phase, exported in phases.items():
+                say(f"building and timing {phase.value} on this machine")
                 make(exported.folder)
                 records = exported.folder / "example_input.txt"
                 timing[phase] = run_example(

@@ -34,7 +34,7 @@ import numpy as np
 from uuv_casadi.errors import UserError, one_line
 from uuv_casadi.fieldlog import messages as m
 from uuv_casadi.fieldlog.recorder import METADATA, require_mcap
-from uuv_casadi.fieldlog.topics import READABLE, TopicMap
+from uuv_casadi.fieldlog.topics import OPTIONAL, READABLE, TopicMap
 from uuv_casadi.formulation.phase import MAX_HORIZON, Phase
 from uuv_casadi.guidance.pose_filter import FixSource
 from uuv_casadi.model.layout import NAVIGATION
@@ -135,6 +135,7 @@ class Inputs:
     rod_tip: dict[int, np.ndarray] = field(default_factory=dict)
     solver_ok: dict[int, bool] = field(default_factory=dict)
     rpm_feedback: dict[int, np.ndarray] = field(default_factory=dict)
+    ship_estimate: list[tuple[int, np.ndarray]] = field(default_factory=list)  # stamp, xyz [m]
     metadata: dict[str, str] = field(default_factory=dict)
     warnings: Warnings = field(default_factory=Warnings)
     not_replayed: dict[str, str] = field(default_factory=dict)  # topic -> type
@@ -234,7 +235,7 @@ def read_inputs(path: Path | str, topic_map: TopicMap | None = None) -> Inputs:
                for c in channels.values()}  # fmt: skip
     for kind, topics in topic_map.inputs().items():
         for topic in topics:
-            if topic not in present:
+            if topic not in present and kind not in OPTIONAL:
                 inputs.warnings.add(f"{kind}: topic {{}} is not in the log", topic)
     if not inputs.navigation:
         shown = one_line(list(topic_map.navigation), 80)
@@ -532,6 +533,9 @@ def _store(kind: str, message, type_name: str, ns: int, inputs: Inputs, earth: s
         inputs.rod_tip[ns] = np.array([p.x, p.y, p.z], dtype=float)
     elif kind == "rpm_feedback":
         inputs.rpm_feedback[ns] = _finite(np.array(message.data, dtype=float), "rpm feedback")
+    elif kind == "ship_estimate":  # the run's own estimate, at the filter's time (stamp)
+        position = _finite(m.eta_of(message.pose.pose)[:3], "ship estimate")
+        inputs.ship_estimate.append((m.stamp_ns(message), position))
     elif kind == "diagnostics":
         values = {kv.key: kv.value for s in message.status for kv in s.values}
         inputs.solver_ok[ns] = values.get("ok", "true") == "true"

@@ -100,7 +100,10 @@ READABLE = {
     "rod_tip": ("geometry_msgs/msg/PointStamped",),
     "diagnostics": ("diagnostic_msgs/msg/DiagnosticArray",),
     "rpm_feedback": (FLOATS,),
+    "ship_estimate": (ODOMETRY,),
 }
+#: Inputs read to be drawn beside the replay, not replayed: not warned about when absent.
+OPTIONAL = frozenset({"ship_estimate"})
 
 
 @dataclass(frozen=True)
@@ -118,6 +121,7 @@ class TopicMap:
     rod_tip: tuple[str, ...] = (ROD_TIP,)
     diagnostics: tuple[str, ...] = (DIAGNOSTICS,)
     rpm_feedback: tuple[str, ...] = (FEEDBACK,)
+    ship_estimate: tuple[str, ...] = ("/mothership/estimate",)  # the run's, for replay.png
     earth_frame: str = "earth"
     types: dict[str, str] = field(default_factory=dict)  # topic -> the type the map expects
 
