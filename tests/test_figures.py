@@ -62,6 +62,10 @@ def test_tracking_names_limits_switches_surface_and_the_end():
     ts = run_series()
     outcome = outcome_of(ts, "collision")
     assert outcome == Outcome(float(ts["t"][-1]), "failed", "collision")
+    ts_docked = {**ts, "stage": np.where(ts["t"] < 150, "approach", "press_down")}
+    docked = outcome_of(ts_docked, None, success=True)  # the docking decision follows the rows
+    assert docked is not None and docked.text == "docked at 200 s"
+    assert outcome_of(ts, "not_docked").text == "ended (not docked) at 200 s"
     fig = tracking_figure(ts, 0.4, {"theta": 5.0}, outcome)
     axes = fig.get_axes()
     assert_units(axes)

@@ -260,7 +260,7 @@ def run_to_dir(
                 "phi": _limit(scenario, "roll_max_deg"),
                 "theta": _limit(scenario, "pitch_max_deg"),
             },
-            outcome=outcome_of(ts, metrics.get("failure_cause")),
+            outcome=outcome_of(ts, metrics.get("failure_cause"), metrics.get("success")),
             thruster_roles=thruster_roles(scenario.vehicle.thrusters),
             periods_s={p.value: spec.dt for p, spec in scenario.mpc.phases.items()},
             board_clock_hz=REFERENCE_CLOCK_HZ if pil else None,
@@ -427,7 +427,9 @@ def compare_to_dir(
         all_metrics[name] = metrics
         if result.rows:
             series[name] = result.timeseries()
-            outcomes[name] = outcome_of(series[name], metrics.get("failure_cause"))
+            outcomes[name] = outcome_of(
+                series[name], metrics.get("failure_cause"), metrics.get("success")
+            )
     (out_dir / "comparison.json").write_text(json.dumps(all_metrics, indent=2) + "\n")
     paper_reference = flies_the_paper_vehicle(scenario.vehicle)
     (out_dir / "comparison.md").write_text(comparison_table(all_metrics, paper_reference))

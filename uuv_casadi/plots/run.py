@@ -27,13 +27,14 @@ from uuv_casadi.plots.style import COLOR, Outcome, axis_label
 
 Timeseries = Mapping[str, np.ndarray]
 _AXES = (("x", "longitudinal x"), ("y", "lateral y"), ("z", "depth z"))
-#: (column prefix, legend name, colour kind, line style, width): truth drawn widest, under.
+#: (column prefix, legend name, colour kind, line style, width, alpha): the mother ship a
+#: wide translucent band under the rest, so a UUV on its track shows over it.
 _SERIES = (
-    ("", "UUV truth", "truth", "-", 1.8),
-    ("est_", "UUV estimate", "estimate", ":", 1.2),
-    ("ref_", "reference", "reference", "--", 1.0),
-    ("ms_", "mother ship", "ship", "-", 1.8),
-    ("est_ms_", "mother ship estimate", "ship_estimate", "--", 1.0),
+    ("ms_", "mother ship", "ship", "-", 3.0, 0.45),
+    ("", "UUV truth", "truth", "-", 1.6, 1.0),
+    ("est_", "UUV estimate", "estimate", ":", 1.2, 1.0),
+    ("ref_", "reference", "reference", "--", 1.0, 1.0),
+    ("est_ms_", "mother ship estimate", "ship_estimate", "--", 1.0, 1.0),
 )
 DPI = style.RC["savefig.dpi"]
 
@@ -83,12 +84,22 @@ def _shade_close_range(ax: Axes, ts: Timeseries) -> None:
         )  # fmt: skip
 
 
-def outcome_of(ts: Timeseries, cause: str | None = None) -> Outcome | None:
-    """How the run of `ts` ended (its last stage; `cause`: metrics' failure_cause)."""
-    if "t" not in ts:
+def outcome_of(
+    ts: Timeseries, cause: str | None = None, success: bool | None = None
+) -> Outcome | None:
+    """How the run of `ts` ended, at its last sample: the metrics' `success` (docked) and
+    `failure_cause` when given (the docking decision follows the last row, so the rows
+    alone end in ``press_down``), else its last stage."""
+    if "t" not in ts or len(ts["t"]) == 0:
         return None
+    t = np.asarray(ts["t"], float)
+    if success:
+        return Outcome(float(t[-1]), "docked")
+    if cause is not None:
+        stage = "ended" if cause == "not_docked" else "failed"
+        return Outcome(float(t[-1]), stage, cause.replace("_", " "))
     stages = np.asarray(ts["stage"]).astype(str) if "stage" in ts else None
-    return style.outcome_of(np.asarray(ts["t"], float), stages, cause)
+    return style.outcome_of(t, stages, cause)
 
 
 def tracking_figure(
@@ -111,10 +122,10 @@ def tracking_figure(
     panels = (*_AXES, ("psi", "heading psi"))
     for ax, (axis, quantity) in zip(axes[:4], panels, strict=True):
         heading = axis == "psi"
-        for prefix, name, kind, ls, lw in _SERIES:
+        for prefix, name, kind, ls, lw, alpha in _SERIES:
             values = _column(ts, prefix + axis, heading)
             if values is not None and np.any(np.isfinite(values)):
-                ax.plot(t, values, ls=ls, lw=lw, color=COLOR[kind], label=name)
+                ax.plot(t, values, ls=ls, lw=lw, alpha=alpha, color=COLOR[kind], label=name)
         truth = _column(ts, axis, heading)
         style.mark_end(ax, outcome, None if truth is None else float(truth[-1]))
         _mark_switches(ax, ts)
