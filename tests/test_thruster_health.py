@@ -105,14 +105,18 @@ def test_a_stopped_unit_is_declared_within_the_stated_latency_and_reallocated(tm
 
 @pytest.mark.slow
 def test_fault_free_runs_raise_no_alarm_and_fly_as_without_the_detector(tmp_path):
-    """Three seeds of a 15 s BlueROV2 PID run: no unit declared; and the run with the
-    detector is the run without it, every column but wall time to the bit (about 6 s)."""
+    """Three seeds of a 15 s BlueROV2 PID run, and one whose true rpm lag is 1.5 x
+    slower than the model's (the PID's abrupt start): no unit declared; and the run with
+    the detector is the run without it, every column but wall time to the bit (about
+    8 s)."""
     on = _scenario(tmp_path, BLUEROV2, f"simulation:\n  duration_s: 15\n{FAST}", "on.yaml")
     off = _scenario(tmp_path, on, "controllers:\n  fault_detection: {enabled: false}\n", "off.yaml")
     for seed in (1, 2, 3):
         result = _fly(on, seed=seed)
         assert result.error is None
         assert not [e for e in result.events if e["kind"] in ("thruster_failed", "abort")]
+    slow_lag = _scenario(tmp_path, on, "plant:\n  thrusters: {lag_time_scale: 1.5}\n", "lag.yaml")
+    assert not [e for e in _fly(slow_lag).events if e["kind"] == "thruster_failed"]
     with_detector, without = result.timeseries(), _fly(off, seed=3).timeseries()
     assert with_detector.keys() == without.keys()
     for name, column in with_detector.items():
@@ -156,7 +160,8 @@ def test_the_paper_vehicle_losing_a_lateral_unit_backs_off_and_aborts(tmp_path):
 @pytest.mark.parametrize(
     ("body", "key", "expected"),
     [
-        ("{threshold: 0}", "threshold", "expected a fraction of the thrust limit in (0, 1]"),
+        ("{threshold: 0}", "threshold", "expected a fraction of the predicted rpm in (0, 1]"),
+        ("{min_thrust: 2}", "min_thrust", "expected a fraction of the thrust limit in (0, 1]"),
         ("{persistence_s: -1}", "persistence_s", "expected a time in (0, 60] s"),
         ("{window: 1}", "window", "unknown"),
     ],

@@ -5,28 +5,34 @@ Detector (``controllers.fault_detection``). Per unit, the software propagates th
 *nominal* rpm lag (`thrusters.lag_state_space` through `thrusters.lag_rhs`, CasADi's RK4
 over the control period) driven by the rpm it commanded: the thrust it sent, saturated at
 the unit's limits and mapped to rpm with the nominal map (`thrusters.thrust_to_rpm`), as
-the units do. At each control tick it compares the thrust that predicted rpm gives with
-the thrust the unit's measured rpm gives (`thrusters.rpm_to_thrust`, nominal map):
+the unit does. At each control tick it compares that predicted rpm with the unit's
+measured rpm (its rpm feedback) over the window (t - persistence_s, t]:
 
-    r_i = |T_pred,i - T_meas,i| / T_max,i,   T_max,i = max(|lower_i|, |upper_i|),
+    P_i = mean |n_pred,i|,   M_i = mean |n_meas,i|,   D_i = |P_i - M_i|,
 
-and declares unit i failed at the first tick t at which the mean of r_i over the ticks of
-the window (t - persistence_s, t] exceeds `threshold`, once it has watched the units for
-a whole window (a mean, because a unit's command crosses zero as the controller works: a
-per-tick test would keep resetting). The unit is ``dead`` if its measured thrust, over
-the window's ticks whose r_i exceeds the threshold (those that show the fault), averages
-below threshold / 2 of T_max (a stopped propeller: commanded, not turning), else
-``off_nominal`` (stuck, or turning other than commanded).
+and declares unit i failed at the first tick (once it has watched a whole window) at
+which D_i > threshold x P_i and D_i > n_floor,i, the rpm of min_thrust x T_max,i (T_max,i
+the unit's largest |limit|; n_floor = sqrt(min_thrust) x the rpm at T_max): on average the
+rotation it was asked for is largely not there (or far more is), by more than a unit
+barely used would show. In rpm, because the lag is linear in rpm: a filter keeps the area
+under a one-signed command, so a lag slower or faster than the model's moves rpm in time
+but hardly changes its mean over a window (in thrust, quadratic in rpm, it would); a
+mean over a window, not a per-tick test, because a unit's command crosses zero as the
+controller works. The unit is ``dead`` if its measured rpm is below n_floor / 10 at that
+tick (a stopped propeller: commanded, not turning), else ``off_nominal`` (stuck, or
+turning other than commanded).
 
-Latency: a stopped unit's rpm reads zero at once (`simulation.faults`), so r_i =
-|T_pred,i| from the fault's first tick t_f on; a unit commanded on average more than
-threshold x T_max over the window after t_f is declared at the latest when the window
-holds only ticks after t_f: within persistence_s (+ one control period) of t_f. A unit
+Latency: a stopped unit's rpm reads zero at once (`simulation.faults`), so M_i falls from
+the fault's first tick t_f on and D_i -> P_i; a unit commanded on average more than
+n_floor after t_f is declared at the latest when the window holds only ticks after t_f:
+within persistence_s (+ one control period) of t_f, sooner the harder it works. A unit
 commanded less than that is not seen (nor does its loss matter yet). A ``degraded`` fault
-or any efficiency loss is invisible by construction: the propeller turns at the
-commanded rpm, and the rpm is all the software measures. With the plant equal to the
-model the prediction is the plant's own lag (the same RK4 over the same input): r is 0
-to round-off and there is no false alarm.
+or any efficiency loss is invisible by construction: the propeller turns at the commanded
+rpm, and the rpm is all the software measures. With the plant equal to the model the
+prediction is the plant's own lag (the same RK4 over the same input): D is 0 to round-off
+and there is no false alarm. A wrong lag shows while the command moves: 1.5 x slower
+raises no alarm on the BlueROV2 Heavy's PID start (its most abrupt commands); 3 x slower
+does (`plant: lag_time_scale`; a lag that wrong is a fault in all but name).
 
 Re-allocation: the failed unit's column of B is removed (`remaining_allocation`: the
 allocation of `thrusters.allocation_of` over the units left, the failed unit's row zero);
@@ -37,8 +43,8 @@ Authority: a controlled DOF d is lost when the units left cannot produce a force
 alone (e_d outside the range of the controlled rows of B over them, `lost_dofs`); the
 mission then aborts (`MissionStateMachine.abort`: back off at a held depth, then
 ``thruster_failure_abort``). Every decision is an event: ``thruster_failed`` (unit,
-diagnosis, mean residual, window), ``reallocated`` (the units left, whether the
-controller was told) and ``abort`` (the unit, the DOFs lost).
+diagnosis, D / P, the window, the measured rpm), ``reallocated`` (the units left,
+whether the controller was told) and ``abort`` (the unit, the DOFs lost).
 """
 
 from __future__ import annotations
@@ -60,7 +66,6 @@ from uuv_casadi.model.thrusters import (
     allocation_of,
     control_layout,
     lag_rhs,
-    rpm_to_thrust,
     saturate,
     thrust_to_rpm,
 )
@@ -74,20 +79,28 @@ _EPS_S = 1e-9  # a persistence this close to its time counts as reached
 @dataclass(frozen=True)
 class FaultDetectionConfig:
     """``controllers.fault_detection``: enabled (false: no detection, the nominal
-    allocation flown whatever happens); threshold: the mean residual over the window, as a
-    fraction of the unit's largest |thrust limit|, beyond which the unit is declared
-    failed (0 < threshold <= 1; 1 % of a BlueROV2 T200's 51.5 N is 0.5 N); persistence_s:
-    the window [s] (module docstring)."""
+    allocation flown whatever happens); threshold: the rpm missing (or extra) on average
+    over the window as a fraction of the mean predicted |rpm|, beyond which the unit is
+    declared failed (0 < threshold <= 1); min_thrust: the rpm missing must also exceed the
+    rpm of this fraction of the unit's largest |thrust limit| (0 < min_thrust <= 1; 1 % of
+    a BlueROV2 T200's 51.5 N, 10 % of its rpm range); persistence_s: the window [s]
+    (module docstring)."""
 
     enabled: bool = True
-    threshold: float = 0.01
+    threshold: float = 0.5
+    min_thrust: float = 0.01
     persistence_s: float = 1.0
 
     def __post_init__(self) -> None:
         require(
             0 < self.threshold <= 1,
             "threshold",
-            f"expected a fraction of the thrust limit in (0, 1], got {self.threshold}",
+            f"expected a fraction of the predicted rpm in (0, 1], got {self.threshold}",
+        )
+        require(
+            0 < self.min_thrust <= 1,
+            "min_thrust",
+            f"expected a fraction of the thrust limit in (0, 1], got {self.min_thrust}",
         )
         require(
             0 < self.persistence_s <= 60 and math.isfinite(self.persistence_s),
@@ -146,11 +159,11 @@ class ThrusterHealth:
         rpm, rate = rpm_names(n)
         self._lag_index = np.array(layout.index((*rpm, *rate)))
         self.alive = np.ones(n, dtype=bool)
-        self._window: list[tuple[float, np.ndarray, np.ndarray]] = []  # (t, r, |T_meas|)
+        self._window: list[tuple[float, np.ndarray]] = []  # (t, |rpm| [predicted; measured])
         self._first: float | None = None  # the first tick watched [s]
         self._state: np.ndarray | None = None  # predicted [rpm (n); rpm rate (n)]
-        rpm_sym = ca.SX.sym("rpm", n)
-        self._thrust = ca.Function("thrust", [rpm_sym], [rpm_to_thrust(thr, rpm_sym)])
+        floor = ca.DM(config.min_thrust * self.limit)
+        self.floor_rpm = np.abs(np.array(thrust_to_rpm(thr, floor)).ravel())  # [rpm]
 
     @classmethod
     def of(cls, scenario: Scenario, layout: StateLayout, pinv: np.ndarray) -> ThrusterHealth:
@@ -171,39 +184,37 @@ class ThrusterHealth:
         if self._state is None:  # the first tick: the prediction starts from the feedback
             self._state, self._first = measured.copy(), t
             return self.pinv
-        n, width = len(self.names), self.config.persistence_s
-        predicted = np.asarray(self._thrust(self._state[:n])).ravel()
-        thrust = np.asarray(self._thrust(measured[:n])).ravel()
-        self._window.append((t, np.abs(predicted - thrust) / self.limit, np.abs(thrust)))
-        while self._window[0][0] <= t - width + _EPS_S:
+        n, cfg = len(self.names), self.config
+        rpm = np.abs(np.stack([self._state[:n], measured[:n]]))  # [predicted; measured]
+        self._window.append((t, rpm))
+        while self._window[0][0] <= t - cfg.persistence_s + _EPS_S:
             self._window.pop(0)
         assert self._first is not None
-        if t - self._first < width - _EPS_S:  # not watched for a whole window yet
+        if t - self._first < cfg.persistence_s - _EPS_S:  # not a whole window watched yet
             return self.pinv
-        residuals = np.array([r for _, r, _ in self._window])
-        residual = residuals.mean(axis=0)
-        over = residuals > self.config.threshold  # the ticks that show the fault
-        magnitude = (np.array([m for _, _, m in self._window]) * over).sum(axis=0)
-        magnitude = magnitude / np.maximum(1, over.sum(axis=0))
-        for unit in np.flatnonzero(self.alive & (residual > self.config.threshold)):
-            self._declare(t, int(unit), residual, magnitude, controller, machine)
+        means = np.mean([row for _, row in self._window], axis=0)  # [P; M] [rpm]
+        missing = np.abs(means[0] - means[1])  # the rpm missing (or extra) on average
+        failed = (missing > cfg.threshold * means[0]) & (missing > self.floor_rpm)
+        for unit in np.flatnonzero(self.alive & failed):
+            share = float(missing[unit] / means[0][unit])
+            self._declare(t, int(unit), share, rpm[1], controller, machine)
         return self.pinv
 
     def _declare(
         self,
         t: float,
         unit: int,
-        residual: np.ndarray,
-        magnitude: np.ndarray,
+        share: float,
+        measured_rpm: np.ndarray,
         controller: object,
         machine: object,
     ) -> None:
-        dead = magnitude[unit] < 0.5 * self.config.threshold * self.limit[unit]
+        dead = measured_rpm[unit] < 0.1 * self.floor_rpm[unit]
         self.alive[unit] = False
         machine.note(  # type: ignore[attr-defined]
             t, "thruster_failed", unit=self.names[unit],
-            diagnosis="dead" if dead else "off_nominal", mean_residual=float(residual[unit]),
-            window_s=self.config.persistence_s, mean_measured_thrust_N=float(magnitude[unit]),
+            diagnosis="dead" if dead else "off_nominal", residual_share=float(share),
+            window_s=self.config.persistence_s, measured_rpm=float(measured_rpm[unit]),
         )  # fmt: skip
         self.pinv = remaining_allocation(self.vehicle, self.alive)
         lower = np.where(self.alive, self.lower, 0.0)
