@@ -82,9 +82,7 @@ def test_tracking_names_limits_switches_surface_and_the_end():
     colours = {ln.get_label(): ln.get_color() for ln in axes[0].get_lines()}
     assert len({colours["UUV truth"], colours["UUV estimate"], colours["reference"]}) == 3
     depth = axes[2]
-    assert depth.yaxis_inverted() and "sea surface (z = 0)" in [
-        ln.get_label() for ln in depth.get_lines()
-    ]
+    assert depth.yaxis_inverted() and legend_labels(depth) == ["sea surface (z = 0)"]
     distance, height = axes[4], axes[5]
     assert distance.get_yscale() == "log"  # a distance: positive
     assert height.get_yscale() == "linear"  # a height above the fork: either sign
@@ -174,6 +172,7 @@ def test_replay_fixes_have_their_own_panel_and_colours_and_the_runs_estimate_is_
         "optical rejected (10)",
     }
     assert fig.axes[2].yaxis_inverted()
+    assert legend_labels(fig.axes[2]) == ["sea surface (z = 0) 8 m above, off scale"]
     assert_units(fig.axes)
 
 

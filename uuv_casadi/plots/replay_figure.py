@@ -43,6 +43,7 @@ def replay_figure(
     style.surface(axes[2])
     axes[2].invert_yaxis()
     style.legend(axes[0])
+    style.legend_of(axes[2], "sea surface")
     fix_ax = axes[3]
     for row, (source, used) in enumerate(FIX_ROWS):
         name = fix_row_name(source, used)
@@ -52,7 +53,7 @@ def replay_figure(
     fix_ax.set_yticks(range(len(FIX_ROWS)), [fix_row_name(*r) for r in FIX_ROWS])
     fix_ax.set_ylim(len(FIX_ROWS) - 0.5, -0.5)
     fix_ax.set_ylabel("fixes")
-    style.legend(fix_ax, ncols=4, loc="upper center", fontsize=7)
+    fix_ax.legend(ncols=4, loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False)
     stages = [r["stage"] for r in rows]
     visited = list(dict.fromkeys(stages))
     axes[4].step(t, [visited.index(s) for s in stages], where="post", color=COLOR["reference"])

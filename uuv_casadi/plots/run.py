@@ -132,6 +132,7 @@ def tracking_figure(
         _shade_close_range(ax, ts)
         ax.set_ylabel(axis_label(quantity, "deg" if heading else "m"))
     style.surface(axes[2])
+    style.legend_of(axes[2], "sea surface")
     axes[2].invert_yaxis()
     style.legend(axes[0], ncols=2)
     _rod_tip_panels(axes[4], axes[5], ts, tolerance_m, outcome)

@@ -101,11 +101,30 @@ def vline(ax: Axes, x: float, label: str, kind: str = "switch", ls: str = "-.") 
     ax.axvline(x, color=COLOR[kind], ls=ls, lw=0.8, label=once(ax, label))
 
 
-def surface(ax: Axes, axis: str = "y") -> None:
-    """The sea surface (depth z = 0 m) on a depth axis, labelled: the plant has no free
-    surface, so a run above it shows as a line crossing this one."""
-    line = ax.axhline if axis == "y" else ax.axvline
-    line(0.0, color=COLOR["surface"], lw=1.2, label=once(ax, "sea surface (z = 0)"))
+#: The surface is drawn in view when it lies within this many data spans of the depths
+#: plotted; farther, it would flatten them, and its legend entry says how far above it is.
+SURFACE_SPANS = 1.0
+
+
+def surface(ax: Axes) -> None:
+    """The sea surface (depth z = 0 m) on a depth (y) axis, labelled: the plant has no free
+    surface, so a run above it shows as a line crossing this one. Call after plotting the
+    depths; when z = 0 is more than `SURFACE_SPANS` spans above them the axis keeps the
+    data's scale and the legend says "sea surface (z = 0) N m above, off scale"."""
+    ax.autoscale_view()
+    low, high = (float(v) for v in ax.dataLim.intervaly)
+    span = max(high - low, 1e-9)
+    if (
+        not (np.isfinite(low) and np.isfinite(high))
+        or min(abs(low), abs(high)) <= (SURFACE_SPANS * span)
+        or low <= 0.0 <= high
+    ):
+        ax.axhline(0.0, color=COLOR["surface"], lw=1.2, label=once(ax, "sea surface (z = 0)"))
+        return
+    limits = ax.get_ylim()
+    text = f"sea surface (z = 0) {min(abs(low), abs(high)):.3g} m above, off scale"
+    ax.plot([], [], color=COLOR["surface"], lw=1.2, label=once(ax, text))  # legend entry only
+    ax.set_ylim(limits)
 
 
 @dataclass(frozen=True)
@@ -157,6 +176,15 @@ def mark_end(ax: Axes, outcome: Outcome | None, y: float | None = None, **kw) ->
     else:
         ax.plot([outcome.t_s], [y], MARKER[outcome.kind], color=color, ms=9,
                 mec="black", mew=0.5, label=once(ax, label), ls="none", **kw)  # fmt: skip
+
+
+def legend_of(ax: Axes, prefix: str, **kw) -> None:
+    """A legend of only the entries whose label starts with `prefix` (the surface in a
+    depth panel whose other lines the top panel's legend names)."""
+    pairs = [(h, lb) for h, lb in zip(*ax.get_legend_handles_labels(), strict=True)
+             if lb.startswith(prefix)]  # fmt: skip
+    if pairs:
+        ax.legend(*zip(*pairs, strict=True), **{"loc": "best", **kw})
 
 
 def legend(ax: Axes, **kw) -> None:
