@@ -12,6 +12,8 @@ Runs go to --workers processes; each is the mission loop alone (no plots, no fil
 
     python scripts/thruster_failure.py configs/bluerov2_docking.yaml --trials 20 \\
         --window 25 100 --out runs/thruster_failure
+    python scripts/thruster_failure.py configs/paper_docking.yaml --at 60 \
+        --out runs/thruster_failure_paper
 """
 
 from __future__ import annotations
@@ -34,9 +36,15 @@ _FIELDS = (
 )  # fmt: skip
 
 
-def _trials(config: Path, trials: int, window: tuple[float, float], seed: int) -> list[dict]:
-    """Each trial's unit, fault time [s] and run seed."""
+def _trials(
+    config: Path, trials: int, window: tuple[float, float], seed: int, at: float | None
+) -> list[dict]:
+    """Each trial's unit, fault time [s] and run seed (`at`: every unit in turn at that
+    time, on the config's own seed)."""
     units = [unit.name for unit in load_scenario(config).vehicle.thrusters.units]
+    if at is not None:
+        own = load_scenario(config).settings.simulation.seed
+        return [{"trial": i, "unit": u, "t_s": at, "seed": own} for i, u in enumerate(units)]
     rng = np.random.default_rng(seed)
     return [
         {
@@ -49,14 +57,16 @@ def _trials(config: Path, trials: int, window: tuple[float, float], seed: int) -
     ]
 
 
-def _fly(config: str, trial: dict, reconfigure: bool, folder: str) -> dict:
-    """One run: the config with the trial's stop fault, detection on or off."""
+def _fly(config: str, trial: dict, reconfigure: bool, folder: str, duration: float | None) -> dict:
+    """One run: the config with the trial's stop fault, detection on or off (`duration`:
+    the run's length [s] instead of the config's)."""
     from uuv_casadi.simulation.mission_loop import run_mission
     from uuv_casadi.simulation.registry import build_controller
 
     path = Path(folder) / f"trial{trial['trial']}_{int(reconfigure)}.yaml"
     path.write_text(
         f"schema: 2\nbase: {Path(config).resolve()}\n"
+        + (f"simulation: {{duration_s: {duration}}}\n" if duration else "")
         + ("" if reconfigure else "controllers:\n  fault_detection: {enabled: false}\n")
         + f"faults:\n  - {{t_s: {trial['t_s']}, thruster: {trial['unit']}, kind: stop}}\n"
     )
@@ -90,13 +100,15 @@ def main() -> int:
     parser.add_argument("--window", type=float, nargs=2, default=(25.0, 100.0))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--at", type=float, help="each unit in turn at this time [s] instead")
+    parser.add_argument("--duration", type=float, help="each run's length [s] (the config's)")
     parser.add_argument("--out", type=Path, default=Path("runs/thruster_failure"))
     args = parser.parse_args()
-    trials = _trials(args.config, args.trials, tuple(args.window), args.seed)
+    trials = _trials(args.config, args.trials, tuple(args.window), args.seed, args.at)
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as folder, ProcessPoolExecutor(args.workers) as pool:
         jobs = [
-            pool.submit(_fly, str(args.config), trial, reconfigure, folder)
+            pool.submit(_fly, str(args.config), trial, reconfigure, folder, args.duration)
             for trial in trials
             for reconfigure in (True, False)
         ]
@@ -105,7 +117,8 @@ def main() -> int:
         writer = csv.DictWriter(handle, fieldnames=_FIELDS)
         writer.writeheader()
         writer.writerows(rows)
-    print(f"{args.config}: one unit stopped at t in {list(args.window)} s, {args.trials} trials")
+    when = f"t = {args.at:g} s" if args.at is not None else f"t in {list(args.window)} s"
+    print(f"{args.config}: one unit stopped at {when}, {len(trials)} trials")
     print("| allocation | docked | 95 % Wilson | failure causes | detection latency [s] |")
     print("|---|---|---|---|---|")
     for reconfigure in (True, False):
