@@ -12,7 +12,7 @@ Runs go to --workers processes; each is the mission loop alone (no plots, no fil
 
     python scripts/thruster_failure.py configs/bluerov2_docking.yaml --trials 20 \\
         --window 25 100 --out runs/thruster_failure
-    python scripts/thruster_failure.py configs/paper_docking.yaml --at 60 \
+    python scripts/thruster_failure.py configs/paper_docking.yaml --at 60 --duration 400 \\
         --out runs/thruster_failure_paper
 """
 
