@@ -381,10 +381,11 @@ def solve_time_figure(
             median = float(np.median(y[mine]))
             unit = "" if board else " ms"
             style.hline(ax, median, f"median, {phase} phase: {median:.3g}{unit}", "estimate", "-")
-    for phase, period in (periods_s or {}).items():
+    for k, (phase, period) in enumerate((periods_s or {}).items()):
         budget = period * (board_clock_hz if board else 1e3)
         what = f"at {board_clock_hz / 1e6:g} MHz, 1 instruction/cycle" if board else "budget"
-        style.hline(ax, budget, f"{phase} period {period:g} s ({what})", "budget")
+        ls = ("--", ":", "-.")[k % 3]  # one style per phase
+        style.hline(ax, budget, f"{phase} period {period:g} s ({what})", "budget", ls)
     _shade_close_range(ax, ts)
     ax.set_yscale("log")
     ax.set_xlabel(axis_label("time", "s"))
