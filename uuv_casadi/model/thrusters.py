@@ -146,12 +146,17 @@ def saturate(thrust, lower, upper):
     return ca.if_else(ca.fabs(thrust) <= ca.inf, clipped, 0)
 
 
+def _column(values):
+    return values if isinstance(values, ca.SX) else ca.DM(values)
+
+
 def _coefficient(thrusters: Thrusters, positive):
-    """K per unit [N/rpm^2]: the forward one where `positive`, else the reverse one."""
-    forward = ca.DM(thrusters.forward_coefficients)
+    """K per unit [N/rpm^2]: the forward one where `positive`, else the reverse one (the
+    coefficients numbers, or SX symbols: `model.plant.parametric_plant`'s thrust map)."""
+    forward = _column(thrusters.forward_coefficients)
     if thrusters.symmetric:
         return forward
-    return ca.if_else(positive, forward, ca.DM(thrusters.reverse_coefficients))
+    return ca.if_else(positive, forward, _column(thrusters.reverse_coefficients))
 
 
 def rpm_to_thrust(thrusters: Thrusters, rpm):

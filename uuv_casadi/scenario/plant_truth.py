@@ -52,7 +52,14 @@ from uuv_casadi.model.params import (
     Vec6,
     VehicleParams,
 )
-from uuv_casadi.model.plant import PlantModel, build_plant
+from uuv_casadi.model.plant import (
+    ParametricStructureError,
+    PlantModel,
+    build_plant,
+    parametric_plant,
+    truth_parameters,
+    with_truth,
+)
 from uuv_casadi.model.vehicle import load_vehicle
 
 #: Largest multiplier a ``*_scale`` may state: beyond it the "error" is another vehicle.
@@ -383,14 +390,28 @@ def flown_vehicle(scenario: Flown) -> VehicleParams:
     return scenario.vehicle if truth is None else truth.vehicle
 
 
-def flown_plant(scenario: Flown) -> tuple[PlantModel, str]:
-    """The scenario's plant and the name its compiled grids are cached under: the model's
-    (`build_plant(scenario.vehicle)`) when the scenario has no ``plant:`` section."""
-    truth = scenario.plant
+def flown_plant(scenario: Flown, faults: bool = False) -> tuple[PlantModel, str]:
+    """The scenario's plant (with the fault input if `faults`) and the name its compiled
+    grids are cached under: the model's (`build_plant(scenario.vehicle)`) when the
+    scenario has no ``plant:`` section; a truth that differs from the model by numbers
+    only flies the model's parametric plant (`model.plant.parametric_plant`) with its
+    numbers bound, cached under the model's name: one compiled plant for every truth."""
+    truth, nominal = scenario.plant, scenario.vehicle
+    tag = ("faults",) if faults else ()
     if truth is None:
-        return build_plant(scenario.vehicle), repr(scenario.vehicle)
-    plant = build_plant(truth.vehicle, scenario.vehicle, truth.dead_band_N)
-    return plant, repr(("plant", scenario.vehicle, truth.vehicle, truth.dead_band_N))
+        if faults:
+            return build_plant(nominal, faults=True), repr(("faults", nominal))
+        return build_plant(nominal), repr(nominal)
+    if truth.vehicle == nominal and truth.dead_band_N is None:  # plant: {} flies the model
+        plant = build_plant(truth.vehicle, nominal, None, faults=faults)
+        return plant, repr((*tag, "plant", nominal, truth.vehicle, None))
+    try:
+        theta = truth_parameters(nominal, truth.vehicle, truth.dead_band_N)
+    except ParametricStructureError:  # another structure: its own plant
+        plant = build_plant(truth.vehicle, nominal, truth.dead_band_N, faults=faults)
+        return plant, repr((*tag, "plant", nominal, truth.vehicle, truth.dead_band_N))
+    plant = with_truth(parametric_plant(nominal, faults), theta)
+    return plant, repr((*tag, "parametric", nominal))
 
 
 def plant_differences(scenario: Flown) -> dict[str, tuple[Any, Any]]:

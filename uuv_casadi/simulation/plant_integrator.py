@@ -6,7 +6,9 @@ interpolated linearly over the period (ZOH: start = end), returning the state on
 max_step_s) steps. The whole period is one SX graph per (steps, outputs), built once;
 `compiled=True` runs it as generated C from the content-hashed cache (`codegen.compiled`),
 otherwise (or without a C compiler) in CasADi's virtual machine: the same graph, the same
-numbers, five times slower.
+numbers, five times slower. A parametric plant (`model.plant.with_truth`) takes its truth
+theta in p after dt: its grids are one Function (one compiled library) for every truth of
+its structure, and `cache_key` names the structure, not the truth.
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ class PlantIntegrator:
     ):
         if not max_step_s > 0:
             raise ValueError(f"max_step_s must be positive, got {max_step_s}")
+        if plant.theta_size and plant.theta is None:
+            raise ValueError("a parametric plant needs its truth bound (`plant.with_truth`)")
         self.plant = plant
         self.max_step_s = max_step_s
         self.compiled = compiled
@@ -52,9 +56,9 @@ class PlantIntegrator:
         return max(1, math.ceil(dt / outputs / self.max_step_s - 1e-9))
 
     def grid_function(self, dt: float, outputs: int) -> ca.Function:
-        """The Function (x0, p = [T_start; T_end; current; dt], and the plant's fault input
-        after dt for a plant with one) -> xf (n x outputs) that `advance_grid` calls for
-        this period and grid."""
+        """The Function (x0, p = [T_start; T_end; current; dt], then a parametric plant's
+        theta and the plant's fault input for a plant with them) -> xf (n x outputs) that
+        `advance_grid` calls for this period and grid."""
         return self._grid(self.steps_per_output(dt, outputs), outputs).function
 
     def _grid(self, steps: int, outputs: int) -> BufferedCall:
@@ -85,15 +89,20 @@ class PlantIntegrator:
         return function, None
 
     def _build(self, steps: int, outputs: int) -> ca.Function:
-        n, k, f = self.plant.n_states, self.plant.n_thrusters, self.plant.fault_size
+        plant = self.plant
+        n, k, f = plant.n_states, plant.n_thrusters, plant.fault_size
+        h = 0 if plant.theta is None else plant.theta_size
+        size = 2 * k + 4 + h + f
         xs = ca.SX.sym("x", n + 1)  # the state and the normalised time s in [0, 1]
-        p = ca.SX.sym("p", 2 * k + 4 + f)  # T_start, T_end, current, dt[, fault]
+        p = ca.SX.sym("p", size)  # T_start, T_end, current, dt[, theta][, fault]
         t_start, t_end, current, dt = p[:k], p[k : 2 * k], p[2 * k : 2 * k + 3], p[2 * k + 3]
         thrust = t_start + xs[-1] * (t_end - t_start)
-        faults = (p[2 * k + 4 :],) if f else ()  # held over the period
-        rhs = ca.vertcat(dt * self.plant.rhs(xs[:n], thrust, current, *faults), 1.0)
+        truth = (p[2 * k + 4 : 2 * k + 4 + h],) if h else ()
+        faults = (p[2 * k + 4 + h :],) if f else ()  # held over the period
+        rhs_function = plant.rhs if plant.theta is None else plant.parametric_rhs
+        rhs = ca.vertcat(dt * rhs_function(xs[:n], thrust, current, *truth, *faults), 1.0)
         step = ca.simpleRK(ca.Function("plant_rhs", [xs, p], [rhs]), steps, 4)
-        x0, pm = ca.MX.sym("x0", n), ca.MX.sym("p", 2 * k + 4 + f)
+        x0, pm = ca.MX.sym("x0", n), ca.MX.sym("p", size)
         state, grid = ca.vertcat(x0, 0.0), []
         for _ in range(outputs):
             state = step(state, pm, 1.0 / outputs)
@@ -129,6 +138,8 @@ class PlantIntegrator:
         """States at t + dt k / outputs, k = 1..outputs (n x outputs), in one call; `fault`
         is the fault input held over the period (`model.plant`), for a plant with one."""
         parts = [thrust_start, thrust_end, current_ned, [dt]]
+        if self.plant.theta is not None:
+            parts.append(self.plant.theta)
         p = np.concatenate(parts if fault is None else [*parts, fault])
         xf = self._grid(self.steps_per_output(dt, outputs), outputs)(x0=x, p=p)["xf"]
         return xf.reshape((self.plant.n_states, outputs), order="F").copy()
