@@ -31,7 +31,10 @@ from uuv_casadi.simulation.step_response import load_step_test
 from .conftest import ROOT
 
 SHIPPED = sorted((ROOT / "configs").glob("*.yaml")) + sorted(
-    (ROOT / "configs" / "scenarios").glob("*.yaml")
+    [
+        *(ROOT / "configs" / "scenarios").glob("*.yaml"),
+        *(ROOT / "configs" / "robustness").glob("*.yaml"),
+    ]
 )
 BLUEROV2 = ROOT / "configs" / "bluerov2_docking.yaml"  # a 6-DOF commanded vehicle
 PAPER = ROOT / "configs" / "paper_docking.yaml"  # a 5-DOF one (roll held at zero)
