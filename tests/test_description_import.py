@@ -445,18 +445,18 @@ def test_xacro_arg_and_missing_package(tmp_path: Path, capsys) -> None:
     assert code == 2 and "expected name:=value" in err
 
 
-def test_shipped_rexrov2_is_the_documented_import(tmp_path: Path, capsys, monkeypatch) -> None:
-    """docs/vehicles.md's `model import` command (parse-only there: its working copy has no
-    tests/data) writes exactly the shipped models/rexrov2.yaml, and its `model show` runs."""
+def test_shipped_files_are_the_documented_imports(tmp_path: Path, capsys, monkeypatch) -> None:
+    """docs/vehicles.md's `model import` commands (parse-only there: its working copy has
+    no tests/data) write exactly the shipped models/rexrov2.yaml and models/rexrov.yaml."""
     page = ROOT / "docs" / "vehicles.md"
     block = next(b for b in sh_blocks(page) if "model import" in b.text)
-    imports = [c for c in commands(block.text) if c[1:3] == ["model", "import"]]
-    assert len(imports) == 1
-    argv = imports[0][1:]
-    out = argv.index("--out") + 1
-    assert argv[out] == "models/rexrov2.yaml"
-    argv[out] = str(tmp_path / "rexrov2.yaml")
+    imports = [c[1:] for c in commands(block.text) if c[1:3] == ["model", "import"]]
+    assert len(imports) == 2
     monkeypatch.chdir(ROOT)
-    assert main(argv) == 0, capsys.readouterr().err
-    shipped = (ROOT / "models" / "rexrov2.yaml").read_text(encoding="utf-8")
-    assert (tmp_path / "rexrov2.yaml").read_text(encoding="utf-8") == shipped
+    for argv in imports:
+        out = argv.index("--out") + 1
+        shipped = ROOT / argv[out]
+        argv[out] = str(tmp_path / shipped.name)
+        assert main(argv) == 0, capsys.readouterr().err
+        written = (tmp_path / shipped.name).read_text(encoding="utf-8")
+        assert written == shipped.read_text(encoding="utf-8"), shipped
