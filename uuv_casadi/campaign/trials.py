@@ -9,7 +9,10 @@ draws its multipliers from the trial's child stream ``SeedSequence([seed, index]
 spawn_key=(33, g))``: the other axes' draws and the other groups' are the same with or
 without it, and a group's draws u give 1 - e + 2 e u at every level e of a robustness
 sweep (common random numbers). A drawn multiplier is rounded to `ERROR_DIGITS`
-significant digits; the rounded value is what is flown and what the row records.
+significant digits; the rounded value is what is flown and what the row records. A
+``thruster_failure`` draws its unit, time (and share) from the child stream
+``SeedSequence([seed, index], spawn_key=(FAILURE_STREAM,))`` alike; the row records them
+(`FAILURE_COLUMNS`) and the trial flies them as one more ``faults:`` entry.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import dataclasses
 import math
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +37,7 @@ from uuv_casadi.model.mothership_motion import (
 )
 from uuv_casadi.reporting import mission_metrics
 from uuv_casadi.scenario import Scenario, load_scenario
+from uuv_casadi.scenario.faults import FaultConfig, FaultKind, FaultSince
 from uuv_casadi.scenario.plant_truth import (
     PlantConfig,
     PlantTruth,
@@ -80,6 +85,10 @@ ERROR_GROUPS: tuple[tuple[str, str, int | None], ...] = (
 )
 ERROR_COLUMNS = tuple(column for _, column, _ in ERROR_GROUPS)
 ERROR_STREAM = 33  # the first entry of a model-error group's spawn key
+FAILURE_STREAM = 34  # the spawn key of the thruster-failure draw
+#: A thruster failure's row columns: the unit (None in a header without the vehicle's
+#: names), kind, time [s], what the time counts from, the share delivered (degraded).
+FAILURE_COLUMNS = ("fault_unit", "fault_kind", "fault_t_s", "fault_since", "fault_share")
 ERROR_DIGITS = 6
 MAX_SEED = 2**31 - 1
 TRAJECTORY_POINTS = 400  # samples kept of a failed trial's trajectory
@@ -98,13 +107,14 @@ def _range(campaign: CampaignConfig, section: str, key: str) -> Range | None:
 
 
 def trial_parameters(
-    campaign: CampaignConfig, index: int, thrusters: int | None = None
+    campaign: CampaignConfig, index: int, thrusters: int | Sequence[str] | None = None
 ) -> dict[str, Any]:
     """The plain (JSON-safe) parameters of trial `index`: only the quantities the campaign
     varies, plus ``trial``, ``mission_seed`` and, for a named current set, ``condition``
     (the index into the set). A ``model_error`` group is one column (`ERROR_GROUPS`): one
     number, or the multipliers per DOF or unit separated by spaces; `thrusters` is the
-    vehicle's unit count, without which ``thruster_efficiency`` is None (a header)."""
+    vehicle's unit count or its units' names, without which ``thruster_efficiency`` (and
+    a ``thruster_failure`` over all units' ``fault_unit``) is None (a header)."""
     if index < 0:
         raise ValueError(f"expected a trial index >= 0, got {index}")
     rng = np.random.default_rng(np.random.SeedSequence([campaign.seed, index]))
@@ -125,8 +135,53 @@ def trial_parameters(
         params["current_direction_deg"] = float(params["current_direction_deg"]) % 360.0
     if campaign.mothership_heave is not None:
         params["heave_mean_depth_m"] = float(campaign.mothership_heave.mean_depth_m)
-    params.update(_model_error(campaign, index, thrusters))
+    names = None if thrusters is None or isinstance(thrusters, int) else tuple(thrusters)
+    count = len(names) if names is not None else thrusters
+    params.update(_model_error(campaign, index, count))
+    params.update(_thruster_failure(campaign, index, names))
     return params
+
+
+def _thruster_failure(
+    campaign: CampaignConfig, index: int, names: tuple[str, ...] | None
+) -> dict[str, Any]:
+    """The trial's drawn thruster fault (`FAILURE_COLUMNS`; module docstring)."""
+    failure = campaign.thruster_failure
+    if failure is None:
+        return {}
+    stream = np.random.SeedSequence([campaign.seed, index], spawn_key=(FAILURE_STREAM,))
+    u_unit, u_time, u_share = np.random.default_rng(stream).random(3)
+    units = names if failure.units == "all" else failure.units
+    lo, hi = failure.t_s
+    drawn: dict[str, Any] = {
+        "fault_unit": None
+        if units is None
+        else units[min(int(u_unit * len(units)), len(units) - 1)],
+        "fault_kind": failure.kind.value,
+        "fault_t_s": float(f"{lo + u_time * (hi - lo):.{ERROR_DIGITS}g}"),
+        "fault_since": failure.since.value,
+        "fault_share": None,
+    }
+    if failure.share is not None:
+        a, b = failure.share
+        drawn["fault_share"] = float(f"{a + u_share * (b - a):.{ERROR_DIGITS}g}")
+    return drawn
+
+
+def trial_fault(params: dict[str, Any]) -> FaultConfig | None:
+    """The ``faults:`` entry of a trial's drawn thruster failure (None without one)."""
+    if "fault_kind" not in params:
+        return None
+    if params.get("fault_unit") in (None, ""):  # a header's parameters, never flown
+        raise ValueError("fault_unit: not drawn (give trial_parameters the thruster names)")
+    share = params.get("fault_share")
+    return FaultConfig(
+        t_s=float(params["fault_t_s"]),
+        thruster=str(params["fault_unit"]),
+        kind=FaultKind(params["fault_kind"]),
+        share=None if share in (None, "") else float(share),
+        since=FaultSince(params["fault_since"]),
+    )
 
 
 def _model_error(campaign: CampaignConfig, index: int, thrusters: int | None) -> dict[str, Any]:
@@ -263,6 +318,9 @@ def trial_scenario(scenario: Scenario, params: dict[str, Any]) -> tuple[Scenario
         nav = replace(nav, **{f.name: k * getattr(nav, f.name) for f in dataclasses.fields(nav)})
     sensors = replace(sensors, usbl=usbl, optical=optical, navigation=nav)
     settings = replace(settings, simulation=sim, sensors=sensors)
+    fault = trial_fault(params)
+    if fault is not None:
+        settings = replace(settings, faults=(*settings.faults, fault))
     trial = replace(scenario, settings=settings)
     if any(c in params for c in ERROR_COLUMNS):
         trial = replace(trial, plant=trial_plant(trial, params))
@@ -300,7 +358,7 @@ def replay_scenario(
         raise UserError(f"{scenario.path}: no campaign: section (needed for a trial)")
     if seed is not None:
         campaign = dataclasses.replace(campaign, seed=seed)
-    units = len(scenario.vehicle.thrusters.units)
+    units = [unit.name for unit in scenario.vehicle.thrusters.units]
     return trial_scenario(scenario, trial_parameters(campaign, index, units))
 
 
@@ -331,7 +389,7 @@ def run_trial(
             raise ValueError(f"{base.path}: no campaign: section")
         if seed is not None:
             campaign = dataclasses.replace(campaign, seed=seed)
-        params = trial_parameters(campaign, index, len(base.vehicle.thrusters.units))
+        params = trial_parameters(campaign, index, [u.name for u in base.vehicle.thrusters.units])
         row.update(params)
         scenario, mission_seed = trial_scenario(base, params)
         row.update(fly(scenario, controller, mission_seed, record))

@@ -10,7 +10,7 @@ trials' currents as (direction, speed) pairs without saying whether the directio
 the current flows to or where it comes from; the towards-convention is assumed here.
 
 This module imports from `uuv_casadi.scenario` only `plant_truth`'s bounds on a multiplier
-and an efficiency (the scenario imports it).
+and an efficiency and `faults`' thruster-failure sampling (the scenario imports it).
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 from uuv_casadi.config import require
+from uuv_casadi.scenario.faults import ThrusterFailureSampling
 from uuv_casadi.scenario.plant_truth import EFFICIENCY, MAX_SCALE
 
 Range = tuple[float, float]
@@ -235,6 +236,8 @@ class CampaignConfig:
     usbl_dropout_prob: range of the USBL's per-fix dropout probability, in [0, 1).
     model_error: the flown plant's errors against the controller's model (left out: the
     plant is the model).
+    thruster_failure: one thruster fault per trial, its unit and time drawn
+    (`scenario.faults.ThrusterFailureSampling`; left out: the scenario's own faults only).
     """
 
     seed: int = 0
@@ -247,6 +250,7 @@ class CampaignConfig:
     usbl_dropout_prob: Range | None = None
     optical_faults: OpticalFaultSampling | None = None
     model_error: ModelErrorSampling | None = None
+    thruster_failure: ThrusterFailureSampling | None = None
 
     def __post_init__(self) -> None:
         require(self.seed >= 0, "seed", f"expected a seed >= 0, got {self.seed}")

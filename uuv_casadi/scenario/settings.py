@@ -49,7 +49,7 @@ from uuv_casadi.model.mothership_motion import (
 from uuv_casadi.model.params import Vec3, VehicleParams
 from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.model.vehicle import load_vehicle
-from uuv_casadi.scenario.faults import FaultConfig, check_faults
+from uuv_casadi.scenario.faults import FaultConfig, check_failure_sampling, check_faults
 from uuv_casadi.scenario.layers import layered_scenario
 from uuv_casadi.scenario.plant_truth import (
     PlantConfig,
@@ -348,6 +348,8 @@ def load_scenario(path: str | Path) -> Scenario:
     plant = resolve_plant(settings.plant, vehicle, source, path.parent)
     check_plant_step(plant, source, sim.plant_step_s, speed)
     check_faults(settings.faults, vehicle, source, sim.duration_s)
+    failure = None if settings.campaign is None else settings.campaign.thruster_failure
+    check_failure_sampling(failure, vehicle, source, sim.duration_s)
     water = speed - (settings.mission.approach_speed_m_s or 0.0)  # the current and station's
     errors, warnings = authority_findings(vehicle, mission_speeds(settings.mission, water, vehicle))
     if errors:

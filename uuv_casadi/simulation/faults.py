@@ -4,7 +4,9 @@ entry means).
 Faults change the truth only: the plant (a variant of it with a fault input,
 `model.plant.build_plant(faults=True)`, built only for a scenario with a timeline) and what
 the sensors deliver; the controller's model, allocation and limits stay the nominal ones.
-Each fault fires at the first control tick at or after its `t_s` and holds from then:
+Each fault fires at the first control tick at or after its `t_s` (since the start, or since
+the tick of the switch to the close-range phase for ``since: short``; `FaultTimeline.due`)
+and holds from then:
 
 - a stopped unit's propeller stops at once (its rpm and rpm rate set to zero in the state)
   and is driven no more (gate 0): no thrust, and the rpm feedback reads zero;
@@ -16,12 +18,14 @@ Each fault fires at the first control tick at or after its `t_s` and holds from 
   and a navigation drift adds rate x (t - t_fired) to own navigation's position.
 
 Every fault fired is an event (``kind: fault``, with its entry's index, what it is, the
-unit, the stated time) and a row of metrics.json's ``faults`` (`fault_record`).
+unit, the stated time, and ``since: short`` with the switch's time for a relative one) and a
+row of metrics.json's ``faults`` (`fault_record`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -29,9 +33,9 @@ import numpy as np
 from uuv_casadi.guidance.sensor_suite import SensorTick
 from uuv_casadi.guidance.sensors import FixSource
 from uuv_casadi.model.layout import NAVIGATION, StateLayout, rpm_names
-from uuv_casadi.model.plant import PlantModel, build_plant
+from uuv_casadi.model.plant import PlantModel
 from uuv_casadi.scenario import Scenario
-from uuv_casadi.scenario.faults import FaultConfig, FaultKind
+from uuv_casadi.scenario.faults import FaultConfig, FaultKind, FaultSince
 from uuv_casadi.scenario.plant_truth import flown_plant, flown_vehicle
 
 _POSITION = NAVIGATION.span(("x", "y", "z"))
@@ -41,14 +45,7 @@ _EPS_S = 1e-9  # a control tick this close before t_s counts as at it
 def fault_plant(scenario: Scenario) -> tuple[PlantModel, str]:
     """The flown plant (`plant_truth.flown_plant`) with the fault input, and its cache
     name; without a ``faults:`` timeline, the flown plant itself."""
-    if not scenario.settings.faults:
-        return flown_plant(scenario)
-    truth = scenario.plant
-    if truth is None:
-        plant = build_plant(scenario.vehicle, faults=True)
-        return plant, repr(("faults", scenario.vehicle))
-    plant = build_plant(truth.vehicle, scenario.vehicle, truth.dead_band_N, faults=True)
-    return plant, repr(("faults", scenario.vehicle, truth.vehicle, truth.dead_band_N))
+    return flown_plant(scenario, faults=bool(scenario.settings.faults))
 
 
 class _Delivered:
@@ -71,7 +68,7 @@ class FaultTimeline:
         self.weight_N = flown_vehicle(scenario).weight_N
         rpm, rate = rpm_names(n)
         self._rpm, self._rate = layout.index(rpm), layout.index(rate)
-        self._pending = sorted(enumerate(faults), key=lambda item: item[1].t_s)
+        self._pending = list(enumerate(faults))  # fired in time order (`_due`)
         self.share, self.gate, self.buoyancy_N = np.ones(n), np.ones(n), 0.0
         self.stuck: dict[int, float] = {}
         self._last = np.zeros(n)  # the last thrust command per unit [N]
@@ -84,18 +81,34 @@ class FaultTimeline:
         """The scenario's timeline; None without a ``faults:`` section."""
         return cls(scenario, layout) if scenario.settings.faults else None
 
-    def due(self, t: float) -> bool:
-        """Whether a fault fires at control tick t [s]."""
-        return bool(self._pending) and self._pending[0][1].t_s <= t + _EPS_S
+    @staticmethod
+    def _time(fault: FaultConfig, switch_s: float | None) -> float:
+        """When `fault` is due [s]: its `t_s`, or the phase switch's time + `t_s` (never
+        before the switch)."""
+        if fault.since is FaultSince.START:
+            return fault.t_s
+        return math.inf if switch_s is None else switch_s + fault.t_s
 
-    def fire(self, t: float, x: np.ndarray) -> np.ndarray:
+    def _due(self, t: float, switch_s: float | None) -> list[tuple[int, FaultConfig]]:
+        """The pending faults due at control tick t [s], in time order (then as listed)."""
+        due = [e for e in self._pending if self._time(e[1], switch_s) <= t + _EPS_S]
+        return sorted(due, key=lambda e: self._time(e[1], switch_s))
+
+    def due(self, t: float, switch_s: float | None = None) -> bool:
+        """Whether a fault fires at control tick t [s]; `switch_s`: the tick of the switch
+        to the close-range phase [s] (None: not yet)."""
+        return bool(self._due(t, switch_s))
+
+    def fire(self, t: float, x: np.ndarray, switch_s: float | None = None) -> np.ndarray:
         """Fire every fault due at t [s] on the plant state x; the state after (a stopped
         unit's rpm and rate zero)."""
         x = x.copy()
-        while self.due(t):
-            entry, fault = self._pending.pop(0)
+        for entry, fault in self._due(t, switch_s):
+            self._pending.remove((entry, fault))
             event: dict[str, Any] = {"t": t, "kind": "fault", "fault": fault.what}
             event.update(entry=entry, stated_t_s=fault.t_s)
+            if fault.since is FaultSince.SHORT:
+                event.update(since="short", switch_s=switch_s)
             if fault.thruster is not None:
                 event.update(self._thruster(fault, x))
             elif fault.net_buoyancy_step_pct is not None:
@@ -192,5 +205,6 @@ def fault_record(faults: tuple[FaultConfig, ...], events: list[dict]) -> list[di
         rows.append(
             {"fault": fault.what, "t_s": fault.t_s, "fired_s": event.get("t"), **detail}
             | ({"unit": fault.thruster} if fault.thruster else {})
+            | ({"since": "short"} if fault.since is FaultSince.SHORT else {})
         )
     return rows

@@ -239,15 +239,15 @@ def run_mission(
     started = time.perf_counter()
     try:
         while run.capsize is None:
-            if run.faults is not None and run.faults.due(run.t):  # rows before keep theirs
-                log.flush(on_row, on_block)
-                run.x = run.faults.fire(run.t, run.x)
-                log.plant = run.faults.logged(run.plant)
             stage = run.decide()
             if stage in TERMINAL_STAGES or run.t >= sim.duration_s - 1e-9:
                 break
             if result.phase_switch_time_s is None and run.machine.phase is Phase.SHORT:
                 result.phase_switch_time_s = run.t
+            if run.faults is not None and run.faults.due(run.t, result.phase_switch_time_s):
+                log.flush(on_row, on_block)  # rows before keep theirs
+                run.x = run.faults.fire(run.t, run.x, result.phase_switch_time_s)
+                log.plant = run.faults.logged(run.plant)
             command = run.control()
             run.record(log, command)
             if log.pending >= LOG_BLOCK:
