@@ -36,7 +36,15 @@ from .conftest import ROOT
 
 PAPER_VEHICLE = ROOT / "models" / "han2025_uuv.yaml"
 HEAVY = ROOT / "models" / "bluerov2_heavy.yaml"
-MODEL_ERROR = ROOT / "configs" / "scenarios" / "model_error_table3.yaml"
+TABLE3 = ROOT / "configs" / "montecarlo_table3.yaml"
+MODEL_ERROR = """campaign:
+  model_error:
+    added_mass: [0.7, 1.3]
+    linear_damping: [0.7, 1.3]
+    quadratic_damping: [0.7, 1.3]
+    thruster_efficiency: [0.8, 1.0]
+    net_buoyancy_pct: [-2.0, 2.0]
+"""
 
 
 def _full_matrices(vehicle):
@@ -174,12 +182,15 @@ def test_another_structure_keeps_its_own_plant():
         truth_parameters(paper, offset.vehicle)
 
 
-def _trials(count: int):
-    scenario = load_scenario(MODEL_ERROR)
+def _trials(tmp_path, count: int):
+    """The first `count` trials of the Table-3 campaign with the issue's model errors."""
+    path = tmp_path / "model_error.yaml"
+    path.write_text(f"schema: 2\nbase: {TABLE3}\n{MODEL_ERROR}")
+    scenario = load_scenario(path)
     return [replay_scenario(scenario, i)[0] for i in range(count)]
 
 
-def test_a_campaigns_perturbed_trials_build_one_plant_grid(monkeypatch):
+def test_a_campaigns_perturbed_trials_build_one_plant_grid(tmp_path, monkeypatch):
     """Three model-error trials of the Table-3 campaign: three truths, one cache name and
     one grid built (a compiled plant would be compiled once); each trial's grid flies its
     own truth (equal to its own plant's integrator)."""
@@ -192,7 +203,7 @@ def test_a_campaigns_perturbed_trials_build_one_plant_grid(monkeypatch):
 
     monkeypatch.setattr(integrator_module.PlantIntegrator, "_function", counting)
     monkeypatch.setattr(integrator_module, "_GRIDS", integrator_module.BuildCache(16))
-    trials = _trials(3)
+    trials = _trials(tmp_path, 3)
     names = {flown_plant(t)[1] for t in trials}
     thetas = [flown_plant(t)[0].theta for t in trials]
     assert len(names) == 1 and all(theta is not None for theta in thetas)
