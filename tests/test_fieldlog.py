@@ -450,3 +450,54 @@ def test_every_count_of_rejected_fixes_is_the_same(recorded_run, scenario, tmp_p
         unused = sum(row["used"] == "False" for row in csv.DictReader(file))
     replayed = json.loads((out / "estimator.json").read_text())["estimator"]
     assert unused == replayed["rejected"] == counts["rejected"]
+
+
+def test_the_log_has_rep105_frames_and_the_navigations_stated_covariance(recorded_run, scenario):
+    """REP-103/105 beside the NED frames: map -> odom (static, no drift) -> base_link (the
+    navigated pose in ENU with a FLU body) on /tf, odom_ned and base_link_frd twins on
+    /tf_static; composed, map -> odom -> base_link is map -> earth -> uuv_nav with the
+    body's y and z flipped. /uuv/navigation's covariance is the sensor's stated noise."""
+    _, path = recorded_run
+    _, decoded = _messages(path)
+    (static,) = [ros for topic, _, ros in decoded if topic == "/tf_static"]
+    edges = {(t.header.frame_id, t.child_frame_id): t.transform for t in static.transforms}
+    assert {
+        ("map", "earth"),
+        ("map", "odom"),
+        ("odom", "odom_ned"),
+        ("base_link", "base_link_frd"),
+    } <= set(edges)
+
+    def rotation(tf) -> Rotation:
+        r = tf.rotation
+        return Rotation.from_quat([r.x, r.y, r.z, r.w])
+
+    def point(tf) -> np.ndarray:
+        v = tf.translation
+        return np.array([v.x, v.y, v.z])
+
+    tfs = [ros for topic, _, ros in decoded if topic == "/tf" and len(ros.transforms) > 1]
+    checked = 0
+    for message in tfs[:: max(1, len(tfs) // 50)]:
+        by_child = {t.child_frame_id: t for t in message.transforms}
+        base, nav = by_child["base_link"], by_child["uuv_nav"]
+        assert base.header.frame_id == "odom" and nav.header.frame_id == "earth"
+        map_earth, map_odom = edges[("map", "earth")], edges[("map", "odom")]
+        via_earth = rotation(map_earth) * rotation(nav.transform)
+        via_odom = rotation(map_odom) * rotation(base.transform)
+        flip = Rotation.from_rotvec([np.pi, 0.0, 0.0])  # FLU -> FRD
+        np.testing.assert_allclose((via_odom * flip).as_matrix(), via_earth.as_matrix(), atol=1e-9)
+        np.testing.assert_allclose(
+            rotation(map_odom).apply(point(base.transform)),
+            rotation(map_earth).apply(point(nav.transform)),
+            atol=1e-9,
+        )
+        checked += 1
+    assert checked >= 10
+    sigma = scenario.settings.sensors.navigation.sigmas()
+    navigation = next(ros for topic, _, ros in decoded if topic == tp.NAVIGATION)
+    pose_cov = np.array(navigation.pose.covariance).reshape(6, 6)
+    twist_cov = np.array(navigation.twist.covariance).reshape(6, 6)
+    np.testing.assert_allclose(np.diag(pose_cov), sigma[:6] ** 2)
+    np.testing.assert_allclose(np.diag(twist_cov), sigma[6:] ** 2)
+    assert np.all(np.diag(pose_cov) > 0)

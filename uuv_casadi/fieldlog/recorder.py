@@ -108,6 +108,7 @@ class McapRecorder:
             "outputs_in_eta": [int(ETA[name]) for name in layout.outputs.names],
             "xyz_in_outputs": layout.outputs.index(("x", "y", "z")).tolist(),
             "feedback": [*layout.input_names, *(f"rate_{n}" for n in layout.input_names)],
+            "navigation_variance": (scenario.settings.sensors.navigation.sigmas() ** 2).tolist(),
             "meta": {"toolkit": __version__, "controller": controller, "seed": str(seed),
                      **_plant_meta(scenario)},
         }  # fmt: skip

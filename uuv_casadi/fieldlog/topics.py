@@ -6,7 +6,9 @@ frame every pose is in (a static transform from ``map``), ``uuv`` and ``mothersh
 true bodies (x forward, y starboard, z down), ``uuv_nav`` the UUV as it navigates,
 ``uuv_ned`` a frame at ``uuv_nav``'s origin with earth axes (where relative fixes live),
 ``mothership_estimate`` the tracked mother ship, ``fork`` the fork mouth in the mother
-ship's level frame (the rod tip's frame).
+ship's level frame (the rod tip's frame); and REP-105's ``map > odom > base_link`` (``odom``
+static at ``map``, ``base_link`` the navigated pose, ENU / FLU) with ``odom_ned`` and
+``base_link_frd`` twins.
 """
 
 from __future__ import annotations
@@ -83,9 +85,11 @@ TOPICS: tuple[Topic, ...] = (
     Topic("/scene/markers", "visualization_msgs/msg/MarkerArray", "control step",
           "mothership, uuv, earth",
           "predicted trajectory; the first also the hulls, fork, light array, rod tip"),
-    Topic("/tf", "tf2_msgs/msg/TFMessage", "control step; each used fix", "earth >",
-          "uuv, uuv_nav, uuv_ned, mothership, mothership_estimate"),
-    Topic("/tf_static", "tf2_msgs/msg/TFMessage", "t = 0", "map > earth", "ENU to NED"),
+    Topic("/tf", "tf2_msgs/msg/TFMessage", "control step; each used fix",
+          "earth >, odom >", "uuv, uuv_nav, uuv_ned, mothership, base_link, mothership_estimate"),
+    Topic("/tf_static", "tf2_msgs/msg/TFMessage", "t = 0",
+          "map > earth, map > odom > odom_ned, base_link > base_link_frd",
+          "ENU to NED; REP-105's odom (map's) and the NED / FRD twins"),
 )  # fmt: skip
 TYPES = {topic.name: topic.type for topic in TOPICS}
 

@@ -33,6 +33,33 @@ METADATA = "uuv_casadi"
 _WIDTH = 13  # characters of a number in the diagnostics: "%13.6g", right-aligned
 #: ENU ("map", viewers' z up) to NED ("earth"): x north = y_ENU, y east = x_ENU, z down.
 _MAP_TO_EARTH = {"x": math.sqrt(0.5), "y": math.sqrt(0.5), "z": 0.0, "w": 0.0}
+_IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+#: FLU (REP-103 base_link: x forward, y left, z up) to FRD (body: z down): 180 deg about x.
+_FLU_TO_FRD = {"x": 1.0, "y": 0.0, "z": 0.0, "w": 0.0}
+_ENU_NED = np.array([math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0])  # [x, y, z, w], as above
+_FRD_FLU = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products a b of quaternions [x, y, z, w] (rows, or one broadcast)."""
+    ax, ay, az, aw = np.moveaxis(np.broadcast_to(a, np.broadcast_shapes(a.shape, b.shape)), -1, 0)
+    bx, by, bz, bw = np.moveaxis(np.broadcast_to(b, np.broadcast_shapes(a.shape, b.shape)), -1, 0)
+    return np.stack([
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ], axis=-1)  # fmt: skip
+
+
+def rep105_poses(ned7: np.ndarray) -> np.ndarray:
+    """REP-103/105 poses [x, y, z, qx, qy, qz, qw] (ENU position, FLU body) of NED poses
+    of an FRD body (rows of [x, y, z, qx, qy, qz, qw]): the `odom -> base_link` transform
+    of a navigated pose, `odom` coinciding with `map` (ENU)."""
+    ned7 = np.atleast_2d(np.asarray(ned7, dtype=float))
+    position = np.column_stack([ned7[:, 1], ned7[:, 0], -ned7[:, 2]])
+    q = _quat_mul(_quat_mul(_ENU_NED, ned7[:, 3:7]), _FRD_FLU)
+    return np.column_stack([position, q])
 
 
 def _stamp(s: Sequence[tuple[int, int]], k: int) -> dict:
@@ -103,9 +130,17 @@ class LogWriter:
         self._phase = ""
         self._templates: dict[tuple, Template] = {}
         self._scene: list[dict] | None = plan["scene"]
-        static = m.transform(0, "map", "earth", (0.0, 0.0, 0.0))
-        static["transform"]["rotation"] = _MAP_TO_EARTH
-        self._library("/tf_static", 0, {"transforms": [static]})
+        statics = []
+        for parent, child, rotation in (
+            ("map", "earth", _MAP_TO_EARTH),  # ENU to NED
+            ("map", "odom", _IDENTITY),  # REP-105: no drift simulated, odom is map
+            ("odom", "odom_ned", _MAP_TO_EARTH),  # the NED twin marine stacks use
+            ("base_link", "base_link_frd", _FLU_TO_FRD),  # the body's FRD twin
+        ):
+            static = m.transform(0, parent, child, (0.0, 0.0, 0.0))
+            static["transform"]["rotation"] = rotation
+            statics.append(static)
+        self._library("/tf_static", 0, {"transforms": statics})
         self._begin()
 
     def _begin(self) -> None:
@@ -165,7 +200,24 @@ class LogWriter:
     def _navs(self, ns, navs) -> None:
         poses = _poses7(navs[:, :6]).tolist()
         for t, pose, nav in zip(ns.tolist(), poses, navs[:, 6:12].tolist(), strict=True):
-            self._odometry(tp.NAVIGATION, t, "earth", "uuv_nav", pose + nav, False)
+            self._navigation(t, pose + nav)
+
+    def _navigation(self, ns: int, floats: list) -> None:
+        """Own navigation (pose 7, twist 6) with the sensor's stated variances (the plan's
+        ``navigation_variance``: [x, y, z, phi, theta, psi, u, v, w, p, q, r], squared
+        1-sigma) on the covariances' diagonals; zeros for a plan without them."""
+        variance = self.plan.get("navigation_variance") or [0.0] * 12
+
+        def build(f, s):
+            return {
+                "header": _head(s, 0, "earth"), "child_frame_id": "uuv_nav",
+                "pose": {"pose": _pose(f, 0), "covariance": m.covariance(variance[:6])},
+                "twist": {"twist": {"linear": _xyz(f, 7), "angular": _xyz(f, 10)},
+                          "covariance": m.covariance(variance[6:])},
+            }  # fmt: skip
+
+        template = self._template(("navigation",), tp.NAVIGATION, build, 13, 1)
+        self._add(tp.NAVIGATION, ns, template(floats, (ns,)))
 
     def _currents(self, ns, values) -> None:
         for t, value in zip(ns.tolist(), values.tolist(), strict=True):
@@ -186,7 +238,7 @@ class LogWriter:
         self._odometry(
             "/mothership/estimate", ns, "earth", "mothership_estimate", floats, True, stamp
         )
-        self._transforms(ns, [("mothership_estimate", pose7)])
+        self._transforms(ns, [("earth", "mothership_estimate", pose7)])
 
     def _steps(self, numbers, changes, stages, tau, pose, y_pred, lag) -> None:
         """A block of K control steps of one horizon length Np, each array per step:
@@ -314,19 +366,20 @@ class LogWriter:
 
         return self._template(("predicted", n), "/scene/markers", build, 3 * n, 1)
 
-    def _transforms(self, ns: int, frames: list[tuple[str, list[float]]]) -> None:
-        children = tuple(child for child, _ in frames)
+    def _transforms(self, ns: int, frames: list[tuple[str, str, list[float]]]) -> None:
+        """One /tf message of (parent, child, [translation, quaternion]) transforms."""
+        pairs = tuple((parent, child) for parent, child, _ in frames)
 
         def build(f, s):
             return {"transforms": [
-                {"header": _head(s, k, "earth"), "child_frame_id": child,
+                {"header": _head(s, k, parent), "child_frame_id": child,
                  "transform": {"translation": _xyz(f, 7 * k),
                                "rotation": {**_xyz(f, 7 * k + 3), "w": f[7 * k + 6]}}}
-                for k, child in enumerate(children)
+                for k, (parent, child) in enumerate(pairs)
             ]}  # fmt: skip
 
-        template = self._template(("tf", children), "/tf", build, 7 * len(frames), len(frames))
-        self._add("/tf", ns, template([v for _, x in frames for v in x], (ns,) * len(frames)))
+        template = self._template(("tf", pairs), "/tf", build, 7 * len(frames), len(frames))
+        self._add("/tf", ns, template([v for *_, x in frames for v in x], (ns,) * len(frames)))
 
     def _rows(self, table) -> None:
         """Timeseries rows [t, eta, nu, ship x y z psi, thrust, navigation eta] (n x cols)."""
@@ -334,15 +387,19 @@ class LogWriter:
         ships = np.zeros((len(table), 6))
         ships[:, [0, 1, 2, 5]] = table[:, 13:17]
         truth, ship7, nav7 = (
-            _poses7(etas).tolist() for etas in (table[:, 1:7], ships, table[:, 17 + n : 23 + n])
+            _poses7(etas) for etas in (table[:, 1:7], ships, table[:, 17 + n : 23 + n])
         )
+        base = rep105_poses(nav7).tolist()
+        truth, ship7, nav7 = truth.tolist(), ship7.tolist(), nav7.tolist()
         for k, row in enumerate(table.tolist()):
             self._row(
-                m.nanoseconds(row[0]), truth[k], row[7:13], ship7[k], row[17 : 17 + n], nav7[k]
-            )
+                m.nanoseconds(row[0]), truth[k], row[7:13], ship7[k], row[17 : 17 + n], nav7[k],
+                base[k],
+            )  # fmt: skip
 
-    def _row(self, ns: int, truth7, nu, ship7, thrust, nav7) -> None:
-        """One row: the true UUV, mother ship and navigation as [position, quaternion]."""
+    def _row(self, ns: int, truth7, nu, ship7, thrust, nav7, base7) -> None:
+        """One row: the true UUV, mother ship and navigation as [position, quaternion], and
+        the navigation as REP-105's odom -> base_link (`rep105_poses`)."""
         self._odometry("/uuv/odometry/truth", ns, "earth", "uuv", truth7 + nu, False)
 
         def build_pose(f, s):
@@ -357,7 +414,9 @@ class LogWriter:
         )
         self._add(topic, ns, floats_of(thrust))
         level = [*nav7[:3], 0.0, 0.0, 0.0, 1.0]
-        frames = [("uuv", truth7), ("mothership", ship7), ("uuv_nav", nav7), ("uuv_ned", level)]
+        frames = [("earth", "uuv", truth7), ("earth", "mothership", ship7),
+                  ("earth", "uuv_nav", nav7), ("earth", "uuv_ned", level),
+                  ("odom", "base_link", base7)]  # fmt: skip
         self._transforms(ns, frames)
 
     def finish(self, grid: dict | None = None) -> dict[str, int]:
