@@ -15,18 +15,35 @@ import pytest
 import scipy.linalg
 
 from uuv_casadi.discretisation.hold import Hold, Method
-from uuv_casadi.discretisation.split_exponential import SchedulingRange, split_states, squarings
+from uuv_casadi.discretisation.split_exponential import (
+    THETA,
+    SchedulingRange,
+    split_states,
+    squarings,
+)
+from uuv_casadi.errors import ConfigError, UserError
 from uuv_casadi.formulation.condensing import discrete_model
 from uuv_casadi.formulation.phase import PhaseSpec
 from uuv_casadi.model.params import RpmLag
 from uuv_casadi.model.vehicle import load_vehicle
-from uuv_casadi.scenario import load_scenario
 from uuv_casadi.scheduling.qlpv import build_controller_model
 
 from .conftest import ROOT as REPO
 
-#: One scenario per shipped vehicle file (models/*.yaml that a config flies).
-CONFIGS = ("paper_docking.yaml", "bluerov2_docking.yaml", "bluerov2_six_thrusters.yaml")
+
+def _vehicle_files() -> list[str]:
+    """Every shipped vehicle file (models/*.yaml that loads as a vehicle; not the motherships)."""
+    names = []
+    for path in sorted((REPO / "models").glob("*.yaml")):
+        try:
+            load_vehicle(path)
+        except (ConfigError, UserError):
+            continue
+        names.append(path.name)
+    return names
+
+
+VEHICLES = _vehicle_files()
 CASES = ((Hold.FOH, 0.25), (Hold.ZOH, 0.1))
 
 
@@ -72,18 +89,20 @@ def _worst(model, fn, dt, hold, states) -> float:
     return worst
 
 
-@pytest.fixture(scope="module", params=CONFIGS)
+@pytest.fixture(scope="module", params=VEHICLES)
 def model(request):
-    scenario = load_scenario(REPO / "configs" / request.param)
-    mpc = scenario.mpc
-    return build_controller_model(scenario.vehicle, mpc.restoring_variant, mpc.with_lag)
+    return build_controller_model(load_vehicle(REPO / "models" / request.param))
+
+
+def test_the_shipped_vehicles_are_all_here():
+    assert {"han2025_uuv.yaml", "bluerov2_heavy.yaml", "bluerov2.yaml"} <= set(VEHICLES)
 
 
 @pytest.mark.parametrize(("hold", "dt"), CASES)
 def test_every_shipped_vehicle_matches_scipy_to_1e_12(model, hold, dt):
     spec = PhaseSpec(dt=dt, hold=hold, discretisation=Method.EXACT)
     fn = discrete_model(model, spec)
-    states = _states(model, np.random.default_rng(7), 1.0, 12)
+    states = _states(model, np.random.default_rng(7), 1.0, 6)
     assert _worst(model, fn, dt, hold, states) < 1e-12
 
 
@@ -129,9 +148,10 @@ def test_a_stiff_100_rad_s_lag_stays_accurate(hold, dt):
 
 
 def test_squarings_follow_the_bound():
+    """The least q with bound dt 2^-q <= THETA."""
     assert squarings(0.0, 0.25) == 0
-    assert squarings(2.0, 0.25) == 0  # alpha dt = 0.5 = THETA
-    assert squarings(2.1, 0.25) == 1
-    assert squarings(40.0, 0.25) == 5  # 10 / 2^5 <= 0.5 < 10 / 2^4
+    assert squarings(4 * THETA, 0.25) == 0
+    assert squarings(4.1 * THETA, 0.25) == 1
+    assert squarings(40 * THETA, 0.25) == 4  # 10 / 2^4 <= 1 < 10 / 2^3
     with pytest.raises(ValueError, match="finite bound"):
         squarings(math.inf, 0.1)

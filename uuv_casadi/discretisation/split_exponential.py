@@ -39,14 +39,14 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from uuv_casadi.discretisation.hold import DiscreteModel, Hold
+from uuv_casadi.discretisation.hold import Hold
 
 #: Largest alpha(X h) (`norm_bound`) the base level is built for; with PADE_DEGREE and
-#: TAYLOR_TERMS below, Pade's error bound (q!)^2 / ((2q)! (2q+1)!) theta^(2q+1) is 1e-17
-#: and the Taylor remainder theta^(N+1) / (N+2)! 4e-17 (relative to F's scale) [-].
-THETA = 0.5
-PADE_DEGREE = 6
-TAYLOR_TERMS = 13
+#: TAYLOR_TERMS below, Pade's error bound (q!)^2 / ((2q)! (2q+1)!) theta^(2q+1) is 2e-16
+#: and the Taylor remainder theta^(N+1) / (N+2)! 2e-16 (relative to F's scale) [-].
+THETA = 1.0
+PADE_DEGREE = 7
+TAYLOR_TERMS = 16
 #: Bound samples: the sampled maximum is taken with this margin [-].
 BOUND_MARGIN = 1.25
 _SAMPLES = 512
@@ -137,15 +137,6 @@ def squarings(bound: float, dt: float) -> int:
     return 0 if scaled <= THETA else math.ceil(math.log2(scaled / THETA))
 
 
-def _reach(k: np.ndarray) -> np.ndarray:
-    """Structural non-zeros of exp(K): the pairs (i, j) with a path j -> i in K's graph."""
-    w = k.shape[0]
-    reach = (np.eye(w) + (k != 0)) > 0
-    for _ in range(max(1, math.ceil(math.log2(max(w, 2))))):
-        reach = (reach.astype(float) @ reach.astype(float)) > 0
-    return reach
-
-
 def _sparse(matrix: np.ndarray, pattern: np.ndarray) -> ca.DM:
     """`matrix` as a DM with only `pattern`'s entries (exact zeros elsewhere)."""
     kept = np.where(pattern, matrix, 0.0)
@@ -168,52 +159,75 @@ def _phi_integrals(k_h: np.ndarray, h: float, terms: int) -> list[np.ndarray]:
     return [h * full[(terms - i) * w : (terms - i + 1) * w, last] for i in range(terms + 1)]
 
 
-def _pade(x: ca.SX, degree: int) -> ca.SX:
-    """The diagonal [degree/degree] Pade approximant of exp(x): D(x)^-1 N(x)."""
-    n = x.shape[0]
-    power = ca.SX.eye(n)
-    num, den = ca.SX.zeros(n, n), ca.SX.zeros(n, n)
-    for j in range(degree + 1):
-        c = (
-            math.factorial(2 * degree - j)
-            * math.factorial(degree)
-            / (math.factorial(2 * degree) * math.factorial(j) * math.factorial(degree - j))
-        )
-        num += c * power
-        den += (-1) ** j * c * power
-        if j < degree:
-            power = power @ x
-    return ca.solve(den, num)
+def _pade_coefficients(degree: int) -> list[float]:
+    """c_j of the diagonal Pade approximant N(x) / N(-x), N(x) = sum_j c_j x^j."""
+    return [
+        math.factorial(2 * degree - j)
+        * math.factorial(degree)
+        / (math.factorial(2 * degree) * math.factorial(j) * math.factorial(degree - j))
+        for j in range(degree + 1)
+    ]
 
 
-def _base_exponential(x: ca.SX, degree: int, terms: int) -> ca.SX:
-    """exp(x) for a small ||x||, keeping x's integrators: with the states whose column of x
-    is structurally zero (positions, heading) last, x = [[x11, 0], [x21, 0]] and
-    exp(x) = [[R(x11), 0], [x21 phi1(x11), I]], R the Pade approximant (A-stable) and
-    phi1(z) = sum_i z^i / (i + 1)! (Taylor, `terms` terms)."""
+def _base_exponential(x: ca.SX, degree: int) -> ca.SX:
+    """R(x) = D(x)^-1 N(x), the diagonal [degree/degree] Pade approximant of exp(x)
+    (A-stable), keeping x's integrators: with the states whose column of x is structurally
+    zero (positions, heading) as `passive`, x = [[x11, 0], [x21, 0]], every power is
+    x^j = [[x11^j, 0], [x21 x11^(j-1), 0]] and D, N are block lower triangular, so only
+    D11 (the active states') is factorised: R = [[R11, 0], [N21 - D21 R11, I]]."""
     n = x.shape[0]
     passive = [j for j in range(n) if x[:, j].nnz() == 0]
     active = [j for j in range(n) if j not in passive]
     out = ca.SX.eye(n)
     if not active:
         return out
-    x11, x21 = x[active, active], x[passive, active]
-    out[active, active] = _pade(x11, degree)
+    na = len(active)
+    power = x[:, active]  # x^j's active columns, all rows (j = 1)
+    eye = ca.SX(n, na)
+    eye[active, :] = ca.SX.eye(na)
+    coefficients = _pade_coefficients(degree)
+    num, den = coefficients[0] * eye, coefficients[0] * eye
+    for j in range(1, degree + 1):
+        num += coefficients[j] * power
+        den += (-1) ** j * coefficients[j] * power
+        if j < degree:
+            power = power @ x[active, active]
+    r11 = ca.solve(den[active, :], num[active, :])
+    out[active, active] = r11
     if passive:
-        series = ca.SX.eye(len(active)) / math.factorial(terms + 1)
-        for i in range(terms - 1, -1, -1):
-            series = ca.SX.eye(len(active)) / math.factorial(i + 1) + x11 @ series
-        out[passive, active] = x21 @ series
+        out[passive, active] = num[passive, :] - den[passive, :] @ r11
     return out
 
 
+def _closure(pattern: np.ndarray) -> np.ndarray:
+    """Structural non-zeros of exp(S) for a matrix of `pattern`: the pairs (i, j) with a
+    path j -> i (closed under products, so every level's blocks fit it)."""
+    w = pattern.shape[0]
+    reach = (np.eye(w) + pattern) > 0
+    for _ in range(max(1, math.ceil(math.log2(max(w, 2))))):
+        reach = (reach.astype(float) @ reach.astype(float)) > 0
+    return reach
+
+
+def _pattern_of(matrix: np.ndarray) -> ca.Sparsity:
+    rows, cols = np.nonzero(matrix)
+    return ca.Sparsity.triplet(*matrix.shape, rows.tolist(), cols.tolist())
+
+
 def split_exact(
-    a: ca.SX, b: ca.SX, scheduling: ca.SX, dt: float, hold: Hold, bound: float
-) -> DiscreteModel:
-    """`DiscreteModel` (SX) of x_dot = A x + B u by the split exponential (module
-    docstring); A, B functions of the symbols `scheduling` only, `bound` [1/s] a bound
-    on alpha(A_bb) over the scheduling range (`norm_bound`; it fixes the squarings)."""
+    a: ca.SX, b: ca.SX, inputs: list[ca.SX], dt: float, hold: Hold, bound: float
+) -> ca.Function:
+    """inputs -> (A, B0, B1) of x_dot = A x + B u by the split exponential (module
+    docstring); A, B functions of the SX symbols `inputs` only, `bound` [1/s] a bound on
+    alpha(A_bb) over the scheduling range (`norm_bound`; it fixes the squarings).
+
+    The per-step part is four SX kernels on fixed sparsity patterns (the structural closure
+    of the augmented matrix, which every level's blocks fit): the base level's Pade
+    approximant, one term of F_0 (called TAYLOR_TERMS + 1 times), one squaring (called q
+    times, the constant exp(K h 2^k) as data), and the assembly of (A, B0, B1): calls of
+    one body each, so the text does not grow with q, and the work memory is one level's."""
     n, m = a.shape[0], b.shape[1]
+    scheduling = ca.vertcat(*inputs)
     split = split_states(a, b, scheduling)
     body, const = list(split.body), list(split.const)
     nb, nc = len(body), len(const)
@@ -226,21 +240,44 @@ def split_exact(
     k[:nc, nc : nc + m] = b_c * dt
     if hold is Hold.FOH:
         k[nc : nc + m, nc + m :] = np.eye(m)
-    e = ca.horzcat(a[body, const] * dt, b[body, :] * dt, ca.SX(nb, holds - m))
+    x_h_expr = a[body, body]
+    e_expr = ca.horzcat(a[body, const] * dt, b[body, :] * dt, ca.SX(nb, holds - m))
     q = squarings(bound, dt)
     h = 2.0**-q
-    reach = _reach(k)
-    x_h = a[body, body] * (dt * h)
-    integrals = _phi_integrals(k * h, h, TAYLOR_TERMS)
-    f = e @ _sparse(integrals[-1], reach)
-    for j in integrals[-2::-1]:
-        f = e @ _sparse(j, reach) + x_h @ f
-    phi = _base_exponential(x_h, PADE_DEGREE, TAYLOR_TERMS)
-    for level in range(q):
-        psi_k = _sparse(scipy.linalg.expm(k * h * 2.0**level), reach)
-        f = phi @ f + f @ psi_k
-        phi = phi @ phi
-    psi = _sparse(scipy.linalg.expm(k), reach)
+    x_h_expr = x_h_expr * (dt * h)
+    structure = np.zeros((nb + w, nb + w))
+    structure[:nb, :nb] = np.asarray(ca.DM(x_h_expr.sparsity(), 1))
+    structure[:nb, nb:] = np.asarray(ca.DM(e_expr.sparsity(), 1))
+    structure[nb:, nb:] = k != 0
+    reach = _closure(structure != 0)
+    phi_sp, f_sp = _pattern_of(reach[:nb, :nb]), _pattern_of(reach[:nb, nb:])
+    k_reach = reach[nb:, nb:]
+    k_sp = _pattern_of(k_reach)
+
+    blocks = ca.Function("expm_blocks", inputs, [x_h_expr, e_expr])
+    x_h = ca.SX.sym("Xh", x_h_expr.sparsity())
+    # F_0 = sum_i (X h)^i E J_i = sum_i V_i J_i[c, :], V_i = (X h)^i E[:, c], c the columns
+    # E reaches (the lag's outputs: a product of E's rank, not K's width, per term)
+    reached = sorted(set(e_expr.sparsity().get_col()))
+    v_sp = _pattern_of(reach[:nb, [nb + c for c in reached]])
+    jc_sp = _pattern_of(k_reach[reached, :])
+    v, f, j = ca.SX.sym("V", v_sp), ca.SX.sym("F", f_sp), ca.SX.sym("J", jc_sp)
+    term = ca.Function(
+        "expm_term",
+        [v, f, x_h, j],
+        [ca.project(x_h @ v, v_sp), ca.project(f + v @ j, f_sp)],
+    )
+    phi = ca.SX.sym("Phi", phi_sp)
+    pade = ca.Function(
+        "expm_pade", [x_h], [ca.project(_base_exponential(x_h, PADE_DEGREE), phi_sp)]
+    )
+    psi_k = ca.SX.sym("Psi", k_sp)
+    square = ca.Function(
+        "expm_square",
+        [phi, f, psi_k],
+        [ca.project(phi @ phi, phi_sp), ca.project(phi @ f + f @ psi_k, f_sp)],
+    )
+    psi = _sparse(scipy.linalg.expm(k), k_reach)
     a_d = ca.SX(n, n)
     a_d[body, body] = phi
     a_d[body, const] = f[:, :nc]
@@ -248,9 +285,19 @@ def split_exact(
     gamma1 = ca.SX(n, m)
     gamma1[body, :] = f[:, nc : nc + m]
     gamma1[const, :] = psi[:nc, nc : nc + m]
-    if hold is Hold.ZOH:
-        return DiscreteModel(a_d, gamma1, ca.SX(n, m), hold, dt)
     gamma2 = ca.SX(n, m)
-    gamma2[body, :] = f[:, nc + m :]
-    gamma2[const, :] = psi[:nc, nc + m :]
-    return DiscreteModel(a_d, gamma1 - gamma2, gamma2, hold, dt)
+    if hold is Hold.FOH:
+        gamma2[body, :] = f[:, nc + m :]
+        gamma2[const, :] = psi[:nc, nc + m :]
+    assemble = ca.Function("expm_assemble", [phi, f], [a_d, gamma1 - gamma2, gamma2])
+
+    args = [ca.MX.sym(f"in{i}", v.sparsity()) for i, v in enumerate(inputs)]
+    x_h_mx, e_mx = blocks(*args)
+    v_mx, f_mx = ca.project(e_mx[:, reached], v_sp), ca.MX(ca.DM(f_sp, 0))
+    for jj in _phi_integrals(k * h, h, TAYLOR_TERMS):
+        v_mx, f_mx = term(v_mx, f_mx, x_h_mx, _sparse(jj[reached, :], k_reach[reached, :]))
+    phi_mx = pade(x_h_mx)
+    for level in range(q):
+        psi_level = _sparse(scipy.linalg.expm(k * h * 2.0**level), k_reach)
+        phi_mx, f_mx = square(phi_mx, f_mx, psi_level)
+    return ca.Function("split_exponential", args, list(assemble(phi_mx, f_mx)))

@@ -82,18 +82,19 @@ def discrete_model(model, phase: PhaseSpec) -> ca.Function:
     """(x, current) -> (A, B0, B1) of the phase's hold and discretisation at p = x, as SX
     scalar code on the model's structural non-zeros: the truncated series, or the split
     exponential (`discretisation.split_exponential`: the thruster lag's part computed
-    here, once; the squarings fixed by the model's bound over the scheduling range)."""
+    here, once; SX kernels looped for the rigid body, the squarings fixed by the model's
+    bound over the scheduling range)."""
     n = model.n_states
     x, current = ca.SX.sym("x", n), ca.SX.sym("current", 3)
     a, b = model.a_matrix(x, current), model.b_matrix(x)
     if phase.discretisation is Method.SERIES:
         disc = discretise(a, b, phase.dt, phase.hold, phase.discretisation)
-    else:
-        scheduling = ca.vertcat(x, current)
-        body = split_states(a, b, scheduling).body
-        bound = norm_bound(model.a_matrix, model.layout.names, body)
-        disc = split_exact(a, b, scheduling, phase.dt, phase.hold, bound)
-    return ca.Function("discrete_model", [x, current], [disc.A, disc.B0, disc.B1])
+        return ca.Function("discrete_model", [x, current], [disc.A, disc.B0, disc.B1])
+    body = split_states(a, b, ca.vertcat(x, current)).body
+    bound = norm_bound(model.a_matrix, model.layout.names, body)
+    exact = split_exact(a, b, [x, current], phase.dt, phase.hold, bound)
+    x_mx, current_mx = ca.MX.sym("x", n), ca.MX.sym("current", 3)
+    return ca.Function("discrete_model", [x_mx, current_mx], exact(x_mx, current_mx))
 
 
 def _stage_kernel(
