@@ -89,7 +89,7 @@ def plot_polar(
         )
         ax.set_rlim(0.0, 1.15 * float(radius.max()) or 1.0)
         ax.set_title(f"{name}: success rate (radius: speed [kn])", fontsize=10)
-        fig.colorbar(sc, ax=ax, shrink=0.7, label="success rate")
+        fig.colorbar(sc, ax=ax, shrink=0.7, label="success rate [-]")
         ax = fig.add_subplot(2, len(per), len(per) + col + 1, projection="polar")
         _compass(ax)
         shown = np.isfinite(error)
