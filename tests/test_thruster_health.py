@@ -145,10 +145,11 @@ def test_the_paper_vehicle_losing_a_lateral_unit_backs_off_and_aborts(tmp_path):
     assert not [e for e in result.events if e.get("cause") == "collision"]
     ts = result.timeseries()
     aborting = ts["stage"] == "abort"
-    assert aborting.any() and ts["t"][aborting][0] == pytest.approx(abort["t"])
+    t0 = ts["t"][aborting][0]  # declared as the period's thrusts went out: one tick on
+    assert t0 == pytest.approx(abort["t"] + 0.1)
     start = np.array([ts[f"est_{axis}"][aborting][0] for axis in ("x", "y")])
     moved = np.array([ts[f"trk_{axis}"][aborting][-1] for axis in ("x", "y")]) - start
-    elapsed = ts["t"][aborting][-1] + 0.1 - abort["t"]  # the reference is at t + dt
+    elapsed = ts["t"][aborting][-1] + 0.1 - t0  # the reference is at t + dt
     speed = load_scenario(path).settings.mission.approach_speed_m_s
     assert np.linalg.norm(moved) == pytest.approx(min(5.0, speed * elapsed), rel=1e-9)
     psi = ts["est_ms_psi"][aborting][0]  # back along the ship's heading, as estimated

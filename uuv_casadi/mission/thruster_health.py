@@ -53,12 +53,12 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from uuv_casadi.config import require
+from uuv_casadi.controller.interface import Command
 from uuv_casadi.model.layout import DOF_NAMES, StateLayout, rpm_names
 from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import (
@@ -67,11 +67,9 @@ from uuv_casadi.model.thrusters import (
     control_layout,
     lag_rhs,
     saturate,
+    thrust_allocation,
     thrust_to_rpm,
 )
-
-if TYPE_CHECKING:
-    from uuv_casadi.scenario import Scenario
 
 _EPS_S = 1e-9  # a persistence this close to its time counts as reached
 
@@ -137,21 +135,22 @@ def lost_dofs(vehicle: VehicleParams, alive: Sequence[bool]) -> tuple[str, ...]:
 
 
 class ThrusterHealth:
-    """The detector, the re-allocation and the authority check of one run (module
-    docstring). `check` at each control tick (before the mission logic), `sent` with the
-    thrusts each period commands; disabled, both do nothing and `check` returns the
-    allocation it was given."""
+    """The allocation flown, the detector, the re-allocation and the authority check of one
+    run (module docstring): `commands` once per control period. `layout`: the plant
+    state's (its rpm states are the rpm feedback); step_s: the RK4 step of the prediction
+    [s] (the plant's, so that it is the plant's own lag without faults). Disabled, it only
+    allocates (`pinv`, the vehicle's `thrust_allocation`)."""
 
     def __init__(
         self,
         config: FaultDetectionConfig,
         vehicle: VehicleParams,
         layout: StateLayout,
-        pinv: np.ndarray,
         step_s: float,
     ) -> None:
         thr = vehicle.thrusters
-        self.config, self.vehicle, self.pinv, self.step_s = config, vehicle, pinv, step_s
+        self.config, self.vehicle, self.step_s = config, vehicle, step_s
+        self.pinv = thrust_allocation(vehicle)  # the allocation flown (n_thrusters x inputs)
         self.names = [unit.name for unit in thr.units]
         n = len(self.names)
         self.lower, self.upper = np.array(thr.lower_N, float), np.array(thr.upper_N, float)
@@ -165,15 +164,16 @@ class ThrusterHealth:
         floor = ca.DM(config.min_thrust * self.limit)
         self.floor_rpm = np.abs(np.array(thrust_to_rpm(thr, floor)).ravel())  # [rpm]
 
-    @classmethod
-    def of(cls, scenario: Scenario, layout: StateLayout, pinv: np.ndarray) -> ThrusterHealth:
-        """The scenario's (``controllers.fault_detection``, its nominal vehicle, the RK4
-        step of its plant) for a plant state `layout` and the allocation `pinv` flown."""
-        settings = scenario.settings
-        return cls(
-            settings.controllers.fault_detection, scenario.vehicle, layout, pinv,
-            settings.simulation.plant_step_s,
-        )  # fmt: skip
+    def commands(
+        self, t: float, x: np.ndarray, command: Command, controller: object, machine: object
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The thrusts [N] the software sends over `command`'s period from control tick t
+        [s] (at its start and end: pinv @ tau), given the plant state x there: first the
+        check (`check`, which may re-allocate), then the prediction advanced with them."""
+        pinv = self.check(t, x, controller, machine)
+        start, end = pinv @ command.tau_start, pinv @ command.tau_end
+        self.sent(start, end, command.dt)
+        return start, end
 
     def check(self, t: float, x: np.ndarray, controller: object, machine: object) -> np.ndarray:
         """The allocation to fly from control tick t [s] on, given the plant state x (the

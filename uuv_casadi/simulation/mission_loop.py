@@ -36,7 +36,7 @@ from uuv_casadi.mission.state_machine import TERMINAL_STAGES, FailureCause, Stag
 from uuv_casadi.mission.thruster_health import ThrusterHealth
 from uuv_casadi.model.current import CurrentProcess
 from uuv_casadi.model.layout import NAVIGATION
-from uuv_casadi.model.thrusters import control_layout, thrust_allocation
+from uuv_casadi.model.thrusters import control_layout
 from uuv_casadi.scenario import Scenario
 from uuv_casadi.simulation.capsize import AttitudeWatch
 from uuv_casadi.simulation.faults import FaultTimeline, fault_plant
@@ -83,8 +83,9 @@ class _DockingRun:
         self.plant = self.integrator.plant
         self.layout = self.plant.layout
         self.control_layout = control_layout(self.vehicle)
-        self.pinv = thrust_allocation(self.vehicle)
-        self.health = ThrusterHealth.of(scenario, self.layout, self.pinv)
+        self.health = ThrusterHealth(  # the allocation flown, and the units' health
+            cfg.controllers.fault_detection, self.vehicle, self.layout, sim.plant_step_s
+        )
         self._tracked = self.control_layout.outputs.index(("x", "y", "z", "psi"))
         self.current = CurrentProcess(sim.current, current_rng)
         self.current_ned = self.current.velocity()
@@ -134,7 +135,6 @@ class _DockingRun:
     def decide(self) -> Stage:
         """The mission logic's step (`Onboard.decide`), contact from the truth."""
         t = self.t
-        self.pinv = self.health.check(t, self.x, self.controller, self.machine)
         known_t, known_pose = self._ship_at
         ms_true = self.ms_true = known_pose if known_t == t else self.motion.pose(t)
         self.rod_tip_true = rod_tip_relative(
@@ -174,8 +174,8 @@ class _DockingRun:
         """Fly the command for its period: the plant in one call, the sensors and the
         tracker on the sensor grid, then the current. False if the state diverged."""
         ticks = sensor_ticks(command.dt, self.scenario.settings.simulation.sensor_tick_s)
-        start, end, faults = self.pinv @ command.tau_start, self.pinv @ command.tau_end, None
-        self.health.sent(start, end, command.dt)  # what the software commanded
+        start, end = self.health.commands(self.t, self.x, command, self.controller, self.machine)
+        faults = None
         if self.faults is not None:  # what the units receive, and the plant's fault input
             (start, end), faults = self.faults.commands(start, end), self.faults.parameters()
         states = self.integrator.advance_grid(
