@@ -218,14 +218,15 @@ def test_one_event_per_run_of_failures_and_counts_per_status():
 
 @pytest.mark.slow
 def test_a_controller_failed_run_says_why():
-    """The refused fast-lag model flown anyway on the short paper mission: every step fails
-    as non_finite_qp from t = 0, the run ends `controller_failed` once the failures exceed
-    the 2 s limit, and metrics.json and the events say status, first time and length."""
+    """The refused fast-lag model (the unstable series) flown anyway on the short paper
+    mission: every step fails as non_finite_qp from t = 0, the run ends `controller_failed`
+    once the failures exceed the 2 s limit, and metrics.json and the events say status,
+    first time and length."""
     scenario = short_paper_scenario()
     vehicle = dataclasses.replace(
         scenario.vehicle, thrusters=dataclasses.replace(scenario.vehicle.thrusters, lag=FAST_LAG)
     )
-    controller = _controller(vehicle, scenario.mpc)
+    controller = _controller(vehicle, scenario.mpc, Method.SERIES)
     result = run_mission(scenario, controller, ControllerKind.QLPV_MPC)
     assert result.failure_cause.value == "controller_failed"
     metrics = mission_metrics(scenario, result)
