@@ -36,8 +36,10 @@ does (`plant: lag_time_scale`; a lag that wrong is a fault in all but name).
 
 Re-allocation: the failed unit's column of B is removed (`remaining_allocation`: the
 allocation of `thrusters.allocation_of` over the units left, the failed unit's row zero);
-the mission's allocation becomes it at that tick and the controller is told
-(`Controller.reconfigure`: the new allocation and limits, the failed unit's [0, 0]).
+the check runs as each period's thrusts go out (after the controller's step at that tick,
+`ThrusterHealth.commands`), so the period's thrusts already use it, and the controller,
+told at once (`Controller.reconfigure`: the new allocation and limits, the failed unit's
+[0, 0]), plans with it from its next step.
 
 Authority: a controlled DOF d is lost when the units left cannot produce a force in d
 alone (e_d outside the range of the controlled rows of B over them, `lost_dofs`); the
