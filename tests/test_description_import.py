@@ -26,7 +26,7 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from uuv_casadi.cli import main
-from uuv_casadi.model.description_import import ImportOptions, expand
+from uuv_casadi.model.description_source import expand
 from uuv_casadi.model.vehicle import load_vehicle
 
 from .conftest import ROOT
@@ -200,8 +200,7 @@ def test_hydrostatics(imported) -> None:
 
 def _merged_links(vehicle: Vehicle) -> tuple[float, np.ndarray, np.ndarray]:
     """Mass, CG and inertia about the CG (ROS axes) of the expanded URDF's links."""
-    options = ImportOptions(package_paths=(UUV,))
-    robot = ET.fromstring(expand(vehicle.robot, options))
+    robot = ET.fromstring(expand(vehicle.robot, package_paths=(UUV,)))
     joints = {j.find("child").get("link"): j for j in robot.findall("joint")}
 
     def pose(name: str) -> tuple[Rotation, np.ndarray]:

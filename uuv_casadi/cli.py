@@ -82,14 +82,15 @@ def _cmd_model_import(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from uuv_casadi.model import description_import as di
+    from uuv_casadi.model.description_source import parse_arg, thruster_manager_limit
     from uuv_casadi.model.vehicle import load_vehicle
 
     limit, limit_from = args.max_thrust, "--max-thrust"
     if args.thruster_manager is not None:  # uuv_simulator's allocation config states it
-        limit = di.thruster_manager_limit(args.thruster_manager)
+        limit = thruster_manager_limit(args.thruster_manager)
         limit_from = f"{Path(args.thruster_manager).name} thruster_manager.max_thrust"
     options = di.ImportOptions(
-        args=tuple(di.parse_arg(a) for a in args.arg),
+        args=tuple(parse_arg(a) for a in args.arg),
         package_paths=tuple(Path(p) for p in args.package_path),
         max_thrust_N=limit,
         max_thrust_source=limit_from,
