@@ -410,6 +410,7 @@ def test_unknown_plugin_and_other_curve_are_a_line(tmp_path: Path, capsys) -> No
     [
         ("missing", "no such file"),
         ("malformed", "malformed XML"),
+        ("malformed_xacro", "xacro could not expand it"),
         ("no_limit", "give --max-thrust N"),
         ("not_robot", "expected a URDF"),
     ],
@@ -418,6 +419,9 @@ def test_bad_input_is_one_line(tmp_path: Path, capsys, case: str, expected: str)
     path = tmp_path / "bad.urdf"
     if case == "malformed":
         path.write_text("<robot name='x'><link name='a'></robot>", encoding="utf-8")
+    elif case == "malformed_xacro":
+        path = tmp_path / "bad.xacro"
+        path.write_text("<robot xmlns:xacro='http://www.ros.org/wiki/xacro'><link>", "utf-8")
     elif case == "no_limit":
         path = _urdf(tmp_path)
         path.write_text(re.sub(r"<thrust(Min|Max)>[^<]*</thrust(Min|Max)>", "", path.read_text()))
