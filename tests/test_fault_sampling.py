@@ -56,6 +56,21 @@ def test_the_draws_are_reproducible_within_range_and_leave_the_other_axes(tmp_pa
     assert set(FAILURE_COLUMNS) <= set(header)  # the header's columns without the names
 
 
+def test_campaign_json_records_the_failure_sampling(tmp_path):
+    """campaign.json's ``campaign`` (`runner.run_campaign`) holds the enums' values."""
+    import dataclasses
+    import json
+
+    from uuv_casadi.campaign.runner import _enum_value
+
+    scenario = load_scenario(_campaign(tmp_path, "{kind: stuck, since: short, t_s: [1, 2]}"))
+    text = json.dumps(dataclasses.asdict(scenario.settings.campaign), default=_enum_value)
+    recorded = json.loads(text)["thruster_failure"]
+    assert recorded == {
+        "t_s": [1.0, 2.0], "kind": "stuck", "units": "all", "since": "short", "share": None
+    }  # fmt: skip
+
+
 def test_a_trial_flies_its_drawn_fault(tmp_path):
     path = _campaign(
         tmp_path, "{kind: degraded, share: [0.2, 0.4], since: start, t_s: [5, 6]}", name="d.yaml"

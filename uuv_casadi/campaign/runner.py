@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import enum
 import json
 import logging
 import math
@@ -154,6 +155,13 @@ def _fingerprint(scenario: Scenario, campaign: CampaignConfig) -> str:
     counted = dataclasses.replace(campaign, trials=None, trials_per_condition=None)
     settings = dataclasses.replace(scenario.settings, campaign=counted)
     return content_key(settings, scenario.vehicle, scenario.mothership)
+
+
+def _enum_value(value: Any) -> Any:
+    """An enum's value in campaign.json (e.g. a thruster failure's kind)."""
+    if isinstance(value, enum.Enum):
+        return value.value
+    raise TypeError(f"{type(value).__name__} is not JSON serializable")
 
 
 def _check_fingerprint(out_dir: Path, config: Path, fingerprint: str, resume: bool) -> None:
@@ -450,7 +458,7 @@ def run_campaign(
         "seed": campaign.seed,
         "trials": count,
         "controllers": names,
-        "campaign": json.loads(json.dumps(dataclasses.asdict(campaign))),
+        "campaign": json.loads(json.dumps(dataclasses.asdict(campaign), default=_enum_value)),
     }
     (out / "campaign.json").write_text(json.dumps(meta, indent=2) + "\n")
     log = TrialLog(out / TRIALS_CSV, trial_columns(campaign))
