@@ -94,14 +94,28 @@ def model(request):
     return build_controller_model(load_vehicle(REPO / "models" / request.param))
 
 
+@pytest.fixture(scope="module")
+def built():
+    """discrete_model per (model, hold), built once for the module's tests."""
+    cache = {}
+
+    def get(model, hold: Hold, dt: float):
+        key = (id(model), hold, dt)
+        if key not in cache:
+            spec = PhaseSpec(dt=dt, hold=hold, discretisation=Method.EXACT)
+            cache[key] = (model, discrete_model(model, spec))
+        return cache[key][1]
+
+    return get
+
+
 def test_the_shipped_vehicles_are_all_here():
     assert {"han2025_uuv.yaml", "bluerov2_heavy.yaml", "bluerov2.yaml"} <= set(VEHICLES)
 
 
 @pytest.mark.parametrize(("hold", "dt"), CASES)
-def test_every_shipped_vehicle_matches_scipy_to_1e_12(model, hold, dt):
-    spec = PhaseSpec(dt=dt, hold=hold, discretisation=Method.EXACT)
-    fn = discrete_model(model, spec)
+def test_every_shipped_vehicle_matches_scipy_to_1e_12(model, built, hold, dt):
+    fn = built(model, hold, dt)
     states = _states(model, np.random.default_rng(7), 1.0, 6)
     assert _worst(model, fn, dt, hold, states) < 1e-12
 
@@ -114,11 +128,11 @@ def test_the_split_takes_the_lag_as_constant_and_the_body_as_scheduled(model):
     assert split.const == tuple(range(model.control.state.size, model.n_states))
 
 
-def test_stable_and_spectrally_exact_outside_the_range(model):
+def test_stable_and_spectrally_exact_outside_the_range(model, built):
     """At 3x the range the eigenvalues of A are still exp(lambda dt) (to 1e-9), so a stable
     continuous model gives a stable discrete one: nothing grows that should not."""
     dt, hold = 0.25, Hold.FOH
-    fn = discrete_model(model, PhaseSpec(dt=dt, hold=hold, discretisation=Method.EXACT))
+    fn = built(model, hold, dt)
     for p, current in _states(model, np.random.default_rng(3), 3.0, 4):
         a_d = np.asarray(fn(p, current)[0])
         lam = np.linalg.eigvals(np.asarray(model.a_matrix(p, current)))

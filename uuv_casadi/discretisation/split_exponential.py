@@ -169,34 +169,52 @@ def _pade_coefficients(degree: int) -> list[float]:
     ]
 
 
-def _base_exponential(x: ca.SX, degree: int) -> ca.SX:
-    """R(x) = D(x)^-1 N(x), the diagonal [degree/degree] Pade approximant of exp(x)
-    (A-stable), keeping x's integrators: with the states whose column of x is structurally
-    zero (positions, heading) as `passive`, x = [[x11, 0], [x21, 0]], every power is
-    x^j = [[x11^j, 0], [x21 x11^(j-1), 0]] and D, N are block lower triangular, so only
-    D11 (the active states') is factorised: R = [[R11, 0], [N21 - D21 R11, I]]."""
+def _pade_kernels(x: ca.SX, degree: int) -> tuple[ca.Function, ca.Function] | None:
+    """The base level's R(x) = D(x)^-1 N(x), the diagonal [degree/degree] Pade approximant
+    of exp(x) (A-stable), as two SX kernels on x's structure: `power` (called once per
+    degree: P <- P x11, N += c P, D += (-1)^j c P) and `finish` (the solve), or None if x
+    has no active state. The states whose column of x is structurally zero (positions,
+    heading) are `passive`: x = [[x11, 0], [x21, 0]], every power is x^j = [[x11^j, 0],
+    [x21 x11^(j-1), 0]], D and N are block lower triangular, so only D11 is factorised:
+    R = [[R11, 0], [N21 - D21 R11, I]]. P, N, D are x^j's active columns (all rows)."""
     n = x.shape[0]
     passive = [j for j in range(n) if x[:, j].nnz() == 0]
     active = [j for j in range(n) if j not in passive]
-    out = ca.SX.eye(n)
     if not active:
-        return out
+        return None
     na = len(active)
-    power = x[:, active]  # x^j's active columns, all rows (j = 1)
-    eye = ca.SX(n, na)
-    eye[active, :] = ca.SX.eye(na)
-    coefficients = _pade_coefficients(degree)
-    num, den = coefficients[0] * eye, coefficients[0] * eye
-    for j in range(1, degree + 1):
-        num += coefficients[j] * power
-        den += (-1) ** j * coefficients[j] * power
-        if j < degree:
-            power = power @ x[active, active]
+    sp = ca.Sparsity.dense(n, na)
+    p_, num, den = ca.SX.sym("P", sp), ca.SX.sym("N", sp), ca.SX.sym("D", sp)
+    c, sign = ca.SX.sym("c"), ca.SX.sym("sign")
+    power = ca.Function(
+        "expm_pade_power",
+        [p_, num, den, x, c, sign],
+        [p_ @ x[active, active], num + c * p_, den + sign * c * p_],
+    )
+    out = ca.SX.eye(n)
     r11 = ca.solve(den[active, :], num[active, :])
     out[active, active] = r11
     if passive:
         out[passive, active] = num[passive, :] - den[passive, :] @ r11
-    return out
+    finish = ca.Function("expm_pade_finish", [num, den], [out])
+    return power, finish
+
+
+def _pade(x_h_mx: ca.MX, x_h: ca.SX, phi_sp: ca.Sparsity, degree: int) -> ca.MX:
+    """R(X h) (`_pade_kernels`) at the MX `x_h_mx` of `x_h`'s structure, on `phi_sp`."""
+    n = x_h.shape[0]
+    kernels = _pade_kernels(x_h, degree)
+    if kernels is None:
+        return ca.MX(ca.DM.eye(n))
+    power, finish = kernels
+    active = [j for j in range(n) if x_h[:, j].nnz() > 0]
+    eye = np.zeros((n, len(active)))
+    eye[active, range(len(active))] = 1.0
+    c = _pade_coefficients(degree)
+    p_mx, num, den = x_h_mx[:, active], ca.MX(ca.DM(c[0] * eye)), ca.MX(ca.DM(c[0] * eye))
+    for j in range(1, degree + 1):
+        p_mx, num, den = power(ca.densify(p_mx), num, den, x_h_mx, c[j], (-1) ** j)
+    return ca.project(finish(num, den), phi_sp)
 
 
 def _closure(pattern: np.ndarray) -> np.ndarray:
@@ -268,9 +286,6 @@ def split_exact(
         [ca.project(x_h @ v, v_sp), ca.project(f + v @ j, f_sp)],
     )
     phi = ca.SX.sym("Phi", phi_sp)
-    pade = ca.Function(
-        "expm_pade", [x_h], [ca.project(_base_exponential(x_h, PADE_DEGREE), phi_sp)]
-    )
     psi_k = ca.SX.sym("Psi", k_sp)
     square = ca.Function(
         "expm_square",
@@ -296,7 +311,7 @@ def split_exact(
     v_mx, f_mx = ca.project(e_mx[:, reached], v_sp), ca.MX(ca.DM(f_sp, 0))
     for jj in _phi_integrals(k * h, h, TAYLOR_TERMS):
         v_mx, f_mx = term(v_mx, f_mx, x_h_mx, _sparse(jj[reached, :], k_reach[reached, :]))
-    phi_mx = pade(x_h_mx)
+    phi_mx = _pade(x_h_mx, x_h, phi_sp, PADE_DEGREE)
     for level in range(q):
         psi_level = _sparse(scipy.linalg.expm(k * h * 2.0**level), k_reach)
         phi_mx, f_mx = square(phi_mx, f_mx, psi_level)
