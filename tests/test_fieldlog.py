@@ -501,3 +501,12 @@ def test_the_log_has_rep105_frames_and_the_navigations_stated_covariance(recorde
     np.testing.assert_allclose(np.diag(pose_cov), sigma[:6] ** 2)
     np.testing.assert_allclose(np.diag(twist_cov), sigma[6:] ** 2)
     assert np.all(np.diag(pose_cov) > 0)
+
+
+def test_clock_carries_the_simulated_time_of_every_control_step(recorded_run):
+    _, path = recorded_run
+    _, decoded = _messages(path)
+    clock = [(ns, ros.clock) for topic, ns, ros in decoded if topic == "/clock"]
+    truth = [ns for topic, ns, _ in decoded if topic == "/uuv/odometry/truth"]
+    assert [ns for ns, _ in clock] == truth and len(truth) > 100
+    assert all(c.sec * 1_000_000_000 + c.nanosec == ns for ns, c in clock)

@@ -87,6 +87,8 @@ TOPICS: tuple[Topic, ...] = (
           "predicted trajectory; the first also the hulls, fork, light array, rod tip"),
     Topic("/tf", "tf2_msgs/msg/TFMessage", "control step; each used fix",
           "earth >, odom >", "uuv, uuv_nav, uuv_ned, mothership, base_link, mothership_estimate"),
+    Topic("/clock", "rosgraph_msgs/msg/Clock", "control step", "-",
+          "the simulated time, for nodes with use_sim_time"),
     Topic("/tf_static", "tf2_msgs/msg/TFMessage", "t = 0",
           "map > earth, map > odom > odom_ned, base_link > base_link_frd",
           "ENU to NED; REP-105's odom (map's) and the NED / FRD twins"),

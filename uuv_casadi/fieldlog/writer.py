@@ -418,6 +418,8 @@ class LogWriter:
                   ("earth", "uuv_nav", nav7), ("earth", "uuv_ned", level),
                   ("odom", "base_link", base7)]  # fmt: skip
         self._transforms(ns, frames)
+        clock = self._template(("clock",), "/clock", lambda f, s: {"clock": _stamp(s, 0)}, 0, 1)
+        self._add("/clock", ns, clock((), (ns,)))
 
     def finish(self, grid: dict | None = None) -> dict[str, int]:
         """Close the file (the metadata the replay reads, with `grid` if given, else the
