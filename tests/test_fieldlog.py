@@ -49,6 +49,12 @@ def recorded_run(scenario, tmp_path_factory):
     return result, path
 
 
+@pytest.fixture(scope="module")
+def recorded_messages(recorded_run):
+    """The recorded run's log decoded once: (summary, [(topic, log time, message)])."""
+    return _messages(recorded_run[1])
+
+
 def _messages(path: Path):
     with path.open("rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
@@ -60,11 +66,11 @@ def _messages(path: Path):
 
 
 @pytest.mark.slow
-def test_a_runs_log_reads_back_as_its_timeseries_says(recorded_run):
-    result, path = recorded_run
+def test_a_runs_log_reads_back_as_its_timeseries_says(recorded_run, recorded_messages):
+    result, _ = recorded_run
     ts = result.timeseries()
     steps = len(ts["t"])
-    summary, decoded = _messages(path)
+    summary, decoded = recorded_messages
     assert summary is not None and summary.chunk_indexes and summary.statistics
     assert {c.topic for c in summary.channels.values()} == {t.name for t in tp.TOPICS}
     assert {s.name for s in summary.schemas.values()} == {t.type for t in tp.TOPICS}
@@ -428,14 +434,17 @@ def test_a_template_writes_the_bytes_the_library_writes(kind):
         assert template(floats, stamps_ns, texts) == expected
 
 
-def test_every_count_of_rejected_fixes_is_the_same(recorded_run, scenario, tmp_path):
+@pytest.mark.slow
+def test_every_count_of_rejected_fixes_is_the_same(
+    recorded_run, recorded_messages, scenario, tmp_path
+):
     """Rejected fixes: one count of one definition (docs/fieldlog.md#counts): a fix delivered
     and not used, for any reason. The run's estimator counts, its log's */fix_rejected
     messages, the replay's fixes.csv rows with used = False and the replay's counts agree;
     the reasons add up to it."""
     result, path = recorded_run
     counts = result.estimator
-    _, decoded = _messages(path)
+    _, decoded = recorded_messages
     topics = [topic for topic, _, _ in decoded]
     in_log = sum(topics.count(f"/uuv/{s}/fix_rejected") for s in ("usbl", "camera"))
     used_in_log = sum(topics.count(f"/uuv/{s}/fix") for s in ("usbl", "camera"))
@@ -452,13 +461,15 @@ def test_every_count_of_rejected_fixes_is_the_same(recorded_run, scenario, tmp_p
     assert unused == replayed["rejected"] == counts["rejected"]
 
 
-def test_the_log_has_rep105_frames_and_the_navigations_stated_covariance(recorded_run, scenario):
+@pytest.mark.slow
+def test_the_log_has_rep105_frames_and_the_navigations_stated_covariance(
+    recorded_messages, scenario
+):
     """REP-103/105 beside the NED frames: map -> odom (static, no drift) -> base_link (the
     navigated pose in ENU with a FLU body) on /tf, odom_ned and base_link_frd twins on
     /tf_static; composed, map -> odom -> base_link is map -> earth -> uuv_nav with the
     body's y and z flipped. /uuv/navigation's covariance is the sensor's stated noise."""
-    _, path = recorded_run
-    _, decoded = _messages(path)
+    _, decoded = recorded_messages
     (static,) = [ros for topic, _, ros in decoded if topic == "/tf_static"]
     edges = {(t.header.frame_id, t.child_frame_id): t.transform for t in static.transforms}
     assert {
@@ -503,9 +514,9 @@ def test_the_log_has_rep105_frames_and_the_navigations_stated_covariance(recorde
     assert np.all(np.diag(pose_cov) > 0)
 
 
-def test_clock_carries_the_simulated_time_of_every_control_step(recorded_run):
-    _, path = recorded_run
-    _, decoded = _messages(path)
+@pytest.mark.slow
+def test_clock_carries_the_simulated_time_of_every_control_step(recorded_messages):
+    _, decoded = recorded_messages
     clock = [(ns, ros.clock) for topic, ns, ros in decoded if topic == "/clock"]
     truth = [ns for topic, ns, _ in decoded if topic == "/uuv/odometry/truth"]
     assert [ns for ns, _ in clock] == truth and len(truth) > 100
