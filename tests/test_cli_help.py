@@ -110,3 +110,13 @@ def test_the_run_eta_starts_at_the_first_step_not_at_the_build():
     assert bar.bar is not None and bar.bar.start_t >= before  # its clock: from the first step
     assert bar.bar.n == 10
     bar.close()
+
+
+@pytest.mark.parametrize("name", sorted(COMMANDS))
+def test_every_option_with_a_default_says_it(name):
+    """An option whose default is a value (not unset, off or an empty list) names it."""
+    for action in COMMANDS[name]._actions:
+        default = action.default
+        if not action.option_strings or default in (None, False, [], argparse.SUPPRESS):
+            continue
+        assert "default" in action.help, f"{name} {action.option_strings}: {action.help!r}"

@@ -703,12 +703,16 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     robust.add_argument("config", help="scenario YAML (its campaign: section, if any)")
-    robust.add_argument("--levels", default="0,0.1,0.2,0.3,0.4,0.5", help="e.g. 0,0.1,0.2")
+    robust.add_argument(
+        "--levels", default="0,0.1,0.2,0.3,0.4,0.5",
+        help="model-error levels e, comma-separated (default: 0,0.1,0.2,0.3,0.4,0.5)",
+    )  # fmt: skip
     robust.add_argument("--trials", type=int, default=None, help="trials per level")
     robust.add_argument(
         "--groups", default="all",
         help="all (the hydrodynamic coefficients together) and/or groups one at a time: mass, "
-        "inertia, added_mass, linear_damping, quadratic_damping, thruster_efficiency",
+        "inertia, added_mass, linear_damping, quadratic_damping, thruster_efficiency "
+        "(default: all)",
     )  # fmt: skip
     robust.add_argument("--controller", help="pid, mpc, qlpv_mpc or sil (default: the config's)")
     robust.add_argument("--seed", type=seed_arg, default=None, help="campaign seed")
