@@ -153,7 +153,15 @@ def _warm_start_section(solver: PhaseSolver) -> str:
         "cold, and a stale tag only costs iterations). After a call, "
         "`iw[UUV_STEP_IW_ITERATIONS]` holds DAQP's iterations and `iw[UUV_STEP_IW_START]` how "
         "the QP started (`UUV_STEP_START_*`: skipped, cold, warm, or warm then cold). A call "
-        "the step refuses leaves `iw` as it was. `main.c -c` runs every call cold.\n"
+        "the step refuses leaves `iw` as it was. `main.c -c` runs every call cold.\n\n"
+        "## Re-allocation\n\n"
+        "The thrust rows use the allocation held at the start of `w` (`W_PINV`, "
+        "`W_THRUST_LOWER`, `W_THRUST_UPPER`): the step writes its nominal one there before "
+        "its first solve, unless `iw[UUV_STEP_IW_ALLOCATION]` marks one already there. "
+        f"`{solver.symbol}_allocate(iw, w, pinv, lower, upper)` puts another there (a "
+        "failed thruster: its row of pinv zero): from the next call on, every planned "
+        "thrust pinv u is held within [lower, upper] N (pinv column-major, thrusters x "
+        "inputs). Keep `w` between calls as you keep `iw`.\n"
     )
 
 
