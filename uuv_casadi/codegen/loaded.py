@@ -71,13 +71,18 @@ class LoadedCall(BufferedCall):
         """How the last call's QP started (None for a step that does not say)."""
         return WarmStart(int(self._iw[_START])) if self._warm_start else None
 
+    @property
+    def takes_allocation(self) -> bool:
+        """Whether `allocate` can hand this step a new allocation (a DAQP step's)."""
+        return self._allocate_symbol is not None and self._warm_start
+
     def allocate(self, pinv: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
         """From the next call on, the step's thrust rows are pinv u within [lower, upper]
         [N] (`<symbol>_allocate`, generate.py: the allocation region of the work array
         this call owns), and the next QP starts cold. CodegenError for a step that takes
         no runtime allocation (qrqp, or a library built before it could)."""
         allocate = self._allocate_symbol
-        if allocate is None or not self._warm_start:
+        if not self.takes_allocation:
             raise CodegenError(f"{self.function.name()} takes no runtime allocation")
         columns = (np.ravel(pinv, order="F"), lower, upper)
         values = [np.ascontiguousarray(v, dtype=float) for v in columns]

@@ -187,7 +187,7 @@ class MpcController(InProcess):
         )  # fmt: skip
         compiled = [s for s in self.solvers.values() if s.execution is not Execution.CASADI]
         for solver in compiled:
-            if getattr(solver.caller.buffered, "allocate", None) is None:
+            if not getattr(solver.caller.buffered, "takes_allocation", False):
                 raise ValueError(f"{solver.symbol} takes no runtime allocation")
         solvers = {
             phase: solver.reallocated(pinv, lower, upper)

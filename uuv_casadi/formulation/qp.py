@@ -57,7 +57,13 @@ from uuv_casadi.formulation.condensing import (
     inf_unless_finite,
 )
 from uuv_casadi.formulation.phase import PhaseSpec, QpSolver
-from uuv_casadi.formulation.signature import StepInputs, StepOutputs, step_function
+from uuv_casadi.formulation.signature import (
+    INPUT_LIMIT,
+    StepInputs,
+    StepOutputs,
+    admissible,
+    step_function,
+)
 from uuv_casadi.formulation.soft_constraints import (
     RowContext,
     SoftFamily,
@@ -159,9 +165,10 @@ def check_allocation(
     thrust_upper_N: np.ndarray,
     shape: tuple[int, int] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(pinv, lower, upper) as float arrays; ValueError (one line) unless pinv is a finite
-    matrix (of `shape`, if given), the limits one finite pair per row of pinv, lower <= 0
-    <= upper [N]."""
+    """(pinv, lower, upper) as float arrays; ValueError (one line) unless pinv is a matrix
+    (of `shape`, if given), the limits one pair per row of pinv, lower <= 0 <= upper [N],
+    every value finite and within +-`INPUT_LIMIT` (`admissible`, as the C runtime's
+    `uuv_controller_reconfigure` checks)."""
     pinv = np.asarray(allocation_pinv, dtype=float)
     lower, upper = (np.asarray(b, dtype=float) for b in (thrust_lower_N, thrust_upper_N))
     if pinv.ndim != 2 or (shape is not None and pinv.shape != tuple(shape)):
@@ -170,8 +177,10 @@ def check_allocation(
         raise ValueError(
             f"expected {pinv.shape[0]} thrust limits a side, got {lower.shape} and {upper.shape}"
         )
-    if not (np.isfinite(pinv).all() and np.isfinite(lower).all() and np.isfinite(upper).all()):
-        raise ValueError("expected a finite allocation pinv and finite thrust limits")
+    if not admissible(pinv, lower, upper):  # the C runtime's rule too
+        raise ValueError(
+            f"expected a finite allocation pinv and thrust limits within +-{INPUT_LIMIT:g}"
+        )
     if not (np.all(lower <= 0) and np.all(upper >= 0)):
         raise ValueError(f"expected lower <= 0 <= upper [N], got {lower} and {upper}")
     return pinv, lower, upper
