@@ -27,7 +27,13 @@ def main() -> int:
     parser.add_argument("config", type=Path)
     parser.add_argument("trials", type=int, nargs="?", default=3)
     args = parser.parse_args()
-    os.environ["UUV_CASADI_BUILD_DIR"] = tempfile.mkdtemp(prefix="plant-cost-")
+    with tempfile.TemporaryDirectory(prefix="plant-cost-") as build:
+        os.environ["UUV_CASADI_BUILD_DIR"] = build  # fresh: every compile is measured
+        return measure(args.config, args.trials)
+
+
+def measure(config: Path, count: int) -> int:
+    """Print the three lines of the module docstring for `count` trials of `config`."""
     from uuv_casadi.campaign.trials import replay_scenario
     from uuv_casadi.model.plant import build_plant
     from uuv_casadi.scenario import load_scenario
@@ -36,11 +42,11 @@ def main() -> int:
     from uuv_casadi.simulation.plant_integrator import PlantIntegrator
     from uuv_casadi.simulation.tracking import initial_state
 
-    base = load_scenario(args.config)
+    base = load_scenario(config)
     sim = base.settings.simulation
     periods = sorted({spec.dt for spec in base.settings.mpc.phases.values()})
     grids = [(dt, sensor_ticks(dt, sim.sensor_tick_s)) for dt in periods]
-    trials = [replay_scenario(base, i)[0] for i in range(args.trials)]
+    trials = [replay_scenario(base, i)[0] for i in range(count)]
 
     def compile_grids(integrator: PlantIntegrator) -> float:
         started = time.perf_counter()
