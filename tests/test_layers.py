@@ -17,6 +17,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "uuv_casadi.buffered",
             "uuv_casadi.memo",
             "uuv_casadi.safe_files",
+            "uuv_casadi.progress",
             "uuv_casadi.yaml_lines",
             "uuv_casadi.migrations",
             "uuv_casadi.rewrite",

@@ -109,18 +109,20 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from uuv_casadi.codegen.compiled import solver_key
+    from uuv_casadi.codegen.daqp_source import daqp_source
     from uuv_casadi.codegen.package import write_package
     from uuv_casadi.formulation.solvers import build_phase_solvers
     from uuv_casadi.progress import Stages
     from uuv_casadi.scenario import load_scenario
 
     scenario = load_scenario(args.config)
+    # a bad --daqp-source is refused before any progress line (one line, nothing written)
+    daqp = daqp_source(Path(args.daqp_source)) if args.daqp_source else None
     out = output_folder(args.out)
     stage = Stages("codegen")
     stage("building each phase's QP")
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
     keys = {phase: solver_key(solver) for phase, solver in solvers.items()}
-    daqp = Path(args.daqp_source) if args.daqp_source else None
     runtime = (scenario.vehicle, scenario.mpc.with_lag)
     package = write_package(
         solvers, out, args.config, keys, daqp, measure=not args.no_measure, runtime=runtime,
