@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from uuv_casadi.codegen.budget import WORK_BYTES_32BIT
 from uuv_casadi.codegen.compiler import CodegenError
 from uuv_casadi.codegen.controller_export import DAQP_LINKED, write_controller
 from uuv_casadi.codegen.example import PureCTiming, make, run_example
@@ -33,8 +34,6 @@ from uuv_casadi.model.params import VehicleParams
 
 #: Calls of each example record when timing the host build.
 TIMING_REPS = 200
-#: A 32-bit CPU's casadi_real, casadi_int and pointer [B] (`WorkSizes.bytes`).
-WORK_BYTES_32BIT = {"real": 8, "integer": 8, "pointer": 4}
 
 
 def step_memory(exported: ExportedPhase) -> dict[str, Any]:

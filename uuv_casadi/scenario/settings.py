@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uuv_casadi.codegen.budget import TargetBudget
 from uuv_casadi.config import FieldError, from_mapping, require, require_range
 from uuv_casadi.controller.interface import ControllerKind
 from uuv_casadi.controller.pid import PidConfig
@@ -183,6 +184,7 @@ class ScenarioFile:
     plant: PlantConfig | None = None  # the truth the simulation flies (`plant_truth`)
     faults: tuple[FaultConfig, ...] = ()  # what goes wrong, and when (`scenario.faults`)
     title: str = ""  # one line naming the scenario in suite tables (default: the file's stem)
+    target: TargetBudget = field(default_factory=TargetBudget)  # the step's budget (codegen)
 
     def __post_init__(self) -> None:
         require(

@@ -1,0 +1,257 @@
+"""A phase's step against a target's budget: instructions per step against the CPU time
+the target gives it, code size against its flash, work arrays against its RAM.
+
+`uuv-casadi codegen` measures (valgrind's callgrind on the built example; the Cortex-M7
+object's text with arm-none-eabi-size); `check` and `bench` estimate what they do not
+build, from CasADi's operation counts of the step's kernels times factors measured
+against callgrind and arm-none-eabi-size on the shipped vehicles (`INSTRUCTIONS_PER_OP`,
+`TEXT_BYTES_PER_OP`). Host instructions are taken as the target's at one per cycle: the
+Cortex-M7 runs the same step in 0.90-0.98x the host's instructions (docs/benchmarks.md),
+and its caches and wait states are the target's to add. docs/codegen.md#budget.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+
+from uuv_casadi.codegen.generate import step_work_sizes
+from uuv_casadi.config import require
+from uuv_casadi.formulation.compact import CompactKernels
+from uuv_casadi.formulation.solvers import PhaseSolver
+
+#: Host instructions (callgrind) per CasADi operation of `step_operations`, and the range
+#: over the phases it was measured on: 2026-12-25, the 2-core AMD EPYC VM,
+#: `scripts/instruction_counts.py` on configs/paper_docking.yaml (0.656 / 0.656 M),
+#: bluerov2_docking.yaml (1.109 / 1.084 M), bluerov2_six_thrusters.yaml (0.924 / 0.898 M)
+#: and rexrov_docking.yaml (1.287 / 1.242 M), warm steps, long / short: 1.51-1.95
+#: instructions an operation (the paper's short phase the highest: its DAQP iterates
+#: most). The estimate uses the mean; the range is what the lines print.
+INSTRUCTIONS_PER_OP = 1.62
+INSTRUCTIONS_PER_OP_RANGE = (1.51, 1.95)
+#: Cortex-M7 text (-O2, arm-none-eabi-size) per CasADi operation of `code_operations`, and
+#: its range, measured by `uuv-casadi codegen` on the paper vehicle (60.9 / 57.6 KB: 1.95 /
+#: 2.92 B an operation) and the BlueROV2 Heavy (213 / 195 KB: 1.49 / 1.71 B).
+TEXT_BYTES_PER_OP = 2.0
+TEXT_BYTES_PER_OP_RANGE = (1.5, 2.9)
+
+#: A 32-bit CPU's casadi_real, casadi_int and pointer [B] (`WorkSizes.bytes`).
+WORK_BYTES_32BIT = {"real": 8, "integer": 8, "pointer": 4}
+
+_SUMMARY = re.compile(r"^summary:\s*(\d+)", re.MULTILINE)
+
+
+@dataclass(frozen=True)
+class TargetBudget:
+    """The computer the step must fit (a scenario's ``target:``; default: a Cortex-M7 at
+    480 MHz giving the controller a tenth of each period and 64 KB of RAM and flash).
+
+    name: what the lines call it; clock_hz: its clock [Hz], one instruction per cycle;
+    cpu_share: the fraction of a phase's period its step may take (0, 1]; ram_bytes: the
+    step's work arrays (32-bit sizes) may take [B]; text_bytes: a phase step's code [B].
+    """
+
+    name: str = "cortex-m7"
+    clock_hz: float = 480e6
+    cpu_share: float = 0.10
+    ram_bytes: int = 64 * 1024
+    text_bytes: int = 64 * 1024
+
+    def __post_init__(self) -> None:
+        require(
+            0 < len(self.name) <= 40 and "\n" not in self.name,
+            "name",
+            "expected a name of one line, 1-40 characters",
+        )
+        require(self.clock_hz > 0, "clock_hz", f"expected a clock > 0 Hz, got {self.clock_hz}")
+        require(
+            0 < self.cpu_share <= 1,
+            "cpu_share",
+            f"expected a share of the period in (0, 1], got {self.cpu_share}",
+        )
+        require(self.ram_bytes > 0, "ram_bytes", f"expected bytes > 0, got {self.ram_bytes}")
+        require(self.text_bytes > 0, "text_bytes", f"expected bytes > 0, got {self.text_bytes}")
+
+    def step_seconds(self, instructions: float) -> float:
+        """The step's time on the target [s] at one instruction per cycle."""
+        return instructions / self.clock_hz
+
+    def allowed_seconds(self, period_s: float) -> float:
+        """The time the step may take in a period of `period_s` [s]."""
+        return self.cpu_share * period_s
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A number and how it was obtained ("measured, callgrind", "estimated ...")."""
+
+    value: float
+    how: str
+
+
+@dataclass(frozen=True)
+class PhaseCost:
+    """One phase's step: its period [s], instructions per warm step, text [B] (None: not
+    known) and work arrays on a 32-bit CPU [B]."""
+
+    phase: str
+    period_s: float
+    instructions: Figure | None
+    text: Figure | None
+    ram: Figure
+
+
+def operation_count(function: ca.Function) -> int:
+    """CasADi operations of one call of `function`: an SX Function's algorithm length, an
+    MX Function's operations with each call counted as the called Function's."""
+    if function.is_a("SXFunction"):
+        return int(function.n_instructions())
+    total = 0
+    for k in range(function.n_instructions()):
+        if function.instruction_id(k) == ca.OP_CALL:
+            total += operation_count(function.instruction_MX(k).which_function())
+        else:
+            total += 1
+    return total
+
+
+def _constrained_steps(kernels: CompactKernels) -> int:
+    """Prediction steps j with soft rows: (Np - 1 - j) % stride == 0 (the C step's test)."""
+    return (kernels.horizon - 1) // kernels.stride + 1 if kernels.rows_per_step else 0
+
+
+def step_operations(kernels: CompactKernels) -> int:
+    """CasADi operations of one compact step (`formulation.compact`, the loops of
+    ``qp_data.c.in``): each kernel's count times its calls per step, plus the C loops'
+    factor and inverse of the Hessian (~N_z^3 operations). DAQP's iterations are not
+    counted: the calibrated factor carries them."""
+    k, ops = kernels, operation_count
+    per_step = (
+        k.p * ops(k.output_row) + ops(k.free_response) + ops(k.same_lag)
+        + (k.moves - 1) * ops(k.lag) + k.moves * ops(k.gradient)
+    )  # fmt: skip
+    total = k.horizon * per_step + ops(k.prologue) + ops(k.post) + ops(k.constants)
+    constrained = _constrained_steps(k)
+    if k.soft_rows is not None:
+        total += constrained * ops(k.soft_rows)
+    for once in (k.thrust_rows, k.thrust_bounds):
+        total += 0 if once is None else ops(once)
+    total += (constrained * k.rows_per_step + k.n_thrust) * ops(k.ldp_row)
+    return total + k.n_z**3
+
+
+def code_operations(kernels: CompactKernels) -> int:
+    """CasADi operations of the step's generated code: every kernel once (straight-line
+    code; the loops call them)."""
+    return sum(operation_count(f) for f in kernels.functions)
+
+
+def _spread(value: float, factor: float, bounds: tuple[float, float]) -> str:
+    lo, hi = (value / factor * b for b in bounds)
+    return f"{lo / 1e6:.2f}-{hi / 1e6:.2f} M"
+
+
+def estimated_instructions(kernels: CompactKernels) -> Figure:
+    """Host instructions per warm step, estimated (`INSTRUCTIONS_PER_OP`)."""
+    value = step_operations(kernels) * INSTRUCTIONS_PER_OP
+    spread = _spread(value, INSTRUCTIONS_PER_OP, INSTRUCTIONS_PER_OP_RANGE)
+    return Figure(value, f"estimated, {spread}")
+
+
+def estimated_text(kernels: CompactKernels) -> Figure:
+    """Cortex-M7 text of the step [B], estimated (`TEXT_BYTES_PER_OP`)."""
+    ops = code_operations(kernels)
+    lo, hi = (ops * b / 1024 for b in TEXT_BYTES_PER_OP_RANGE)
+    return Figure(ops * TEXT_BYTES_PER_OP, f"estimated, {lo:.0f}-{hi:.0f} KB")
+
+
+def callgrind_instructions(program: Path, records: Path, count: int) -> float | None:
+    """Host instructions per step of the built example `program` over `count` records
+    (callgrind: one pass solving each record minus one only reading them), None where
+    valgrind is not installed or the run failed."""
+    if shutil.which("valgrind") is None or count < 1:
+        return None
+    totals = []
+    with tempfile.TemporaryDirectory() as scratch:
+        for reps in (0, 1):
+            out = Path(scratch) / f"callgrind-{reps}.out"
+            done = subprocess.run(
+                ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}",
+                 str(program), str(records), str(reps)],
+                capture_output=True, cwd=program.parent, check=False,
+            )  # fmt: skip
+            match = _SUMMARY.search(out.read_text()) if out.is_file() else None
+            if done.returncode != 0 or match is None:
+                return None
+            totals.append(int(match.group(1)))
+    return (totals[1] - totals[0]) / count
+
+
+def phase_cost(
+    solver: PhaseSolver, instructions: float | None = None, text_bytes: float | None = None
+) -> PhaseCost:
+    """A phase's step: its work arrays computed (`step_work_sizes`, 32-bit sizes), its
+    instructions and text as measured where given, else estimated from its kernels (a
+    qrqp phase has none: not known)."""
+    kernels = solver.problem.kernels
+    if instructions is not None:
+        counted: Figure | None = Figure(instructions, "measured, callgrind")
+    else:
+        counted = None if kernels is None else estimated_instructions(kernels)
+    if text_bytes is not None:
+        text: Figure | None = Figure(text_bytes, "Cortex-M7 -O2, arm-none-eabi-size")
+    else:
+        text = None if kernels is None else estimated_text(kernels)
+    work = step_work_sizes(solver).bytes(**WORK_BYTES_32BIT)
+    ram = Figure(work, "32-bit sizes")
+    return PhaseCost(solver.phase.value, solver.spec.dt, counted, text, ram)
+
+
+def _kb(value: float) -> str:
+    return f"{value / 1024:.1f} KB"  # KB = 1024 B, as the budget's 64 KB
+
+
+def budget_lines(cost: PhaseCost, target: TargetBudget) -> tuple[str, list[str]]:
+    """A phase's line against `target` and a `warning:`-ready line for each figure over
+    its budget (instructions: their time at `clock_hz` against `cpu_share` of the period)."""
+    parts, over = [], []
+    allowed = target.allowed_seconds(cost.period_s)
+    where = f"on {target.name}@{target.clock_hz / 1e6:g}MHz"
+    if cost.instructions is not None:
+        n = cost.instructions.value
+        t = target.step_seconds(n)
+        share = t / cost.period_s
+        parts.append(
+            f"{n / 1e6:.2f} M instructions ({cost.instructions.how}) = {t * 1e3:.2f} ms {where}, "
+            f"{100 * share:.1f} % of {cost.period_s * 1e3:g} ms "
+            f"(budget {100 * target.cpu_share:g} %)"
+        )
+        if t > allowed:
+            over.append(
+                f"{cost.phase} phase step {n / 1e6:.2f} M instructions = {t * 1e3:.2f} ms {where} "
+                f"is {100 * share:.1f} % of its {cost.period_s * 1e3:g} ms period, over the "
+                f"budget of {100 * target.cpu_share:g} % ({allowed * 1e3:.2f} ms)"
+            )
+    else:
+        parts.append("instructions not known (no compact step)")
+    if cost.text is not None:
+        parts.append(f"text {_kb(cost.text.value)} ({cost.text.how}) of {_kb(target.text_bytes)}")
+        if cost.text.value > target.text_bytes:
+            over.append(
+                f"{cost.phase} phase step text {_kb(cost.text.value)} ({cost.text.how}) is over "
+                f"{target.name}'s budget of {_kb(target.text_bytes)}"
+            )
+    ram = cost.ram.value
+    parts.append(f"work arrays {_kb(ram)} of {_kb(target.ram_bytes)}")
+    if ram > target.ram_bytes:
+        over.append(
+            f"{cost.phase} phase work arrays {_kb(ram)} are over {target.name}'s RAM budget "
+            f"of {_kb(target.ram_bytes)}"
+        )
+    return f"budget {cost.phase}: " + "; ".join(parts), over
