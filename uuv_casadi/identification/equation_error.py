@@ -1,0 +1,271 @@
+"""Equation-error weighted least squares on the plant's own 6-DOF equations.
+
+Per sample k the residual of Fossen's equation (`model.dynamics`, eq. 10.1),
+
+    r_k(theta) = M(theta) (nu_dot_k - nu_c_dot_k) + C(nu_r) nu_r + D(nu_r) nu_r + g(eta) - B T_k,
+
+is built with `dynamics.factored_rhs` on a `Coefficients` whose chosen entries are SX
+symbols (theta) and whose others hold the prior vehicle's numbers. Why equation error and
+not multiple shooting: with measured velocities and their smoothed derivative the residual
+is *linear* in the added mass, the damping derivatives and the net buoyancy, so the
+weighted least-squares problem has one closed-form solution (no IPOPT iterations, no
+initial guess, no local minima) and its Jacobian is the regressor matrix from which the
+standard LSQ covariance follows. Its cost: it trusts the acceleration estimate, so the
+navigation must be sampled fast enough for the smoothing derivative (docs/vehicles.md).
+
+The regressor rows come from one CasADi Function (residual Jacobian and value at theta = 0)
+mapped over every sample. The solve is `numpy.linalg.lstsq` (SVD) on the whitened rows:
+each DOF's row is weighted by 1 / rms(B T) of that DOF (so surge newtons and yaw newton
+metres count alike; weighting by the residual's own variance instead let a near noise-free
+row pin the coupled added-mass terms to a held parameter's error). Covariance: the
+sandwich with each DOF's residual variance, inflated by the residual's autocorrelation
+(the smoothing derivative makes neighbouring rows dependent).
+
+Excitation check: a parameter whose 95 % half-interval exceeds `max_relative_ci` of its
+prior magnitude is named in a warning, held at its prior and the others are fitted again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from uuv_casadi.errors import UserError
+from uuv_casadi.identification.samples import Samples
+from uuv_casadi.model.dynamics import coefficients, factored_rhs, rigid_body_mass_matrix
+from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.thrusters import allocation_matrix
+
+#: Parameter groups `--params` may name: group -> (the vehicle file's section, its keys).
+GROUPS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "added_mass": ("added_mass", ("X_udot", "Y_vdot", "Z_wdot", "K_pdot", "M_qdot", "N_rdot")),
+    "linear_damping": ("linear_damping", ("X_u", "Y_v", "Z_w", "K_p", "M_q", "N_r")),
+    "quadratic_damping": (
+        "quadratic_damping",
+        ("X_uu", "Y_vv", "Z_ww", "K_pp", "M_qq", "N_rr"),
+    ),
+    "net_buoyancy": ("hydrostatics", ("net_buoyancy_N",)),
+}
+DEFAULT_GROUPS = ("added_mass", "linear_damping", "quadratic_damping")
+
+_DOF = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+
+#: 95 % two-sided normal quantile.
+Z95 = 1.959963984540054
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One identified number: group, the vehicle file's section and key, its DOF index."""
+
+    group: str
+    section: str
+    key: str
+    dof: int
+
+
+@dataclass(frozen=True)
+class Fit:
+    """The result: per parameter prior, estimate (the prior where not identifiable), 95 %
+    half-interval (NaN: held at the prior), and whether it was identified; the warnings;
+    the normalised singular values of the whitened regressor (1 = best excited)."""
+
+    parameters: tuple[Parameter, ...]
+    prior: np.ndarray
+    estimate: np.ndarray
+    ci95: np.ndarray
+    identified: np.ndarray
+    warnings: tuple[str, ...]
+    singular_values: np.ndarray
+    rows: int
+
+
+def parse_groups(text: str | None) -> tuple[str, ...]:
+    """`--params`' comma-separated groups; one line naming an unknown one."""
+    if text is None:
+        return DEFAULT_GROUPS
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    for name in names:
+        if name not in GROUPS:
+            raise UserError(
+                f"--params: unknown group {name!r}; expected some of {', '.join(GROUPS)}"
+            )
+    if not names:
+        raise UserError(f"--params: expected some of {', '.join(GROUPS)}")
+    return names
+
+
+def parameters_of(
+    vehicle: VehicleParams, groups: tuple[str, ...], source: str
+) -> tuple[Parameter, ...]:
+    """The parameters of `groups`; one line when the vehicle states a group as a full matrix
+    (only the per-DOF form is identified in this version)."""
+    out = []
+    for group in groups:
+        section, keys = GROUPS[group]
+        if group != "net_buoyancy" and getattr(vehicle, section) is None:
+            raise UserError(
+                f"{source}: {section}: stated as a full matrix; identify needs the per-DOF form"
+            )
+        out += [Parameter(group, section, key, dof) for dof, key in enumerate(keys)]
+    return tuple(out)
+
+
+def value_of(vehicle: VehicleParams, p: Parameter) -> float:
+    """The vehicle file's number of `p` (Fossen's signs)."""
+    return float(getattr(getattr(vehicle, p.section), p.key))
+
+
+def with_values(vehicle: VehicleParams, parameters, values) -> VehicleParams:
+    """`vehicle` with `parameters` set to `values` (the vehicle file's units and signs)."""
+    changes: dict[str, dict[str, float]] = {}
+    for p, v in zip(parameters, values, strict=True):
+        changes.setdefault(p.section, {})[p.key] = float(v)
+    return dataclasses.replace(
+        vehicle,
+        **{s: dataclasses.replace(getattr(vehicle, s), **kv) for s, kv in changes.items()},
+    )
+
+
+def _symbolic(prior: VehicleParams, parameters: tuple[Parameter, ...], theta: ca.SX):
+    """The prior's coefficients with `parameters` replaced by theta's entries, in the
+    factored equations' conventions (M_A = -diag(X_udot..), D_L = -diag(X_u..), the
+    quadratic derivatives as they are, W - B = -net buoyancy); M^-1 = I so that
+    `factored_rhs` returns the force balance, not the acceleration."""
+    c = coefficients(prior)
+    added, linear = ca.SX(ca.DM(c.added_mass)), ca.SX(ca.DM(c.linear_damping))
+    quadratic = ca.SX(ca.DM(np.reshape(c.quadratic_damping, (-1, 1))))
+    net_weight = ca.SX(c.net_weight_N)
+    for k, p in enumerate(parameters):
+        if p.group == "added_mass":
+            added[p.dof, p.dof] = -theta[k]
+        elif p.group == "linear_damping":
+            linear[p.dof, p.dof] = -theta[k]
+        elif p.group == "quadratic_damping":
+            quadratic[p.dof] = theta[k]
+        else:
+            net_weight = -theta[k]
+    common = dict(
+        added_mass=added, linear_damping=linear, quadratic_damping=quadratic,
+        net_weight_N=net_weight, mass_matrix=None,
+    )  # fmt: skip
+    balance = dataclasses.replace(c, mass_inverse=ca.SX.eye(6), **common)
+    frame = dataclasses.replace(c, mass_inverse=ca.SX(6, 6), **common)
+    return balance, frame, ca.DM(rigid_body_mass_matrix(prior)) + added
+
+
+def regressor(prior: VehicleParams, parameters: tuple[Parameter, ...]) -> ca.Function:
+    """(x [nu; eta], tau, current NED, nu_dot) -> (dr/dtheta (6 x n), r at theta = 0 (6)):
+    the residual is linear in theta, so these two give it exactly."""
+    n = len(parameters)
+    theta = ca.SX.sym("theta", n)
+    x, tau = ca.SX.sym("x", 12), ca.SX.sym("tau", 6)
+    current, nu_dot = ca.SX.sym("current", 3), ca.SX.sym("nu_dot", 6)
+    balance, frame, mass = _symbolic(prior, parameters, theta)
+    # M^-1 = I: [forces + nu_c_dot]; M^-1 = 0: [nu_c_dot] (the current's term in the body frame)
+    forces_plus = factored_rhs(balance, x, tau, x, current)[:6]
+    nu_c_dot = factored_rhs(frame, x, tau, x, current)[:6]
+    r = ca.mtimes(mass, nu_dot - nu_c_dot) - (forces_plus - nu_c_dot)
+    jac = ca.jacobian(r, theta)
+    r0 = ca.substitute(r, theta, ca.DM.zeros(n))
+    return ca.Function("identify_regressor", [x, tau, current, nu_dot], [jac, r0])
+
+
+def regressor_rows(prior, parameters, samples: Samples) -> tuple[np.ndarray, np.ndarray]:
+    """A (6 N x n) and b (6 N) with residual = A theta - b, rows sample-major, DOF-minor."""
+    f = regressor(prior, parameters).map(samples.t.size)
+    tau = allocation_matrix(prior.thrusters) @ samples.thrust.T
+    x = np.vstack([samples.nu.T, samples.eta.T])
+    jac, r0 = f(x, tau, samples.current.T, samples.nu_dot.T)
+    n = len(parameters)
+    a = np.array(jac).reshape(6, samples.t.size, n).transpose(1, 0, 2).reshape(-1, n)
+    b = -np.array(r0).T.reshape(-1)
+    return a, b
+
+
+def _correlation_factor(e: np.ndarray) -> float:
+    """1 + 2 sum of the residual's autocorrelation up to its first negative lag: how many
+    samples one independent one is worth (the smoothing derivative correlates neighbours)."""
+    e = e - e.mean()
+    var = float(e @ e)
+    if var <= 0:
+        return 1.0
+    total = 1.0
+    for lag in range(1, e.size // 2):
+        rho = float(e[:-lag] @ e[lag:]) / var
+        if rho <= 0:
+            break
+        total += 2 * rho
+    return total
+
+
+def _solve(a: np.ndarray, b: np.ndarray, weights: np.ndarray):
+    """theta minimising sum w (a theta - b)^2, and its covariance by the sandwich
+    (A'WA)^-1 A'W S W A (A'WA)^-1, S: each DOF's residual variance times its correlation
+    factor (the weights are a scaling, not the inverse variances)."""
+    w = np.sqrt(weights)
+    theta, *_ = np.linalg.lstsq(a * w[:, None], b * w, rcond=None)
+    e = (a @ theta - b).reshape(-1, 6)
+    dof = max(e.size - theta.size, 1)
+    variance = np.array(
+        [float(e[:, i] @ e[:, i]) / dof * 6 * _correlation_factor(e[:, i]) for i in range(6)]
+    )
+    bread = np.linalg.pinv((a * weights[:, None]).T @ a)
+    meat = (a * (weights**2 * np.tile(variance, e.shape[0]))[:, None]).T @ a
+    return theta, bread @ meat @ bread
+
+
+def fit(
+    prior: VehicleParams,
+    parameters: tuple[Parameter, ...],
+    samples: Samples,
+    max_relative_ci: float = 0.25,
+    min_share: float = 0.02,
+) -> Fit:
+    """Weighted least squares of `parameters` from `samples`, the prior as the fallback of
+    every parameter the log does not excite (see the module's docstring)."""
+    a, b = regressor_rows(prior, parameters, samples)
+    n, m = len(parameters), a.shape[0]
+    prior_values = np.array([value_of(prior, p) for p in parameters])
+    tau = (b + a @ prior_values).reshape(-1, 6)  # the force the residual balances
+    scale = np.sqrt(np.mean(tau**2, axis=0)) + 1e-9
+    # each term's share of its DOF's force at the prior: rms(A_j theta_j) / rms(B T)
+    share = np.array([
+        np.sqrt(np.mean((a[p.dof :: 6, j] * prior_values[j]) ** 2)) / scale[p.dof]
+        if p.group != "net_buoyancy" else 1.0
+        for j, p in enumerate(parameters)
+    ])  # fmt: skip
+    weights = np.tile(1 / scale**2, m // 6)
+    free = share >= min_share
+    warnings: list[str] = [
+        f"{p.section}.{p.key}: not excited by this log (its term is {100 * share[i]:.2g} % "
+        f"of the {_DOF[p.dof]} force, below {100 * min_share:g} %); kept at its prior"
+        for i, p in enumerate(parameters) if not free[i]
+    ]  # fmt: skip
+    while free.any():
+        held = ~free
+        rhs = b - a[:, held] @ prior_values[held]
+        theta, cov = _solve(a[:, free], rhs, weights)
+        ci = Z95 * np.sqrt(np.clip(np.diag(cov), 0, None))
+        magnitude = np.maximum(np.abs(prior_values[free]), 1e-9)
+        poor = ci > max_relative_ci * magnitude
+        if not poor.any():
+            break
+        for i in np.flatnonzero(free)[poor]:
+            p, j = parameters[i], int(np.flatnonzero(np.flatnonzero(free) == i)[0])
+            warnings.append(
+                f"{p.section}.{p.key}: not excited by this log (95 % interval +-{ci[j]:.3g} "
+                f"against a prior of {prior_values[i]:.4g}); kept at its prior"
+            )
+        free[np.flatnonzero(free)[poor]] = False
+    else:
+        theta, ci = np.zeros(0), np.zeros(0)
+    estimate, interval = prior_values.copy(), np.full(n, np.nan)
+    estimate[free], interval[free] = theta, ci
+    wa = a * np.sqrt(weights)[:, None]
+    norms = np.linalg.norm(wa, axis=0)
+    sv = np.linalg.svd(wa / np.where(norms > 0, norms, 1), compute_uv=False)
+    return Fit(parameters, prior_values, estimate, interval, free, tuple(warnings), sv / sv[0], m)
