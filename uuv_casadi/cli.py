@@ -299,6 +299,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 130 if result.interrupted else MISSION_FAILED
 
 
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from uuv_casadi.identification.command import identify
+
+    record = identify(args.log, args.vehicle, args.out, args.params, args.topics, args.thrust_topic)
+    for warning in record["warnings"]:
+        print(f"warning: {warning}", file=sys.stderr)
+    done = sum(p["identified"] for p in record["parameters"])
+    print(f"identified {done} of {len(record['parameters'])} parameters; wrote {args.out}/")
+    return 0
+
+
 def _cmd_replay(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -383,7 +394,25 @@ def _cmd_check(args: argparse.Namespace) -> int:
     for note in scenario_notes(scenario.settings):
         print(f"note: {note}", file=sys.stderr)
     _print_warnings(scenario.warnings)
+    _print_budget(scenario, {})  # estimated: check compiles nothing
     return 0
+
+
+def _print_budget(scenario, measured: dict, solvers: dict | None = None) -> None:
+    """Each MPC phase's step against the scenario's `target:` (`codegen.budget`): a line
+    each on stderr, and a `warning: budget:` line for each figure over it. `measured`:
+    per phase, (instructions, text bytes) measured, None where not (estimated)."""
+    from uuv_casadi.codegen.budget import budget_lines, phase_cost
+    from uuv_casadi.formulation.solvers import build_phase_solvers
+
+    solvers = solvers or build_phase_solvers(scenario.vehicle, scenario.mpc)
+    for phase, solver in solvers.items():
+        line, over = budget_lines(
+            phase_cost(solver, *measured.get(phase, (None, None))), scenario.settings.target
+        )
+        print(line, file=sys.stderr)
+        for item in over:
+            print(f"warning: budget: {item}", file=sys.stderr)
 
 
 def _check_step_test(config: str) -> int:
@@ -569,6 +598,24 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--no-mcap", action="store_true", help="do not write run.mcap")
     run.set_defaults(handler=_cmd_run)
+
+    ident = sub.add_parser(
+        "identify",
+        help="identify added mass, damping and net buoyancy from a log (docs/vehicles.md)",
+    )
+    ident.add_argument("log", metavar="LOG.mcap", help="an MCAP log (a run's run.mcap, a bag)")
+    ident.add_argument("--vehicle", required=True, help="the prior vehicle file (YAML)")
+    ident.add_argument(
+        "--params",
+        help="comma-separated groups: added_mass, linear_damping, quadratic_damping, "
+        "net_buoyancy (default: the first three)",
+    )
+    ident.add_argument("--topics", help="topic map YAML, as replay's (navigation, current)")
+    ident.add_argument(
+        "--thrust-topic", default="/uuv/thrusters", help="Float64MultiArray of thrust per unit [N]"
+    )
+    ident.add_argument("--out", required=True, help="output folder")
+    ident.set_defaults(handler=_cmd_identify)
 
     replay = sub.add_parser(
         "replay",
