@@ -141,6 +141,7 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
         f"newlib); build and run with `make -C {package.firmware} run`"
     )
     print(f"{out / 'README.md'}: memory, timing and the build command of each target")
+    _print_budget(scenario, package.measured(), solvers)
     return 0
 
 

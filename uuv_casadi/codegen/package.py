@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uuv_casadi.codegen.budget import WORK_BYTES_32BIT
+from uuv_casadi.codegen.budget import WORK_BYTES_32BIT, callgrind_instructions
 from uuv_casadi.codegen.compiler import CodegenError
 from uuv_casadi.codegen.controller_export import DAQP_LINKED, write_controller
 from uuv_casadi.codegen.example import PureCTiming, make, run_example
@@ -72,6 +72,18 @@ class Package:
     memory: dict[Phase, dict[str, Any]]
     timing: dict[Phase, PureCTiming | None]
     firmware: Path
+    #: Host instructions per step on the example records (callgrind; None: not measured).
+    instructions: dict[Phase, float | None] | None = None
+
+    def measured(self) -> dict[Phase, tuple[float | None, float | None]]:
+        """Per phase, (instructions per step, Cortex-M7 step text [B]) as measured, None
+        where not (`codegen.budget.phase_cost`'s measured figures)."""
+        out = {}
+        for phase in self.phases:
+            arm = self.memory[phase].get("cortex_m7")
+            text = arm["step"]["text"] if arm and "step" in arm else None
+            out[phase] = ((self.instructions or {}).get(phase), text)
+        return out
 
 
 def write_package(
@@ -105,18 +117,21 @@ def write_package(
     say("measuring memory (host and, with arm-none-eabi-gcc, Cortex-M7)")
     memory = {phase: step_memory(exported) for phase, exported in phases.items()}
     timing: dict[Phase, PureCTiming | None] = {phase: None for phase in phases}
+    counted: dict[Phase, float | None] = {phase: None for phase in phases}
     if measure:
         try:
             for phase, exported in phases.items():
                 say(f"building and timing {phase.value} on this machine")
                 make(exported.folder)
                 records = exported.folder / "example_input.txt"
-                timing[phase] = run_example(
-                    exported.folder, solvers[phase].symbol, records, TIMING_REPS
-                )
+                symbol = solvers[phase].symbol
+                timing[phase] = run_example(exported.folder, symbol, records, TIMING_REPS)
+                say(f"counting {phase.value}'s instructions (callgrind, where installed)")
+                program = exported.folder / f"{symbol}_example"
+                counted[phase] = callgrind_instructions(program, records, timing[phase].records)
         except CodegenError:
             timing = {phase: None for phase in phases}
-    package = Package(out, phases, memory, timing, firmware)
+    package = Package(out, phases, memory, timing, firmware, counted)
     (out / "README.md").write_text(_readme(package, solvers, config))
     return package
 
