@@ -241,6 +241,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     doc = run_bench(scenario, backends, args.steps, progress=stage)
     stage.done()
     print(format_table(doc))
+    for row in doc["budget"]:
+        for item in row["over"]:
+            print(f"warning: budget: {item}", file=sys.stderr)
     if args.json:
         write_json(doc, Path(args.json))
         print(f"wrote {args.json}")

@@ -53,6 +53,9 @@ DEFAULT_GROUPS = ("added_mass", "linear_damping", "quadratic_damping")
 
 _DOF = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
+#: A DOF's weight scale is at least this share of the largest of its kind (force, moment).
+FLOOR = 0.01
+
 #: 95 % two-sided normal quantile.
 Z95 = 1.959963984540054
 
@@ -231,18 +234,19 @@ def fit(
     n, m = len(parameters), a.shape[0]
     prior_values = np.array([value_of(prior, p) for p in parameters])
     tau = (b + a @ prior_values).reshape(-1, 6)  # the force the residual balances
-    scale = np.sqrt(np.mean(tau**2, axis=0)) + 1e-9
-    # each term's share of its DOF's force at the prior: rms(A_j theta_j) / rms(B T)
-    share = np.array([
-        np.sqrt(np.mean((a[p.dof :: 6, j] * prior_values[j]) ** 2)) / scale[p.dof]
-        if p.group != "net_buoyancy" else 1.0
-        for j, p in enumerate(parameters)
-    ])  # fmt: skip
+    scale = np.sqrt(np.mean(tau**2, axis=0))
+    for rows in (slice(0, 3), slice(3, 6)):  # an unactuated DOF: a floor, not a zero
+        scale[rows] = np.maximum(scale[rows], FLOOR * scale[rows].max() + 1e-9)
+    # each term's share of a DOF's force at the prior, the largest over the DOFs it enters:
+    # max_d rms(A_dj theta_j) / scale_d
+    terms = np.sqrt(np.mean((a * prior_values).reshape(-1, 6, n) ** 2, axis=0)) / scale[:, None]
+    share = np.where([p.group == "net_buoyancy" for p in parameters], 1.0, terms.max(axis=0))
+    where = terms.argmax(axis=0)
     weights = np.tile(1 / scale**2, m // 6)
     free = share >= min_share
     warnings: list[str] = [
         f"{p.section}.{p.key}: not excited by this log (its term is {100 * share[i]:.2g} % "
-        f"of the {_DOF[p.dof]} force, below {100 * min_share:g} %); kept at its prior"
+        f"of the {_DOF[where[i]]} force, below {100 * min_share:g} %); kept at its prior"
         for i, p in enumerate(parameters) if not free[i]
     ]  # fmt: skip
     while free.any():
