@@ -26,6 +26,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from uuv_casadi.codegen.budget import budget_lines, phase_cost
 from uuv_casadi.codegen.cache import build_root, content_key, file_sha256
 from uuv_casadi.codegen.compiled import compiled_solver, solver_key
 from uuv_casadi.codegen.example import Iterations, make, run_example
@@ -250,7 +251,36 @@ def run_bench(
                     **step_memory(exported[phase]),
                 }
             )
-    return {"machine": machine_info(), "results": results, "pure_c": pure_c}
+    budget = _budget(scenario, qp, pure_c)
+    return {"machine": machine_info(), "results": results, "pure_c": pure_c, "budget": budget}
+
+
+def _budget(
+    scenario: Scenario, solvers: dict[Phase, PhaseSolver], pure_c: list[dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """Each phase's step against the scenario's `target:` (`codegen.budget`): instructions
+    estimated (bench runs no callgrind), the Cortex-M7 text measured where the pure-C rows
+    have it, else estimated; the line `format_table` prints and the figures over budget."""
+    text = {
+        r["phase"]: r["cortex_m7"]["step"]["text"]
+        for r in pure_c
+        if r.get("cortex_m7") and "step" in r["cortex_m7"]
+    }
+    rows = []
+    for phase, solver in solvers.items():
+        cost = phase_cost(solver, None, text.get(phase.value))
+        line, over = budget_lines(cost, scenario.settings.target)
+        rows.append(
+            {
+                "phase": phase.value,
+                "instructions": None if cost.instructions is None else cost.instructions.value,
+                "text_bytes": None if cost.text is None else cost.text.value,
+                "work_bytes": cost.ram.value,
+                "line": line,
+                "over": over,
+            }
+        )
+    return rows
 
 
 def _iterations_doc(iterations: Iterations | None) -> dict[str, Any] | None:
@@ -299,6 +329,7 @@ def format_table(doc: dict[str, Any]) -> str:
             f"{r['phase']:6} memory: sz_w {r['sz_w']}, sz_iw {r['sz_iw']} entries, "
             f"work arrays {r['work_bytes']} B{step}"
         )
+    lines += [r["line"] for r in doc.get("budget", [])]
     return "\n".join(lines)
 
 
