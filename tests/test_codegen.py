@@ -229,7 +229,9 @@ def test_cli_codegen_and_bench_json(build_cache, tmp_path):
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(doc_path.read_text())
-    assert set(doc) == {"machine", "results", "pure_c"}
+    assert set(doc) == {"machine", "results", "pure_c", "budget"}
+    assert [r["phase"] for r in doc["budget"]] == ["long", "short"]  # `codegen.budget`
+    assert all(r["line"].startswith(f"budget {r['phase']}: ") for r in doc["budget"])
     keys = {
         "phase",
         "backend",
