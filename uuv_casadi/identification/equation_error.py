@@ -141,7 +141,7 @@ def _symbolic(prior: VehicleParams, parameters: tuple[Parameter, ...], theta: ca
     c = coefficients(prior)
     added, linear = ca.SX(ca.DM(c.added_mass)), ca.SX(ca.DM(c.linear_damping))
     quadratic = ca.SX(ca.DM(np.reshape(c.quadratic_damping, (-1, 1))))
-    net_weight = ca.SX(c.net_weight_N)
+    net_weight, arms = ca.SX(c.net_weight_N), c.arms
     for k, p in enumerate(parameters):
         if p.group == "added_mass":
             added[p.dof, p.dof] = -theta[k]
@@ -149,11 +149,16 @@ def _symbolic(prior: VehicleParams, parameters: tuple[Parameter, ...], theta: ca
             linear[p.dof, p.dof] = -theta[k]
         elif p.group == "quadratic_damping":
             quadratic[p.dof] = theta[k]
-        else:
+        else:  # W - B, and the arms W r_g - B r_b: affine in B (the slope from the vehicle)
             net_weight = -theta[k]
+            nominal = value_of(prior, p)
+            slope = np.subtract(with_values(prior, (p,), (nominal + 1.0,)).restoring_arms(), arms)
+            arms = tuple(
+                arm + k_b * (theta[k] - nominal) for arm, k_b in zip(arms, slope, strict=True)
+            )
     common = dict(
         added_mass=added, linear_damping=linear, quadratic_damping=quadratic,
-        net_weight_N=net_weight, mass_matrix=None,
+        net_weight_N=net_weight, arms=arms, mass_matrix=None,
     )  # fmt: skip
     balance = dataclasses.replace(c, mass_inverse=ca.SX.eye(6), **common)
     frame = dataclasses.replace(c, mass_inverse=ca.SX(6, 6), **common)

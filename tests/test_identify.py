@@ -1,0 +1,144 @@
+"""`uuv-casadi identify`: the equation-error fit recovers a plant's known errors, warns about
+what the log does not excite, and reports bad input in one line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from uuv_casadi.cli import main
+from uuv_casadi.identification import equation_error as ee
+from uuv_casadi.identification.samples import Samples
+from uuv_casadi.model.dynamics import vehicle_rhs
+from uuv_casadi.model.thrusters import allocation_matrix
+from uuv_casadi.model.vehicle import load_vehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "configs" / "paper_docking.yaml"
+VEHICLE = ROOT / "models" / "han2025_uuv.yaml"
+#: The plant's known errors (scenario `plant:`), per group: the truth is scale x prior.
+SCALES = {"added_mass": 1.2, "linear_damping": 1.3, "quadratic_damping": 0.8}
+#: Stated tolerance on every identified value (the issue's 5 %).
+TOLERANCE = 0.05
+#: Beyond its 95 % interval an estimate may be off by this share of the truth: the interval
+#: covers noise, not the bias of the unexcited terms held at their (wrong) priors.
+BIAS = 0.01
+SCENARIO = f"""schema: 2
+base: {PAPER}
+simulation: {{duration_s: 150}}
+plant: {{linear_damping_scale: 1.3, quadratic_damping_scale: 0.8, added_mass_scale: 1.2,
+        thrusters: {{efficiency: 0.9}}}}
+sensors:   # noise-free navigation: the fit trusts a smoothing derivative of the velocities
+  navigation: {{position_noise_m: 0, depth_noise_m: 0, velocity_noise_m_s: 0,
+               attitude_noise_deg: 0, rate_noise_deg_s: 0}}
+controllers: {{current_noise_m_s: 0}}   # the current estimate exact too
+"""
+
+
+def test_fit_recovers_the_plant_equations_exactly() -> None:
+    """Samples whose accelerations are the plant's own (`vehicle_rhs` of a perturbed vehicle,
+    random states, thrust and current): the fit returns the perturbed values to rounding."""
+    prior = load_vehicle(VEHICLE)
+    params = ee.parameters_of(prior, tuple(ee.GROUPS), str(VEHICLE))
+    rng = np.random.default_rng(0)
+    values = np.array([ee.value_of(prior, p) for p in params]) * rng.uniform(0.7, 1.4, len(params))
+    truth = ee.with_values(prior, params, values)
+    n = 400
+    nu = rng.normal(0, [1.5, 0.5, 0.3, 0.2, 0.2, 0.2], (n, 6))
+    eta = np.column_stack([rng.normal(0, 5, (n, 3)), rng.normal(0, 0.3, (n, 3))])
+    thrust = rng.normal(0, 300, (n, 6))
+    current = rng.normal(0, 0.3, (n, 3))
+    x, c, tau = ca.SX.sym("x", 12), ca.SX.sym("c", 3), ca.SX.sym("t", 6)
+    f = ca.Function("f", [x, tau, c], [vehicle_rhs(truth, x, tau, c)]).map(n)
+    b_t = allocation_matrix(prior.thrusters) @ thrust.T
+    nu_dot = np.array(f(np.vstack([nu.T, eta.T]), b_t, current.T))[:6].T
+    samples = Samples(np.arange(n) * 0.1, nu, nu_dot, eta, thrust, current, ())
+    result = ee.fit(prior, params, samples)
+    assert result.identified.all(), result.warnings
+    np.testing.assert_allclose(result.estimate, values, rtol=1e-7)
+
+
+@pytest.fixture(scope="module")
+def identified(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path, Path]:
+    """identify.json of a noise-free 150 s docking flown with the plant's known errors."""
+    folder = tmp_path_factory.mktemp("identify")
+    config = folder / "perturbed.yaml"
+    config.write_text(SCENARIO)
+    assert main(["run", str(config), "--quiet", "--out", str(folder / "run")]) in (0, 3)
+    log = folder / "run" / "run.mcap"
+    out = folder / "identified"
+    groups = "added_mass,linear_damping,quadratic_damping,net_buoyancy"
+    assert main(["identify", str(log), "--vehicle", str(VEHICLE), "--params", groups,
+                 "--out", str(out)]) == 0  # fmt: skip
+    return json.loads((out / "identify.json").read_text()), out, log
+
+
+@pytest.mark.slow
+def test_identify_recovers_known_errors(identified) -> None:
+    record, out, _ = identified
+    prior = load_vehicle(VEHICLE)
+    found = {p["name"]: p for p in record["parameters"]}
+    got = {name for name, p in found.items() if p["identified"]}
+    # the docking excites every surge, sway, heave, pitch and yaw term but the quadratic ones
+    for dof in ("X_udot", "Y_vdot", "Z_wdot", "M_qdot", "N_rdot"):
+        assert f"added_mass.{dof}" in got
+    for dof in ("X_u", "Y_v", "Z_w", "M_q", "N_r"):
+        assert f"linear_damping.{dof}" in got
+    for name in got:
+        section, key = name.split(".")
+        scale = SCALES.get(section, 1.0)  # the net buoyancy is the nominal one
+        truth = scale * float(getattr(getattr(prior, section), key))
+        p = found[name]
+        assert abs(p["estimate"] - truth) <= TOLERANCE * abs(truth), (name, p, truth)
+        assert abs(p["estimate"] - truth) <= p["ci95"] + BIAS * abs(truth), (name, p, truth)
+    # the identified vehicle predicts the held-out velocities better, open loop
+    rms = record["prediction_rms"]
+    for dof in ("u", "v", "r"):  # heave, roll, pitch: at rest there (1e-5 m/s)
+        assert rms["identified"]["open_loop"][dof] < rms["prior"]["open_loop"][dof], dof
+    # IDENTIFIED.yaml loads as a vehicle with the estimates, commented
+    text = (out / "IDENTIFIED.yaml").read_text()
+    assert text.startswith("#") and "schema: 2" in text and "# identified: +-" in text
+    again = load_vehicle(out / "IDENTIFIED.yaml")
+    assert again.linear_damping.X_u == pytest.approx(found["linear_damping.X_u"]["estimate"], 1e-5)
+    assert (out / "identify.png").stat().st_size > 10_000 and (out / "identify.md").is_file()
+
+
+@pytest.mark.slow
+def test_unexcited_parameters_warned_and_kept(identified) -> None:
+    """The docking barely uses the quadratic terms (speeds of tenths of m/s): each is named
+    in a warning, held at its prior, with no interval claimed."""
+    record, _, _ = identified
+    found = {p["name"]: p for p in record["parameters"]}
+    for key in ("X_uu", "Z_ww", "M_qq", "N_rr"):
+        p = found[f"quadratic_damping.{key}"]
+        assert not p["identified"] and p["estimate"] == p["prior"] and p["ci95"] is None
+        assert any(
+            w.startswith(f"quadratic_damping.{key}: not excited") for w in record["warnings"]
+        )
+
+
+@pytest.mark.slow
+def test_log_without_the_thrust_topic_is_one_line(identified, tmp_path, capsys) -> None:
+    _, _, log = identified
+    args = ["identify", str(log), "--vehicle", str(VEHICLE), "--out", str(tmp_path)]
+    assert main([*args, "--thrust-topic", "/no/such"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "/no/such" in err and "no thrust per unit" in err
+
+
+@pytest.mark.parametrize(
+    ("extra", "expected"),
+    [
+        (["--params", "added_mass,viscosity"], "unknown group 'viscosity'"),
+        ([], "no such log file"),
+    ],
+)
+def test_bad_input_is_one_line(tmp_path, capsys, extra, expected) -> None:
+    args = ["identify", str(tmp_path / "none.mcap"), "--vehicle", str(VEHICLE), "--out"]
+    assert main([*args, str(tmp_path / "out"), *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and expected in err, err
