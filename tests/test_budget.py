@@ -19,6 +19,7 @@ from uuv_casadi.codegen.budget import (
     callgrind_instructions,
     operation_count,
     phase_cost,
+    runtime_state_bytes,
 )
 from uuv_casadi.errors import ConfigError
 from uuv_casadi.formulation.phase import Phase
@@ -122,3 +123,27 @@ def test_the_estimate_brackets_callgrinds_count_of_the_built_step(paper_export, 
         per_op = measured / estimate * INSTRUCTIONS_PER_OP  # callgrind's, per operation
         low, high = INSTRUCTIONS_PER_OP_RANGE
         assert low / 1.05 <= per_op <= high * 1.05, (phase, measured, estimate)
+
+
+def test_the_runtime_state_is_what_the_ram_budget_holds_when_measured():
+    """The runtime's state holds the largest phase's work arrays and its own buffers: with
+    it measured, RAM is checked on it, not on the phase's work arrays alone."""
+    target = TargetBudget(ram_bytes=4096)
+    cost = _cost(1.0, 1000.0, 3000.0)
+    assert budget_lines(cost, target)[1] == []
+    with_state = PhaseCost(cost.phase, cost.period_s, cost.instructions, cost.text, cost.ram,
+                           Figure(5000.0, "given"))  # fmt: skip
+    line, over = budget_lines(with_state, target)
+    assert "runtime state with them 4.9 KB of 4.0 KB" in line
+    assert len(over) == 1 and "RAM budget of 4.0 KB" in over[0]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no arm-none-eabi-gcc")
+def test_the_runtime_state_holds_the_largest_phases_work_arrays(paper_export, qp_solvers):
+    """sizeof(uuv_controller_state) on the Cortex-M7: the largest phase's work arrays (its
+    `w`, `iw`, `arg` and `res` members) plus the runtime's buffers, a few KB (the paper
+    vehicle's inputs, outputs and plan over a 60-step horizon)."""
+    state = runtime_state_bytes(paper_export)
+    largest = max(phase_cost(s).ram.value for s in qp_solvers.values())
+    assert largest < state < largest + 16 * 1024

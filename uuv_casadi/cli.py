@@ -405,14 +405,14 @@ def _cmd_check(args: argparse.Namespace) -> int:
 def _print_budget(scenario, measured: dict, solvers: dict | None = None) -> None:
     """Each MPC phase's step against the scenario's `target:` (`codegen.budget`): a line
     each on stderr, and a `warning: budget:` line for each figure over it. `measured`:
-    per phase, (instructions, text bytes) measured, None where not (estimated)."""
+    per phase, (instructions, text bytes, runtime state bytes) measured, None where not."""
     from uuv_casadi.codegen.budget import budget_lines, phase_cost
     from uuv_casadi.formulation.solvers import build_phase_solvers
 
     solvers = solvers or build_phase_solvers(scenario.vehicle, scenario.mpc)
     for phase, solver in solvers.items():
         line, over = budget_lines(
-            phase_cost(solver, *measured.get(phase, (None, None))), scenario.settings.target
+            phase_cost(solver, *measured.get(phase, ())), scenario.settings.target
         )
         print(line, file=sys.stderr)
         for item in over:

@@ -21,6 +21,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from uuv_casadi.codegen.compiler import CodegenError
+from uuv_casadi.codegen.firmware import cortex_m7_size, missing_tools
 from uuv_casadi.codegen.generate import step_work_sizes
 from uuv_casadi.config import require
 from uuv_casadi.formulation.compact import CompactKernels
@@ -98,13 +100,16 @@ class Figure:
 @dataclass(frozen=True)
 class PhaseCost:
     """One phase's step: its period [s], instructions per warm step, text [B] (None: not
-    known) and work arrays on a 32-bit CPU [B]."""
+    known), work arrays on a 32-bit CPU [B] and the C runtime's whole state (its
+    buffers and the largest phase's work arrays, `runtime_state_bytes`; None: not
+    measured), which is what the RAM budget holds when known."""
 
     phase: str
     period_s: float
     instructions: Figure | None
     text: Figure | None
     ram: Figure
+    state: Figure | None = None
 
 
 def operation_count(function: ca.Function) -> int:
@@ -193,8 +198,29 @@ def callgrind_instructions(program: Path, records: Path, count: int) -> float | 
     return (totals[1] - totals[0]) / count
 
 
+def runtime_state_bytes(out: Path) -> int | None:
+    """sizeof(uuv_controller_state) on the Cortex-M7 [B] for the export in `out` (its
+    ``controller/`` header, the phases' headers): the bss of one such variable compiled
+    with arm-none-eabi-gcc. None where the toolchain or the runtime is missing."""
+    controller = out / "controller"
+    if missing_tools() or not (controller / "uuv_controller.h").is_file():
+        return None
+    includes = [controller, out / "daqp" / "include"]
+    includes += [p.parent for p in sorted(out.glob("*/uuv_*_step.h"))]
+    with tempfile.TemporaryDirectory() as scratch:
+        source = Path(scratch) / "uuv_budget_state.c"
+        source.write_text('#include "uuv_controller.h"\nuuv_controller_state uuv_budget_state;\n')
+        try:
+            return int(cortex_m7_size([source], includes, Path(scratch))["bss"])
+        except CodegenError:
+            return None
+
+
 def phase_cost(
-    solver: PhaseSolver, instructions: float | None = None, text_bytes: float | None = None
+    solver: PhaseSolver,
+    instructions: float | None = None,
+    text_bytes: float | None = None,
+    state_bytes: float | None = None,
 ) -> PhaseCost:
     """A phase's step: its work arrays computed (`step_work_sizes`, 32-bit sizes), its
     instructions and text as measured where given, else estimated from its kernels (a
@@ -210,7 +236,8 @@ def phase_cost(
         text = None if kernels is None else estimated_text(kernels)
     work = step_work_sizes(solver).bytes(**WORK_BYTES_32BIT)
     ram = Figure(work, "32-bit sizes")
-    return PhaseCost(solver.phase.value, solver.spec.dt, counted, text, ram)
+    state = None if state_bytes is None else Figure(state_bytes, "Cortex-M7")
+    return PhaseCost(solver.phase.value, solver.spec.dt, counted, text, ram, state)
 
 
 def _kb(value: float) -> str:
@@ -247,11 +274,14 @@ def budget_lines(cost: PhaseCost, target: TargetBudget) -> tuple[str, list[str]]
                 f"{cost.phase} phase step text {_kb(cost.text.value)} ({cost.text.how}) is over "
                 f"{target.name}'s budget of {_kb(target.text_bytes)}"
             )
-    ram = cost.ram.value
-    parts.append(f"work arrays {_kb(ram)} of {_kb(target.ram_bytes)}")
+    if cost.state is None:
+        ram, what = cost.ram.value, f"work arrays {_kb(cost.ram.value)}"
+    else:
+        ram = cost.state.value
+        what = f"work arrays {_kb(cost.ram.value)}, runtime state with them {_kb(ram)}"
+    parts.append(f"{what} of {_kb(target.ram_bytes)}")
     if ram > target.ram_bytes:
         over.append(
-            f"{cost.phase} phase work arrays {_kb(ram)} are over {target.name}'s RAM budget "
-            f"of {_kb(target.ram_bytes)}"
+            f"{cost.phase} phase {what}: over {target.name}'s RAM budget of {_kb(target.ram_bytes)}"
         )
     return f"budget {cost.phase}: " + "; ".join(parts), over

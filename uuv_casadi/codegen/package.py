@@ -10,7 +10,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uuv_casadi.codegen.budget import WORK_BYTES_32BIT, callgrind_instructions
+from uuv_casadi.codegen.budget import (
+    WORK_BYTES_32BIT,
+    callgrind_instructions,
+    runtime_state_bytes,
+)
 from uuv_casadi.codegen.compiler import CodegenError
 from uuv_casadi.codegen.controller_export import DAQP_LINKED, write_controller
 from uuv_casadi.codegen.example import PureCTiming, make, run_example
@@ -74,15 +78,17 @@ class Package:
     firmware: Path
     #: Host instructions per step on the example records (callgrind; None: not measured).
     instructions: dict[Phase, float | None] | None = None
+    #: sizeof(uuv_controller_state) on the Cortex-M7 [B] (None: not measured).
+    state_bytes: int | None = None
 
-    def measured(self) -> dict[Phase, tuple[float | None, float | None]]:
-        """Per phase, (instructions per step, Cortex-M7 step text [B]) as measured, None
-        where not (`codegen.budget.phase_cost`'s measured figures)."""
+    def measured(self) -> dict[Phase, tuple[float | None, float | None, int | None]]:
+        """Per phase, (instructions per step, Cortex-M7 step text [B], runtime state [B])
+        as measured, None where not (`codegen.budget.phase_cost`'s measured figures)."""
         out = {}
         for phase in self.phases:
             arm = self.memory[phase].get("cortex_m7")
             text = arm["step"]["text"] if arm and "step" in arm else None
-            out[phase] = ((self.instructions or {}).get(phase), text)
+            out[phase] = ((self.instructions or {}).get(phase), text, self.state_bytes)
         return out
 
 
@@ -131,7 +137,8 @@ def write_package(
                 counted[phase] = callgrind_instructions(program, records, timing[phase].records)
         except CodegenError:
             timing = {phase: None for phase in phases}
-    package = Package(out, phases, memory, timing, firmware, counted)
+    state = None if runtime is None else runtime_state_bytes(out)
+    package = Package(out, phases, memory, timing, firmware, counted, state)
     (out / "README.md").write_text(_readme(package, solvers, config))
     return package
 
