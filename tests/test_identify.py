@@ -16,27 +16,18 @@ from uuv_casadi.identification.samples import Samples
 from uuv_casadi.model.dynamics import vehicle_rhs
 from uuv_casadi.model.thrusters import allocation_matrix
 from uuv_casadi.model.vehicle import load_vehicle
+from uuv_casadi.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "paper_docking.yaml"
 VEHICLE = ROOT / "models" / "han2025_uuv.yaml"
-#: The plant's known errors (scenario `plant:`), per group: the truth is scale x prior.
-SCALES = {"added_mass": 1.2, "linear_damping": 1.3, "quadratic_damping": 0.8}
 #: Stated tolerance on every identified value (the issue's 5 %).
 TOLERANCE = 0.05
 #: Beyond its 95 % interval an estimate may be off by this share of the truth: the interval
 #: covers noise, not the bias of the unexcited terms held at their (wrong) priors.
 BIAS = 0.01
-SCENARIO = f"""schema: 2
-base: {PAPER}
-simulation: {{duration_s: 150}}
-plant: {{linear_damping_scale: 1.3, quadratic_damping_scale: 0.8, added_mass_scale: 1.2,
-        thrusters: {{efficiency: 0.9}}}}
-sensors:   # noise-free navigation: the fit trusts a smoothing derivative of the velocities
-  navigation: {{position_noise_m: 0, depth_noise_m: 0, velocity_noise_m_s: 0,
-               attitude_noise_deg: 0, rate_noise_deg_s: 0}}
-controllers: {{current_noise_m_s: 0}}   # the current estimate exact too
-"""
+#: A noise-free 150 s docking flown with those errors (its comments say why noise-free).
+CHECK = ROOT / "configs" / "identification_check.yaml"
 
 
 def test_fit_recovers_the_plant_equations_exactly() -> None:
@@ -66,9 +57,7 @@ def test_fit_recovers_the_plant_equations_exactly() -> None:
 def identified(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path, Path]:
     """identify.json of a noise-free 150 s docking flown with the plant's known errors."""
     folder = tmp_path_factory.mktemp("identify")
-    config = folder / "perturbed.yaml"
-    config.write_text(SCENARIO)
-    assert main(["run", str(config), "--quiet", "--out", str(folder / "run")]) in (0, 3)
+    assert main(["run", str(CHECK), "--quiet", "--out", str(folder / "run")]) in (0, 3)
     log = folder / "run" / "run.mcap"
     out = folder / "identified"
     groups = "added_mass,linear_damping,quadratic_damping,net_buoyancy"
@@ -80,7 +69,8 @@ def identified(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path, Pa
 @pytest.mark.slow
 def test_identify_recovers_known_errors(identified) -> None:
     record, out, _ = identified
-    prior = load_vehicle(VEHICLE)
+    flown = load_scenario(CHECK).plant.vehicle  # the truth, as the plant resolves it
+    assert flown.linear_damping.X_u == pytest.approx(1.3 * load_vehicle(VEHICLE).linear_damping.X_u)
     found = {p["name"]: p for p in record["parameters"]}
     got = {name for name, p in found.items() if p["identified"]}
     # the docking excites every surge, sway, heave, pitch and yaw term but the quadratic ones
@@ -90,8 +80,7 @@ def test_identify_recovers_known_errors(identified) -> None:
         assert f"linear_damping.{dof}" in got
     for name in got:
         section, key = name.split(".")
-        scale = SCALES.get(section, 1.0)  # the net buoyancy is the nominal one
-        truth = scale * float(getattr(getattr(prior, section), key))
+        truth = float(getattr(getattr(flown, section), key))
         p = found[name]
         assert abs(p["estimate"] - truth) <= TOLERANCE * abs(truth), (name, p, truth)
         assert abs(p["estimate"] - truth) <= p["ci95"] + BIAS * abs(truth), (name, p, truth)
