@@ -55,8 +55,9 @@ class TargetBudget:
     480 MHz giving the controller a tenth of each period and 64 KB of RAM and flash).
 
     name: what the lines call it; clock_hz: its clock [Hz], one instruction per cycle;
-    cpu_share: the fraction of a phase's period its step may take (0, 1]; ram_bytes: the
-    step's work arrays (32-bit sizes) may take [B]; text_bytes: a phase step's code [B].
+    cpu_share: the fraction of a phase's period its step may take (0, 1]; ram_bytes: what
+    the C runtime's state (where measured) or else the phase's work arrays (32-bit sizes)
+    may take [B]; text_bytes: a phase step's code [B].
     """
 
     name: str = "cortex-m7"
