@@ -36,6 +36,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("metrics", ("uuv_casadi.metrics",)),
     ("plots", ("uuv_casadi.plots",)),
     ("fieldlog", ("uuv_casadi.fieldlog",)),
+    ("identification", ("uuv_casadi.identification",)),
     ("reporting", ("uuv_casadi.reporting",)),
     ("bench", ("uuv_casadi.bench",)),
     ("campaign", ("uuv_casadi.campaign",)),
