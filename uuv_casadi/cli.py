@@ -304,13 +304,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from uuv_casadi.identification.command import identify
 
-    record = identify(args.log, args.vehicle, args.out, args.params, args.topics, args.thrust_topic)
+    stem = Path(args.log).stem
+    out = fresh_output(args.out, f"runs/{stem}-identify", "identify.json", args.force, "identify")
+    record = identify(args.log, args.vehicle, out, args.params, args.topics, args.thrust_topic)
     for warning in record["warnings"]:
         print(f"warning: {warning}", file=sys.stderr)
     done = sum(p["identified"] for p in record["parameters"])
-    print(f"identified {done} of {len(record['parameters'])} parameters; wrote {args.out}/")
+    print(f"identified {done} of {len(record['parameters'])} parameters; wrote {out}/")
     return 0
 
 
@@ -606,6 +610,11 @@ def build_parser() -> argparse.ArgumentParser:
     ident = sub.add_parser(
         "identify",
         help="identify added mass, damping and net buoyancy from a log (docs/vehicles.md)",
+        description="Fit the chosen parameter groups of VEHICLE (the prior) to LOG.mcap's "
+        "navigation, thrust per unit and current estimate by equation-error weighted least "
+        "squares on the plant's 6-DOF equations; write IDENTIFIED.yaml (each value with its "
+        "95 %% interval), identify.md/json (held-out prediction errors before and after) and "
+        "identify.png into OUT, and warn about each parameter the log does not excite.",
     )
     ident.add_argument("log", metavar="LOG.mcap", help="an MCAP log (a run's run.mcap, a bag)")
     ident.add_argument("--vehicle", required=True, help="the prior vehicle file (YAML)")
@@ -616,9 +625,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ident.add_argument("--topics", help="topic map YAML, as replay's (navigation, current)")
     ident.add_argument(
-        "--thrust-topic", default="/uuv/thrusters", help="Float64MultiArray of thrust per unit [N]"
+        "--thrust-topic",
+        default="/uuv/thrusters",
+        help="Float64MultiArray of thrust per unit [N] (default: %(default)s)",
     )
-    ident.add_argument("--out", required=True, help="output folder")
+    ident.add_argument(
+        "--out", help="output folder (default: runs/<log>-identify, or -2, -3, ... if taken)"
+    )
+    ident.add_argument("--force", action="store_true", help="overwrite an earlier one in OUT")
     ident.set_defaults(handler=_cmd_identify)
 
     replay = sub.add_parser(
