@@ -1,12 +1,10 @@
 # A log to check `uuv-casadi identify` against (docs/vehicles.md "Identify from a log"): the
-# paper's docking, 150 s of it, flown by a plant whose hydrodynamics differ from the
-# vehicle file by KNOWN factors, with noise-free navigation and current estimate (the fit
-# differentiates the logged velocities; the noisy case is the next step, see the docs).
+# excitation flight (identification_excitation.yaml) flown by a plant whose hydrodynamics
+# differ from the vehicle file by KNOWN factors, with noise-free navigation and current
+# estimate (the fit differentiates the logged velocities; with noise it is biased, see the docs).
 # Identified with models/han2025_uuv.yaml as the prior, the truth is factor x prior.
 schema: 2
-base: paper_docking.yaml
-simulation:
-  duration_s: 150            # surge, sway, heave, pitch and yaw all move in the approach
+base: identification_excitation.yaml
 plant:                       # the truth: M_A x 1.2, D_L x 1.3, quadratic x 0.8, thrust x 0.9
   added_mass_scale: 1.2
   linear_damping_scale: 1.3

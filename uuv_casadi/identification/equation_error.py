@@ -21,8 +21,12 @@ row pin the coupled added-mass terms to a held parameter's error). Covariance: t
 sandwich with each DOF's residual variance, inflated by the residual's autocorrelation
 (the smoothing derivative makes neighbouring rows dependent).
 
-Excitation check: a parameter whose 95 % half-interval exceeds `max_relative_ci` of its
-prior magnitude is named in a warning, held at its prior and the others are fitted again.
+Excitation check: a parameter whose term is below `min_share` of every DOF's force it
+enters, or whose 95 % half-interval exceeds `max_relative_ci` of its prior magnitude, is
+named in a warning, held at its prior and the others are fitted again. The intervals of the
+others include what the held priors' own uncertainty (`PRIOR_SIGMA`) moves them by (the
+"consider covariance" of estimation theory): a term held at a wrong prior biases the terms it
+is correlated with, and the interval says by how much.
 """
 
 from __future__ import annotations
@@ -55,6 +59,10 @@ _DOF = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
 #: A DOF's weight scale is at least this share of the largest of its kind (force, moment).
 FLOOR = 0.01
+
+#: 1-sigma uncertainty of a prior held in the fit, relative to its value (a vehicle file's
+#: derivatives are estimates: 30 % is the plant's model-error campaign's order of magnitude).
+PRIOR_SIGMA = 0.3
 
 #: 95 % two-sided normal quantile.
 Z95 = 1.959963984540054
@@ -258,6 +266,13 @@ def fit(
         held = ~free
         rhs = b - a[:, held] @ prior_values[held]
         theta, cov = _solve(a[:, free], rhs, weights)
+        # consider covariance: a held parameter is its prior +- PRIOR_SIGMA x |prior| (1 sigma),
+        # and its error moves the free ones by -(A_f'WA_f)^-1 A_f'WA_h
+        af = a[:, free]
+        moved = np.linalg.pinv((af * weights[:, None]).T @ af) @ (
+            (af * weights[:, None]).T @ a[:, held]
+        )
+        cov = cov + (moved * (PRIOR_SIGMA * prior_values[held]) ** 2) @ moved.T
         ci = Z95 * np.sqrt(np.clip(np.diag(cov), 0, None))
         magnitude = np.maximum(np.abs(prior_values[free]), 1e-9)
         poor = ci > max_relative_ci * magnitude
