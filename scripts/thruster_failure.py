@@ -32,7 +32,7 @@ from uuv_casadi.scenario import load_scenario
 
 _FIELDS = (
     "trial", "reconfigure", "seed", "unit", "t_s", "docked", "failure_cause", "detected_s",
-    "latency_s", "lost_dofs", "docking_time_s",
+    "latency_s", "declared", "lost_dofs", "docking_time_s",
 )  # fmt: skip
 
 
@@ -78,6 +78,7 @@ def _fly(config: str, trial: dict, reconfigure: bool, folder: str, duration: flo
     finally:
         controller.close()
     fired = next((e["t"] for e in result.events if e["kind"] == "fault"), None)
+    units = [e["unit"] for e in result.events if e["kind"] == "thruster_failed"]
     declared = next((e for e in result.events if e["kind"] == "thruster_failed"), None)
     abort = next((e for e in result.events if e["kind"] == "abort"), None)
     detected = None if declared is None else declared["t"]
@@ -88,6 +89,7 @@ def _fly(config: str, trial: dict, reconfigure: bool, folder: str, duration: flo
         "failure_cause": "" if result.success else str(result.failure_cause),
         "detected_s": detected,
         "latency_s": None if detected is None or fired is None else round(detected - fired, 3),
+        "declared": " ".join(units),  # every unit declared failed (a healthy one: false)
         "lost_dofs": "" if abort is None else " ".join(abort["lost_dofs"]),
         "docking_time_s": result.docking_time_s,
     }
@@ -130,7 +132,9 @@ def main() -> int:
             if not r["docked"]:
                 causes[r["failure_cause"]] = causes.get(r["failure_cause"], 0) + 1
         lat = [r["latency_s"] for r in mine if r["latency_s"] is not None]
+        false = sum(r["declared"] not in ("", r["unit"]) for r in mine)
         latency = f"{min(lat):.2f} .. {max(lat):.2f} ({len(lat)} declared)" if lat else "-"
+        latency += f", {false} with a healthy unit declared" if lat else ""
         name = "re-allocated (detector on)" if reconfigure else "nominal (detector off)"
         said = ", ".join(f"{k} {v}" for k, v in sorted(causes.items())) or "-"
         print(f"| {name} | {docked}/{len(mine)} | [{lo:.2f}, {hi:.2f}] | {said} | {latency} |")
