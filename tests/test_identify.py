@@ -131,3 +131,48 @@ def test_bad_input_is_one_line(tmp_path, capsys, extra, expected) -> None:
     assert main([*args, str(tmp_path / "out"), *extra]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and expected in err, err
+
+
+def _renamed(source: Path, target: Path, names: dict[str, str]) -> None:
+    """`source`'s messages written again with the topics in `names` renamed (a bag laid out
+    otherwise)."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    with source.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        messages = list(reader.iter_messages())
+    with target.open("wb") as f:
+        writer = Writer(f)
+        writer.start(profile="ros2", library="test")
+        schemas = {s.id: writer.register_schema(s.name, s.encoding, s.data)
+                   for s in summary.schemas.values()}  # fmt: skip
+        channels = {c.id: writer.register_channel(names.get(c.topic, c.topic), c.message_encoding,
+                                                  schemas[c.schema_id])
+                    for c in summary.channels.values()}  # fmt: skip
+        for _, channel, message in messages:
+            writer.add_message(channels[channel.id], message.log_time, message.data,
+                               message.publish_time)  # fmt: skip
+        writer.finish()
+
+
+@pytest.mark.slow
+def test_a_bag_laid_out_otherwise_through_the_topic_map(identified, tmp_path) -> None:
+    """The same log with its navigation, current and thrust on other topics, read through a
+    replay topic map and --thrust-topic: the same estimates."""
+    record, _, log = identified
+    bag = tmp_path / "bag.mcap"
+    _renamed(log, bag, {"/uuv/navigation": "/nav/odom", "/uuv/dvl/current": "/dvl/current",
+                        "/uuv/thrusters": "/thrusters/force"})  # fmt: skip
+    topics = tmp_path / "map.yaml"
+    topics.write_text("navigation: /nav/odom\ncurrent: /dvl/current\n")
+    out = tmp_path / "out"
+    args = ["identify", str(bag), "--vehicle", str(VEHICLE), "--topics", str(topics),
+            "--thrust-topic", "/thrusters/force", "--out", str(out), "--params",
+            "added_mass,linear_damping,quadratic_damping,net_buoyancy"]  # fmt: skip
+    assert main(args) == 0
+    again = json.loads((out / "identify.json").read_text())
+    assert [p["estimate"] for p in again["parameters"]] == [
+        p["estimate"] for p in record["parameters"]
+    ]
