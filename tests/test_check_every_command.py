@@ -111,8 +111,9 @@ def _every_loader_accepts(path: Path) -> None:
     with_qp_solver(scenario, QpSolver.QRQP)  # bench --qp-solver
     campaign = scenario.settings.campaign
     if campaign is not None:  # montecarlo: its trials' scenarios
+        units = [unit.name for unit in scenario.vehicle.thrusters.units]  # as the runner
         for index in range(min(campaign.total_trials or 4, 4)):
-            trial_scenario(scenario, trial_parameters(campaign, index))
+            trial_scenario(scenario, trial_parameters(campaign, index, units))
 
 
 def test_every_file_check_accepts_is_accepted_by_each_command(tmp_path, capsys):
