@@ -101,6 +101,12 @@ def test_a_stopped_unit_is_declared_within_the_stated_latency_and_reallocated(tm
     assert realloc["t"] == declared[0]["t"] and "T3" not in realloc["units"]
     assert len(realloc["units"]) == 7
     assert not [e for e in result.events if e["kind"] == "abort"]
+    from uuv_casadi.reporting import mission_metrics
+
+    metrics = mission_metrics(load_scenario(path), result)
+    assert metrics["thrusters_declared"] == [
+        {"unit": "T3", "t_s": declared[0]["t"], "diagnosis": "dead"}
+    ]
 
 
 @pytest.mark.slow

@@ -151,6 +151,13 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
     metrics["solver_failures"] = int(result.solver_failures)
     metrics |= solver_failure_metrics(result.events)
     metrics["estimator"] = result.estimator
+    declared = [  # the onboard detector's declarations (`mission.thruster_health`), if any
+        {"unit": e["unit"], "t_s": e["t"], "diagnosis": e["diagnosis"]}
+        for e in result.events
+        if e.get("kind") == "thruster_failed"
+    ]
+    if declared:
+        metrics["thrusters_declared"] = declared
     metrics["steps"] = len(result.rows)
     metrics["simulated_s"] = float(ts["t"][-1])
     metrics["interrupted"] = result.interrupted
