@@ -521,3 +521,41 @@ def test_clock_carries_the_simulated_time_of_every_control_step(recorded_message
     truth = [ns for topic, ns, _ in decoded if topic == "/uuv/odometry/truth"]
     assert [ns for ns, _ in clock] == truth and len(truth) > 100
     assert all(c.sec * 1_000_000_000 + c.nanosec == ns for ns, c in clock)
+
+
+@pytest.mark.slow
+def test_rosbags_decodes_every_message_of_a_runs_log(recorded_run, recorded_messages):
+    """rosbags (pure-Python rosbag2, its own CDR deserialiser and message parser, nothing
+    of mcap_ros2's) decodes every message of the run's log from the schemas the log
+    carries, each to the fields the mcap reader gives: the navigation's non-zero
+    covariance and the map -> odom -> base_link chain included."""
+    rosbags_typesys = pytest.importorskip("rosbags.typesys", reason="needs rosbags")
+    import re
+
+    store = rosbags_typesys.get_typestore(rosbags_typesys.Stores.EMPTY)
+    separator = re.compile(r"^=+\s*$", re.M)  # between a ros2msg schema's definitions
+    with recorded_run[1].open("rb") as f:
+        summary = make_reader(f).get_summary()
+    for schema in summary.schemas.values():
+        assert schema.encoding == "ros2msg"
+        first, *others = separator.split(schema.data.decode())
+        types = rosbags_typesys.get_types_from_msg(first, schema.name)
+        for part in others:
+            head, _, body = part.strip().partition("\n")
+            types.update(rosbags_typesys.get_types_from_msg(body, head.removeprefix("MSG: ")))
+        store.register(types)
+    _, decoded = recorded_messages
+    with recorded_run[1].open("rb") as f:
+        raw = [(s.name, c.topic, m.data) for s, c, m in make_reader(f).iter_messages()]
+    assert len(raw) == len(decoded) > 1000
+    chain, covariance = set(), None
+    for (name, topic, data), (topic_mcap, _, ros) in zip(raw, decoded, strict=True):
+        message = store.deserialize_cdr(data, name)
+        assert topic == topic_mcap
+        if topic in ("/tf", "/tf_static"):  # map -> odom is static
+            chain |= {(t.header.frame_id, t.child_frame_id) for t in message.transforms}
+        if topic == tp.NAVIGATION and covariance is None:
+            covariance = np.asarray(message.pose.covariance)
+            np.testing.assert_array_equal(covariance, np.asarray(ros.pose.covariance))
+    assert {("map", "odom"), ("odom", "base_link")} <= chain
+    assert covariance is not None and np.all(np.diag(covariance.reshape(6, 6)) > 0)
