@@ -112,7 +112,7 @@ def expire(*_):
 signal.signal(signal.SIGALRM, expire)
 results = []
 for name, log, topics, config, out in json.loads(sys.stdin.read()):
-    args = ["replay", log, "--config", config, "--out", out]
+    args = ["replay", log, "--config", config, "--out", out, "--quiet"]  # no stage lines
     if topics:
         args += ["--topics", topics]
     err = io.StringIO()
