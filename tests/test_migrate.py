@@ -412,7 +412,8 @@ def test_every_historical_scenario_flies_10_s_after_migrate(tmp_path, capsys):
             continue
         flown.add(same)
         layer = path.with_name(f"ten_seconds_{path.stem}.yaml")
-        layer.write_text(f"base: {path.name}\nsimulation: {{duration_s: 10}}\n")
+        # campaign: null: a campaign's fault window may lie past 10 s (refused at load)
+        layer.write_text(f"base: {path.name}\nsimulation: {{duration_s: 10}}\ncampaign: null\n")
         out = tmp_path / f"run{n}"
         with warnings.catch_warnings():
             warnings.simplefilter("error", ConfigDeprecationWarning)
