@@ -2,7 +2,7 @@
 units that remain, and abort when a controlled DOF has lost its authority.
 
 Detector (``controllers.fault_detection``). Per unit, the software propagates the
-*nominal* rpm lag (`thrusters.lag_state_space` through `thrusters.lag_rhs`, CasADi's RK4
+*nominal* rpm lag (`thrusters.lag_state_space` through `thrusters.lags_rhs`, CasADi's RK4
 over the control period) driven by the rpm it commanded: the thrust it sent, saturated at
 the unit's limits and mapped to rpm with the nominal map (`thrusters.thrust_to_rpm`), as
 the unit does. At each control tick it compares that predicted rpm with the unit's
@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -62,12 +63,12 @@ import numpy as np
 from uuv_casadi.config import require
 from uuv_casadi.controller.interface import Command
 from uuv_casadi.model.layout import DOF_NAMES, StateLayout, rpm_names
-from uuv_casadi.model.params import VehicleParams
+from uuv_casadi.model.params import Thrusters, VehicleParams
 from uuv_casadi.model.thrusters import (
     allocation_matrix,
     allocation_of,
     control_layout,
-    lag_rhs,
+    lags_rhs,
     saturate,
     thrust_allocation,
     thrust_to_rpm,
@@ -160,7 +161,8 @@ class ThrusterHealth:
         rpm, rate = rpm_names(n)
         self._lag_index = np.array(layout.index((*rpm, *rate)))
         self.alive = np.ones(n, dtype=bool)
-        self._window: list[tuple[float, np.ndarray]] = []  # (t, |rpm| [predicted; measured])
+        self._window: deque[tuple[float, np.ndarray]] = deque()  # (t, |rpm| [pred.; meas.])
+        self._window_sum = np.zeros((2, n))  # the window's |rpm| summed [rpm]
         self._first: float | None = None  # the first tick watched [s]
         self._state: np.ndarray | None = None  # predicted [rpm (n); rpm rate (n)]
         floor = ca.DM(config.min_thrust * self.limit)
@@ -189,12 +191,13 @@ class ThrusterHealth:
         n, cfg = len(self.names), self.config
         rpm = np.abs(np.stack([self._state[:n], measured[:n]]))  # [predicted; measured]
         self._window.append((t, rpm))
+        self._window_sum += rpm
         while self._window[0][0] <= t - cfg.persistence_s + _EPS_S:
-            self._window.pop(0)
+            self._window_sum -= self._window.popleft()[1]
         assert self._first is not None
         if t - self._first < cfg.persistence_s - _EPS_S:  # not a whole window watched yet
             return self.pinv
-        means = np.mean([row for _, row in self._window], axis=0)  # [P; M] [rpm]
+        means = self._window_sum / len(self._window)  # [P; M] [rpm]
         missing = np.abs(means[0] - means[1])  # the rpm missing (or extra) on average
         failed = (missing > cfg.threshold * means[0]) & (missing > self.floor_rpm)
         for unit in np.flatnonzero(self.alive & failed):
@@ -240,26 +243,26 @@ class ThrusterHealth:
         if not self.config.enabled or self._state is None:
             return
         steps = max(1, math.ceil(dt / self.step_s - 1e-9))
-        out = self._propagate(steps)(self._state, np.concatenate([start, end, [dt]]))
+        predict = nominal_lags(self.vehicle.thrusters, steps)
+        out = predict(self._state, np.concatenate([start, end, [dt]]))
         self._state = np.asarray(out).ravel()
 
-    @functools.cache  # noqa: B019 (one per period's step count, for the life of the run)
-    def _propagate(self, steps: int) -> ca.Function:
-        """The nominal lags over one period as one Function (state, [T_start; T_end; dt])
-        -> state, CasADi's RK4 in `steps` steps (the module docstring's prediction)."""
-        thr = self.vehicle.thrusters
-        n = len(self.names)
-        xs = ca.SX.sym("x", 2 * n + 1)  # [rpm; rpm rate; s], s the period's share in [0, 1]
-        p = ca.SX.sym("p", 2 * n + 1)
-        command = p[:n] + xs[-1] * (p[n : 2 * n] - p[:n])
-        rpm_cmd = thrust_to_rpm(thr, saturate(command, ca.DM(self.lower), ca.DM(self.upper)))
-        rates, accels = [], []
-        for i, lag in enumerate(thr.lags):
-            rate, accel = lag_rhs(lag, xs[i], xs[n + i], rpm_cmd[i])
-            rates.append(rate)
-            accels.append(accel)
-        rhs = ca.vertcat(p[-1] * ca.vertcat(*rates, *accels), 1.0)  # d/ds, s = t / dt
-        step = ca.simpleRK(ca.Function("lags", [xs, p], [rhs]), steps, 4)
-        state, params = ca.SX.sym("state", 2 * n), ca.SX.sym("params", 2 * n + 1)
-        final = step(ca.vertcat(state, 0.0), params, 1.0)
-        return ca.Function("predicted_lags", [state, params], [final[: 2 * n]])
+
+@functools.lru_cache(maxsize=32)
+def nominal_lags(thr: Thrusters, steps: int) -> ca.Function:
+    """The nominal lags of `thr` over one period as one Function (state, [T_start; T_end;
+    dt]) -> state: the plant's lag (`thrusters.lags_rhs`) driven by the saturated
+    command mapped to rpm, CasADi's RK4 in `steps` steps (the module docstring's
+    prediction). Built once per thruster set and step count, shared by every run."""
+    n = len(thr.units)
+    lower, upper = ca.DM(thr.lower_N), ca.DM(thr.upper_N)
+    xs = ca.SX.sym("x", 2 * n + 1)  # [rpm; rpm rate; s], s the period's share in [0, 1]
+    p = ca.SX.sym("p", 2 * n + 1)
+    command = p[:n] + xs[-1] * (p[n : 2 * n] - p[:n])
+    rpm_cmd = thrust_to_rpm(thr, saturate(command, lower, upper))
+    rates, accels = lags_rhs(thr.lags, xs[:n], xs[n : 2 * n], rpm_cmd)
+    rhs = ca.vertcat(p[-1] * ca.vertcat(rates, accels), 1.0)  # d/ds, s = t / dt
+    step = ca.simpleRK(ca.Function("lags", [xs, p], [rhs]), steps, 4)
+    state, params = ca.SX.sym("state", 2 * n), ca.SX.sym("params", 2 * n + 1)
+    final = step(ca.vertcat(state, 0.0), params, 1.0)
+    return ca.Function("predicted_lags", [state, params], [final[: 2 * n]])

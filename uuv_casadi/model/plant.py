@@ -46,12 +46,12 @@ from uuv_casadi.model.layout import (
     plant_layout,
     rpm_names,
 )
-from uuv_casadi.model.params import RpmLag, VehicleParams
+from uuv_casadi.model.params import VehicleParams
 from uuv_casadi.model.thrusters import (
     allocation_matrix,
     control_layout,
-    lag_rhs,
     lag_state_space,
+    lags_rhs,
     rpm_to_thrust,
     saturate,
     thrust_rate,
@@ -117,7 +117,7 @@ def build_plant(
     if fault is not None:
         rpm_cmd = fault[n : 2 * n] * rpm_cmd
     if truth is None:
-        rpm_rate, rpm_ddot = _lag_rhs(thr.lags, rpm, rpm_dot, rpm_cmd)
+        rpm_rate, rpm_ddot = lags_rhs(thr.lags, rpm, rpm_dot, rpm_cmd)
         thrust = rpm_to_thrust(thr, rpm)
     else:
         rpm_rate, rpm_ddot = _lag_entries_rhs(truth.lag, rpm, rpm_dot, rpm_cmd)
@@ -278,15 +278,3 @@ def buoyancy_change_force(params: VehicleParams | Coefficients, eta, d_b):
         h_l * s_th + a_x * c_th * c_phi,
         -a_x * c_th * s_phi - a_y * s_th,
     )  # fmt: skip
-
-
-def _lag_rhs(lags: tuple[RpmLag, ...], rpm, rpm_dot, rpm_cmd) -> tuple:
-    """(rpm', rpm_dot') of every unit's lag (`thrusters.lag_state_space`), elementwise."""
-    if all(lag.order == 2 for lag in lags):
-        mats = [lag_state_space(lag) for lag in lags]
-        a10 = ca.DM([a[1, 0] for a, _, _ in mats])
-        a11 = ca.DM([a[1, 1] for a, _, _ in mats])
-        b10 = ca.DM([b[1, 0] for _, b, _ in mats])
-        return rpm_dot, a10 * rpm + a11 * rpm_dot + b10 * rpm_cmd
-    rows = [lag_rhs(lag, rpm[i], rpm_dot[i], rpm_cmd[i]) for i, lag in enumerate(lags)]
-    return ca.vertcat(*(r[0] for r in rows)), ca.vertcat(*(r[1] for r in rows))

@@ -211,6 +211,20 @@ def lag_rhs(lag: RpmLag, y, y_dot, u) -> tuple:
     return y_dot, a[1, 0] * y + a[1, 1] * y_dot + b[1, 0] * u
 
 
+def lags_rhs(lags: tuple[RpmLag, ...], rpm, rpm_dot, rpm_cmd) -> tuple:
+    """(rpm', rpm_dot') of every unit's lag (`lag_state_space`), elementwise: `lag_rhs`
+    per unit, one vector expression when every lag is second order. The plant and the
+    thruster-health prediction both use it, so that they state one lag."""
+    if all(lag.order == 2 for lag in lags):
+        mats = [lag_state_space(lag) for lag in lags]
+        a10 = ca.DM([a[1, 0] for a, _, _ in mats])
+        a11 = ca.DM([a[1, 1] for a, _, _ in mats])
+        b10 = ca.DM([b[1, 0] for _, b, _ in mats])
+        return rpm_dot, a10 * rpm + a11 * rpm_dot + b10 * rpm_cmd
+    rows = [lag_rhs(lag, rpm[i], rpm_dot[i], rpm_cmd[i]) for i, lag in enumerate(lags)]
+    return ca.vertcat(*(r[0] for r in rows)), ca.vertcat(*(r[1] for r in rows))
+
+
 def lag_step_response(lag: RpmLag, t: np.ndarray) -> np.ndarray:
     """The lag's unit-step response y(t) divided by its final value dc_gain (analytic,
     from rest): 1 - exp(-t/tau) for a first-order lag; for a second-order one with poles
