@@ -18,7 +18,9 @@ from uuv_casadi.campaign.summary import summarise, summary_tables
 from uuv_casadi.campaign.trials import RESULT_FIELDS, fly
 from uuv_casadi.formulation.solvers import Execution
 from uuv_casadi.metrics.docking import AT_LIMIT, saturation_metrics
-from uuv_casadi.reporting import run_to_dir
+from uuv_casadi.mission.thruster_health import remaining_allocation
+from uuv_casadi.model.thrusters import allocation_matrix, control_layout
+from uuv_casadi.reporting import run_to_dir, thruster_saturation
 
 from .conftest import VEHICLE_FILE
 
@@ -146,3 +148,28 @@ def test_trials_and_the_tables_carry_the_saturation(scenario):
     header, (cells,) = suite_table(suite)
     assert cells[header.index("at thrust limit [s]")] == "3.0"
     assert cells[header.index("peak thrust/limit")] == f"{row['peak_thrust_share']:.2f}"
+
+
+def test_after_a_declared_failure_the_commanded_thrust_is_over_the_units_left(scenario):
+    """A command that puts unit k at its forward limit under the nominal allocation, held
+    over [0, 3] s in 1 s samples, with k declared failed at t = 2 s: from that tick the
+    simulation allocates over the units left (k's row zero), so k's command is at its limit
+    for 2 s, not 3, and what the others are commanded still produces the command's forces
+    (B over the units left times it equals tau: the command is in their range)."""
+    names, pinv, lower, upper = _allocation(VEHICLE_FILE)
+    k = 0
+    tau = pinv[k] * upper[k] / (pinv[k] @ pinv[k])  # nominal: unit k exactly at its limit
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    inputs = control_layout(scenario.vehicle).input_names
+    ts = {"t": t} | {name: np.full(4, tau[i]) for i, name in enumerate(inputs)}
+    ts |= {name: np.zeros(4) for name in names}
+    event = {"kind": "thruster_failed", "unit": names[k], "t": 2.0}
+    before = thruster_saturation(scenario, ts)
+    after = thruster_saturation(scenario, ts, [event])
+    assert before["thrusters"][names[k]]["time_at_limit_s"] == pytest.approx(3.0)
+    assert after["thrusters"][names[k]]["time_at_limit_s"] == pytest.approx(2.0)
+    alive = np.arange(len(names)) != k
+    commanded = remaining_allocation(scenario.vehicle, alive) @ tau
+    rows = list(control_layout(scenario.vehicle).controlled)
+    assert commanded[k] == 0.0
+    assert allocation_matrix(scenario.vehicle.thrusters)[rows] @ commanded == pytest.approx(tau)

@@ -13,7 +13,7 @@ import math
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -36,6 +36,7 @@ from uuv_casadi.metrics.docking import (
     write_metrics,
 )
 from uuv_casadi.mission.state_machine import FailureCause
+from uuv_casadi.mission.thruster_health import remaining_allocation
 from uuv_casadi.model.thrusters import control_layout, thrust_allocation
 from uuv_casadi.plots.replay_figure import plot_replay
 from uuv_casadi.plots.run import (
@@ -145,7 +146,7 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
     }
     limits = {"roll": _limit(scenario, "roll_max_deg"), "pitch": _limit(scenario, "pitch_max_deg")}
     metrics["attitude"] = attitude_metrics(ts, limits)
-    metrics["saturation"] = thruster_saturation(scenario, ts)
+    metrics["saturation"] = thruster_saturation(scenario, ts, result.events)
     metrics["controller"] = result.controller
     metrics["seed"] = result.seed
     metrics["solver_failures"] = int(result.solver_failures)
@@ -166,23 +167,32 @@ def mission_metrics(scenario: Scenario, result: MissionResult) -> dict[str, Any]
     return metrics
 
 
-def thruster_saturation(scenario: Scenario, ts: dict[str, np.ndarray]) -> dict[str, Any] | None:
+def thruster_saturation(
+    scenario: Scenario, ts: dict[str, np.ndarray], events: Sequence[dict[str, Any]] = ()
+) -> dict[str, Any] | None:
     """metrics.json's ``saturation`` (`saturation_metrics`) of a run's timeseries: the
     commanded thrust is the logged command (``tau_*``) allocated to the units as the
-    simulation allocates it, the delivered thrust the thrust columns (the vehicle's unit
-    names). None without those columns."""
+    simulation allocates it (from each ``thruster_failed`` event's tick on, over the units
+    left: `thruster_health.remaining_allocation`), the delivered thrust the thrust columns
+    (the vehicle's unit names). None without those columns."""
     vehicle = scenario.vehicle
     names = thruster_columns(vehicle, str(scenario.vehicle_path))
     inputs = control_layout(vehicle).input_names
     if any(n not in ts for n in (*inputs, *names)):
         return None
+    t = np.asarray(ts["t"], dtype=float)
     tau = np.column_stack([np.asarray(ts[n], dtype=float) for n in inputs])
     commanded = tau @ thrust_allocation(vehicle).T
+    units = [unit.name for unit in vehicle.thrusters.units]
+    alive = np.ones(len(units), dtype=bool)
+    for event in sorted(events, key=lambda e: float(e.get("t", 0.0))):
+        if event.get("kind") == "thruster_failed" and event.get("unit") in units:
+            alive[units.index(event["unit"])] = False
+            after = t >= float(event["t"]) - 1e-9
+            commanded[after] = tau[after] @ remaining_allocation(vehicle, alive).T
     delivered = np.column_stack([np.asarray(ts[n], dtype=float) for n in names])
     thrusters = vehicle.thrusters
-    return saturation_metrics(
-        ts["t"], commanded, delivered, thrusters.lower_N, thrusters.upper_N, names
-    )
+    return saturation_metrics(t, commanded, delivered, thrusters.lower_N, thrusters.upper_N, names)
 
 
 def _finite_max(values: np.ndarray) -> float | None:
