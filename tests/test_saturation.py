@@ -156,7 +156,7 @@ def test_after_a_declared_failure_the_commanded_thrust_is_over_the_units_left(sc
     simulation allocates over the units left (k's row zero), so k's command is at its limit
     for 2 s, not 3, and what the others are commanded still produces the command's forces
     (B over the units left times it equals tau: the command is in their range)."""
-    names, pinv, lower, upper = _allocation(VEHICLE_FILE)
+    names, pinv, _, upper = _allocation(VEHICLE_FILE)
     k = 0
     tau = pinv[k] * upper[k] / (pinv[k] @ pinv[k])  # nominal: unit k exactly at its limit
     t = np.array([0.0, 1.0, 2.0, 3.0])
