@@ -172,11 +172,12 @@ class InProcess:
         (`Controller.reconfigure`)."""
 
 
-class LostController:
+class LostController(InProcess):
     """Stands in for an out-of-process controller lost before its first step (its
     handshake unanswered or garbled): the mission flies it like any other, on the
     configured phases' grids (`specs`), and its first step raises the `ControllerLost` it
-    was lost with, so the run ends as ``controller_lost`` with its files written."""
+    was lost with, so the run ends as ``controller_lost`` with its files written. Its
+    figures are `InProcess`'s: no exchange timed, no runtime state, no target."""
 
     def __init__(self, lost: ControllerLost, specs: Mapping[Phase, StepSpec]) -> None:
         self.lost = lost
@@ -198,18 +199,6 @@ class LostController:
     @property
     def libraries(self) -> tuple[Path, ...]:
         return ()
-
-    @property
-    def round_trip_ms(self) -> Sequence[float]:
-        return ()
-
-    @property
-    def runtime_bytes(self) -> int | None:
-        return None
-
-    @property
-    def target(self) -> dict[str, Any] | None:
-        return None
 
     def set_phase(self, phase: Phase) -> None:
         self._phase = phase
