@@ -302,8 +302,10 @@ def _qp_data_values(parts: QpParts, kernels: CompactKernels) -> dict[str, object
     }  # fmt: skip
 
 
-def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
-    """Write the phase's C sources into `folder`; returns the .c files to compile."""
+def write_step_sources(solver: PhaseSolver, folder: Path, real: str = "double") -> list[Path]:
+    """Write the phase's C sources into `folder`; returns the .c files to compile.
+    `real`: the C type of ``casadi_real`` (``double``, or ``float`` for a single-precision
+    build: CasADi's ``casadi_real`` option and the step header's default)."""
     folder.mkdir(parents=True, exist_ok=True)
     symbol = solver.symbol
     fn = solver.function
@@ -328,13 +330,14 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
         ),
         "statuses": status_defines(),
         "input_limit": repr(float(INPUT_LIMIT)),
+        "real": real,
         **work_size_values(step_work_sizes(solver)),
     }
     if uses_daqp_glue(solver):
         parts = solver.problem.qp_parts
         kernels = solver.problem.kernels
         layout = step_layout(solver.problem)
-        sources = [generate_c(f"{symbol}_parts.c", kernels.functions, folder)]
+        sources = [generate_c(f"{symbol}_parts.c", kernels.functions, folder, real)]
         qp_data = render("qp_data.c.in", {**values, **_qp_data_values(parts, kernels)})
         solve = render("step_daqp.c.in", {
             **values, "n_z": parts.n_z, "n_con": parts.n_z + parts.n_rows,
@@ -344,7 +347,7 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
         })  # fmt: skip
         ends = {"inputs_from": f"{symbol}_post", "outputs_from": f"{symbol}_post"}
     else:
-        sources = [generate_c(f"{symbol}_parts.c", [_solve_function(solver)], folder)]
+        sources = [generate_c(f"{symbol}_parts.c", [_solve_function(solver)], folder, real)]
         solve = render("step_qrqp.c.in", values)
         ends = {"inputs_from": f"{symbol}_solve", "outputs_from": f"{symbol}_solve"}
     (folder / f"{symbol}.h").write_text(render("step.h.in", values))
@@ -353,9 +356,15 @@ def write_step_sources(solver: PhaseSolver, folder: Path) -> list[Path]:
     return [step, *sources]
 
 
-def generate_c(filename: str, functions: list[ca.Function], folder: Path) -> Path:
-    """Write `functions` as one C file (with its header) into `folder`; returns the .c."""
-    gen = ca.CodeGenerator(filename, {"with_header": True})
+def generate_c(
+    filename: str, functions: list[ca.Function], folder: Path, real: str = "double"
+) -> Path:
+    """Write `functions` as one C file (with its header) into `folder`, ``casadi_real``
+    being `real` (``double`` or ``float``); returns the .c."""
+    options = (
+        {"with_header": True} if real == "double" else {"with_header": True, "casadi_real": real}
+    )
+    gen = ca.CodeGenerator(filename, options)
     for function in functions:
         gen.add(function)
     gen.generate(f"{folder}/")
