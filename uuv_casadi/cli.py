@@ -269,6 +269,22 @@ def _load_for_run(args: argparse.Namespace):
     return scenario, [ControllerKind(name) for name in names]
 
 
+def _start_ns(args: argparse.Namespace, scenario) -> int:
+    """--start-time as ns since the epoch (0 without it), checked against the run's span."""
+    from uuv_casadi.fieldlog.messages import start_time_ns
+
+    if args.start_time is None:
+        return 0
+    return start_time_ns(args.start_time, scenario.settings.simulation.duration_s)
+
+
+_START_HELP = (
+    "stamp run.mcap from TIME: ISO 8601 with its zone (2026-12-25T09:30:00Z) or seconds "
+    "since 1970-01-01 UTC, so the log lines up with real bags (default: 0, the simulated "
+    "clock from 1970-01-01)"
+)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -285,9 +301,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         scenario, seed = replay_scenario(scenario, args.trial, args.seed)
         stem = f"{stem}-trial{args.trial}"
     out = Path(args.out or f"runs/{stem}-{names[0].value}")  # checked as run_to_dir makes it
+    start_ns = _start_ns(args, scenario)
     result, metrics = run_to_dir(
-        scenario, names[0], out, seed, progress=not args.quiet, record=not args.no_mcap
-    )
+        scenario, names[0], out, seed, progress=not args.quiet, record=not args.no_mcap,
+        start_ns=start_ns,
+    )  # fmt: skip
     name = names[0].value
     if metrics.get("success"):
         print(f"{name}: docked at {metrics['docking_time_s']:.2f} s; wrote {out}/")
@@ -464,11 +482,12 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from uuv_casadi.reporting import compare_to_dir
 
     scenario, names = _load_for_run(args)
+    start_ns = _start_ns(args, scenario)
     out = fresh_output(
         args.out, f"runs/{Path(args.config).stem}-compare", "comparison.json", args.force,
         "comparison",
     )  # fmt: skip
-    compare_to_dir(scenario, names, out, args.seed, progress=not args.quiet)
+    compare_to_dir(scenario, names, out, args.seed, progress=not args.quiet, start_ns=start_ns)
     print((out / "comparison.md").read_text(), end="")
     print(f"wrote {out}/comparison.md, comparison.json")
     return 0
@@ -605,6 +624,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output folder (default: runs/<config>-<controller>)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--no-mcap", action="store_true", help="do not write run.mcap")
+    run.add_argument("--start-time", metavar="TIME", help=_START_HELP)
     run.set_defaults(handler=_cmd_run)
 
     ident = sub.add_parser(
@@ -692,6 +712,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--force", action="store_true", help="overwrite an earlier comparison in OUT"
     )
     compare.add_argument("--quiet", action="store_true", help="no progress bars or stage lines")
+    compare.add_argument("--start-time", metavar="TIME", help=_START_HELP)
     compare.set_defaults(handler=_cmd_compare)
 
     examples = sub.add_parser(

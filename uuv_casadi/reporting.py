@@ -209,9 +209,11 @@ def run_to_dir(
     progress: bool = True,
     plots: bool = True,
     record: bool = True,
+    start_ns: int = 0,
 ) -> tuple[MissionResult, dict[str, Any]]:
     """Fly one mission and write its files into out_dir (with `record`, run.mcap too,
-    when the `[mcap]` extra is installed; said once per process when it is not)."""
+    when the `[mcap]` extra is installed; said once per process when it is not; its
+    stamps from `start_ns` [ns since 1970-01-01 UTC], `fieldlog.messages.start_time_ns`)."""
     kind = ControllerKind(kind)
     duration = scenario.settings.simulation.duration_s
     fieldnames = vehicle_columns(scenario.vehicle, str(scenario.vehicle_path))
@@ -226,7 +228,7 @@ def run_to_dir(
         with _interrupts_held():  # the folder, its CSV and run.mcap's writer: all or none
             output_folder(out_dir)  # made, or one line naming why not (exit 2)
             stream = _CsvStream(out_dir / "timeseries.csv", fieldnames)
-            recorder = _recorder(scenario, kind, out_dir, seed) if record else None
+            recorder = _recorder(scenario, kind, out_dir, seed, start_ns) if record else None
         bar = SimulatedTimeBar(duration, kind.value, progress)  # from the first step: no build
         if progress:
             print(f"{kind.value}: building the controller ...", file=sys.stderr, flush=True)
@@ -315,7 +317,7 @@ _said_no_mcap = []
 
 
 def _recorder(
-    scenario: Scenario, kind: ControllerKind, out_dir: Path, seed: int | None
+    scenario: Scenario, kind: ControllerKind, out_dir: Path, seed: int | None, start_ns: int = 0
 ) -> McapRecorder | None:
     if not mcap_available():
         if not _said_no_mcap:
@@ -326,7 +328,7 @@ def _recorder(
             )
         return None
     seed = scenario.settings.simulation.seed if seed is None else seed
-    return McapRecorder(out_dir / "run.mcap", scenario, kind.value, seed)
+    return McapRecorder(out_dir / "run.mcap", scenario, kind.value, seed, start_ns=start_ns)
 
 
 def replay_to_dir(
@@ -435,12 +437,16 @@ def compare_to_dir(
     out_dir: Path,
     seed: int | None,
     progress: bool,
+    start_ns: int = 0,
 ) -> dict[str, dict[str, Any]]:
-    """Run each controller on the same seed into out_dir/<name>/, then the comparison."""
+    """Run each controller on the same seed into out_dir/<name>/ (each log stamped from
+    `start_ns`, as `run_to_dir`), then the comparison."""
     all_metrics, series, outcomes = {}, {}, {}
     for kind in controllers:
         name = ControllerKind(kind).value
-        result, metrics = run_to_dir(scenario, kind, out_dir / name, seed, progress)
+        result, metrics = run_to_dir(
+            scenario, kind, out_dir / name, seed, progress, start_ns=start_ns
+        )
         all_metrics[name] = metrics
         if result.rows:
             series[name] = result.timeseries()

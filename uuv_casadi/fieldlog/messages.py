@@ -1,14 +1,18 @@
 """ROS 2 messages as the plain dicts `mcap-ros2-support` encodes, from the toolkit's values
 (SI, rad, NED), and back. One function per message shape; `stamp` and `seconds` convert
-between float seconds and a ROS 2 time (whole nanoseconds)."""
+between float seconds and a ROS 2 time (whole nanoseconds); `start_time_ns` reads the
+epoch a log's stamps start from (`--start-time`)."""
 
 from __future__ import annotations
 
+import datetime as dt
 import math
 from collections.abc import Sequence
+from decimal import Decimal, InvalidOperation
 
 import numpy as np
 
+from uuv_casadi.errors import UserError
 from uuv_casadi.frames import euler_angles, quaternion
 
 _IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
@@ -26,6 +30,54 @@ def nanoseconds_of(times) -> np.ndarray:
 
 def seconds(ns: int) -> float:
     return ns / 1e9
+
+
+#: A ROS 2 time's seconds are a signed 32-bit integer: the last second a stamp can hold.
+LAST_STAMP_S = 2**31 - 1
+_START_EXPECTED = (
+    "expected an ISO 8601 time with its zone (2026-12-25T09:30:00Z, "
+    "2026-12-25T10:30:00.25+01:00) or seconds since 1970-01-01 UTC (1798191000.25)"
+)
+
+
+def start_time_ns(text: str, span_s: float = 0.0, option: str = "--start-time") -> int:
+    """The epoch [ns since 1970-01-01 UTC] of `text`: ISO 8601 with a zone (Z or an
+    offset; microseconds at most) or seconds since the epoch (a decimal number, read
+    exactly to the nanosecond). A log of `span_s` [s] from it must end by `LAST_STAMP_S`
+    (a ROS 2 stamp's signed 32-bit seconds). Raises `UserError` (one line) otherwise."""
+    text = text.strip()
+    last = LAST_STAMP_S - math.ceil(span_s)
+    end = dt.datetime.fromtimestamp(last, dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    outside = UserError(
+        f"{option}: {text[:40]!r} is outside 1970-01-01T00:00:00Z .. {end} "
+        f"(a ROS 2 stamp's 32-bit seconds, less the run's {span_s:g} s)"
+    )
+    try:
+        value = Decimal(text)
+    except InvalidOperation:
+        try:
+            when = dt.datetime.fromisoformat(text)
+        except ValueError:
+            raise UserError(f"{option}: {_START_EXPECTED}, got {text[:40]!r}") from None
+        if when.tzinfo is None:
+            raise UserError(
+                f"{option}: {text[:40]!r} has no zone; append Z for UTC ({_START_EXPECTED})"
+            ) from None
+        since = when - dt.datetime(1970, 1, 1, tzinfo=dt.timezone.utc)
+        value = Decimal(since.days * 86_400 + since.seconds) + Decimal(since.microseconds) / 10**6
+    if not value.is_finite():
+        raise UserError(f"{option}: {_START_EXPECTED}, got {text[:40]!r}")
+    if not 0 <= value <= last:  # compared before scaling: no huge integer is made
+        raise outside
+    ns = int((value * 10**9).to_integral_value())
+    return ns
+
+
+def iso_utc(ns: int) -> str:
+    """ns since the epoch as ISO 8601 UTC, to the nanosecond (a log's metadata)."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    day = dt.datetime.fromtimestamp(sec, dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S")
+    return f"{day}.{nanosec:09d}Z"
 
 
 def header(ns: int, frame: str) -> dict:

@@ -538,4 +538,4 @@ def _store(kind: str, message, type_name: str, ns: int, inputs: Inputs, earth: s
         inputs.ship_estimate.append((m.stamp_ns(message), position))
     elif kind == "diagnostics":
         values = {kv.key: kv.value for s in message.status for kv in s.values}
-        inputs.solver_ok[ns] = values.get("ok", "true") == "true"
+        inputs.solver_ok[ns] = values.get("ok", "true").strip() == "true"  # padded or not

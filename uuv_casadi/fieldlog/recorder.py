@@ -74,6 +74,9 @@ def require_mcap() -> None:
 class McapRecorder:
     """Records one run into `path`; `close` finishes the file (summary, index, metadata)
     and sets `counts` (messages per topic) or `error` (one line: the log is incomplete).
+    Its stamps and log times are the run's time after `start_ns` [ns since 1970-01-01 UTC]
+    (`messages.start_time_ns`; 0: the simulated clock alone), said in the metadata's
+    ``start_time`` when set.
 
     Made before the controller is built, so the writer starts while it builds; `begun`
     (called by `started`, before the first step) waits for the file's start on disk."""
@@ -85,6 +88,7 @@ class McapRecorder:
         controller: str,
         seed: int,
         in_process: bool = False,
+        start_ns: int = 0,
     ) -> None:
         require_mcap()
         self.path = Path(path)
@@ -111,7 +115,10 @@ class McapRecorder:
             "navigation_variance": (scenario.settings.sensors.navigation.sigmas() ** 2).tolist(),
             "meta": {"toolkit": __version__, "controller": controller, "seed": str(seed),
                      **_plant_meta(scenario)},
+            "epoch_ns": int(start_ns),
         }  # fmt: skip
+        if start_ns:
+            plan["meta"]["start_time"] = m.iso_utc(start_ns)
         self._process: subprocess.Popen | None = None
         self._said = b""  # the writer's stdout read so far (its begun line)
         self._begun = in_process

@@ -54,7 +54,8 @@ _SHIP = ETA.index(("x", "y", "z", "psi"))
 class ReplayResult:
     """Per decision a row (`COLUMNS`; est_ms_*: the ship predicted one period on, as the
     run's timeseries has it), the stage decisions (events), the estimator's counts and
-    consistency, every fix with whether it was used, and the reader's warnings."""
+    consistency, every fix with whether it was used, and the reader's warnings; `start_ns`:
+    the log time [ns] of the replay's t = 0 (its first navigation message)."""
 
     rows: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
@@ -62,6 +63,7 @@ class ReplayResult:
     fixes: list[dict[str, Any]] = field(default_factory=list)
     warnings: dict[str, int] = field(default_factory=dict)
     final_stage: str = ""
+    start_ns: int = 0
 
 
 #: Longest stretch without navigation the replay runs through [s]: the replay ends before it.
@@ -167,7 +169,7 @@ def replay(
     onboard = build_onboard(scenario, np.zeros(3) if initial is None else initial)
     onboard.start(inputs.navigation[0][1])
     machine, tracker = onboard.machine, onboard.tracker
-    result = ReplayResult()
+    result = ReplayResult(start_ns=feed.ns0)
     if cfg.controllers.current_estimate and initial is None:
         warnings.add("current: no measurement at the start (the estimate starts at 0)")
     layout = control_layout(scenario.vehicle)
@@ -254,7 +256,8 @@ REPLAY_TOPICS = {
 def write_replay_log(path, result: ReplayResult) -> None:
     """replay.mcap: per decision the predicted ship (est_ms_*) and the tracked reference
     (trk_*) in `earth`, the stage when it changes, and every fix on its used or rejected
-    topic (`uuv_ned`, stamp: measurement time): beside the original in a viewer."""
+    topic (`uuv_ned`, stamp: measurement time), on the original's clock (t = 0 at its
+    first navigation's log time, `ReplayResult.start_ns`): beside the original in a viewer."""
     from mcap.writer import Writer
 
     from uuv_casadi.fieldlog.writer import declare
@@ -270,7 +273,7 @@ def write_replay_log(path, result: ReplayResult) -> None:
 
         stage = None
         for row in result.rows:
-            ns = m.nanoseconds(row["t"])
+            ns = result.start_ns + m.nanoseconds(row["t"])
             if row["stage"] != stage:
                 stage = row["stage"]
                 write("/replay/mission/stage", ns, {"data": stage})
@@ -285,10 +288,10 @@ def write_replay_log(path, result: ReplayResult) -> None:
             topic = f"/replay/{sensor}/fix" + ("" if fix["used"] else "_rejected")
             pose = m.pose((fix["x"], fix["y"], fix["z"], 0.0, 0.0, fix["heading"]))
             message = {
-                "header": m.header(m.nanoseconds(fix["measured_t"]), "uuv_ned"),
+                "header": m.header(result.start_ns + m.nanoseconds(fix["measured_t"]), "uuv_ned"),
                 "pose": {"pose": pose, "covariance": [0.0] * 36},
             }
-            write(topic, m.nanoseconds(fix["t"]), message)
+            write(topic, result.start_ns + m.nanoseconds(fix["t"]), message)
         writer.finish()
 
 

@@ -5,6 +5,10 @@ pays for handing its values over, not for encoding them.
 Fixed-shape messages are encoded from `encoding.Template`s (made once per shape); the few
 with free text (diagnostics, stage and phase names, the first scene) by the library.
 
+Every stamp and log time is the run's time [ns] after the plan's ``epoch_ns`` (0: the
+simulated clock from 1970-01-01, as before; `--start-time` sets it, so a log lines up with
+real bags); the fix details' times stay seconds of the run (the replay's clock).
+
 The file is begun at once: header, every schema and channel, `/tf_static` and the
 `uuv_casadi` metadata are on disk before the run's first step, and the metadata is written
 again, with the flown grid, when the file is finished. The process ignores Ctrl-C and
@@ -30,7 +34,6 @@ from uuv_casadi.safe_files import open_for_write
 
 #: `metadata` record of the toolkit's own logs: what the replay needs besides the topics.
 METADATA = "uuv_casadi"
-_WIDTH = 13  # characters of a number in the diagnostics: "%13.6g", right-aligned
 #: ENU ("map", viewers' z up) to NED ("earth"): x north = y_ENU, y east = x_ENU, z down.
 _MAP_TO_EARTH = {"x": math.sqrt(0.5), "y": math.sqrt(0.5), "z": 0.0, "w": 0.0}
 _IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
@@ -121,6 +124,7 @@ class LogWriter:
         from mcap.writer import CompressionType, Writer
 
         self.plan = plan
+        self._epoch = int(plan.get("epoch_ns", 0))  # the log's stamps start here [ns]
         self.grid: dict[str, dict[str, float]] = {}  # the control grid flown, per phase
         self._file = open_for_write(plan["path"])
         self._writer = Writer(self._file, compression=CompressionType.LZ4)
@@ -137,7 +141,7 @@ class LogWriter:
             ("odom", "odom_ned", _MAP_TO_EARTH),  # the NED twin marine stacks use
             ("base_link", "base_link_frd", _FLU_TO_FRD),  # the body's FRD twin
         ):
-            static = m.transform(0, parent, child, (0.0, 0.0, 0.0))
+            static = m.transform(self._epoch, parent, child, (0.0, 0.0, 0.0))
             static["transform"]["rotation"] = rotation
             statics.append(static)
         self._library("/tf_static", 0, {"transforms": statics})
@@ -157,6 +161,8 @@ class LogWriter:
         return {**self.plan["meta"], "grid": json.dumps(self.grid)}
 
     def _add(self, topic: str, ns: int, data: bytes) -> None:
+        """`data` logged at the run's time ns [ns] after the epoch."""
+        ns += self._epoch
         self._writer.add_message(self._channels[topic], ns, data, ns)
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
@@ -188,7 +194,7 @@ class LogWriter:
             }  # fmt: skip
 
         template = self._template(("odometry", topic), topic, build, 16 if cov else 13, 1)
-        self._add(topic, ns, template(floats, (ns if stamp is None else stamp,)))
+        self._add(topic, ns, template(floats, ((ns if stamp is None else stamp) + self._epoch,)))
 
     def take(self, item: tuple) -> None:
         getattr(self, "_" + item[0])(*item[1:])
@@ -217,7 +223,7 @@ class LogWriter:
             }  # fmt: skip
 
         template = self._template(("navigation",), tp.NAVIGATION, build, 13, 1)
-        self._add(tp.NAVIGATION, ns, template(floats, (ns,)))
+        self._add(tp.NAVIGATION, ns, template(floats, (ns + self._epoch,)))
 
     def _currents(self, ns, values) -> None:
         for t, value in zip(ns.tolist(), values.tolist(), strict=True):
@@ -256,14 +262,14 @@ class LogWriter:
         stamps = np.empty((k_steps, n + 1), dtype=np.int64)
         stamps[:, 0] = ns_all
         stamps[:, 1:] = m.nanoseconds_of(ns_all[:, None] / 1e9 + offsets)
-        stamps = stamps.tolist()
+        stamps = (stamps + self._epoch).tolist()
         predicted = y_pred[:, plan["xyz_in_outputs"], :].transpose(0, 2, 1)  # K x Np x 3
         finite = np.isfinite(predicted).all(axis=(1, 2)).tolist()
         points = predicted.reshape(k_steps, 3 * n).tolist()
         wrench = np.zeros((k_steps, 6))
         wrench[:, plan["dofs"]] = tau
         wrench = wrench.tolist()
-        texts = [[f"{v:>{_WIDTH}.6g}"[-_WIDTH:] for v in row] for row in numbers[:, 3:7].tolist()]
+        texts = [[f"{v:.6g}" for v in row] for row in numbers[:, 3:7].tolist()]  # unpadded
         feedback = lag.tolist()
         has_feedback = np.isfinite(lag[:, 0]).tolist()
         labels = self.plan["feedback"]
@@ -274,24 +280,24 @@ class LogWriter:
         path = self._path_template(n)
         line = self._line_template(n)
         for k, ns in enumerate(ns_all.tolist()):
+            at = ns + self._epoch  # its stamp
             if ns in changed:
                 self._phase = changed[ns]
                 self._library("/mission/phase", ns, {"data": self._phase})
-            self._add("/controller/wrench", ns, self._wrench(wrench[k], (ns,)))
+            self._add("/controller/wrench", ns, self._wrench(wrench[k], (at,)))
             if has_feedback[k]:
                 self._add(tp.FEEDBACK, ns, feedback_of(feedback[k]))
-            ok = bool(numbers[k, 2])
-            status = self._status_template(ok, self._phase, stages[k])
-            self._add(tp.DIAGNOSTICS, ns, status((), (ns,), texts[k]))
+            status = self._status(at, bool(numbers[k, 2]), stages[k], texts[k])
+            self._library(tp.DIAGNOSTICS, ns, status)
             self._add("/controller/reference", ns, path(paths[k], stamps[k]))
             if self._scene is not None or not finite[k]:  # the bodies once, frame-locked
                 shown = predicted[k].tolist() if finite[k] else []
-                one = m.marker(ns, "earth", "predicted", 4, (0.0,) * 6, (0.05, 0, 0),
+                one = m.marker(at, "earth", "predicted", 4, (0.0,) * 6, (0.05, 0, 0),
                                (0.2, 0.6, 1, 1), shown)  # fmt: skip
                 scene, self._scene = [*(self._scene or []), one], None
                 self._library("/scene/markers", ns, {"markers": scene})
             else:
-                self._add("/scene/markers", ns, line(points[k], (ns,)))
+                self._add("/scene/markers", ns, line(points[k], (at,)))
 
     def _fix(self, ns, usbl, used, measured_ns, rel, heading, sigma, detail) -> None:
         if usbl:
@@ -304,7 +310,8 @@ class LogWriter:
                     "pose": {"pose": _pose(f, 0), "covariance": _cov(f, 7)}}  # fmt: skip
 
         floats = [*rel, *_eta7([0, 0, 0, 0.0, 0.0, heading])[3:], *(v * v for v in sigma)]
-        self._add(topic, ns, self._template(("fix",), topic, build, 10, 1)(floats, (measured_ns,)))
+        fix = self._template(("fix",), topic, build, 10, 1)
+        self._add(topic, ns, fix(floats, (measured_ns + self._epoch,)))
         labels = ("delivered_s", "measured_s", "confidence")
         floats_of = self._template(
             ("detail",), detail_topic, lambda f, s: m.floats(f, labels), 3, 0
@@ -315,7 +322,8 @@ class LogWriter:
         def build(f, s):
             return {"header": _head(s, 0, frame), field: _xyz(f, 0)}
 
-        self._add(topic, ns, self._template(("v3", topic), topic, build, 3, 1)(v, (ns,)))
+        template = self._template(("v3", topic), topic, build, 3, 1)
+        self._add(topic, ns, template(v, (ns + self._epoch,)))
 
     def _current(self, ns: int, measured: list[float]) -> None:
         self._stamped_vector(tp.CURRENT, ns, "earth", "vector", measured)
@@ -332,21 +340,18 @@ class LogWriter:
 
         return self._template(("wrench",), "/controller/wrench", build, 6, 1)(floats, stamps)
 
-    def _status_template(self, ok: bool, phase: str, stage: str) -> Template:
+    def _status(self, stamp: int, ok: bool, stage: str, texts: list[str]) -> dict:
+        """The step's DiagnosticArray at `stamp` [ns]: the numbers as `%.6g` texts, no
+        padding (their lengths vary, so the library encodes it, not a `Template`)."""
         keys = ("solve_ms", "qp_iterations", "slack", "residual")
-
-        def build(f, s, texts):
-            values = {"ok": str(ok).lower(), **dict(zip(keys, texts, strict=True)),
-                      "phase": phase, "stage": stage}  # fmt: skip
-            status = {
-                "level": 0 if ok else 2, "name": "uuv_casadi/controller",
-                "message": "ok" if ok else "failed", "hardware_id": "",
-                "values": [{"key": k, "value": v} for k, v in values.items()],
-            }  # fmt: skip
-            return {"header": _head(s, 0, ""), "status": [status]}
-
-        key = ("status", ok, phase, stage)
-        return self._template(key, tp.DIAGNOSTICS, build, 0, 1, (_WIDTH,) * 4)
+        values = {"ok": str(ok).lower(), **dict(zip(keys, texts, strict=True)),
+                  "phase": self._phase, "stage": stage}  # fmt: skip
+        status = {
+            "level": 0 if ok else 2, "name": "uuv_casadi/controller",
+            "message": "ok" if ok else "failed", "hardware_id": "",
+            "values": [{"key": k, "value": v} for k, v in values.items()],
+        }  # fmt: skip
+        return {"header": m.header(stamp, ""), "status": [status]}
 
     def _path_template(self, n: int) -> Template:
         def build(f, s):
@@ -379,7 +384,8 @@ class LogWriter:
             ]}  # fmt: skip
 
         template = self._template(("tf", pairs), "/tf", build, 7 * len(frames), len(frames))
-        self._add("/tf", ns, template([v for *_, x in frames for v in x], (ns,) * len(frames)))
+        stamps = (ns + self._epoch,) * len(frames)
+        self._add("/tf", ns, template([v for *_, x in frames for v in x], stamps))
 
     def _rows(self, table) -> None:
         """Timeseries rows [t, eta, nu, ship x y z psi, thrust, navigation eta] (n x cols)."""
@@ -405,8 +411,8 @@ class LogWriter:
         def build_pose(f, s):
             return {"header": _head(s, 0, "earth"), "pose": _pose(f, 0)}
 
-        topic = "/mothership/pose/truth"
-        self._add(topic, ns, self._template(("pose", topic), topic, build_pose, 7, 1)(ship7, (ns,)))
+        topic, at = "/mothership/pose/truth", ns + self._epoch
+        self._add(topic, ns, self._template(("pose", topic), topic, build_pose, 7, 1)(ship7, (at,)))
         labels = self.plan["thrusters"]
         topic = "/uuv/thrusters"
         floats_of = self._template(
@@ -419,7 +425,7 @@ class LogWriter:
                   ("odom", "base_link", base7)]  # fmt: skip
         self._transforms(ns, frames)
         clock = self._template(("clock",), "/clock", lambda f, s: {"clock": _stamp(s, 0)}, 0, 1)
-        self._add("/clock", ns, clock((), (ns,)))
+        self._add("/clock", ns, clock((), (at,)))
 
     def finish(self, grid: dict | None = None) -> dict[str, int]:
         """Close the file (the metadata the replay reads, with `grid` if given, else the
