@@ -205,3 +205,30 @@ def test_summary_html_headings_captions_link_and_rounding(tmp_path):
     assert "<a href='trials.csv'>trials.csv</a>" in page
     assert rounded("431.1500000000294 / 0.000123456789") == "431.2 / 0.0001235"
     assert rounded("19 / 20") == "19 / 20"
+
+
+def test_tables_write_numbers_at_the_precision_they_carry():
+    """comparison.md and the campaign's summary tables: a time on the run's grid to its
+    0.01 s (431.1500000000294 s is 431.15, not 431), 1200 s as 1200 (not 1.2e+03), a small
+    error written out (not 0.000123 as 1.23e-04), no float artefacts."""
+    from uuv_casadi.campaign.summary import summary_markdown
+    from uuv_casadi.reporting import comparison_table
+
+    metrics = {
+        "docking_time_s": 431.1500000000294, "phase_switch_time_s": 1200.0,
+        "terminal_error": {"x_m": 0.000123456, "y_m": 12345.6}, "wall_time_s": 62.345,
+        "convergence_time_s": {"x": 40.0},
+    }  # fmt: skip
+    lines = comparison_table({"qlpv_mpc": metrics}, False).splitlines()
+    rows = {cells[0]: cells[1] for cells in (line.strip("| ").split(" | ") for line in lines)}
+    assert rows["docking time [s]"] == "431.15" and rows["phase switch [s]"] == "1200"
+    assert rows["terminal error x [m]"] == "0.000123"
+    assert rows["terminal error y [m]"] == "12300" and rows["wall time [s]"] == "62.3"
+    assert rows["convergence x [s]"] == "40" and rows["convergence y [s]"] == "-"
+    trials = [{**_row(i, "qlpv_mpc", True), "docking_time_s": 1200.0 + 0.05 * i + 1e-13}
+              for i in range(3)]  # fmt: skip
+    trials[0]["terminal_error_x_m"] = 0.000123456
+    table = summary_markdown(summarise(trials, ["qlpv_mpc"], paper_reference=False))
+    assert "| docking time [s] median / p95 / max | 1200.05 / 1200.09 / 1200.1 |" in table
+    assert "e+0" not in table and "e-0" not in table
+    assert "| terminal error x [m] median / p95 / max | 0.02 / 0.02 / 0.02 |" in table

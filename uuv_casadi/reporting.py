@@ -46,6 +46,7 @@ from uuv_casadi.plots.run import (
     thrust_limits_of,
     thruster_roles,
 )
+from uuv_casadi.plots.style import table_number
 from uuv_casadi.progress import SimulatedTimeBar, Stages
 from uuv_casadi.safe_files import output_folder
 from uuv_casadi.scenario import Scenario
@@ -405,6 +406,13 @@ def _lookup(metrics: dict, path: tuple[str, ...]) -> Any:
     return value
 
 
+def _grid_decimals(path: tuple[str, ...]) -> int | None:
+    """Decimals a metric carries when it is a time on the run's grid (its steps are 0.05 s
+    multiples: 2), else None (significant digits)."""
+    grid = ("convergence_time_s", "docking_time_s", "phase_switch_time_s")
+    return 2 if path[0] in grid else None
+
+
 def comparison_table(all_metrics: dict[str, dict[str, Any]], paper_reference: bool = True) -> str:
     """A Table-2-style Markdown table, with the paper's "new MPC" column for reference when
     `paper_reference` (a run of the paper's vehicle: its figures belong to no other)."""
@@ -422,8 +430,7 @@ def comparison_table(all_metrics: dict[str, dict[str, Any]], paper_reference: bo
     for label, path in METRIC_ROWS:
         cells = []
         for m in all_metrics.values():
-            value = _lookup(m, path)
-            cells.append("-" if value is None else f"{value:.3g}")
+            cells.append(table_number(_lookup(m, path), decimals=_grid_decimals(path)))
         if paper_reference:
             paper = PAPER_NEW_MPC.get(label)
             cells.append("-" if paper is None else str(paper))

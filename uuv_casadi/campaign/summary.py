@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from uuv_casadi.mission.state_machine import FailureCause
+from uuv_casadi.plots.style import table_number
 
 Z_95 = 1.959963984540054  # standard normal quantile 0.975
 PAPER_SEA_TRIALS = (19, 20)  # docs/paper.md §9: 19 successes in 20 sea trials
@@ -155,12 +156,14 @@ def summarise(
     return summary
 
 
-def _fmt(value: Any, digits: int = 3) -> str:
-    return "-" if value is None else f"{value:.{digits}g}"
+def _fmt(value: Any, digits: int = 3, decimals: int | None = None) -> str:
+    """A cell's number at the precision it carries (`style.table_number`: written out,
+    a time on the simulation's grid to `decimals`)."""
+    return table_number(value, digits, decimals)
 
 
-def _triple(stats: dict[str, Any]) -> str:
-    return " / ".join(_fmt(stats[k]) for k in ("median", "p95", "max"))
+def _triple(stats: dict[str, Any], decimals: int | None = None) -> str:
+    return " / ".join(_fmt(stats[k], decimals=decimals) for k in ("median", "p95", "max"))
 
 
 def _rate(entry: dict[str, Any]) -> str:
@@ -205,7 +208,7 @@ def summary_tables(summary: dict[str, Any]) -> tuple[Table, Table | None]:
     rows += [
         (
             "docking time [s] median / p95 / max",
-            [_triple(per[c]["docking_time_s"]) for c in names],
+            [_triple(per[c]["docking_time_s"], decimals=2) for c in names],
             "-",
         ),
         *(
@@ -218,7 +221,7 @@ def summary_tables(summary: dict[str, Any]) -> tuple[Table, Table | None]:
         ),
         (
             "time at a thrust limit [s] median / p95 / max",
-            [_triple(per[c]["saturation"]["saturated_s"]) for c in names],
+            [_triple(per[c]["saturation"]["saturated_s"], decimals=2) for c in names],
             "-",
         ),
         (

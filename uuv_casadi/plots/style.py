@@ -194,12 +194,30 @@ def legend(ax: Axes, **kw) -> None:
 
 
 def significant(value: float, digits: int = 4) -> str:
-    """`value` to `digits` significant digits (431.1500000000294 -> "431.2"); integers
-    as integers."""
-    if isinstance(value, bool):
+    """`value` to `digits` significant digits, written out (431.1500000000294 -> "431.2",
+    1200.0 -> "1200", never "1.2e+03"); integers as integers."""
+    return table_number(value, digits)
+
+
+def table_number(value: float | int | None, digits: int = 3, decimals: int | None = None) -> str:
+    """A number in a table at the precision it carries, written out (no exponent): a
+    measured or derived figure to `digits` significant digits (0.0001235, 431, 1200); a
+    time on the simulation's grid (`decimals`, e.g. 2 for a 0.05 s grid) to that many
+    decimals, trailing zeros dropped (431.1500000000294 s -> "431.15", 40.0 -> "40").
+    None is "-"; integers and booleans as they are; NaN and infinities as Python says."""
+    if value is None:
+        return "-"
+    if isinstance(value, bool | int | np.integer):
         return str(value)
-    if isinstance(value, int):
-        return str(value)
+    value = float(value)
     if not np.isfinite(value):
         return str(value)
-    return f"{value:.{digits}g}"
+    if decimals is not None:
+        text = np.format_float_positional(
+            round(value, decimals), precision=decimals, unique=True, fractional=True, trim="-"
+        )
+    else:
+        text = np.format_float_positional(
+            value, precision=digits, unique=True, fractional=False, trim="-"
+        )
+    return "0" if text == "-0" else text
