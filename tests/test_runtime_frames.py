@@ -331,7 +331,7 @@ def fake_build(tmp_path, contract, monkeypatch):
     program = fake_runtime(tmp_path / "cache", contract, hello={"silent": True})
     monkeypatch.setattr(registry, "sil_build", lambda scenario: program)
     monkeypatch.setattr(registry, "pil_image", lambda *args: PilImage(program, {}))
-    monkeypatch.setattr(pil_module, "qemu_command", lambda elf: (str(elf),))
+    monkeypatch.setattr(pil_module, "qemu_command", lambda elf, *board: (str(elf),))
     monkeypatch.setattr(pil_module, "PIL_TIMEOUT_S", HANDSHAKE_S)
     real = SilController.__init__
 

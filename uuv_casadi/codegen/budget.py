@@ -22,7 +22,7 @@ from pathlib import Path
 import casadi as ca
 
 from uuv_casadi.codegen.compiler import CodegenError
-from uuv_casadi.codegen.firmware import cortex_m7_size, missing_tools
+from uuv_casadi.codegen.firmware import Board, Precision, cortex_m7_size, missing_tools
 from uuv_casadi.codegen.generate import step_work_sizes
 from uuv_casadi.config import require
 from uuv_casadi.formulation.compact import CompactKernels
@@ -57,7 +57,13 @@ class TargetBudget:
     name: what the lines call it; clock_hz: its clock [Hz], one instruction per cycle;
     cpu_share: the fraction of a phase's period its step may take (0, 1]; ram_bytes: what
     the C runtime's state (where measured) or else the phase's work arrays (32-bit sizes)
-    may take [B]; text_bytes: a phase step's code [B].
+    may take [B]; text_bytes: a phase step's code [B]; precision: the export's and the C
+    runtime's casadi_real (`Precision`: ``double``, or ``single`` for a part with a
+    single-precision FPU); board: the QEMU board of its firmware and of ``--controller
+    pil`` (`Board`: ``mps2-an500``, a Cortex-M7, or ``mps2-an386``, a Cortex-M4F). A
+    single-precision target on the Cortex-M7 board is accepted; a double one on the
+    Cortex-M4F is refused (its FPU has no double precision: every operation would be
+    emulated).
     """
 
     name: str = "cortex-m7"
@@ -65,6 +71,8 @@ class TargetBudget:
     cpu_share: float = 0.10
     ram_bytes: int = 64 * 1024
     text_bytes: int = 64 * 1024
+    precision: Precision = Precision.DOUBLE
+    board: Board = Board.MPS2_AN500
 
     def __post_init__(self) -> None:
         require(
@@ -80,6 +88,12 @@ class TargetBudget:
         )
         require(self.ram_bytes > 0, "ram_bytes", f"expected bytes > 0, got {self.ram_bytes}")
         require(self.text_bytes > 0, "text_bytes", f"expected bytes > 0, got {self.text_bytes}")
+        require(
+            self.board.spec.double_fpu or self.precision is Precision.SINGLE,
+            "precision",
+            f"expected single on {self.board.value} ({self.board.spec.cpu}: its FPU has no "
+            f"double precision), got {self.precision.value}",
+        )
 
     def step_seconds(self, instructions: float) -> float:
         """The step's time on the target [s] at one instruction per cycle."""

@@ -17,6 +17,7 @@ import numpy as np
 import uuv_casadi
 from uuv_casadi.codegen.abi import STEP_IW
 from uuv_casadi.codegen.daqp_source import DAQP_VERSION, copy_daqp, daqp_source
+from uuv_casadi.codegen.firmware import Precision
 from uuv_casadi.codegen.generate import (
     WorkSizes,
     render,
@@ -53,12 +54,19 @@ def _shape(sp: ca.Sparsity) -> str:
     return f"{sp.size1()} x {sp.size2()}"
 
 
-def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> ExportedPhase:
-    """Write one phase's export folder (a DAQP phase builds with ``../daqp``: `export_daqp`)."""
+def export_phase(
+    solver: PhaseSolver,
+    folder: Path,
+    config: str,
+    key: str,
+    precision: Precision = Precision.DOUBLE,
+) -> ExportedPhase:
+    """Write one phase's export folder (a DAQP phase builds with ``../daqp``: `export_daqp`)
+    in `precision` (its casadi_real)."""
     fn = solver.function
-    sources = write_step_sources(solver, folder)
+    sources = write_step_sources(solver, folder, precision.c_type)
     sizes = step_work_sizes(solver)
-    real, integer, pointer = 8, 8, 8  # the README's table: a 64-bit host [B]
+    real, integer, pointer = precision.real_bytes, 8, 8  # the README's table: a 64-bit host [B]
     spec = solver.spec
     # The Makefile's solver variables: a DAQP phase builds DAQP's sources (../daqp) into a
     # static library with the same compiler and flags; a qrqp phase links nothing.
@@ -90,6 +98,7 @@ def export_phase(solver: PhaseSolver, folder: Path, config: str, key: str) -> Ex
         "phase": solver.phase.value,
         "needs_note": needs_note,
         "solver_vars": solver_vars,
+        "defines": precision.defines,
         **work_size_values(sizes),
         "sz_iw_alloc": sizes.allocated().iw,
         "sz_arg_bytes": sizes.arg * pointer,
@@ -178,13 +187,14 @@ def export_solvers(
     config: str,
     keys: dict[Phase, str],
     daqp: Path | None = None,
+    precision: Precision = Precision.DOUBLE,
 ) -> dict[Phase, ExportedPhase]:
     """Write ``out/<phase>/`` for every solver and, if any phase uses DAQP, ``out/daqp``
-    (from `daqp`: see `daqp_source`)."""
+    (from `daqp`: see `daqp_source`), in `precision`."""
     if any(uses_daqp_glue(s) for s in solvers.values()):
         export_daqp(out, daqp)
     return {
-        phase: export_phase(solver, out / phase.value, config, keys[phase])
+        phase: export_phase(solver, out / phase.value, config, keys[phase], precision)
         for phase, solver in solvers.items()
     }
 

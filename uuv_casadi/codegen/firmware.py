@@ -1,12 +1,14 @@
-"""A bare-metal Cortex-M7 test firmware for the exported phases, run under QEMU.
+"""A bare-metal Cortex-M test firmware for the exported phases, run under QEMU.
 
 ``write_firmware(OUT, phases)`` writes ``OUT/firmware/``: a vector table and reset handler
-(``startup.c``), a linker script for QEMU's ``mps2-an500`` board, a ``main.c`` that runs
+(``startup.c``), a linker script for the target's QEMU board (`Board`: ``mps2-an500``, a
+Cortex-M7 with a double-precision FPU, by default; ``mps2-an386``, a Cortex-M4F with a
+single-precision one, for a single-precision build: `Precision`), a ``main.c`` that runs
 every phase's step on a few recorded inputs compiled into the image (``records.h``,
 generated here) and prints every output over semihosting as the hex of its bits, and a
 Makefile (``make``, ``make run``). It proves that the generated C runs on a
-microcontroller-class CPU with hard-float double precision, newlib's libm and no heap,
-and gives the same numbers as the host build: the test compares them exactly.
+microcontroller-class CPU with hard-float arithmetic of the build's precision, newlib's
+libm and no heap, and gives the same numbers as the host build of the same precision.
 
 The firmware compiles the phases' sources where ``uuv-casadi codegen`` wrote them
 (``OUT/<phase>/*.c`` except ``main.c``, and ``OUT/daqp/src/*.c`` if a QP solver is
@@ -22,6 +24,7 @@ import subprocess
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import Enum
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +38,76 @@ from uuv_casadi.formulation.solvers import PhaseSolver
 FIRMWARE_RECORDS = 4
 
 #: Copied verbatim from codegen/templates/firmware.
-STATIC_FILES = ("firmware.h", "startup.c", "main.c", "pil_main.c", "mps2_an500.ld")
+STATIC_FILES = ("firmware.h", "startup.c", "main.c", "pil_main.c", "mps2_an500.ld", "mps2_an386.ld")
+
+
+class Precision(Enum):
+    """The C type of ``casadi_real`` in an export, its runtime and DAQP (a scenario's
+    ``target.precision``): ``double`` (the default) or ``single`` (``float`` throughout the
+    step, DAQP built with ``DAQP_SINGLE_PRECISION``; for parts with a single-precision
+    FPU only, such as the Cortex-M4F)."""
+
+    DOUBLE = "double"
+    SINGLE = "single"
+
+    @property
+    def c_type(self) -> str:
+        """``double`` or ``float``."""
+        return "double" if self is Precision.DOUBLE else "float"
+
+    @property
+    def real_bytes(self) -> int:
+        """Bytes of one casadi_real [B]."""
+        return 8 if self is Precision.DOUBLE else 4
+
+    @property
+    def dtype(self) -> str:
+        """The numpy type of a casadi_real (``<f8`` or ``<f4``)."""
+        return "<f8" if self is Precision.DOUBLE else "<f4"
+
+    @property
+    def defines(self) -> str:
+        """The preprocessor flags every C file of such a build is compiled with (the
+        runtime's and DAQP's casadi_real / c_float; the step's comes from its header)."""
+        if self is Precision.DOUBLE:
+            return ""
+        return "-DUUV_SINGLE_PRECISION -Dcasadi_real=float -DDAQP_SINGLE_PRECISION"
+
+
+@dataclass(frozen=True)
+class BoardSpec:
+    """A QEMU board the firmware runs on: its machine name (``qemu-system-arm -M``), CPU,
+    GCC's flags for it, its linker script (codegen/templates/firmware) and whether its FPU
+    does double precision in hardware."""
+
+    machine: str
+    cpu: str
+    arch: str
+    linker_script: str
+    double_fpu: bool
+
+
+class Board(Enum):
+    """A scenario's ``target.board``: the QEMU board of the firmware and of PIL."""
+
+    MPS2_AN500 = "mps2-an500"
+    MPS2_AN386 = "mps2-an386"
+
+    @property
+    def spec(self) -> BoardSpec:
+        return BOARDS[self]
+
+
+BOARDS = {
+    Board.MPS2_AN500: BoardSpec(
+        "mps2-an500", "Cortex-M7",
+        "-mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard -mthumb", "mps2_an500.ld", True,
+    ),
+    Board.MPS2_AN386: BoardSpec(
+        "mps2-an386", "Cortex-M4F",
+        "-mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb", "mps2_an386.ld", False,
+    ),
+}  # fmt: skip
 
 #: The tools `make` and `make run` call.
 CROSS_TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm")
@@ -155,7 +227,12 @@ def render_records_h(phases: Sequence[FirmwarePhase]) -> str:
     )
 
 
-def write_firmware(out: Path, phases: Sequence[FirmwarePhase]) -> Path:
+def write_firmware(
+    out: Path,
+    phases: Sequence[FirmwarePhase],
+    board: Board = Board.MPS2_AN500,
+    precision: Precision = Precision.DOUBLE,
+) -> Path:
     """Write ``out/firmware/`` for the phases exported to ``out/<phase.name>/``; returns it.
 
     Besides the sources it writes ``records_<phase>.txt``, the same records in the
@@ -167,7 +244,7 @@ def write_firmware(out: Path, phases: Sequence[FirmwarePhase]) -> Path:
     for p in phases:
         if any(len(r) != len(p.records[0]) for r in p.records):
             raise CodegenError(f"firmware phase {p.name}: records of different lengths")
-    folder = write_firmware_sources(out, [p.name for p in phases])
+    folder = write_firmware_sources(out, [p.name for p in phases], board, precision)
     (folder / "records.h").write_text(render_records_h(phases))
     for p in phases:
         lines = (" ".join(f"{x:.17g}" for x in record) for record in p.records)
@@ -175,15 +252,32 @@ def write_firmware(out: Path, phases: Sequence[FirmwarePhase]) -> Path:
     return folder
 
 
-def write_firmware_sources(out: Path, phase_names: Sequence[str]) -> Path:
+def write_firmware_sources(
+    out: Path,
+    phase_names: Sequence[str],
+    board: Board = Board.MPS2_AN500,
+    precision: Precision = Precision.DOUBLE,
+) -> Path:
     """``out/firmware/``'s fixed sources and Makefile for the phases in ``out/<name>/``
-    (all the processor-in-the-loop image needs; the test image also needs records.h)."""
+    (all the processor-in-the-loop image needs; the test image also needs records.h), for
+    `board` and the export's `precision`."""
     folder = out / "firmware"
     folder.mkdir(parents=True, exist_ok=True)
     source = templates_dir() / "firmware"
     for name in STATIC_FILES:
         shutil.copyfile(source / name, folder / name)
-    makefile = render("firmware/Makefile.in", {"phases": " ".join(phase_names)})
+    spec = board.spec
+    makefile = render(
+        "firmware/Makefile.in",
+        {
+            "phases": " ".join(phase_names),
+            "cpu": spec.cpu,
+            "machine": spec.machine,
+            "arch": spec.arch,
+            "linker_script": spec.linker_script,
+            "defines": precision.defines,
+        },
+    )
     (folder / "Makefile").write_text(makefile)
     return folder
 
@@ -230,15 +324,23 @@ def firmware_size(elf: Path) -> dict[str, int]:
     return {"text": text, "data": data, "bss": bss}
 
 
+#: The firmware Makefile's flags besides the board's (`BoardSpec.arch`).
+FIRMWARE_FLAGS = ("-std=c99", "-O2", "-ffunction-sections", "-fdata-sections",
+                  "-Wall", "-Wextra", "-Werror", "-Wno-unused-parameter")  # fmt: skip
 #: The Cortex-M7 target of the firmware Makefile.
-CORTEX_M7_FLAGS = ("-mcpu=cortex-m7", "-mfpu=fpv5-d16", "-mfloat-abi=hard", "-mthumb",
-                   "-std=c99", "-O2", "-ffunction-sections", "-fdata-sections",
-                   "-Wall", "-Wextra", "-Werror", "-Wno-unused-parameter")  # fmt: skip
+CORTEX_M7_FLAGS = (*BOARDS[Board.MPS2_AN500].arch.split(), *FIRMWARE_FLAGS)
 
 
-def cortex_m7_size(sources: Sequence[Path], include_dirs: Sequence[Path], build: Path) -> dict:
-    """text, data and bss bytes of `sources` compiled for the Cortex-M7 (the objects' sum,
-    before the linker drops unused sections: an upper bound on what an image holds)."""
+def cortex_m7_size(
+    sources: Sequence[Path],
+    include_dirs: Sequence[Path],
+    build: Path,
+    board: Board = Board.MPS2_AN500,
+    precision: Precision = Precision.DOUBLE,
+) -> dict:
+    """text, data and bss bytes of `sources` compiled for `board`'s CPU (default the
+    Cortex-M7) in `precision` (the objects' sum, before the linker drops unused sections:
+    an upper bound on what an image holds)."""
     compiler = shutil.which("arm-none-eabi-gcc")
     if compiler is None or shutil.which("arm-none-eabi-size") is None:
         raise CodegenError("arm-none-eabi-gcc/arm-none-eabi-size are not on PATH")
@@ -246,7 +348,8 @@ def cortex_m7_size(sources: Sequence[Path], include_dirs: Sequence[Path], build:
     objects = []
     for source in sources:
         obj = build / f"{source.stem}.o"
-        cmd = [compiler, *CORTEX_M7_FLAGS, *(f"-I{d}" for d in include_dirs),
+        flags = (*board.spec.arch.split(), *FIRMWARE_FLAGS, *precision.defines.split())
+        cmd = [compiler, *flags, *(f"-I{d}" for d in include_dirs),
                "-c", str(source), "-o", str(obj)]  # fmt: skip
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if proc.returncode != 0:
@@ -283,11 +386,13 @@ def parse_firmware_output(text: str) -> tuple[dict[str, list[np.ndarray]], dict[
     return outputs, statuses
 
 
-def run_firmware(folder: Path, timeout_s: float = 120.0) -> FirmwareRun:
-    """Run firmware.elf under ``qemu-system-arm -M mps2-an500 -semihosting`` and parse it."""
+def run_firmware(
+    folder: Path, timeout_s: float = 120.0, board: Board = Board.MPS2_AN500
+) -> FirmwareRun:
+    """Run firmware.elf under ``qemu-system-arm -M <board> -semihosting`` and parse it."""
     if shutil.which("qemu-system-arm") is None:
         raise CodegenError("running the firmware needs qemu-system-arm on PATH")
-    cmd = ["qemu-system-arm", "-M", "mps2-an500", "-semihosting", "-nographic",
+    cmd = ["qemu-system-arm", "-M", board.spec.machine, "-semihosting", "-nographic",
            "-monitor", "none", "-kernel", str(folder / "firmware.elf")]  # fmt: skip
     start = time.perf_counter()
     try:

@@ -42,12 +42,14 @@ class PilController(SilController):
         iteration_limits: dict[Phase, int],
         log: Path | None = None,
         contract: RuntimeContract | None = None,
+        clock_hz: float = REFERENCE_CLOCK_HZ,
     ) -> None:
         super().__init__(
             image.elf, phases, timeout_s=PIL_TIMEOUT_S, log=log,
-            command=qemu_command(image.elf), contract=contract,
+            command=qemu_command(image.elf, image.board), contract=contract,
         )  # fmt: skip
         self.image = image
+        self.clock_hz = clock_hz  # the part's clock the budget is estimated at [Hz]
         self.iteration_limits = iteration_limits
         self._counts: dict[Phase, list[tuple[int, float]]] = defaultdict(list)
         self._stack: int | None = None  # read by `close`
@@ -67,8 +69,7 @@ class PilController(SilController):
                 self._stack = None
         super().close()
 
-    @staticmethod
-    def _bound(counts: np.ndarray, iterations: np.ndarray, limit: int, period: float) -> dict:
+    def _bound(self, counts: np.ndarray, iterations: np.ndarray, limit: int, period: float) -> dict:
         """The worst case at the step's iteration limit: the run's instructions fitted
         linearly in DAQP's iterations (least squares; the step around DAQP costs the same
         every time), extrapolated to `limit`. Empty if the run did not vary its iterations."""
@@ -82,17 +83,17 @@ class PilController(SilController):
             "instructions_without_iterations": float(fixed),
             "iteration_limit": int(limit),
             "worst_case_instructions": float(worst),
-            "worst_case_share_of_period": float(worst / REFERENCE_CLOCK_HZ / period),
+            "worst_case_share_of_period": float(worst / self.clock_hz / period),
         }
 
     @property
     def target(self) -> dict[str, Any]:
         """The run's figures on the target (metrics.json's ``target``): instructions per
         step per phase and their budget at `REFERENCE_CLOCK_HZ`, memory, stack."""
-        phases = {}
+        phases, spec = {}, self.image.board.spec
         for phase, steps in self._counts.items():
             c, iterations = np.asarray(steps, dtype=float).T
-            worst_s = c.max() / REFERENCE_CLOCK_HZ
+            worst_s = c.max() / self.clock_hz
             period = self.phase_specs[phase].dt
             phases[phase.value] = {
                 "steps": int(c.size),
@@ -106,8 +107,9 @@ class PilController(SilController):
                 **self._bound(c, iterations, self.iteration_limits[phase], period),
             }
         return {
-            "board": "QEMU mps2-an500 (Cortex-M7), -icount shift=0: 1 ns per instruction",
-            "reference_clock_hz": REFERENCE_CLOCK_HZ,
+            "board": f"QEMU {spec.machine} ({spec.cpu}), -icount shift=0: 1 ns per instruction",
+            "precision": self.image.precision.value,
+            "reference_clock_hz": self.clock_hz,
             "estimate": "instructions / reference clock: one instruction per cycle assumed",
             "phases": phases,
             "image_bytes": dict(self.image.sizes),

@@ -148,11 +148,18 @@ def _pil(scenario: Scenario, execution: Execution) -> Controller:
     its image built once per content hash, its answers held to the same contract."""
     mpc = scenario.mpc
     solvers = _phase_solvers(scenario, mpc, Execution.CASADI)
-    image = pil_image(solvers, scenario.vehicle, mpc.with_lag, str(scenario.path))
+    target = scenario.settings.target  # the board and precision (default: M7, double)
+    image = pil_image(
+        solvers, scenario.vehicle, mpc.with_lag, str(scenario.path), target.board,
+        target.precision,
+    )  # fmt: skip
     limits = {phase: step_iteration_limit(solver) for phase, solver in solvers.items()}
     contract, log = RuntimeContract.of(solvers), image.elf.parent / "pil.log"
     try:
-        return PilController(image, tuple(mpc.phases), limits, log=log, contract=contract)
+        return PilController(
+            image, tuple(mpc.phases), limits, log=log, contract=contract,
+            clock_hz=target.clock_hz,
+        )  # fmt: skip
     except ControllerLost as lost:
         return LostController(lost, _step_specs(mpc))
 

@@ -23,6 +23,59 @@ static void fill(double* v, int n, double value) {
     for (i = 0; i < n; ++i) v[i] = value;
 }
 
+#ifdef UUV_SINGLE_PRECISION
+/* A single-precision build's conversions around the step (uuv_controller.h: `real`). */
+static void to_real(casadi_real* out, const double* v, int n) {
+    int i;
+    for (i = 0; i < n; ++i) out[i] = (casadi_real)v[i];
+}
+
+static void from_real(double* out, const casadi_real* v, int n) {
+    int i;
+    for (i = 0; i < n; ++i) out[i] = (double)v[i];
+}
+
+/* The step's inputs in its type (n_ref horizon steps, `moves` moves), arg pointed at them. */
+static void real_inputs(uuv_controller_state* s, int n_ref, int moves) {
+    to_real(s->real.x, s->x, NX);
+    to_real(s->real.x_last, s->x_last, NX);
+    to_real(s->real.u_start, s->u_start_in, NU);
+    to_real(s->real.u_end, s->u_end_in, NU);
+    to_real(s->real.ref, s->ref, UUV_N_OUTPUTS * n_ref);
+    to_real(s->real.depth_limit, s->depth_limit, n_ref);
+    to_real(&s->real.psi_ms, &s->psi_ms, 1);
+    to_real(s->real.du_guess, s->du_guess, NU * moves);
+    to_real(s->real.d_prev, s->d_prev, NX);
+    to_real(&s->real.d_gain, &s->d_gain, 1);
+    to_real(s->real.current, s->current, 3);
+    s->arg[UUV_STEP_IN_X] = s->real.x;
+    s->arg[UUV_STEP_IN_X_PREV] = s->real.x_last;
+    s->arg[UUV_STEP_IN_U_START] = s->real.u_start;
+    s->arg[UUV_STEP_IN_U_END] = s->real.u_end;
+    s->arg[UUV_STEP_IN_REF] = s->real.ref;
+    s->arg[UUV_STEP_IN_DEPTH_LIMIT] = s->real.depth_limit;
+    s->arg[UUV_STEP_IN_PSI_MS] = &s->real.psi_ms;
+    s->arg[UUV_STEP_IN_DU_GUESS] = s->real.du_guess;
+    s->arg[UUV_STEP_IN_D_PREV] = s->real.d_prev;
+    s->arg[UUV_STEP_IN_D_GAIN] = &s->real.d_gain;
+    s->arg[UUV_STEP_IN_CURRENT] = s->real.current;
+    s->res[UUV_STEP_OUT_DU] = s->real.du;
+    s->res[UUV_STEP_OUT_Y_PRED] = s->real.y_pred;
+    s->res[UUV_STEP_OUT_SLACK] = s->real.slack;
+    s->res[UUV_STEP_OUT_RESIDUAL] = &s->real.residual;
+    s->res[UUV_STEP_OUT_D] = s->real.d_out;
+}
+
+/* The step's outputs back in double. */
+static void real_outputs(uuv_controller_state* s, int n_ref, int moves, int n_slack) {
+    from_real(s->du, s->real.du, NU * moves);
+    from_real(s->y_pred, s->real.y_pred, UUV_N_OUTPUTS * n_ref);
+    from_real(s->slack, s->real.slack, n_slack);
+    from_real(&s->residual, &s->real.residual, 1);
+    from_real(s->d_out, s->real.d_out, NX);
+}
+#endif
+
 /* The MPC's state: the measured controller state, then the lag estimate. */
 static void full_state(const uuv_controller_state* s, const double* measured, double* x) {
     memcpy(x, measured, sizeof(double) * UUV_N_MEASURED);
@@ -195,8 +248,15 @@ int uuv_controller_reconfigure(uuv_controller_state* s, const double* pinv, cons
     memcpy(s->config.thrust_lower, lower, sizeof(s->config.thrust_lower));
     memcpy(s->config.thrust_upper, upper, sizeof(s->config.thrust_upper));
     for (i = 0; i < UUV_N_PHASES; ++i) {
+#ifdef UUV_SINGLE_PRECISION
+        to_real(s->real.pinv, s->config.allocation_pinv, UUV_N_THRUSTERS * NU);
+        to_real(s->real.lower, s->config.thrust_lower, UUV_N_THRUSTERS);
+        to_real(s->real.upper, s->config.thrust_upper, UUV_N_THRUSTERS);
+        s->config.phases[i].allocate(s->iw, s->w, s->real.pinv, s->real.lower, s->real.upper);
+#else
         s->config.phases[i].allocate(s->iw, s->w, s->config.allocation_pinv,
                                      s->config.thrust_lower, s->config.thrust_upper);
+#endif
     }
     s->iw[UUV_STEP_IW_WARM] = 0; /* the next QP starts cold */
     return UUV_OK;
@@ -258,6 +318,11 @@ int uuv_controller_step(uuv_controller_state* s, const uuv_measurement* m,
         s->rejected += 1;
         status |= UUV_REJECTED;
     } else {
+#ifdef UUV_SINGLE_PRECISION
+        real_inputs(s, n_ref, spec->moves);
+        solved = spec->step(s->arg, s->res, s->iw, s->w, 0) == 0;
+        real_outputs(s, n_ref, spec->moves, spec->n_slack);
+#else
         s->arg[UUV_STEP_IN_X] = s->x;
         s->arg[UUV_STEP_IN_X_PREV] = s->x_last;
         s->arg[UUV_STEP_IN_U_START] = s->u_start_in;
@@ -275,6 +340,7 @@ int uuv_controller_step(uuv_controller_state* s, const uuv_measurement* m,
         s->res[UUV_STEP_OUT_RESIDUAL] = &s->residual;
         s->res[UUV_STEP_OUT_D] = s->d_out;
         solved = spec->step(s->arg, s->res, s->iw, s->w, 0) == 0;
+#endif
         if (spec->warm_start) iterations = (int)s->iw[UUV_STEP_IW_ITERATIONS];
         if (!solved) {
             fill(s->du, NU * spec->moves, NAN);

@@ -97,6 +97,21 @@ typedef struct {
     double du_guess[UUV_N_INPUTS * UUV_MAX_MOVES], d_prev[UUV_N_STATE], d_gain, current[3];
     double du[UUV_N_INPUTS * UUV_MAX_MOVES], y_pred[UUV_N_OUTPUTS * UUV_MAX_HORIZON];
     double slack[UUV_MAX_SLACK], residual, d_out[UUV_N_STATE];
+#ifdef UUV_SINGLE_PRECISION
+    /* A single-precision build (casadi_real float: `-DUUV_SINGLE_PRECISION
+     * -Dcasadi_real=float`): the step's inputs and outputs in its own type, converted from
+     * and to the double values above around each call; the runtime itself stays double. */
+    struct {
+        casadi_real x[UUV_N_STATE], x_last[UUV_N_STATE], u_start[UUV_N_INPUTS];
+        casadi_real u_end[UUV_N_INPUTS], ref[UUV_N_OUTPUTS * UUV_MAX_HORIZON];
+        casadi_real depth_limit[UUV_MAX_HORIZON], psi_ms, du_guess[UUV_N_INPUTS * UUV_MAX_MOVES];
+        casadi_real d_prev[UUV_N_STATE], d_gain, current[3];
+        casadi_real du[UUV_N_INPUTS * UUV_MAX_MOVES], y_pred[UUV_N_OUTPUTS * UUV_MAX_HORIZON];
+        casadi_real slack[UUV_MAX_SLACK], residual, d_out[UUV_N_STATE];
+        casadi_real pinv[UUV_N_THRUSTERS * UUV_N_INPUTS], lower[UUV_N_THRUSTERS];
+        casadi_real upper[UUV_N_THRUSTERS];
+    } real;
+#endif
     const casadi_real* arg[UUV_SZ_ARG];
     casadi_real* res[UUV_SZ_RES];
     casadi_int iw[UUV_SZ_IW];

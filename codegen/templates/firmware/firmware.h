@@ -1,4 +1,4 @@
-/* Cortex-M7 test firmware for the exported MPC steps, written by `uuv-casadi codegen`.
+/* Cortex-M test firmware for the exported MPC steps, written by `uuv-casadi codegen`.
  *
  * What main.c runs: one fw_phase per exported phase (records.h, generated), each with its
  * recorded inputs compiled into the image and statically allocated work arrays (no heap).

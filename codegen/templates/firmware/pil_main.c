@@ -1,6 +1,7 @@
 /* Processor-in-the-loop firmware: the C controller runtime (both phases, DAQP) on the
- * Cortex-M7 of QEMU's mps2-an500, serving the SIL protocol's frames (uuv_link.h) on the
- * board's UART0 exactly as uuv_sil serves them on its pipe.
+ * Cortex-M of QEMU's mps2-an500 (Cortex-M7) or mps2-an386 (Cortex-M4F), serving the SIL
+ * protocol's frames (uuv_link.h) on the board's UART0 exactly as uuv_sil serves them on
+ * its pipe.
  *
  * All memory is static (the runtime's state in .bss, no heap). A STEP response's solve_us
  * is the board's own time around the step, read from SysTick on the 25 MHz processor
@@ -35,7 +36,7 @@
 #define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
 #define SYST_ENABLE_PROCESSOR_CLOCK 5u
 #define SYST_MASK 0xFFFFFFu
-#define PROCESSOR_CLOCK_HZ 25000000.0 /* mps2-an500's SYSCLK */
+#define PROCESSOR_CLOCK_HZ 25000000.0 /* SYSCLK of mps2-an500 and mps2-an386 */
 
 #define STACK_PAINT 0x5AC4C0DEu
 #define STACK_MARGIN_WORDS 64u /* left unpainted below the live frame at start */

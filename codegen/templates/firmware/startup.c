@@ -1,4 +1,4 @@
-/* Vector table, reset handler and semihosting for the Cortex-M7 test firmware.
+/* Vector table, reset handler and semihosting for the Cortex-M test firmware.
  *
  * The reset handler enables the FPU (the step functions are compiled for the hard-float
  * ABI, so no floating-point instruction may run before), copies .data from its load
@@ -19,7 +19,7 @@
 #define ADP_STOPPED_APPLICATION_EXIT 0x20026
 #define ADP_STOPPED_RUN_TIME_ERROR 0x20023
 
-/* Symbols of the linker script (mps2_an500.ld). */
+/* Symbols of the linker script (mps2_an500.ld or mps2_an386.ld). */
 extern uint32_t __data_load__, __data_start__, __data_end__;
 extern uint32_t __bss_start__, __bss_end__, __work_start__, __work_end__, __stack_top__;
 
