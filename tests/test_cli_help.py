@@ -120,3 +120,71 @@ def test_every_option_with_a_default_says_it(name):
         if not action.option_strings or default in (None, False, [], argparse.SUPPRESS):
             continue
         assert "default" in action.help, f"{name} {action.option_strings}: {action.help!r}"
+
+
+def _tiny_variant(tmp_path, duration_s: float):
+    from tests.conftest import scenario_variant, tiny_mpc
+
+    def edit(data):
+        tiny_mpc(data)
+        data["simulation"]["duration_s"] = duration_s
+
+    return str(scenario_variant(tmp_path, edit))
+
+
+def _stage_lines(err: str, command: str) -> list[str]:
+    return [line for line in err.splitlines() if line.startswith(f"{command}: ")]
+
+
+@pytest.mark.slow
+def test_codegen_says_each_stage_as_it_starts(tmp_path, capsys):
+    """codegen's 60 s printed nothing until done (issue 36): a line per stage, the build of
+    the phases, their export (the compile) and the measurement among them, each timed."""
+    config = _tiny_variant(tmp_path, 5.0)
+    assert cli.main(["codegen", config, "--out", str(tmp_path / "c"), "--no-measure"]) == 0
+    lines = _stage_lines(capsys.readouterr().err, "codegen")
+    said = [line for line in lines if line.endswith(" ...")]
+    assert said[0] == "codegen: building each phase's QP ..."
+    assert any(line.startswith("codegen: exporting 2 phases as C") for line in said)
+    assert any(line.startswith("codegen: measuring memory") for line in said)
+    assert sum("took" in line for line in lines) == len(said)
+
+
+def test_bench_says_recording_and_timing(tmp_path, capsys):
+    config = _tiny_variant(tmp_path, 5.0)
+    assert cli.main(["bench", config, "--backend", "casadi", "--steps", "2"]) == 0
+    said = _stage_lines(capsys.readouterr().err, "bench")
+    assert "bench: recording the flight's inputs (cached by content) ..." in said
+    assert {
+        "bench: timing long/casadi on 2 steps ...",
+        "bench: timing short/casadi on 2 steps ...",
+    } <= set(said)
+
+
+def test_replay_says_reading_replaying_and_drawing(tmp_path, capsys):
+    pytest.importorskip("mcap_ros2", reason="needs the [mcap] extra")
+    from tests.test_fieldlog import _nav, _write_log
+    from uuv_casadi.fieldlog import messages as m
+
+    log = tmp_path / "log.mcap"
+    _write_log(log, [_nav(m.nanoseconds(0.25 * k), 0.01 * k) for k in range(8)])
+    assert cli.main(["replay", str(log), "--config", PAPER, "--out", str(tmp_path / "r")]) == 0
+    said = _stage_lines(capsys.readouterr().err, "replay")
+    assert said[0] == f"replay: reading {log} ..."
+    assert "replay: replaying 8 navigation messages, 0 fixes ..." in said
+    assert "replay: drawing replay.png, writing replay.mcap ..." in said
+
+
+@pytest.mark.slow
+def test_compare_says_each_controllers_build_before_its_bar(tmp_path, capsys, monkeypatch):
+    """compare's builds printed nothing (issue 36): each run says its build before its
+    bar (the PID's is instant; the line is the same for a compiled MPC). Figures not
+    drawn here (tests/test_figures.py checks them)."""
+    for name in ("plot_run", "plot_comparison"):
+        monkeypatch.setattr(f"uuv_casadi.reporting.{name}", lambda *args, **kwargs: None)
+    config = _tiny_variant(tmp_path, 2.0)
+    out = tmp_path / "cmp"
+    cli.main(["compare", config, "--controllers", "pid", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert "pid: building the controller ..." in err
+    assert err.index("pid: building") < err.index("pid:  ")  # the bar: "pid:   0%| ..."
