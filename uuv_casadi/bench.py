@@ -268,7 +268,8 @@ def _budget(
     }
     rows = []
     for phase, solver in solvers.items():
-        cost = phase_cost(solver, None, text.get(phase.value))
+        precision = scenario.settings.target.precision
+        cost = phase_cost(solver, None, text.get(phase.value), precision=precision)
         line, over = budget_lines(cost, scenario.settings.target)
         rows.append(
             {

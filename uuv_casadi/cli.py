@@ -124,9 +124,10 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     solvers = build_phase_solvers(scenario.vehicle, scenario.mpc)
     keys = {phase: solver_key(solver) for phase, solver in solvers.items()}
     runtime = (scenario.vehicle, scenario.mpc.with_lag)
+    target = scenario.settings.target  # the firmware's board, the export's precision
     package = write_package(
         solvers, out, args.config, keys, daqp, measure=not args.no_measure, runtime=runtime,
-        progress=stage,
+        progress=stage, board=target.board, precision=target.precision,
     )  # fmt: skip
     stage.done()
     for phase, exported in package.phases.items():
@@ -136,9 +137,11 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
             f"{exported.folder}: {solvers[phase].symbol} (work arrays {mem['work_bytes']} B"
             f"{timed}); build with `make -C {exported.folder}`"
         )
+    board = target.board.spec
     print(
-        f"{package.firmware}: Cortex-M7 test firmware (QEMU mps2-an500, arm-none-eabi-gcc + "
-        f"newlib); build and run with `make -C {package.firmware} run`"
+        f"{package.firmware}: {board.cpu} test firmware (QEMU {board.machine}, "
+        f"{target.precision.value} precision, arm-none-eabi-gcc + newlib); build and run "
+        f"with `make -C {package.firmware} run`"
     )
     print(f"{out / 'README.md'}: memory, timing and the build command of each target")
     _print_budget(scenario, package.measured(), solvers)
@@ -433,9 +436,9 @@ def _print_budget(scenario, measured: dict, solvers: dict | None = None) -> None
 
     solvers = solvers or build_phase_solvers(scenario.vehicle, scenario.mpc)
     for phase, solver in solvers.items():
-        line, over = budget_lines(
-            phase_cost(solver, *measured.get(phase, ())), scenario.settings.target
-        )
+        target = scenario.settings.target
+        cost = phase_cost(solver, *measured.get(phase, ()), precision=target.precision)
+        line, over = budget_lines(cost, target)
         print(line, file=sys.stderr)
         for item in over:
             print(f"warning: budget: {item}", file=sys.stderr)

@@ -213,10 +213,13 @@ def callgrind_instructions(program: Path, records: Path, count: int) -> float | 
     return (totals[1] - totals[0]) / count
 
 
-def runtime_state_bytes(out: Path) -> int | None:
-    """sizeof(uuv_controller_state) on the Cortex-M7 [B] for the export in `out` (its
-    ``controller/`` header, the phases' headers): the bss of one such variable compiled
-    with arm-none-eabi-gcc. None where the toolchain or the runtime is missing."""
+def runtime_state_bytes(
+    out: Path, board: Board = Board.MPS2_AN500, precision: Precision = Precision.DOUBLE
+) -> int | None:
+    """sizeof(uuv_controller_state) on `board`'s CPU [B] (default the Cortex-M7) for the
+    export in `out` in its `precision` (its ``controller/`` header, the phases' headers):
+    the bss of one such variable compiled with arm-none-eabi-gcc. None where the toolchain
+    or the runtime is missing."""
     controller = out / "controller"
     if missing_tools() or not (controller / "uuv_controller.h").is_file():
         return None
@@ -226,7 +229,8 @@ def runtime_state_bytes(out: Path) -> int | None:
         source = Path(scratch) / "uuv_budget_state.c"
         source.write_text('#include "uuv_controller.h"\nuuv_controller_state uuv_budget_state;\n')
         try:
-            return int(cortex_m7_size([source], includes, Path(scratch))["bss"])
+            sizes = cortex_m7_size([source], includes, Path(scratch), board, precision)
+            return int(sizes["bss"])
         except CodegenError:
             return None
 
@@ -236,10 +240,11 @@ def phase_cost(
     instructions: float | None = None,
     text_bytes: float | None = None,
     state_bytes: float | None = None,
+    precision: Precision = Precision.DOUBLE,
 ) -> PhaseCost:
-    """A phase's step: its work arrays computed (`step_work_sizes`, 32-bit sizes), its
-    instructions and text as measured where given, else estimated from its kernels (a
-    qrqp phase has none: not known)."""
+    """A phase's step: its work arrays computed (`step_work_sizes`, 32-bit sizes, reals of
+    `precision`), its instructions and text as measured where given, else estimated from
+    its kernels (a qrqp phase has none: not known)."""
     kernels = solver.problem.kernels
     if instructions is not None:
         counted: Figure | None = Figure(instructions, "measured, callgrind")
@@ -249,7 +254,7 @@ def phase_cost(
         text: Figure | None = Figure(text_bytes, "Cortex-M7 -O2, arm-none-eabi-size")
     else:
         text = None if kernels is None else estimated_text(kernels)
-    work = step_work_sizes(solver).bytes(**WORK_BYTES_32BIT)
+    work = step_work_sizes(solver).bytes(**{**WORK_BYTES_32BIT, "real": precision.real_bytes})
     ram = Figure(work, "32-bit sizes")
     state = None if state_bytes is None else Figure(state_bytes, "Cortex-M7")
     return PhaseCost(solver.phase.value, solver.spec.dt, counted, text, ram, state)
