@@ -14,6 +14,9 @@ vehicle's 1.0 M host instructions per warm step, and the scenario's `target:` RA
     python scripts/vehicle_budgets.py [CONFIG ...] [--steps N] [--keep DIR]
 
 It prints the commit measured (and whether the tree differed from it) and the machine.
+To measure a commit while a shared tree changes, run it in a clone of that commit (with
+the clone first on PYTHONPATH, and its codegen/templates, configs and models linked into
+uuv_casadi/ where an editable install of another checkout would find them).
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from uuv_casadi.codegen.compiled import solver_key
 from uuv_casadi.codegen.example import make
 from uuv_casadi.codegen.export import export_solvers, write_example_input
 from uuv_casadi.codegen.firmware import missing_tools
+from uuv_casadi.codegen.generate import templates_dir
 from uuv_casadi.codegen.package import step_memory
 from uuv_casadi.formulation.solvers import build_phase_solvers
 from uuv_casadi.scenario import load_scenario
@@ -167,6 +171,9 @@ def provenance() -> str:
     except OSError:
         pass
     state = " (tracked files modified)" if dirty else ""
+    templates = templates_dir().resolve()
+    if ROOT not in templates.parents:  # an editable install of another checkout
+        state += f" (C templates from {templates})"
     return f"commit {head}{state}; {cpu}, {len(os.sched_getaffinity(0))} cores"
 
 
