@@ -232,3 +232,39 @@ def test_tables_write_numbers_at_the_precision_they_carry():
     assert "| docking time [s] median / p95 / max | 1200.05 / 1200.09 / 1200.1 |" in table
     assert "e+0" not in table and "e-0" not in table
     assert "| terminal error x [m] median / p95 / max | 0.02 / 0.02 / 0.02 |" in table
+
+
+def test_a_phases_median_spans_its_steps_and_the_legend_hides_no_data():
+    """solve_time.png: each phase's median over that phase's steps only (long: t < 120 s
+    of the synthetic run), in a legend below the axes, not over the outliers."""
+    ts = synthetic_run()
+    fig = solve_time_figure(ts, {"long": 0.5, "short": 0.1})
+    ax = fig.axes[0]
+    medians = {ln.get_label(): ln for ln in ax.get_lines() if ln.get_label().startswith("median")}
+    (long,) = [ln for name, ln in medians.items() if "long phase" in name]
+    (short,) = [ln for name, ln in medians.items() if "short phase" in name]
+    assert max(long.get_xdata()) <= 120.0 <= min(short.get_xdata())  # the switch: shared
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    legend = ax.get_legend().get_window_extent(canvas.get_renderer())
+    assert legend.y1 < ax.get_window_extent(canvas.get_renderer()).y0  # below the axes
+
+
+def test_the_top_view_keeps_the_ship_visible_under_the_uuv_and_names_the_starts():
+    ts = run_series()
+    _, top = trajectory_figure(ts, outcome_of(ts, "collision")).get_axes()
+    lines = {ln.get_label(): ln for ln in top.get_lines()}
+    assert lines["mother ship"].get_linewidth() > 2 * lines["UUV"].get_linewidth()
+    assert lines["mother ship"].get_zorder() < lines["UUV"].get_zorder()
+    assert "start (each track's colour)" in legend_labels(top)
+
+
+def test_the_runs_estimate_lies_under_the_replays_as_a_band():
+    t = np.arange(0.0, 20.0, 0.5)
+    rows = [{"t": v, "stage": "hover", "est_ms_x": v, "est_ms_y": 1.0, "est_ms_z": 8.0} for v in t]
+    recorded = {"t": t, "x": t, "y": 1 + 0 * t, "z": 8 + 0 * t}
+    ship_x = replay_figure(rows, [], recorded).axes[0]
+    replayed, run = ship_x.get_lines()[:2]
+    assert run.get_label() == "run's estimate (/mothership/estimate)"
+    assert run.get_zorder() < replayed.get_zorder()
+    assert run.get_linewidth() > 2 * replayed.get_linewidth()

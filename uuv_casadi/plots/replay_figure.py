@@ -26,9 +26,10 @@ def replay_figure(
     recorded: Mapping[str, np.ndarray] | None = None,
 ) -> Figure:
     """The replay's estimate of the ship's x, y and depth [m] (depth down, the sea surface
-    drawn), the run's own estimate from the log overlaid where `recorded` has it (``t`` [s],
-    ``x``, ``y``, ``z`` [m]), each fix's delivery in its own panel (one row and colour per
-    sensor and status, the count in the legend), and the mission stage."""
+    drawn), the run's own estimate from the log where `recorded` has it (``t`` [s], ``x``,
+    ``y``, ``z`` [m]) as a wide pale band under it (where they agree, both stay in view),
+    each fix's delivery in its own panel (one row and colour per sensor and status, the
+    count in the legend), and the mission stage."""
     fig = Figure(figsize=(9, 10), layout="constrained")
     axes = fig.subplots(5, 1, sharex=True, height_ratios=[3, 3, 3, 1.6, 1.6])
     t = np.array([r["t"] for r in rows], dtype=float)
@@ -37,8 +38,8 @@ def replay_figure(
         ax.plot(t, [r[f"est_ms_{axis}"] for r in rows], color=COLOR["ship_estimate"], lw=1.4,
                 label="replay's estimate")  # fmt: skip
         if recorded is not None and axis in recorded and len(recorded[axis]):
-            ax.plot(recorded["t"], recorded[axis], ".", ms=3, color=COLOR["estimate"],
-                    label="run's estimate (/mothership/estimate)")  # fmt: skip
+            ax.plot(recorded["t"], recorded[axis], lw=4.0, alpha=0.4, color=COLOR["estimate"],
+                    zorder=1.5, label="run's estimate (/mothership/estimate)")  # fmt: skip
         ax.set_ylabel(axis_label(quantity, "m"))
     style.surface(axes[2])
     axes[2].invert_yaxis()

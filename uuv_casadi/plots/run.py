@@ -220,8 +220,9 @@ def plot_tracking(
 def trajectory_figure(ts: Timeseries, outcome: Outcome | None = None) -> Figure:
     """Both vehicles' paths: in 3-D (NED, depth down, the sea surface z = 0 outlined) with
     equal scales on all axes, and from above (north up, east right) with an equal aspect;
-    the ship's true track drawn over its dashed estimate; where each starts (circle) and
-    where the UUV's run ended (`outcome`)."""
+    the ship's true track drawn over its dashed estimate, and from above as a wide pale
+    band, so the UUV's path over it (it docks above the ship) leaves both in view; where
+    each starts (circle, one legend entry) and where the UUV's run ended (`outcome`)."""
     fig = Figure(figsize=(13, 6.5), layout="constrained")
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     top = fig.add_subplot(1, 2, 2)
@@ -238,7 +239,8 @@ def trajectory_figure(ts: Timeseries, outcome: Outcome | None = None) -> Figure:
         color = COLOR[kind]
         ax3.plot(*xyz, lw=lw, ls=ls, color=color, label=name, zorder=z)
         ax3.scatter(*(c[:1] for c in xyz), color=color, marker="o")
-        top.plot(xyz[1], xyz[0], lw=lw, ls=ls, color=color, label=name, zorder=z)
+        band = {"lw": 5.0, "alpha": 0.45} if kind == "ship" else {"lw": lw}
+        top.plot(xyz[1], xyz[0], ls=ls, color=color, label=name, zorder=z, **band)
         top.plot(xyz[1][:1], xyz[0][:1], "o", color=color)
         lows.append([np.nanmin(c) for c in xyz])
         highs.append([np.nanmax(c) for c in xyz])
@@ -254,6 +256,8 @@ def trajectory_figure(ts: Timeseries, outcome: Outcome | None = None) -> Figure:
             [low[1], low[1], high[1], high[1], low[1]],
         )
         ax3.plot(xs, ys, [0.0] * 5, color=COLOR["surface"], lw=1.2, label="sea surface (z = 0)")
+    if lows:
+        top.plot([], [], "o", color="gray", label="start (each track's colour)")
     if outcome is not None and end is not None:
         color, marker = COLOR[outcome.kind], style.MARKER[outcome.kind]
         ax3.scatter(*([v] for v in end), color=color, marker=marker, s=90, label=outcome.text)
@@ -359,10 +363,12 @@ def solve_time_figure(
     ns_per_instruction: float = 1.0,
 ) -> Figure | None:
     """Solver time per step on a log axis with each phase's control period (the step's
-    budget) and median, close range shaded. With `board_clock_hz` (a PIL run: ``solve_ms``
-    is the emulated board's time, `ns_per_instruction` each) the axis is the board's
-    instructions per step, the budget the period's instructions at that clock (one per
-    cycle), and a second axis the estimate at that clock [ms]. None without a solve."""
+    budget) and its median drawn over that phase's steps only, close range shaded; the
+    legend below the axes (it would hide the outliers inside them). With `board_clock_hz`
+    (a PIL run: ``solve_ms`` is the emulated board's time, `ns_per_instruction` each) the
+    axis is the board's instructions per step, the budget the period's instructions at
+    that clock (one per cycle), and a second axis the estimate at that clock [ms]. None
+    without a solve."""
     solve = _column(ts, "solve_ms")
     if solve is None or not np.any(np.isfinite(solve) & (solve > 0)):
         return None
@@ -375,12 +381,16 @@ def solve_time_figure(
     name = "board instructions per step" if board else "solve time"
     ax.plot(t, y, ".", ms=2, color=COLOR["truth"], label=name)
     phases = np.asarray(ts["phase"]).astype(str) if "phase" in ts else np.full(t.size, "")
-    for phase in dict.fromkeys(phases):
+    for k, phase in enumerate(dict.fromkeys(phases)):
         mine = (phases == phase) & np.isfinite(y)
         if np.any(mine):
             median = float(np.median(y[mine]))
             unit = "" if board else " ms"
-            style.hline(ax, median, f"median, {phase} phase: {median:.3g}{unit}", "estimate", "-")
+            label = f"median, {phase} phase: {median:.3g}{unit}"
+            spans = _phase_spans(ts, phase) if "phase" in ts else [(t[0], t[-1])]
+            for start, end in spans:  # over the phase's own steps
+                ax.plot([start, end], [median, median], color=COLOR["reference"], lw=1.1,
+                        ls=("-", "--", "-.")[k % 3], label=style.once(ax, label))  # fmt: skip
     for k, (phase, period) in enumerate((periods_s or {}).items()):
         budget = period * (board_clock_hz if board else 1e3)
         what = f"at {board_clock_hz / 1e6:g} MHz, 1 instruction/cycle" if board else "budget"
@@ -396,7 +406,7 @@ def solve_time_figure(
         right.set_ylabel(axis_label(f"estimate at {board_clock_hz / 1e6:g} MHz", "ms"))
     else:
         ax.set_ylabel(axis_label("solve time", "ms"))
-    style.legend(ax, fontsize=7)
+    style.legend(ax, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3)
     return fig
 
 
