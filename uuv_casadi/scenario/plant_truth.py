@@ -302,6 +302,11 @@ def _offset(which: str) -> Callable[[VehicleParams, Any], VehicleParams]:
     return apply
 
 
+def offset_cb(v: VehicleParams, offset: Vec3) -> VehicleParams:
+    """`v` with its CB moved by `offset` [m, body frame] (as ``cb_offset_m`` moves it)."""
+    return _offset("cb")(v, offset)
+
+
 def _buoyancy(v: VehicleParams, pct: float) -> VehicleParams:
     hs = v.hydrostatics
     net = hs.net_buoyancy_N + pct / 100.0 * v.weight_N
