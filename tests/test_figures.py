@@ -268,3 +268,16 @@ def test_the_runs_estimate_lies_under_the_replays_as_a_band():
     assert run.get_label() == "run's estimate (/mothership/estimate)"
     assert run.get_zorder() < replayed.get_zorder()
     assert run.get_linewidth() > 2 * replayed.get_linewidth()
+
+
+def test_a_streamed_timeseries_reads_back_with_its_text_columns_and_no_cut_line(tmp_path):
+    """scripts/plot_run.py's reader: numbers as floats (an empty cell NaN), the phase and
+    stage as text, a last line cut mid-write (a run still flying) left out."""
+    from uuv_casadi.reporting import read_timeseries
+
+    path = tmp_path / "timeseries.csv"
+    path.write_text("t,x,phase,stage\n0,1.5,long,long_range\n0.25,,short,hover\n0.5,2")
+    ts = read_timeseries(path)
+    np.testing.assert_array_equal(ts["t"], [0.0, 0.25])
+    assert np.isnan(ts["x"][1]) and ts["x"][0] == 1.5
+    assert ts["phase"].tolist() == ["long", "short"] and ts["stage"][1] == "hover"

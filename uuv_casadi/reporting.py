@@ -269,23 +269,51 @@ def run_to_dir(
     (out_dir / "events.json").write_text(json.dumps(result.events, indent=2) + "\n")
     write_metrics(out_dir / "metrics.json", metrics)
     if plots and result.rows:
-        ts = result.timeseries()
-        pil = ControllerKind(kind) is ControllerKind.PIL  # solve_ms: the board's 1 ns/instr.
-        plot_run(
-            ts,
-            out_dir,
-            thrust_limits_of(scenario.vehicle.thrusters),
-            tolerance_m=scenario.settings.mission.success_xy_m,  # the docking criterion
-            attitude_limits_deg={
-                "phi": _limit(scenario, "roll_max_deg"),
-                "theta": _limit(scenario, "pitch_max_deg"),
-            },
-            outcome=outcome_of(ts, metrics.get("failure_cause"), metrics.get("success")),
-            thruster_roles=thruster_roles(scenario.vehicle.thrusters),
-            periods_s={p.value: spec.dt for p, spec in scenario.mpc.phases.items()},
-            board_clock_hz=REFERENCE_CLOCK_HZ if pil else None,
-        )
+        plot_run_figures(scenario, kind, result.timeseries(), metrics, out_dir)
     return result, metrics
+
+
+def plot_run_figures(
+    scenario: Scenario,
+    kind: ControllerKind,
+    ts: dict[str, np.ndarray],
+    metrics: dict[str, Any],
+    out_dir: Path,
+) -> None:
+    """A run's figures into out_dir, as `run` draws them, from its timeseries `ts` and its
+    `metrics` (the end's cause; {} for a run still flying: its last row is its end)."""
+    pil = ControllerKind(kind) is ControllerKind.PIL  # solve_ms: the board's 1 ns/instr.
+    plot_run(
+        ts,
+        out_dir,
+        thrust_limits_of(scenario.vehicle.thrusters),
+        tolerance_m=scenario.settings.mission.success_xy_m,  # the docking criterion
+        attitude_limits_deg={
+            "phi": _limit(scenario, "roll_max_deg"),
+            "theta": _limit(scenario, "pitch_max_deg"),
+        },
+        outcome=outcome_of(ts, metrics.get("failure_cause"), metrics.get("success")),
+        thruster_roles=thruster_roles(scenario.vehicle.thrusters),
+        periods_s={p.value: spec.dt for p, spec in scenario.mpc.phases.items()},
+        board_clock_hz=REFERENCE_CLOCK_HZ if pil else None,
+    )
+
+
+def read_timeseries(path: Path) -> dict[str, np.ndarray]:
+    """A run's timeseries.csv as columns: numbers as floats (empty cells NaN), text columns
+    (phase, stage, ...) as strings; a last line cut mid-write (a run still flying) left out."""
+    with Path(path).open(newline="") as file:
+        lines = [line for line in file.read().splitlines(keepends=True) if line.endswith("\n")]
+    rows = list(csv.reader(lines))
+    header, body = rows[0], [r for r in rows[1:] if len(r) == len(rows[0])]
+    columns: dict[str, np.ndarray] = {}
+    for k, name in enumerate(header):
+        cells = [r[k] for r in body]
+        try:
+            columns[name] = np.array([float(c) if c else np.nan for c in cells])
+        except ValueError:
+            columns[name] = np.array(cells, dtype=str)
+    return columns
 
 
 @contextmanager
