@@ -8,16 +8,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import casadi as ca
 import numpy as np
 import pytest
 import scipy.linalg
+from scipy.sparse.csgraph import connected_components
 
 from uuv_casadi.discretisation.hold import Hold, Method
 from uuv_casadi.discretisation.split_exponential import (
     THETA,
     SchedulingRange,
+    _chains,
     split_states,
     squarings,
 )
@@ -169,3 +172,30 @@ def test_squarings_follow_the_bound():
     assert squarings(40 * THETA, 0.25) == 4  # 10 / 2^4 <= 1 < 10 / 2^3
     with pytest.raises(ValueError, match="finite bound"):
         squarings(math.inf, 0.1)
+
+
+def test_the_lag_chains_are_the_connected_components():
+    """`_chains` (the squarings' independent blocks of exp(K s)) against scipy's connected
+    components of the same pattern, on a random pattern of disjoint chains, shuffled."""
+    rng = np.random.default_rng(5)
+    sizes = [4, 4, 1, 3, 4, 2]
+    pattern = scipy.linalg.block_diag(*[np.triu(np.ones((s, s))) for s in sizes]) > 0
+    order = rng.permutation(pattern.shape[0])
+    pattern = pattern[np.ix_(order, order)]
+    _, labels = connected_components(pattern, directed=False)
+    want = sorted(sorted(np.nonzero(labels == label)[0].tolist()) for label in set(labels))
+    assert sorted(_chains(pattern)) == want
+    assert sorted(len(c) for c in _chains(pattern)) == sorted(sizes)
+
+
+def test_the_squarings_take_one_kernel_per_kind_of_lag_chain():
+    """The BlueROV2 Heavy's second-order lag on each of its six inputs: six chains of one
+    pattern, so one chain kernel (not one the size of the whole coupling F), called per
+    chain and squaring; its Cortex-M7 text is what issue 34 measures, here its shape."""
+    vehicle = load_vehicle(REPO / "models" / "bluerov2_heavy.yaml")
+    model = build_controller_model(vehicle)
+    fn = discrete_model(model, PhaseSpec(dt=0.25, hold=Hold.FOH, discretisation=Method.EXACT))
+    source = ca.CodeGenerator("probe.c")
+    source.add(fn)
+    kernels = set(re.findall(r"/\* (expm_\w+):", source.dump()))
+    assert {k for k in kernels if k.startswith("expm_square")} == {"expm_square_chain0"}

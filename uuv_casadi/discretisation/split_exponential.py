@@ -22,7 +22,8 @@ h = 2^-q for q squarings:
   identities ending in K h, built once): its error is ||X h||^(N+1) / (N+1)!, however fast
   the lag (K) is;
 - each squaring: Phi <- Phi Phi, F <- Phi F + F Psi_k, Psi_k = exp(K h 2^k) constant
-  (`scipy.linalg.expm`, once per phase).
+  (`scipy.linalg.expm`, once per phase); Psi_k is block diagonal over the lag's independent
+  chains (an input's lag and hold states), so F's columns of a chain square alone.
 
 Only the rigid-body block is done per step, as SX scalar code on A's structural non-zeros;
 the lag's exponential and coupling integrals are numbers in the generated code. The number
@@ -144,6 +145,12 @@ def _sparse(matrix: np.ndarray, pattern: np.ndarray) -> ca.DM:
     return ca.DM.triplet(rows.tolist(), cols.tolist(), kept[rows, cols].tolist(), *kept.shape)
 
 
+def _on(matrix: np.ndarray, pattern: np.ndarray) -> ca.DM:
+    """`matrix`'s entries on `pattern`, zeros kept as entries: a constant of exactly the
+    pattern a kernel takes (a constant of another pattern is projected at run time)."""
+    return ca.DM(_pattern_of(pattern), matrix.T[pattern.T].tolist())
+
+
 def _phi_integrals(k_h: np.ndarray, h: float, terms: int) -> list[np.ndarray]:
     """J_i = int_0^h ((h-s)/h)^i / i! exp(K s) ds, i = 0..terms, with k_h = K h: h x the
     blocks (terms - i, terms + 1) of expm of [[N, e_last I], [0, K h]], N the shift of
@@ -239,11 +246,13 @@ def split_exact(
     docstring); A, B functions of the SX symbols `inputs` only, `bound` [1/s] a bound on
     alpha(A_bb) over the scheduling range (`norm_bound`; it fixes the squarings).
 
-    The per-step part is four SX kernels on fixed sparsity patterns (the structural closure
-    of the augmented matrix, which every level's blocks fit): the base level's Pade
-    approximant, one term of F_0 (called TAYLOR_TERMS + 1 times), one squaring (called q
-    times, the constant exp(K h 2^k) as data), and the assembly of (A, B0, B1): calls of
-    one body each, so the text does not grow with q, and the work memory is one level's."""
+    The per-step part is SX kernels on fixed sparsity patterns (the structural closure of
+    the augmented matrix, which every level's blocks fit): the base level's Pade
+    approximant, one term of F_0 (called TAYLOR_TERMS + 1 times), the squarings
+    (`_squarings`: a kernel per kind of lag chain and one matrix-vector product, called per
+    chain, column and level, the constant exp(K h 2^k) as data), and the assembly of
+    (A, B0, B1): calls of one body each, so the text grows neither with q nor with the
+    number of inputs, and the work memory is one level's."""
     n, m = a.shape[0], b.shape[1]
     scheduling = ca.vertcat(*inputs)
     split = split_states(a, b, scheduling)
@@ -270,7 +279,6 @@ def split_exact(
     reach = _closure(structure != 0)
     phi_sp, f_sp = _pattern_of(reach[:nb, :nb]), _pattern_of(reach[:nb, nb:])
     k_reach = reach[nb:, nb:]
-    k_sp = _pattern_of(k_reach)
 
     blocks = ca.Function("expm_blocks", inputs, [x_h_expr, e_expr])
     x_h = ca.SX.sym("Xh", x_h_expr.sparsity())
@@ -286,12 +294,6 @@ def split_exact(
         [ca.project(x_h @ v, v_sp), ca.project(f + v @ j, f_sp)],
     )
     phi = ca.SX.sym("Phi", phi_sp)
-    psi_k = ca.SX.sym("Psi", k_sp)
-    square = ca.Function(
-        "expm_square",
-        [phi, f, psi_k],
-        [ca.project(phi @ phi, phi_sp), ca.project(phi @ f + f @ psi_k, f_sp)],
-    )
     psi = _sparse(scipy.linalg.expm(k), k_reach)
     a_d = ca.SX(n, n)
     a_d[body, body] = phi
@@ -312,7 +314,81 @@ def split_exact(
     for jj in _phi_integrals(k * h, h, TAYLOR_TERMS):
         v_mx, f_mx = term(v_mx, f_mx, x_h_mx, _sparse(jj[reached, :], k_reach[reached, :]))
     phi_mx = _pade(x_h_mx, x_h, phi_sp, PADE_DEGREE)
-    for level in range(q):
-        psi_level = _sparse(scipy.linalg.expm(k * h * 2.0**level), k_reach)
-        phi_mx, f_mx = square(phi_mx, f_mx, psi_level)
+    if q:
+        phi_mx, f_mx = _squarings(phi_mx, f_mx, x_h_expr, f_sp, k * h, k_reach, q)
     return ca.Function("split_exponential", args, list(assemble(phi_mx, f_mx)))
+
+
+def _chains(k_reach: np.ndarray) -> list[list[int]]:
+    """The independent chains of the constant block: the connected components of the
+    closure's pattern (each index with every index it reaches or is reached from), each
+    in ascending order. exp(K s) is block diagonal over them."""
+    w = k_reach.shape[0]
+    linked = k_reach | k_reach.T
+    seen: set[int] = set()
+    chains = []
+    for start in range(w):
+        if start in seen:
+            continue
+        chain, todo = set(), [start]
+        while todo:
+            i = todo.pop()
+            if i not in chain:
+                chain.add(i)
+                todo.extend(int(j) for j in np.nonzero(linked[i])[0])
+        seen |= chain
+        chains.append(sorted(chain))
+    return chains
+
+
+def _squarings(phi_mx, f_mx, x_h: ca.SX, f_sp: ca.Sparsity, k_h, k_reach, q: int):
+    """q squarings Phi <- Phi Phi, F <- Phi F + F Psi_k (module docstring) on small SX
+    kernels: exp(K s) is block diagonal over the lag's independent chains (`_chains`), so
+    F's columns of a chain c square alone, F_c <- Phi F_c + F_c Psi_k[c, c], one kernel
+    per distinct chain pattern (one for a lag of one kind per input) called per chain and
+    level; Phi's active columns P (the passive ones stay unit columns) by one
+    matrix-vector kernel per column. The text is a few kernels of a chain's size, not one
+    of the whole F."""
+    nb = x_h.shape[0]
+    active = [j for j in range(nb) if x_h[:, j].nnz() > 0]
+    passive = [j for j in range(nb) if j not in active]
+    p_sym = ca.SX.sym("P", nb, len(active))
+    phi_sx = ca.SX(nb, nb)
+    phi_sx[:, active] = p_sym
+    for j in passive:
+        phi_sx[j, j] = 1.0
+    v = ca.SX.sym("v", nb)
+    phi_times = ca.Function("expm_phi_times", [p_sym, v], [phi_sx @ v])
+    f_pattern = np.asarray(ca.DM(f_sp, 1)) != 0
+    kernels: dict[tuple, ca.Function] = {}
+    chains = []
+    for chain in _chains(k_reach):
+        f_c = f_pattern[:, chain]
+        if not f_c.any():
+            continue  # F's columns of this chain stay structurally zero
+        key = (f_c.tobytes(), f_c.shape, k_reach[np.ix_(chain, chain)].tobytes())
+        if key not in kernels:
+            f_in = ca.SX.sym("F", _pattern_of(f_c))
+            psi_in = ca.SX.sym("Psi", _pattern_of(k_reach[np.ix_(chain, chain)]))
+            out = ca.project(phi_sx @ f_in + f_in @ psi_in, f_in.sparsity())
+            kernels[key] = ca.Function(
+                f"expm_square_chain{len(kernels)}", [p_sym, f_in, psi_in], [out]
+            )
+        chains.append((chain, kernels[key], _pattern_of(f_c)))
+    p_mx = ca.densify(phi_mx[:, active])
+    blocks = [ca.project(f_mx[:, chain], sp) for chain, _, sp in chains]
+    for level in range(q):
+        psi = scipy.linalg.expm(k_h * 2.0**level)
+        blocks = [
+            kernel(p_mx, f_c, _on(psi[np.ix_(chain, chain)], k_reach[np.ix_(chain, chain)]))
+            for (chain, kernel, _), f_c in zip(chains, blocks, strict=True)
+        ]
+        p_mx = ca.horzcat(*[phi_times(p_mx, p_mx[:, j]) for j in range(len(active))])
+    kept = [i for chain, _, _ in chains for i in chain]
+    rest = [i for i in range(f_sp.size2()) if i not in kept]
+    f_out = ca.horzcat(*blocks, ca.MX(nb, len(rest)))
+    f_out = f_out[:, [[*kept, *rest].index(i) for i in range(f_sp.size2())]]
+    unit = ca.DM.triplet(passive, list(range(len(passive))), [1.0] * len(passive), nb, len(passive))
+    order = [*active, *passive]
+    phi_out = ca.horzcat(p_mx, unit)[:, [order.index(i) for i in range(nb)]]
+    return ca.project(phi_out, phi_mx.sparsity()), ca.project(f_out, f_sp)
