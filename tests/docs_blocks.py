@@ -2,12 +2,13 @@
 
 Each ```sh block (fence at the start of a line) is a `Block`. `DocsRunner.run` runs a block
 as one bash script (`set -euo pipefail`) in a working copy of the repository's configs/,
-models/ and scripts/, one copy per page shared by its blocks in order (so a page's outputs,
-runs/ and export/, land there), with this interpreter's bin directory first on PATH (in CI:
-the activated .ci-venv). Each block runs once per session: `tests/test_docs_commands.py`
-checks its exit code, and a test that needs what a block builds (`conftest.paper_export`:
-the export docs/codegen.md writes and builds) uses the same run instead of building it
-again. An HTML comment on the line before the fence changes what is expected:
+models/, scripts/ and tests/data/, one copy per page shared by its blocks in order (so a
+page's outputs, runs/ and export/, land there), with this interpreter's bin directory first
+on PATH (in CI: the activated .ci-venv). Each block runs once per session:
+`tests/test_docs_commands.py` checks its exit code, and a test that needs what a block
+builds (`conftest.paper_export`: the export docs/codegen.md writes and builds) uses the same
+run instead of building it again. An HTML comment on the line before the fence changes what
+is expected:
 
     <!-- docs-test: parse-only (why) -->   not run (hardware, minutes, a measurement)
     <!-- docs-test: exit N -->             run, and must exit with N (a bad-input example)
@@ -28,8 +29,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
-#: What a page's working copy holds (the files its commands name).
-COPIED = ("configs", "models", "scripts")
+#: What a page's working copy holds (the files its commands name; tests/data: the descriptions
+#: `model import` reads).
+COPIED = ("configs", "models", "scripts", "tests/data")
 SEPARATORS = {"&&", "||", ";", "|", "&"}
 MARKER = re.compile(r"<!--\s*docs-test:\s*(?P<directive>.*?)\s*-->")
 PARSE_ONLY = re.compile(r"parse-only \((?P<why>.+)\)")
