@@ -137,7 +137,7 @@ def test_the_scenario_takes_everything_from_the_vehicle_but_the_discretisation()
 def test_it_docks_on_seed_0():
     """Docked (rod in the fork) within a few cm, level, with no solver failure and no
     constraint violation (seeds 0-4 with the command: docs/vehicles.md). The CasADi
-    backend: the same controller without the C build (~35 s on the shared VM)."""
+    backend: the same controller without the C build (35-65 s on the shared VM, by its load)."""
     scenario = load_scenario(SCENARIO)
     kind = ControllerKind.QLPV_MPC
     controller = build_controller(scenario, kind, Execution.CASADI)
