@@ -40,7 +40,7 @@ _TREE = re.compile(
 #: What each part of the step is, by the names of its functions (first match wins).
 _GROUPS = (
     ("discretisation (the step prologue)", ("prologue", "discrete_model")),
-    ("condensing", ("output_row", "free_response", "lag", "gradient", "soft_rows",
+    ("condensing", ("output_row", "input_response", "free_response", "lag", "gradient", "soft_rows",
                     "thrust_bounds", "constants", "ldp_row")),
     ("post (recursion, checks)", ("post", "rollout")),
 )  # fmt: skip

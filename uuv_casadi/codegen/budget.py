@@ -153,7 +153,8 @@ def step_operations(kernels: CompactKernels) -> int:
     counted: the calibrated factor carries them."""
     k, ops = kernels, operation_count
     per_step = (
-        k.p * ops(k.output_row) + ops(k.free_response) + ops(k.same_lag)
+        (ops(k.input_response) if k.output_row is None else k.p * ops(k.output_row))
+        + ops(k.free_response) + ops(k.same_lag)
         + (k.moves - 1) * ops(k.lag) + k.moves * ops(k.gradient)
     )  # fmt: skip
     total = k.horizon * per_step + ops(k.prologue) + ops(k.post) + ops(k.constants)

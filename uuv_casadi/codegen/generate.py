@@ -150,21 +150,42 @@ def _regions(start: int, sizes: list[tuple[str, int]]) -> tuple[list[tuple[str, 
 
 
 def _qp_data_regions(parts: QpParts, kernels: CompactKernels) -> list[tuple[str, int]]:
-    """The compact qp_data's scratch (``qp_data.c.in``): the discrete model, the carries of
-    the horizon loop in alternating buffers (Nc + 1 for the Hessian sums, whose last Nc
-    are its snapshots), the ring of the last Nc blocks R_j, the Hessian and its factor,
-    and the kernels' own work."""
+    """The compact qp_data's scratch (``qp_data.c.in``): the prologue's drives, then the
+    carries of the horizon loop in alternating buffers (Nc + 1 for the Hessian sums, whose
+    last Nc are its snapshots; the output rows G, Q, Q' or the input response V), the ring
+    of the last Nc blocks R_j, the Hessian and its factor, and the loop kernels' work (the
+    prologue's own, QD_PWORK, elsewhere: `_prologue_work`)."""
     k = kernels
     n, m, p, moves, n_z = k.n, k.m, k.p, k.moves, parts.n_z
-    work = max(int(f.sz_w()) for f in k.functions if f is not k.post)
+    work = max(int(f.sz_w()) for f in k.functions if f not in (k.post, k.prologue))
+    g_form = 0 if k.inputs_form else 1
+    nnz_v = k.nnz_input_response
     return [
-        ("QD_DRIVE", n),
-        ("QD_G", 2 * n * p), ("QD_Q0", 2 * m * p), ("QD_Q1", 2 * m * p if k.foh else 0),
+        ("QD_DRIVE", n), ("QD_VDRIVE", 2 * nnz_v),
+        ("QD_G", 2 * n * p * g_form), ("QD_Q0", 2 * m * p * g_form),
+        ("QD_Q1", 2 * m * p * g_form if k.foh else 0), ("QD_V", 2 * nnz_v),
         ("QD_XF", 2 * n), ("QD_FREE", p), ("QD_RING", moves * m * p),
         ("QD_HSUM", (moves + 1) * m * m * moves), ("QD_GRAD", 2 * m * moves),
+        ("QD_WEIGHTED", p * m),
         ("QD_H", n_z * n_z), ("QD_F", n_z), ("QD_TMP", n_z), ("QD_LDW", n_z),
         ("QD_DIAGONAL", n_z), ("QD_WORK", work),
     ]  # fmt: skip
+
+
+def _prologue_work(
+    persistent: list[tuple[str, int, int]], regions: list[tuple[str, int, int]], size: int
+) -> tuple[tuple[str, int, int], int]:
+    """QD_PWORK, the prologue's work (`size` doubles), and the end of the qp_data scratch
+    with it. The prologue runs first in a step, so its work may lie where the step writes
+    only after it: the QP's persistent regions M to RINV (qp_data rewrites them every
+    step) if it fits there, else the carries (after the drives, which it writes)."""
+    end = regions[-1][1] + regions[-1][2]
+    offsets = {name: (offset, length) for name, offset, length in persistent}
+    start, stop = offsets["M"][0], offsets["RINV"][0] + offsets["RINV"][1]
+    if size <= stop - start:
+        return ("QD_PWORK", start, size), end
+    carries = next(offset for name, offset, _ in regions if name == "QD_G")
+    return ("QD_PWORK", carries, size), max(end, carries + size)
 
 
 def allocation_regions(problem: StepProblem) -> list[tuple[str, int]]:
@@ -183,7 +204,8 @@ def step_layout(problem: StepProblem) -> StepLayout:
     nnz_a, nnz_b0, nnz_b1 = kernels.nnz_discrete()
     persistent = [
         *allocation_regions(problem),
-        ("M", n * rows), ("F", n), ("LOWER", con), ("UPPER", con), ("SKIP", 1),
+        ("M", n * (rows + (kernels.n_soft == 0))),  # A's rows one row on: qp_data.c.in
+        ("F", n), ("LOWER", con), ("UPPER", con), ("SKIP", 1),
         ("RINV", n * n), ("OFFSET", n_states), ("Y", n), ("Z", n), ("A", nnz_a),
         ("B0", nnz_b0), ("B1", nnz_b1),
     ]  # fmt: skip
@@ -194,8 +216,9 @@ def step_layout(problem: StepProblem) -> StepLayout:
     ]  # fmt: skip
     doubles, w_scratch = _regions(0, persistent)
     daqp_regions, daqp_end = _regions(w_scratch, daqp)
-    qp_regions, qp_end = _regions(w_scratch, _qp_data_regions(parts, kernels))
-    doubles += daqp_regions + qp_regions
+    qp_regions, _ = _regions(w_scratch, _qp_data_regions(parts, kernels))
+    prologue_work, qp_end = _prologue_work(doubles, qp_regions, int(kernels.prologue.sz_w()))
+    doubles += daqp_regions + qp_regions + [prologue_work]
     daqp_doubles = daqp_end - w_scratch
     sub = WorkSizes.largest(WorkSizes.of(f) for f in kernels.functions)
     scratch = max(daqp_doubles, qp_end - w_scratch, int(kernels.post.sz_w()))
@@ -298,7 +321,8 @@ def _qp_data_values(parts: QpParts, kernels: CompactKernels) -> dict[str, object
         "n_x": k.n, "n_u": k.m, "n_y": k.p, "n_moves": k.moves, "n_horizon": k.horizon,
         "stride": k.stride, "rows_per_step": k.rows_per_step, "n_thrust": k.n_thrust,
         "n_soft": k.n_soft, "n_rows": parts.n_rows, "q1_row": k.m if k.foh else 0,
-        "qp_data_limit": repr(QP_DATA_LIMIT),
+        "qp_data_limit": repr(QP_DATA_LIMIT), "inputs_form": int(k.inputs_form),
+        "nnz_v": k.nnz_input_response,
     }  # fmt: skip
 
 

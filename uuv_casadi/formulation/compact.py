@@ -7,26 +7,31 @@ microcontroller's flash. The same arithmetic is cut here into kernels of a few K
 every entry computed by the same sums in the same order, so the C step's QP is the
 in-process one to the last bit:
 
-- `output_row`: one output row of the carried (G, Q, Q') times the phase's (A, B0, B1) and
-  the row's R_j (called p times a step: row i of G A only needs row i of G);
+- `input_response`: V <- A V + drive on V's pattern and R_j = C V (once a step), where
+  the phase carries the input response (`condensing`'s docstring); else `output_row`:
+  one output row of the carried (G, Q, Q') times the phase's (A, B0, B1) and the row's
+  R_j (called p times a step: row i of G A only needs row i of G);
 - `free_response`: x_free <- A x_free + drive and its outputs C x_free;
-- `same_lag`, `lag`, `gradient`: the Hessian's and gradient's sums F_0 += R_j' W R_j,
-  F_d += R_j' W R_{j-d} (called for d = 1..Nc-1), grad_k += R_{j-k}' W e_j (k = 0..Nc-1);
+- `same_lag`, `lag`, `gradient`: the Hessian's and gradient's sums F_0 += R_j' W R_j
+  (and W R_j, which `lag` takes), F_d += R_j' W R_{j-d} (called for d = 1..Nc-1),
+  grad_k += R_{j-k}' W e_j (k = 0..Nc-1; neither is called while R_{j-k} is still 0);
 - `soft_rows`: a constrained step's rows of A and their upper bounds;
 - `ldp_row`: one row of M = A R^-1 (called once per row);
-- `thrust_rows`: the thrust rows of A from the allocation pinv; `thrust_bounds`: their
-  bounds less the held thrust; `constants`: the initial G (= C), the Hessian's constant
+- the thrust rows of A from the allocation pinv are copies, made by the C
+  (``thrust_rows``, `check_thrust_placement`); `thrust_bounds`: their bounds less the held
+  thrust; `constants`: the initial G (= C), the Hessian's constant
   diagonal and f's slack part;
 - `post`: `condensing.post_graph` on z = R^-1 y and the prologue's (A, B0, B1).
 
 The allocation (pinv, per-thruster lower and upper limits) is a runtime parameter of
-`thrust_rows`, `thrust_bounds` and `post`, not a constant of their code: the C step reads
+the thrust rows, `thrust_bounds` and `post`, not a constant of their code: the C step reads
 it from its work array, where `<symbol>_allocate` writes a new one (a thruster failed,
 docs/c-runtime.md) and the step writes the nominal one before its first solve. Its
 entries are copied or multiplied as the constants were, so the nominal QP is the same.
 
-Blocks of R are passed transposed (m x p: row i of R_j is contiguous), so `output_row`
-writes R_j's row i where `cost` and `soft_rows` read it. The C between them holds the
+Blocks of R are passed as `input_response` writes them (p x m) or, with `output_row`,
+transposed (m x p: row i of R_j is contiguous), so it writes R_j's row i where the sums
+and `soft_rows` read it. The C between them holds the
 carries in alternating buffers, factors H = R'R (LDL', as CasADi's `chol`) and inverts R.
 """
 
@@ -41,6 +46,9 @@ from uuv_casadi.formulation import prediction
 from uuv_casadi.formulation.condensing import (
     _thrust_rows,
     constrained_steps,
+    input_drive_pattern,
+    input_response_step,
+    input_response_symbols,
     post_graph,
     prologue_function,
     soft_row_block,
@@ -62,7 +70,8 @@ class CompactKernels:
     `functions`: the kernels to generate."""
 
     prologue: ca.Function
-    output_row: ca.Function
+    output_row: ca.Function | None
+    input_response: ca.Function | None
     free_response: ca.Function
     same_lag: ca.Function
     lag: ca.Function
@@ -84,10 +93,12 @@ class CompactKernels:
     n_soft: int
     foh: bool
     n_thrusters: int
+    inputs_form: bool
 
     @property
     def functions(self) -> list[ca.Function]:
-        fs = [self.prologue, self.output_row, self.free_response, self.same_lag, self.lag]
+        fs = [self.prologue, self.output_row, self.input_response, self.free_response]
+        fs += [self.same_lag, self.lag]
         fs += [self.gradient, self.soft_rows]
         fs += [self.ldp_row, self.thrust_rows, self.thrust_bounds, self.constants, self.post]
         return [f for f in fs if f is not None]
@@ -96,9 +107,29 @@ class CompactKernels:
     def n_z(self) -> int:
         return self.m * self.moves + self.n_soft
 
+    @property
+    def nnz_input_response(self) -> int:
+        """Stored entries of the input response V (0 where the condensing carries G)."""
+        return int(self.input_response.nnz_in(0)) if self.input_response is not None else 0
+
     def nnz_discrete(self) -> tuple[int, int, int]:
         """Stored entries of A, B0, B1 (the prologue's sparse outputs)."""
         return tuple(int(self.prologue.nnz_out(i)) for i in range(3))
+
+
+def check_thrust_placement(rows: ca.SX, pinv: ca.SX, moves: int) -> None:
+    """That the thrust rows of A (`condensing._thrust_rows` on the symbol `pinv`, n_z x
+    thrusters*Nc) are what ``qp_data.c.in``'s ``thrust_rows`` writes from the allocation:
+    row k * thrusters + t holds pinv[t, u] at column i * m + u for every move i <= k, and
+    zeros elsewhere (the slacks' columns too): the C copies the Jacobian of
+    `prediction.thrust`, not another rule. AssertionError otherwise."""
+    n_thrusters, m = pinv.shape
+    for r in range(rows.shape[1]):
+        k, t = divmod(r, n_thrusters)
+        for c in range(rows.shape[0]):
+            i, u = divmod(c, m)
+            expected = pinv[t, u] if c < m * moves and i <= k else ca.SX(0)
+            assert ca.is_equal(rows[c, r], expected), (r, c, rows[c, r], expected)
 
 
 def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> CompactKernels:
@@ -113,15 +144,27 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
     sparsity = [prologue.sparsity_out(i) for i in range(3)]
     a, b0, b1 = (ca.SX.sym(k, sp) for k, sp in zip(("A", "B0", "B1"), sparsity, strict=True))
 
-    g, q0, q1 = ca.SX.sym("g", 1, n), ca.SX.sym("q0", 1, m), ca.SX.sym("q1", 1, m if foh else 0)
-    q0_new = q0 + g @ b0
-    q1_new = q1 + g @ b1 if foh else q1
-    gain = q0 + q1_new if foh else q0_new
-    output_row = ca.Function(
-        f"{name}_output_row",
-        [g, q0, q1, a, b0, b1],
-        [ca.densify(v) for v in (g @ a, q0_new, q1_new, gain)],
-    )
+    pattern = input_drive_pattern(prologue)
+    inputs_form = pattern is not None
+    output_row = input_response = None
+    if inputs_form:
+        v, v_drive = input_response_symbols(pattern)
+        input_response = ca.Function(
+            f"{name}_input_response",
+            [v, a, v_drive],
+            list(input_response_step(model, a, v, v_drive)),
+        )
+    else:
+        g, q0 = ca.SX.sym("g", 1, n), ca.SX.sym("q0", 1, m)
+        q1 = ca.SX.sym("q1", 1, m if foh else 0)
+        q0_new = q0 + g @ b0
+        q1_new = q1 + g @ b1 if foh else q1
+        gain = q0 + q1_new if foh else q0_new
+        output_row = ca.Function(
+            f"{name}_output_row",
+            [g, q0, q1, a, b0, b1],
+            [ca.densify(v) for v in (g @ a, q0_new, q1_new, gain)],
+        )
 
     x_free, drive = ca.SX.sym("x_free", n), ca.SX.sym("drive", n)
     x_free_new = a @ x_free + drive
@@ -131,8 +174,12 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
         [ca.densify(x_free_new), ca.densify(ca.DM(model.output_matrix) @ x_free_new)],
     )
 
-    blocks_t = [ca.SX.sym(f"r{k}", m, p) for k in range(moves)]
-    blocks = [b.T for b in blocks_t]
+    if inputs_form:  # R_j as input_response leaves it (p x m)
+        blocks_t = [ca.SX.sym(f"r{k}", p, m) for k in range(moves)]
+        blocks = blocks_t
+    else:  # R_j transposed: output_row writes its rows
+        blocks_t = [ca.SX.sym(f"r{k}", m, p) for k in range(moves)]
+        blocks = [b.T for b in blocks_t]
     free, ref = ca.SX.sym("free", p), ca.SX.sym("ref", p)
     block_sum, grad = ca.SX.sym("f_d", m, m), ca.SX.sym("grad_k", m)
     w = ca.diag(ca.DM(problem.weights.outputs))
@@ -140,12 +187,13 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
     same_lag = ca.Function(
         f"{name}_same_lag",
         [blocks_t[0], block_sum],
-        [ca.densify(block_sum + ca.tril2symm(ca.tril(weighted.T @ blocks[0])))],
+        [ca.densify(block_sum + ca.tril2symm(ca.tril(weighted.T @ blocks[0]))), weighted],
     )
+    weighted_in = ca.SX.sym("weighted", p, m)  # same_lag's W R_j, once a step
     lag = ca.Function(
         f"{name}_lag",
-        [blocks_t[0], blocks_t[1], block_sum],
-        [ca.densify(block_sum + weighted.T @ blocks[1])],
+        [weighted_in, blocks_t[1], block_sum],
+        [ca.densify(block_sum + weighted_in.T @ blocks[1])],
     )
     gradient = ca.Function(
         f"{name}_gradient",
@@ -184,7 +232,7 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
         )
         rows = _thrust_rows(model, phase, problem, pinv)
         n_thrust = rows.shape[1]
-        thrust_rows = ca.Function(f"{name}_thrust_rows", [pinv], [ca.densify(rows)])
+        check_thrust_placement(rows, pinv, moves)  # what qp_data.c.in's thrust_rows copies
     hess_diag = ca.vertcat(
         ca.DM(2 * problem.weights.move_diagonal(moves)), 2 * phase.slack_weight * ca.DM.ones(n_soft)
     )
@@ -216,6 +264,7 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
     return CompactKernels(
         prologue=prologue,
         output_row=output_row,
+        input_response=input_response,
         free_response=free_response,
         same_lag=same_lag,
         lag=lag,
@@ -237,4 +286,5 @@ def build_compact_kernels(name: str, model, phase: PhaseSpec, problem, inp) -> C
         n_soft=n_soft,
         foh=foh,
         n_thrusters=n_thrusters,
+        inputs_form=inputs_form,
     )

@@ -22,6 +22,15 @@ so G_j x + S_j drive = C x_j), the last Nc - 1 blocks R, and accumulates
 so H_{k,k+d} = F_d after step Np - k (Theta' W Theta without forming Theta) and the
 gradient is 2 grad. At constrained steps it also emits the soft-constraint rows.
 
+The gains R_s come one of two ways, the cheaper for the phase's model
+(`prediction.propagates_inputs`): from the output rows G (p x n, above), or from the
+input response V_s = sum_{l<s} A^l B1 + sum_{l<s-1} A^l B0 (FOH; sum_{l<s} A^l B0 for
+ZOH), carried as V_{s+1} = A V_s + B_sum from V_1 = B_first, with R_s = C V_s. V keeps
+the structural zeros of B where each input drives only its own lag states
+(`prediction.input_response_pattern`), so a step costs A's entries in V's columns
+instead of p (nnz A + nnz B0 + nnz B1): a third for the BlueROV2 Heavy (24 states, 6
+outputs), half for the paper vehicle.
+
 The LDP form. With H = R'R (Cholesky) and y = R z, min 1/2 z'Hz + f'z s.t. A z in bounds
 is min 1/2 |y|^2 + (R^-T f)'y s.t. A R^-1 y in bounds: what DAQP solves internally. Doing
 the transform here, with R^-1 upper triangular, costs n(n+1)/2 products per row in a
@@ -105,26 +114,40 @@ def _stage_kernel(
     sparsity,
     constrained: bool,
     name: str,
+    drive_pattern: ca.Sparsity | None = None,
 ) -> ca.Function:
-    """One prediction step of the condensing (see the module docstring), in SX."""
+    """One prediction step of the condensing (see the module docstring), in SX. Its carry
+    is (G, x_free, Q, Q', window, hsum, grad), or with `drive_pattern` (V's pattern:
+    `prediction.propagates_inputs`) (V, x_free, window, hsum, grad) and one more input,
+    this step's input drive (B_first at the first step, B_sum after: `prologue_function`)."""
+    inputs_form = drive_pattern is not None
     n, m, p, moves = model.n_states, model.n_inputs, model.n_outputs, phase.moves
     foh = phase.hold is Hold.FOH
     a, b0, b1 = (ca.SX.sym(k, sp) for k, sp in zip(("A", "B0", "B1"), sparsity, strict=True))
     drive, ref = ca.SX.sym("drive", n), ca.SX.sym("ref", p)
     psi_ms, depth_limit = ca.SX.sym("psi_ms"), ca.SX.sym("depth_limit")
-    g, x_free = ca.SX.sym("g", p, n), ca.SX.sym("x_free", n)
-    q0, q1 = ca.SX.sym("q0", p, m), ca.SX.sym("q1", p, m if foh else 0)
+    x_free = ca.SX.sym("x_free", n)
     window = ca.SX.sym("window", p, m * (moves - 1))
     hsum = ca.SX.sym("hsum", m, m * moves)
     grad = ca.SX.sym("grad", m, moves)
     w = ca.diag(ca.DM(output_weights))
+    output_matrix = ca.DM(model.output_matrix)
 
-    q0_new = q0 + g @ b0
-    q1_new = q1 + g @ b1 if foh else q1
-    g_new = g @ a
     x_free_new = a @ x_free + drive  # G_j x + S_j drive = C x_free_j
-    free = ca.DM(model.output_matrix) @ x_free_new
-    gain = q0 + q1_new if foh else q0_new
+    free = output_matrix @ x_free_new
+    if inputs_form:
+        v, v_drive = input_response_symbols(drive_pattern)
+        v_new, gain = input_response_step(model, a, v, v_drive)  # V_{j+1}, R_{j+1}
+        head, carried = [v, x_free], [v_new, x_free_new]
+        extra = [v_drive]
+    else:
+        g = ca.SX.sym("g", p, n)
+        q0, q1 = ca.SX.sym("q0", p, m), ca.SX.sym("q1", p, m if foh else 0)
+        q0_new = q0 + g @ b0
+        q1_new = q1 + g @ b1 if foh else q1
+        gain = q0 + q1_new if foh else q0_new
+        head, carried = [g, x_free, q0, q1], [g @ a, x_free_new, q0_new, q1_new]
+        extra = []
     theta = ca.horzcat(gain, window)  # [R_j, R_{j-1}, ..., R_{j-Nc+1}]
     blocks = [theta[:, k * m : (k + 1) * m] for k in range(moves)]
     weighted = w @ gain
@@ -135,8 +158,8 @@ def _stage_kernel(
     grad_new = grad + ca.horzcat(*[blocks[k].T @ err for k in range(moves)])
     window_new = theta[:, : m * (moves - 1)]
 
-    inputs = [g, x_free, q0, q1, window, hsum, grad, a, b0, b1, drive, ref, psi_ms, depth_limit]
-    outputs = [g_new, x_free_new, q0_new, q1_new, window_new, hsum_new, grad_new]
+    inputs = [*head, window, hsum, grad, a, b0, b1, drive, *extra, ref, psi_ms, depth_limit]
+    outputs = [*carried, window_new, hsum_new, grad_new]
     outputs = [ca.densify(o) for o in outputs]
     if constrained:
         outputs += soft_row_block(model, phase, families, theta, free, psi_ms, ref, depth_limit)
@@ -169,10 +192,18 @@ def _rows_per_step(model, families: tuple[SoftFamily, ...], phase: PhaseSpec) ->
     return sum(len(soft_rows(f, y, ctx)) for f in families)
 
 
+#: The prologue's outputs; `PROLOGUE_INPUT_DRIVES` follow when the condensing carries the
+#: input response (`prediction.propagates_inputs`).
+PROLOGUE_OUTPUTS = ("a", "b0", "b1", "offset", "drive")
+PROLOGUE_INPUT_DRIVES = ("v_first", "v_drive")
+
+
 def prologue_function(model, phase: PhaseSpec, name: str = "prologue") -> ca.Function:
     """(x, x_prev, u_start, u_end, d_prev, d_gain, current) -> (A, B0, B1, offset, drive):
     the model discretised at p = x, the filtered one-step residual d and the free
-    response's constant drive d + (B0 + B1) u_end (module docstring)."""
+    response's constant drive d + (B0 + B1) u_end (module docstring); where the
+    condensing carries the input response (`carries_inputs`), then B_first and B_sum
+    (`prediction.propagates_inputs`) on V's pattern (`prediction.input_response_pattern`)."""
     n, m = model.n_states, model.n_inputs
     series = phase.discretisation.value == "series"
     sym = ca.SX.sym if series else ca.MX.sym
@@ -183,11 +214,40 @@ def prologue_function(model, phase: PhaseSpec, name: str = "prologue") -> ca.Fun
     raw = prediction.one_step_residual(a, b0, b1, x, x_prev, *last)
     offset = prediction.filtered_residual(raw, d_prev, d_gain)
     drive = offset + (b0 + b1) @ u_end
-    return ca.Function(
-        name,
-        [x, x_prev, u_start, u_end, d_prev, d_gain, current],
-        [a, b0, b1, ca.densify(offset), ca.densify(drive)],
-    )
+    outputs = [a, b0, b1, ca.densify(offset), ca.densify(drive)]
+    sparsity = (a.sparsity(), b0.sparsity(), b1.sparsity())
+    if prediction.propagates_inputs(*sparsity, model.n_outputs):
+        foh = phase.hold is Hold.FOH
+        first, total = (b1, b0 + b1) if foh else (b0, b0)
+        pattern = prediction.input_response_pattern(
+            sparsity[0], [first.sparsity(), total.sparsity()]
+        )
+        outputs += [ca.project(first, pattern), ca.project(total, pattern)]
+    return ca.Function(name, [x, x_prev, u_start, u_end, d_prev, d_gain, current], outputs)
+
+
+def input_response_symbols(pattern: ca.Sparsity) -> tuple[ca.SX, ca.SX]:
+    """V and its drive as SX symbols on V's pattern (`prediction.input_response_pattern`)."""
+    return ca.SX.sym("v", pattern), ca.SX.sym("v_drive", pattern)
+
+
+def input_response_step(model, a, v, v_drive) -> tuple[ca.SX, ca.SX]:
+    """(V_{j+1} = A V_j + drive on V's stored entries, R_{j+1} = C V_{j+1} dense p x m):
+    one step of the input response, A's and V's structural zeros skipped."""
+    v_new = ca.project(a @ v + v_drive, v.sparsity())
+    return v_new, ca.densify(ca.DM(model.output_matrix) @ v_new)
+
+
+def input_drive_pattern(prologue: ca.Function) -> ca.Sparsity | None:
+    """V's pattern where the phase's condensing carries the input response (its prologue
+    gives the input drives, `prologue_function`), else None."""
+    return prologue.sparsity_out(len(PROLOGUE_OUTPUTS)) if carries_inputs(prologue) else None
+
+
+def carries_inputs(prologue: ca.Function) -> bool:
+    """Whether a phase's condensing carries the input response V (its prologue gives the
+    input drives, `prologue_function`) rather than the output rows G."""
+    return prologue.n_out() == len(PROLOGUE_OUTPUTS) + len(PROLOGUE_INPUT_DRIVES)
 
 
 def _upper_inverse(r: ca.SX) -> ca.SX:
@@ -280,7 +340,9 @@ def build_qp_parts(name: str, model, phase: PhaseSpec, problem, inputs) -> QpPar
     inp = inputs
 
     prologue = prologue_function(model, phase)
-    a, b0, b1, offset, drive = prologue(
+    drive_pattern = input_drive_pattern(prologue)
+    inputs_form = drive_pattern is not None
+    a, b0, b1, offset, drive, *input_drives = prologue(
         inp.x, inp.x_prev, inp.u_start, inp.u_end, inp.d_prev, inp.d_gain, inp.current
     )
     sparsity = tuple(prologue.sparsity_out(i) for i in range(3))
@@ -294,28 +356,35 @@ def build_qp_parts(name: str, model, phase: PhaseSpec, problem, inputs) -> QpPar
             sparsity,
             flag,
             f"{name}_stage{int(flag)}",
+            drive_pattern,
         )
         for flag in (False, True)
     }
     foh = phase.hold is Hold.FOH
     p = model.n_outputs
-    carry = [
-        ca.DM(model.output_matrix), inp.x, ca.DM.zeros(p, m), ca.DM.zeros(p, m if foh else 0),
-        ca.DM.zeros(p, m * (moves - 1)), ca.DM.zeros(m, m * moves), ca.DM.zeros(m, moves),
-    ]  # fmt: skip
+    sums = [ca.DM.zeros(p, m * (moves - 1)), ca.DM.zeros(m, m * moves), ca.DM.zeros(m, moves)]
+    if inputs_form:
+        carry = [ca.DM(drive_pattern, 0.0), inp.x, *sums]
+    else:
+        carry = [
+            ca.DM(model.output_matrix), inp.x, ca.DM.zeros(p, m),
+            ca.DM.zeros(p, m if foh else 0), *sums,
+        ]  # fmt: skip
+    n_carry = len(carry)
     columns, uppers = [], []
     snapshots: dict[int, ca.MX] = {}
     for j in range(horizon):
         constrained = j in steps
+        extra = [input_drives[0] if j == 0 else input_drives[1]] if inputs_form else []
         out = kernels[constrained](
-            *carry, a, b0, b1, drive, inp.ref[:, j], inp.psi_ms, inp.depth_limit[:, j]
+            *carry, a, b0, b1, drive, *extra, inp.ref[:, j], inp.psi_ms, inp.depth_limit[:, j]
         )
-        carry = list(out[:7])
+        carry = list(out[:n_carry])
         if constrained:
-            columns.append(out[7])
-            uppers.append(out[8])
+            columns.append(out[n_carry])
+            uppers.append(out[n_carry + 1])
         if j + 1 >= horizon - moves + 1:
-            snapshots[horizon - (j + 1)] = carry[5]  # F_d after step Np - k, k = Np - (j+1)
+            snapshots[horizon - (j + 1)] = carry[-2]  # F_d after step Np - k, k = Np - (j+1)
 
     if phase.constraints.thrust:
         columns.insert(0, _thrust_rows(model, phase, problem))
@@ -323,7 +392,7 @@ def build_qp_parts(name: str, model, phase: PhaseSpec, problem, inputs) -> QpPar
     upper_rows = ca.vertcat(*uppers) if uppers else ca.MX(0, 1)
     finish = _finish(model, phase, problem, upper_rows.shape[0])
     f, lower, upper, skip, rinv, slack_rows = finish(
-        *[snapshots[k] for k in range(moves)], carry[6], inp.u_end, inp.du_guess, upper_rows
+        *[snapshots[k] for k in range(moves)], carry[-1], inp.u_end, inp.du_guess, upper_rows
     )
     upper_rinv = ca.project(rinv, ca.Sparsity.upper(n_z))
     row_kernels: dict[int, ca.Function] = {}

@@ -119,3 +119,34 @@ def filtered_residual(raw, d_prev, gain):
     """d = g d_raw + (1 - g) d_prev: the one-step residual low-passed with gain g in
     (0, 1] (g = 1: the paper's d = d_raw)."""
     return gain * raw + (1 - gain) * d_prev
+
+
+def input_response_pattern(a: ca.Sparsity, drives: list[ca.Sparsity]) -> ca.Sparsity:
+    """The structural non-zeros of every input response V_s (n x m, `propagates_inputs`):
+    the smallest pattern S holding the drives with A S inside S (a vehicle's lag states
+    of one input stay that input's, so V keeps B's pattern there)."""
+    ones = ca.DM(a, 1.0)
+    pattern = ca.DM(drives[0], 1.0)
+    for drive in drives[1:]:
+        pattern = pattern + ca.DM(drive, 1.0)
+    while True:
+        grown = ones @ pattern + pattern
+        if grown.nnz() == pattern.nnz():
+            return grown.sparsity()
+        pattern = ca.DM(grown.sparsity(), 1.0)
+
+
+def propagates_inputs(a: ca.Sparsity, b0: ca.Sparsity, b1: ca.Sparsity, p: int) -> bool:
+    """Whether the condensing carries the input response V_s (n x m, on
+    `input_response_pattern`'s entries) rather than the output rows G_s = C A^s (p x n):
+    the gain blocks are R_s = C V_s with V_1 = B_first, V_{s+1} = A V_s + B_sum (B_first
+    = B1, B_sum = B0 + B1 for FOH; both B0 for ZOH), or R_s = Q_s (+ Q'_s) from G_s B0
+    (and G_s B1). Whichever costs fewer multiply-adds per step on the discrete model's
+    stored entries: A's entries in V's columns plus V's (the drive), against
+    p (nnz_A + nnz_B0 + nnz_B1). Both are the same sums of the same model; a vehicle whose
+    inputs each drive a few lag states carries V."""
+    drives = [b0, b1] if b1.nnz() else [b0]
+    pattern = input_response_pattern(a, drives)
+    column_nnz = np.diff(np.array(a.colind()))
+    cost_v = int(sum(column_nnz[k] for k in pattern.row())) + pattern.nnz()
+    return cost_v < p * (a.nnz() + b0.nnz() + b1.nnz())
