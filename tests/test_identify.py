@@ -9,6 +9,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+import yaml
 
 from uuv_casadi.cli import main
 from uuv_casadi.identification import equation_error as ee
@@ -29,13 +30,24 @@ BIAS = 0.01
 CHECK = ROOT / "configs" / "identification_check.yaml"
 
 
-def test_fit_recovers_the_plant_equations_exactly() -> None:
+@pytest.mark.parametrize(
+    "groups",
+    [
+        tuple(g for g in ee.GROUPS if g != "cb_offset"),
+        tuple(g for g in ee.GROUPS if g != "net_buoyancy"),
+    ],
+    ids=["net_buoyancy", "cb_offset"],
+)
+def test_fit_recovers_the_plant_equations_exactly(groups) -> None:
     """Samples whose accelerations are the plant's own (`vehicle_rhs` of a perturbed vehicle,
-    random states, thrust and current): the fit returns the perturbed values to rounding."""
+    random states, thrust and current): the fit returns the perturbed values to rounding
+    (B - W and the CB separately: together the CB's term is linearised at the file's B)."""
     prior = load_vehicle(VEHICLE)
-    params = ee.parameters_of(prior, tuple(ee.GROUPS), str(VEHICLE))
+    params = ee.parameters_of(prior, groups, str(VEHICLE))
     rng = np.random.default_rng(0)
     values = np.array([ee.value_of(prior, p) for p in params]) * rng.uniform(0.7, 1.4, len(params))
+    cb = [i for i, p in enumerate(params) if p.group == "cb_offset"]
+    values[cb] = [0.02, -0.01, 0.015][: len(cb)]
     truth = ee.with_values(prior, params, values)
     n = 400
     nu = rng.normal(0, [1.5, 0.5, 0.3, 0.2, 0.2, 0.2], (n, 6))
@@ -47,9 +59,92 @@ def test_fit_recovers_the_plant_equations_exactly() -> None:
     b_t = allocation_matrix(prior.thrusters) @ thrust.T
     nu_dot = np.array(f(np.vstack([nu.T, eta.T]), b_t, current.T))[:6].T
     samples = Samples(np.arange(n) * 0.1, nu, nu_dot, eta, thrust, current, ())
-    result = ee.fit(prior, params, samples)
+    result = ee.fit(prior, params, samples, min_share=0.0)  # (the CB's roll moment is large)
     assert result.identified.all(), result.warnings
-    np.testing.assert_allclose(result.estimate, values, rtol=1e-7)
+    np.testing.assert_allclose(result.estimate, values, rtol=1e-7, atol=1e-10)
+
+
+#: The synthetic flight's noise: navigation velocity [m/s], rates [rad/s], attitude [rad]
+#: (the paper scenario's 5 mm/s, 0.01 deg/s, 0.02 deg).
+NOISE = (5e-3, np.radians(0.01), np.radians(0.02))
+
+
+def _flight(vehicle, thrust_of, duration_s: float, seed: int):
+    """A flight of `vehicle` in still water under thrust per unit `thrust_of(t)` [N],
+    integrated by scipy's RK45 (an integrator independent of the fit's), navigation at
+    20 Hz with `NOISE`, thrust at 10 Hz: `Samples` as `identify` makes them."""
+    from scipy.integrate import solve_ivp
+
+    from uuv_casadi.identification.samples import samples_from
+
+    x, tau = ca.SX.sym("x", 12), ca.SX.sym("tau", 6)
+    f = ca.Function("f", [x, tau], [vehicle_rhs(vehicle, x, tau, ca.DM.zeros(3))])
+    b = allocation_matrix(vehicle.thrusters)
+    flown = solve_ivp(lambda t, y: np.array(f(y, b @ thrust_of(t))).ravel(), (0, duration_s),
+                      np.zeros(12), rtol=1e-9, atol=1e-11, dense_output=True)  # fmt: skip
+    t_nav = np.arange(0, duration_s, 0.05)
+    truth = flown.sol(t_nav).T  # [nu; eta]
+    rng = np.random.default_rng(seed)
+    sigma = np.array([NOISE[0]] * 3 + [NOISE[1]] * 3)
+    nav = np.hstack([truth[:, 6:12], truth[:, :6]])  # [eta; nu]
+    nav[:, 6:12] += rng.normal(0, sigma, (t_nav.size, 6))
+    nav[:, 9:12] += 0.0
+    nav[:, 3:6] += rng.normal(0, NOISE[2], (t_nav.size, 3))
+    t_thr = np.arange(0, duration_s, 0.1)
+    return samples_from(t_nav, nav, t_thr, np.array([thrust_of(t) for t in t_thr]))
+
+
+def _multisine(t: float) -> np.ndarray:
+    """Thrust per unit [N] of the paper vehicle: surge pair together, the vertical and the
+    lateral pairs against each other and together (heave, pitch, sway, yaw), a few periods
+    each, within its 600 N."""
+    w = 2 * np.pi / np.array([40.0, 23.0, 17.0, 31.0, 13.0])
+    s = 250 * np.sin(w * t) + 80 * np.sin(3.1 * w * t + 1.0)
+    return np.array([s[0], s[0], s[1] + s[2], s[1] - s[2], s[3] + s[4], s[3] - s[4]])
+
+
+@pytest.mark.slow
+def test_output_error_removes_the_noise_bias() -> None:
+    """A flight with known hydrodynamics and the scenario's navigation noise: the
+    equation error alone is biased (its worst identified term off by more than 5 %); refined
+    by output error every identified term is within 5 % and the roll terms (roll is not
+    actuated: no moment excites it) are named in warnings."""
+    from uuv_casadi.identification.output_error import refine
+
+    prior = load_vehicle(VEHICLE)
+    groups = ("added_mass", "linear_damping", "quadratic_damping")
+    params = ee.parameters_of(prior, groups, str(VEHICLE))
+    factors = np.array([1.2] * 6 + [1.3] * 6 + [0.8] * 6)
+    truth_values = np.array([ee.value_of(prior, p) for p in params]) * factors
+    truth = ee.with_values(prior, params, truth_values)
+    samples = _flight(truth, _multisine, 240.0, seed=1)
+    alone = ee.fit(prior, params, samples)
+    refined = ee.fit(prior, params, samples, refine=refine)
+    assert refined.method.startswith("output error") and refined.refined.status == "Solve_Succeeded"
+    error_alone = np.abs(alone.estimate / truth_values - 1)[alone.identified]
+    error = np.abs(refined.estimate / truth_values - 1)[refined.identified]
+    assert error_alone.max() > TOLERANCE, error_alone
+    assert refined.identified.sum() >= 12 and error.max() <= TOLERANCE, error
+    # the whitened residual is the measurement noise: about 1 sigma per state
+    assert np.all(np.abs(np.array(refined.refined.residual_rms) - 1) < 0.2)
+
+
+def test_a_log_without_excitation_claims_nothing() -> None:
+    """Constant thrust from rest: after the start the vehicle holds one speed, nothing
+    varies; every parameter is named in a warning and kept at its prior, none with an
+    interval. (The equation error alone claims added masses of the wrong sign here, with
+    narrow intervals: its regressors are the noise; the output error's are not.)"""
+    from uuv_casadi.identification.output_error import refine
+
+    prior = load_vehicle(VEHICLE)
+    params = ee.parameters_of(prior, ee.DEFAULT_GROUPS, str(VEHICLE))
+    held = _flight(prior, lambda t: np.array([200.0, 200.0, 0, 0, 0, 0]), 300.0, seed=2)
+    steady = held.part(slice(held.t.size // 2, None))  # the last 150 s: at its top speed
+    result = ee.fit(prior, params, steady, refine=refine)
+    assert not result.identified.any(), result.estimate
+    assert np.isnan(result.ci95).all()
+    named = {w.split(":")[0] for w in result.warnings}
+    assert named == {f"{p.section}.{p.key}" for p in params}
 
 
 @pytest.fixture(scope="module")
@@ -176,3 +271,39 @@ def test_a_bag_laid_out_otherwise_through_the_topic_map(identified, tmp_path) ->
     assert [p["estimate"] for p in again["parameters"]] == [
         p["estimate"] for p in record["parameters"]
     ]
+
+
+#: The page that works the log's route end to end; its identify block's output.
+ROUTE = ROOT / "docs" / "vehicle-from-description-or-log.md"
+NOISY = ROOT / "configs" / "identification_noisy.yaml"
+
+
+@pytest.mark.slow
+def test_the_documented_noisy_identification_recovers_its_truth(docs) -> None:
+    """The docs page's flight with the scenario's sensor noise and known model errors,
+    identified as the page does (the same run `test_docs_commands` checks): every identified
+    coefficient within 5 % of the plant's, the CB offset within 1 mm, and the quadratic
+    surge, heave and pitch terms (about 1 % of their forces there) named and kept."""
+    from .docs_blocks import RUN, failure
+
+    block = next(b for b in RUN if b.page == ROUTE and "uuv-casadi identify" in b.text)
+    proc = docs.run(block)
+    assert proc.returncode == 0, failure(block, proc)
+    folder = docs.workdir(ROUTE) / "runs" / "excitation" / "identified"
+    record = json.loads((folder / "identify.json").read_text())
+    assert record["method"].startswith("output error")
+    flown = load_scenario(NOISY).plant.vehicle
+    stated = yaml.safe_load(NOISY.read_text())["plant"]["cb_offset_m"]  # the truth's CB offset
+    offset = dict(zip("xyz", stated, strict=True))
+    found = {p["name"]: p for p in record["parameters"]}
+    kept = {n for n, p in found.items() if not p["identified"]}
+    assert kept == {f"quadratic_damping.{k}" for k in ("X_uu", "Z_ww", "M_qq")}, kept
+    for name, p in found.items():
+        if name in kept:
+            continue
+        section, key = name.split(".")
+        if key.startswith("cb_offset"):
+            assert abs(p["estimate"] - offset[key[10]]) <= 1e-3, (name, p)
+        else:
+            truth = float(getattr(getattr(flown, section), key))
+            assert abs(p["estimate"] - truth) <= TOLERANCE * abs(truth), (name, p, truth)

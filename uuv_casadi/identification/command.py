@@ -6,6 +6,7 @@ from pathlib import Path
 
 from uuv_casadi.errors import UserError
 from uuv_casadi.identification.equation_error import fit, parameters_of, parse_groups
+from uuv_casadi.identification.output_error import refine
 from uuv_casadi.identification.report import split, write_report
 from uuv_casadi.identification.samples import THRUST_TOPIC, read_samples
 from uuv_casadi.model.vehicle import load_vehicle
@@ -37,5 +38,5 @@ def identify(
         topic_map = load_topic_map(topics)
     samples = read_samples(log, len(prior.thrusters.units), topic_map, thrust_topic)
     fitted, held = split(samples)
-    result = fit(prior, parameters, fitted)
+    result = fit(prior, parameters, fitted, refine=refine)
     return write_report(Path(out), vehicle_path, prior, result, held, log)

@@ -29,6 +29,7 @@ from uuv_casadi.yaml_lines import (
     apply_edits,
     block_mapping,
     block_root,
+    has_key,
     pair_span,
 )
 
@@ -85,15 +86,37 @@ def predict(vehicle: VehicleParams, held: Samples) -> Prediction:
     return Prediction(np.vstack([first, one[:6].T]), np.vstack([first, opened[:6].T]))
 
 
-def identified_yaml(text: str, fit: Fit) -> str:
+def _cb_edits(root, lines: list[str], fit: Fit, cb: list[int], vehicle: VehicleParams):
+    """The CB as identified: `cb_m` replaced, or (a file with the metacentric shorthand)
+    stated in place of `gm_longitudinal_m`, `gm_transverse_m` removed."""
+    moved = with_values(vehicle, [fit.parameters[i] for i in cb], [fit.estimate[i] for i in cb])
+    point = ", ".join(f"{v:.5g}" for v in moved.hydrostatics.cb_m)
+    offsets = ", ".join(
+        f"{fit.parameters[i].key[10]} {fit.estimate[i]:+.4g} +-{fit.ci95[i]:.2g}" for i in cb
+    )
+    mapping = block_mapping(root, ("hydrostatics",))
+    replaced = "cb_m" if has_key(mapping, "cb_m") else "gm_longitudinal_m"
+    start, end = pair_span(mapping, replaced, lines)
+    indent = lines[start][: len(lines[start]) - len(lines[start].lstrip())]
+    text = f"{indent}cb_m: [{point}]   # identified: moved by {offsets} m (95 %)\n"
+    edits = [LineEdit(start, end, (text,))]
+    if replaced != "cb_m" and has_key(mapping, "gm_transverse_m"):
+        edits.append(LineEdit(*pair_span(mapping, "gm_transverse_m", lines), ()))
+    return edits
+
+
+def identified_yaml(text: str, fit: Fit, vehicle: VehicleParams | None = None) -> str:
     """The vehicle file's text with each identified value replaced and commented with its
-    interval (the others as they were); ``schema: 2`` stated. Raises `NotLineBased` when a
-    section is not a block mapping."""
+    interval (the others as they were; a CB offset needs `vehicle`, the file's as loaded);
+    ``schema: 2`` stated. Raises `NotLineBased` when a section is not a block mapping."""
     lines = text.splitlines(keepends=True)
     root = block_root(text)
     edits = []
+    cb = [i for i, p in enumerate(fit.parameters) if p.group == "cb_offset" and fit.identified[i]]
+    if cb and vehicle is not None:
+        edits += _cb_edits(root, lines, fit, cb, vehicle)
     for i, p in enumerate(fit.parameters):
-        if not fit.identified[i]:
+        if not fit.identified[i] or p.group == "cb_offset":
             continue
         mapping = block_mapping(root, (p.section,))
         start, end = pair_span(mapping, p.key, lines)
@@ -119,7 +142,7 @@ def write_report(
     """Write the four files into `out`; returns identify.json's content."""
     out.mkdir(parents=True, exist_ok=True)
     try:
-        text = identified_yaml(vehicle_path.read_text(encoding="utf-8"), fit)
+        text = identified_yaml(vehicle_path.read_text(encoding="utf-8"), fit, prior)
     except NotLineBased:
         from uuv_casadi.errors import UserError
 
@@ -130,7 +153,16 @@ def write_report(
     record = {
         "log": str(log),
         "vehicle": str(vehicle_path),
-        "method": "equation-error weighted least squares (linear in the parameters)",
+        "method": fit.method,
+        "output_error": None
+        if fit.refined is None
+        else {
+            "status": fit.refined.status,
+            "segments": fit.refined.segments,
+            "rows": fit.refined.rows,
+            "cost_start": fit.refined.cost_start,
+            "cost": fit.refined.cost,
+        },
         "rows": fit.rows,
         "held_out_s": [float(held.t[0]), float(held.t[-1])],
         "parameters": [
