@@ -282,18 +282,7 @@ def split_exact(
 
     blocks = ca.Function("expm_blocks", inputs, [x_h_expr, e_expr])
     x_h = ca.SX.sym("Xh", x_h_expr.sparsity())
-    # F_0 = sum_i (X h)^i E J_i = sum_i V_i J_i[c, :], V_i = (X h)^i E[:, c], c the columns
-    # E reaches (the lag's outputs: a product of E's rank, not K's width, per term)
-    reached = sorted(set(e_expr.sparsity().get_col()))
-    v_sp = _pattern_of(reach[:nb, [nb + c for c in reached]])
-    jc_sp = _pattern_of(k_reach[reached, :])
-    v, f, j = ca.SX.sym("V", v_sp), ca.SX.sym("F", f_sp), ca.SX.sym("J", jc_sp)
-    term = ca.Function(
-        "expm_term",
-        [v, f, x_h, j],
-        [ca.project(x_h @ v, v_sp), ca.project(f + v @ j, f_sp)],
-    )
-    phi = ca.SX.sym("Phi", phi_sp)
+    phi, f = ca.SX.sym("Phi", phi_sp), ca.SX.sym("F", f_sp)
     psi = _sparse(scipy.linalg.expm(k), k_reach)
     a_d = ca.SX(n, n)
     a_d[body, body] = phi
@@ -310,9 +299,9 @@ def split_exact(
 
     args = [ca.MX.sym(f"in{i}", v.sparsity()) for i, v in enumerate(inputs)]
     x_h_mx, e_mx = blocks(*args)
-    v_mx, f_mx = ca.project(e_mx[:, reached], v_sp), ca.MX(ca.DM(f_sp, 0))
-    for jj in _phi_integrals(k * h, h, TAYLOR_TERMS):
-        v_mx, f_mx = term(v_mx, f_mx, x_h_mx, _sparse(jj[reached, :], k_reach[reached, :]))
+    reached = sorted(set(e_expr.sparsity().get_col()))
+    f_mx = _coupling_base(x_h_mx, x_h, e_mx, reached, _phi_integrals(k * h, h, TAYLOR_TERMS),
+                          k_reach, f_sp)  # fmt: skip
     phi_mx = _pade(x_h_mx, x_h, phi_sp, PADE_DEGREE)
     if q:
         phi_mx, f_mx = _squarings(phi_mx, f_mx, x_h_expr, f_sp, k * h, k_reach, q)
@@ -339,6 +328,52 @@ def _chains(k_reach: np.ndarray) -> list[list[int]]:
         seen |= chain
         chains.append(sorted(chain))
     return chains
+
+
+def _coupling_base(x_h_mx, x_h, e_mx, reached, integrals, k_reach, f_sp) -> ca.MX:
+    """F_0 = sum_i (X h)^i E J_i (module docstring), per lag chain: J_i is block diagonal
+    over the chains (`_chains`) as exp(K s) is, so F_0's columns of a chain c are
+    sum_i V_i[:, r_c] J_i[r_c, c], V_i = (X h)^i E[:, r_c], r_c the chain's columns E reaches
+    (its lag outputs). Per kind of chain: V <- (X h) V by one kernel, and F_c += V_c J_c by a
+    kernel of one chain's size mapped over the chains (a C loop)."""
+    nb = x_h.shape[0]
+    f_pattern = np.asarray(ca.DM(f_sp, 1)) != 0
+    kinds: dict[tuple, list[tuple[list[int], list[int]]]] = {}
+    for chain in _chains(k_reach):
+        outputs = [r for r in reached if r in chain]
+        if not outputs:
+            continue  # nothing of E reaches it: F_0's and every level's columns are zero
+        j_c = k_reach[np.ix_(outputs, chain)]
+        key = (len(outputs), f_pattern[:, chain].tobytes(), j_c.shape, j_c.tobytes())
+        kinds.setdefault(key, []).append((chain, outputs))
+    x_sym = ca.SX.sym("Xh", x_h.sparsity())
+    blocks, columns = [], []
+    for kind, members in enumerate(kinds.values()):
+        chain0, outputs0 = members[0]
+        f_sp_c = _pattern_of(f_pattern[:, chain0])
+        j_sp = _pattern_of(k_reach[np.ix_(outputs0, chain0)])
+        v_c, f_c = ca.SX.sym("V", nb, len(outputs0)), ca.SX.sym("F", f_sp_c)
+        j_c = ca.SX.sym("J", j_sp)
+        accumulate = ca.Function(
+            f"expm_term{kind}", [f_c, v_c, j_c], [ca.project(f_c + v_c @ j_c, f_sp_c)]
+        ).map(len(members), "serial")
+        v_all = ca.SX.sym("V", nb, len(outputs0) * len(members))
+        x_times = ca.Function(f"expm_x_times{kind}", [x_sym, v_all], [x_sym @ v_all])
+        v_mx = ca.densify(e_mx[:, [r for _, outs in members for r in outs]])
+        f_mx = ca.MX(ca.DM(ca.horzcat(*[ca.DM(f_sp_c, 0)] * len(members))))
+        for integral in integrals:
+            j_mx = ca.horzcat(*[
+                _on(integral[np.ix_(outs, chain)], k_reach[np.ix_(outs, chain)])
+                for chain, outs in members
+            ])  # fmt: skip
+            f_mx = accumulate(f_mx, v_mx, j_mx)
+            v_mx = x_times(x_h_mx, v_mx)
+        blocks.append(f_mx)
+        columns += [c for chain, _ in members for c in chain]
+    width = f_sp.size2()
+    rest = [c for c in range(width) if c not in columns]
+    f_all = ca.horzcat(*blocks, ca.MX(nb, len(rest)))
+    return f_all[:, [[*columns, *rest].index(c) for c in range(width)]]
 
 
 def _squarings(phi_mx, f_mx, x_h: ca.SX, f_sp: ca.Sparsity, k_h, k_reach, q: int):
@@ -372,7 +407,7 @@ def _squarings(phi_mx, f_mx, x_h: ca.SX, f_sp: ca.Sparsity, k_h, k_reach, q: int
             psi_in = ca.SX.sym("Psi", _pattern_of(k_reach[np.ix_(chain, chain)]))
             out = ca.project(phi_sx @ f_in + f_in @ psi_in, f_in.sparsity())
             kernels[key] = ca.Function(
-                f"expm_square_chain{len(kernels)}", [p_sym, f_in, psi_in], [out]
+                f"expm_square_chain{len(kernels)}", [f_in, p_sym, psi_in], [out]
             )
         chains.append((chain, kernels[key], _pattern_of(f_c)))
     p_mx = ca.densify(phi_mx[:, active])
@@ -380,7 +415,7 @@ def _squarings(phi_mx, f_mx, x_h: ca.SX, f_sp: ca.Sparsity, k_h, k_reach, q: int
     for level in range(q):
         psi = scipy.linalg.expm(k_h * 2.0**level)
         blocks = [
-            kernel(p_mx, f_c, _on(psi[np.ix_(chain, chain)], k_reach[np.ix_(chain, chain)]))
+            kernel(f_c, p_mx, _on(psi[np.ix_(chain, chain)], k_reach[np.ix_(chain, chain)]))
             for (chain, kernel, _), f_c in zip(chains, blocks, strict=True)
         ]
         p_mx = ca.horzcat(*[phi_times(p_mx, p_mx[:, j]) for j in range(len(active))])
