@@ -5,7 +5,8 @@
 # models/han2025_uuv.yaml as the prior, the truth is these factors x the prior (plus the offsets).
 schema: 2
 base: identification_excitation.yaml
-plant:                       # the truth
+plant:                       # the truth (the file's vehicle x these, whatever vehicle a layer names)
+  vehicle: ../models/han2025_uuv.yaml
   added_mass_scale: 1.2
   linear_damping_scale: 1.3
   quadratic_damping_scale: 0.8
