@@ -131,6 +131,8 @@ def test_solve_time_is_on_a_log_axis_with_the_budget_and_pil_is_named_as_instruc
     assert board.get_ylabel() == "board instructions per step (QEMU -icount) [-]"
     (budget,) = [ln for ln in board.get_lines() if "period" in ln.get_label()]
     assert budget.get_ydata()[0] == pytest.approx(0.1 * 480e6)  # cycles in a period
+    medians = [ln.get_label() for ln in board.get_lines() if ln.get_label().startswith("median")]
+    assert medians and all(label.endswith(" M") and "e+" not in label for label in medians)
     data = board.get_lines()[0].get_ydata()
     np.testing.assert_allclose(data, np.where(ts["solve_ms"] > 0, ts["solve_ms"] * 1e6, np.nan))
 

@@ -385,8 +385,8 @@ def solve_time_figure(
         mine = (phases == phase) & np.isfinite(y)
         if np.any(mine):
             median = float(np.median(y[mine]))
-            unit = "" if board else " ms"
-            label = f"median, {phase} phase: {median:.3g}{unit}"
+            value = f"{median / 1e6:.3g} M" if board else f"{median:.3g} ms"  # not 6.02e+05
+            label = f"median, {phase} phase: {value}"
             spans = _phase_spans(ts, phase) if "phase" in ts else [(t[0], t[-1])]
             for start, end in spans:  # over the phase's own steps
                 ax.plot([start, end], [median, median], color=COLOR["reference"], lw=1.1,
