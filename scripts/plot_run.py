@@ -1,6 +1,6 @@
 """Draw a run folder's figures again from its files, as `uuv-casadi run` draws them: after a
 change to the figures, or for a run still flying (its timeseries.csv is streamed; without
-metrics.json the last row is the run's end).
+metrics.json no end is marked: the run is not over).
 
     python scripts/plot_run.py RUN_DIR [--config configs/paper_docking.yaml] [--controller pil]
 

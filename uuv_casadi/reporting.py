@@ -281,7 +281,7 @@ def plot_run_figures(
     out_dir: Path,
 ) -> None:
     """A run's figures into out_dir, as `run` draws them, from its timeseries `ts` and its
-    `metrics` (the end's cause; {} for a run still flying: its last row is its end)."""
+    `metrics` (the end's cause; {} for a run still flying: no end marked)."""
     pil = ControllerKind(kind) is ControllerKind.PIL  # solve_ms: the board's 1 ns/instr.
     plot_run(
         ts,
@@ -292,7 +292,9 @@ def plot_run_figures(
             "phi": _limit(scenario, "roll_max_deg"),
             "theta": _limit(scenario, "pitch_max_deg"),
         },
-        outcome=outcome_of(ts, metrics.get("failure_cause"), metrics.get("success")),
+        outcome=outcome_of(ts, metrics.get("failure_cause"), metrics.get("success"))
+        if metrics
+        else None,
         thruster_roles=thruster_roles(scenario.vehicle.thrusters),
         periods_s={p.value: spec.dt for p, spec in scenario.mpc.phases.items()},
         board_clock_hz=REFERENCE_CLOCK_HZ if pil else None,
