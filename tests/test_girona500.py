@@ -151,3 +151,21 @@ def test_it_docks_on_seed_0():
     error = metrics["terminal_error"]
     assert abs(error["x_m"]) < 0.05 and abs(error["y_m"]) < 0.05, error
     assert metrics["attitude"]["roll"]["max_deg"] < 2.0, metrics["attitude"]
+
+
+def test_the_budget_counts_a_mapped_kernel_per_call_and_its_code_once():
+    """`check`'s estimate on an exact-discretisation vehicle: the split exponential maps a
+    kernel over the lag chains (a CasADi Map, which has no instruction list); a call costs
+    n times the mapped kernel's operations, its code (a loop) one body."""
+    import casadi as ca
+
+    from uuv_casadi.codegen.budget import operation_count
+
+    x = ca.SX.sym("x", 2)
+    body = ca.Function("body", [x], [x * x + 1])
+    mapped = body.map(5)
+    y = ca.MX.sym("y", 2, 5)
+    caller = ca.Function("caller", [y], [2 * mapped(y)])
+    n = body.n_instructions()
+    assert operation_count(mapped) == 5 * n and operation_count(mapped, per_call=False) == n
+    assert operation_count(caller) - operation_count(caller, per_call=False) == 4 * n

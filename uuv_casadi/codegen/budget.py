@@ -127,15 +127,22 @@ class PhaseCost:
     state: Figure | None = None
 
 
-def operation_count(function: ca.Function) -> int:
+def operation_count(function: ca.Function, per_call: bool = True) -> int:
     """CasADi operations of one call of `function`: an SX Function's algorithm length, an
-    MX Function's operations with each call counted as the called Function's."""
+    MX Function's operations with each call counted as the called Function's, a Map's
+    mapped Function's times its count (`per_call`; else once: the code of a serial Map
+    is a loop over one body), any other Function's SX expansion's."""
     if function.is_a("SXFunction"):
         return int(function.n_instructions())
+    if function.is_a("Map"):
+        info = function.info()
+        return operation_count(info["f"], per_call) * (int(info["n"]) if per_call else 1)
+    if not function.is_a("MXFunction"):
+        return operation_count(function.expand(), per_call)
     total = 0
     for k in range(function.n_instructions()):
         if function.instruction_id(k) == ca.OP_CALL:
-            total += operation_count(function.instruction_MX(k).which_function())
+            total += operation_count(function.instruction_MX(k).which_function(), per_call)
         else:
             total += 1
     return total
@@ -170,7 +177,7 @@ def step_operations(kernels: CompactKernels) -> int:
 def code_operations(kernels: CompactKernels) -> int:
     """CasADi operations of the step's generated code: every kernel once (straight-line
     code; the loops call them)."""
-    return sum(operation_count(f) for f in kernels.functions)
+    return sum(operation_count(f, per_call=False) for f in kernels.functions)
 
 
 def _spread(value: float, factor: float, bounds: tuple[float, float]) -> str:
