@@ -1,11 +1,15 @@
 """The paper mission flown processor-in-the-loop, beside the same mission under `uuv_sil`.
 
 Flies the scenario with ``--controller sil`` (the C runtime on the host) and ``--controller
-pil`` (the same runtime on QEMU's Cortex-M7 board, over its UART), writes both runs'
-folders under runs/, and prints whether the board docked, its largest difference from the
-host in every logged column and metric, its instructions per step per phase (median, p99,
-max) with the estimate at the reference clock and the share of the period, its image and
-stack, and the wall time (README's PIL table is this output).
+pil`` (the same runtime on the scenario's ``target.board``, QEMU's Cortex-M7 by default,
+over its UART), writes both runs' folders under runs/, and prints whether the board
+docked, its largest difference from the host in every logged column and metric, the
+stages both flew and both terminal errors, its instructions per step per phase (median,
+p99, max) with the estimate at the target's clock and the share of the period, its image
+and stack, and the wall time (README's PIL table is this output). The host's `sil` runtime
+is always the double build: for a single-precision target (``target.precision: single``,
+configs/paper_docking_m4f.yaml) the comparison is the single build on the board against
+the double one.
 
     python scripts/pil_mission.py [configs/paper_docking.yaml] [--duration S]
 """
@@ -42,6 +46,12 @@ def _columns(folder: Path) -> dict[str, np.ndarray]:
         except ValueError:
             continue  # a text column (the phase, the failure cause): compared as metrics
     return values
+
+
+def _stages(folder: Path) -> list[tuple[str, float]]:
+    """The mission's stage changes (stage entered, time [s]) from the run's events."""
+    events = json.loads((folder / "events.json").read_text())
+    return [(e["to"], round(e["t"], 6)) for e in events if e.get("kind") == "stage_change"]
 
 
 def _numbers(doc, path=()):
@@ -82,6 +92,16 @@ def main() -> None:
     target = pil["target"]
     print(f"docked: {pil.get('success')} (sil: {sil.get('success')})")
     print(f"largest difference from sil: columns {column_diff:.3g}, metrics {metric_diff:.3g}")
+    stages = [_stages(sil_dir), _stages(pil_dir)]
+    print(f"stages: {'the same' if stages[0] == stages[1] else 'different'}: {stages[1]}")
+    for which in ("terminal_error", "terminal_error_tracked"):
+        a, b = sil.get(which) or {}, pil.get(which) or {}
+        diffs = ", ".join(
+            f"{key} {b[key]:.6g} (sil {a[key]:.6g}, diff {b[key] - a[key]:+.2g})"
+            for key in a
+            if key in b and a[key] is not None and b[key] is not None
+        )
+        print(f"{which}: {diffs}")
     clock = target["reference_clock_hz"] / 1e6
     for phase, f in target["phases"].items():
         c = f["instructions"]

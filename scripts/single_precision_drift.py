@@ -14,11 +14,13 @@ builds see the same inputs (the closed loop is `scripts/pil_mission.py` on the C
 board). Writes the figures as JSON too (``--json PATH``).
 
     python scripts/single_precision_drift.py [configs/paper_docking.yaml] [--json PATH]
+        [--duration S]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import tempfile
 from pathlib import Path
@@ -46,7 +48,11 @@ class RecordingCaller(StepCaller):
         self.record: list[StepInputs] = []
 
     def __call__(self, inputs, within=None):
-        self.record.append(StepInputs(**{k: np.array(v, dtype=float) for k, v in inputs.items()}))
+        values = {}
+        for i, (name, value) in enumerate(inputs.as_dict().items()):  # None: zeros (NULL)
+            shape = self.function.size_in(i)
+            values[name] = np.zeros(shape) if value is None else np.array(value, dtype=float)
+        self.record.append(StepInputs(**values))
         return super().__call__(inputs, within)
 
 
@@ -78,8 +84,13 @@ def _failed(outputs: dict[str, np.ndarray]) -> bool:
     return not (np.all(np.isfinite(outputs["du"])) and residual <= RESIDUAL_TOLERANCE)
 
 
-def drift(scenario_path: str) -> dict:
+def drift(scenario_path: str, duration_s: float | None = None) -> dict:
+    """The figures `main` prints (`duration_s`: fly only the first S seconds)."""
     scenario = load_scenario(scenario_path)
+    if duration_s:
+        sim = dataclasses.replace(scenario.settings.simulation, duration_s=duration_s)
+        settings = dataclasses.replace(scenario.settings, simulation=sim)
+        scenario = dataclasses.replace(scenario, settings=settings)
     solvers, records, result = record_mission(scenario)
     report: dict = {
         "config": scenario_path,
@@ -135,8 +146,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("config", nargs="?", default="configs/paper_docking.yaml")
     parser.add_argument("--json", type=Path, help="also write the figures here")
+    parser.add_argument("--duration", type=float, help="fly only the first S seconds")
     args = parser.parse_args()
-    report = drift(args.config)
+    report = drift(args.config, args.duration)
     for phase in ("long", "short"):
         f = report.get(phase)
         if f is None:
