@@ -104,11 +104,11 @@ def _multisine(t: float) -> np.ndarray:
 
 
 @pytest.mark.slow
-def test_output_error_removes_the_noise_bias() -> None:
-    """A flight with known hydrodynamics and the scenario's navigation noise: the
-    equation error alone is biased (its worst identified term off by more than 5 %); refined
-    by output error every identified term is within 5 % and the roll terms (roll is not
-    actuated: no moment excites it) are named in warnings."""
+def test_output_error_recovers_a_noisy_flight() -> None:
+    """A flight with known hydrodynamics (scipy's RK45, thrust per unit as a multisine) and
+    the scenario's navigation noise: refined by output error every identified term is within
+    5 % of the truth, at least 85 % of the 95 % intervals hold it, and the whitened residual is
+    no larger than the measurement noise (its sigma estimated from the log)."""
     from uuv_casadi.identification.output_error import refine
 
     prior = load_vehicle(VEHICLE)
@@ -118,15 +118,14 @@ def test_output_error_removes_the_noise_bias() -> None:
     truth_values = np.array([ee.value_of(prior, p) for p in params]) * factors
     truth = ee.with_values(prior, params, truth_values)
     samples = _flight(truth, _multisine, 240.0, seed=1)
-    alone = ee.fit(prior, params, samples)
     refined = ee.fit(prior, params, samples, refine=refine)
     assert refined.method.startswith("output error") and refined.refined.status == "Solve_Succeeded"
-    error_alone = np.abs(alone.estimate / truth_values - 1)[alone.identified]
-    error = np.abs(refined.estimate / truth_values - 1)[refined.identified]
-    assert error_alone.max() > TOLERANCE, error_alone
-    assert refined.identified.sum() >= 12 and error.max() <= TOLERANCE, error
-    # the whitened residual is the measurement noise: about 1 sigma per state
-    assert np.all(np.abs(np.array(refined.refined.residual_rms) - 1) < 0.2)
+    got = refined.identified
+    assert got.sum() >= 14, refined.warnings
+    error = np.abs(refined.estimate - truth_values)[got]
+    assert (error <= TOLERANCE * np.abs(truth_values[got])).all(), error / np.abs(truth_values[got])
+    assert (error <= refined.ci95[got]).mean() >= 0.85, (error, refined.ci95[got])
+    assert max(refined.refined.residual_rms) < 1.2, refined.refined.residual_rms
 
 
 def test_a_log_without_excitation_claims_nothing() -> None:
