@@ -20,9 +20,10 @@ rigid_body:
   cg_m: [0.0, 0.0, 0.05]               # G5 gravity_center (below the origin: DY's g has
                                        # zg W sin(phi) as the restoring roll moment; Mrb's
                                        # m zg = 4.9 couplings)
-  length_m: 1.5                        # assumed: the Girona 500's stated 1.5 m length (Ribas
-                                       # et al., IEEE/ASME T-Mech 17(1), 2012; not in G5)
-  diameter_m: 1.0                      # assumed: its stated 1 m height and width (ibid.)
+  length_m: 1.5                        # assumed: the size the Girona 500 is usually given
+                                       # (1.5 m long, 1 m high and wide; Ribas et al., IEEE/ASME
+                                       # T-Mech 17(1), 2012, not checked here); not in G5
+  diameter_m: 1.0                      # assumed: see length_m
 
 hydrostatics:
   # DY's buoyancy is a sphere of G5's radius 0.286 m: rho g (4/3) pi r^3 = 961.293 N,
