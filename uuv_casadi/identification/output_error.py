@@ -37,6 +37,7 @@ import numpy as np
 from uuv_casadi.identification.equation_error import (
     Parameter,
     correlation_factor,
+    scale_of,
     symbolic_coefficients_of,
 )
 from uuv_casadi.identification.samples import Samples
@@ -105,7 +106,7 @@ def refine(
     n = len(parameters)
     theta = ca.SX.sym("theta", n)
     f = _dynamics(prior, parameters, theta)
-    step = ca.simpleRK(f, SUBSTEPS, 4)  # (nu0, p, h) -> nu(h)
+    step = ca.simpleRK(f, SUBSTEPS, 4)  # (x0, p, h) -> x(h)
     segments = _segments(samples.t, segment_s)
     steps = segments[0].stop - segments[0].start
     tau = (allocation_matrix(prior.thrusters) @ samples.thrust.T).T
@@ -132,8 +133,10 @@ def refine(
     sigma = np.asarray(samples.nu_sigma, dtype=float)[:, None]  # 9: nu and the attitude
 
     free_idx = np.flatnonzero(free)
-    magnitude = np.maximum(np.abs(start[free_idx]), 1e-9)
-    s = ca.MX.sym("s", free_idx.size)  # theta_free = start (1 + s): every unknown of order 1
+    # theta_free = start + magnitude s: every unknown of order 1 (a CB offset's scale: a tenth
+    # of the hull's diameter, its start may be ~0)
+    magnitude = np.array([scale_of(prior, parameters[i], start[i]) for i in free_idx])
+    s = ca.MX.sym("s", free_idx.size)
     starts = ca.MX.sym("starts", 9, m)
     held_idx = np.flatnonzero(~free)
     held = ca.MX.sym("held", held_idx.size)  # the held priors: a parameter of the NLP
@@ -143,7 +146,7 @@ def refine(
     for j, i in enumerate(free_idx):
         theta_mx[int(i)] = start[i] + magnitude[j] * s[j]
     simulated = mapped(starts, ca.DM(p_in), ca.DM(h_in), ca.repmat(theta_mx, 1, m))
-    residual = ca.reshape((simulated - ca.DM(measured)) / ca.DM(np.tile(sigma, (1, 1))), -1, 1)
+    residual = ca.reshape((simulated - ca.DM(measured)) / ca.DM(sigma), -1, 1)
     z = ca.vertcat(s, ca.reshape(starts, -1, 1))
     cost = 0.5 * ca.sumsqr(residual)
     jacobian = ca.jacobian(residual, z)
