@@ -30,18 +30,19 @@ from uuv_casadi.formulation.solvers import PhaseSolver
 
 #: Host instructions (callgrind) per CasADi operation of `step_operations`, and the range
 #: over the phases it was measured on: 2026-12-25, the 2-core AMD EPYC VM,
-#: `scripts/instruction_counts.py` on configs/paper_docking.yaml (0.656 / 0.656 M),
-#: bluerov2_docking.yaml (1.109 / 1.084 M), bluerov2_six_thrusters.yaml (0.924 / 0.898 M)
-#: and rexrov_docking.yaml (1.287 / 1.242 M), warm steps, long / short: 1.51-1.95
-#: instructions an operation (the paper's short phase the highest: its DAQP iterates
-#: most). The estimate uses the mean; the range is what the lines print.
-INSTRUCTIONS_PER_OP = 1.62
-INSTRUCTIONS_PER_OP_RANGE = (1.51, 1.95)
+#: `scripts/instruction_counts.py` at `e161438` (the condensing's input response) on
+#: configs/paper_docking.yaml (0.589 / 0.631 M), bluerov2_docking.yaml (0.853 / 0.921 M)
+#: and scenarios/rexrov2_docking.yaml (0.978 / 1.062 M), warm steps, long / short:
+#: 1.74-2.06 instructions an operation (the paper's short phase the highest: its DAQP
+#: iterates most). The estimate uses the mean; the range is what the lines print.
+INSTRUCTIONS_PER_OP = 1.85
+INSTRUCTIONS_PER_OP_RANGE = (1.74, 2.06)
 #: Cortex-M7 text (-O2, arm-none-eabi-size) per CasADi operation of `code_operations`, and
-#: its range, measured by `uuv-casadi codegen` on the paper vehicle (60.9 / 57.6 KB: 1.95 /
-#: 2.92 B an operation) and the BlueROV2 Heavy (213 / 195 KB: 1.49 / 1.71 B).
+#: its range, measured at `e161438` on the paper vehicle (63.5 / 58.5 KB: 2.02 / 2.97 B an
+#: operation), the BlueROV2 Heavy (212 / 195 KB: 1.44 / 1.65 B) and the RexROV2 (189 /
+#: 174 KB: 1.40 / 1.61 B).
 TEXT_BYTES_PER_OP = 2.0
-TEXT_BYTES_PER_OP_RANGE = (1.5, 2.9)
+TEXT_BYTES_PER_OP_RANGE = (1.4, 3.0)
 
 #: A 32-bit CPU's casadi_real, casadi_int and pointer [B] (`WorkSizes.bytes`).
 WORK_BYTES_32BIT = {"real": 8, "integer": 8, "pointer": 4}
