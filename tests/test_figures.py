@@ -283,3 +283,14 @@ def test_a_streamed_timeseries_reads_back_with_its_text_columns_and_no_cut_line(
     np.testing.assert_array_equal(ts["t"], [0.0, 0.25])
     assert np.isnan(ts["x"][1]) and ts["x"][0] == 1.5
     assert ts["phase"].tolist() == ["long", "short"] and ts["stage"][1] == "hover"
+
+
+def test_tracking_lays_each_coinciding_line_on_a_wider_one():
+    """After the rendezvous the UUV is above the ship: its truth, estimate and reference
+    and the ship share x and y; each is drawn on a wider one, so none hides another."""
+    ts = run_series()
+    ax = tracking_figure(ts, 0.4, {"theta": 5.0}, outcome_of(ts, "collision")).axes[0]
+    width = {ln.get_label(): ln.get_linewidth() for ln in ax.get_lines()}
+    order = [ln.get_label() for ln in ax.get_lines()]
+    assert width["mother ship"] > width["UUV truth"] > width["UUV estimate"] >= width["reference"]
+    assert order.index("mother ship") < order.index("UUV truth") < order.index("UUV estimate")

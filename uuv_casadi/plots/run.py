@@ -29,9 +29,12 @@ Timeseries = Mapping[str, np.ndarray]
 _AXES = (("x", "longitudinal x"), ("y", "lateral y"), ("z", "depth z"))
 #: (column prefix, legend name, colour kind, line style, width, alpha): the mother ship a
 #: wide translucent band under the rest, so a UUV on its track shows over it.
+#: (column prefix, label, colour, style, width, alpha), drawn in this order: the UUV docks
+#: above the ship, so after the rendezvous all five share x and y; each lies on a wider one
+#: (the ship a pale band, the truth under the dotted estimate and the dashed reference).
 _SERIES = (
-    ("ms_", "mother ship", "ship", "-", 3.0, 0.45),
-    ("", "UUV truth", "truth", "-", 1.6, 1.0),
+    ("ms_", "mother ship", "ship", "-", 6.0, 0.4),
+    ("", "UUV truth", "truth", "-", 2.6, 1.0),
     ("est_", "UUV estimate", "estimate", ":", 1.2, 1.0),
     ("ref_", "reference", "reference", "--", 1.0, 1.0),
     ("est_ms_", "mother ship estimate", "ship_estimate", "--", 1.0, 1.0),
