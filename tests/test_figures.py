@@ -294,3 +294,13 @@ def test_tracking_lays_each_coinciding_line_on_a_wider_one():
     order = [ln.get_label() for ln in ax.get_lines()]
     assert width["mother ship"] > width["UUV truth"] > width["UUV estimate"] >= width["reference"]
     assert order.index("mother ship") < order.index("UUV truth") < order.index("UUV estimate")
+
+
+def test_the_polar_speed_labels_lie_in_the_widest_empty_sector():
+    """Bearings at 0, 90 and 120 deg leave 120-360 deg (240 deg) empty: the labels go to its
+    middle, 240 deg; one bearing leaves the opposite one; bearings wrap around north."""
+    from uuv_casadi.campaign.figures import _emptiest_bearing_deg
+
+    assert _emptiest_bearing_deg(np.radians([0.0, 90.0, 120.0])) == pytest.approx(240.0)
+    assert _emptiest_bearing_deg(np.radians([30.0])) == pytest.approx(210.0)
+    assert _emptiest_bearing_deg(np.radians([350.0, 10.0, 100.0])) == pytest.approx(225.0)

@@ -58,10 +58,23 @@ def _median_xy_error(rows: Sequence[dict[str, Any]]) -> float:
     return float(np.median(errors)) if errors else math.nan
 
 
-def _compass(ax) -> None:
+def _compass(ax, theta: np.ndarray) -> None:
+    """North up, clockwise; the speed labels along the widest empty sector between the
+    markers at `theta` [rad] (so that no label runs through one), at most four of them."""
     ax.set_theta_zero_location("N")
     ax.set_theta_direction(-1)
-    ax.set_rlabel_position(135)
+    ax.set_rlabel_position(_emptiest_bearing_deg(theta))
+    ax.yaxis.set_major_locator(MaxNLocator(nbins=4, prune="lower"))
+
+
+def _emptiest_bearing_deg(theta: np.ndarray) -> float:
+    """The middle of the widest gap between the bearings `theta` [rad], in degrees."""
+    angles = np.sort(np.mod(np.degrees(np.asarray(theta, dtype=float)), 360.0))
+    if angles.size == 0:
+        return 135.0
+    gaps = np.diff(np.append(angles, angles[0] + 360.0))
+    widest = int(np.argmax(gaps))
+    return float(np.mod(angles[widest] + gaps[widest] / 2.0, 360.0))
 
 
 @style.styled
@@ -83,7 +96,7 @@ def plot_polar(
         error = np.array([_median_xy_error(groups[k]) for k in keys])
         size = 20.0 + 60.0 * counts / counts.max()
         ax = fig.add_subplot(2, len(per), col + 1, projection="polar")
-        _compass(ax)
+        _compass(ax, theta)
         sc = ax.scatter(
             theta, radius, c=rate, s=size, cmap="RdYlGn", vmin=0.0, vmax=1.0, edgecolors="k"
         )
@@ -91,7 +104,7 @@ def plot_polar(
         ax.set_title(f"{name}: success rate (radius: speed [kn])", fontsize=10)
         fig.colorbar(sc, ax=ax, shrink=0.7, label="success rate [-]")
         ax = fig.add_subplot(2, len(per), len(per) + col + 1, projection="polar")
-        _compass(ax)
+        _compass(ax, theta)
         shown = np.isfinite(error)
         if np.any(shown):
             sc = ax.scatter(
@@ -105,7 +118,7 @@ def plot_polar(
             fig.colorbar(sc, ax=ax, shrink=0.7, label="median terminal |xy| error [m]")
         ax.scatter(theta[~shown], radius[~shown], marker="x", color="red", label="no success")
         ax.set_rlim(0.0, 1.15 * float(radius.max()) or 1.0)
-        ax.set_title(f"{name}: terminal error", fontsize=10)
+        ax.set_title(f"{name}: terminal error (radius: speed [kn])", fontsize=10)
     path = out_dir / "campaign_polar.png"
     fig.savefig(path, dpi=DPI)
     return [path]
