@@ -30,6 +30,7 @@ import numpy as np
 import pytest
 
 from uuv_casadi.bench import recorded_inputs
+from uuv_casadi.codegen.budget import TargetBudget
 from uuv_casadi.codegen.compiler import compiler_available
 from uuv_casadi.codegen.example import example_outputs, make
 from uuv_casadi.codegen.export import export_solvers, write_example_input
@@ -44,6 +45,7 @@ from uuv_casadi.codegen.firmware import (
     write_firmware,
 )
 from uuv_casadi.codegen.generate import step_work_sizes
+from uuv_casadi.config import FieldError
 from uuv_casadi.formulation.signature import STEP_INPUTS, STEP_OUTPUTS
 
 EPS_FLOAT = float(np.finfo(np.float32).eps)
@@ -175,3 +177,14 @@ def test_cortex_m4f_firmware_equals_the_host_single_build(builds, qp_solvers):
         assert board.statuses[phase.value] == [0] * len(host)
         for k, (a, b) in enumerate(zip(board.outputs[phase.value], host, strict=True)):
             assert np.array_equal(a, b), f"{phase.value} record {k}: board != host"
+
+
+def test_the_target_names_a_precision_and_a_board_checked_at_load():
+    """Old files keep the default (double on the Cortex-M7); a double target on the
+    Cortex-M4F board is refused (its FPU has no double precision), single on it accepted."""
+    assert TargetBudget().precision is Precision.DOUBLE
+    assert TargetBudget().board is Board.MPS2_AN500
+    single = TargetBudget(precision=Precision.SINGLE, board=Board.MPS2_AN386)
+    assert single.board.spec.machine == "mps2-an386" and not single.board.spec.double_fpu
+    with pytest.raises(FieldError, match="expected single on mps2-an386"):
+        TargetBudget(board=Board.MPS2_AN386)
