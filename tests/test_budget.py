@@ -147,3 +147,19 @@ def test_the_runtime_state_holds_the_largest_phases_work_arrays(paper_export, qp
     state = runtime_state_bytes(paper_export)
     largest = max(phase_cost(s).ram.value for s in qp_solvers.values())
     assert largest < state < largest + 16 * 1024
+
+
+def test_the_budget_checks_the_text_of_the_targets_cpu():
+    """codegen's measured text is the target board's object size: the Cortex-M4F's
+    single-precision build for an mps2-an386 target, the Cortex-M7's otherwise."""
+    from pathlib import Path
+
+    from uuv_casadi.codegen.firmware import Board
+    from uuv_casadi.codegen.package import Package
+    from uuv_casadi.formulation.phase import Phase
+
+    memory = {Phase.LONG: {"cortex_m7": {"step": {"text": 7000}},
+                           "cortex_m4f_single": {"step": {"text": 4000}}}}  # fmt: skip
+    package = Package(Path("."), {Phase.LONG: None}, memory, {}, Path("."), {Phase.LONG: 1e5}, 99)
+    assert package.measured()[Phase.LONG] == (1e5, 7000, 99)
+    assert package.measured(Board.MPS2_AN386)[Phase.LONG] == (1e5, 4000, 99)

@@ -31,7 +31,7 @@ from uuv_casadi.codegen.cache import build_root, content_key, file_sha256
 from uuv_casadi.codegen.compiled import compiled_solver, solver_key
 from uuv_casadi.codegen.example import Iterations, make, run_example
 from uuv_casadi.codegen.export import export_solvers, write_example_input
-from uuv_casadi.codegen.package import step_memory
+from uuv_casadi.codegen.package import arm_sizes_key, step_memory
 from uuv_casadi.controller.mpc import RESIDUAL_TOLERANCE
 from uuv_casadi.formulation.phase import Phase
 from uuv_casadi.formulation.qp import Formulation
@@ -259,17 +259,16 @@ def _budget(
     scenario: Scenario, solvers: dict[Phase, PhaseSolver], pure_c: list[dict[str, Any]]
 ) -> list[dict[str, Any]]:
     """Each phase's step against the scenario's `target:` (`codegen.budget`): instructions
-    estimated (bench runs no callgrind), the Cortex-M7 text measured where the pure-C rows
+    estimated (bench runs no callgrind), the target CPU's text measured where the pure-C rows
     have it, else estimated; the line `format_table` prints and the figures over budget."""
-    text = {
-        r["phase"]: r["cortex_m7"]["step"]["text"]
-        for r in pure_c
-        if r.get("cortex_m7") and "step" in r["cortex_m7"]
-    }
+    key = arm_sizes_key(scenario.settings.target.board)
+    text = {r["phase"]: r[key]["step"]["text"] for r in pure_c if r.get(key) and "step" in r[key]}
     rows = []
     for phase, solver in solvers.items():
-        precision = scenario.settings.target.precision
-        cost = phase_cost(solver, None, text.get(phase.value), precision=precision)
+        target = scenario.settings.target
+        cost = phase_cost(
+            solver, None, text.get(phase.value), precision=target.precision, board=target.board
+        )
         line, over = budget_lines(cost, scenario.settings.target)
         rows.append(
             {

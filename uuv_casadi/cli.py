@@ -144,7 +144,7 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
         f"with `make -C {package.firmware} run`"
     )
     print(f"{out / 'README.md'}: memory, timing and the build command of each target")
-    _print_budget(scenario, package.measured(), solvers)
+    _print_budget(scenario, package.measured(scenario.settings.target.board), solvers)
     return 0
 
 
@@ -437,7 +437,9 @@ def _print_budget(scenario, measured: dict, solvers: dict | None = None) -> None
     solvers = solvers or build_phase_solvers(scenario.vehicle, scenario.mpc)
     for phase, solver in solvers.items():
         target = scenario.settings.target
-        cost = phase_cost(solver, *measured.get(phase, ()), precision=target.precision)
+        cost = phase_cost(
+            solver, *measured.get(phase, ()), precision=target.precision, board=target.board
+        )
         line, over = budget_lines(cost, target)
         print(line, file=sys.stderr)
         for item in over:

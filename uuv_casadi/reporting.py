@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 
 from uuv_casadi.controller.interface import ControllerKind
-from uuv_casadi.controller.pil import REFERENCE_CLOCK_HZ
 from uuv_casadi.fieldlog.reader import read_inputs
 from uuv_casadi.fieldlog.recorder import McapRecorder, mcap_available
 from uuv_casadi.fieldlog.replay import COLUMNS as REPLAY_COLUMNS
@@ -297,7 +296,7 @@ def plot_run_figures(
         else None,
         thruster_roles=thruster_roles(scenario.vehicle.thrusters),
         periods_s={p.value: spec.dt for p, spec in scenario.mpc.phases.items()},
-        board_clock_hz=REFERENCE_CLOCK_HZ if pil else None,
+        board_clock_hz=scenario.settings.target.clock_hz if pil else None,
     )
 
 

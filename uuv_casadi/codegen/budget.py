@@ -250,22 +250,24 @@ def phase_cost(
     text_bytes: float | None = None,
     state_bytes: float | None = None,
     precision: Precision = Precision.DOUBLE,
+    board: Board = Board.MPS2_AN500,
 ) -> PhaseCost:
     """A phase's step: its work arrays computed (`step_work_sizes`, 32-bit sizes, reals of
-    `precision`), its instructions and text as measured where given, else estimated from
-    its kernels (a qrqp phase has none: not known)."""
+    `precision`), its instructions and text as measured where given (the text and runtime
+    state on `board`'s CPU), else estimated from its kernels (a qrqp phase has none: not
+    known)."""
     kernels = solver.problem.kernels
     if instructions is not None:
         counted: Figure | None = Figure(instructions, "measured, callgrind")
     else:
         counted = None if kernels is None else estimated_instructions(kernels)
     if text_bytes is not None:
-        text: Figure | None = Figure(text_bytes, "Cortex-M7 -O2, arm-none-eabi-size")
+        text: Figure | None = Figure(text_bytes, f"{board.spec.cpu} -O2, arm-none-eabi-size")
     else:
         text = None if kernels is None else estimated_text(kernels)
     work = step_work_sizes(solver).bytes(**{**WORK_BYTES_32BIT, "real": precision.real_bytes})
     ram = Figure(work, "32-bit sizes")
-    state = None if state_bytes is None else Figure(state_bytes, "Cortex-M7")
+    state = None if state_bytes is None else Figure(state_bytes, board.spec.cpu)
     return PhaseCost(solver.phase.value, solver.spec.dt, counted, text, ram, state)
 
 

@@ -68,6 +68,11 @@ def step_memory(exported: ExportedPhase, precision: Precision = Precision.DOUBLE
     return doc
 
 
+def arm_sizes_key(board: Board) -> str:
+    """The `step_memory` entry holding the step's object sizes for `board`'s CPU."""
+    return "cortex_m4f_single" if board is Board.MPS2_AN386 else "cortex_m7"
+
+
 def _arm_sizes(folder: Path, board: Board, precision: Precision) -> dict[str, Any]:
     """The step's and DAQP's object sizes for `board` in `precision` ({"error": ...} if a
     build failed: reported, not fatal, the host figures still stand)."""
@@ -95,15 +100,17 @@ class Package:
     firmware: Path
     #: Host instructions per step on the example records (callgrind; None: not measured).
     instructions: dict[Phase, float | None] | None = None
-    #: sizeof(uuv_controller_state) on the Cortex-M7 [B] (None: not measured).
+    #: sizeof(uuv_controller_state) on the target board's CPU [B] (None: not measured).
     state_bytes: int | None = None
 
-    def measured(self) -> dict[Phase, tuple[float | None, float | None, int | None]]:
-        """Per phase, (instructions per step, Cortex-M7 step text [B], runtime state [B])
-        as measured, None where not (`codegen.budget.phase_cost`'s measured figures)."""
+    def measured(
+        self, board: Board = Board.MPS2_AN500
+    ) -> dict[Phase, tuple[float | None, float | None, int | None]]:
+        """Per phase, (instructions per step, step text on `board`'s CPU [B], runtime state
+        [B]) as measured, None where not (`codegen.budget.phase_cost`'s measured figures)."""
         out = {}
         for phase in self.phases:
-            arm = self.memory[phase].get("cortex_m7")
+            arm = self.memory[phase].get(arm_sizes_key(board))
             text = arm["step"]["text"] if arm and "step" in arm else None
             out[phase] = ((self.instructions or {}).get(phase), text, self.state_bytes)
         return out
