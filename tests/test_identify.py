@@ -306,3 +306,31 @@ def test_the_documented_noisy_identification_recovers_its_truth(docs) -> None:
         else:
             truth = float(getattr(getattr(flown, section), key))
             assert abs(p["estimate"] - truth) <= TOLERANCE * abs(truth), (name, p, truth)
+
+
+def test_a_log_stamped_from_a_real_epoch_gives_the_same_samples(monkeypatch, tmp_path) -> None:
+    """The same 10 Hz navigation and thrust stamped from 0 and from 2026-12-25 (1.8e18 ns,
+    as `run --start-time` writes): the same samples on the same relative times (as float
+    seconds such stamps were 2.4e-7 s apart from uniform and refused as off-grid)."""
+    from types import SimpleNamespace
+
+    from uuv_casadi.identification import samples as samples_module
+
+    ticks = np.arange(300) * 100_000_000  # [ns]
+    t = ticks * 1e-9
+    nu = np.column_stack([np.sin(0.3 * t + k) for k in range(6)])
+    eta = np.column_stack([np.cos(0.2 * t + k) for k in range(6)])
+    log = tmp_path / "run.mcap"
+    log.write_bytes(b"")
+    got = []
+    for epoch in (0, 1_798_191_000_000_000_000):
+        inputs = SimpleNamespace(
+            rpm_feedback={int(epoch + ns): np.full(2, 1.0 + ns * 1e-9) for ns in ticks},
+            navigation=[(int(epoch + ns), np.r_[eta[i], nu[i]]) for i, ns in enumerate(ticks)],
+            current=[],
+        )
+        monkeypatch.setattr(samples_module, "read_inputs", lambda _p, _m, i=inputs: i)
+        got.append(samples_module.read_samples(log, 2))
+    assert np.array_equal(got[0].t, got[1].t)
+    assert np.array_equal(got[0].nu_dot, got[1].nu_dot)
+    assert np.array_equal(got[0].thrust, got[1].thrust)

@@ -184,7 +184,13 @@ def test_the_target_names_a_precision_and_a_board_checked_at_load():
     Cortex-M4F board is refused (its FPU has no double precision), single on it accepted."""
     assert TargetBudget().precision is Precision.DOUBLE
     assert TargetBudget().board is Board.MPS2_AN500
-    single = TargetBudget(precision=Precision.SINGLE, board=Board.MPS2_AN386)
+    m4f = {"name": "cortex-m4f", "clock_hz": 168e6, "board": Board.MPS2_AN386}
+    single = TargetBudget(precision=Precision.SINGLE, **m4f)
     assert single.board.spec.machine == "mps2-an386" and not single.board.spec.double_fpu
     with pytest.raises(FieldError, match="expected single on mps2-an386"):
-        TargetBudget(board=Board.MPS2_AN386)
+        TargetBudget(**m4f)
+    # the Cortex-M7's default clock or name on the M4F board: a budget silently 2.9x optimistic
+    with pytest.raises(FieldError, match=r"clock on mps2-an386 \(the default"):
+        TargetBudget(precision=Precision.SINGLE, name="cortex-m4f", board=Board.MPS2_AN386)
+    with pytest.raises(FieldError, match=r"name on mps2-an386 \(the default"):
+        TargetBudget(precision=Precision.SINGLE, clock_hz=168e6, board=Board.MPS2_AN386)

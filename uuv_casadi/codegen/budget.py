@@ -50,6 +50,12 @@ WORK_BYTES_32BIT = {"real": 8, "integer": 8, "pointer": 4}
 _SUMMARY = re.compile(r"^summary:\s*(\d+)", re.MULTILINE)
 
 
+#: The default target's name and clock [Hz]: a Cortex-M7's; another board's target must
+#: state its own (a budget at the M7's 480 MHz would pass a slower part silently).
+DEFAULT_TARGET_NAME = "cortex-m7"
+DEFAULT_CLOCK_HZ = 480e6
+
+
 @dataclass(frozen=True)
 class TargetBudget:
     """The computer the step must fit (a scenario's ``target:``; default: a Cortex-M7 at
@@ -64,11 +70,12 @@ class TargetBudget:
     pil`` (`Board`: ``mps2-an500``, a Cortex-M7, or ``mps2-an386``, a Cortex-M4F). A
     single-precision target on the Cortex-M7 board is accepted; a double one on the
     Cortex-M4F is refused (its FPU has no double precision: every operation would be
-    emulated).
+    emulated), and so is a target on another board than the Cortex-M7's that keeps the
+    M7's default name or clock.
     """
 
-    name: str = "cortex-m7"
-    clock_hz: float = 480e6
+    name: str = DEFAULT_TARGET_NAME
+    clock_hz: float = DEFAULT_CLOCK_HZ
     cpu_share: float = 0.10
     ram_bytes: int = 64 * 1024
     text_bytes: int = 64 * 1024
@@ -94,6 +101,19 @@ class TargetBudget:
             "precision",
             f"expected single on {self.board.value} ({self.board.spec.cpu}: its FPU has no "
             f"double precision), got {self.precision.value}",
+        )
+        m7 = self.board.spec.cpu == "Cortex-M7"
+        require(
+            m7 or self.name != DEFAULT_TARGET_NAME,
+            "name",
+            f"expected the {self.board.spec.cpu}'s name on {self.board.value} (the default "
+            f"{DEFAULT_TARGET_NAME!r} is the Cortex-M7's), got {self.name!r}",
+        )
+        require(
+            m7 or self.clock_hz != DEFAULT_CLOCK_HZ,
+            "clock_hz",
+            f"expected the {self.board.spec.cpu} part's clock on {self.board.value} (the "
+            f"default {DEFAULT_CLOCK_HZ:g} Hz is the Cortex-M7's), got {self.clock_hz:g}",
         )
 
     def step_seconds(self, instructions: float) -> float:

@@ -84,7 +84,8 @@ def read_samples(
         raise UserError(
             f"{path}: no thrust per unit on topic {thrust_topic} (--thrust-topic names it)"
         )
-    t_thr = np.array(sorted(inputs.rpm_feedback), dtype=float) * 1e-9
+    origin = min(inputs.rpm_feedback)  # [ns]: seconds from here keep float's resolution
+    t_thr = _seconds(sorted(inputs.rpm_feedback), origin)
     values = [inputs.rpm_feedback[ns] for ns in sorted(inputs.rpm_feedback)]
     if len({v.size for v in values}) != 1:
         raise UserError(f"{path}: {thrust_topic}: messages of different sizes")
@@ -94,13 +95,20 @@ def read_samples(
             f"{path}: {thrust_topic} has {thrust.shape[1]} values a message; "
             f"the vehicle has {n_thrusters} thrusters"
         )
-    t_nav = np.array([ns for ns, _ in inputs.navigation], dtype=float) * 1e-9
+    t_nav = _seconds([ns for ns, _ in inputs.navigation], origin)
     nav = np.vstack([value for _, value in inputs.navigation])
     current = None
     if inputs.current:
-        t_cur = np.array([ns for ns, _ in inputs.current], dtype=float) * 1e-9
+        t_cur = _seconds([ns for ns, _ in inputs.current], origin)
         current = (t_cur, np.vstack([v for _, v in inputs.current]))
     return samples_from(t_nav, nav, t_thr, thrust, current, window_s, str(path))
+
+
+def _seconds(stamps_ns, origin_ns: int) -> np.ndarray:
+    """Stamps [ns] as seconds after `origin_ns`, subtracted in integers first: a stamp of
+    a real epoch (1.8e18 ns) as float seconds has a resolution of 2.4e-7 s, coarser than
+    the uniform-grid check allows."""
+    return (np.asarray(stamps_ns, dtype=np.int64) - np.int64(origin_ns)) * 1e-9
 
 
 def samples_from(
